@@ -1,0 +1,156 @@
+"""PNG figures of a run (matplotlib, no display): Figs. 2, 3 and 4 of the note, and more.
+
+Drawing only: every number comes from the stage results.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..experiment import ExperimentResult  # noqa: E402
+
+
+def _loop_line(ax, loop, **kw):
+    pts = loop.plane_points(np.linspace(0, 1, 200))
+    ax.plot(pts[:, 0], pts[:, 1], **kw)
+
+
+def figure_map(res: ExperimentResult, path: Path) -> None:
+    """Fig. 2: F over the joint torus, F = 0, det J_G = 0, and the loops."""
+    m = res.maps
+    p, q = (i + 1 for i in m.plane)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    lim = np.percentile(np.abs(m.curvature), 98)
+    im = ax.pcolormesh(m.axis, m.axis, m.curvature, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
+    fig.colorbar(im, ax=ax, label="F [1/rad]")
+    for k, line in enumerate(m.curvature_zero):
+        ax.plot(line[:, 0], line[:, 1], "k-", lw=1.2, label="F = 0" if k == 0 else None)
+    for k, line in enumerate(m.singular_set):
+        ax.plot(line[:, 0], line[:, 1], "m--", lw=1.2, label="det J_G = 0" if k == 0 else None)
+    _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
+    if res.search is not None:
+        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
+    if res.alternative_search is not None and res.alternative_search.success:
+        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
+                   label=f"converged ({res.alternative_search.method})")
+    if res.reference is not None:
+        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+    ax.plot(*[res.spec.theta[i] for i in m.plane], "k*", ms=10, label="start")
+    ax.set(xlabel=f"θ{p} [rad]", ylabel=f"θ{q} [rad]", xlim=(-np.pi, np.pi), ylim=(-np.pi, np.pi),
+           title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_zoom(res: ExperimentResult, path: Path) -> None:
+    """Fig. 2 near the start configuration, where the loops live."""
+    m = res.maps
+    fig, ax = plt.subplots(figsize=(7, 6))
+    p, q = m.plane
+    c = np.array([res.spec.theta[p], res.spec.theta[q]])
+    half = 2.5 * max(res.initial_loop.a, res.initial_loop.b)
+    sel = lambda v, i: (v > c[i] - half) & (v < c[i] + half)  # noqa: E731
+    ip, iq = sel(m.axis, 0), sel(m.axis, 1)
+    ax.contourf(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], 21, cmap="RdBu_r")
+    ax.contour(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], [0.0], colors="k")
+    if res.arm.n == 2:
+        ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")
+    _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
+    if res.search is not None:
+        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
+    if res.alternative_search is not None and res.alternative_search.success:
+        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
+                   label=f"converged ({res.alternative_search.method})")
+    if res.reference is not None:
+        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+    ax.plot(*c, "k*", ms=10)
+    ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
+           title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_end_effector(res: ExperimentResult, path: Path) -> None:
+    """Fig. 3: the end effector over the simulated cycles of the initial and converged loops."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    for ax, (name, sim) in zip(axes, res.simulation.items()):
+        ee = sim.trajectory.end_effector
+        ax.plot(ee[:, 0], ee[:, 1], lw=0.8)
+        ax.plot(*ee[0], "k*", ms=9)
+        ax.set(xlabel="x_E [m]", ylabel="y_E [m]", aspect="equal",
+               title=f"{'path I' if name == 'initial' else 'converged loop'}: {sim.cycles} cycles\n"
+                     f"Δθ0 = {sim.theta0_drift_per_cycle:.3e} rad/cycle, drift {sim.ee_drift_per_cycle:.2e} m/cycle")
+    fig.suptitle("Fig. 3 — end effector under cyclic joint motion")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _figure_tracking(track, title: str, path: Path) -> None:
+    traj = track.trajectory
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    axes[0].plot(traj.t, traj.base[:, 2], label="θ0")
+    for i in range(traj.theta.shape[1]):
+        axes[0].plot(traj.t, traj.theta[:, i], label=f"θ{i + 1}")
+    axes[0].set(xlabel="t [s]", ylabel="angle [rad]", title=title)
+    axes[0].legend(fontsize=8)
+    drift = traj.theta - traj.theta[0]
+    axes[1].plot(traj.t, traj.base[:, 2] - traj.base[0, 2], label="θ0 − θ0(0)")
+    for i in range(drift.shape[1]):
+        axes[1].plot(traj.t, drift[:, i], label=f"θ{i + 1} − θ{i + 1}(0)")
+    axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_search(res: ExperimentResult, path: Path) -> None:
+    """|ζ| against ζ evaluations for both search methods."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in (res.search, res.alternative_search):
+        if r is not None:
+            z = np.maximum(np.abs(r.iterates.zeta), 1e-18)
+            ax.semilogy(r.iterates.evaluations, z, "o-", ms=3, label=f"{r.method} ({r.zeta_evaluations} evals)")
+    ax.axhline(res.spec.search.tolerance, color="k", ls=":", label="tolerance")
+    ax.set(xlabel="ζ evaluations", ylabel="|ζ| [rad]", title="Loop search")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
+    """Every figure the finished stages allow; returns the files written."""
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def make(name, fn, *args):
+        path = folder / name
+        fn(*args, path)
+        written.append(path)
+
+    if res.maps is not None:
+        make("fig2_curvature_map.png", figure_map, res)
+        make("fig2_zoom.png", figure_zoom, res)
+    if res.search is not None:
+        make("search_convergence.png", figure_search, res)
+    if len(res.simulation) == 2:
+        make("fig3_end_effector.png", figure_end_effector, res)
+    if res.tracking is not None:
+        make("fig4_tracking.png", _figure_tracking, res.tracking,
+             f"Fig. 4 — tracking C_W with J_G⁺, {res.tracking.cycles} cycles")
+    if res.contrast is not None and len(res.contrast.trajectory.t) > 1:
+        make("contrast_circle.png", _figure_tracking, res.contrast,
+             f"contrast: tracking a circle, {res.contrast.cycles} cycles")
+    return written
