@@ -51,7 +51,7 @@ def _chain_urdf(n: int, folder: Path) -> Path:
                      f'<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="{0.5 / i}"/></inertial></link>')
         parent = "base" if i == 1 else f"link{i - 1}"
         joints.append(f'<joint name="joint{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
-                      f'<origin xyz="{0.6 if i == 1 else 0.6}"/><axis xyz="0 0 1"/>'
+                      f'<origin xyz="0.6 0 0"/><axis xyz="0 0 1"/>'
                       f'<limit lower="-10" upper="10" effort="1" velocity="1"/></joint>')
     joints.append(f'<joint name="ee" type="fixed"><parent link="link{n}"/><child link="end_effector"/>'
                   f'<origin xyz="0.6 0 0"/></joint>')

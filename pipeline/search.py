@@ -38,6 +38,7 @@ from .zeta import LINE_NODES, plane_curvature, surface_nodes, zeta_gradient, zet
 METHODS = ("newton", "steepest-descent")
 METRICS = ("log", "radians")
 CHECK_NODES = 256  #: boundary samples for the singularity check of a loop
+INTERIOR_NODES = (8, 32)  #: interior samples for the sign check of F
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class LoopSearchResult:
 
 def check_loop(arm: FreeFloatingArm, loop: EllipticalLoop) -> LoopCheck:
     """Does the loop enclose F = 0, and how close does it come to a dynamic singularity?"""
-    points, _ = surface_nodes(loop)
+    points, _ = surface_nodes(loop, INTERIOR_NODES)
     f = plane_curvature(arm, loop, points)
     encloses = bool(np.min(f) <= 0.0 <= np.max(f))
     measure = singularity_measure(arm, loop.points(np.arange(CHECK_NODES) / CHECK_NODES))

@@ -118,6 +118,7 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
     if parent is None or child is None or parent.get("link") is None or child.get("link") is None:
         raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
     origin = joint.find("origin")
+    _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
     if abs(rpy[0]) > _TOL or abs(rpy[1]) > _TOL:
         raise UrdfError(

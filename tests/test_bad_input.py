@@ -52,6 +52,12 @@ def test_joint_types_that_are_not_allowed(capsys, tmp_path, jtype):
     assert f"joint 'joint2': type '{jtype}' is not allowed" in err
 
 
+def test_joint_origin_that_is_not_three_numbers(capsys, tmp_path):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf")
+    path.write_text(path.read_text().replace('origin xyz="1.0 0.0 0"', 'origin xyz="1.0"', 1))
+    assert "joint 'joint2' origin xyz: '1.0' is not a list of 3 finite numbers" in _urdf_error(capsys, path)
+
+
 def test_branching_tree(capsys, tmp_path):
     params = type(PAPER)(**{**PAPER.__dict__, "extra_joint_xml": (
         '<link name="side"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
