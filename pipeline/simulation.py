@@ -48,6 +48,18 @@ def loop_motion(loop: EllipticalLoop, t, period: float):
     return loop.points(s), loop.tangent(s) * (ds / period)[..., None]
 
 
+def base_rhs(arm: FreeFloatingArm, loop: EllipticalLoop, period: float):
+    """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop."""
+    plane = list(loop.plane)
+
+    def rhs(t, y):
+        theta, rate = loop_motion(loop, t, period)
+        g, _ = arm.momentum_map_at(theta, y[2])
+        return g[:, plane] @ rate[plane]
+
+    return rhs
+
+
 def simulate_cycles(
     arm: FreeFloatingArm,
     loop: EllipticalLoop,
@@ -59,13 +71,7 @@ def simulate_cycles(
     atol: float = ATOL,
 ) -> CycleSimulationResult:
     """Drive the joints around ``loop`` for ``cycles`` cycles from base pose ``base0``."""
-    plane = list(loop.plane)
-
-    def rhs(t, y):
-        theta, rate = loop_motion(loop, t, period)
-        g, _ = arm.momentum_map_at(theta, y[2])
-        return g[:, plane] @ rate[plane]
-
+    rhs = base_rhs(arm, loop, period)
     t_end = cycles * period
     t_eval = np.linspace(0.0, t_end, cycles * samples_per_cycle + 1)
     sol = solve_ivp(rhs, (0.0, t_end), np.asarray(base0, float), method="DOP853",

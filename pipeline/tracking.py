@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 
 from .arm import FreeFloatingArm
 from .loop import EllipticalLoop
-from .simulation import ATOL, RTOL, loop_motion
+from .simulation import ATOL, RTOL, base_rhs, loop_motion
 from .singularity import jacobian_measure
 from .trajectory import TWO_PI, Trajectory, sample_trajectory, timing_law
 
@@ -41,14 +41,7 @@ class LoopImage:
 
     def __init__(self, arm: FreeFloatingArm, loop: EllipticalLoop, base0, period: float = 1.0):
         self.arm, self.loop, self.period = arm, loop, period
-        plane = list(loop.plane)
-
-        def rhs(t, y):
-            theta, rate = loop_motion(loop, t, period)
-            g, _ = arm.momentum_map_at(theta, y[2])
-            return g[:, plane] @ rate[plane]
-
-        self._base = solve_ivp(rhs, (0.0, period), np.asarray(base0, float), method="DOP853",
+        self._base = solve_ivp(base_rhs(arm, loop, period), (0.0, period), np.asarray(base0, float), method="DOP853",
                                dense_output=True, rtol=RTOL, atol=ATOL).sol
 
     def _state(self, t):

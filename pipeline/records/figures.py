@@ -21,6 +21,17 @@ def _loop_line(ax, loop, **kw):
     ax.plot(pts[:, 0], pts[:, 1], **kw)
 
 
+def _draw_loops(ax, res: ExperimentResult) -> None:
+    _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
+    if res.search is not None:
+        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
+    if res.alternative_search is not None and res.alternative_search.success:
+        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
+                   label=f"converged ({res.alternative_search.method})")
+    if res.reference is not None:
+        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+
+
 def figure_map(res: ExperimentResult, path: Path) -> None:
     """Fig. 2: F over the joint torus, F = 0, det J_G = 0, and the loops."""
     m = res.maps
@@ -33,14 +44,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
         ax.plot(line[:, 0], line[:, 1], "k-", lw=1.2, label="F = 0" if k == 0 else None)
     for k, line in enumerate(m.singular_set):
         ax.plot(line[:, 0], line[:, 1], "m--", lw=1.2, label="det J_G = 0" if k == 0 else None)
-    _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
-    if res.search is not None:
-        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
-    if res.alternative_search is not None and res.alternative_search.success:
-        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
-                   label=f"converged ({res.alternative_search.method})")
-    if res.reference is not None:
-        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+    _draw_loops(ax, res)
     ax.plot(*[res.spec.theta[i] for i in m.plane], "k*", ms=10, label="start")
     ax.set(xlabel=f"θ{p} [rad]", ylabel=f"θ{q} [rad]", xlim=(-np.pi, np.pi), ylim=(-np.pi, np.pi),
            title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops")
@@ -63,14 +67,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     ax.contour(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], [0.0], colors="k")
     if res.arm.n == 2:
         ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")
-    _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
-    if res.search is not None:
-        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
-    if res.alternative_search is not None and res.alternative_search.success:
-        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
-                   label=f"converged ({res.alternative_search.method})")
-    if res.reference is not None:
-        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+    _draw_loops(ax, res)
     ax.plot(*c, "k*", ms=10)
     ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
            title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
