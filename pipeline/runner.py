@@ -33,6 +33,7 @@ from .spec import Spec
 RERUN_MODES = ("save", "spawn", "connect", "off")
 _PACKAGES = ("pin", "numpy", "scipy", "rerun-sdk", "mcap", "foxglove-sdk", "protobuf", "matplotlib")
 _GAP = 1.0  #: seconds between stages on the recorded timeline
+_RING = np.linspace(0.0, 1.0, 200)  #: loop parameters at which recorded loops are drawn
 
 
 @dataclass
@@ -100,13 +101,13 @@ class _Recording:
 
     def __call__(self, stage: str, res: ExperimentResult) -> None:
         if stage == "maps" and res.maps is not None:
-            loops = {"initial": res.initial_loop.plane_points(_ring())}
+            loops = {"initial": res.initial_loop.plane_points(_RING)}
             self._each("record_maps", res.maps, loops, self.clock)
             self.clock += _GAP
         elif stage == "loop search" and res.search is not None:
-            loops = {"converged": res.search.loop.plane_points(_ring())}
+            loops = {"converged": res.search.loop.plane_points(_RING)}
             if res.reference is not None:
-                loops["note_ellipse_II"] = res.reference.loop.plane_points(_ring())
+                loops["note_ellipse_II"] = res.reference.loop.plane_points(_RING)
             for r in (res.search, res.alternative_search):
                 if r is not None:
                     self._each("record_search", r, self.clock)
@@ -122,10 +123,6 @@ class _Recording:
                     self._each("record_trajectory", f"tracking/{name}", trk.trajectory, self.clock,
                                reference=trk.reference, error=trk.tracking_error)
                     self.clock += float(trk.trajectory.t[-1]) + _GAP
-
-
-def _ring():
-    return np.linspace(0.0, 1.0, 200)
 
 
 def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url: str | None = None,

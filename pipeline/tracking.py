@@ -24,10 +24,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .arm import FreeFloatingArm
-from .loop import EllipticalLoop
+from .loop import TWO_PI, EllipticalLoop
 from .simulation import ATOL, RTOL, base_rhs, loop_motion
 from .singularity import jacobian_measure
-from .trajectory import TWO_PI, Trajectory, sample_trajectory, timing_law
+from .trajectory import Trajectory, sample_trajectory, timing_law
 
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m² (n = 2) or m (n > 2)
 

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arm import FreeFloatingArm
-
-TWO_PI = 2.0 * np.pi
+from .loop import TWO_PI
 
 
 def timing_law(tau):

@@ -90,3 +90,13 @@ def test_continuous_joints_give_the_same_model(tmp_path):
     theta = np.array([0.3, -1.2])
     np.testing.assert_allclose(a.connection(theta), b.connection(theta), atol=1e-14)
     np.testing.assert_allclose(a.curvature(theta), b.curvature(theta), atol=1e-12)
+
+
+def test_base_pose_that_keeps_the_com_matches_the_integrated_base(paper_arm):
+    """Algebra (CoM fixed) against integration (momentum equations) along one cycle of path I."""
+    loop = EllipticalLoop((1.75, -0.15), 0.4, 0.25, 0.2)
+    traj = simulate_cycles(paper_arm, loop, base0=(0.3, -0.2, 0.1), cycles=1, samples_per_cycle=40).trajectory
+    com0 = traj.center_of_mass[0]
+    base = paper_arm.base_for_center_of_mass(traj.theta, traj.base[:, 2], com0)
+    np.testing.assert_allclose(base, traj.base, atol=1e-10)
+    assert np.max(np.abs(traj.base[:, :2] - traj.base[0, :2])) > 1e-3  # the base did move
