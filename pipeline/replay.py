@@ -9,10 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import rerun as rr
-
 from .errors import PipelineError
-from .records.rerun_recorder import DEFAULT_URL
+from .records.rerun_sinks import close_stream, open_stream
 
 
 def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path | None = None) -> Path | None:
@@ -20,19 +18,13 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
     mcap = Path(run_dir) / "run.mcap"
     if not mcap.is_file():
         raise PipelineError(f"{run_dir}: no run.mcap to replay")
-    rec = rr.RecordingStream("pipeline-replay", recording_id=f"replay-{Path(run_dir).name}")
     if mode == "save":
         rrd = Path(rrd) if rrd else Path(run_dir) / "replay.rrd"
         if rrd.exists():
             raise PipelineError(f"{rrd} exists; refusing to overwrite it")
-        rec.set_sinks(rr.FileSink(str(rrd)))
-    elif mode == "connect":
-        rec.set_sinks(rr.GrpcSink(url or DEFAULT_URL))
-    elif mode == "spawn":
-        rec.spawn()
     else:
-        raise PipelineError(f"--rerun must be spawn, connect or save (got '{mode}')")
+        rrd = None
+    rec = open_stream("pipeline-replay", f"replay-{Path(run_dir).name}", mode, url, rrd)
     rec.log_file_from_path(mcap)
-    rec.flush()
-    rec.disconnect()
-    return rrd if mode == "save" else None
+    close_stream(rec)
+    return rrd

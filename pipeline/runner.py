@@ -27,6 +27,7 @@ from .records.figures import write_figures
 from .records.mcap_recorder import McapRecorder
 from .records.report import write_report
 from .records.rerun_recorder import RerunRecorder
+from .records.rerun_sinks import check_destination
 from .records.results import results_dict, write_results
 from .spec import Spec
 
@@ -130,6 +131,7 @@ def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url
     """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``."""
     if rerun not in RERUN_MODES:
         raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
+    check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
     res = build(spec)  # bad URDF or spec-vs-arm mismatch: before any directory is made
     run_dir, run_id = new_run_dir(spec, out, logs)
     progress(f"run {run_id}: {spec.name} → {run_dir}")

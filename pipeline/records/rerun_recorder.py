@@ -23,7 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.urdf as rru
 
-DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+from .rerun_sinks import close_stream, open_stream
 
 
 def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
@@ -34,16 +34,7 @@ def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
 class RerunRecorder:
     def __init__(self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path,
                  joint_names):
-        self.rec = rr.RecordingStream("pipeline", recording_id=run_id)
-        sinks = []
-        if mode == "connect":
-            sinks.append(rr.GrpcSink(url or DEFAULT_URL))
-        elif mode == "spawn":
-            self.rec.spawn(connect=False)
-            sinks.append(rr.GrpcSink(url or DEFAULT_URL))
-        if rrd_path is not None:
-            sinks.append(rr.FileSink(str(rrd_path)))
-        self.rec.set_sinks(*sinks)
+        self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
         self.urdf = urdf
         self.joint_names = list(joint_names)
         self.stages: list[str] = []
@@ -124,5 +115,4 @@ class RerunRecorder:
         self.rec.send_blueprint(self._blueprint(self.stages))
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+        close_stream(self.rec)

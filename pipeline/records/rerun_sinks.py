@@ -1,0 +1,94 @@
+"""Where a Rerun stream goes: a file, a running viewer or gRPC server, or a spawned viewer.
+
+A gRPC sink that cannot reach its server buffers without end, and a flush then waits forever;
+so ``connect`` checks that the server answers before any work starts, and every flush has a
+finite timeout.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import rerun as rr
+
+from ..errors import PipelineError
+
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+_SCHEMES = {"rerun+http": 80, "rerun+https": 443, "rerun": 443}  #: scheme -> default port
+FLUSH_TIMEOUT = 60.0  #: seconds a close waits for a stream to drain
+CONNECT_TIMEOUT = 2.0  #: seconds to wait for a running server to accept a connection
+SPAWN_TIMEOUT = 15.0  #: seconds to wait for a spawned viewer to start listening
+
+
+def grpc_address(url: str) -> tuple[str, int]:
+    """(host, port) of a Rerun gRPC URL ``rerun+http://HOST:PORT/proxy``; bad URLs raise."""
+    parts = urlsplit(url)
+    try:
+        port = parts.port
+    except ValueError:
+        port = -1
+    if parts.scheme not in _SCHEMES or not parts.hostname or parts.path != "/proxy" or port == -1:
+        raise PipelineError(f"--rerun-url '{url}' is not a Rerun gRPC URL like {DEFAULT_URL}")
+    return parts.hostname, port if port is not None else _SCHEMES[parts.scheme]
+
+
+def wait_for_server(url: str, timeout: float) -> None:
+    """Return once something accepts TCP connections at ``url``; raise after ``timeout`` s."""
+    host, port = grpc_address(url)
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection((host, port), timeout=min(1.0, timeout)).close()
+            return
+        except OSError as exc:
+            if time.monotonic() >= deadline:
+                raise PipelineError(
+                    f"no Rerun viewer or gRPC server answers at {url} ({exc.strerror or exc}); start one "
+                    f"(`rerun --serve-grpc` or `rerun`) or choose --rerun save") from None
+            time.sleep(0.1)
+
+
+def check_destination(mode: str, url: str | None) -> None:
+    """Refuse a bad ``--rerun-url``, and for ``connect`` a server that does not answer."""
+    if mode in ("connect", "spawn"):
+        grpc_address(url or DEFAULT_URL)
+    if mode == "connect":
+        wait_for_server(url or DEFAULT_URL, CONNECT_TIMEOUT)
+
+
+def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
+                rrd: Path | None) -> rr.RecordingStream:
+    """A recording stream with the sinks of ``mode`` (``save``, ``connect`` or ``spawn``).
+
+    ``connect`` streams to ``url`` (default :data:`DEFAULT_URL`), ``spawn`` starts a viewer on the
+    port of ``url`` and streams to it; with ``rrd`` the stream is also written to that file.
+    """
+    rec = rr.RecordingStream(app_id, recording_id=recording_id)
+    sinks = []
+    if mode in ("connect", "spawn"):
+        url = url or DEFAULT_URL
+        if mode == "spawn":
+            rec.spawn(port=grpc_address(url)[1], connect=False)
+        wait_for_server(url, SPAWN_TIMEOUT if mode == "spawn" else CONNECT_TIMEOUT)
+        sinks.append(rr.GrpcSink(url))
+    elif mode != "save":
+        raise PipelineError(f"--rerun must be save, connect or spawn (got '{mode}')")
+    if rrd is not None:
+        sinks.append(rr.FileSink(str(rrd)))
+    if not sinks:
+        raise PipelineError("--rerun save needs a file to write")
+    rec.set_sinks(*sinks)
+    return rec
+
+
+def close_stream(rec: rr.RecordingStream) -> None:
+    """Drain and close every sink; a stream that cannot drain in :data:`FLUSH_TIMEOUT` raises."""
+    try:
+        rec.flush(timeout_sec=FLUSH_TIMEOUT)
+    except RuntimeError as exc:
+        raise PipelineError(f"the Rerun stream did not drain: {exc}") from None
+    finally:
+        rec.disconnect()
