@@ -39,6 +39,7 @@ microsecond); the linear algebra on top is batched in numpy.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,31 +173,44 @@ class FreeFloatingArm:
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ momentum map
-    def momentum_map_at(self, theta: np.ndarray, theta0: float, jacobian: bool = False):
-        """One configuration, low overhead (for ODE right-hand sides).
+    def momentum_map_at(self, theta, theta0: float, jacobian: bool = False):
+        r"""One configuration, low overhead (for ODE right-hand sides).
 
         Returns G(θ0, θ) (3, n), inertial rows (ẋ0, ẏ0, θ̇0) per joint rate, and J_G(θ0, θ) (2, n)
         when ``jacobian`` (else None). Same numbers as :meth:`base_velocity_map` and
-        :meth:`generalized_jacobian`.
+        :meth:`generalized_jacobian`; the small products are done on Python floats, where numpy's
+        per-call overhead would cost more than the arithmetic: :math:`A_b^{-1}` by cofactors,
+        :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j`.
         """
         q = self._q_single
         for j, (iq, nq) in enumerate(self._q_slots):
             if nq == 1:
                 q[iq] = theta[j]
             else:
-                q[iq], q[iq + 1] = np.cos(theta[j]), np.sin(theta[j])
-        a = pin.computeCentroidalMap(self.model, self.data, q)[_PLANAR_ROWS]
-        g_local = -np.linalg.solve(a[:, :3], a[:, 3:])
-        c, s = np.cos(theta0), np.sin(theta0)
-        rot = np.array([[c, -s], [s, c]])
-        out = np.empty_like(g_local)
-        out[:2] = rot @ g_local[:2]
-        out[2] = g_local[2]
+                q[iq], q[iq + 1] = math.cos(theta[j]), math.sin(theta[j])
+        rows = pin.computeCentroidalMap(self.model, self.data, q).tolist()
+        r0, r1, r2 = (rows[i] for i in _PLANAR_ROWS)
+        (a, b, c), (d, e, f), (g, h, i) = r0[:3], r1[:3], r2[:3]
+        k0, k1, k2 = e * i - f * h, f * g - d * i, d * h - e * g
+        w = -1.0 / (a * k0 + b * k1 + c * k2)  # −1/det A_b
+        neg_inv = ((w * k0, w * (c * h - b * i), w * (b * f - c * e)),
+                   (w * k1, w * (a * i - c * g), w * (c * d - a * f)),
+                   (w * k2, w * (b * g - a * h), w * (a * e - b * d)))
+        joint_cols = list(zip(r0[3:], r1[3:], r2[3:]))
+        local = [[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv]
+        cs, sn = math.cos(theta0), math.sin(theta0)
+        out = np.array([[cs * x - sn * y for x, y in zip(local[0], local[1])],
+                        [sn * x + cs * y for x, y in zip(local[0], local[1])],
+                        local[2]])
         if not jacobian:
             return out, None
         pin.updateFramePlacement(self.model, self.data, self._ee_frame)
-        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2]
-        return out, rot @ (j_e[:, :3] @ g_local + j_e[:, 3:])
+        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2].tolist()
+        # J_G(0, θ) = J_E,b G_local + J_E,j, then rotated by R(θ0)
+        jx, jy = ([row[0] * x + row[1] * y + row[2] * z + row[3 + k] for k, (x, y, z) in enumerate(zip(*local))]
+                  for row in j_e)
+        return out, np.array([[cs * x - sn * y for x, y in zip(jx, jy)],
+                              [sn * x + cs * y for x, y in zip(jx, jy)]])
 
     def _momentum_matrices(self, q: np.ndarray, jacobian: bool):
         """Planar rows of A_G (N, 3, nv) and, if asked, end-effector xy Jacobians (N, 2, nv)."""

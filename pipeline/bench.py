@@ -72,8 +72,12 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     out["model_batched_us_per_config"] = batched / count * 1e6
     out["model_loop_us_per_config"] = looped / len(one) * 1e6
     out["model_loop_over_batched"] = out["model_loop_us_per_config"] / out["model_batched_us_per_config"]
+    single = _best(lambda: [arm.momentum_map_at(t, 0.3, jacobian=True) for t in one], max(1, repeat // 2))
+    out["model_single_path_us_per_config"] = single / len(one) * 1e6
     print(f"model: g and J_G, {count} configurations: batched {out['model_batched_us_per_config']:.2f} µs/config, "
-          f"one at a time {out['model_loop_us_per_config']:.2f} µs/config ({out['model_loop_over_batched']:.1f}×)")
+          f"one at a time {out['model_loop_us_per_config']:.2f} µs/config ({out['model_loop_over_batched']:.1f}×), "
+          f"the ODE right-hand sides' single-configuration path {out['model_single_path_us_per_config']:.2f} µs/config "
+          f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)")
 
     loop = EllipticalLoop((1.75, -0.15), 0.4, 0.25, 0.2)
     out["zeta_us_per_eval"] = _best(lambda: zeta_line(arm, loop), 20) * 1e6

@@ -41,7 +41,9 @@ class EllipticalLoop:
     def with_params(self, a: float, b: float, phi: float) -> "EllipticalLoop":
         return replace(self, a=float(a), b=float(b), phi=float(phi))
 
-    def _axes(self):
+    @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors u = (cos φ, sin φ) and v = (−sin φ, cos φ) of the semi-axes a and b."""
         u = np.array([np.cos(self.phi), np.sin(self.phi)])
         v = np.array([-np.sin(self.phi), np.cos(self.phi)])
         return u, v
@@ -56,13 +58,13 @@ class EllipticalLoop:
     @property
     def center(self) -> np.ndarray:
         """Centre of the ellipse in the (θ_p, θ_q) plane, rad."""
-        u, _ = self._axes()
+        u, _ = self.axes
         return np.array([self.start[self.plane[0]], self.start[self.plane[1]]]) - self.a * u
 
     def plane_points(self, t) -> np.ndarray:
         """Points (..., 2) of the loop in its (θ_p, θ_q) plane at parameters t (...)."""
         t = np.asarray(t, float)[..., None]
-        u, v = self._axes()
+        u, v = self.axes
         return self.center + self.a * np.cos(TWO_PI * t) * u + self.b * np.sin(TWO_PI * t) * v
 
     def points(self, t) -> np.ndarray:
@@ -72,7 +74,7 @@ class EllipticalLoop:
     def plane_tangent(self, t) -> np.ndarray:
         """dθ/dt (..., 2) in the loop plane [rad per unit t]."""
         t = np.asarray(t, float)[..., None]
-        u, v = self._axes()
+        u, v = self.axes
         return TWO_PI * (-self.a * np.sin(TWO_PI * t) * u + self.b * np.cos(TWO_PI * t) * v)
 
     def tangent(self, t) -> np.ndarray:
@@ -87,7 +89,7 @@ class EllipticalLoop:
         """Joint angles (..., n) at the point c + r (a cos 2πs u + b sin 2πs v), r ∈ [0, 1]."""
         r = np.asarray(r, float)[..., None]
         s = np.asarray(s, float)[..., None]
-        u, v = self._axes()
+        u, v = self.axes
         plane = self.center + r * (self.a * np.cos(TWO_PI * s) * u + self.b * np.sin(TWO_PI * s) * v)
         return self._embed(plane)
 
@@ -98,7 +100,7 @@ class EllipticalLoop:
         db/da = −b/a.  ∂θ/∂φ = a (cos 2πt − 1) v − b sin 2πt u.
         """
         t = np.asarray(t, float)[..., None]
-        u, v = self._axes()
+        u, v = self.axes
         c1, s1 = np.cos(TWO_PI * t) - 1.0, np.sin(TWO_PI * t)
         d_a = c1 * u - (self.b / self.a) * s1 * v
         d_phi = self.a * c1 * v - self.b * s1 * u

@@ -13,6 +13,7 @@ error ‖x_E(kT) − x_E((k−1)T)‖.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,7 @@ from scipy.integrate import solve_ivp
 
 from .arm import FreeFloatingArm
 from .errors import StageError
-from .loop import EllipticalLoop
+from .loop import TWO_PI, EllipticalLoop
 from .trajectory import Trajectory, sample_trajectory, timing_law
 
 RTOL = 1e-12
@@ -42,20 +43,47 @@ class CycleSimulationResult:
     integrator: str
 
 
-def loop_motion(loop: EllipticalLoop, t, period: float):
-    """Joint angles and rates (..., n) of the loop driven by the timing law at times t [s]."""
-    s, ds = timing_law(np.asarray(t, float) / period)
-    return loop.points(s), loop.tangent(s) * (ds / period)[..., None]
+class LoopDrive:
+    r"""The joints driven around ``loop`` by the timing law, one cycle per ``period`` [s].
+
+    :math:`\theta(t) = \theta_{loop}(s(t/T))` and :math:`\dot\theta(t) = \theta_{loop}'(s)\,\dot s/T`
+    [rad, rad/s]. Calling it evaluates times of any shape (..., n); :meth:`at` evaluates one time
+    on Python floats, for ODE right-hand sides (the same numbers, without numpy's per-call cost).
+    """
+
+    def __init__(self, loop: EllipticalLoop, period: float):
+        self.loop, self.period = loop, float(period)
+        (self._p, self._q), start = loop.plane, np.asarray(loop.start, float)
+        u, v = loop.axes
+        self._c = tuple(loop.center.tolist())
+        self._au, self._bv = tuple((loop.a * u).tolist()), tuple((loop.b * v).tolist())
+        self._theta, self._rate = start, np.zeros_like(start)
+
+    def __call__(self, t):
+        s, ds = timing_law(np.asarray(t, float) / self.period)
+        return self.loop.points(s), self.loop.tangent(s) * (ds / self.period)[..., None]
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """θ(t), θ̇(t), each (n,), at one time t [s]."""
+        tau = t / self.period
+        w = TWO_PI * tau
+        s = TWO_PI * (tau - math.sin(w) / TWO_PI)
+        speed = TWO_PI * (1.0 - math.cos(w)) / self.period  # 2π ds/dt
+        cs, sn = math.cos(s), math.sin(s)
+        (cx, cy), (ux, uy), (vx, vy) = self._c, self._au, self._bv
+        theta, rate = self._theta.copy(), self._rate.copy()
+        theta[self._p], theta[self._q] = cx + cs * ux + sn * vx, cy + cs * uy + sn * vy
+        rate[self._p], rate[self._q] = speed * (cs * vx - sn * ux), speed * (cs * vy - sn * uy)
+        return theta, rate
 
 
-def base_rhs(arm: FreeFloatingArm, loop: EllipticalLoop, period: float):
+def base_rhs(arm: FreeFloatingArm, drive: LoopDrive):
     """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop."""
-    plane = list(loop.plane)
 
     def rhs(t, y):
-        theta, rate = loop_motion(loop, t, period)
+        theta, rate = drive.at(t)
         g, _ = arm.momentum_map_at(theta, y[2])
-        return g[:, plane] @ rate[plane]
+        return g @ rate
 
     return rhs
 
@@ -71,14 +99,14 @@ def simulate_cycles(
     atol: float = ATOL,
 ) -> CycleSimulationResult:
     """Drive the joints around ``loop`` for ``cycles`` cycles from base pose ``base0``."""
-    rhs = base_rhs(arm, loop, period)
+    drive = LoopDrive(loop, period)
     t_end = cycles * period
     t_eval = np.linspace(0.0, t_end, cycles * samples_per_cycle + 1)
-    sol = solve_ivp(rhs, (0.0, t_end), np.asarray(base0, float), method="DOP853",
+    sol = solve_ivp(base_rhs(arm, drive), (0.0, t_end), np.asarray(base0, float), method="DOP853",
                     t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
         raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
-    theta, rate = loop_motion(loop, sol.t, period)
+    theta, rate = drive(sol.t)
     traj = sample_trajectory(arm, sol.t, theta, rate, sol.y.T)
     ends = np.arange(cycles + 1) * samples_per_cycle
     d_theta0 = np.diff(traj.base[ends, 2])

@@ -18,6 +18,7 @@ stops the integration; the result says where (time and configuration) with succe
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ from scipy.integrate import solve_ivp
 
 from .arm import FreeFloatingArm
 from .loop import TWO_PI, EllipticalLoop
-from .simulation import ATOL, RTOL, base_rhs, loop_motion
+from .simulation import ATOL, RTOL, LoopDrive, base_rhs
 from .singularity import jacobian_measure
 from .trajectory import Trajectory, sample_trajectory, timing_law
 
@@ -41,23 +42,21 @@ class LoopImage:
 
     def __init__(self, arm: FreeFloatingArm, loop: EllipticalLoop, base0, period: float = 1.0):
         self.arm, self.loop, self.period = arm, loop, period
-        self._base = solve_ivp(base_rhs(arm, loop, period), (0.0, period), np.asarray(base0, float), method="DOP853",
+        self.drive = LoopDrive(loop, period)
+        self._base = solve_ivp(base_rhs(arm, self.drive), (0.0, period), np.asarray(base0, float), method="DOP853",
                                dense_output=True, rtol=RTOL, atol=ATOL).sol
-
-    def _state(self, t):
-        tau = np.mod(t, self.period)
-        theta, rate = loop_motion(self.loop, tau, self.period)
-        return theta, rate, self._base(tau).T
 
     def position(self, t) -> np.ndarray:
         """x_d(t), shape (..., 2), m."""
-        theta, _, base = self._state(np.asarray(t, float))
-        return self.arm.end_effector_position(theta, base)
+        tau = np.mod(np.asarray(t, float), self.period)
+        theta, _ = self.drive(tau)
+        return self.arm.end_effector_position(theta, self._base(tau).T)
 
     def velocity(self, t: float) -> np.ndarray:
         """ẋ_d(t), shape (2,), m/s (one time: for the ODE right-hand side)."""
-        theta, rate, base = self._state(float(t))
-        _, j_g = self.arm.momentum_map_at(theta, base[2], jacobian=True)
+        tau = float(t) % self.period
+        theta, rate = self.drive.at(tau)
+        _, j_g = self.arm.momentum_map_at(theta, float(self._base(tau)[2]), jacobian=True)
         return j_g @ rate
 
 
@@ -83,6 +82,17 @@ class Circle:
         s, ds = timing_law(t / self.period)
         angle = self._phase + TWO_PI * s
         return self.radius * TWO_PI * ds / self.period * np.array([-np.sin(angle), np.cos(angle)])
+
+
+def resolved_rates(j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (2, n) J_G.
+
+    :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form.
+    """
+    (p, r), (_, s) = (j_g @ j_g.T).tolist()
+    x, y = xdot.tolist()
+    det = p * s - r * r
+    return j_g.T @ np.array([(s * x - r * y) / det, (p * y - r * x) / det])
 
 
 @dataclass
@@ -125,8 +135,7 @@ def track(
         if gain:
             x_e = arm.end_effector_position(theta, base)
             xdot = xdot + gain * (path.position(t) - x_e)
-        rate = j_g.T @ np.linalg.solve(j_g @ j_g.T, xdot)
-        return g, j_g, rate
+        return g, j_g, resolved_rates(j_g, xdot)
 
     def rhs(t, y):
         g, _, rate = joint_rates(t, y)

@@ -28,6 +28,19 @@ def test_model_matches_closed_form(tmp_path, params):
         np.testing.assert_allclose(f[k], f_ref, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
+def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    for theta, theta0 in zip(RNG.uniform(-np.pi, np.pi, (10, params.n)), RNG.uniform(-np.pi, np.pi, 10)):
+        g, j_g = arm.momentum_map_at(theta, theta0, jacobian=True)
+        g_ref, j_ref = closed_form(params, theta)
+        rot = np.array([[np.cos(theta0), -np.sin(theta0)], [np.sin(theta0), np.cos(theta0)]])
+        np.testing.assert_allclose(g[2], g_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(j_g, rot @ j_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(g, arm.base_velocity_map(theta, theta0), rtol=0, atol=1e-14)
+        assert arm.momentum_map_at(theta, theta0)[1] is None
+
+
 def test_jacobian_rotates_with_the_base(paper_arm):
     theta = np.array([1.75, -0.15])
     _, j_ref = closed_form(PAPER, theta)

@@ -7,8 +7,8 @@ from arms import THREE, write_urdf
 from pipeline.arm import FreeFloatingArm
 from pipeline.loop import EllipticalLoop
 from pipeline.search import search_loop
-from pipeline.simulation import simulate_cycles
-from pipeline.tracking import Circle, LoopImage, track
+from pipeline.simulation import LoopDrive, simulate_cycles
+from pipeline.tracking import Circle, LoopImage, resolved_rates, track
 from pipeline.zeta import zeta_gradient, zeta_line, zeta_surface
 
 ELLIPSE_I = EllipticalLoop((1.75, -0.15), 0.4, 0.25, 0.2)
@@ -96,6 +96,30 @@ def test_tracking_a_circle_drifts(paper_arm, searches):
     result = track(paper_arm, Circle(start, start + [0.0, -0.05]), loop.start, np.zeros(3), cycles=3)
     assert result.success and result.max_tracking_error <= 1e-6
     assert np.max(np.abs(result.joint_drift)) > 1e-4
+
+
+def test_loop_drive_follows_eq_8_and_the_timing_law():
+    loop = EllipticalLoop((0.3, 1.75, -0.15), 0.4, 0.25, 0.2, plane=(1, 2))
+    drive = LoopDrive(loop, period=1.7)
+    t = np.linspace(0.0, 3.4, 41)
+    theta, rate = drive(t)
+    np.testing.assert_allclose(theta[[0, 20, 40]], [loop.start] * 3, atol=1e-15)  # back at the start each cycle
+    np.testing.assert_allclose(rate[[0, 20, 40]], 0.0, atol=1e-15)  # and at rest there
+    np.testing.assert_allclose(theta[:, 0], 0.3)  # the joint outside the plane stays
+    h = 1e-6
+    np.testing.assert_allclose(rate, (drive(t + h)[0] - drive(t - h)[0]) / (2 * h), atol=1e-8)
+    for k, tk in enumerate(t):  # the one-time path gives the same numbers
+        one_theta, one_rate = drive.at(float(tk))
+        np.testing.assert_allclose(one_theta, theta[k], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(one_rate, rate[k], rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_resolved_rates_are_the_pseudoinverse(n):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        j_g, xdot = rng.normal(size=(2, n)), rng.normal(size=2)
+        np.testing.assert_allclose(resolved_rates(j_g, xdot), np.linalg.pinv(j_g) @ xdot, rtol=1e-10, atol=1e-12)
 
 
 def test_tracking_stops_at_a_dynamic_singularity(paper_arm):

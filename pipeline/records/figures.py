@@ -71,7 +71,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     ax.plot(*c, "k*", ms=10)
     ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
            title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
-    ax.legend(fontsize=8)
+    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -100,13 +100,13 @@ def _figure_tracking(track, title: str, path: Path) -> None:
     for i in range(traj.theta.shape[1]):
         axes[0].plot(traj.t, traj.theta[:, i], label=f"θ{i + 1}")
     axes[0].set(xlabel="t [s]", ylabel="angle [rad]", title=title)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(loc="upper left", fontsize=8)
     drift = traj.theta - traj.theta[0]
     axes[1].plot(traj.t, traj.base[:, 2] - traj.base[0, 2], label="θ0 − θ0(0)")
     for i in range(drift.shape[1]):
         axes[1].plot(traj.t, drift[:, i], label=f"θ{i + 1} − θ{i + 1}(0)")
     axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
-    axes[1].legend(fontsize=8)
+    axes[1].legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -121,7 +121,7 @@ def figure_search(res: ExperimentResult, path: Path) -> None:
             ax.semilogy(r.iterates.evaluations, z, "o-", ms=3, label=f"{r.method} ({r.zeta_evaluations} evals)")
     ax.axhline(res.spec.search.tolerance, color="k", ls=":", label="tolerance")
     ax.set(xlabel="ζ evaluations", ylabel="|ζ| [rad]", title="Loop search")
-    ax.legend()
+    ax.legend(loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
