@@ -108,7 +108,7 @@ class TrackingResult:
     joint_drift: np.ndarray  #: (n + 1,) Δθ0, Δθ1, ..., Δθn after the last completed cycle, rad
     state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
     max_tracking_error: float
-    min_abs_det_jacobian: float  #: smallest |det J_G| (σ_min for n > 2) met, at the samples
+    min_abs_det_jacobian: float  #: smallest |det J_G| (σ_min for n > 2) at the samples (the last one: where it stopped)
     rhs_evaluations: int
 
 
@@ -153,10 +153,12 @@ def track(
     t_eval = np.linspace(0.0, t_end, cycles * samples_per_cycle + 1)
     sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", t_eval=t_eval, events=singular,
                     rtol=rtol, atol=atol)
-    states = sol.y.T
+    times, states = sol.t, sol.y.T
+    done = (len(times) - 1) // samples_per_cycle  # whole cycles among the regular samples
     success, message = True, f"tracked {cycles} cycles"
-    if sol.status == 1:  # the singularity event
+    if sol.status == 1:  # the singularity event: the motion ends there, and so do the samples
         t_hit, y_hit = sol.t_events[0][0], sol.y_events[0][0]
+        times, states = np.append(times, t_hit), np.vstack([states, y_hit])
         success = False
         message = (
             f"dynamic singularity reached at t = {t_hit:.4f} s, θ = "
@@ -165,12 +167,11 @@ def track(
         )
     elif not sol.success:
         success, message = False, f"tracking: the integrator failed ({sol.message})"
-    rates = np.array([joint_rates(t, y)[2] for t, y in zip(sol.t, states)]).reshape(-1, n)
-    traj = sample_trajectory(arm, sol.t, states[:, 3:], rates, states[:, :3])
-    reference = path.position(sol.t)
+    rates = np.array([joint_rates(t, y)[2] for t, y in zip(times, states)]).reshape(-1, n)
+    traj = sample_trajectory(arm, times, states[:, 3:], rates, states[:, :3])
+    reference = path.position(times)
     error = np.linalg.norm(traj.end_effector - reference, axis=1)
     measure = jacobian_measure(arm, arm.generalized_jacobian(traj.theta))
-    done = (len(sol.t) - 1) // samples_per_cycle
     ends = np.arange(done + 1) * samples_per_cycle
     per_cycle = states[ends][:, 2:]
     return TrackingResult(

@@ -127,6 +127,11 @@ def test_tracking_stops_at_a_dynamic_singularity(paper_arm):
     result = track(paper_arm, Circle(start, start + [0.1, 0.0]), (1.75, -0.15), np.zeros(3), cycles=2)
     assert not result.success
     assert "dynamic singularity reached at t = " in result.message and "θ = (" in result.message
+    # the samples end where the motion stopped, on the threshold
+    assert result.min_abs_det_jacobian == pytest.approx(1e-3, rel=1e-6)
+    t_hit = float(result.message.split("t = ")[1].split(" s")[0])
+    assert result.trajectory.t[-1] == pytest.approx(t_hit, abs=1e-4) and np.all(np.diff(result.trajectory.t) > 0)
+    assert result.cycles == int(t_hit // 1.0) == len(result.state_per_cycle) - 1
 
 
 def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):

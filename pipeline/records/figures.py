@@ -105,7 +105,12 @@ def _figure_tracking(track, title: str, path: Path) -> None:
     axes[1].plot(traj.t, traj.base[:, 2] - traj.base[0, 2], label="θ0 − θ0(0)")
     for i in range(drift.shape[1]):
         axes[1].plot(traj.t, drift[:, i], label=f"θ{i + 1} − θ{i + 1}(0)")
+    starts = track.state_per_cycle - track.state_per_cycle[0]
+    cycle_t = np.arange(len(starts)) * track.period
+    axes[1].plot(np.repeat(cycle_t, starts.shape[1]), starts.ravel(), "k.", ms=5, label="at each cycle's start")
     axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
+    if not track.success:
+        axes[1].axvline(traj.t[-1], color="m", ls="--", lw=1, label=track.message.split(" at t =")[0])
     axes[1].legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
