@@ -123,3 +123,21 @@ def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
     proc = subprocess.run([str(RERUN), "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True,
                           env={"RERUN_ANALYTICS": "false", "PATH": ""}, timeout=120)
     assert proc.returncode == 0, proc.stderr  # the file sink still finished its file
+
+
+def test_a_viewer_that_does_not_start_is_named(tmp_path, monkeypatch):
+    """``spawn`` with a ``rerun`` on PATH that exits at once (what a machine without a display sees)."""
+    from pipeline.records import rerun_sinks
+
+    fake = tmp_path / "bin" / "rerun"
+    fake.parent.mkdir()
+    fake.write_text(f"#!/bin/sh\ntouch {tmp_path}/spawned\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setattr(rerun_sinks, "SPAWN_TIMEOUT", 1.0)
+    out = tmp_path / "run"
+    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "spawn", "--rerun-url", url]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and f"the spawned Rerun viewer did not start listening at {url}" in res["error"]
+    assert (tmp_path / "spawned").exists()  # the stand-in ran, not a real viewer

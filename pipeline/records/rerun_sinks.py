@@ -72,7 +72,15 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
         url = url or DEFAULT_URL
         if mode == "spawn":
             rec.spawn(port=grpc_address(url)[1], connect=False)
-        wait_for_server(url, SPAWN_TIMEOUT if mode == "spawn" else CONNECT_TIMEOUT)
+            try:
+                wait_for_server(url, SPAWN_TIMEOUT)
+            except PipelineError:
+                raise PipelineError(
+                    f"the spawned Rerun viewer did not start listening at {url} within {SPAWN_TIMEOUT:g} s "
+                    f"(is there a display? `rerun` on PATH?); use --rerun save and open the .rrd file "
+                    f"elsewhere") from None
+        else:
+            wait_for_server(url, CONNECT_TIMEOUT)
         sinks.append(rr.GrpcSink(url))
     elif mode != "save":
         raise PipelineError(f"--rerun must be save, connect or spawn (got '{mode}')")
