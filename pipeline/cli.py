@@ -99,8 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", choices=("save", "spawn", "connect", "off"), default="save",
                    help="save: write run.rrd (default); connect: also stream to --rerun-url; "
                         "spawn: also start a local viewer; off: no Rerun records")
-    p.add_argument("--rerun-url", help="gRPC URL of a viewer or `rerun --serve-grpc` "
-                                       "(default rerun+http://127.0.0.1:9876/proxy)")
+    p.add_argument("--rerun-url", help="gRPC URL of a viewer or `rerun --serve-grpc` (default "
+                                       "rerun+http://127.0.0.1:9876/proxy); with connect, a URL where "
+                                       "nothing answers stops the run before any work (exit 2)")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("replay", help="stream a recorded run's MCAP file into Rerun",
@@ -109,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", help="a run directory with run.mcap")
     p.add_argument("--rerun", choices=("spawn", "connect", "save"), default="spawn",
                    help="spawn a viewer (default), connect to --rerun-url, or save to --rrd")
-    p.add_argument("--rerun-url", help="gRPC URL for connect")
+    p.add_argument("--rerun-url", help="gRPC URL for connect or spawn (default rerun+http://127.0.0.1:9876/proxy)")
     p.add_argument("--rrd", help="with save: the .rrd file to write (default RUN_DIR/replay.rrd)")
     p.set_defaults(func=_replay)
 
