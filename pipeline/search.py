@@ -16,7 +16,9 @@ shrink with ζ; if |ζ| ever grows, η is halved. Convergence is linear.
 ``newton`` — the fast default. The same constraint and stopping rule; scipy's Newton root
 finder (``scipy.optimize.root_scalar``) solves ζ(p₀ + s d) = 0 along the first steepest-descent
 direction d, with the exact derivative dζ/ds = ∇ζ·d from the boundary-flux formula of
-:mod:`pipeline.zeta`. Convergence is quadratic: a handful of ζ evaluations.
+:mod:`pipeline.zeta`. Convergence is quadratic: a handful of ζ evaluations. If that line holds
+no root (ζ keeps its sign along it, and Newton circles its extremum for ``LINE_STEPS`` steps),
+the search starts a new line from the best point met, along the descent direction there.
 
 Both stop at |ζ| ≤ ``tolerance`` (default 1e-10 rad). A search that cannot get there (too many
 iterations, a collapsing ellipse, a dynamic singularity on the converged loop, a loop that
@@ -162,46 +164,74 @@ def _steepest_descent(z: _Counter, tolerance, max_iterations, gain, fd_step, met
     return a, phi, zeta, max_iterations, False, f"no convergence in {max_iterations} iterations (|ζ| = {abs(zeta):.3e})"
 
 
-def _newton(z: _Counter, tolerance, max_iterations, metric, iterates):
-    a0, phi0 = z.initial.a, z.initial.phi
-    log = metric == "log"
-    first = z.gradient(a0, phi0)
-    iterates.add(z.initial, first.zeta, z.count)
-    if abs(first.zeta) <= tolerance:
-        return a0, phi0, first.zeta, 0, True, "the initial loop is already holonomic"
+LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
+
+
+def _newton_line(z: _Counter, a0, phi0, first, maxiter, log, iterates):
+    """Newton (``root_scalar``) on ζ(p₀ + s d) = 0 along the descent direction d at p₀.
+
+    Returns (sol or None, params(s), evaluated), ``evaluated`` mapping each s tried to its
+    (a, φ, gradient); None when ∇ζ = 0 at p₀.
+    """
     scale = a0 if log else 1.0
     norm = np.hypot(scale * first.d_a, first.d_phi)
     if norm == 0:
-        return a0, phi0, first.zeta, 0, False, "∇ζ = 0 at the initial loop: no descent direction"
+        return None, None, {}
     direction = -np.sign(first.zeta) * np.array([scale * first.d_a, first.d_phi]) / norm
 
     def params(s: float):
         x = s * direction[0]
         return (a0 * np.exp(x) if log else a0 + x), phi0 + s * direction[1]
 
-    cache = {0.0: first}
+    evaluated = {0.0: (a0, phi0, first)}
 
     def along(s: float):
         a, phi = params(s)
-        if _collapsed(a, z.product / a):
-            raise FloatingPointError("the ellipse collapsed (a or b → 0)")
-        grad = cache.get(s) or z.gradient(a, phi)
-        if s not in cache:
-            iterates.add(z.loop(a, phi), grad.zeta, z.count)
+        if s not in evaluated:
+            if _collapsed(a, z.product / a):
+                raise FloatingPointError("the ellipse collapsed (a or b → 0)")
+            evaluated[s] = (a, phi, z.gradient(a, phi))
+            iterates.add(z.loop(a, phi), evaluated[s][2].zeta, z.count)
+        grad = evaluated[s][2]
         # d/ds of a(s) is a·direction[0] on the log metric, direction[0] on the radians one
         return grad.zeta, grad.d_a * direction[0] * (a if log else 1.0) + grad.d_phi * direction[1]
 
-    try:
-        sol = root_scalar(along, x0=0.0, fprime=True, method="newton", xtol=1e-12, rtol=0.0, maxiter=max_iterations)
-    except FloatingPointError as exc:
-        a, phi = iterates.a[-1], iterates.phi[-1]
-        return a, phi, iterates.zeta[-1], len(iterates.zeta) - 1, False, str(exc)
-    a, phi = params(sol.root)
-    zeta = z.zeta(a, phi)
-    iterates.add(z.loop(a, phi), zeta, z.count)
-    if abs(zeta) <= tolerance:
-        return a, phi, zeta, sol.iterations, True, f"|ζ| ≤ {tolerance:g} after {sol.iterations} Newton steps"
-    return a, phi, zeta, sol.iterations, False, f"Newton stopped at |ζ| = {abs(zeta):.3e} ({sol.flag})"
+    sol = root_scalar(along, x0=0.0, fprime=True, method="newton", xtol=1e-12, rtol=0.0, maxiter=maxiter)
+    return sol, params, evaluated
+
+
+def _newton(z: _Counter, tolerance, max_iterations, metric, iterates):
+    a, phi = z.initial.a, z.initial.phi
+    log = metric == "log"
+    first = z.gradient(a, phi)
+    iterates.add(z.initial, first.zeta, z.count)
+    if abs(first.zeta) <= tolerance:
+        return a, phi, first.zeta, 0, True, "the initial loop is already holonomic"
+    steps = 0
+    while True:
+        try:
+            sol, params, evaluated = _newton_line(z, a, phi, first, min(LINE_STEPS, max_iterations - steps), log,
+                                                  iterates)
+        except FloatingPointError as exc:
+            return iterates.a[-1], iterates.phi[-1], iterates.zeta[-1], steps, False, str(exc)
+        if sol is None:
+            return a, phi, first.zeta, steps, False, "∇ζ = 0: no descent direction"
+        steps += sol.iterations
+        if sol.converged:
+            a, phi = params(sol.root)
+            zeta = z.zeta(a, phi)
+            iterates.add(z.loop(a, phi), zeta, z.count)
+            if abs(zeta) <= tolerance:
+                return a, phi, zeta, steps, True, f"|ζ| ≤ {tolerance:g} after {steps} Newton steps"
+            return a, phi, zeta, steps, False, f"Newton stopped at |ζ| = {abs(zeta):.3e}"
+        # No root along this line (ζ keeps its sign, Newton circles its extremum): start a new
+        # line from the best point met, along the descent direction there.
+        best = min(evaluated.values(), key=lambda e: abs(e[2].zeta))
+        if steps >= max_iterations or best[2] is first:
+            zeta = best[2].zeta
+            return best[0], best[1], zeta, steps, False, (
+                f"no convergence in {steps} Newton steps (|ζ| = {abs(zeta):.3e})")
+        a, phi, first = best
 
 
 def search_loop(

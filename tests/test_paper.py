@@ -6,7 +6,7 @@ from arms import THREE, write_urdf
 
 from pipeline.arm import FreeFloatingArm
 from pipeline.loop import EllipticalLoop
-from pipeline.search import search_loop
+from pipeline.search import LINE_STEPS, search_loop
 from pipeline.simulation import LoopDrive, simulate_cycles
 from pipeline.tracking import Circle, LoopImage, resolved_rates, track
 from pipeline.zeta import zeta_gradient, zeta_line, zeta_surface
@@ -64,6 +64,17 @@ def test_fast_search_uses_many_times_fewer_evaluations(searches):
 def test_failed_search_is_a_result_not_an_exception(paper_arm):
     r = search_loop(paper_arm, ELLIPSE_I, "steepest-descent", max_iterations=3)
     assert not r.success and "no convergence in 3 iterations" in r.message
+
+
+def test_newton_restarts_when_its_line_holds_no_root(tmp_path):
+    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    loop = EllipticalLoop((2.0, -0.5, 0.6), 0.3, 0.2, 0.3)
+    found = search_loop(arm, loop)
+    assert found.success and abs(found.converged.zeta) <= 1e-10
+    assert LINE_STEPS < found.iterations <= 3 * LINE_STEPS  # the first line ran out, a second one converged
+    assert zeta_line(arm, found.loop) == pytest.approx(0.0, abs=1e-10)
+    capped = search_loop(arm, loop, max_iterations=LINE_STEPS)
+    assert not capped.success and f"no convergence in {LINE_STEPS} Newton steps" in capped.message
 
 
 def test_search_that_ends_on_a_singularity_fails(paper_arm):
