@@ -220,3 +220,16 @@ def test_replay_to_an_rrd(short_run, tmp_path):
     from rerun.chunk import RrdReader
 
     assert "tracking/C_W/tf" in str(RrdReader(copy / "replay.rrd").store().summary())
+
+
+def test_the_example_script_records_one_run_per_start(tmp_path):
+    script = ROOT / "experiments" / "search_from_several_starts.py"
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                          env={"RERUN_ANALYTICS": "false", "MPLBACKEND": "Agg", "PATH": ""})
+    assert proc.returncode == 0, proc.stderr
+    runs = sorted((tmp_path / "logs").glob("paper_start_*/*/results.json"))
+    assert len(runs) == 3
+    for path in runs:
+        res = json.loads(path.read_text())
+        assert res["status"] == "complete" and abs(res["loop_search"]["converged"]["zeta"]) <= 1e-10
+        assert str(path.parent.relative_to(tmp_path)) in proc.stdout
