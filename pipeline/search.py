@@ -17,8 +17,9 @@ shrink with ζ; if |ζ| ever grows, η is halved. Convergence is linear.
 finder (``scipy.optimize.root_scalar``) solves ζ(p₀ + s d) = 0 along the first steepest-descent
 direction d, with the exact derivative dζ/ds = ∇ζ·d from the boundary-flux formula of
 :mod:`pipeline.zeta`. Convergence is quadratic: a handful of ζ evaluations. If that line holds
-no root (ζ keeps its sign along it, and Newton circles its extremum for ``LINE_STEPS`` steps),
-the search starts a new line from the best point met, along the descent direction there.
+no root (ζ keeps its sign along it and Newton circles its extremum), then after ``LINE_STEPS``
+steps without convergence the search starts a new line from the best point met, along the
+descent direction there.
 
 Both stop at |ζ| ≤ ``tolerance`` (default 1e-10 rad). A search that cannot get there (too many
 iterations, a collapsing ellipse, a dynamic singularity on the converged loop, a loop that
@@ -224,8 +225,8 @@ def _newton(z: _Counter, tolerance, max_iterations, metric, iterates):
             if abs(zeta) <= tolerance:
                 return a, phi, zeta, steps, True, f"|ζ| ≤ {tolerance:g} after {steps} Newton steps"
             return a, phi, zeta, steps, False, f"Newton stopped at |ζ| = {abs(zeta):.3e}"
-        # No root along this line (ζ keeps its sign, Newton circles its extremum): start a new
-        # line from the best point met, along the descent direction there.
+        # Not converged on this line (it may hold no root: ζ keeps its sign and Newton circles
+        # its extremum): start a new line from the best point met, along the descent direction there.
         best = min(evaluated.values(), key=lambda e: abs(e[2].zeta))
         if steps >= max_iterations or best[2] is first:
             zeta = best[2].zeta

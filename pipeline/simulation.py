@@ -65,11 +65,10 @@ class LoopDrive:
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """θ(t), θ̇(t), each (n,), at one time t [s]."""
-        tau = t / self.period
-        w = TWO_PI * tau
-        s = TWO_PI * (tau - math.sin(w) / TWO_PI)
+        w = TWO_PI * t / self.period
+        angle = w - math.sin(w)  # 2π s(τ)
         speed = TWO_PI * (1.0 - math.cos(w)) / self.period  # 2π ds/dt
-        cs, sn = math.cos(s), math.sin(s)
+        cs, sn = math.cos(angle), math.sin(angle)
         (cx, cy), (ux, uy), (vx, vy) = self._c, self._au, self._bv
         theta, rate = self._theta.copy(), self._rate.copy()
         theta[self._p], theta[self._q] = cx + cs * ux + sn * vx, cy + cs * uy + sn * vy

@@ -18,7 +18,6 @@ stops the integration; the result says where (time and configuration) with succe
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

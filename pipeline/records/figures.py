@@ -16,6 +16,15 @@ import numpy as np  # noqa: E402
 from ..experiment import ExperimentResult  # noqa: E402
 
 
+DPI = 110
+
+
+def _save(fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
 def _loop_line(ax, loop, **kw):
     pts = loop.plane_points(np.linspace(0, 1, 200))
     ax.plot(pts[:, 0], pts[:, 1], **kw)
@@ -49,9 +58,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
     ax.set(xlabel=f"θ{p} [rad]", ylabel=f"θ{q} [rad]", xlim=(-np.pi, np.pi), ylim=(-np.pi, np.pi),
            title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops")
     ax.legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def figure_zoom(res: ExperimentResult, path: Path) -> None:
@@ -72,9 +79,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
            title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def figure_end_effector(res: ExperimentResult, path: Path) -> None:
@@ -88,9 +93,7 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
                title=f"{'path I' if name == 'initial' else 'converged loop'}: {sim.cycles} cycles\n"
                      f"Δθ0 = {sim.theta0_drift_per_cycle:.3e} rad/cycle, drift {sim.ee_drift_per_cycle:.2e} m/cycle")
     fig.suptitle("Fig. 3 — end effector under cyclic joint motion")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _figure_tracking(track, title: str, path: Path) -> None:
@@ -112,9 +115,7 @@ def _figure_tracking(track, title: str, path: Path) -> None:
     if not track.success:
         axes[1].axvline(traj.t[-1], color="m", ls="--", lw=1, label=track.message.split(" at t =")[0])
     axes[1].legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def figure_search(res: ExperimentResult, path: Path) -> None:
@@ -127,9 +128,7 @@ def figure_search(res: ExperimentResult, path: Path) -> None:
     ax.axhline(res.spec.search.tolerance, color="k", ls=":", label="tolerance")
     ax.set(xlabel="ζ evaluations", ylabel="|ζ| [rad]", title="Loop search")
     ax.legend(loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
