@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import PipelineError
-from .records.rerun_sinks import close_stream, open_stream
+from .records.rerun_sinks import check_destination, close_stream, open_stream
 
 
 def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path | None = None) -> Path | None:
@@ -24,6 +24,7 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
             raise PipelineError(f"{rrd} exists; refusing to overwrite it")
     else:
         rrd = None
+    check_destination(mode, url)
     rec = open_stream("pipeline-replay", f"replay-{Path(run_dir).name}", mode, url, rrd)
     rec.log_file_from_path(mcap)
     close_stream(rec)

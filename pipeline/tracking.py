@@ -40,7 +40,7 @@ class LoopImage:
     """
 
     def __init__(self, arm: FreeFloatingArm, loop: EllipticalLoop, base0, period: float = 1.0):
-        self.arm, self.loop, self.period = arm, loop, period
+        self.arm, self.period = arm, period
         self.drive = LoopDrive(loop, period)
         self._base = solve_ivp(base_rhs(arm, self.drive), (0.0, period), np.asarray(base0, float), method="DOP853",
                                dense_output=True, rtol=RTOL, atol=ATOL).sol

@@ -1,8 +1,8 @@
 """Where a Rerun stream goes: a file, a running viewer or gRPC server, or a spawned viewer.
 
 A gRPC sink that cannot reach its server buffers without end, and a flush then waits forever;
-so ``connect`` checks that the server answers before any work starts, and every flush has a
-finite timeout.
+so :func:`check_destination` makes sure a ``connect`` server answers before any work starts,
+and every flush has a finite timeout.
 """
 
 from __future__ import annotations
@@ -63,8 +63,9 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
                 rrd: Path | None) -> rr.RecordingStream:
     """A recording stream with the sinks of ``mode`` (``save``, ``connect`` or ``spawn``).
 
-    ``connect`` streams to ``url`` (default :data:`DEFAULT_URL`), ``spawn`` starts a viewer on the
-    port of ``url`` and streams to it; with ``rrd`` the stream is also written to that file.
+    ``connect`` streams to ``url`` (default :data:`DEFAULT_URL`; call :func:`check_destination`
+    first), ``spawn`` starts a viewer on the port of ``url`` and streams to it; with ``rrd`` the
+    stream is also written to that file.
     """
     rec = rr.RecordingStream(app_id, recording_id=recording_id)
     sinks = []
@@ -79,15 +80,11 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
                     f"the spawned Rerun viewer did not start listening at {url} within {SPAWN_TIMEOUT:g} s "
                     f"(is there a display? `rerun` on PATH?); use --rerun save and open the .rrd file "
                     f"elsewhere") from None
-        else:
-            wait_for_server(url, CONNECT_TIMEOUT)
         sinks.append(rr.GrpcSink(url))
     elif mode != "save":
         raise PipelineError(f"--rerun must be save, connect or spawn (got '{mode}')")
     if rrd is not None:
         sinks.append(rr.FileSink(str(rrd)))
-    if not sinks:
-        raise PipelineError("--rerun save needs a file to write")
     rec.set_sinks(*sinks)
     return rec
 
