@@ -7,11 +7,10 @@ the stages and record them (one run directory per start under logs/), then compa
 """
 
 import argparse
-import dataclasses
 from pathlib import Path
 
-from pipeline.runner import run_spec
-from pipeline.spec import load_spec
+from pipeline.run.runner import run_spec
+from pipeline.run.spec import load_spec
 
 STARTS = [(1.75, -0.15), (1.8, -0.2), (1.9, -0.1)]
 
@@ -23,8 +22,8 @@ def main() -> int:
     base = load_spec(Path(__file__).with_name("paper.toml"))
     rows = []
     for theta in STARTS:
-        spec = dataclasses.replace(base, name=f"paper_start_{theta[0]}_{theta[1]}", theta=theta,
-                                   simulation_cycles=5, tracking_cycles=3)
+        spec = base.replace({"experiment.name": f"paper_start_{theta[0]}_{theta[1]}", "start.theta": theta,
+                             "simulation.cycles": 5, "tracking.cycles": 3})
         outcome = run_spec(spec, rerun=args.rerun)
         s = outcome.results.get("loop_search", {})
         rows.append((theta, outcome.status, s.get("converged"), outcome.run_dir))

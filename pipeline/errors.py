@@ -1,12 +1,33 @@
-"""The exceptions the pipeline raises for bad input and failed physics.
+"""The exceptions the pipeline raises, each with the exit status the command line returns.
 
 Every one carries a message that names the problem (the file, the joint, the spec key, the
-configuration); the command line prints it and exits non-zero, never with a traceback.
+configuration); the command line prints it and exits with the class's ``exit_code``, never
+with a traceback.
+
+========================  =========  =====================================================
+class                     exit code  meaning
+========================  =========  =====================================================
+:class:`PipelineError`    2          bad input a user can fix (base class)
+:class:`UrdfError`        2          a URDF that is missing, malformed or not a planar arm
+:class:`SpecError`        2          an unknown key, a missing key, a wrong type or value
+:class:`StageError`       1          a stage could not produce a valid result
+========================  =========  =====================================================
+
+Ctrl-C (``KeyboardInterrupt``) ends a run with :data:`EXIT_INTERRUPTED`.
 """
+
+from __future__ import annotations
+
+EXIT_COMPLETE = 0
+EXIT_FAILED_RUN = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 class PipelineError(Exception):
-    """Base class: an error a user can act on."""
+    """Base class: an error a user can act on (bad input unless a subclass says otherwise)."""
+
+    exit_code = EXIT_BAD_INPUT
 
 
 class UrdfError(PipelineError):
@@ -19,3 +40,5 @@ class SpecError(PipelineError):
 
 class StageError(PipelineError):
     """A stage could not produce a valid result (no convergence, a dynamic singularity, ...)."""
+
+    exit_code = EXIT_FAILED_RUN

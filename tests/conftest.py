@@ -1,14 +1,27 @@
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pipeline.model.arm import FreeFloatingArm
 
-from pipeline.arm import FreeFloatingArm  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="session")
 def paper_arm():
     return FreeFloatingArm(ROOT / "robots" / "paper_2link.urdf")
+
+
+@pytest.fixture(scope="session")
+def short_run(tmp_path_factory):
+    """One short paper run, shared by the tests that read its records: (exit code, run dir, results)."""
+    import json
+
+    from specs import write_spec
+
+    from pipeline.run.cli import main
+
+    folder = tmp_path_factory.mktemp("short")
+    spec = write_spec(folder)
+    code = main(["run", str(spec), "--out", str(folder / "run")])
+    return code, folder / "run", json.loads((folder / "run" / "results.json").read_text())

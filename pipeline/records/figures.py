@@ -6,6 +6,7 @@ Drawing only: every number comes from the stage results.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -13,7 +14,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..experiment import ExperimentResult  # noqa: E402
+
+if TYPE_CHECKING:
+    from ..run.experiment import ExperimentResult
 
 
 DPI = 110
@@ -32,13 +35,15 @@ def _loop_line(ax, loop, **kw):
 
 def _draw_loops(ax, res: ExperimentResult) -> None:
     _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
-    if res.search is not None:
-        _loop_line(ax, res.search.loop, color="tab:green", lw=2, label=f"converged ({res.search.method})")
-    if res.alternative_search is not None and res.alternative_search.success:
-        _loop_line(ax, res.alternative_search.loop, color="tab:olive", lw=1.2, ls=":",
-                   label=f"converged ({res.alternative_search.method})")
-    if res.reference is not None:
-        _loop_line(ax, res.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
+    search = res.search
+    if search is None:
+        return
+    _loop_line(ax, search.result.loop, color="tab:green", lw=2, label=f"converged ({search.result.method})")
+    if search.alternative is not None and search.alternative.success:
+        _loop_line(ax, search.alternative.loop, color="tab:olive", lw=1.2, ls=":",
+                   label=f"converged ({search.alternative.method})")
+    if search.reference is not None:
+        _loop_line(ax, search.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
 
 
 def figure_map(res: ExperimentResult, path: Path) -> None:
@@ -66,16 +71,17 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     m = res.maps
     fig, ax = plt.subplots(figsize=(7, 6))
     p, q = m.plane
-    c = np.array([res.spec.theta[p], res.spec.theta[q]])
-    half = 2.5 * max(res.initial_loop.a, res.initial_loop.b)
+    ring = res.initial_loop.plane_points(np.linspace(0.0, 1.0, 200))
+    c = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
+    half = 1.25 * float(np.max(ring.max(axis=0) - ring.min(axis=0)))
     sel = lambda v, i: (v > c[i] - half) & (v < c[i] + half)  # noqa: E731
     ip, iq = sel(m.axis, 0), sel(m.axis, 1)
     ax.contourf(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], 21, cmap="RdBu_r")
     ax.contour(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], [0.0], colors="k")
-    if res.arm.n == 2:
+    if m.singular_set:
         ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")
     _draw_loops(ax, res)
-    ax.plot(*c, "k*", ms=10)
+    ax.plot(res.spec.theta[p], res.spec.theta[q], "k*", ms=10)
     ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
            title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
     ax.legend(loc="upper right", fontsize=8)
@@ -85,7 +91,9 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
 def figure_end_effector(res: ExperimentResult, path: Path) -> None:
     """Fig. 3: the end effector over the simulated cycles of the initial and converged loops."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    for ax, (name, sim) in zip(axes, res.simulation.items()):
+    assert res.simulation is not None
+    for ax, sim in zip(axes, res.simulation.runs):
+        name = sim.name
         ee = sim.trajectory.end_effector
         ax.plot(ee[:, 0], ee[:, 1], lw=0.8)
         ax.plot(*ee[0], "k*", ms=9)
@@ -112,8 +120,8 @@ def _figure_tracking(track, title: str, path: Path) -> None:
     cycle_t = np.arange(len(starts)) * track.period
     axes[1].plot(np.repeat(cycle_t, starts.shape[1]), starts.ravel(), "k.", ms=5, label="at each cycle's start")
     axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
-    if not track.success:
-        axes[1].axvline(traj.t[-1], color="m", ls="--", lw=1, label=track.message.split(" at t =")[0])
+    if track.stop is not None:
+        axes[1].axvline(track.stop.t, color="m", ls="--", lw=1, label=f"dynamic singularity at t = {track.stop.t:.3f} s")
     axes[1].legend(loc="upper left", fontsize=8)
     _save(fig, path)
 
@@ -121,7 +129,8 @@ def _figure_tracking(track, title: str, path: Path) -> None:
 def figure_search(res: ExperimentResult, path: Path) -> None:
     """|ζ| against ζ evaluations for both search methods."""
     fig, ax = plt.subplots(figsize=(6, 4))
-    for r in (res.search, res.alternative_search):
+    assert res.search is not None
+    for r in (res.search.result, res.search.alternative):
         if r is not None:
             z = np.maximum(np.abs(r.iterates.zeta), 1e-18)
             ax.semilogy(r.iterates.evaluations, z, "o-", ms=3, label=f"{r.method} ({r.zeta_evaluations} evals)")
@@ -146,12 +155,11 @@ def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
         make("fig2_zoom.png", figure_zoom, res)
     if res.search is not None:
         make("search_convergence.png", figure_search, res)
-    if len(res.simulation) == 2:
+    if res.simulation is not None and len(res.simulation.runs) == 2:
         make("fig3_end_effector.png", figure_end_effector, res)
     if res.tracking is not None:
-        make("fig4_tracking.png", _figure_tracking, res.tracking,
-             f"Fig. 4 — tracking C_W with J_G⁺, {res.tracking.cycles} cycles")
-    if res.contrast is not None and len(res.contrast.trajectory.t) > 1:
-        make("contrast_circle.png", _figure_tracking, res.contrast,
-             f"contrast: tracking a circle, {res.contrast.cycles} cycles")
+        c_w, circle = res.tracking.c_w, res.tracking.circle
+        make("fig4_tracking.png", _figure_tracking, c_w, f"Fig. 4 — tracking C_W with J_G⁺, {c_w.cycles} cycles")
+        if circle is not None and len(circle.trajectory.t) > 1:
+            make("tracking_circle.png", _figure_tracking, circle, f"the circle, tracked {circle.cycles} cycles")
     return written

@@ -1,7 +1,8 @@
 """Protobuf messages of the pipeline's numeric series (built at import, no protoc needed).
 
 ``pipeline.ArmState``: one sample of a motion (plottable fields: ``theta[0]``, ``theta0``, ...).
-``pipeline.SearchIterate``: one iterate of a loop search.
+``pipeline.SearchIterate``: one iterate of a loop search (the family's parameters in the order
+its channel's ``parameters`` metadata names them, ζ, |ζ|, evaluations so far).
 The schema written to MCAP is the FileDescriptorSet of this file, so any protobuf reader
 (Foxglove, Rerun, ``mcap-protobuf-support``) decodes the messages.
 """
@@ -33,9 +34,7 @@ _MESSAGES = {
     ],
     "SearchIterate": [
         ("iteration", _F.TYPE_INT64, False),
-        ("a", _F.TYPE_DOUBLE, False),
-        ("b", _F.TYPE_DOUBLE, False),
-        ("phi", _F.TYPE_DOUBLE, False),
+        ("params", _F.TYPE_DOUBLE, True),
         ("zeta", _F.TYPE_DOUBLE, False),
         ("abs_zeta", _F.TYPE_DOUBLE, False),
         ("evaluations", _F.TYPE_INT64, False),

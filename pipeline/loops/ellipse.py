@@ -1,0 +1,156 @@
+r"""The elliptical loop family of Eq. (8).
+
+Through the start configuration :math:`(\theta_{10}, \theta_{20})`, with semi-axes a, b [rad]
+and tilt φ [rad] of the a-axis from the θ_p axis, for t ∈ [0, 1]:
+
+.. math::
+    \theta_1 &= \theta_{10} + a\cos\phi\,(\cos 2\pi t - 1) - b\sin\phi\,\sin 2\pi t \\
+    \theta_2 &= \theta_{20} + a\sin\phi\,(\cos 2\pi t - 1) + b\cos\phi\,\sin 2\pi t
+
+The centre is :math:`c = \theta_0 - a\,u` with :math:`u = (\cos\phi, \sin\phi)`,
+:math:`v = (-\sin\phi, \cos\phi)`, and :math:`\theta(t) = c + a\cos(2\pi t)\,u + b\sin(2\pi t)\,v`:
+the loop runs counter-clockwise and encloses the signed area πab [rad²].
+
+Parameters p = (a, b, φ). The search keeps the area (a db + b da = 0, the note's constraint)
+on the chart x = (ln a, φ) (``metric = "log"``, the natural coordinate: d ln a = −d ln b) or
+x = (a, φ) (``metric = "radians"``, Eq. 10 as printed), with b = ab₀/a.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..schema import REQUIRED, key
+from .family import TWO_PI, PlaneLoop
+
+MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
+
+
+@dataclass(frozen=True)
+class EllipseTable:
+    """``[loop]`` keys of ``family = "ellipse"`` (Eq. 8, 14)."""
+
+    a: float = key(REQUIRED, gt=0, le=math.pi, doc="semi-axis along u = (cos φ, sin φ) [rad]")
+    b: float = key(REQUIRED, gt=0, le=math.pi, doc="semi-axis along v = (−sin φ, cos φ) [rad]")
+    phi: float = key(REQUIRED, doc="angle of the a-axis from the θ_p axis [rad]")
+
+
+@dataclass(frozen=True)
+class EllipseLoop(PlaneLoop):
+    """One member of the family of Eq. (8)."""
+
+    a: float = 0.0  #: semi-axis along u, rad
+    b: float = 0.0  #: semi-axis along v, rad
+    phi: float = 0.0  #: angle of the a-axis from the θ_p axis, rad
+
+    family: ClassVar[str] = "ellipse"
+
+    def with_params(self, a: float, b: float, phi: float) -> EllipseLoop:
+        return replace(self, a=float(a), b=float(b), phi=float(phi))
+
+    @property
+    def area(self) -> float:
+        """π a b, rad²."""
+        return float(np.pi * self.a * self.b)
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.array([self.a, self.b, self.phi])
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("a", "b", "phi")
+
+    def make_family(self) -> EllipseFamily:
+        return EllipseFamily(self.start, self.plane)
+
+    def describe(self) -> dict[str, Any]:
+        return {"a": self.a, "b": self.b, "phi": self.phi}
+
+    @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors u = (cos φ, sin φ) and v = (−sin φ, cos φ) of the semi-axes a and b."""
+        u = np.array([np.cos(self.phi), np.sin(self.phi)])
+        return u, np.array([-u[1], u[0]])
+
+    @property
+    def center(self) -> np.ndarray:
+        """Centre of the ellipse in the (θ_p, θ_q) plane, rad."""
+        return self.start_in_plane - self.a * self.axes[0]
+
+    def plane_points(self, t) -> np.ndarray:
+        t = np.asarray(t, float)[..., None]
+        u, v = self.axes
+        return self.center + self.a * np.cos(TWO_PI * t) * u + self.b * np.sin(TWO_PI * t) * v
+
+    def plane_tangent(self, t) -> np.ndarray:
+        t = np.asarray(t, float)[..., None]
+        u, v = self.axes
+        return TWO_PI * (-self.a * np.sin(TWO_PI * t) * u + self.b * np.cos(TWO_PI * t) * v)
+
+    def plane_at(self, t: float) -> tuple[float, float, float, float]:
+        cs, sn = math.cos(TWO_PI * t), math.sin(TWO_PI * t)
+        ux, uy = math.cos(self.phi), math.sin(self.phi)
+        x0, y0 = self.start[self.plane[0]], self.start[self.plane[1]]
+        a, b = self.a, self.b
+        return (x0 + a * ux * (cs - 1.0) - b * uy * sn, y0 + a * uy * (cs - 1.0) + b * ux * sn,
+                TWO_PI * (-a * ux * sn - b * uy * cs), TWO_PI * (-a * uy * sn + b * ux * cs))
+
+
+@dataclass(frozen=True)
+class _EllipseChart:
+    """x = (ln a, φ) or (a, φ); b = ab₀ / a keeps the area."""
+
+    x0: np.ndarray
+    product: float  #: a·b, rad²
+    log: bool
+
+    def params(self, x: np.ndarray) -> np.ndarray:
+        a = math.exp(x[0]) if self.log else float(x[0])
+        return np.array([a, self.product / a if a else math.inf, float(x[1])])
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        a, b, _ = self.params(x)
+        da = a if self.log else 1.0  # da/dx0
+        return np.array([[da, 0.0], [-b / a * da, 0.0], [0.0, 1.0]])
+
+    def valid(self, x: np.ndarray) -> bool:
+        if not np.all(np.isfinite(x)) or (not self.log and x[0] <= 0):
+            return False
+        a, b, _ = self.params(x)
+        return bool(np.isfinite(a) and np.isfinite(b) and min(a, b) >= MIN_AXIS)
+
+
+class EllipseFamily:
+    """Eq. (8) through ``start`` in ``plane``: p = (a, b, φ)."""
+
+    name: ClassVar[str] = "ellipse"
+    Table: ClassVar[type] = EllipseTable
+
+    def __init__(self, start: tuple[float, ...], plane: tuple[int, int] = (0, 1)):
+        self.start, self.plane = tuple(float(x) for x in start), (int(plane[0]), int(plane[1]))
+
+    @classmethod
+    def from_table(cls, table: EllipseTable, start, plane) -> tuple[EllipseFamily, np.ndarray]:
+        return cls(start, plane), np.array([table.a, table.b, table.phi])
+
+    def loop(self, p: np.ndarray) -> EllipseLoop:
+        return EllipseLoop(self.start, self.plane, float(p[0]), float(p[1]), float(p[2]))
+
+    def parameter_derivatives(self, p: np.ndarray, t) -> np.ndarray:
+        r"""∂θ/∂a = (cos 2πt − 1) u, ∂θ/∂b = sin 2πt v, ∂θ/∂φ = a (cos 2πt − 1) v − b sin 2πt u."""
+        a, b, phi = (float(x) for x in p)
+        t = np.asarray(t, float)[..., None]
+        u = np.array([math.cos(phi), math.sin(phi)])
+        v = np.array([-u[1], u[0]])
+        c1, s1 = np.cos(TWO_PI * t) - 1.0, np.sin(TWO_PI * t)
+        return np.stack([c1 * u, s1 * v, a * c1 * v - b * s1 * u])
+
+    def chart(self, p: np.ndarray, metric: str = "log") -> _EllipseChart:
+        a, b, phi = (float(x) for x in p)
+        log = metric == "log"
+        return _EllipseChart(np.array([math.log(a) if log else a, phi]), a * b, log)

@@ -1,0 +1,194 @@
+r"""Loop families: the seam between the loop search and the shape of its loops.
+
+A **loop** is a closed path θ(t), t ∈ [0, 1], in the plane of two joints ``plane = (p, q)``
+through the start configuration (θ(0) = θ(1) = start); the other joints keep their start
+values. A **family** is a map p ↦ loop(p) from k named real parameters, with the derivatives
+∂θ/∂p that make the gradient of ζ exact (:mod:`pipeline.loops.zeta`):
+
+.. math:: \frac{\partial\zeta}{\partial p_i} = \oint F\,\Big(\frac{\partial\theta}{\partial p_i}
+          \times\theta'\Big)\,dt .
+
+The search moves on the loops of one **signed area** A [rad²] (ζ = 0 is trivial at A = 0):
+an :class:`AreaChart` gives coordinates x on that set and dp/dx; the search takes its steps in
+x, so the chart is also the step metric.
+
+:class:`PlaneLoop` implements everything a loop needs from three family-specific methods
+(``plane_points``, ``plane_tangent``, ``plane_at``): embedding in the n joints, a single-sample
+fast path for ODE right-hand sides, a surface rule for ∫_D F dA that holds for any closed
+curve (no star shape assumed) and interior points for the Proposition's sign test of F.
+
+To add a family, write one module with a loop class (a :class:`PlaneLoop`), a family class
+(:class:`LoopFamily`) and its spec table (a frozen dataclass of :func:`pipeline.schema.key`
+fields), and add the family class to :data:`pipeline.loops.FAMILIES`.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+SURFACE_NODES = (24, 96)  #: (Gauss–Legendre along each strip, trapezoid nodes on the boundary)
+BOUNDARY_SAMPLES = 256  #: samples of the boundary for the interior test and the singularity check
+
+
+def _winding_numbers(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Winding number of the closed polygon (V, 2) around each point (M, 2) (batched)."""
+    d = polygon[None, :, :] - points[:, None, :]
+    nxt = np.roll(d, -1, axis=1)
+    cross = d[..., 0] * nxt[..., 1] - d[..., 1] * nxt[..., 0]
+    dot = np.sum(d * nxt, axis=-1)
+    return np.rint(np.sum(np.arctan2(cross, dot), axis=1) / TWO_PI).astype(int)
+
+
+@dataclass(frozen=True)
+class PlaneLoop(ABC):
+    """A closed path in the (θ_p, θ_q) plane through ``start``, embedded in the n joints."""
+
+    start: tuple[float, ...]  #: joint angles at t = 0 (all n joints), rad
+    plane: tuple[int, int]  #: 0-based indices of the two joints the loop moves
+
+    family: ClassVar[str]
+
+    # ---------------------------------------------------------------- the family's part
+    @abstractmethod
+    def plane_points(self, t) -> np.ndarray:
+        """Points (..., 2) of the loop in its plane at t (...), rad."""
+
+    @abstractmethod
+    def plane_tangent(self, t) -> np.ndarray:
+        """θ′(t) = dθ/dt (..., 2) in the plane, rad per unit t."""
+
+    @abstractmethod
+    def plane_at(self, t: float) -> tuple[float, float, float, float]:
+        """(θ_p, θ_q, θ_p′, θ_q′) at one t, on Python floats (the ODE fast path)."""
+
+    @property
+    @abstractmethod
+    def area(self) -> float:
+        """Signed enclosed area ½∮(θ_p dθ_q − θ_q dθ_p), rad² (> 0 counter-clockwise)."""
+
+    @property
+    @abstractmethod
+    def params(self) -> np.ndarray:
+        """The family parameters p of this loop (k,)."""
+
+    @property
+    @abstractmethod
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the entries of :attr:`params`."""
+
+    @abstractmethod
+    def make_family(self) -> LoopFamily:
+        """The family this loop belongs to (same start, plane and structure)."""
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """The parameters by name, as plain JSON values (``a``, ``b``, ``phi``; ``cos``, ``sin``)."""
+
+    # ---------------------------------------------------------------- shared
+    @property
+    def start_in_plane(self) -> np.ndarray:
+        return np.array([self.start[self.plane[0]], self.start[self.plane[1]]])
+
+    def embed(self, plane_points: np.ndarray) -> np.ndarray:
+        """Joint angles (..., n): the start configuration with the plane's two joints replaced."""
+        plane_points = np.asarray(plane_points, float)
+        out = np.broadcast_to(np.asarray(self.start, float), plane_points.shape[:-1] + (len(self.start),)).copy()
+        p, q = self.plane
+        out[..., p], out[..., q] = plane_points[..., 0], plane_points[..., 1]
+        return out
+
+    def points(self, t) -> np.ndarray:
+        """Joint angles θ(t) (..., n)."""
+        return self.embed(self.plane_points(t))
+
+    def tangent(self, t) -> np.ndarray:
+        """θ′(t) (..., n): zero for the joints outside the plane."""
+        tan = self.plane_tangent(t)
+        out = np.zeros(tan.shape[:-1] + (len(self.start),))
+        p, q = self.plane
+        out[..., p], out[..., q] = tan[..., 0], tan[..., 1]
+        return out
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """θ(t) and θ′(t), each (n,), at one t (the same numbers as :meth:`points`, :meth:`tangent`)."""
+        x, y, dx, dy = self.plane_at(t)
+        theta = np.array(self.start, float)
+        rate = np.zeros(len(self.start))
+        p, q = self.plane
+        theta[p], theta[q], rate[p], rate[q] = x, y, dx, dy
+        return theta, rate
+
+    def surface_quadrature(self, nodes: tuple[int, int] = SURFACE_NODES) -> tuple[np.ndarray, np.ndarray]:
+        r"""Points (N, M, n) and weights (N, M) with :math:`\sum w\,f \approx \int_D f\,dA` for smooth f.
+
+        Strips: with :math:`\Phi(x, y) = \int_c^x f(s, y)\,ds` from a fixed line x = c, Green's
+        theorem gives :math:`\int_D f\,dA = \oint \Phi\,dy`; the trapezoid rule on the boundary
+        (N nodes) and Gauss–Legendre along each strip (M nodes) make it exact to rounding for
+        smooth f, for any closed curve (the winding number weights a self-crossing one). Strip
+        points may lie outside D: f must be smooth there too, as F is on the whole torus.
+        """
+        along, boundary = nodes
+        t = np.arange(boundary) / boundary
+        xy, tangent = self.plane_points(t), self.plane_tangent(t)
+        c = float(np.mean(xy[:, 0]))
+        g, w = np.polynomial.legendre.leggauss(along)
+        sigma, w = 0.5 * (g + 1.0), 0.5 * w
+        span = xy[:, 0] - c
+        strip = np.empty((boundary, along, 2))
+        strip[..., 0] = c + span[:, None] * sigma[None, :]
+        strip[..., 1] = xy[:, 1][:, None]
+        weights = (span * tangent[:, 1] / boundary)[:, None] * w[None, :]
+        return self.embed(strip), weights
+
+    def interior_points(self, grid: int = 14, boundary_samples: int = 64) -> np.ndarray:
+        """Joint angles (M, n) of a grid × grid lattice over the loop's bounding box, kept where
+        the loop (as a polygon of ``boundary_samples`` vertices) winds around them, and those
+        boundary samples themselves."""
+        boundary = self.plane_points(np.arange(boundary_samples) / boundary_samples)
+        lo, hi = boundary.min(axis=0), boundary.max(axis=0)
+        axes = [lo[i] + (hi[i] - lo[i]) * (np.arange(grid) + 0.5) / grid for i in range(2)]
+        lattice = np.stack(np.meshgrid(*axes), -1).reshape(-1, 2)
+        inside = lattice[_winding_numbers(boundary, lattice) != 0]
+        return self.embed(np.vstack([inside, boundary]))
+
+
+class AreaChart(Protocol):
+    """Coordinates x (m,) on the loops of a family with one signed area; the search's metric."""
+
+    x0: np.ndarray  #: the coordinates of the loop the chart was made at
+
+    def params(self, x: np.ndarray) -> np.ndarray:
+        """p(x) (k,), a loop of the chart's area."""
+        ...
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """dp/dx (k, m)."""
+        ...
+
+    def valid(self, x: np.ndarray) -> bool:
+        """False where the loop collapses (a zero axis, a non-finite value)."""
+        ...
+
+
+class LoopFamily(Protocol):
+    """A family of loops through one start configuration in one joint plane."""
+
+    name: ClassVar[str]
+
+    def loop(self, p: np.ndarray) -> PlaneLoop:
+        """The loop of parameters p (k,)."""
+        ...
+
+    def parameter_derivatives(self, p: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """∂θ/∂p_i (k, ..., 2) in the plane at t (...)."""
+        ...
+
+    def chart(self, p: np.ndarray, metric: str) -> AreaChart:
+        """Coordinates on the loops with the area of loop(p), measured in ``metric``."""
+        ...

@@ -1,0 +1,11 @@
+"""The model layer: a URDF checked as a planar arm, loaded into Pinocchio on a planar root joint.
+
+The only layer that talks to Pinocchio. Everything above works on numpy arrays of joint angles.
+"""
+
+from .arm import Body, FreeFloatingArm, Kinematics, rotation
+from .singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, singularity_margin
+from .urdf import ArmDescription, ChainJoint, describe_urdf
+
+__all__ = ["ArmDescription", "Body", "ChainJoint", "FreeFloatingArm", "Kinematics", "SINGULAR_THRESHOLD",
+           "crosses_singularity", "describe_urdf", "margin_at", "rotation", "singularity_margin"]

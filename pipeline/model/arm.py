@@ -1,0 +1,358 @@
+r"""A free-floating planar arm: Pinocchio's model of a URDF on a planar root joint.
+
+Configuration. The base (spacecraft) moves in the plane: its CoM-frame origin at
+:math:`(x_0, y_0)` [m] and its orientation :math:`\theta_0` [rad]. The arm has n revolute
+joints :math:`\theta = (\theta_1, \dots, \theta_n)` [rad] about z. Pinocchio's planar root
+joint stores :math:`q = (x_0, y_0, \cos\theta_0, \sin\theta_0, \theta)` and
+:math:`v = (v_x, v_y, \omega, \dot\theta)` with the base linear velocity in the **base** frame.
+
+Zero momentum. With :math:`A_G(q)` the centroidal momentum matrix (Pinocchio's
+``computeCentroidalMap``: rows linear xyz then angular xyz, about the system CoM), the
+planar rows :math:`A = A_G[(x, y, \omega_z)]` split into base columns :math:`A_b` (3×3) and
+joint columns :math:`A_j` (3×n). Zero linear and angular momentum,
+:math:`A_b v_b + A_j \dot\theta = 0`, gives the base velocity as a linear map of the joint
+rates
+
+.. math:: v_b = G(\theta)\,\dot\theta, \qquad G = -A_b^{-1} A_j .
+
+G does not depend on the base pose when :math:`v_b` is expressed in the base frame; in the
+inertial frame its linear rows are rotated by :math:`R(\theta_0)`. Its yaw row is the
+connection of Eq. (3), :math:`d\theta_0 = g(\theta)\cdot d\theta` (dimensionless, rad/rad).
+
+Curvature. :math:`F_{ij} = \partial g_j/\partial\theta_i - \partial g_i/\partial\theta_j`
+[rad⁻¹]; for n = 2 the scalar :math:`F = F_{12}` of Eq. (6). Derivatives are analytic:
+differentiating :math:`A_b G + A_j = 0` gives
+:math:`\partial_i G = -A_b^{-1}\,(\partial_i A)\,[G; I]`, and the column k of
+:math:`(\partial_i A)[G; I]` is the joint-i column of :math:`\partial h/\partial q` at the
+velocity :math:`w_k = [G_{:,k}; e_k]`, from Pinocchio's ``computeCentroidalDynamicsDerivatives``.
+
+Generalized Jacobian (Eq. 11). With :math:`J_E` the end-effector point Jacobian (xy rows,
+world-aligned), :math:`J_G(\theta_0, \theta) = J_{E,b}\,G + J_{E,j}` [m/rad], so that
+:math:`\dot x_E = J_G \dot\theta` under zero momentum. It depends on :math:`\theta_0` only
+through a rotation: :math:`J_G(\theta_0, \theta) = R(\theta_0) J_G(0, \theta)`.
+
+Every function takes configurations of shape (..., n) and returns arrays with the same
+leading shape. Pinocchio is called once per configuration (a C++ call of about a
+microsecond); the linear algebra on top is batched in numpy.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import UrdfError
+from .urdf import ArmDescription, describe_urdf
+
+_PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body of the arm as Pinocchio sees it (fixed links merged in)."""
+
+    name: str
+    mass: float  #: kg
+    com: tuple[float, float]  #: CoM in the body frame, m
+    izz: float  #: moment of inertia about z through the CoM, kg·m²
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Positions of a batch of configurations, in the inertial frame."""
+
+    end_effector: np.ndarray  #: (..., 2) m
+    center_of_mass: np.ndarray  #: (..., 2) m, the whole system's CoM
+    link_poses: np.ndarray  #: (..., L, 3) x [m], y [m], yaw [rad] of each body frame
+
+
+def rotation(angle) -> np.ndarray:
+    """Planar rotation matrices R(angle), shape (..., 2, 2) (a single angle: (2, 2))."""
+    if isinstance(angle, float | int):
+        c, s = math.cos(angle), math.sin(angle)
+        return np.array([[c, -s], [s, c]])
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _encode_joints(q: np.ndarray, theta: np.ndarray, slots, cos, sin) -> None:
+    """Write joint angles θ (..., n) into Pinocchio configurations q (..., nq), in place.
+
+    A revolute joint stores θ; a continuous one (cos θ, sin θ). ``cos`` and ``sin`` are numpy's
+    for batches and ``math``'s for one configuration (the same numbers without numpy's call cost).
+    """
+    for j, (iq, nq) in enumerate(slots):
+        if nq == 1:
+            q[..., iq] = theta[..., j]
+        else:
+            q[..., iq] = cos(theta[..., j])
+            q[..., iq + 1] = sin(theta[..., j])
+
+
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Silence C++ warnings the URDF parser prints for harmless things (a massless link)."""
+    fd = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(fd, 2)
+        os.close(fd)
+
+
+class FreeFloatingArm:
+    """A planar serial arm on a free-floating base, loaded from a URDF into Pinocchio.
+
+    Args:
+        urdf: path of the URDF (validated by :func:`pipeline.urdf.describe_urdf`).
+        end_effector: name of the link (or joint) whose origin is the end effector.
+    """
+
+    def __init__(self, urdf: str | Path, end_effector: str = "end_effector"):
+        self.description: ArmDescription = describe_urdf(urdf)
+        self.urdf_path = Path(urdf).resolve()
+        try:
+            with _quiet_stderr():
+                self.model = pin.buildModelFromUrdf(str(self.urdf_path), pin.JointModelPlanar())
+        except (RuntimeError, ValueError) as exc:
+            raise UrdfError(f"{urdf}: Pinocchio could not load it ({exc})") from None
+        self.data = self.model.createData()
+        if not self.model.existFrame(end_effector):
+            links = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+            raise UrdfError(
+                f"{urdf}: no link or joint named '{end_effector}' for the end effector "
+                f"(links: {', '.join(links)})"
+            )
+        self.end_effector = end_effector
+        self._ee_frame = self.model.getFrameId(end_effector)
+        self.joint_names = tuple(j.name for j in self.description.revolute_joints)
+        self.n = len(self.joint_names)
+        model = self.model
+        # q layout of each arm joint: (start index, 1 for a revolute joint, 2 for a continuous one)
+        self._q_slots = []
+        for name in self.joint_names:
+            jid = model.getJointId(name)
+            self._q_slots.append((model.joints[jid].idx_q, model.joints[jid].nq))
+        self.body_names = (self.description.base_link,) + tuple(
+            j.child for j in self.description.revolute_joints
+        )
+        self._body_frames = [model.getFrameId(name) for name in self.body_names]
+        self.bodies = tuple(
+            Body(
+                name,
+                float(model.inertias[jid].mass),
+                (float(model.inertias[jid].lever[0]), float(model.inertias[jid].lever[1])),
+                float(model.inertias[jid].inertia[2, 2]),
+            )
+            for name, jid in zip(self.body_names, range(1, model.njoints))
+        )
+        self.total_mass = float(sum(b.mass for b in self.bodies))
+        self._q_single = self.configuration(np.zeros(self.n))
+
+    # ------------------------------------------------------------------ configurations
+    def _flatten(self, theta) -> tuple[np.ndarray, tuple[int, ...]]:
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim == 0 or theta.shape[-1] != self.n:
+            raise ValueError(f"joint angles must have shape (..., {self.n}), got {theta.shape}")
+        return theta.reshape(-1, self.n), theta.shape[:-1]
+
+    def configuration(self, theta, base=None) -> np.ndarray:
+        """Pinocchio configurations q, shape (..., nq), of joint angles and base poses.
+
+        Args:
+            theta: joint angles (..., n), rad.
+            base: base poses (..., 3) as (x0 [m], y0 [m], θ0 [rad]); identity when None.
+        """
+        flat, lead = self._flatten(theta)
+        q = np.zeros((flat.shape[0], self.model.nq))
+        if base is None:
+            q[:, 2] = 1.0
+        else:
+            base = np.broadcast_to(np.asarray(base, dtype=float), lead + (3,)).reshape(-1, 3)
+            q[:, 0:2] = base[:, 0:2]
+            q[:, 2] = np.cos(base[:, 2])
+            q[:, 3] = np.sin(base[:, 2])
+        _encode_joints(q, flat, self._q_slots, np.cos, np.sin)
+        return q.reshape(lead + (self.model.nq,))
+
+    # ------------------------------------------------------------------ base velocity map
+    def base_velocity_map_at(self, theta, theta0: float, jacobian: bool = False):
+        r"""G(θ0, θ) (3, n) and, when ``jacobian``, J_G(θ0, θ) (2, n) at one configuration (else None).
+
+        The same numbers as :meth:`base_velocity_map` and :meth:`generalized_jacobian`, with less
+        per-call overhead for ODE right-hand sides: :math:`A_b^{-1}` by cofactors on Python
+        floats, :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j`.
+        """
+        q = self._q_single
+        _encode_joints(q, np.asarray(theta, float), self._q_slots, math.cos, math.sin)
+        rows = pin.computeCentroidalMap(self.model, self.data, q).tolist()
+        r0, r1, r2 = (rows[i] for i in _PLANAR_ROWS)
+        (a, b, c), (d, e, f), (g, h, i) = r0[:3], r1[:3], r2[:3]
+        k0, k1, k2 = e * i - f * h, f * g - d * i, d * h - e * g
+        w = -1.0 / (a * k0 + b * k1 + c * k2)  # −1/det A_b
+        neg_inv = ((w * k0, w * (c * h - b * i), w * (b * f - c * e)),
+                   (w * k1, w * (a * i - c * g), w * (c * d - a * f)),
+                   (w * k2, w * (b * g - a * h), w * (a * e - b * d)))
+        joint_cols = list(zip(r0[3:], r1[3:], r2[3:]))
+        local = np.array([[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv])
+        rot = rotation(float(theta0))
+        out = local.copy()
+        out[:2] = rot @ local[:2]
+        if not jacobian:
+            return out, None
+        pin.updateFramePlacement(self.model, self.data, self._ee_frame)
+        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2]
+        return out, rot @ (j_e[:, :3] @ local + j_e[:, 3:])  # R(θ0) J_G(0, θ)
+
+    def _momentum_matrices(self, q: np.ndarray, jacobian: bool):
+        """Planar rows of A_G (N, 3, nv) and, if asked, end-effector xy Jacobians (N, 2, nv)."""
+        model, data, fid = self.model, self.data, self._ee_frame
+        count = q.shape[0]
+        a_g = np.empty((count, 6, model.nv))
+        if not jacobian:
+            for k in range(count):
+                a_g[k] = pin.computeCentroidalMap(model, data, q[k])
+            return a_g[:, _PLANAR_ROWS], None
+        j_e = np.empty((count, 6, model.nv))
+        for k in range(count):
+            a_g[k] = pin.computeCentroidalMap(model, data, q[k])
+            # computeCentroidalMap leaves the joint Jacobians data.J up to date.
+            pin.updateFramePlacement(model, data, fid)
+            j_e[k] = pin.getFrameJacobian(model, data, fid, _LWA)
+        return a_g[:, _PLANAR_ROWS], j_e[:, :2]
+
+    def _base_map_local(self, q: np.ndarray, jacobian: bool):
+        a, j_e = self._momentum_matrices(q, jacobian)
+        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, 3:])
+        j_g = None if j_e is None else j_e[:, :, :3] @ g_local + j_e[:, :, 3:]
+        return a, g_local, j_g
+
+    def base_velocity_map(self, theta, theta0=0.0) -> np.ndarray:
+        r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].
+
+        The linear rows are in the inertial frame: :math:`R(\theta_0)` times the base-frame map.
+        """
+        flat, lead = self._flatten(theta)
+        _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
+        out = g_local.copy()
+        rot = rotation(np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1))
+        out[:, :2] = rot @ g_local[:, :2]
+        return out.reshape(lead + (3, self.n))
+
+    def connection(self, theta) -> np.ndarray:
+        """The connection g(θ) of Eq. (3), shape (..., n): dθ0 = g·dθ (rad per rad)."""
+        flat, lead = self._flatten(theta)
+        _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
+        return g_local[:, 2].reshape(lead + (self.n,))
+
+    def generalized_jacobian(self, theta, theta0=0.0) -> np.ndarray:
+        """J_G(θ0, θ) of Eq. (11), shape (..., 2, n): inertial ẋ_E [m/s] per joint rate [rad/s]."""
+        flat, lead = self._flatten(theta)
+        _, _, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
+        rot = rotation(np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1))
+        return (rot @ j_g).reshape(lead + (2, self.n))
+
+    def connection_and_jacobian(self, theta) -> tuple[np.ndarray, np.ndarray]:
+        """g(θ) (..., n) and J_G(0, θ) (..., 2, n) from one pass over the configurations."""
+        flat, lead = self._flatten(theta)
+        _, g_local, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
+        return g_local[:, 2].reshape(lead + (self.n,)), j_g.reshape(lead + (2, self.n))
+
+    def curvature_matrix(self, theta) -> np.ndarray:
+        r"""F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j, shape (..., n, n), rad⁻¹ (analytic, see module doc)."""
+        flat, lead = self._flatten(theta)
+        q = self.configuration(flat)
+        a, g_local, _ = self._base_map_local(q, jacobian=False)
+        count, n, nv = flat.shape[0], self.n, self.model.nv
+        # w[:, :, k] = [G_{:,k}; e_k]: the velocity whose momentum is zero for a unit rate of joint k
+        w = np.zeros((count, nv, n))
+        w[:, :3] = g_local
+        w[:, 3:] = np.eye(n)
+        zero = np.zeros(nv)
+        # m[c, k] = (∂A/∂θ_i) w_k for i = 0..n-1, planar rows: shape (count, n_k, 3, n_i)
+        m = np.empty((count, n, 3, n))
+        model, data = self.model, self.data
+        for c in range(count):
+            for k in range(n):
+                dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q[c], w[c, :, k], zero)[0]
+                m[c, k] = dh_dq[_PLANAR_ROWS, 3:]
+        # ∂G/∂θ_i [:, k] = -A_b^{-1} m[c, k, :, i]; keep the yaw row: dg[c, k, i] = ∂g_k/∂θ_i
+        rhs = m.transpose(0, 2, 1, 3).reshape(count, 3, n * n)
+        dg_all = -np.linalg.solve(a[:, :, :3], rhs).reshape(count, 3, n, n)
+        dg = dg_all[:, 2]  # (count, k, i)
+        # F[i, j] = ∂g_j/∂θ_i − ∂g_i/∂θ_j = dg[j, i] − dg[i, j]
+        return (dg.transpose(0, 2, 1) - dg).reshape(lead + (n, n))
+
+    def curvature(self, theta) -> np.ndarray:
+        """F(θ) of Eq. (6), shape (...), for n = 2; the matrix F_ij of shape (..., n, n) for n > 2."""
+        f = self.curvature_matrix(theta)
+        return f[..., 0, 1] if self.n == 2 else f
+
+    # ------------------------------------------------------------------ positions
+    def kinematics(self, theta, base) -> Kinematics:
+        """End effector, system CoM and body-frame poses at joint angles (..., n) and base poses (..., 3)."""
+        flat, lead = self._flatten(theta)
+        q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,)))
+        q = q.reshape(-1, self.model.nq)
+        model, data = self.model, self.data
+        count, frames = q.shape[0], self._body_frames
+        ee = np.empty((count, 2))
+        com = np.empty((count, 2))
+        poses = np.empty((count, len(frames), 3))
+        for k in range(count):
+            com[k] = pin.centerOfMass(model, data, q[k])[:2]  # also runs forward kinematics
+            pin.updateFramePlacements(model, data)
+            ee[k] = data.oMf[self._ee_frame].translation[:2]
+            for b, fid in enumerate(frames):
+                placement = data.oMf[fid]
+                poses[k, b, :2] = placement.translation[:2]
+                poses[k, b, 2] = np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0])
+        return Kinematics(
+            ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3))
+        )
+
+    def end_effector_position(self, theta, base) -> np.ndarray:
+        """End-effector position (..., 2) [m] in the inertial frame."""
+        return self.kinematics(theta, base).end_effector
+
+    def base_for_center_of_mass(self, theta, theta0, center_of_mass) -> np.ndarray:
+        """Base poses (..., 3) = (x0, y0, θ0) that put the system CoM at ``center_of_mass`` [m].
+
+        The CoM is :math:`p_0 + R(\\theta_0)\\,c(\\theta)` with :math:`c` the CoM seen from a base
+        at the origin; so :math:`p_0 = c^* - R(\\theta_0)\\,c(\\theta)`.
+        """
+        flat, lead = self._flatten(theta)
+        c_local = self.kinematics(flat, np.zeros(3)).center_of_mass
+        theta0 = np.broadcast_to(np.asarray(theta0, float), lead).reshape(-1)
+        target = np.broadcast_to(np.asarray(center_of_mass, float), lead + (2,)).reshape(-1, 2)
+        p0 = target - np.einsum("kij,kj->ki", rotation(theta0), c_local)
+        return np.concatenate([p0, theta0[:, None]], axis=1).reshape(lead + (3,))
+
+    def momentum(self, theta, base, base_rate, theta_rate) -> np.ndarray:
+        """Total linear momentum (px, py) [kg·m/s] and angular momentum Lz about the CoM [kg·m²/s].
+
+        Computed by Pinocchio's ``computeCentroidalMomentum`` from the state, independently of the
+        base velocity map G: ``base_rate`` is (ẋ0, ẏ0, θ̇0) in the inertial frame, shape (..., 3).
+        """
+        flat, lead = self._flatten(theta)
+        base = np.broadcast_to(np.asarray(base, float), lead + (3,)).reshape(-1, 3)
+        base_rate = np.broadcast_to(np.asarray(base_rate, float), lead + (3,)).reshape(-1, 3)
+        rates = np.asarray(theta_rate, float).reshape(-1, self.n)
+        q = self.configuration(flat, base).reshape(-1, self.model.nq)
+        v = np.empty((q.shape[0], self.model.nv))
+        local = np.einsum("kji,kj->ki", rotation(base[:, 2]), base_rate[:, :2])  # R^T ẋ
+        v[:, :2], v[:, 2], v[:, 3:] = local, base_rate[:, 2], rates
+        out = np.empty((q.shape[0], 3))
+        for k in range(q.shape[0]):
+            h = pin.computeCentroidalMomentum(self.model, self.data, q[k], v[k])
+            out[k] = (h.linear[0], h.linear[1], h.angular[2])
+        return out.reshape(lead + (3,))

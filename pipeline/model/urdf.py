@@ -1,0 +1,213 @@
+"""Validation of a URDF as a planar serial arm on a free-floating base.
+
+Pinocchio parses any URDF; this module checks, before Pinocchio sees the file, that the
+robot is what the momentum equations of the note assume:
+
+- one root link (the spacecraft base) and a single chain of joints below it (no branching);
+- every joint is revolute (or continuous) about ±z, or fixed; no prismatic, floating or
+  planar joints, no tilted axis, and no roll or pitch in a joint origin, so that every
+  body moves in the xy plane;
+- every link that has an ``<inertial>`` has a positive mass and a positive izz (the moment of
+  inertia about the world z axis through its CoM, kg·m²); links without one are massless
+  frames (the end effector, for instance);
+- at least two revolute joints.
+
+Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the joint or link.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UrdfError
+
+_TOL = 1e-9
+_REVOLUTE = ("revolute", "continuous")
+
+
+@dataclass(frozen=True)
+class ChainJoint:
+    """One joint of the chain, in order from the base outward."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    axis_sign: float  #: +1 for an axis along +z, -1 along -z, 0 for a fixed joint
+
+
+@dataclass(frozen=True)
+class ArmDescription:
+    """What the URDF declares: the base link and the chain of joints below it."""
+
+    path: Path
+    robot_name: str
+    base_link: str
+    joints: tuple[ChainJoint, ...]
+
+    @property
+    def revolute_joints(self) -> tuple[ChainJoint, ...]:
+        return tuple(j for j in self.joints if j.type in _REVOLUTE)
+
+
+def _floats(text: str | None, count: int, where: str) -> np.ndarray:
+    if text is None:
+        return np.zeros(count)
+    try:
+        values = np.array([float(x) for x in text.split()])
+    except ValueError:
+        raise UrdfError(f"{where}: '{text}' is not a list of {count} numbers") from None
+    if values.shape != (count,) or not np.all(np.isfinite(values)):
+        raise UrdfError(f"{where}: '{text}' is not a list of {count} finite numbers")
+    return values
+
+
+def _rotation_rpy(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _check_link(link: ET.Element, where: str) -> None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    mass_el = inertial.find("mass")
+    if mass_el is None:
+        raise UrdfError(f"{where}: <inertial> has no <mass>")
+    mass = _floats(mass_el.get("value"), 1, f"{where} mass")[0]
+    if mass <= 0:
+        raise UrdfError(f"{where}: mass must be > 0 (got {mass:g} kg)")
+    inertia = inertial.find("inertia")
+    if inertia is None:
+        raise UrdfError(f"{where}: <inertial> has no <inertia>")
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    vals = {}
+    for name in names:
+        vals[name] = _floats(inertia.get(name, "0"), 1, f"{where} inertia {name}")[0]
+    tensor = np.array(
+        [
+            [vals["ixx"], vals["ixy"], vals["ixz"]],
+            [vals["ixy"], vals["iyy"], vals["iyz"]],
+            [vals["ixz"], vals["iyz"], vals["izz"]],
+        ]
+    )
+    origin = inertial.find("origin")
+    rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} inertial rpy")
+    rot = _rotation_rpy(rpy)
+    izz_world = (rot @ tensor @ rot.T)[2, 2]
+    if izz_world <= 0:
+        raise UrdfError(f"{where}: izz must be > 0 (got {izz_world:g} kg·m²)")
+
+
+def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
+    jtype = joint.get("type")
+    name = joint.get("name")
+    parent = joint.find("parent")
+    child = joint.find("child")
+    if parent is None or child is None or parent.get("link") is None or child.get("link") is None:
+        raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
+    origin = joint.find("origin")
+    _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
+    rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
+    if abs(rpy[0]) > _TOL or abs(rpy[1]) > _TOL:
+        raise UrdfError(
+            f"{where}: origin rpy has roll/pitch ({rpy[0]:g}, {rpy[1]:g}); "
+            "a planar arm allows only a yaw rotation"
+        )
+    if jtype == "fixed":
+        sign = 0.0
+    elif jtype in _REVOLUTE:
+        axis_el = joint.find("axis")
+        axis = _floats(axis_el.get("xyz") if axis_el is not None else "1 0 0", 3, f"{where} axis")
+        norm = np.linalg.norm(axis)
+        if norm == 0:
+            raise UrdfError(f"{where}: axis is the zero vector")
+        axis = axis / norm
+        if abs(abs(axis[2]) - 1.0) > _TOL:
+            raise UrdfError(
+                f"{where}: axis {axis_el.get('xyz') if axis_el is not None else '1 0 0 (default)'} "
+                "is not along ±z; a planar arm needs revolute joints about z"
+            )
+        sign = float(np.sign(axis[2]))
+    else:
+        raise UrdfError(
+            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute joints "
+            "about z and fixed joints"
+        )
+    return ChainJoint(name, jtype, parent.get("link"), child.get("link"), sign)
+
+
+def describe_urdf(path: str | Path) -> ArmDescription:
+    """Parse and validate ``path``; return its base link and joint chain, or raise UrdfError."""
+    path = Path(path)
+    if not path.is_file():
+        raise UrdfError(f"URDF file not found: {path}")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise UrdfError(f"{path}: malformed XML ({exc})") from None
+    if root.tag != "robot":
+        raise UrdfError(f"{path}: the root element is <{root.tag}>, not <robot>")
+
+    links = {}
+    for link in root.findall("link"):
+        lname = link.get("name")
+        if not lname:
+            raise UrdfError(f"{path}: a <link> has no name")
+        if lname in links:
+            raise UrdfError(f"{path}: link '{lname}' is declared twice")
+        _check_link(link, f"{path}: link '{lname}'")
+        links[lname] = link
+    if not links:
+        raise UrdfError(f"{path}: no <link> elements")
+
+    joints = [_check_joint(j, f"{path}: joint '{j.get('name')}'") for j in root.findall("joint")]
+    children_of: dict[str, list[ChainJoint]] = {}
+    child_links = set()
+    for j in joints:
+        for end in (j.parent, j.child):
+            if end not in links:
+                raise UrdfError(f"{path}: joint '{j.name}' refers to unknown link '{end}'")
+        if j.child in child_links:
+            raise UrdfError(f"{path}: link '{j.child}' has more than one parent joint")
+        child_links.add(j.child)
+        children_of.setdefault(j.parent, []).append(j)
+
+    roots = [name for name in links if name not in child_links]
+    if len(roots) != 1:
+        raise UrdfError(f"{path}: expected one root link (the base), found {roots}")
+    base = roots[0]
+    if links[base].find("inertial") is None:
+        raise UrdfError(f"{path}: the base link '{base}' has no <inertial>; the base needs a mass")
+
+    chain: list[ChainJoint] = []
+    link = base
+    while link in children_of:
+        below = children_of[link]
+        if len(below) > 1:
+            raise UrdfError(
+                f"{path}: link '{link}' branches into joints "
+                f"{[j.name for j in below]}; only serial chains are supported"
+            )
+        chain.append(below[0])
+        link = below[0].child
+    if len(chain) != len(joints):
+        raise UrdfError(f"{path}: some joints are not connected to the base '{base}'")
+    description = ArmDescription(path, root.get("name", path.stem), base, tuple(chain))
+    if len(description.revolute_joints) < 2:
+        raise UrdfError(
+            f"{path}: found {len(description.revolute_joints)} revolute joint(s); "
+            "a planar arm needs at least 2"
+        )
+    return description

@@ -1,0 +1,70 @@
+"""What recorders record, and the one protocol every recorder implements.
+
+The runner turns each stage's result into a few **record items** (plain data that already
+exist in the results: a trajectory, the search iterates, the maps, loops drawn in the joint
+plane) and lays them on one timeline; every recorder receives the same items with their start
+times. A recorder draws or writes; it never computes physics, and it never sees a stage result.
+A new recorder is one module with a class that implements :class:`Recorder`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..stages.maps import CurvatureMap
+from ..stages.search import SearchIterates
+from ..stages.tracking import SingularityStop
+from ..stages.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class MotionRecord:
+    """A motion of the whole system (a simulated or tracked cycle sequence)."""
+
+    name: str  #: "simulation/initial", "tracking/C_W", ...
+    trajectory: Trajectory
+    reference: np.ndarray | None = None  #: (T, 2) the tracked path x_d, m
+    error: np.ndarray | None = None  #: (T,) ‖x_E − x_d‖, m
+    stop: SingularityStop | None = None  #: where a dynamic singularity ended it
+
+
+@dataclass(frozen=True)
+class SearchRecord:
+    """The iterates of one loop search."""
+
+    method: str
+    iterates: SearchIterates
+    parameter_names: tuple[str, ...]
+    step: float  #: timeline seconds per iterate
+
+
+@dataclass(frozen=True)
+class MapRecord:
+    """The maps of Fig. 2."""
+
+    maps: CurvatureMap
+
+
+@dataclass(frozen=True)
+class LoopCurves:
+    """Loops drawn in the joint plane (x = θ_p, y = θ_q), by name."""
+
+    loops: dict[str, np.ndarray]  #: name → (N, 2) points, rad
+
+
+Record = MotionRecord | SearchRecord | MapRecord | LoopCurves
+
+
+class Recorder(Protocol):
+    """Receives every record item of a run at its start time on the run's timeline."""
+
+    def record(self, item: Record, t0: float) -> None:
+        """Record ``item``, whose timeline starts at ``t0`` [s]."""
+        ...
+
+    def close(self) -> None:
+        """Finish the file or stream (called once, also after a failure)."""
+        ...

@@ -1,0 +1,143 @@
+"""Command line: ``python -m pipeline {robot,run,replay,bench,keys}``.
+
+Bad input (URDF, spec, run directory) prints ``error: <message>`` and exits with the status of
+its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits with status 1
+(its results.json says ``failed``); Ctrl-C, 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EXIT_INTERRUPTED, PipelineError
+
+
+def _robot(args) -> int:
+    from ..model.arm import FreeFloatingArm
+    from ..model.singularity import margin_label, margin_unit, singularity_margin
+
+    arm = FreeFloatingArm(args.urdf, args.end_effector)
+    d = arm.description
+    print(f"robot '{d.robot_name}' from {args.urdf}")
+    print(f"bodies ({len(arm.bodies)}; fixed links merged):")
+    for b in arm.bodies:
+        print(f"  {b.name:<16} mass {b.mass:>11.5f} kg   izz {b.izz:>10.6f} kg·m²   CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m")
+    print(f"total mass {arm.total_mass:.5f} kg")
+    print(f"joints ({arm.n} revolute):")
+    for j in d.joints:
+        axis = "" if j.axis_sign == 0 else f" about {'+' if j.axis_sign > 0 else '-'}z"
+        print(f"  {j.name:<20} {j.type}{axis}   {j.parent} → {j.child}")
+    print(f"end effector: {arm.end_effector}")
+    theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
+    if theta.shape != (arm.n,):
+        raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size})")
+    g = arm.connection(theta)
+    j_g = arm.generalized_jacobian(theta)
+    np.set_printoptions(precision=8, suppress=False)
+    print(f"\nat θ = {theta.tolist()} rad (base at the origin, θ0 = 0):")
+    print(f"  connection g (dθ0 = g·dθ)          = {g}")
+    f = arm.curvature(theta)
+    print(f"  curvature F = ∂g2/∂θ1 − ∂g1/∂θ2    = {f:.10e} 1/rad" if arm.n == 2 else f"  curvature F_ij =\n{f}")
+    print(f"  generalized Jacobian J_G [m/rad]   =\n{j_g}")
+    label = f"{margin_label(arm.n)} [{margin_unit(arm.n)}]"
+    print(f"  {label:<34} = {float(singularity_margin(j_g)):.10e}")
+    return 0
+
+
+def _run(args) -> int:
+    from .runner import run_spec
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    return run_spec(spec, Path(args.out) if args.out else None, args.rerun, args.rerun_url).exit_code
+
+
+def _replay(args) -> int:
+    from .replay import replay
+
+    replay(Path(args.run_dir), args.rerun, args.rerun_url, Path(args.rrd) if args.rrd else None)
+    return 0
+
+
+def _bench(args) -> int:
+    from .bench import run_benchmarks
+
+    run_benchmarks(Path(args.json) if args.json else None, quick=args.quick)
+    return 0
+
+
+def _keys(args) -> int:
+    from .spec import describe_keys
+
+    print(describe_keys())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m pipeline",
+        description="Holonomic loops of free-floating planar space robots (Pinocchio model, loop search, "
+                    "cycle simulation, workspace tracking; records to MCAP and Rerun).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("robot", help="print an arm and g, F, J_G at a configuration",
+                       description="Load a URDF on a free-floating planar base and print its bodies, joints, "
+                                   "and the connection g, curvature F and generalized Jacobian J_G at --theta.")
+    p.add_argument("urdf", help="path of the URDF")
+    p.add_argument("--end-effector", default="end_effector", help="end-effector link name (default: end_effector)")
+    p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad (default: zeros)")
+    p.set_defaults(func=_robot)
+
+    p = sub.add_parser("run", help="run an experiment spec end to end",
+                       description="Validate SPEC, then run maps, loop search, cycle simulation and workspace "
+                                   "tracking, writing results.json, report.md, figures, run.mcap and run.rrd to "
+                                   "a new run directory (default logs/<experiment>/<UTC time>-<id>/).")
+    p.add_argument("spec", help="experiment spec (TOML), e.g. experiments/paper.toml")
+    p.add_argument("--out", help="run directory; must not exist or be empty")
+    p.add_argument("--rerun", choices=("save", "spawn", "connect", "off"), default="save",
+                   help="save: write run.rrd (default); connect: also stream to --rerun-url; "
+                        "spawn: also start a local viewer; off: no Rerun records")
+    p.add_argument("--rerun-url", help="gRPC URL of a viewer or `rerun --serve-grpc` (default "
+                                       "rerun+http://127.0.0.1:9876/proxy); with connect, a URL where "
+                                       "nothing answers stops the run before any work (exit 2)")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("replay", help="stream a recorded run's MCAP file into Rerun",
+                       description="Read RUN_DIR/run.mcap and stream it to Rerun (a viewer, a gRPC server, "
+                                   "or an .rrd file).")
+    p.add_argument("run_dir", help="a run directory with run.mcap")
+    p.add_argument("--rerun", choices=("spawn", "connect", "save"), default="spawn",
+                   help="spawn a viewer (default), connect to --rerun-url, or save to --rrd")
+    p.add_argument("--rerun-url", help="gRPC URL for connect or spawn (default rerun+http://127.0.0.1:9876/proxy)")
+    p.add_argument("--rrd", help="with save: the .rrd file to write (default RUN_DIR/replay.rrd)")
+    p.set_defaults(func=_replay)
+
+    p = sub.add_parser("bench", help="measure speed and memory side by side",
+                       description="Time the model, ζ, both searches, the whole paper run, and the recorders; "
+                                   "print each figure with the ratios measured in the same run.")
+    p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke test)")
+    p.set_defaults(func=_bench)
+
+    p = sub.add_parser("keys", help="list every spec key with its default, bounds and unit",
+                       description="Print every section and key an experiment spec may have, with defaults, "
+                                   "bounds and units, including each loop family's own keys.")
+    p.set_defaults(func=_keys)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except PipelineError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

@@ -1,0 +1,196 @@
+"""The stages of an experiment, run in order on a validated spec, returning plain results.
+
+This module computes; it records nothing. :mod:`pipeline.run.runner` hands each stage's
+result to the recorders. A script can call :func:`run_stages` (or each stage function) directly.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import StageError
+from ..loops.ellipse import EllipseLoop
+from ..loops.family import PlaneLoop
+from ..loops.zeta import zeta_line, zeta_surface
+from ..model.arm import FreeFloatingArm
+from ..stages.maps import CurvatureMap, curvature_map
+from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
+from ..stages.simulation import CycleSimulationResult, simulate_cycles
+from ..stages.tracking import Circle, LoopImage, TrackingResult, track
+from .spec import Spec, check_against_arm
+
+
+@dataclass(frozen=True)
+class ReferenceLoop:
+    """A published loop (the note's ellipse II), evaluated on this arm."""
+
+    loop: PlaneLoop
+    zeta: float
+    check: LoopCheck
+
+    def to_json(self) -> dict[str, Any]:
+        return {**loop_json(self.loop, self.zeta), "check": self.check.to_json()}
+
+
+@dataclass
+class SearchStage:
+    """The loop search stage: the spec's method, the other method for comparison, the reference."""
+
+    section: ClassVar[str] = "loop_search"  #: its key in results.json
+
+    result: LoopSearchResult
+    alternative: LoopSearchResult | None
+    reference: ReferenceLoop | None
+    zeta_surface: float | None  #: ζ of the converged loop by the surface integral, rad
+
+    def to_json(self) -> dict[str, Any]:
+        out = self.result.to_json()
+        out["zeta_surface"] = self.zeta_surface
+        if self.alternative is not None:
+            out["alternative"] = self.alternative.to_json()
+        if self.reference is not None:
+            out["reference"] = self.reference.to_json()
+        return out
+
+
+@dataclass
+class SimulationStage:
+    """Cycles of the initial and of the converged loop."""
+
+    section: ClassVar[str] = "simulation"  #: its key in results.json
+
+    runs: list[CycleSimulationResult]
+    cycles: int
+    period: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"cycles": self.cycles, "period": self.period, **{r.name: r.to_json() for r in self.runs}}
+
+
+@dataclass
+class TrackingStage:
+    """Tracking of C_W (the image of the converged loop) and of the circle."""
+
+    section: ClassVar[str] = "tracking"  #: its key in results.json
+
+    c_w: TrackingResult
+    circle: TrackingResult | None
+
+    def to_json(self) -> dict[str, Any]:
+        out = self.c_w.to_json()
+        if self.circle is not None:
+            out["circle"] = self.circle.to_json()
+        return out
+
+
+@dataclass
+class ExperimentResult:
+    """Everything the stages produced; fields are filled as stages complete."""
+
+    spec: Spec
+    arm: FreeFloatingArm
+    initial_loop: PlaneLoop
+    maps: CurvatureMap | None = None
+    search: SearchStage | None = None
+    simulation: SimulationStage | None = None
+    tracking: TrackingStage | None = None
+    durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
+
+    @property
+    def stage_results(self) -> list[Any]:
+        """The results of the stages that completed, in order."""
+        return [r for r in (self.maps, self.search, self.simulation, self.tracking) if r is not None]
+
+
+def build(spec: Spec) -> ExperimentResult:
+    """Load the arm and check the spec against it (no stage has run yet)."""
+    arm = FreeFloatingArm(spec.urdf, spec.robot.end_effector)
+    check_against_arm(spec, arm.n)
+    return ExperimentResult(spec, arm, spec.initial_loop())
+
+
+def stage_maps(res: ExperimentResult) -> str:
+    res.maps = curvature_map(res.arm, res.spec.theta, res.spec.plane, res.spec.maps)
+    grid = res.spec.maps.grid
+    return (f"F and the singularity margin on {grid}×{grid}: {len(res.maps.curvature_zero)} lines F = 0, "
+            f"{len(res.maps.singular_set)} lines det J_G = 0")
+
+
+def stage_search(res: ExperimentResult) -> str:
+    spec, arm = res.spec, res.arm
+    s = spec.search
+    result = search_loop(arm, res.initial_loop, s)
+    other = "steepest-descent" if s.method == "newton" else "newton"
+    alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None))
+    reference = None
+    if spec.reference.loop is not None:
+        a, b, phi = spec.reference.loop
+        loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
+        reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop))
+    res.search = SearchStage(result, alternative, reference, None)
+    if not result.success:
+        raise StageError(f"loop search ({result.method}) failed: {result.message}")
+    res.search.zeta_surface = zeta_surface(arm, result.loop)
+    named = ", ".join(f"{k} = {v:.5f}" for k, v in result.loop.describe().items() if isinstance(v, float))
+    return (f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.iterations} "
+            f"iterations, {result.zeta_evaluations} ζ evaluations; {result.loop.family}"
+            + (f" {named}" if named else f", area {result.area:.6f} rad² kept"))
+
+
+def stage_simulation(res: ExperimentResult) -> str:
+    spec = res.spec
+    assert res.search is not None
+    runs = [simulate_cycles(res.arm, loop, spec.base, spec.simulation, name)
+            for name, loop in (("initial", res.initial_loop), ("converged", res.search.result.loop))]
+    res.simulation = SimulationStage(runs, spec.simulation.cycles, spec.simulation.period)
+    return f"{spec.simulation.cycles} cycles; " + "; ".join(
+        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle" for r in runs)
+
+
+def stage_tracking(res: ExperimentResult) -> str:
+    spec, arm = res.spec, res.arm
+    assert res.search is not None
+    settings = spec.tracking
+    image = LoopImage(arm, res.search.result.loop, spec.base, settings.period)
+    c_w = track(arm, image, spec.theta, spec.base, settings, "C_W")
+    circle = None
+    if settings.circle_center is not None:
+        start = image.position(0.0)
+        path = Circle(start, start + np.asarray(settings.circle_center), settings.period)
+        circle = track(arm, path, spec.theta, spec.base, settings, "circle")
+    res.tracking = TrackingStage(c_w, circle)
+    if not c_w.success:
+        raise StageError(f"workspace tracking of C_W failed: {c_w.message}")
+    text = (f"C_W for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
+            f"max error {c_w.max_tracking_error:.2e} m")
+    if circle is not None:
+        text += (f"; circle: max |Δθ| {np.max(np.abs(circle.joint_drift)):.2e} rad" if circle.success
+                 else f"; circle: {circle.message}")
+    return text
+
+
+STAGES: tuple[tuple[str, Callable[[ExperimentResult], str]], ...] = (
+    ("maps", stage_maps), ("loop search", stage_search), ("cycle simulation", stage_simulation),
+    ("workspace tracking", stage_tracking))
+
+
+def run_stages(res: ExperimentResult, after_stage: Callable[[Any], None] | None = None,
+               progress: Callable[[str], None] = print) -> ExperimentResult:
+    """Run every stage in order; hand each stage's result to ``after_stage`` (for recording),
+    even when the stage failed part-way (what it produced is recorded)."""
+    for k, (name, stage) in enumerate(STAGES, 1):
+        before = len(res.stage_results)
+        start = time.perf_counter()
+        try:
+            summary = stage(res)
+        finally:
+            res.durations[name] = time.perf_counter() - start
+            if after_stage is not None and len(res.stage_results) > before:
+                after_stage(res.stage_results[-1])
+        progress(f"[{k}/{len(STAGES)}] {name}: {summary} ({res.durations[name]:.2f} s)")
+    return res

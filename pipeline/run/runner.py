@@ -1,0 +1,140 @@
+"""Run an experiment spec end to end: a new run directory, the stages, every record.
+
+Run directory (never reused): ``logs/<experiment>/<UTC time>-<short id>/`` or ``--out DIR``
+(which must not exist or be empty) with ``spec.toml`` (the spec as run), ``manifest.json``,
+``results.json`` (status ``running`` until the end, then ``complete`` or ``failed``),
+``run.mcap``, ``run.rrd``, ``figures/*.png`` and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import platform
+import subprocess
+import sys
+import uuid
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError
+from ..records.base import Recorder
+from ..records.sinks import check_destination
+from ..records.results import results_dict, write_results
+from .experiment import ExperimentResult, build, run_stages
+from .spec import Spec
+from .timeline import Timeline
+
+RERUN_MODES = ("save", "spawn", "connect", "off")
+_PACKAGES = ("pin", "numpy", "scipy", "rerun-sdk", "mcap", "foxglove-sdk", "protobuf", "matplotlib")
+
+
+@dataclass
+class RunOutcome:
+    """What :func:`run_spec` returns: where the run went and how it ended."""
+
+    run_dir: Path
+    status: str  #: "complete", "failed" or "interrupted"
+    error: str | None
+    result: ExperimentResult | None
+    results: dict
+    exit_code: int  #: 0 complete, 1 a stage failed, 130 interrupted
+
+
+def new_run_dir(spec: Spec, out: Path | None, logs: Path = Path("logs")) -> tuple[Path, str]:
+    """Create the run directory; refuse an existing non-empty ``out``. Returns (dir, run id)."""
+    run_id = uuid.uuid4().hex[:8]
+    if out is not None:
+        out = Path(out)
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise PipelineError(f"--out {out} exists and is not an empty directory; refusing to touch it")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise PipelineError(f"--out {out}: cannot create it ({exc.strerror})") from None
+        return out, run_id
+    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    run_dir = logs / spec.name / f"{stamp}-{run_id}"
+    run_dir.mkdir(parents=True, exist_ok=False)
+    return run_dir, run_id
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                             text=True, timeout=5)
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _manifest(spec: Spec, run_id: str, started: str) -> dict:
+    versions = {}
+    for name in _PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return {
+        "run_id": run_id, "experiment": spec.name, "spec": str(spec.path), "urdf": str(spec.urdf),
+        "python": sys.version.split()[0], "platform": platform.platform(), "machine": platform.machine(),
+        "packages": versions, "git_commit": _git_commit(), "argv": sys.argv, "started": started,
+    }
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url: str | None = None,
+             progress=print, logs: Path = Path("logs")) -> RunOutcome:
+    """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``."""
+    if rerun not in RERUN_MODES:
+        raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
+    check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
+    res = build(spec)  # bad URDF or spec-vs-arm mismatch: before any directory is made
+    run_dir, run_id = new_run_dir(spec, out, logs)
+    progress(f"run {run_id}: {spec.name} → {run_dir}")
+    (run_dir / "spec.toml").write_text(spec.as_run())
+    manifest = _manifest(spec, run_id, _now())
+    (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
+    status, error, code = "failed", None, EXIT_FAILED_RUN
+    recorders: list[Recorder] = []
+    try:
+        from ..records.mcap import McapRecorder
+
+        recorders.append(McapRecorder(run_dir / "run.mcap", res.arm.body_names))
+        if rerun != "off":
+            from ..records.rerun import RerunRecorder
+
+            recorders.append(RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf,
+                                           res.arm.joint_names))
+        run_stages(res, Timeline(recorders), progress)
+        status, code = "complete", EXIT_COMPLETE
+    except PipelineError as exc:
+        error = str(exc)  # inside a run every error fails the run (exit 1)
+    except KeyboardInterrupt:
+        status, error, code = "interrupted", "interrupted (Ctrl-C)", EXIT_INTERRUPTED
+    except Exception as exc:  # an unexpected failure must still leave a failed, finished run
+        error = f"{type(exc).__name__}: {exc}"
+    finally:
+        for r in recorders:
+            try:
+                r.close()
+            except Exception as exc:  # noqa: BLE001
+                error = error or f"closing {type(r).__name__} failed: {exc}"
+                status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
+    from ..records.figures import write_figures
+    from ..records.report import write_report
+
+    figures = write_figures(res, run_dir / "figures")
+    extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
+    doc = results_dict(status, error, spec.name, res.arm, res.stage_results, extra)
+    write_report(run_dir / "report.md", doc, figures)
+    manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
+    (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    write_results(run_dir / "results.json", doc)
+    progress(f"{status}: {run_dir}" + (f" — {error}" if error else ""))
+    return RunOutcome(run_dir, status, error, res, doc, code)

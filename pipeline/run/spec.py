@@ -1,0 +1,214 @@
+"""Experiment specs: TOML files, validated completely before any work starts.
+
+A spec is one table per section; each table is a frozen dataclass (:data:`SECTIONS`; the stage
+settings come from :mod:`pipeline.settings`, the loop family's own keys from its module) and
+one walker, :func:`pipeline.schema.parse_table`, checks them all: presence, type, finiteness,
+bounds and choices. A problem raises :class:`~pipeline.errors.SpecError` naming it as
+``section.key`` (``loop.a must be > 0``). Paths are relative to the spec file. Validating a spec
+imports neither Pinocchio nor the stages. ``python -m pipeline keys`` lists every key.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import SpecError
+from ..loops import FAMILIES
+from ..loops.family import PlaneLoop
+from ..schema import REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
+from ..settings import MapSettings, SearchSettings, SimulationSettings, TrackingSettings
+
+
+@dataclass(frozen=True)
+class ExperimentTable:
+    """``[experiment]``."""
+
+    name: str = key(REQUIRED, pattern=r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}",
+                    doc="run directories go to logs/<name>/ (letters, digits, '_', '-', '.'; not first)")
+    description: str = key("", doc="one line for the report")
+
+
+@dataclass(frozen=True)
+class RobotTable:
+    """``[robot]``."""
+
+    urdf: str = key(REQUIRED, doc="the arm's URDF, relative to the spec file")
+    end_effector: str = key("end_effector", doc="the link (or joint) whose origin is the end effector")
+
+
+@dataclass(frozen=True)
+class StartTable:
+    """``[start]``: the configuration at t = 0 (Eq. 13)."""
+
+    theta: tuple[float, ...] = key(REQUIRED, doc="joint angles [rad], one per revolute joint")
+    base: tuple[float, ...] = key((0.0, 0.0, 0.0), length=3, doc="x0 [m], y0 [m], θ0 [rad] of the base")
+
+
+@dataclass(frozen=True)
+class LoopTable:
+    """``[loop]``: the initial loop; the family's own keys sit in the same table."""
+
+    family: str = key("ellipse", choices=tuple(FAMILIES), doc="the loop family (its keys follow)")
+    plane: tuple[int, ...] = key((1, 2), length=2, ge=1, doc="the two joints the loop moves (1-based)")
+
+
+@dataclass(frozen=True)
+class ReferenceTable:
+    """``[reference]``: published numbers the report shows beside the run's."""
+
+    zeta_initial: float | None = key(None, doc="the published ζ of the initial loop [rad]")
+    a: float | None = key(None, gt=0, le=math.pi, doc="a published holonomic ellipse (a, b, φ) [rad]")
+    b: float | None = key(None, gt=0, le=math.pi, doc="")
+    phi: float | None = key(None, doc="")
+
+    @property
+    def loop(self) -> tuple[float, float, float] | None:
+        if self.a is None or self.b is None or self.phi is None:
+            return None
+        return (self.a, self.b, self.phi)
+
+
+#: every section a spec may have, and the dataclass of its table
+SECTIONS: dict[str, type] = {
+    "experiment": ExperimentTable, "robot": RobotTable, "start": StartTable, "loop": LoopTable,
+    "search": SearchSettings, "maps": MapSettings, "simulation": SimulationSettings,
+    "tracking": TrackingSettings, "reference": ReferenceTable,
+}
+REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated experiment spec: one table object per section."""
+
+    path: Path  #: the spec file (anchors relative paths)
+    data: dict[str, dict[str, Any]]  #: the TOML document as parsed
+    experiment: ExperimentTable
+    robot: RobotTable
+    start: StartTable
+    loop: LoopTable
+    family_table: Any  #: the loop family's own table (e.g. :class:`~pipeline.loops.ellipse.EllipseTable`)
+    search: SearchSettings
+    maps: MapSettings
+    simulation: SimulationSettings
+    tracking: TrackingSettings
+    reference: ReferenceTable
+
+    @property
+    def name(self) -> str:
+        return self.experiment.name
+
+    @property
+    def urdf(self) -> Path:
+        urdf = Path(self.robot.urdf)
+        return urdf if urdf.is_absolute() else (self.path.parent / urdf).resolve()
+
+    @property
+    def theta(self) -> tuple[float, ...]:
+        return self.start.theta
+
+    @property
+    def base(self) -> tuple[float, ...]:
+        return self.start.base
+
+    @property
+    def plane(self) -> tuple[int, int]:
+        """0-based joint indices of the loop plane."""
+        return (self.loop.plane[0] - 1, self.loop.plane[1] - 1)
+
+    def initial_loop(self) -> PlaneLoop:
+        family, p = FAMILIES[self.loop.family].from_table(self.family_table, self.theta, self.plane)
+        return family.loop(p)
+
+    def replace(self, values: dict[str, Any]) -> Spec:
+        """The spec with keys replaced, ``{"start.theta": [1.8, -0.2], "simulation.cycles": 5}``,
+        validated again as a whole."""
+        data = copy.deepcopy(self.data)
+        for dotted, value in values.items():
+            section, _, name = dotted.partition(".")
+            data.setdefault(section, {})[name] = list(value) if isinstance(value, tuple) else value
+        return parse_spec(data, self.path)
+
+    def as_run(self) -> str:
+        """The spec as a TOML document that runs the same from anywhere (the URDF path absolute)."""
+        data = copy.deepcopy(self.data)
+        data["robot"]["urdf"] = str(self.urdf)
+        return dump_toml(data)
+
+
+def parse_spec(data: dict, path: Path) -> Spec:
+    """Validate a parsed TOML document (``path`` anchors relative paths and messages)."""
+    for section, table in data.items():
+        if section not in SECTIONS:
+            raise SpecError(f"{path}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+        if not isinstance(table, dict):
+            raise SpecError(f"{path}: {section} must be a table [{section}]")
+    for section in REQUIRED_SECTIONS:
+        if section not in data:
+            raise SpecError(f"{path}: missing required section [{section}]")
+    try:
+        tables = {}
+        for section, cls in SECTIONS.items():
+            if section == "loop":
+                continue
+            tables[section] = parse_table(cls, data.get(section, {}), section)
+        raw_loop = data["loop"]
+        family_name = raw_loop.get("family", "ellipse")
+        family = FAMILIES.get(family_name) if isinstance(family_name, str) else None
+        if family is None:
+            parse_table(LoopTable, {"family": family_name}, "loop")  # names the known families
+            raise SpecError(f"loop.family must be one of {', '.join(FAMILIES)} (got {family_name!r})")
+        own = table_keys(family.Table)
+        loop = parse_table(LoopTable, raw_loop, "loop", ignore=own)
+        family_table = parse_table(family.Table, {k: v for k, v in raw_loop.items() if k in own}, "loop")
+    except SpecError as exc:
+        raise SpecError(f"{path}: {exc}") from None
+    if loop.plane[0] == loop.plane[1]:
+        raise SpecError(f"{path}: loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
+    theta = tables["start"].theta
+    if max(loop.plane) > len(theta):
+        raise SpecError(f"{path}: loop.plane joint {max(loop.plane)} is beyond start.theta's {len(theta)} joints")
+    reference = tables["reference"]
+    given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
+    if given and len(given) != 3:
+        raise SpecError(f"{path}: reference.a, reference.b and reference.phi go together")
+    return Spec(path=path, data=data, loop=loop, family_table=family_table, **tables)
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a spec file."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"spec file not found: {path}")
+    try:
+        text = path.read_bytes().decode("utf-8")
+        data = tomllib.loads(text)
+    except UnicodeDecodeError:
+        raise SpecError(f"{path}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    return parse_spec(data, path.resolve())
+
+
+def check_against_arm(spec: Spec, joint_count: int) -> None:
+    """The checks that need the arm: start.theta must give every joint an angle."""
+    if len(spec.theta) != joint_count:
+        raise SpecError(
+            f"start.theta has {len(spec.theta)} values but the arm {spec.urdf.name} has {joint_count} joints"
+        )
+
+
+def describe_keys() -> str:
+    """Every section's keys with defaults, bounds and units (``python -m pipeline keys``)."""
+    lines = []
+    for section, cls in SECTIONS.items():
+        lines += [f"[{section}]"] + ["  " + line for line in describe_table(cls, section)]
+        if section == "loop":
+            for name, family in FAMILIES.items():
+                lines += [f"  # family = \"{name}\":"] + ["  " + line for line in describe_table(family.Table, "loop")]
+    return "\n".join(lines)

@@ -1,0 +1,79 @@
+"""The run's timeline: each stage's result as record items, laid end to end.
+
+:func:`records_of` is dispatched on the stage result's *type* (a stage renamed in the progress
+output still records); :class:`Timeline` gives each item its start time and hands it to every
+recorder. Stages follow one another with a gap of :data:`GAP` seconds.
+"""
+
+from __future__ import annotations
+
+from functools import singledispatch
+from typing import Any
+
+import numpy as np
+
+from ..records.base import LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
+from ..stages.maps import CurvatureMap
+from .experiment import SearchStage, SimulationStage, TrackingStage
+
+GAP = 1.0  #: seconds between items on the recorded timeline
+ITERATE_STEP = 0.01  #: seconds per search iterate on the timeline
+RING = np.linspace(0.0, 1.0, 200)  #: loop parameters at which recorded loops are drawn
+
+
+@singledispatch
+def records_of(result: Any) -> list[Record]:
+    """The record items of one stage's result."""
+    raise TypeError(f"no record items for {type(result).__name__}")
+
+
+@records_of.register
+def _(result: CurvatureMap) -> list[Record]:
+    return [MapRecord(result)]
+
+
+@records_of.register
+def _(result: SearchStage) -> list[Record]:
+    items: list[Record] = [SearchRecord(r.method, r.iterates, r.parameter_names, ITERATE_STEP)
+                           for r in (result.result, result.alternative) if r is not None]
+    loops = {"initial": result.result.initial_loop.plane_points(RING),
+             "converged": result.result.loop.plane_points(RING)}
+    if result.reference is not None:
+        loops["note_ellipse_II"] = result.reference.loop.plane_points(RING)
+    return items + [LoopCurves(loops)]
+
+
+@records_of.register
+def _(result: SimulationStage) -> list[Record]:
+    return [MotionRecord(f"simulation/{r.name}", r.trajectory) for r in result.runs]
+
+
+@records_of.register
+def _(result: TrackingStage) -> list[Record]:
+    return [MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop)
+            for t in (result.c_w, result.circle) if t is not None and len(t.trajectory.t) > 1]
+
+
+def duration(item: Record) -> float:
+    """How long an item occupies the timeline, s (its own time, then :data:`GAP`)."""
+    if isinstance(item, MotionRecord):
+        return float(item.trajectory.t[-1]) + GAP
+    if isinstance(item, SearchRecord):
+        return item.step * len(item.iterates.zeta) + GAP
+    if isinstance(item, MapRecord):
+        return GAP
+    return 0.0  # loop curves are drawn over the maps, at the same time
+
+
+class Timeline:
+    """Feeds each finished stage's items to the recorders, end to end on one clock."""
+
+    def __init__(self, recorders: list[Recorder]):
+        self.recorders = recorders
+        self.clock = 0.0
+
+    def __call__(self, result: Any) -> None:
+        for item in records_of(result):
+            for recorder in self.recorders:
+                recorder.record(item, self.clock)
+            self.clock += duration(item)

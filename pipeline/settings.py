@@ -1,0 +1,65 @@
+"""The settings of each stage: one frozen dataclass per spec table, with defaults and bounds.
+
+These are the only place the defaults live. A stage function takes its settings object (the
+default instance when omitted); :mod:`pipeline.run.spec` fills them from a spec's tables with
+:func:`pipeline.schema.parse_table`. ``python -m pipeline keys`` prints every key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .schema import key
+
+SEARCH_METHODS = ("newton", "steepest-descent")
+SEARCH_METRICS = ("log", "radians")
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """``[search]``: the loop search of Sec. III (:mod:`pipeline.stages.search`)."""
+
+    method: str = key("newton", choices=SEARCH_METHODS,
+                      doc="newton (fast, exact gradients) or steepest-descent (the note's Eq. 10)")
+    tolerance: float = key(1e-10, gt=0, le=1e-4, doc="stop at |ζ| ≤ tolerance [rad]")
+    max_iterations: int | None = key(None, ge=1, le=100_000,
+                                     doc="iteration cap (None: 50 for newton, 5000 for steepest descent)")
+    gain: float = key(0.25, gt=0, le=1, doc="κ of the steepest-descent step rule (fraction of ζ removed per step)")
+    metric: str = key("log", choices=SEARCH_METRICS,
+                      doc="search coordinates: log (ln a for the ellipse) or radians (a itself, Eq. 10 as printed)")
+    fd_step: float = key(1e-6, gt=0, le=1e-2, doc="central-difference step of steepest descent, in search coordinates")
+    nodes: int = key(64, ge=8, le=4096, doc="trapezoid nodes of each ζ line integral")
+
+    @property
+    def iteration_cap(self) -> int:
+        if self.max_iterations is not None:
+            return self.max_iterations
+        return 50 if self.method == "newton" else 5000
+
+
+@dataclass(frozen=True)
+class MapSettings:
+    """``[maps]``: the maps of Fig. 2 (:mod:`pipeline.stages.maps`)."""
+
+    grid: int = key(121, ge=8, le=1024, doc="samples per axis of [−π, π)² (121: 3° spacing)")
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """``[simulation]``: cycles of the joints around a loop (:mod:`pipeline.stages.simulation`)."""
+
+    cycles: int = key(20, ge=1, le=10_000, doc="cycles of joint motion")
+    period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
+    samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """``[tracking]``: resolved-rate tracking of a closed workspace path (:mod:`pipeline.stages.tracking`)."""
+
+    cycles: int = key(10, ge=1, le=10_000, doc="cycles of the workspace path")
+    period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
+    samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
+    gain: float = key(0.0, ge=0, le=100.0, doc="proportional feedback on the end-effector error [1/s] (0: the note's)")
+    circle_center: tuple[float, ...] | None = key(
+        None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W")

@@ -1,0 +1,55 @@
+"""Maps of Fig. 2: the curvature F and the dynamic singularities over the joint torus.
+
+F(θ_p, θ_q) and the singularity margin (det J_G; σ_min for n > 2) on a regular grid of [−π, π)² in the plane of the
+loop's two joints (the other joints at their start values), with the zero set F = 0 and the
+singular set det J_G = 0 as contour polylines (contourpy, the contour engine of matplotlib).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import contourpy
+import numpy as np
+
+from ..model.arm import FreeFloatingArm
+from ..model.singularity import singularity_margin
+from ..settings import MapSettings
+
+
+@dataclass
+class CurvatureMap:
+    plane: tuple[int, int]
+    axis: np.ndarray  #: (N,) grid values of θ_p and θ_q, rad
+    curvature: np.ndarray  #: (N, N) F[i_q, i_p], rad⁻¹
+    singularity: np.ndarray  #: (N, N) singularity margin: det J_G [m²] (σ_min [m/rad] for n > 2)
+    curvature_zero: list[np.ndarray]  #: polylines (k, 2) of F = 0 in (θ_p, θ_q)
+    singular_set: list[np.ndarray]  #: polylines of det J_G = 0 (n = 2 only; σ_min never crosses 0)
+    start: tuple[float, ...]  #: the configuration whose other joints the map holds fixed
+
+    section: ClassVar[str] = "maps"  #: its key in results.json
+
+    def to_json(self) -> dict[str, Any]:
+        return {"grid": len(self.axis), "plane": [i + 1 for i in self.plane],
+                "curvature_zero_lines": len(self.curvature_zero), "singular_lines": len(self.singular_set)}
+
+
+def _contours(axis: np.ndarray, values: np.ndarray, level: float) -> list[np.ndarray]:
+    gen = contourpy.contour_generator(axis, axis, values, line_type=contourpy.LineType.Separate)
+    return [np.asarray(line) for line in gen.lines(level) if len(line) > 1]
+
+
+def curvature_map(arm: FreeFloatingArm, start, plane=(0, 1), settings: MapSettings = MapSettings()) -> CurvatureMap:
+    """F and the singularity margin on a grid × grid sampling of [−π, π)² (batched)."""
+    grid = settings.grid
+    axis = -np.pi + 2 * np.pi * np.arange(grid) / grid
+    p, q = plane
+    theta = np.broadcast_to(np.asarray(start, float), (grid, grid, arm.n)).copy()
+    tp, tq = np.meshgrid(axis, axis)  # rows: θ_q, columns: θ_p
+    theta[..., p], theta[..., q] = tp, tq
+    f = arm.curvature_matrix(theta)[..., p, q]
+    margin = singularity_margin(arm.generalized_jacobian(theta))
+    singular = _contours(axis, margin, 0.0) if arm.n == 2 else []
+    return CurvatureMap((int(p), int(q)), axis, f, margin, _contours(axis, f, 0.0), singular,
+                        tuple(float(x) for x in start))

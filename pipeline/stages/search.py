@@ -1,0 +1,282 @@
+r"""Loop search (Sec. III): drive ζ to zero over the loops of one family and one area.
+
+The search moves on the family's :class:`~pipeline.loops.family.AreaChart`: coordinates x on
+the loops with the initial loop's signed area (for the ellipse x = (ln a, φ) with b = ab₀/a, the
+note's constraint a db + b da = 0). A loop with ζ = 0 is a holonomic loop C_J. The chart's
+coordinates are also the step metric; the gradient in them is
+:math:`\nabla_x\zeta = (\partial\zeta/\partial p)\,(dp/dx)`, exact from the boundary flux of
+:mod:`pipeline.loops.zeta`.
+
+Two methods:
+
+``steepest-descent`` — the note's method. V = ζ², direction Eq. (10)
+:math:`dx = -\zeta\,\nabla_x\zeta`, partials by central differences of ζ (step ``fd_step``, 2
+extra ζ evaluations per coordinate and iteration). The note gives no step rule; this one takes
+:math:`x \leftarrow x + \eta\,dx` with a constant gain :math:`\eta = \kappa / |\nabla\zeta(x_0)|^2`
+fixed at the start (κ = ``gain``, default 0.25), so that the first step removes the fraction κ
+of ζ at linear order and later steps shrink with ζ; if |ζ| ever grows, η is halved.
+Convergence is linear.
+
+``newton`` — the fast default. scipy's Newton root finder (``scipy.optimize.root_scalar``)
+solves ζ(x₀ + s d) = 0 along the first steepest-descent direction d, with the exact derivative
+dζ/ds = ∇ζ·d. Convergence is quadratic: a handful of ζ evaluations. If that line holds no
+root (ζ keeps its sign along it and Newton circles its extremum), then after ``LINE_STEPS``
+steps without convergence the search starts a new line from the best point met.
+
+Both stop at |ζ| ≤ ``tolerance``. A search that cannot get there (too many iterations, a
+collapsing loop, a dynamic singularity on the converged loop, a loop that does not enclose
+F = 0) returns ``success = False`` with the reason; it never raises.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import root_scalar
+
+from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
+from ..loops.zeta import plane_curvature, zeta_gradient, zeta_line
+from ..model.arm import FreeFloatingArm
+from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, margin_label, margin_unit
+from ..settings import SearchSettings
+
+LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
+
+
+@dataclass(frozen=True)
+class LoopCheck:
+    """The Proposition of Sec. II and the singularity condition of Sec. IV for one loop."""
+
+    encloses_curvature_zero: bool  #: F takes both signs (or zero) inside the loop
+    singularity_margin: float  #: smallest |det J_G| [m²] (σ_min [m/rad] for n > 2) on the loop
+    crosses_singularity: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return {"encloses_curvature_zero": self.encloses_curvature_zero,
+                "singularity_margin": self.singularity_margin,
+                "crosses_singularity": self.crosses_singularity}
+
+
+def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
+    """Does the loop enclose F = 0, and how close does it come to a dynamic singularity?"""
+    f = plane_curvature(arm, loop, loop.interior_points())
+    encloses = bool(np.min(f) <= 0.0 <= np.max(f))
+    margin = margin_at(arm, loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES))
+    return LoopCheck(encloses, float(np.min(np.abs(margin))), crosses_singularity(margin))
+
+
+def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
+    """A loop as results.json holds it: its family, its parameters by name, ζ and the signed area."""
+    return {"family": loop.family, **loop.describe(), "zeta": zeta, "area": loop.area}
+
+
+@dataclass
+class SearchIterates:
+    """Every iterate of a search, for the recorders."""
+
+    params: list[np.ndarray] = field(default_factory=list)  #: the family parameters p of each iterate
+    zeta: list[float] = field(default_factory=list)  #: rad
+    evaluations: list[int] = field(default_factory=list)  #: ζ evaluations so far
+
+    def add(self, params: np.ndarray, zeta: float, evaluations: int) -> None:
+        self.params.append(np.array(params, float))
+        self.zeta.append(float(zeta))
+        self.evaluations.append(int(evaluations))
+
+
+@dataclass
+class LoopSearchResult:
+    """What a loop search returns (fields in the manner of scipy's OptimizeResult)."""
+
+    method: str
+    success: bool
+    message: str
+    initial_loop: PlaneLoop
+    loop: PlaneLoop  #: the last iterate (the holonomic loop when success)
+    initial_zeta: float  #: rad
+    zeta: float  #: rad, of ``loop``
+    iterations: int
+    zeta_evaluations: int  #: ζ values computed (a ``newton`` evaluation includes its gradient)
+    gradient_evaluations: int  #: exact gradients from the boundary flux (``newton`` only)
+    tolerance: float
+    initial_check: LoopCheck
+    check: LoopCheck  #: of ``loop``
+    iterates: SearchIterates
+    parameter_names: tuple[str, ...]  #: names of the entries of each iterate's parameters
+
+    @property
+    def area(self) -> float:
+        """The signed area kept by the search, rad²."""
+        return self.initial_loop.area
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "success": self.success,
+            "message": self.message,
+            "family": self.loop.family,
+            "initial": loop_json(self.initial_loop, self.initial_zeta),
+            "converged": loop_json(self.loop, self.zeta),
+            "iterations": self.iterations,
+            "zeta_evaluations": self.zeta_evaluations,
+            "gradient_evaluations": self.gradient_evaluations,
+            "tolerance": self.tolerance,
+            "area": self.area,
+            "check": self.check.to_json(),
+            "initial_check": self.initial_check.to_json(),
+        }
+
+
+class _Objective:
+    """ζ on a chart x ↦ loop, counting evaluations and recording iterates."""
+
+    def __init__(self, arm: FreeFloatingArm, family: LoopFamily, chart: AreaChart, nodes: int):
+        self.arm, self.family, self.chart, self.nodes = arm, family, chart, nodes
+        self.count = 0
+        self.gradients = 0
+        self.iterates = SearchIterates()
+
+    def record(self, x: np.ndarray, zeta: float) -> None:
+        self.iterates.add(self.chart.params(x), zeta, self.count)
+
+    def zeta(self, x: np.ndarray) -> float:
+        self.count += 1
+        return zeta_line(self.arm, self.family.loop(self.chart.params(x)), self.nodes)
+
+    def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """ζ and ∇_x ζ at x."""
+        self.count += 1
+        self.gradients += 1
+        zg = zeta_gradient(self.arm, self.family, self.chart.params(x), self.nodes)
+        return zg.zeta, zg.gradient @ self.chart.jacobian(x)
+
+
+@dataclass
+class _Outcome:
+    x: np.ndarray
+    zeta: float
+    iterations: int
+    success: bool
+    message: str
+
+
+def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
+    x, cap, h = z.chart.x0.copy(), s.iteration_cap, s.fd_step
+    zeta = z.zeta(x)
+    z.record(x, zeta)
+    eta = None
+    unit = np.eye(len(x))
+    for iteration in range(cap + 1):
+        if abs(zeta) <= s.tolerance:
+            return _Outcome(x, zeta, iteration, True, f"|ζ| ≤ {s.tolerance:g} after {iteration} iterations")
+        if iteration == cap:
+            break
+        grad = np.array([(z.zeta(x + h * e) - z.zeta(x - h * e)) / (2 * h) for e in unit])
+        if eta is None:
+            eta = s.gain / float(grad @ grad)
+        while True:
+            new_x = x - eta * zeta * grad
+            if not z.chart.valid(new_x):
+                return _Outcome(new_x, zeta, iteration, False, "the loop collapsed (an axis or the area → 0)")
+            new_zeta = z.zeta(new_x)
+            if abs(new_zeta) < abs(zeta) or eta < 1e-12:
+                break
+            eta *= 0.5
+        x, zeta = new_x, new_zeta
+        z.record(x, zeta)
+    return _Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations (|ζ| = {abs(zeta):.3e})")
+
+
+def _newton_line(z: _Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int):
+    """Newton (``root_scalar``) on ζ(x₀ + s d) = 0 along the descent direction d at x₀.
+
+    Returns (sol or None, d, evaluated), ``evaluated`` mapping each s tried to (x, ζ, ∇ζ);
+    None when ∇ζ = 0 at x₀.
+    """
+    norm = float(np.linalg.norm(grad0))
+    if norm == 0:
+        return None, None, {}
+    direction = -np.sign(zeta0) * grad0 / norm
+    evaluated = {0.0: (x0, zeta0, grad0)}
+
+    def along(s: float):
+        if s not in evaluated:
+            x = x0 + s * direction
+            if not z.chart.valid(x):
+                raise FloatingPointError("the loop collapsed (an axis or the area → 0)")
+            zeta, grad = z.gradient(x)
+            evaluated[s] = (x, zeta, grad)
+            z.record(x, zeta)
+        _, zeta, grad = evaluated[s]
+        return zeta, float(grad @ direction)
+
+    sol = root_scalar(along, x0=0.0, fprime=True, method="newton", xtol=1e-12, rtol=0.0, maxiter=maxiter)
+    return sol, direction, evaluated
+
+
+def _newton(z: _Objective, s: SearchSettings) -> _Outcome:
+    x = z.chart.x0.copy()
+    zeta, grad = z.gradient(x)
+    z.record(x, zeta)
+    if abs(zeta) <= s.tolerance:
+        return _Outcome(x, zeta, 0, True, "the initial loop is already holonomic")
+    steps, cap = 0, s.iteration_cap
+    while True:
+        try:
+            sol, direction, evaluated = _newton_line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
+        except FloatingPointError as exc:  # the line left the chart: report where it started
+            return _Outcome(x, zeta, steps, False, str(exc))
+        if sol is None:
+            return _Outcome(x, zeta, steps, False, "∇ζ = 0: no descent direction")
+        steps += sol.iterations
+        if sol.converged:
+            x = x + sol.root * direction
+            zeta = z.zeta(x)
+            z.record(x, zeta)
+            if abs(zeta) <= s.tolerance:
+                return _Outcome(x, zeta, steps, True, f"|ζ| ≤ {s.tolerance:g} after {steps} Newton steps")
+            return _Outcome(x, zeta, steps, False, f"Newton stopped at |ζ| = {abs(zeta):.3e}")
+        # Not converged on this line (it may hold no root: ζ keeps its sign and Newton circles
+        # its extremum): start a new line from the best point met, along the descent direction there.
+        best = min(evaluated.values(), key=lambda e: abs(e[1]))
+        if steps >= cap or best is evaluated[0.0]:
+            return _Outcome(best[0], best[1], steps, False,
+                            f"no convergence in {steps} Newton steps (|ζ| = {abs(best[1]):.3e})")
+        x, zeta, grad = best
+
+
+def search_loop(arm: FreeFloatingArm, initial: PlaneLoop, settings: SearchSettings = SearchSettings(),
+                family: LoopFamily | None = None) -> LoopSearchResult:
+    """Search the loops of ``initial``'s family and area for a holonomic loop (ζ = 0).
+
+    Args:
+        arm: the model.
+        initial: the initial loop (Eq. 14 for the note's ellipse).
+        settings: method, tolerance, caps and metric (:class:`~pipeline.settings.SearchSettings`).
+        family: the family to search (default: the one ``initial`` belongs to).
+    """
+    family = family or initial.make_family()
+    p0 = initial.params
+    chart = family.chart(p0, settings.metric)
+    z = _Objective(arm, family, chart, settings.nodes)
+    outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
+    loop = family.loop(chart.params(outcome.x)) if chart.valid(outcome.x) else initial
+    zeta = outcome.zeta if chart.valid(outcome.x) else z.iterates.zeta[0]
+    initial_check, check = check_loop(arm, initial), check_loop(arm, loop)
+    success, message = outcome.success, outcome.message
+    if success and check.crosses_singularity:
+        success = False
+        message = (f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
+                   f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)")
+    elif success and not check.encloses_curvature_zero:
+        success = False
+        message = "the converged loop does not enclose a point where F = 0"
+    return LoopSearchResult(
+        method=settings.method, success=success, message=message, initial_loop=initial, loop=loop,
+        initial_zeta=z.iterates.zeta[0], zeta=zeta, iterations=int(outcome.iterations),
+        zeta_evaluations=z.count, gradient_evaluations=z.gradients, tolerance=settings.tolerance,
+        initial_check=initial_check, check=check, iterates=z.iterates,
+        parameter_names=initial.parameter_names,
+    )

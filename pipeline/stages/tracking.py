@@ -1,0 +1,239 @@
+r"""Workspace tracking (Sec. IV): follow a closed end-effector path with J_G⁺.
+
+Resolved-motion-rate control, Eq. (12), with an optional proportional gain K [1/s] on the
+end-effector error (K = 0 by default, as in the note):
+
+.. math:: \dot\theta = J_G^{+}(\theta_0, \theta)\,\big(\dot x_d(t) + K\,(x_d(t) - x_E)\big),
+          \qquad J_G^{+} = J_G^T (J_G J_G^T)^{-1},
+
+integrated together with the base equations :math:`(\dot x_0, \dot y_0, \dot\theta_0) =
+G\,\dot\theta` by ``solve_ivp`` (DOP853, rtol = atol = 1e-12). For n = 2 J_G⁺ = J_G⁻¹ and the
+motion is fixed by Eq. (11) alone: tracking the image C_W of a holonomic loop C_J retraces C_J.
+For n > 2 the pseudoinverse adds n − 2 velocity constraints (no motion in the null space of
+J_G), and the joints need not come back.
+
+A dynamic singularity on the way (|det J_G| [m²], or σ_min [m/rad] for n > 2, below
+``singular_threshold``) stops the integration; the result's ``stop`` says where.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..loops.family import TWO_PI, PlaneLoop
+from ..model.arm import FreeFloatingArm
+from ..model.singularity import margin_label, margin_unit, singularity_margin
+from ..settings import TrackingSettings
+from .simulation import ATOL, RTOL, LoopDrive, base_rhs
+from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law
+
+TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m² (n = 2) or m/rad (n > 2)
+
+
+class WorkspacePath(Protocol):
+    """A closed end-effector path x_d(t) of period ``period`` [s]."""
+
+    period: float
+
+    def position(self, t) -> np.ndarray:
+        """x_d(t), shape (..., 2), m."""
+        ...
+
+    def velocity(self, t: float) -> np.ndarray:
+        """ẋ_d(t), shape (2,), m/s, at one time."""
+        ...
+
+
+class LoopImage:
+    """C_W: the closed end-effector path traced by one cycle of a joint loop C_J.
+
+    The base motion of that cycle is integrated once (``solve_ivp`` with dense output);
+    then x_d(t) = x_E(θ(t), base(t)) and ẋ_d(t) = J_G(θ0(t), θ(t)) θ̇(t), periodic in t.
+    """
+
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0, period: float = 1.0):
+        self.arm, self.period = arm, float(period)
+        self.drive = LoopDrive(loop, period)
+        self._base = solve_ivp(base_rhs(arm, self.drive), (0.0, period), np.asarray(base0, float), method="DOP853",
+                               dense_output=True, rtol=RTOL, atol=ATOL).sol
+
+    def position(self, t) -> np.ndarray:
+        tau = np.mod(np.asarray(t, float), self.period)
+        theta, _ = self.drive(tau)
+        return self.arm.end_effector_position(theta, self._base(tau).T)
+
+    def velocity(self, t: float) -> np.ndarray:
+        tau = float(t) % self.period
+        theta, rate = self.drive.at(tau)
+        _, j_g = self.arm.base_velocity_map_at(theta, float(self._base(tau)[2]), jacobian=True)
+        return j_g @ rate
+
+
+class Circle:
+    """The circle: counter-clockwise about ``center`` [m] through ``start`` [m], timing law as loops.
+
+    Closed in the workspace but, in general, not the image of a holonomic loop: the contrast
+    of Sec. IV.
+    """
+
+    def __init__(self, start, center, period: float = 1.0):
+        self.start, self.center, self.period = np.asarray(start, float), np.asarray(center, float), float(period)
+        offset = self.start - self.center
+        self.radius = float(np.hypot(*offset))
+        self._phase = float(np.arctan2(offset[1], offset[0]))
+
+    def position(self, t) -> np.ndarray:
+        s, _ = timing_law(np.asarray(t, float) / self.period)
+        angle = self._phase + TWO_PI * s
+        return self.center + self.radius * np.stack([np.cos(angle), np.sin(angle)], -1)
+
+    def velocity(self, t: float) -> np.ndarray:
+        s, ds = timing_law(t / self.period)
+        angle = self._phase + TWO_PI * s
+        return self.radius * TWO_PI * ds / self.period * np.array([-np.sin(angle), np.cos(angle)])
+
+
+def resolved_rates(j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (2, n) J_G.
+
+    :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form.
+    """
+    (p, r), (_, s) = (j_g @ j_g.T).tolist()
+    x, y = xdot.tolist()
+    det = p * s - r * r
+    return j_g.T @ np.array([(s * x - r * y) / det, (p * y - r * x) / det])
+
+
+@dataclass(frozen=True)
+class SingularityStop:
+    """Where tracking met a dynamic singularity: the state at the stop."""
+
+    t: float  #: s
+    theta0: float  #: rad
+    theta: tuple[float, ...]  #: rad
+    margin: float  #: the margin there (= the threshold), m² or m/rad
+    label: str  #: "det J_G" or "σ_min(J_G)"
+
+    @property
+    def message(self) -> str:
+        return (f"dynamic singularity reached at t = {self.t:.4f} s, θ = ({', '.join(f'{x:.4f}' for x in self.theta)})"
+                f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})")
+
+    def to_json(self) -> dict[str, Any]:
+        return {"t": self.t, "theta0": self.theta0, "theta": list(self.theta), "margin": self.margin}
+
+
+@dataclass
+class TrackingResult:
+    """Tracking of one closed workspace path."""
+
+    name: str  #: "C_W" or "circle"
+    success: bool
+    message: str
+    cycles: int  #: whole cycles completed
+    period: float
+    gain: float  #: feedback gain K, 1/s
+    trajectory: Trajectory
+    reference: np.ndarray  #: (T, 2) x_d at the samples, m
+    tracking_error: np.ndarray  #: (T,) ‖x_E − x_d‖, m
+    state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
+    min_singularity_margin: float  #: smallest |margin| at the samples (m² or m/rad)
+    stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
+    rhs_evaluations: int
+
+    @property
+    def joint_drift(self) -> np.ndarray:
+        """(n + 1,) Δθ0, Δθ1, ..., Δθn after the last completed cycle, rad."""
+        return self.state_per_cycle[-1] - self.state_per_cycle[0]
+
+    @property
+    def max_tracking_error(self) -> float:
+        return float(np.max(self.tracking_error))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "success": self.success,
+            "message": self.message,
+            "cycles": self.cycles,
+            "gain": self.gain,
+            "joint_drift": self.joint_drift.tolist(),
+            "max_tracking_error": self.max_tracking_error,
+            "min_singularity_margin": self.min_singularity_margin,
+            "max_momentum": self.trajectory.max_momentum,
+            "state_per_cycle": self.state_per_cycle.tolist(),
+            "stop": None if self.stop is None else self.stop.to_json(),
+        }
+
+
+def track(arm: FreeFloatingArm, path: WorkspacePath, theta_start, base0,
+          settings: TrackingSettings = TrackingSettings(), name: str = "C_W",
+          singular_threshold: float = TRACKING_SINGULAR_THRESHOLD, rtol: float = RTOL,
+          atol: float = ATOL) -> TrackingResult:
+    """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0)."""
+    gain, per = settings.gain, settings.samples_per_cycle
+    period = path.period
+
+    def rhs(t, y):
+        base, theta = y[:3], y[3:]
+        g, j_g = arm.base_velocity_map_at(theta, base[2], jacobian=True)
+        xdot = path.velocity(t)
+        if gain:
+            xdot = xdot + gain * (path.position(t) - arm.end_effector_position(theta, base))
+        rate = resolved_rates(j_g, xdot)
+        return np.concatenate([g @ rate, rate])
+
+    def singular(t, y):
+        _, j_g = arm.base_velocity_map_at(y[3:], y[2], jacobian=True)
+        return abs(float(singularity_margin(j_g))) - singular_threshold
+
+    singular.terminal = True  # type: ignore[attr-defined]
+    singular.direction = -1  # type: ignore[attr-defined]
+
+    y0 = np.concatenate([np.asarray(base0, float), np.asarray(theta_start, float)])
+    t_end = settings.cycles * period
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", events=singular, dense_output=True,
+                    rtol=rtol, atol=atol)
+    times = np.linspace(0.0, t_end, settings.cycles * per + 1)
+    stop = None
+    success, message = True, f"tracked {settings.cycles} cycles"
+    if sol.status == 1:  # the singularity event: the motion ends there, and so do the samples
+        t_hit, y_hit = float(sol.t_events[0][0]), sol.y_events[0][0]
+        times = np.append(times[times < t_hit], t_hit)
+        _, j_hit = arm.base_velocity_map_at(y_hit[3:], y_hit[2], jacobian=True)
+        stop = SingularityStop(t_hit, float(y_hit[2]), tuple(float(x) for x in y_hit[3:]),
+                               float(singularity_margin(j_hit)), margin_label(arm.n))
+        success, message = False, stop.message
+    elif not sol.success:
+        success, message = False, f"tracking: the integrator failed ({sol.message})"
+        times = times[times <= sol.t[-1]]
+    states = sol.sol(times).T
+    if stop is not None:
+        states[-1] = sol.y_events[0][0]
+    rates = differentiate(sol.sol, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
+    traj = sample_trajectory(arm, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
+    reference = path.position(times)
+    done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
+    margins = singularity_margin(arm.generalized_jacobian(traj.theta))
+    return TrackingResult(
+        name=name,
+        success=success,
+        message=message,
+        cycles=int(done),
+        period=period,
+        gain=gain,
+        trajectory=traj,
+        reference=reference,
+        tracking_error=np.linalg.norm(traj.end_effector - reference, axis=1),
+        state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
+        min_singularity_margin=float(np.min(np.abs(margins))),
+        stop=stop,
+        rhs_evaluations=int(sol.nfev),
+    )
+
+
+__all__ = ["Circle", "LoopImage", "SingularityStop", "TrackingResult", "WorkspacePath", "margin_unit",
+           "resolved_rates", "track"]

@@ -1,0 +1,99 @@
+r"""A sampled motion of the whole system, the timing law that drives loops, and rates by differentiation.
+
+Both stages that move the arm (cycle simulation and workspace tracking) return their motion
+as a :class:`Trajectory`: every sample carries the joint angles, the base pose, their rates,
+the end effector, the system CoM, the body-frame poses (for drawing) and the total momentum.
+
+The momentum is a check, so it must not be computed from the equations that were integrated:
+the rates that enter it are derivatives of the *integrated* motion (:func:`differentiate`, a
+fourth-order central difference of the integrator's dense output), and Pinocchio's
+``computeCentroidalMomentum`` turns them into momentum. If the right-hand side were wrong, the
+integrated motion would not conserve momentum and the check would say so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..loops.family import TWO_PI
+from ..model.arm import FreeFloatingArm
+
+DIFFERENTIATION_STEP = 1e-3  #: step of :func:`differentiate` as a fraction of a cycle
+
+
+def timing_law(tau):
+    """Loop parameter s(τ) = τ − sin(2πτ)/(2π) and ds/dτ = 1 − cos(2πτ), τ in cycles.
+
+    s advances by exactly 1 per cycle and its rate vanishes at whole cycles, so the joints
+    start and stop each cycle at rest and the motion is C^∞ across cycles.
+    """
+    tau = np.asarray(tau, float)
+    return tau - np.sin(TWO_PI * tau) / TWO_PI, 1.0 - np.cos(TWO_PI * tau)
+
+
+def timing_law_at(tau: float) -> tuple[float, float]:
+    """:func:`timing_law` at one τ, on Python floats."""
+    return tau - math.sin(TWO_PI * tau) / TWO_PI, 1.0 - math.cos(TWO_PI * tau)
+
+
+def differentiate(fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, h: float,
+                  span: tuple[float, float] | None = None) -> np.ndarray:
+    r"""d/dt of a smooth ``fn`` (vectorized, (T,) ↦ (d, T)) at t, as (T, d), error O(h⁴).
+
+    Central five-point stencil :math:`(-f(t+2h) + 8f(t+h) - 8f(t-h) + f(t-2h)) / 12h`; within
+    2h of an end of ``span`` (where ``fn`` is defined) the one-sided five-point stencil
+    :math:`(25f(t) - 48f(t-d) + 36f(t-2d) - 16f(t-3d) + 3f(t-4d)) / 12d` with d = ±h.
+    """
+    t = np.asarray(t, float)
+    lo, hi = span if span is not None else (-np.inf, np.inf)
+    out = np.empty((len(t), np.shape(fn(t[:1]))[0]))
+    fwd, bwd = t - 2 * h < lo, t + 2 * h > hi
+    mid = ~(fwd | bwd)
+    if np.any(mid):
+        tm = t[mid]
+        out[mid] = ((-fn(tm + 2 * h) + 8 * fn(tm + h) - 8 * fn(tm - h) + fn(tm - 2 * h)) / (12 * h)).T
+    for mask, d in ((fwd & ~bwd, -h), (bwd, h)):  # d < 0: the points lie ahead of t
+        if np.any(mask):
+            tm = t[mask]
+            out[mask] = ((25 * fn(tm) - 48 * fn(tm - d) + 36 * fn(tm - 2 * d) - 16 * fn(tm - 3 * d)
+                          + 3 * fn(tm - 4 * d)) / (12 * d)).T
+    return out
+
+
+@dataclass
+class Trajectory:
+    """Samples of a motion, in the inertial frame. Units: s, rad, m, kg·m/s, kg·m²/s."""
+
+    t: np.ndarray  #: (T,)
+    theta: np.ndarray  #: (T, n) joint angles
+    theta_rate: np.ndarray  #: (T, n)
+    base: np.ndarray  #: (T, 3) x0, y0, θ0
+    base_rate: np.ndarray  #: (T, 3) d/dt of the integrated base pose
+    end_effector: np.ndarray  #: (T, 2)
+    center_of_mass: np.ndarray  #: (T, 2)
+    link_poses: np.ndarray  #: (T, L, 3) x, y, yaw of each body frame
+    momentum: np.ndarray  #: (T, 3) px, py, Lz from Pinocchio's computeCentroidalMomentum
+
+    @property
+    def max_momentum(self) -> float:
+        """Largest |px|, |py| or |Lz| over the samples."""
+        return float(np.max(np.abs(self.momentum)))
+
+    @property
+    def max_com_drift(self) -> float:
+        """Largest distance of the system CoM from where it started, m."""
+        return float(np.max(np.linalg.norm(self.center_of_mass - self.center_of_mass[0], axis=1)))
+
+
+def sample_trajectory(arm: FreeFloatingArm, t, theta, theta_rate, base, base_rate) -> Trajectory:
+    """Fill in the kinematics and the momentum of sampled states and their rates."""
+    theta, base = np.asarray(theta, float), np.asarray(base, float)
+    theta_rate, base_rate = np.asarray(theta_rate, float), np.asarray(base_rate, float)
+    kin = arm.kinematics(theta, base)
+    momentum = arm.momentum(theta, base, base_rate, theta_rate)
+    return Trajectory(np.asarray(t, float), theta, theta_rate, base, base_rate,
+                      kin.end_effector, kin.center_of_mass, kin.link_poses, momentum)

@@ -1,0 +1,127 @@
+"""Loop families against closed forms written here: Eq. (8), areas, moments, derivatives, charts."""
+
+import numpy as np
+import pytest
+from matplotlib.path import Path as PolygonPath
+from shapes import START, kidney
+
+from pipeline.loops import FAMILIES, EllipseFamily, EllipseLoop, FourierFamily
+
+T = np.linspace(0.0, 1.0, 37)
+
+
+def eq8(t, a, b, phi, start=START):
+    """Eq. (8) as printed in the note."""
+    t1 = start[0] + a * np.cos(phi) * (np.cos(2 * np.pi * t) - 1) - b * np.sin(phi) * np.sin(2 * np.pi * t)
+    t2 = start[1] + a * np.sin(phi) * (np.cos(2 * np.pi * t) - 1) + b * np.cos(phi) * np.sin(2 * np.pi * t)
+    return np.stack([t1, t2], -1)
+
+
+def shoelace(points):
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+
+
+def loops():
+    ellipse = EllipseLoop(START, (0, 1), 0.4, 0.25, 0.2)
+    fam, p = kidney()
+    return [ellipse, fam.loop(p)]
+
+
+def test_the_ellipse_is_eq_8():
+    loop = EllipseLoop(START, (0, 1), 0.4, 0.25, 0.2)
+    np.testing.assert_allclose(loop.plane_points(T), eq8(T, 0.4, 0.25, 0.2), atol=1e-15)
+    h = 1e-6
+    np.testing.assert_allclose(loop.plane_tangent(T), (eq8(T + h, 0.4, 0.25, 0.2) - eq8(T - h, 0.4, 0.25, 0.2)) / (2 * h),
+                               atol=1e-8)
+
+
+def test_fourier_at_one_harmonic_holds_the_ellipse():
+    fam, p = FourierFamily.from_ellipse(START, (0, 1), 0.4, 0.25, 0.2, harmonics=2)
+    loop = fam.loop(p)
+    np.testing.assert_allclose(loop.plane_points(T), eq8(T, 0.4, 0.25, 0.2), atol=1e-15)
+    assert loop.area == pytest.approx(np.pi * 0.4 * 0.25, rel=1e-14)
+
+
+@pytest.mark.parametrize("loop", loops(), ids=["ellipse", "kidney"])
+def test_loops_pass_the_start_and_their_area_is_the_shoelace(loop):
+    np.testing.assert_allclose(loop.plane_points(np.array([0.0, 1.0])), [START, START], atol=1e-15)
+    dense = loop.plane_points(np.arange(20000) / 20000)
+    assert loop.area == pytest.approx(shoelace(dense), rel=1e-7)
+
+
+@pytest.mark.parametrize("loop", loops(), ids=["ellipse", "kidney"])
+def test_single_sample_path_is_the_batched_path(loop):
+    for t in (0.0, 0.13, 0.5, 0.77, 1.31):
+        theta, tangent = loop.at(t)
+        np.testing.assert_allclose(theta, loop.points(t), atol=1e-15)
+        np.testing.assert_allclose(tangent, loop.tangent(t), atol=1e-14)
+
+
+def test_surface_rule_integrates_moments_of_an_ellipse_exactly():
+    a, b, phi = 0.4, 0.25, 0.2
+    loop = EllipseLoop(START, (0, 1), a, b, phi)
+    points, weights = loop.surface_quadrature()
+    x = points[..., 0]
+    c = loop.center[0]
+    # ∫ x² dA over an ellipse of centre c: πab (c² + (a² cos²φ + b² sin²φ) / 4)
+    exact = np.pi * a * b * (c**2 + (a**2 * np.cos(phi) ** 2 + b**2 * np.sin(phi) ** 2) / 4)
+    assert np.sum(weights) == pytest.approx(np.pi * a * b, rel=1e-14)
+    assert np.sum(weights * x**2) == pytest.approx(exact, rel=1e-13)
+
+
+def test_surface_rule_holds_for_a_loop_that_is_not_star_shaped():
+    fam, p = kidney()
+    loop = fam.loop(p)
+    points, weights = loop.surface_quadrature((24, 256))
+    # ∫ sin(x) y dA by Green's theorem, ∮ −cos(x) y dy, on a dense boundary: an independent route
+    t = np.arange(40000) / 40000
+    xy, tan = loop.plane_points(t), loop.plane_tangent(t)
+    green = np.mean(-np.cos(xy[:, 0]) * xy[:, 1] * tan[:, 1])
+    assert np.sum(weights * np.sin(points[..., 0]) * points[..., 1]) == pytest.approx(green, rel=1e-10)
+
+
+def test_interior_points_lie_inside_a_non_convex_loop():
+    fam, p = kidney()
+    loop = fam.loop(p)
+    boundary = loop.plane_points(np.arange(2000) / 2000)
+    inside = loop.interior_points()[:-64]  # the lattice part (the last 64 are boundary samples)
+    assert len(inside) > 20
+    assert PolygonPath(boundary).contains_points(inside).all()
+
+
+@pytest.mark.parametrize("make", [lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), kidney],
+                         ids=["ellipse", "fourier"])
+def test_parameter_derivatives_are_finite_differences(make):
+    fam, p = make()
+    d = fam.parameter_derivatives(p, T)
+    h = 1e-6
+    for i in range(len(p)):
+        step = np.zeros(len(p))
+        step[i] = h
+        fd = (fam.loop(p + step).plane_points(T) - fam.loop(p - step).plane_points(T)) / (2 * h)
+        np.testing.assert_allclose(d[i], fd, atol=1e-8)
+    assert len(fam.loop(p).parameter_names) == len(p)
+
+
+@pytest.mark.parametrize("make, metric", [(lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "log"),
+                                          (lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "radians"),
+                                          (kidney, "log")], ids=["ellipse-log", "ellipse-radians", "fourier"])
+def test_charts_keep_the_area_and_their_jacobian_is_right(make, metric):
+    fam, p = make()
+    chart = fam.chart(p, metric)
+    area = fam.loop(p).area
+    np.testing.assert_allclose(chart.params(chart.x0), p, rtol=1e-14, atol=1e-15)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = chart.x0 + 0.05 * rng.normal(size=len(chart.x0))
+        assert chart.valid(x)
+        assert fam.loop(chart.params(x)).area == pytest.approx(area, rel=1e-13)
+        h = 1e-6
+        fd = np.stack([(chart.params(x + h * e) - chart.params(x - h * e)) / (2 * h) for e in np.eye(len(x))], 1)
+        np.testing.assert_allclose(chart.jacobian(x), fd, atol=1e-8)
+
+
+def test_every_family_is_registered_by_its_name():
+    assert set(FAMILIES) == {"ellipse", "fourier"}
+    assert all(cls.name == name for name, cls in FAMILIES.items())

@@ -1,0 +1,103 @@
+"""The Pinocchio model against an independent closed form, conservation laws and Stokes."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, write_urdf
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pipeline.model.arm import FreeFloatingArm
+
+RNG = np.random.default_rng(7)
+
+
+@pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
+def test_model_matches_closed_form(tmp_path, params):
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    thetas = RNG.uniform(-np.pi, np.pi, (25, params.n))
+    g = arm.connection(thetas)
+    j_g = arm.generalized_jacobian(thetas)
+    f = arm.curvature_matrix(thetas)
+    for k, theta in enumerate(thetas):
+        g_ref, j_ref = closed_form(params, theta)
+        f_ref = closed_form_curvature(params, theta)
+        np.testing.assert_allclose(g[k], g_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(j_g[k], j_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(f[k], f_ref, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
+def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    for theta, theta0 in zip(RNG.uniform(-np.pi, np.pi, (10, params.n)), RNG.uniform(-np.pi, np.pi, 10)):
+        g, j_g = arm.base_velocity_map_at(theta, theta0, jacobian=True)
+        g_ref, j_ref = closed_form(params, theta)
+        rot = np.array([[np.cos(theta0), -np.sin(theta0)], [np.sin(theta0), np.cos(theta0)]])
+        np.testing.assert_allclose(g[2], g_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(j_g, rot @ j_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(g, arm.base_velocity_map(theta, theta0), rtol=0, atol=1e-14)
+        assert arm.base_velocity_map_at(theta, theta0)[1] is None
+
+
+def test_jacobian_rotates_with_the_base(paper_arm):
+    theta = np.array([1.75, -0.15])
+    _, j_ref = closed_form(PAPER, theta)
+    rot = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    np.testing.assert_allclose(paper_arm.generalized_jacobian(theta, 0.7), rot @ j_ref, atol=1e-10)
+
+
+def test_connection_does_not_depend_on_the_base_pose(paper_arm):
+    m, d = paper_arm.model, paper_arm.data
+    theta = np.array([0.4, 1.1])
+    rows = [0, 1, 5]
+    ref = paper_arm.connection(theta)
+    for base in RNG.uniform(-3, 3, (10, 3)):
+        q = paper_arm.configuration(theta, base)
+        a = pin.computeCentroidalMap(m, d, q)[rows]
+        g = -np.linalg.solve(a[:, :3], a[:, 3:])[2]
+        np.testing.assert_allclose(g, ref, atol=1e-13)
+
+
+def test_batches_keep_their_shape(paper_arm):
+    thetas = RNG.uniform(-3, 3, (4, 5, 2))
+    assert paper_arm.connection(thetas).shape == (4, 5, 2)
+    assert paper_arm.generalized_jacobian(thetas).shape == (4, 5, 2, 2)
+    assert paper_arm.curvature(thetas).shape == (4, 5)
+    np.testing.assert_allclose(paper_arm.connection(thetas)[2, 3], paper_arm.connection(thetas[2, 3]))
+
+
+def test_continuous_joints_give_the_same_model(tmp_path):
+    params = PAPER
+    params_c = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["continuous", "continuous"]})
+    a = FreeFloatingArm(write_urdf(params, tmp_path / "a.urdf"))
+    b = FreeFloatingArm(write_urdf(params_c, tmp_path / "b.urdf"))
+    theta = np.array([0.3, -1.2])
+    np.testing.assert_allclose(a.connection(theta), b.connection(theta), atol=1e-14)
+    np.testing.assert_allclose(a.curvature(theta), b.curvature(theta), atol=1e-12)
+
+
+def _arms():
+    """Random planar arms: 2 or 3 links, CoMs and joints off the link axes, any mass ratio."""
+    pos = st.floats(0.05, 1.5)
+    off = st.floats(-0.3, 0.3)
+    link = st.tuples(st.floats(0.5, 40.0), st.floats(0.02, 5.0), st.tuples(pos, off), st.tuples(pos, off))
+    return st.builds(
+        lambda base_m, base_i, links, tip: type(PAPER)(
+            masses=[base_m] + [l[0] for l in links], izz=[base_i] + [l[1] for l in links],
+            coms=[(0.0, 0.0)] + [l[2] for l in links], joints=[l[3] for l in links], tip=tip, name="random"),
+        st.floats(20.0, 400.0), st.floats(1.0, 100.0), st.lists(link, min_size=2, max_size=3), st.tuples(pos, off))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(params=_arms(), seed=st.integers(0, 2**31))
+def test_random_arms_match_the_closed_form(tmp_path, params, seed):
+    """Any planar arm the strategy draws: Pinocchio's g, J_G and F against the barycentric closed form."""
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    theta = np.random.default_rng(seed).uniform(-np.pi, np.pi, params.n)
+    g_ref, j_ref = closed_form(params, theta)
+    np.testing.assert_allclose(arm.connection(theta), g_ref, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(arm.generalized_jacobian(theta), j_ref, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(arm.curvature_matrix(theta), closed_form_curvature(params, theta), rtol=1e-8, atol=1e-10)
+

@@ -1,0 +1,87 @@
+"""Bad URDFs and specs fail with a message that names the problem, a non-zero exit, no traceback."""
+
+import subprocess
+import sys
+
+import pytest
+from arms import PAPER, write_urdf
+from specs import ROOT
+
+from pipeline.run.cli import main
+
+
+def _urdf_error(capsys, path, *extra):
+    code = main(["robot", str(path), *extra])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "Traceback" not in err
+    return err
+
+
+def test_missing_file(capsys, tmp_path):
+    assert "not found" in _urdf_error(capsys, tmp_path / "nope.urdf")
+
+
+def test_malformed_xml(capsys, tmp_path):
+    path = tmp_path / "bad.urdf"
+    path.write_text("<robot name='x'><link name='base'>")
+    assert "malformed XML" in _urdf_error(capsys, path)
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        ({"joint_axis": "0 1 0"}, "joint 'joint1': axis 0 1 0 is not along ±z"),
+        ({"joint_axis": "0 0.1 1"}, "joint 'joint1': axis"),
+        ({"joint_rpy": "0.2 0 0"}, "joint 'joint1': origin rpy has roll/pitch"),
+        ({"joint_rpy": "0 0.2 0"}, "joint 'joint1': origin rpy has roll/pitch"),
+        ({"break_mass": (1, 0.0)}, "link 'link1': mass must be > 0"),
+        ({"break_mass": (2, -3.0)}, "link 'link2': mass must be > 0"),
+        ({"break_izz": (1, 0.0)}, "link 'link1': izz must be > 0"),
+    ],
+)
+def test_non_planar_or_unphysical(capsys, tmp_path, edit, needle):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf", **edit)
+    assert needle in _urdf_error(capsys, path)
+
+
+@pytest.mark.parametrize("jtype", ["prismatic", "floating", "planar"])
+def test_joint_types_that_are_not_allowed(capsys, tmp_path, jtype):
+    params = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["revolute", jtype]})
+    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
+    assert f"joint 'joint2': type '{jtype}' is not allowed" in err
+
+
+def test_joint_origin_that_is_not_three_numbers(capsys, tmp_path):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf")
+    path.write_text(path.read_text().replace('origin xyz="1.0 0.0 0"', 'origin xyz="1.0"', 1))
+    assert "joint 'joint2' origin xyz: '1.0' is not a list of 3 finite numbers" in _urdf_error(capsys, path)
+
+
+def test_branching_tree(capsys, tmp_path):
+    params = type(PAPER)(**{**PAPER.__dict__, "extra_joint_xml": (
+        '<link name="side"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        '</inertial></link><joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')})
+    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
+    assert "link 'link1' branches" in err
+
+
+def test_missing_end_effector(capsys):
+    err = _urdf_error(capsys, ROOT / "robots" / "paper_2link.urdf", "--end-effector", "gripper")
+    assert "no link or joint named 'gripper'" in err
+
+
+def test_exit_status_from_a_real_process(tmp_path):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf", joint_axis="1 0 0")
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "robot", str(path)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "is not along ±z" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_robot_command_prints_the_model(capsys):
+    assert main(["robot", str(ROOT / "robots" / "paper_2link.urdf"), "--theta", "1.75", "-0.15"]) == 0
+    out = capsys.readouterr().out
+    assert "total mass 203.43281 kg" in out
+    assert "connection g" in out and "curvature F" in out and "generalized Jacobian" in out
+    assert "-0.30925946" in out  # g1 at (1.75, -0.15); the closed form of test_arm gives the same

@@ -1,0 +1,143 @@
+"""``--rerun connect`` against a real ``rerun --serve-grpc`` process on loopback (no viewer).
+
+The server saves what it receives (``--save``); what arrived must be what the run wrote to its
+own run.rrd, entity by entity and row by row.
+"""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import warnings
+
+import pytest
+from rerun.chunk import RrdReader
+from specs import RERUN, write_spec
+
+from pipeline.run.cli import main
+from pipeline.records.sinks import wait_for_server
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class GrpcServer:
+    """``rerun --serve-grpc`` on 127.0.0.1, saving everything it receives to ``received``."""
+
+    def __init__(self, folder):
+        self.port = _free_port()
+        self.url = f"rerun+http://127.0.0.1:{self.port}/proxy"
+        self.received = folder / "received.rrd"
+        self.log = open(folder / "server.log", "wb")
+        self.proc = subprocess.Popen(
+            [str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(self.received)],
+            stdout=self.log, stderr=subprocess.STDOUT, env=dict(os.environ, RERUN_ANALYTICS="false"))
+        wait_for_server(self.url, 30.0)
+
+    def stop(self) -> None:
+        """Ctrl-C the server (it finishes the saved stream), then collect what it received."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.close()
+
+    def received_summary(self) -> str:
+        self.stop()
+        with warnings.catch_warnings():  # a received stream has no footer: read it whole
+            warnings.filterwarnings("ignore", "RRD file has no footer")
+            return str(RrdReader(self.received).stream().collect().summary())
+
+
+@pytest.fixture
+def server(tmp_path):
+    srv = GrpcServer(tmp_path)
+    yield srv
+    srv.stop()
+
+
+def _rows(summary: str) -> list[str]:
+    """The summary's per-entity lines (entity path, row count, timelines, columns), sorted."""
+    return sorted(line.strip() for line in summary.splitlines() if line.strip().startswith("/"))
+
+
+def test_connect_streams_the_run_to_a_server(server, tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect",
+                 "--rerun-url", server.url]) == 0
+    assert json.loads((out / "results.json").read_text())["status"] == "complete"
+    received = _rows(server.received_summary())
+    written = _rows(str(RrdReader(out / "run.rrd").store().summary()))
+    assert received == written
+    assert any(line.startswith("/tracking_C_W/tf/") for line in received)
+    assert any(line.startswith("/series/simulation_converged/theta0 ") for line in received)
+
+
+def test_replay_connects_to_a_server(server, tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 0
+    assert main(["replay", str(out), "--rerun", "connect", "--rerun-url", server.url]) == 0
+    assert "/tracking/C_W/tf" in server.received_summary()
+
+
+def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys):
+    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect", "--rerun-url", url]) == 2
+    assert f"no Rerun viewer or gRPC server answers at {url}" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("url", ["http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1:9876/", "rerun+http://:9876/proxy",
+                                 "rerun+http://127.0.0.1:port/proxy"])
+def test_a_bad_url_is_refused(tmp_path, capsys, url):
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(tmp_path / "run"), "--rerun", "connect",
+                 "--rerun-url", url]) == 2
+    assert f"--rerun-url '{url}' is not a Rerun gRPC URL" in capsys.readouterr().err
+
+
+def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
+    from pipeline.run import experiment
+    from pipeline.records import sinks as rerun_sinks
+
+    real = experiment.simulate_cycles
+
+    def server_dies(*args, **kw):
+        server.stop()
+        return real(*args, **kw)
+
+    monkeypatch.setattr(experiment, "simulate_cycles", server_dies)
+    monkeypatch.setattr(rerun_sinks, "FLUSH_TIMEOUT", 3.0)
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect",
+                 "--rerun-url", server.url]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "the Rerun stream did not drain" in res["error"]
+    proc = subprocess.run([str(RERUN), "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True,
+                          env={"RERUN_ANALYTICS": "false", "PATH": ""}, timeout=120)
+    assert proc.returncode == 0, proc.stderr  # the file sink still finished its file
+
+
+def test_a_viewer_that_does_not_start_is_named(tmp_path, monkeypatch):
+    """``spawn`` with a ``rerun`` on PATH that exits at once (what a machine without a display sees)."""
+    from pipeline.records import sinks as rerun_sinks
+
+    fake = tmp_path / "bin" / "rerun"
+    fake.parent.mkdir()
+    fake.write_text(f"#!/bin/sh\ntouch {tmp_path}/spawned\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setattr(rerun_sinks, "SPAWN_TIMEOUT", 1.0)
+    out = tmp_path / "run"
+    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "spawn", "--rerun-url", url]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and f"the spawned Rerun viewer did not start listening at {url}" in res["error"]
+    assert (tmp_path / "spawned").exists()  # the stand-in ran, not a real viewer

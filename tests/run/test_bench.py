@@ -1,0 +1,22 @@
+"""The benchmark command runs and reports every figure the README names (no timing asserted)."""
+
+import json
+import math
+
+from pipeline.run.cli import main
+
+KEYS = ("model_batched_us_per_config", "model_loop_us_per_config", "model_single_path_us_per_config",
+        "zeta_us_per_eval", "search_fast_ms", "search_paper_ms", "paper_run_s", "paper_run_peak_mb",
+        "mcap_samples_per_s", "rerun_samples_per_s")
+
+
+def test_bench_reports_every_figure(tmp_path, capsys):
+    path = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--json", str(path)]) == 0
+    out = json.loads(path.read_text())
+    for key in KEYS:
+        assert math.isfinite(out[key]) and out[key] > 0, key
+    assert out["paper_run_status"] == "complete"
+    assert 2 <= out["zeta_nodes"] <= 64
+    assert set(out["scaling"]["links"]) == {"2", "3", "5"}
+    assert f"{out['paper_run_s']:.2f} s" in capsys.readouterr().out

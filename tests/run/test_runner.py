@@ -1,0 +1,115 @@
+"""The runner: a short paper run end to end, its run directory, failures and interruptions."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from specs import ROOT, SHORT, read_mcap, write_spec
+
+from pipeline.run import runner as runner_module
+from pipeline.run.cli import main
+from pipeline.run.spec import load_spec
+
+
+def test_short_run_completes_with_every_record(short_run):
+    code, run, res = short_run
+    assert code == 0 and res["status"] == "complete" and res["error"] is None
+    for name in ("spec.toml", "manifest.json", "report.md", "run.mcap", "run.rrd"):
+        assert (run / name).is_file(), name
+    for fig in ("fig2_curvature_map", "fig3_end_effector", "fig4_tracking"):
+        assert (run / "figures" / f"{fig}.png").stat().st_size > 10_000
+    ls = res["loop_search"]
+    assert f"{ls['initial']['zeta']:.3e}" == "1.621e-03" and ls["initial"]["family"] == "ellipse"
+    assert set(ls["initial"]) == {"family", "a", "b", "phi", "zeta", "area"}
+    assert abs(ls["converged"]["zeta"]) <= 1e-10 and ls["success"] and ls["check"]["encloses_curvature_zero"]
+    assert ls["converged"]["area"] == pytest.approx(ls["initial"]["area"], rel=1e-12)
+    assert abs(ls["reference"]["zeta"]) < 1e-7
+    assert res["simulation"]["initial"]["theta0_drift_per_cycle"] == pytest.approx(ls["initial"]["zeta"], abs=1e-9)
+    assert abs(res["simulation"]["converged"]["theta0_drift_per_cycle"]) <= 1e-9
+    assert len(res["tracking"]["joint_drift"]) == 3 and max(map(abs, res["tracking"]["joint_drift"])) <= 1e-7
+    assert res["robot"]["singularity_margin"] == {"quantity": "det J_G", "unit": "m²"}
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["packages"]["pin"] and manifest["status"] == "complete"
+    assert load_spec(run / "spec.toml").initial_loop() == load_spec(run / "spec.toml").initial_loop()
+
+
+def test_the_fourier_spec_runs_end_to_end(tmp_path):
+    out = tmp_path / "run"
+    spec = load_spec(ROOT / "experiments" / "paper_fourier.toml").replace(
+        {"simulation.cycles": 2, "simulation.samples_per_cycle": 20, "tracking.cycles": 2,
+         "tracking.samples_per_cycle": 20, "maps.grid": 24})
+    outcome = runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
+    assert outcome.status == "complete", outcome.error
+    ls = outcome.results["loop_search"]
+    assert ls["family"] == "fourier" and abs(ls["converged"]["zeta"]) <= 1e-10
+    assert len(ls["converged"]["cos"]) == 2 and len(ls["converged"]["cos"][0]) == 2
+    assert ls["converged"]["area"] == pytest.approx(ls["initial"]["area"], rel=1e-12)
+    assert abs(outcome.results["simulation"]["converged"]["theta0_drift_per_cycle"]) <= 1e-9
+    assert "Fourier, K = 2" in (out / "report.md").read_text()
+
+
+def test_same_spec_same_numbers(tmp_path, short_run):
+    _, _, first = short_run
+    spec = write_spec(tmp_path)
+    main(["run", str(spec), "--out", str(tmp_path / "again"), "--rerun", "off"])
+    second = json.loads((tmp_path / "again" / "results.json").read_text())
+    assert first == second
+
+
+def test_refuses_to_overwrite(tmp_path, short_run, capsys):
+    _, run, _ = short_run
+    before = (run / "results.json").read_bytes()
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(run)]) == 2
+    assert "refusing" in capsys.readouterr().err
+    assert (run / "results.json").read_bytes() == before
+
+
+def test_default_run_directories_never_collide(tmp_path):
+    spec = load_spec(write_spec(tmp_path))
+    a, _ = runner_module.new_run_dir(spec, None, tmp_path / "logs")
+    b, _ = runner_module.new_run_dir(spec, None, tmp_path / "logs")
+    assert a != b and a.parent == b.parent == tmp_path / "logs" / "paper_short"
+
+
+def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatch):
+    from pipeline.run import experiment
+
+    real = experiment.simulate_cycles
+    calls = []
+
+    def interrupt(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kw)
+
+    monkeypatch.setattr(experiment, "simulate_cycles", interrupt)
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 130
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "interrupted" and "Ctrl-C" in res["error"]
+    counts, _, _ = read_mcap(out / "run.mcap")  # the footer and summary are there
+    assert "/loop_search/newton" in counts and "/simulation/initial/tf" not in counts
+
+
+def test_failed_search_fails_the_run(tmp_path):
+    spec = write_spec(tmp_path, SHORT.replace("[maps]", "[search]\nmethod = \"steepest-descent\"\nmax_iterations = 2\n[maps]"))
+    out = tmp_path / "run"
+    assert main(["run", str(spec), "--out", str(out), "--rerun", "off"]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "no convergence in 2 iterations" in res["error"]
+    assert res["loop_search"]["success"] is False
+
+
+def test_the_example_script_records_one_run_per_start(tmp_path):
+    script = ROOT / "experiments" / "search_from_several_starts.py"
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                          env={"RERUN_ANALYTICS": "false", "MPLBACKEND": "Agg", "PATH": ""})
+    assert proc.returncode == 0, proc.stderr
+    runs = sorted((tmp_path / "logs").glob("paper_start_*/*/results.json"))
+    assert len(runs) == 3
+    for path in runs:
+        res = json.loads(path.read_text())
+        assert res["status"] == "complete" and abs(res["loop_search"]["converged"]["zeta"]) <= 1e-10
+        assert str(path.parent.relative_to(tmp_path)) in proc.stdout

@@ -1,0 +1,72 @@
+"""Workspace tracking with J_G⁺: C_W retraces C_J for n = 2, the circle drifts, singularities stop it."""
+
+import numpy as np
+import pytest
+from arms import THREE, write_urdf
+
+from pipeline.loops import EllipseLoop
+from pipeline.model.arm import FreeFloatingArm
+from pipeline.settings import SimulationSettings, TrackingSettings
+from pipeline.stages.search import search_loop
+from pipeline.stages.simulation import simulate_cycles
+from pipeline.stages.tracking import Circle, LoopImage, resolved_rates, track
+
+ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
+
+
+@pytest.fixture(scope="module")
+def holonomic(paper_arm):
+    return search_loop(paper_arm, ELLIPSE_I).loop
+
+
+def test_tracking_c_w_retraces_the_loop(paper_arm, holonomic):
+    result = track(paper_arm, LoopImage(paper_arm, holonomic, np.zeros(3)), holonomic.start, np.zeros(3),
+                   TrackingSettings(cycles=10))
+    assert result.success and result.cycles == 10 and result.stop is None
+    assert np.max(np.abs(result.joint_drift)) <= 1e-7
+    assert result.max_tracking_error <= 1e-6
+    assert result.trajectory.max_momentum <= 1e-5  # from the rates of the integrated motion
+
+
+def test_tracking_a_circle_drifts(paper_arm, holonomic):
+    start = paper_arm.end_effector_position(np.array(holonomic.start), np.zeros(3))
+    result = track(paper_arm, Circle(start, start + [0.0, -0.05]), holonomic.start, np.zeros(3),
+                   TrackingSettings(cycles=3))
+    assert result.success and result.max_tracking_error <= 1e-6
+    assert np.max(np.abs(result.joint_drift)) > 1e-4
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_resolved_rates_are_the_pseudoinverse(n):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        j_g, xdot = rng.normal(size=(2, n)), rng.normal(size=2)
+        np.testing.assert_allclose(resolved_rates(j_g, xdot), np.linalg.pinv(j_g) @ xdot, rtol=1e-10, atol=1e-12)
+
+
+def test_tracking_stops_at_a_dynamic_singularity(paper_arm):
+    start = paper_arm.end_effector_position(np.array([1.75, -0.15]), np.zeros(3))
+    result = track(paper_arm, Circle(start, start + [0.1, 0.0]), (1.75, -0.15), np.zeros(3), TrackingSettings(cycles=2))
+    stop = result.stop
+    assert not result.success and stop is not None
+    assert "dynamic singularity reached at t = " in result.message
+    # the stop is on the threshold, and it is where the samples end
+    j_g = paper_arm.generalized_jacobian(np.array(stop.theta), stop.theta0)
+    assert abs(np.linalg.det(j_g)) == pytest.approx(1e-3, rel=1e-6)
+    assert result.min_singularity_margin == pytest.approx(1e-3, rel=1e-6)
+    assert result.trajectory.t[-1] == stop.t and np.all(np.diff(result.trajectory.t) > 0)
+    np.testing.assert_allclose(result.trajectory.theta[-1], stop.theta, atol=1e-15)
+    assert result.cycles == int(stop.t // 1.0) == len(result.state_per_cycle) - 1
+
+
+def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):
+    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    loop = EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)
+    found = search_loop(arm, loop)
+    assert found.success, found.message
+    closed = simulate_cycles(arm, found.loop, settings=SimulationSettings(cycles=2))
+    assert abs(closed.theta0_drift_per_cycle) <= 1e-9  # a holonomic loop of the 3-link arm ...
+    result = track(arm, LoopImage(arm, found.loop, np.zeros(3)), loop.start, np.zeros(3), TrackingSettings(cycles=3))
+    assert result.success and result.max_tracking_error <= 1e-6
+    per_cycle = np.abs(np.diff(result.state_per_cycle, axis=0))
+    assert np.all(per_cycle.max(axis=1) > 1e-5)  # ... but J_G⁺ does not retrace it: drift every cycle
