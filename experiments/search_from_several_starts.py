@@ -22,15 +22,21 @@ def main() -> int:
     base = load_spec(Path(__file__).with_name("paper.toml"))
     rows = []
     for theta in STARTS:
-        spec = base.replace({"experiment.name": f"paper_start_{theta[0]}_{theta[1]}", "start.theta": theta,
-                             "simulation.cycles": 5, "tracking.cycles": 3})
+        spec = base.replace(
+            {
+                "experiment.name": f"paper_start_{theta[0]}_{theta[1]}",
+                "start.theta": theta,
+                "simulation.cycles": 5,
+                "tracking.cycles": 3,
+            }
+        )
         outcome = run_spec(spec, rerun=args.rerun)
         s = outcome.results.get("loop_search", {})
         rows.append((theta, outcome.status, s.get("converged"), outcome.run_dir))
     print("\nstart θ            status     converged (a, b, φ, ζ)")
     for theta, status, c, run_dir in rows:
         conv = "—" if not c else f"{c['a']:.5f}, {c['b']:.5f}, {c['phi']:.5f}, {c['zeta']:.1e}"
-        print(f"{str(theta):<18} {status:<10} {conv}   {run_dir}")
+        print(f"{theta!s:<18} {status:<10} {conv}   {run_dir}")
     return 0 if all(r[1] == "complete" for r in rows) else 1
 
 

@@ -35,12 +35,29 @@ class _Required:
 REQUIRED: Any = _Required()  #: the default of a key that a spec must give
 
 
-def key(default: Any = REQUIRED, *, gt: float | None = None, ge: float | None = None, lt: float | None = None,
-        le: float | None = None, choices: tuple[str, ...] | None = None, length: int | None = None,
-        pattern: str | None = None, doc: str = "") -> Any:
+def key(
+    default: Any = REQUIRED,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length: int | None = None,
+    pattern: str | None = None,
+    doc: str = "",
+) -> Any:
     """A table key: its default, bounds, choices and a one-line description (with units)."""
-    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "length": length, "pattern": pattern,
-            "doc": doc}
+    meta = {
+        "gt": gt,
+        "ge": ge,
+        "lt": lt,
+        "le": le,
+        "choices": choices,
+        "length": length,
+        "pattern": pattern,
+        "doc": doc,
+    }
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -49,8 +66,12 @@ def _number(value: Any, where: str, integer: bool, meta: dict) -> float | int:
         raise SpecError(f"{where} must be {'an integer' if integer else 'a number'} (got {value!r})")
     if not math.isfinite(value):
         raise SpecError(f"{where} must be a finite number (got {value!r})")
-    for bound, ok, word in (("gt", lambda v, b: v > b, ">"), ("ge", lambda v, b: v >= b, ">="),
-                            ("lt", lambda v, b: v < b, "<"), ("le", lambda v, b: v <= b, "<=")):
+    for bound, ok, word in (
+        ("gt", lambda v, b: v > b, ">"),
+        ("ge", lambda v, b: v >= b, ">="),
+        ("lt", lambda v, b: v < b, "<"),
+        ("le", lambda v, b: v <= b, "<="),
+    ):
         limit = meta.get(bound)
         if limit is not None and not ok(value, limit):
             raise SpecError(f"{where} must be {word} {limit:g} (got {value!r})")
@@ -119,8 +140,11 @@ def describe_table(cls: type, section: str) -> list[str]:
     lines = []
     for f in dataclasses.fields(cls):
         meta = f.metadata
-        bounds = [f"{word} {meta[b]:g}" for b, word in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
-                  if meta.get(b) is not None]
+        bounds = [
+            f"{word} {meta[b]:g}"
+            for b, word in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+            if meta.get(b) is not None
+        ]
         if meta.get("choices"):
             bounds.append("one of " + ", ".join(meta["choices"]))
         default = "(required)" if f.default is REQUIRED else repr(f.default)

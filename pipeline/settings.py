@@ -19,14 +19,19 @@ SEARCH_METRICS = ("log", "radians")
 class SearchSettings:
     """``[search]``: the loop search of Sec. III (:mod:`pipeline.stages.search`)."""
 
-    method: str = key("newton", choices=SEARCH_METHODS,
-                      doc="newton (fast, exact gradients) or steepest-descent (the note's Eq. 10)")
+    method: str = key(
+        "newton", choices=SEARCH_METHODS, doc="newton (fast, exact gradients) or steepest-descent (the note's Eq. 10)"
+    )
     tolerance: float = key(1e-10, gt=0, le=1e-4, doc="stop at |ζ| ≤ tolerance [rad]")
-    max_iterations: int | None = key(None, ge=1, le=100_000,
-                                     doc="iteration cap (None: 50 for newton, 5000 for steepest descent)")
+    max_iterations: int | None = key(
+        None, ge=1, le=100_000, doc="iteration cap (None: 50 for newton, 5000 for steepest descent)"
+    )
     gain: float = key(0.25, gt=0, le=1, doc="κ of the steepest-descent step rule (fraction of ζ removed per step)")
-    metric: str = key("log", choices=SEARCH_METRICS,
-                      doc="search coordinates: log (ln a for the ellipse) or radians (a itself, Eq. 10 as printed)")
+    metric: str = key(
+        "log",
+        choices=SEARCH_METRICS,
+        doc="search coordinates: log (ln a for the ellipse) or radians (a itself, Eq. 10 as printed)",
+    )
     fd_step: float = key(1e-6, gt=0, le=1e-2, doc="central-difference step of steepest descent, in search coordinates")
     nodes: int = key(64, ge=8, le=4096, doc="trapezoid nodes of each ζ line integral")
 
@@ -62,4 +67,5 @@ class TrackingSettings:
     samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
     gain: float = key(0.0, ge=0, le=100.0, doc="proportional feedback on the end-effector error [1/s] (0: the note's)")
     circle_center: tuple[float, ...] | None = key(
-        None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W")
+        None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W"
+    )

@@ -59,8 +59,14 @@ def write_urdf(arm: PlanarArm, path, *, joint_axis="0 0 1", joint_rpy="0 0 0", b
         f'<joint name="end_effector_joint" type="fixed"><parent link="{names[-1]}"/>'
         f'<child link="end_effector"/><origin xyz="{tx} {ty} 0" rpy="0 0 0"/></joint>'
     )
-    text = (f'<?xml version="1.0"?>\n<robot name="{arm.name}">\n' + "\n".join(links) +
-            '\n<link name="end_effector"/>\n' + "\n".join(joints) + arm.extra_joint_xml + "\n</robot>\n")
+    text = (
+        f'<?xml version="1.0"?>\n<robot name="{arm.name}">\n'
+        + "\n".join(links)
+        + '\n<link name="end_effector"/>\n'
+        + "\n".join(joints)
+        + arm.extra_joint_xml
+        + "\n</robot>\n"
+    )
     path.write_text(text)
     return path
 
@@ -125,17 +131,26 @@ def closed_form_curvature(arm: PlanarArm, theta, h=1e-20):
 
 
 PAPER = PlanarArm(
-    masses=[173.43281, 20.0, 10.0], izz=[47.026535, 1.6666666667, 0.8333333333],
-    coms=[(0.0, 0.0), (0.5, 0.0), (0.5, 0.0)], joints=[(0.6377515, 0.0), (1.0, 0.0)], tip=(1.0, 0.0),
+    masses=[173.43281, 20.0, 10.0],
+    izz=[47.026535, 1.6666666667, 0.8333333333],
+    coms=[(0.0, 0.0), (0.5, 0.0), (0.5, 0.0)],
+    joints=[(0.6377515, 0.0), (1.0, 0.0)],
+    tip=(1.0, 0.0),
     name="paper_2link",
 )
 OFFSET = PlanarArm(
-    masses=[120.0, 15.0, 25.0], izz=[30.0, 1.2, 2.5],
-    coms=[(0.05, -0.08), (0.55, 0.07), (0.35, -0.06)], joints=[(0.6, 0.2), (1.1, 0.1)], tip=(0.9, 0.05),
+    masses=[120.0, 15.0, 25.0],
+    izz=[30.0, 1.2, 2.5],
+    coms=[(0.05, -0.08), (0.55, 0.07), (0.35, -0.06)],
+    joints=[(0.6, 0.2), (1.1, 0.1)],
+    tip=(0.9, 0.05),
     name="offset_2link",
 )
 THREE = PlanarArm(
-    masses=[150.0, 12.0, 8.0, 4.0], izz=[40.0, 1.0, 0.6, 0.2],
-    coms=[(0.0, 0.0), (0.4, 0.0), (0.35, 0.0), (0.25, 0.0)], joints=[(0.6, 0.0), (0.8, 0.0), (0.7, 0.0)],
-    tip=(0.5, 0.0), name="three_link",
+    masses=[150.0, 12.0, 8.0, 4.0],
+    izz=[40.0, 1.0, 0.6, 0.2],
+    coms=[(0.0, 0.0), (0.4, 0.0), (0.35, 0.0), (0.25, 0.0)],
+    joints=[(0.6, 0.0), (0.8, 0.0), (0.7, 0.0)],
+    tip=(0.5, 0.0),
+    name="three_link",
 )

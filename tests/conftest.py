@@ -17,9 +17,9 @@ def short_run(tmp_path_factory):
     """One short paper run, shared by the tests that read its records: (exit code, run dir, results)."""
     import json
 
-    from specs import write_spec
-
     from pipeline.run.cli import main
+
+    from specs import write_spec
 
     folder = tmp_path_factory.mktemp("short")
     spec = write_spec(folder)

@@ -49,8 +49,10 @@ def read_mcap(path):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         counts = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
-        schemas = {summary.channels[cid].topic: summary.schemas[summary.channels[cid].schema_id].name
-                   for cid in summary.channels}
+        schemas = {
+            summary.channels[cid].topic: summary.schemas[summary.channels[cid].schema_id].name
+            for cid in summary.channels
+        }
         metadata = {summary.channels[cid].topic: summary.channels[cid].metadata for cid in summary.channels}
         messages = {}
         for _, channel, _, msg in reader.iter_decoded_messages():

@@ -19,10 +19,12 @@ x = (a, φ) (``metric = "radians"``, Eq. 10 as printed), with b = ab₀/a.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..schema import REQUIRED, key
 from .family import TWO_PI, PlaneLoop
@@ -82,12 +84,12 @@ class EllipseLoop(PlaneLoop):
         """Centre of the ellipse in the (θ_p, θ_q) plane, rad."""
         return self.start_in_plane - self.a * self.axes[0]
 
-    def plane_points(self, t) -> np.ndarray:
+    def plane_points(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)[..., None]
         u, v = self.axes
         return self.center + self.a * np.cos(TWO_PI * t) * u + self.b * np.sin(TWO_PI * t) * v
 
-    def plane_tangent(self, t) -> np.ndarray:
+    def plane_tangent(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)[..., None]
         u, v = self.axes
         return TWO_PI * (-self.a * np.sin(TWO_PI * t) * u + self.b * np.cos(TWO_PI * t) * v)
@@ -97,8 +99,12 @@ class EllipseLoop(PlaneLoop):
         ux, uy = math.cos(self.phi), math.sin(self.phi)
         x0, y0 = self.start[self.plane[0]], self.start[self.plane[1]]
         a, b = self.a, self.b
-        return (x0 + a * ux * (cs - 1.0) - b * uy * sn, y0 + a * uy * (cs - 1.0) + b * ux * sn,
-                TWO_PI * (-a * ux * sn - b * uy * cs), TWO_PI * (-a * uy * sn + b * ux * cs))
+        return (
+            x0 + a * ux * (cs - 1.0) - b * uy * sn,
+            y0 + a * uy * (cs - 1.0) + b * ux * sn,
+            TWO_PI * (-a * ux * sn - b * uy * cs),
+            TWO_PI * (-a * uy * sn + b * ux * cs),
+        )
 
 
 @dataclass(frozen=True)
@@ -131,17 +137,19 @@ class EllipseFamily:
     name: ClassVar[str] = "ellipse"
     Table: ClassVar[type] = EllipseTable
 
-    def __init__(self, start: tuple[float, ...], plane: tuple[int, int] = (0, 1)):
+    def __init__(self, start: Sequence[float], plane: tuple[int, int] = (0, 1)):
         self.start, self.plane = tuple(float(x) for x in start), (int(plane[0]), int(plane[1]))
 
     @classmethod
-    def from_table(cls, table: EllipseTable, start, plane) -> tuple[EllipseFamily, np.ndarray]:
+    def from_table(
+        cls, table: EllipseTable, start: Sequence[float], plane: tuple[int, int]
+    ) -> tuple[EllipseFamily, np.ndarray]:
         return cls(start, plane), np.array([table.a, table.b, table.phi])
 
     def loop(self, p: np.ndarray) -> EllipseLoop:
         return EllipseLoop(self.start, self.plane, float(p[0]), float(p[1]), float(p[2]))
 
-    def parameter_derivatives(self, p: np.ndarray, t) -> np.ndarray:
+    def parameter_derivatives(self, p: np.ndarray, t: ArrayLike) -> np.ndarray:
         r"""∂θ/∂a = (cos 2πt − 1) u, ∂θ/∂b = sin 2πt v, ∂θ/∂φ = a (cos 2πt − 1) v − b sin 2πt u."""
         a, b, phi = (float(x) for x in p)
         t = np.asarray(t, float)[..., None]

@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 TWO_PI = 2.0 * math.pi
 SURFACE_NODES = (24, 96)  #: (Gauss–Legendre along each strip, trapezoid nodes on the boundary)
@@ -56,11 +58,11 @@ class PlaneLoop(ABC):
 
     # ---------------------------------------------------------------- the family's part
     @abstractmethod
-    def plane_points(self, t) -> np.ndarray:
+    def plane_points(self, t: ArrayLike) -> np.ndarray:
         """Points (..., 2) of the loop in its plane at t (...), rad."""
 
     @abstractmethod
-    def plane_tangent(self, t) -> np.ndarray:
+    def plane_tangent(self, t: ArrayLike) -> np.ndarray:
         """θ′(t) = dθ/dt (..., 2) in the plane, rad per unit t."""
 
     @abstractmethod
@@ -83,8 +85,8 @@ class PlaneLoop(ABC):
         """Names of the entries of :attr:`params`."""
 
     @abstractmethod
-    def make_family(self) -> LoopFamily:
-        """The family this loop belongs to (same start, plane and structure)."""
+    def make_family(self) -> Any:
+        """The family this loop belongs to (same start, plane and structure): a :class:`LoopFamily`."""
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:
@@ -103,11 +105,11 @@ class PlaneLoop(ABC):
         out[..., p], out[..., q] = plane_points[..., 0], plane_points[..., 1]
         return out
 
-    def points(self, t) -> np.ndarray:
+    def points(self, t: ArrayLike) -> np.ndarray:
         """Joint angles θ(t) (..., n)."""
         return self.embed(self.plane_points(t))
 
-    def tangent(self, t) -> np.ndarray:
+    def tangent(self, t: ArrayLike) -> np.ndarray:
         """θ′(t) (..., n): zero for the joints outside the plane."""
         tan = self.plane_tangent(t)
         out = np.zeros(tan.shape[:-1] + (len(self.start),))
@@ -173,6 +175,20 @@ class AreaChart(Protocol):
 
     def valid(self, x: np.ndarray) -> bool:
         """False where the loop collapses (a zero axis, a non-finite value)."""
+        ...
+
+
+class FamilyType(Protocol):
+    """A family class as the spec sees it: its name, its ``[loop]`` table, and a constructor."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def Table(self) -> type: ...
+
+    def from_table(self, table: Any, start: Sequence[float], plane: tuple[int, int]) -> tuple[LoopFamily, np.ndarray]:
+        """The family through ``start`` in ``plane`` and the parameters of the table's loop."""
         ...
 
 

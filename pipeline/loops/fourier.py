@@ -20,10 +20,12 @@ have no natural log scale). The scaling direction has ∂ζ/∂x = 0, so it neve
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import SpecError
 from ..schema import REQUIRED, key
@@ -43,18 +45,15 @@ class FourierTable:
     """``[loop]`` keys of ``family = "fourier"``."""
 
     harmonics: int = key(REQUIRED, ge=1, le=64, doc="K, harmonics per joint")
-    cos: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2,
-                                             doc="[[C_11, …, C_1K], [C_21, …, C_2K]] [rad]")
-    sin: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2,
-                                             doc="[[S_11, …, S_1K], [S_21, …, S_2K]] [rad]")
+    cos: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2, doc="[[C_11, …, C_1K], [C_21, …, C_2K]] [rad]")
+    sin: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2, doc="[[S_11, …, S_1K], [S_21, …, S_2K]] [rad]")
 
     def __post_init__(self) -> None:
         for name in ("cos", "sin"):
             rows = getattr(self, name)
             for i, row in enumerate(rows):
                 if len(row) != self.harmonics:
-                    raise SpecError(f"loop.{name}[{i}] must have harmonics = {self.harmonics} values "
-                                    f"(got {len(row)})")
+                    raise SpecError(f"loop.{name}[{i}] must have harmonics = {self.harmonics} values (got {len(row)})")
         if signed_area(np.array(self.cos), np.array(self.sin)) == 0.0:
             raise SpecError("loop.cos and loop.sin enclose no area (π Σ k (C_1k S_2k − S_1k C_2k) = 0)")
 
@@ -90,18 +89,18 @@ class FourierLoop(PlaneLoop):
     def describe(self) -> dict[str, Any]:
         return {"cos": [list(r) for r in self.cos], "sin": [list(r) for r in self.sin]}
 
-    def _waves(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _waves(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, float)[..., None]
         k = np.arange(1, self.harmonics + 1)
         return k, np.cos(TWO_PI * k * t), np.sin(TWO_PI * k * t)
 
-    def plane_points(self, t) -> np.ndarray:
+    def plane_points(self, t: ArrayLike) -> np.ndarray:
         _, c, s = self._waves(t)
         cos, sin = np.array(self.cos), np.array(self.sin)
         offset = np.stack([(c - 1.0) @ cos[i] + s @ sin[i] for i in range(2)], -1)
         return self.start_in_plane + offset
 
-    def plane_tangent(self, t) -> np.ndarray:
+    def plane_tangent(self, t: ArrayLike) -> np.ndarray:
         k, c, s = self._waves(t)
         cos, sin = np.array(self.cos), np.array(self.sin)
         return np.stack([TWO_PI * ((-s * k) @ cos[i] + (c * k) @ sin[i]) for i in range(2)], -1)
@@ -158,16 +157,20 @@ class FourierFamily:
     name: ClassVar[str] = "fourier"
     Table: ClassVar[type] = FourierTable
 
-    def __init__(self, start: tuple[float, ...], plane: tuple[int, int], harmonics: int):
+    def __init__(self, start: Sequence[float], plane: tuple[int, int], harmonics: int):
         self.start, self.plane = tuple(float(x) for x in start), (int(plane[0]), int(plane[1]))
         self.harmonics = int(harmonics)
 
     @classmethod
-    def from_table(cls, table: FourierTable, start, plane) -> tuple[FourierFamily, np.ndarray]:
+    def from_table(
+        cls, table: FourierTable, start: Sequence[float], plane: tuple[int, int]
+    ) -> tuple[FourierFamily, np.ndarray]:
         return cls(start, plane, table.harmonics), np.concatenate([np.ravel(table.cos), np.ravel(table.sin)])
 
     @classmethod
-    def from_ellipse(cls, start, plane, a: float, b: float, phi: float, harmonics: int = 1):
+    def from_ellipse(
+        cls, start: Sequence[float], plane: tuple[int, int], a: float, b: float, phi: float, harmonics: int = 1
+    ) -> tuple[FourierFamily, np.ndarray]:
         """The family and the parameters of Eq. (8)'s ellipse, higher harmonics zero."""
         cos, sin = np.zeros((2, harmonics)), np.zeros((2, harmonics))
         cos[:, 0] = a * math.cos(phi), a * math.sin(phi)
@@ -177,10 +180,11 @@ class FourierFamily:
     def loop(self, p: np.ndarray) -> FourierLoop:
         half = 2 * self.harmonics
         cos, sin = np.asarray(p[:half], float).reshape(2, -1), np.asarray(p[half:], float).reshape(2, -1)
-        return FourierLoop(self.start, self.plane, tuple(tuple(r) for r in cos.tolist()),
-                           tuple(tuple(r) for r in sin.tolist()))
+        return FourierLoop(
+            self.start, self.plane, tuple(tuple(r) for r in cos.tolist()), tuple(tuple(r) for r in sin.tolist())
+        )
 
-    def parameter_derivatives(self, p: np.ndarray, t) -> np.ndarray:
+    def parameter_derivatives(self, p: np.ndarray, t: ArrayLike) -> np.ndarray:
         """∂θ/∂C_ik = e_i (cos 2πkt − 1), ∂θ/∂S_ik = e_i sin 2πkt."""
         t = np.asarray(t, float)
         k = np.arange(1, self.harmonics + 1)

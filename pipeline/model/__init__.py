@@ -7,5 +7,16 @@ from .arm import Body, FreeFloatingArm, Kinematics, rotation
 from .singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, singularity_margin
 from .urdf import ArmDescription, ChainJoint, describe_urdf
 
-__all__ = ["ArmDescription", "Body", "ChainJoint", "FreeFloatingArm", "Kinematics", "SINGULAR_THRESHOLD",
-           "crosses_singularity", "describe_urdf", "margin_at", "rotation", "singularity_margin"]
+__all__ = [
+    "SINGULAR_THRESHOLD",
+    "ArmDescription",
+    "Body",
+    "ChainJoint",
+    "FreeFloatingArm",
+    "Kinematics",
+    "crosses_singularity",
+    "describe_urdf",
+    "margin_at",
+    "rotation",
+    "singularity_margin",
+]

@@ -41,11 +41,13 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
 from .urdf import ArmDescription, describe_urdf
@@ -73,7 +75,7 @@ class Kinematics:
     link_poses: np.ndarray  #: (..., L, 3) x [m], y [m], yaw [rad] of each body frame
 
 
-def rotation(angle) -> np.ndarray:
+def rotation(angle: ArrayLike) -> np.ndarray:
     """Planar rotation matrices R(angle), shape (..., 2, 2) (a single angle: (2, 2))."""
     if isinstance(angle, float | int):
         c, s = math.cos(angle), math.sin(angle)
@@ -82,7 +84,9 @@ def rotation(angle) -> np.ndarray:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
-def _encode_joints(q: np.ndarray, theta: np.ndarray, slots, cos, sin) -> None:
+def _encode_joints(
+    q: np.ndarray, theta: np.ndarray, slots: list[tuple[int, int]], cos: Callable, sin: Callable
+) -> None:
     """Write joint angles θ (..., n) into Pinocchio configurations q (..., nq), in place.
 
     A revolute joint stores θ; a continuous one (cos θ, sin θ). ``cos`` and ``sin`` are numpy's
@@ -97,7 +101,7 @@ def _encode_joints(q: np.ndarray, theta: np.ndarray, slots, cos, sin) -> None:
 
 
 @contextlib.contextmanager
-def _quiet_stderr():
+def _quiet_stderr() -> Iterator[None]:
     """Silence C++ warnings the URDF parser prints for harmless things (a massless link)."""
     fd = os.dup(2)
     try:
@@ -129,8 +133,7 @@ class FreeFloatingArm:
         if not self.model.existFrame(end_effector):
             links = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             raise UrdfError(
-                f"{urdf}: no link or joint named '{end_effector}' for the end effector "
-                f"(links: {', '.join(links)})"
+                f"{urdf}: no link or joint named '{end_effector}' for the end effector (links: {', '.join(links)})"
             )
         self.end_effector = end_effector
         self._ee_frame = self.model.getFrameId(end_effector)
@@ -142,9 +145,7 @@ class FreeFloatingArm:
         for name in self.joint_names:
             jid = model.getJointId(name)
             self._q_slots.append((model.joints[jid].idx_q, model.joints[jid].nq))
-        self.body_names = (self.description.base_link,) + tuple(
-            j.child for j in self.description.revolute_joints
-        )
+        self.body_names = (self.description.base_link,) + tuple(j.child for j in self.description.revolute_joints)
         self._body_frames = [model.getFrameId(name) for name in self.body_names]
         self.bodies = tuple(
             Body(
@@ -159,13 +160,13 @@ class FreeFloatingArm:
         self._q_single = self.configuration(np.zeros(self.n))
 
     # ------------------------------------------------------------------ configurations
-    def _flatten(self, theta) -> tuple[np.ndarray, tuple[int, ...]]:
+    def _flatten(self, theta: ArrayLike) -> tuple[np.ndarray, tuple[int, ...]]:
         theta = np.asarray(theta, dtype=float)
         if theta.ndim == 0 or theta.shape[-1] != self.n:
             raise ValueError(f"joint angles must have shape (..., {self.n}), got {theta.shape}")
         return theta.reshape(-1, self.n), theta.shape[:-1]
 
-    def configuration(self, theta, base=None) -> np.ndarray:
+    def configuration(self, theta: ArrayLike, base: ArrayLike | None = None) -> np.ndarray:
         """Pinocchio configurations q, shape (..., nq), of joint angles and base poses.
 
         Args:
@@ -185,13 +186,8 @@ class FreeFloatingArm:
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ base velocity map
-    def base_velocity_map_at(self, theta, theta0: float, jacobian: bool = False):
-        r"""G(θ0, θ) (3, n) and, when ``jacobian``, J_G(θ0, θ) (2, n) at one configuration (else None).
-
-        The same numbers as :meth:`base_velocity_map` and :meth:`generalized_jacobian`, with less
-        per-call overhead for ODE right-hand sides: :math:`A_b^{-1}` by cofactors on Python
-        floats, :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j`.
-        """
+    def _local_map_at(self, theta: ArrayLike) -> np.ndarray:
+        """G(0, θ) (3, n) at one configuration: :math:`-A_b^{-1} A_j` with A_b inverted by cofactors."""
         q = self._q_single
         _encode_joints(q, np.asarray(theta, float), self._q_slots, math.cos, math.sin)
         rows = pin.computeCentroidalMap(self.model, self.data, q).tolist()
@@ -199,21 +195,35 @@ class FreeFloatingArm:
         (a, b, c), (d, e, f), (g, h, i) = r0[:3], r1[:3], r2[:3]
         k0, k1, k2 = e * i - f * h, f * g - d * i, d * h - e * g
         w = -1.0 / (a * k0 + b * k1 + c * k2)  # −1/det A_b
-        neg_inv = ((w * k0, w * (c * h - b * i), w * (b * f - c * e)),
-                   (w * k1, w * (a * i - c * g), w * (c * d - a * f)),
-                   (w * k2, w * (b * g - a * h), w * (a * e - b * d)))
+        neg_inv = (
+            (w * k0, w * (c * h - b * i), w * (b * f - c * e)),
+            (w * k1, w * (a * i - c * g), w * (c * d - a * f)),
+            (w * k2, w * (b * g - a * h), w * (a * e - b * d)),
+        )
         joint_cols = list(zip(r0[3:], r1[3:], r2[3:]))
-        local = np.array([[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv])
-        rot = rotation(float(theta0))
-        out = local.copy()
-        out[:2] = rot @ local[:2]
-        if not jacobian:
-            return out, None
+        return np.array([[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv])
+
+    def base_velocity_map_at(self, theta: ArrayLike, theta0: float) -> np.ndarray:
+        r"""G(θ0, θ) (3, n) at one configuration: the same numbers as :meth:`base_velocity_map`.
+
+        Less per-call overhead, for ODE right-hand sides: :math:`A_b^{-1}` by cofactors on
+        Python floats, :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j`.
+        """
+        local = self._local_map_at(theta)
+        local[:2] = rotation(float(theta0)) @ local[:2]
+        return local
+
+    def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
+        """G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`)."""
+        local = self._local_map_at(theta)
         pin.updateFramePlacement(self.model, self.data, self._ee_frame)
         j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2]
-        return out, rot @ (j_e[:, :3] @ local + j_e[:, 3:])  # R(θ0) J_G(0, θ)
+        rot = rotation(float(theta0))
+        j_g = rot @ (j_e[:, :3] @ local + j_e[:, 3:])  # R(θ0) J_G(0, θ)
+        local[:2] = rot @ local[:2]
+        return local, j_g
 
-    def _momentum_matrices(self, q: np.ndarray, jacobian: bool):
+    def _momentum_matrices(self, q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Planar rows of A_G (N, 3, nv) and, if asked, end-effector xy Jacobians (N, 2, nv)."""
         model, data, fid = self.model, self.data, self._ee_frame
         count = q.shape[0]
@@ -230,13 +240,13 @@ class FreeFloatingArm:
             j_e[k] = pin.getFrameJacobian(model, data, fid, _LWA)
         return a_g[:, _PLANAR_ROWS], j_e[:, :2]
 
-    def _base_map_local(self, q: np.ndarray, jacobian: bool):
+    def _base_map_local(self, q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         a, j_e = self._momentum_matrices(q, jacobian)
         g_local = -np.linalg.solve(a[:, :, :3], a[:, :, 3:])
         j_g = None if j_e is None else j_e[:, :, :3] @ g_local + j_e[:, :, 3:]
         return a, g_local, j_g
 
-    def base_velocity_map(self, theta, theta0=0.0) -> np.ndarray:
+    def base_velocity_map(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].
 
         The linear rows are in the inertial frame: :math:`R(\theta_0)` times the base-frame map.
@@ -248,26 +258,28 @@ class FreeFloatingArm:
         out[:, :2] = rot @ g_local[:, :2]
         return out.reshape(lead + (3, self.n))
 
-    def connection(self, theta) -> np.ndarray:
+    def connection(self, theta: ArrayLike) -> np.ndarray:
         """The connection g(θ) of Eq. (3), shape (..., n): dθ0 = g·dθ (rad per rad)."""
         flat, lead = self._flatten(theta)
         _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
         return g_local[:, 2].reshape(lead + (self.n,))
 
-    def generalized_jacobian(self, theta, theta0=0.0) -> np.ndarray:
+    def generalized_jacobian(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         """J_G(θ0, θ) of Eq. (11), shape (..., 2, n): inertial ẋ_E [m/s] per joint rate [rad/s]."""
         flat, lead = self._flatten(theta)
         _, _, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
+        assert j_g is not None
         rot = rotation(np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1))
         return (rot @ j_g).reshape(lead + (2, self.n))
 
-    def connection_and_jacobian(self, theta) -> tuple[np.ndarray, np.ndarray]:
+    def connection_and_jacobian(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """g(θ) (..., n) and J_G(0, θ) (..., 2, n) from one pass over the configurations."""
         flat, lead = self._flatten(theta)
         _, g_local, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
+        assert j_g is not None
         return g_local[:, 2].reshape(lead + (self.n,)), j_g.reshape(lead + (2, self.n))
 
-    def curvature_matrix(self, theta) -> np.ndarray:
+    def curvature_matrix(self, theta: ArrayLike) -> np.ndarray:
         r"""F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j, shape (..., n, n), rad⁻¹ (analytic, see module doc)."""
         flat, lead = self._flatten(theta)
         q = self.configuration(flat)
@@ -292,13 +304,13 @@ class FreeFloatingArm:
         # F[i, j] = ∂g_j/∂θ_i − ∂g_i/∂θ_j = dg[j, i] − dg[i, j]
         return (dg.transpose(0, 2, 1) - dg).reshape(lead + (n, n))
 
-    def curvature(self, theta) -> np.ndarray:
+    def curvature(self, theta: ArrayLike) -> np.ndarray:
         """F(θ) of Eq. (6), shape (...), for n = 2; the matrix F_ij of shape (..., n, n) for n > 2."""
         f = self.curvature_matrix(theta)
         return f[..., 0, 1] if self.n == 2 else f
 
     # ------------------------------------------------------------------ positions
-    def kinematics(self, theta, base) -> Kinematics:
+    def kinematics(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:
         """End effector, system CoM and body-frame poses at joint angles (..., n) and base poses (..., 3)."""
         flat, lead = self._flatten(theta)
         q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,)))
@@ -316,15 +328,13 @@ class FreeFloatingArm:
                 placement = data.oMf[fid]
                 poses[k, b, :2] = placement.translation[:2]
                 poses[k, b, 2] = np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0])
-        return Kinematics(
-            ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3))
-        )
+        return Kinematics(ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3)))
 
-    def end_effector_position(self, theta, base) -> np.ndarray:
+    def end_effector_position(self, theta: ArrayLike, base: ArrayLike) -> np.ndarray:
         """End-effector position (..., 2) [m] in the inertial frame."""
         return self.kinematics(theta, base).end_effector
 
-    def base_for_center_of_mass(self, theta, theta0, center_of_mass) -> np.ndarray:
+    def base_for_center_of_mass(self, theta: ArrayLike, theta0: ArrayLike, center_of_mass: ArrayLike) -> np.ndarray:
         """Base poses (..., 3) = (x0, y0, θ0) that put the system CoM at ``center_of_mass`` [m].
 
         The CoM is :math:`p_0 + R(\\theta_0)\\,c(\\theta)` with :math:`c` the CoM seen from a base
@@ -337,7 +347,7 @@ class FreeFloatingArm:
         p0 = target - np.einsum("kij,kj->ki", rotation(theta0), c_local)
         return np.concatenate([p0, theta0[:, None]], axis=1).reshape(lead + (3,))
 
-    def momentum(self, theta, base, base_rate, theta_rate) -> np.ndarray:
+    def momentum(self, theta: ArrayLike, base: ArrayLike, base_rate: ArrayLike, theta_rate: ArrayLike) -> np.ndarray:
         """Total linear momentum (px, py) [kg·m/s] and angular momentum Lz about the CoM [kg·m²/s].
 
         Computed by Pinocchio's ``computeCentroidalMomentum`` from the state, independently of the

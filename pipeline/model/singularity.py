@@ -11,6 +11,7 @@ The **singularity margin** m(θ) measures the distance from rank loss:
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .arm import FreeFloatingArm
 
@@ -36,7 +37,7 @@ def singularity_margin(jacobian: np.ndarray) -> np.ndarray:
     return np.linalg.svd(jacobian, compute_uv=False)[..., -1]
 
 
-def margin_at(arm: FreeFloatingArm, theta) -> np.ndarray:
+def margin_at(arm: FreeFloatingArm, theta: ArrayLike) -> np.ndarray:
     """The singularity margin at joint angles (..., n)."""
     return singularity_margin(arm.generalized_jacobian(theta))
 

@@ -112,18 +112,18 @@ def _check_link(link: ET.Element, where: str) -> None:
 
 def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
     jtype = joint.get("type")
-    name = joint.get("name")
-    parent = joint.find("parent")
-    child = joint.find("child")
-    if parent is None or child is None or parent.get("link") is None or child.get("link") is None:
+    name = joint.get("name") or ""
+    parent, child = joint.find("parent"), joint.find("child")
+    parent_link = parent.get("link") if parent is not None else None
+    child_link = child.get("link") if child is not None else None
+    if not parent_link or not child_link:
         raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
     origin = joint.find("origin")
     _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
     if abs(rpy[0]) > _TOL or abs(rpy[1]) > _TOL:
         raise UrdfError(
-            f"{where}: origin rpy has roll/pitch ({rpy[0]:g}, {rpy[1]:g}); "
-            "a planar arm allows only a yaw rotation"
+            f"{where}: origin rpy has roll/pitch ({rpy[0]:g}, {rpy[1]:g}); a planar arm allows only a yaw rotation"
         )
     if jtype == "fixed":
         sign = 0.0
@@ -142,10 +142,9 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
         sign = float(np.sign(axis[2]))
     else:
         raise UrdfError(
-            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute joints "
-            "about z and fixed joints"
+            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute joints about z and fixed joints"
         )
-    return ChainJoint(name, jtype, parent.get("link"), child.get("link"), sign)
+    return ChainJoint(name, jtype, parent_link, child_link, sign)
 
 
 def describe_urdf(path: str | Path) -> ArmDescription:
@@ -161,18 +160,25 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         raise UrdfError(f"{path}: the root element is <{root.tag}>, not <robot>")
 
     links = {}
-    for link in root.findall("link"):
-        lname = link.get("name")
+    for link_el in root.findall("link"):
+        lname = link_el.get("name")
         if not lname:
             raise UrdfError(f"{path}: a <link> has no name")
         if lname in links:
             raise UrdfError(f"{path}: link '{lname}' is declared twice")
-        _check_link(link, f"{path}: link '{lname}'")
-        links[lname] = link
+        _check_link(link_el, f"{path}: link '{lname}'")
+        links[lname] = link_el
     if not links:
         raise UrdfError(f"{path}: no <link> elements")
 
-    joints = [_check_joint(j, f"{path}: joint '{j.get('name')}'") for j in root.findall("joint")]
+    joints: list[ChainJoint] = []
+    for k, joint_el in enumerate(root.findall("joint"), 1):
+        jname = joint_el.get("name")
+        if not jname:
+            raise UrdfError(f"{path}: joint number {k} (<joint> element {k} in the file) has no name")
+        if any(j.name == jname for j in joints):
+            raise UrdfError(f"{path}: joint '{jname}' is declared twice")
+        joints.append(_check_joint(joint_el, f"{path}: joint '{jname}'"))
     children_of: dict[str, list[ChainJoint]] = {}
     child_links = set()
     for j in joints:
@@ -207,7 +213,6 @@ def describe_urdf(path: str | Path) -> ArmDescription:
     description = ArmDescription(path, root.get("name", path.stem), base, tuple(chain))
     if len(description.revolute_joints) < 2:
         raise UrdfError(
-            f"{path}: found {len(description.revolute_joints)} revolute joint(s); "
-            "a planar arm needs at least 2"
+            f"{path}: found {len(description.revolute_joints)} revolute joint(s); a planar arm needs at least 2"
         )
     return description

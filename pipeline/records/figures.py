@@ -11,9 +11,8 @@ from typing import TYPE_CHECKING
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
+import matplotlib.pyplot as plt
+import numpy as np
 
 if TYPE_CHECKING:
     from ..run.experiment import ExperimentResult
@@ -40,8 +39,14 @@ def _draw_loops(ax, res: ExperimentResult) -> None:
         return
     _loop_line(ax, search.result.loop, color="tab:green", lw=2, label=f"converged ({search.result.method})")
     if search.alternative is not None and search.alternative.success:
-        _loop_line(ax, search.alternative.loop, color="tab:olive", lw=1.2, ls=":",
-                   label=f"converged ({search.alternative.method})")
+        _loop_line(
+            ax,
+            search.alternative.loop,
+            color="tab:olive",
+            lw=1.2,
+            ls=":",
+            label=f"converged ({search.alternative.method})",
+        )
     if search.reference is not None:
         _loop_line(ax, search.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
 
@@ -49,6 +54,7 @@ def _draw_loops(ax, res: ExperimentResult) -> None:
 def figure_map(res: ExperimentResult, path: Path) -> None:
     """Fig. 2: F over the joint torus, F = 0, det J_G = 0, and the loops."""
     m = res.maps
+    assert m is not None
     p, q = (i + 1 for i in m.plane)
     fig, ax = plt.subplots(figsize=(7, 6))
     lim = np.percentile(np.abs(m.curvature), 98)
@@ -60,8 +66,13 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
         ax.plot(line[:, 0], line[:, 1], "m--", lw=1.2, label="det J_G = 0" if k == 0 else None)
     _draw_loops(ax, res)
     ax.plot(*[res.spec.theta[i] for i in m.plane], "k*", ms=10, label="start")
-    ax.set(xlabel=f"θ{p} [rad]", ylabel=f"θ{q} [rad]", xlim=(-np.pi, np.pi), ylim=(-np.pi, np.pi),
-           title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops")
+    ax.set(
+        xlabel=f"θ{p} [rad]",
+        ylabel=f"θ{q} [rad]",
+        xlim=(-np.pi, np.pi),
+        ylim=(-np.pi, np.pi),
+        title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops",
+    )
     ax.legend(loc="lower left", fontsize=8)
     _save(fig, path)
 
@@ -69,12 +80,13 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
 def figure_zoom(res: ExperimentResult, path: Path) -> None:
     """Fig. 2 near the start configuration, where the loops live."""
     m = res.maps
+    assert m is not None
     fig, ax = plt.subplots(figsize=(7, 6))
     p, q = m.plane
     ring = res.initial_loop.plane_points(np.linspace(0.0, 1.0, 200))
     c = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
     half = 1.25 * float(np.max(ring.max(axis=0) - ring.min(axis=0)))
-    sel = lambda v, i: (v > c[i] - half) & (v < c[i] + half)  # noqa: E731
+    sel = lambda v, i: (v > c[i] - half) & (v < c[i] + half)
     ip, iq = sel(m.axis, 0), sel(m.axis, 1)
     ax.contourf(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], 21, cmap="RdBu_r")
     ax.contour(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], [0.0], colors="k")
@@ -82,8 +94,12 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
         ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")
     _draw_loops(ax, res)
     ax.plot(res.spec.theta[p], res.spec.theta[q], "k*", ms=10)
-    ax.set(xlabel=f"θ{p + 1} [rad]", ylabel=f"θ{q + 1} [rad]", aspect="equal",
-           title="Loops near the start (black: F = 0, magenta: det J_G = 0)")
+    ax.set(
+        xlabel=f"θ{p + 1} [rad]",
+        ylabel=f"θ{q + 1} [rad]",
+        aspect="equal",
+        title="Loops near the start (black: F = 0, magenta: det J_G = 0)",
+    )
     ax.legend(loc="upper right", fontsize=8)
     _save(fig, path)
 
@@ -97,9 +113,13 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
         ee = sim.trajectory.end_effector
         ax.plot(ee[:, 0], ee[:, 1], lw=0.8)
         ax.plot(*ee[0], "k*", ms=9)
-        ax.set(xlabel="x_E [m]", ylabel="y_E [m]", aspect="equal",
-               title=f"{'path I' if name == 'initial' else 'converged loop'}: {sim.cycles} cycles\n"
-                     f"Δθ0 = {sim.theta0_drift_per_cycle:.3e} rad/cycle, drift {sim.ee_drift_per_cycle:.2e} m/cycle")
+        ax.set(
+            xlabel="x_E [m]",
+            ylabel="y_E [m]",
+            aspect="equal",
+            title=f"{'path I' if name == 'initial' else 'converged loop'}: {sim.cycles} cycles\n"
+            f"Δθ0 = {sim.theta0_drift_per_cycle:.3e} rad/cycle, drift {sim.ee_drift_per_cycle:.2e} m/cycle",
+        )
     fig.suptitle("Fig. 3 — end effector under cyclic joint motion")
     _save(fig, path)
 
@@ -121,7 +141,9 @@ def _figure_tracking(track, title: str, path: Path) -> None:
     axes[1].plot(np.repeat(cycle_t, starts.shape[1]), starts.ravel(), "k.", ms=5, label="at each cycle's start")
     axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
     if track.stop is not None:
-        axes[1].axvline(track.stop.t, color="m", ls="--", lw=1, label=f"dynamic singularity at t = {track.stop.t:.3f} s")
+        axes[1].axvline(
+            track.stop.t, color="m", ls="--", lw=1, label=f"dynamic singularity at t = {track.stop.t:.3f} s"
+        )
     axes[1].legend(loc="upper left", fontsize=8)
     _save(fig, path)
 

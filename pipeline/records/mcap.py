@@ -36,7 +36,7 @@ _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), 
 
 
 def _ns(t: float) -> int:
-    return int(round(t * 1e9))
+    return round(t * 1e9)
 
 
 def _stamp(t: float) -> fm.Timestamp:
@@ -70,8 +70,9 @@ class McapRecorder:
 
     def _raw(self, topic: str, kind: str, metadata: dict[str, str] | None = None):
         if topic not in self._channels:
-            self._channels[topic] = foxglove.Channel(topic, schema=self._schema[kind], message_encoding="protobuf",
-                                                     context=self.context, metadata=metadata)
+            self._channels[topic] = foxglove.Channel(
+                topic, schema=self._schema[kind], message_encoding="protobuf", context=self.context, metadata=metadata
+            )
         return self._channels[topic]
 
     def _typed(self, topic: str, cls):
@@ -86,9 +87,13 @@ class McapRecorder:
     @record.register
     def _(self, item: MapRecord, t0: float) -> None:
         maps = item.maps
-        self._curves = [self._lines_entity(name, lines, color, t0)
-                        for name, lines, color in (("curvature_zero", maps.curvature_zero, (0, 0, 0)),
-                                                   ("singular_set", maps.singular_set, (0.8, 0, 0.8)))]
+        self._curves = [
+            self._lines_entity(name, lines, color, t0)
+            for name, lines, color in (
+                ("curvature_zero", maps.curvature_zero, (0, 0, 0)),
+                ("singular_set", maps.singular_set, (0.8, 0, 0.8)),
+            )
+        ]
         self._plane(t0)
 
     @record.register
@@ -98,8 +103,9 @@ class McapRecorder:
         self._plane(t0)
 
     def _plane(self, t0: float) -> None:
-        self._typed("/maps/contours", fch.SceneUpdateChannel).log(fm.SceneUpdate(entities=self._curves),
-                                                                  log_time=_ns(t0))
+        self._typed("/maps/contours", fch.SceneUpdateChannel).log(
+            fm.SceneUpdate(entities=self._curves), log_time=_ns(t0)
+        )
 
     @staticmethod
     def _lines_entity(name, lines, color, t0):
@@ -107,7 +113,8 @@ class McapRecorder:
             fm.LinePrimitive(
                 type=fm.LinePrimitiveLineType.LineStrip,
                 pose=fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=_yaw(0.0)),
-                thickness=2.0, scale_invariant=True,
+                thickness=2.0,
+                scale_invariant=True,
                 points=[fm.Point3(x=float(x), y=float(y), z=0.0) for x, y in line],
                 color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0),
             )
@@ -117,12 +124,18 @@ class McapRecorder:
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
-        channel = self._raw(f"/loop_search/{item.method}", "SearchIterate",
-                            {"parameters": ",".join(item.parameter_names)})
+        channel = self._raw(
+            f"/loop_search/{item.method}", "SearchIterate", {"parameters": ",".join(item.parameter_names)}
+        )
         it = item.iterates
         for k in range(len(it.zeta)):
-            msg = SearchIterate(iteration=k, params=it.params[k].tolist(), zeta=it.zeta[k],
-                                abs_zeta=abs(it.zeta[k]), evaluations=it.evaluations[k])
+            msg = SearchIterate(
+                iteration=k,
+                params=it.params[k].tolist(),
+                zeta=it.zeta[k],
+                abs_zeta=abs(it.zeta[k]),
+                evaluations=it.evaluations[k],
+            )
             channel.log(msg.SerializeToString(), log_time=_ns(t0 + k * item.step))
 
     @record.register
@@ -136,34 +149,62 @@ class McapRecorder:
             color = _COLORS[b % len(_COLORS)]
             size = (2 * length, 2 * length, 0.1) if b == 0 else (length, 0.06, 0.06)
             center = 0.0 if b == 0 else length / 2
-            cubes.append(fm.SceneEntity(
-                timestamp=_stamp(t0), frame_id=f"{stage}/{name}", id=name, frame_locked=True,
-                cubes=[fm.CubePrimitive(pose=fm.Pose(position=fm.Vector3(x=center, y=0.0, z=0.0), orientation=_yaw(0.0)),
-                                        size=fm.Vector3(x=size[0], y=size[1], z=size[2]),
-                                        color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0))]))
+            cubes.append(
+                fm.SceneEntity(
+                    timestamp=_stamp(t0),
+                    frame_id=f"{stage}/{name}",
+                    id=name,
+                    frame_locked=True,
+                    cubes=[
+                        fm.CubePrimitive(
+                            pose=fm.Pose(position=fm.Vector3(x=center, y=0.0, z=0.0), orientation=_yaw(0.0)),
+                            size=fm.Vector3(x=size[0], y=size[1], z=size[2]),
+                            color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0),
+                        )
+                    ],
+                )
+            )
         self._typed(f"/{stage}/arm", fch.SceneUpdateChannel).log(fm.SceneUpdate(entities=cubes), log_time=_ns(t0))
         for k, t in enumerate(traj.t):
             when = t0 + float(t)
             stamp = _stamp(when)
             transforms = [
-                fm.FrameTransform(timestamp=stamp, parent_frame_id="world", child_frame_id=f"{stage}/{name}",
-                                  translation=fm.Vector3(x=float(p[0]), y=float(p[1]), z=0.0), rotation=_yaw(float(p[2])))
+                fm.FrameTransform(
+                    timestamp=stamp,
+                    parent_frame_id="world",
+                    child_frame_id=f"{stage}/{name}",
+                    translation=fm.Vector3(x=float(p[0]), y=float(p[1]), z=0.0),
+                    rotation=_yaw(float(p[2])),
+                )
                 for name, p in zip(self.body_names, traj.link_poses[k])
             ]
             ee = traj.end_effector[k]
-            transforms.append(fm.FrameTransform(timestamp=stamp, parent_frame_id="world",
-                                                child_frame_id=f"{stage}/end_effector",
-                                                translation=fm.Vector3(x=float(ee[0]), y=float(ee[1]), z=0.0),
-                                                rotation=_yaw(0.0)))
+            transforms.append(
+                fm.FrameTransform(
+                    timestamp=stamp,
+                    parent_frame_id="world",
+                    child_frame_id=f"{stage}/end_effector",
+                    translation=fm.Vector3(x=float(ee[0]), y=float(ee[1]), z=0.0),
+                    rotation=_yaw(0.0),
+                )
+            )
             tf.log(fm.FrameTransforms(transforms=transforms), log_time=_ns(when))
             msg = ArmState(
-                t=float(t), theta=traj.theta[k].tolist(), theta_rate=traj.theta_rate[k].tolist(),
-                x0=traj.base[k, 0], y0=traj.base[k, 1], theta0=traj.base[k, 2], ee_x=ee[0], ee_y=ee[1],
-                com_x=traj.center_of_mass[k, 0], com_y=traj.center_of_mass[k, 1],
-                momentum_x=traj.momentum[k, 0], momentum_y=traj.momentum[k, 1],
+                t=float(t),
+                theta=traj.theta[k].tolist(),
+                theta_rate=traj.theta_rate[k].tolist(),
+                x0=traj.base[k, 0],
+                y0=traj.base[k, 1],
+                theta0=traj.base[k, 2],
+                ee_x=ee[0],
+                ee_y=ee[1],
+                com_x=traj.center_of_mass[k, 0],
+                com_y=traj.center_of_mass[k, 1],
+                momentum_x=traj.momentum[k, 0],
+                momentum_y=traj.momentum[k, 1],
                 angular_momentum_z=traj.momentum[k, 2],
             )
-            if reference is not None:
+            if reference is not None and error is not None:
                 msg.reference_x, msg.reference_y, msg.tracking_error = reference[k, 0], reference[k, 1], error[k]
             state.log(msg.SerializeToString(), log_time=_ns(when))
 

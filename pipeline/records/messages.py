@@ -47,8 +47,9 @@ def _file() -> descriptor_pb2.FileDescriptorProto:
     for name, fields in _MESSAGES.items():
         msg = proto.message_type.add(name=name)
         for number, (field, ftype, repeated) in enumerate(fields, 1):
-            msg.field.add(name=field, number=number, type=ftype,
-                          label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL)
+            msg.field.add(
+                name=field, number=number, type=ftype, label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL
+            )
     return proto
 
 

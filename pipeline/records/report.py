@@ -37,57 +37,90 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
     if robot:
         m = robot["singularity_margin"]
         margin = f"\\|{m['quantity']}\\| [{m['unit']}]"
-        lines += ["", f"Arm: `{robot['urdf']}` — joints {', '.join(robot['joints'])}, "
-                      f"total mass {robot['total_mass']:.5f} kg. Singularity margin: {m['quantity']} [{m['unit']}]."]
+        lines += [
+            "",
+            f"Arm: `{robot['urdf']}` — joints {', '.join(robot['joints'])}, "
+            f"total mass {robot['total_mass']:.5f} kg. Singularity margin: {m['quantity']} [{m['unit']}].",
+        ]
     ls = doc.get("loop_search")
     if ls:
         ref = ls.get("reference")
         conv, init = ls["converged"], ls["initial"]
-        lines += ["", "## Loop search (Sec. III, Eq. 8–10)", "",
-                  "| quantity | the note | this run |", "|---|---|---|",
-                  f"| ζ of the initial loop [rad] | {_f(doc.get('reference_zeta_initial'))} | {_f(init['zeta'])} |"]
+        lines += [
+            "",
+            "## Loop search (Sec. III, Eq. 8–10)",
+            "",
+            "| quantity | the note | this run |",
+            "|---|---|---|",
+            f"| ζ of the initial loop [rad] | {_f(doc.get('reference_zeta_initial'))} | {_f(init['zeta'])} |",
+        ]
         if ref:
             rc = ref["check"]
             lines.append(f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(ref['zeta'])} |")
-            lines.append(f"| ellipse II encloses F = 0 / min {margin} | yes / no singularity | "
-                         f"{'yes' if rc['encloses_curvature_zero'] else 'no'} / {rc['singularity_margin']:.4f} |")
+            lines.append(
+                f"| ellipse II encloses F = 0 / min {margin} | yes / no singularity | "
+                f"{'yes' if rc['encloses_curvature_zero'] else 'no'} / {rc['singularity_margin']:.4f} |"
+            )
         for r in [ls] + ([ls["alternative"]] if "alternative" in ls else []):
             c = r["converged"]
             note = _loop(ref) if ref else "—"
-            lines.append(f"| converged loop, {r['method']} | {note} | {_loop(c)}, ζ = {c['zeta']:.1e} "
-                         f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations) |")
+            lines.append(
+                f"| converged loop, {r['method']} | {note} | {_loop(c)}, ζ = {c['zeta']:.1e} "
+                f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations) |"
+            )
         check = ls["check"]
-        lines += ["", f"Converged loop ({ls['method']}, family {ls['family']}): encloses F = 0: "
-                      f"{check['encloses_curvature_zero']}; min {margin} on it {check['singularity_margin']:.4f}; "
-                      f"signed area {conv['area']:.6f} rad² (initial {init['area']:.6f}); ζ by the surface "
-                      f"integral {_f(ls.get('zeta_surface'), '.2e')} rad."]
+        lines += [
+            "",
+            f"Converged loop ({ls['method']}, family {ls['family']}): encloses F = 0: "
+            f"{check['encloses_curvature_zero']}; min {margin} on it {check['singularity_margin']:.4f}; "
+            f"signed area {conv['area']:.6f} rad² (initial {init['area']:.6f}); ζ by the surface "
+            f"integral {_f(ls.get('zeta_surface'), '.2e')} rad.",
+        ]
     sim = doc.get("simulation")
     if sim and "initial" in sim:
-        lines += ["", f"## Cycle simulation (Sec. V, Fig. 3), {sim['cycles']} cycles", "",
-                  "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| | max CoM drift [m] |",
-                  "|---|---|---|---|---|"]
+        lines += [
+            "",
+            f"## Cycle simulation (Sec. V, Fig. 3), {sim['cycles']} cycles",
+            "",
+            "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| | max CoM drift [m] |",
+            "|---|---|---|---|---|",
+        ]
         for name in ("initial", "converged"):
             if name in sim:
                 s = sim[name]
-                lines.append(f"| {name} | {s['theta0_drift_per_cycle']:.4e} | {s['ee_drift_per_cycle']:.3e} | "
-                             f"{s['max_momentum']:.1e} | {s['max_com_drift']:.1e} |")
-        lines += ["", "The note: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. The momentum is "
-                      "recomputed from the rates of the integrated motion, not from the equations integrated."]
+                lines.append(
+                    f"| {name} | {s['theta0_drift_per_cycle']:.4e} | {s['ee_drift_per_cycle']:.3e} | "
+                    f"{s['max_momentum']:.1e} | {s['max_com_drift']:.1e} |"
+                )
+        lines += [
+            "",
+            "The note: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. The momentum is "
+            "recomputed from the rates of the integrated motion, not from the equations integrated.",
+        ]
     trk = doc.get("tracking")
     if trk:
-        lines += ["", f"## Workspace tracking with J_G⁺ (Sec. IV, Fig. 4), {trk['cycles']} cycles", "",
-                  f"| path | Δθ0, Δθ1, … after the last cycle [rad] | max tracking error [m] | min {margin} |",
-                  "|---|---|---|---|"]
+        lines += [
+            "",
+            f"## Workspace tracking with J_G⁺ (Sec. IV, Fig. 4), {trk['cycles']} cycles",
+            "",
+            f"| path | Δθ0, Δθ1, … after the last cycle [rad] | max tracking error [m] | min {margin} |",
+            "|---|---|---|---|",
+        ]
         for name, t in (("C_W (image of the converged loop)", trk), ("circle", trk.get("circle"))):
             if t:
                 drift = ", ".join(f"{x:.2e}" for x in t["joint_drift"])
-                lines.append(f"| {name} | {drift} | {t['max_tracking_error']:.2e} | {t['min_singularity_margin']:.4f} |")
+                lines.append(
+                    f"| {name} | {drift} | {t['max_tracking_error']:.2e} | {t['min_singularity_margin']:.4f} |"
+                )
                 if not t["success"]:
                     lines.append(f"| | {_cell(t['message'])} | | |")
         worst = max(abs(x) for x in trk["joint_drift"])
         verdict = "negligible, as the note says" if worst < 1e-6 else "not negligible"
-        lines += ["", f"The note: the drift of the configuration variables is negligible along C_W. "
-                      f"Here the largest is {worst:.2e} rad: {verdict}."]
+        lines += [
+            "",
+            f"The note: the drift of the configuration variables is negligible along C_W. "
+            f"Here the largest is {worst:.2e} rad: {verdict}.",
+        ]
     if figures:
         lines += ["", "## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figures]
     path.write_text("\n".join(lines) + "\n")

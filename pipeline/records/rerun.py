@@ -36,8 +36,7 @@ def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
 class RerunRecorder:
     """run.rrd and live streams; implements :class:`~pipeline.records.base.Recorder`."""
 
-    def __init__(self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path,
-                 joint_names):
+    def __init__(self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path, joint_names):
         self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
         self.urdf = urdf
         self.joint_names = list(joint_names)
@@ -45,19 +44,26 @@ class RerunRecorder:
         self.rec.send_blueprint(self._blueprint([]))
 
     def _blueprint(self, stages):
-        series = [rrb.TimeSeriesView(origin=f"/series/{s}", name=s) for s in stages] or [rrb.TimeSeriesView(origin="/series")]
+        series = [rrb.TimeSeriesView(origin=f"/series/{s}", name=s) for s in stages] or [
+            rrb.TimeSeriesView(origin="/series")
+        ]
         return rrb.Blueprint(
             rrb.Horizontal(
-                rrb.Vertical(rrb.Spatial3DView(origin="/", contents=[f"/{s}/**" for s in stages] or ["/**"], name="arm"),
-                             rrb.Spatial2DView(origin="/maps", name="Fig. 2: joint plane")),
+                rrb.Vertical(
+                    rrb.Spatial3DView(origin="/", contents=[f"/{s}/**" for s in stages] or ["/**"], name="arm"),
+                    rrb.Spatial2DView(origin="/maps", name="Fig. 2: joint plane"),
+                ),
                 rrb.Vertical(rrb.Tabs(*series), rrb.TimeSeriesView(origin="/loop_search", name="|ζ| per iteration")),
             ),
             collapse_panels=True,
         )
 
     def _scalars(self, path: str, times: np.ndarray, values: np.ndarray) -> None:
-        self.rec.send_columns(path, indexes=[rr.TimeColumn("time", duration=times)],
-                              columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
+        self.rec.send_columns(
+            path,
+            indexes=[rr.TimeColumn("time", duration=times)],
+            columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
+        )
 
     @singledispatchmethod
     def record(self, item, t0: float) -> None:
@@ -71,13 +77,22 @@ class RerunRecorder:
         lim = np.percentile(np.abs(maps.curvature), 98) or 1.0
         colors = matplotlib.colormaps["RdBu_r"](np.clip(0.5 + 0.5 * maps.curvature / lim, 0, 1))
         spacing = maps.axis[1] - maps.axis[0]
-        self.rec.log("maps/curvature", rr.Points2D(np.stack([tp.ravel(), tq.ravel()], 1),
-                                                   colors=(colors.reshape(-1, 4) * 255).astype(np.uint8),
-                                                   radii=spacing / 2), static=True)
-        self.rec.log("maps/curvature_zero", rr.LineStrips2D(maps.curvature_zero, colors=[0, 0, 0], radii=0.01), static=True)
+        self.rec.log(
+            "maps/curvature",
+            rr.Points2D(
+                np.stack([tp.ravel(), tq.ravel()], 1),
+                colors=(colors.reshape(-1, 4) * 255).astype(np.uint8),
+                radii=spacing / 2,
+            ),
+            static=True,
+        )
+        self.rec.log(
+            "maps/curvature_zero", rr.LineStrips2D(maps.curvature_zero, colors=[0, 0, 0], radii=0.01), static=True
+        )
         if maps.singular_set:
-            self.rec.log("maps/singular_set", rr.LineStrips2D(maps.singular_set, colors=[200, 0, 200], radii=0.01),
-                         static=True)
+            self.rec.log(
+                "maps/singular_set", rr.LineStrips2D(maps.singular_set, colors=[200, 0, 200], radii=0.01), static=True
+            )
 
     @record.register
     def _(self, item: LoopCurves, t0: float) -> None:
@@ -88,33 +103,48 @@ class RerunRecorder:
     def _(self, item: SearchRecord, t0: float) -> None:
         z = np.abs(np.asarray(item.iterates.zeta))
         path = f"loop_search/{item.method}/abs_zeta"
-        self.rec.send_columns(path, indexes=[rr.TimeColumn("iteration", sequence=np.arange(len(z))),
-                                             rr.TimeColumn("time", duration=t0 + item.step * np.arange(len(z)))],
-                              columns=rr.Scalars.columns(scalars=z))
+        self.rec.send_columns(
+            path,
+            indexes=[
+                rr.TimeColumn("iteration", sequence=np.arange(len(z))),
+                rr.TimeColumn("time", duration=t0 + item.step * np.arange(len(z))),
+            ],
+            columns=rr.Scalars.columns(scalars=z),
+        )
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
         traj, error = item.trajectory, item.error
         entity = item.name.replace("/", "_")
         self.stages.append(entity)
-        tree = rru.UrdfTree.from_file_path(self.urdf, entity_path_prefix=entity, frame_prefix=f"{entity}/",
-                                           static_transform_entity_path=f"/{entity}/tf_static")
+        tree = rru.UrdfTree.from_file_path(
+            self.urdf,
+            entity_path_prefix=entity,
+            frame_prefix=f"{entity}/",
+            static_transform_entity_path=f"/{entity}/tf_static",
+        )
         tree.log_urdf_to_recording(self.rec)
         times = t0 + traj.t
         index = [rr.TimeColumn("time", duration=times)]
         count = len(times)
         self.rec.send_columns(
-            f"{entity}/tf/base", indexes=index,
+            f"{entity}/tf/base",
+            indexes=index,
             columns=rr.Transform3D.columns(
                 translation=np.column_stack([traj.base[:, :2], np.zeros(count)]),
                 quaternion=_yaw_quaternions(traj.base[:, 2]),
                 parent_frame=[f"tf#/{entity}"] * count,
                 child_frame=[f"{entity}/{tree.root_link().name}"] * count,
-            ))
+            ),
+        )
         for j, name in enumerate(self.joint_names):
             joint = tree.get_joint_by_name(name)
-            self.rec.send_columns(f"{entity}/tf/{name}", indexes=index,
-                                  columns=joint.compute_transform_columns(traj.theta[:, j].tolist(), clamp=False))
+            assert joint is not None  # the model's joint names come from this URDF
+            self.rec.send_columns(
+                f"{entity}/tf/{name}",
+                indexes=index,
+                columns=joint.compute_transform_columns(traj.theta[:, j].tolist(), clamp=False),
+            )
         series = f"series/{entity}"
         self._scalars(f"{series}/theta0", times, traj.base[:, 2])
         for j in range(traj.theta.shape[1]):
@@ -125,8 +155,10 @@ class RerunRecorder:
         if error is not None:
             self._scalars(f"{series}/tracking_error", times, error)
         self.rec.set_time("time", duration=float(times[-1]))
-        self.rec.log(f"{entity}/end_effector_path",
-                     rr.LineStrips3D([np.column_stack([traj.end_effector, np.zeros(count)])], radii=0.004))
+        self.rec.log(
+            f"{entity}/end_effector_path",
+            rr.LineStrips3D([np.column_stack([traj.end_effector, np.zeros(count)])], radii=0.004),
+        )
         self.rec.send_blueprint(self._blueprint(self.stages))
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit
 
+
 def robot_json(arm: FreeFloatingArm) -> dict[str, Any]:
     return {
         "urdf": str(arm.urdf_path),
@@ -25,13 +26,19 @@ def robot_json(arm: FreeFloatingArm) -> dict[str, Any]:
     }
 
 
-def results_dict(status: str, error: str | None, experiment: str, arm: FreeFloatingArm | None = None,
-                 stage_results: list[Any] = (), extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def results_dict(
+    status: str,
+    error: str | None,
+    experiment: str,
+    arm: FreeFloatingArm | None = None,
+    stage_results: list[Any] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """The results.json document; sections appear as their stages completed."""
     out: dict[str, Any] = {"status": status, "error": error, "experiment": experiment}
     if arm is not None:
         out["robot"] = robot_json(arm)
-    for result in stage_results:
+    for result in stage_results or []:
         out[result.section] = result.to_json()
     out.update(extra or {})
     return out

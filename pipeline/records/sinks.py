@@ -47,7 +47,8 @@ def wait_for_server(url: str, timeout: float) -> None:
             if time.monotonic() >= deadline:
                 raise PipelineError(
                     f"no Rerun viewer or gRPC server answers at {url} ({exc.strerror or exc}); start one "
-                    f"(`rerun --serve-grpc` or `rerun`) or choose --rerun save") from None
+                    f"(`rerun --serve-grpc` or `rerun`) or choose --rerun save"
+                ) from None
             time.sleep(0.1)
 
 
@@ -59,8 +60,7 @@ def check_destination(mode: str, url: str | None) -> None:
         wait_for_server(url or DEFAULT_URL, CONNECT_TIMEOUT)
 
 
-def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
-                rrd: Path | None) -> rr.RecordingStream:
+def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, rrd: Path | None) -> rr.RecordingStream:
     """A recording stream with the sinks of ``mode`` (``save``, ``connect`` or ``spawn``).
 
     ``connect`` streams to ``url`` (default :data:`DEFAULT_URL`; call :func:`check_destination`
@@ -68,7 +68,7 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
     stream is also written to that file.
     """
     rec = rr.RecordingStream(app_id, recording_id=recording_id)
-    sinks = []
+    sinks: list[rr.GrpcSink | rr.FileSink] = []
     if mode in ("connect", "spawn"):
         url = url or DEFAULT_URL
         if mode == "spawn":
@@ -79,7 +79,8 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None,
                 raise PipelineError(
                     f"the spawned Rerun viewer did not start listening at {url} within {SPAWN_TIMEOUT:g} s "
                     f"(is there a display? `rerun` on PATH?); use --rerun save and open the .rrd file "
-                    f"elsewhere") from None
+                    f"elsewhere"
+                ) from None
         sinks.append(rr.GrpcSink(url))
     elif mode != "save":
         raise PipelineError(f"--rerun must be save, connect or spawn (got '{mode}')")

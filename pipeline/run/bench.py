@@ -46,19 +46,30 @@ def _zeta_nodes(arm, loop) -> int:
 
 
 def _chain_urdf(n: int, folder: Path) -> Path:
-    links = ['<link name="base"><inertial><mass value="150"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="40"/></inertial></link>']
+    links = [
+        '<link name="base"><inertial><mass value="150"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="40"/></inertial></link>'
+    ]
     joints = []
     for i in range(1, n + 1):
-        links.append(f'<link name="link{i}"><inertial><origin xyz="0.3 0 0"/><mass value="{12 / i}"/>'
-                     f'<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="{0.5 / i}"/></inertial></link>')
+        links.append(
+            f'<link name="link{i}"><inertial><origin xyz="0.3 0 0"/><mass value="{12 / i}"/>'
+            f'<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="{0.5 / i}"/></inertial></link>'
+        )
         parent = "base" if i == 1 else f"link{i - 1}"
-        joints.append(f'<joint name="joint{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
-                      f'<origin xyz="0.6 0 0"/><axis xyz="0 0 1"/>'
-                      f'<limit lower="-10" upper="10" effort="1" velocity="1"/></joint>')
-    joints.append(f'<joint name="ee" type="fixed"><parent link="link{n}"/><child link="end_effector"/>'
-                  f'<origin xyz="0.6 0 0"/></joint>')
+        joints.append(
+            f'<joint name="joint{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+            f'<origin xyz="0.6 0 0"/><axis xyz="0 0 1"/>'
+            f'<limit lower="-10" upper="10" effort="1" velocity="1"/></joint>'
+        )
+    joints.append(
+        f'<joint name="ee" type="fixed"><parent link="link{n}"/><child link="end_effector"/>'
+        f'<origin xyz="0.6 0 0"/></joint>'
+    )
     path = folder / f"chain{n}.urdf"
-    path.write_text('<robot name="chain">' + "".join(links) + '<link name="end_effector"/>' + "".join(joints) + "</robot>")
+    path.write_text(
+        '<robot name="chain">' + "".join(links) + '<link name="end_effector"/>' + "".join(joints) + "</robot>"
+    )
     return path
 
 
@@ -74,18 +85,22 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     out["model_batched_us_per_config"] = batched / count * 1e6
     out["model_loop_us_per_config"] = looped / len(one) * 1e6
     out["model_loop_over_batched"] = out["model_loop_us_per_config"] / out["model_batched_us_per_config"]
-    single = _best(lambda: [arm.base_velocity_map_at(t, 0.3, jacobian=True) for t in one], max(1, repeat // 2))
+    single = _best(lambda: [arm.base_velocity_map_and_jacobian_at(t, 0.3) for t in one], max(1, repeat // 2))
     out["model_single_path_us_per_config"] = single / len(one) * 1e6
-    print(f"model: g and J_G, {count} configurations: batched {out['model_batched_us_per_config']:.2f} µs/config, "
-          f"one at a time {out['model_loop_us_per_config']:.2f} µs/config ({out['model_loop_over_batched']:.1f}×), "
-          f"the ODE right-hand sides' single-configuration path {out['model_single_path_us_per_config']:.2f} µs/config "
-          f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)")
+    print(
+        f"model: g and J_G, {count} configurations: batched {out['model_batched_us_per_config']:.2f} µs/config, "
+        f"one at a time {out['model_loop_us_per_config']:.2f} µs/config ({out['model_loop_over_batched']:.1f}×), "
+        f"the ODE right-hand sides' single-configuration path {out['model_single_path_us_per_config']:.2f} µs/config "
+        f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)"
+    )
 
     loop = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
     out["zeta_us_per_eval"] = _best(lambda: zeta_line(arm, loop), 20) * 1e6
     out["zeta_nodes"] = _zeta_nodes(arm, loop)
-    print(f"ζ: {out['zeta_us_per_eval']:.0f} µs per evaluation (64 nodes); line and surface agree to 1e-12 "
-          f"from {out['zeta_nodes']} nodes")
+    print(
+        f"ζ: {out['zeta_us_per_eval']:.0f} µs per evaluation (64 nodes); line and surface agree to 1e-12 "
+        f"from {out['zeta_nodes']} nodes"
+    )
 
     results = {}
     for method in ("newton", "steepest-descent"):
@@ -96,13 +111,15 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     out["search_fast_evals"] = results["newton"].zeta_evaluations
     out["search_paper_evals"] = results["steepest-descent"].zeta_evaluations
     out["search_evaluation_ratio"] = out["search_paper_evals"] / out["search_fast_evals"]
-    print(f"search from ellipse I: newton {out['search_fast_ms']:.1f} ms, {out['search_fast_evals']} evaluations; "
-          f"steepest descent {out['search_paper_ms']:.1f} ms, {out['search_paper_evals']} evaluations "
-          f"({out['search_evaluation_ratio']:.0f}× the evaluations, "
-          f"{out['search_paper_ms'] / out['search_fast_ms']:.1f}× the time)")
+    print(
+        f"search from ellipse I: newton {out['search_fast_ms']:.1f} ms, {out['search_fast_evals']} evaluations; "
+        f"steepest descent {out['search_paper_ms']:.1f} ms, {out['search_paper_evals']} evaluations "
+        f"({out['search_evaluation_ratio']:.0f}× the evaluations, "
+        f"{out['search_paper_ms'] / out['search_fast_ms']:.1f}× the time)"
+    )
 
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
         sim = simulate_cycles(arm, results["newton"].loop, settings=SimulationSettings(cycles=2))
         from ..records.mcap import McapRecorder
         from ..records.rerun import RerunRecorder
@@ -116,42 +133,73 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             rec.close()
 
         def rerun():
-            rec = RerunRecorder(f"bench{time.perf_counter_ns()}", "save", tmp / f"b{time.perf_counter_ns()}.rrd",
-                                None, arm.urdf_path, arm.joint_names)
+            rec = RerunRecorder(
+                f"bench{time.perf_counter_ns()}",
+                "save",
+                tmp / f"b{time.perf_counter_ns()}.rrd",
+                None,
+                arm.urdf_path,
+                arm.joint_names,
+            )
             rec.record(MotionRecord("bench", sim.trajectory), 0.0)
             rec.close()
 
         out["mcap_samples_per_s"] = samples / _best(mcap, repeat)
         out["rerun_samples_per_s"] = samples / _best(rerun, repeat)
-        print(f"recorders: MCAP {out['mcap_samples_per_s']:.0f} samples/s, Rerun {out['rerun_samples_per_s']:.0f} samples/s")
+        print(
+            f"recorders: MCAP {out['mcap_samples_per_s']:.0f} samples/s, "
+            f"Rerun {out['rerun_samples_per_s']:.0f} samples/s"
+        )
 
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml"),
-                               "--out", str(tmp / "paper")], capture_output=True, text=True)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pipeline",
+                "run",
+                str(ROOT / "experiments" / "paper.toml"),
+                "--out",
+                str(tmp / "paper"),
+            ],
+            capture_output=True,
+            text=True,
+        )
         out["paper_run_s"] = time.perf_counter() - start
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         out["paper_run_status"] = "complete" if proc.returncode == 0 else f"exit {proc.returncode}"
         stages = json.loads((tmp / "paper" / "manifest.json").read_text()).get("stage_seconds", {})
         out["paper_run_stage_s"] = stages
-        print(f"paper run (separate process): {out['paper_run_s']:.2f} s, peak {out['paper_run_peak_mb']:.0f} MB "
-              f"({out['paper_run_status']}); stages " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items()))
+        print(
+            f"paper run (separate process): {out['paper_run_s']:.2f} s, peak {out['paper_run_peak_mb']:.0f} MB "
+            f"({out['paper_run_status']}); stages " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
+        )
 
-        scaling = {"zeta_nodes": {}, "links": {}}
+        scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}
         for n in (16, 32, 64, 128, 256):
-            scaling["zeta_nodes"][n] = _best(lambda: zeta_line(arm, loop, n), 10) * 1e6
+            scaling["zeta_nodes"][n] = _best(lambda n=n: zeta_line(arm, loop, n), 10) * 1e6
         for n in (2, 3, 5):
             chain = FreeFloatingArm(_chain_urdf(n, tmp))
             chain_loop = EllipseLoop(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
-            z_us = _best(lambda: zeta_line(chain, chain_loop), 10) * 1e6
+            z_us = _best(lambda c=chain, lo=chain_loop: zeta_line(c, lo), 10) * 1e6
             r = search_loop(chain, chain_loop)
-            s_ms = _best(lambda: search_loop(chain, chain_loop), 2) * 1e3
-            scaling["links"][n] = {"zeta_us": z_us, "search_ms": s_ms, "search_evals": r.zeta_evaluations,
-                                   "search_success": r.success}
+            s_ms = _best(lambda c=chain, lo=chain_loop: search_loop(c, lo), 2) * 1e3
+            scaling["links"][n] = {
+                "zeta_us": z_us,
+                "search_ms": s_ms,
+                "search_evals": r.zeta_evaluations,
+                "search_success": r.success,
+            }
         out["scaling"] = scaling
         print("scaling, ζ µs by node count: " + ", ".join(f"{n}: {v:.0f}" for n, v in scaling["zeta_nodes"].items()))
-        print("scaling by links: " + "; ".join(
-            f"{n} links: ζ {v['zeta_us']:.0f} µs, search {v['search_ms']:.1f} ms ({v['search_evals']} evals, "
-            f"{'ok' if v['search_success'] else 'failed'})" for n, v in scaling["links"].items()))
+        print(
+            "scaling by links: "
+            + "; ".join(
+                f"{n} links: ζ {v['zeta_us']:.0f} µs, search {v['search_ms']:.1f} ms ({v['search_evals']} evals, "
+                f"{'ok' if v['search_success'] else 'failed'})"
+                for n, v in scaling["links"].items()
+            )
+        )
     if json_path is not None:
         json_path.write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {json_path}")

@@ -25,7 +25,10 @@ def _robot(args) -> int:
     print(f"robot '{d.robot_name}' from {args.urdf}")
     print(f"bodies ({len(arm.bodies)}; fixed links merged):")
     for b in arm.bodies:
-        print(f"  {b.name:<16} mass {b.mass:>11.5f} kg   izz {b.izz:>10.6f} kg·m²   CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m")
+        print(
+            f"  {b.name:<16} mass {b.mass:>11.5f} kg   izz {b.izz:>10.6f} kg·m²   "
+            f"CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m"
+        )
     print(f"total mass {arm.total_mass:.5f} kg")
     print(f"joints ({arm.n} revolute):")
     for j in d.joints:
@@ -81,52 +84,77 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m pipeline",
         description="Holonomic loops of free-floating planar space robots (Pinocchio model, loop search, "
-                    "cycle simulation, workspace tracking; records to MCAP and Rerun).",
+        "cycle simulation, workspace tracking; records to MCAP and Rerun).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("robot", help="print an arm and g, F, J_G at a configuration",
-                       description="Load a URDF on a free-floating planar base and print its bodies, joints, "
-                                   "and the connection g, curvature F and generalized Jacobian J_G at --theta.")
+    p = sub.add_parser(
+        "robot",
+        help="print an arm and g, F, J_G at a configuration",
+        description="Load a URDF on a free-floating planar base and print its bodies, joints, "
+        "and the connection g, curvature F and generalized Jacobian J_G at --theta.",
+    )
     p.add_argument("urdf", help="path of the URDF")
     p.add_argument("--end-effector", default="end_effector", help="end-effector link name (default: end_effector)")
     p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad (default: zeros)")
     p.set_defaults(func=_robot)
 
-    p = sub.add_parser("run", help="run an experiment spec end to end",
-                       description="Validate SPEC, then run maps, loop search, cycle simulation and workspace "
-                                   "tracking, writing results.json, report.md, figures, run.mcap and run.rrd to "
-                                   "a new run directory (default logs/<experiment>/<UTC time>-<id>/).")
+    p = sub.add_parser(
+        "run",
+        help="run an experiment spec end to end",
+        description="Validate SPEC, then run maps, loop search, cycle simulation and workspace "
+        "tracking, writing results.json, report.md, figures, run.mcap and run.rrd to "
+        "a new run directory (default logs/<experiment>/<UTC time>-<id>/).",
+    )
     p.add_argument("spec", help="experiment spec (TOML), e.g. experiments/paper.toml")
     p.add_argument("--out", help="run directory; must not exist or be empty")
-    p.add_argument("--rerun", choices=("save", "spawn", "connect", "off"), default="save",
-                   help="save: write run.rrd (default); connect: also stream to --rerun-url; "
-                        "spawn: also start a local viewer; off: no Rerun records")
-    p.add_argument("--rerun-url", help="gRPC URL of a viewer or `rerun --serve-grpc` (default "
-                                       "rerun+http://127.0.0.1:9876/proxy); with connect, a URL where "
-                                       "nothing answers stops the run before any work (exit 2)")
+    p.add_argument(
+        "--rerun",
+        choices=("save", "spawn", "connect", "off"),
+        default="save",
+        help="save: write run.rrd (default); connect: also stream to --rerun-url; "
+        "spawn: also start a local viewer; off: no Rerun records",
+    )
+    p.add_argument(
+        "--rerun-url",
+        help="gRPC URL of a viewer or `rerun --serve-grpc` (default "
+        "rerun+http://127.0.0.1:9876/proxy); with connect, a URL where "
+        "nothing answers stops the run before any work (exit 2)",
+    )
     p.set_defaults(func=_run)
 
-    p = sub.add_parser("replay", help="stream a recorded run's MCAP file into Rerun",
-                       description="Read RUN_DIR/run.mcap and stream it to Rerun (a viewer, a gRPC server, "
-                                   "or an .rrd file).")
+    p = sub.add_parser(
+        "replay",
+        help="stream a recorded run's MCAP file into Rerun",
+        description="Read RUN_DIR/run.mcap and stream it to Rerun (a viewer, a gRPC server, or an .rrd file).",
+    )
     p.add_argument("run_dir", help="a run directory with run.mcap")
-    p.add_argument("--rerun", choices=("spawn", "connect", "save"), default="spawn",
-                   help="spawn a viewer (default), connect to --rerun-url, or save to --rrd")
+    p.add_argument(
+        "--rerun",
+        choices=("spawn", "connect", "save"),
+        default="spawn",
+        help="spawn a viewer (default), connect to --rerun-url, or save to --rrd",
+    )
     p.add_argument("--rerun-url", help="gRPC URL for connect or spawn (default rerun+http://127.0.0.1:9876/proxy)")
     p.add_argument("--rrd", help="with save: the .rrd file to write (default RUN_DIR/replay.rrd)")
     p.set_defaults(func=_replay)
 
-    p = sub.add_parser("bench", help="measure speed and memory side by side",
-                       description="Time the model, ζ, both searches, the whole paper run, and the recorders; "
-                                   "print each figure with the ratios measured in the same run.")
+    p = sub.add_parser(
+        "bench",
+        help="measure speed and memory side by side",
+        description="Time the model, ζ, both searches, the whole paper run, and the recorders; "
+        "print each figure with the ratios measured in the same run.",
+    )
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke test)")
     p.set_defaults(func=_bench)
 
-    p = sub.add_parser("keys", help="list every spec key with its default, bounds and unit",
-                       description="Print every section and key an experiment spec may have, with defaults, "
-                                   "bounds and units, including each loop family's own keys.")
+    p = sub.add_parser(
+        "keys",
+        help="list every spec key with its default, bounds and unit",
+        description="Print every section and key an experiment spec may have, with defaults, "
+        "bounds and units, including each loop family's own keys.",
+    )
     p.set_defaults(func=_keys)
     return parser
 

@@ -117,8 +117,10 @@ def build(spec: Spec) -> ExperimentResult:
 def stage_maps(res: ExperimentResult) -> str:
     res.maps = curvature_map(res.arm, res.spec.theta, res.spec.plane, res.spec.maps)
     grid = res.spec.maps.grid
-    return (f"F and the singularity margin on {grid}×{grid}: {len(res.maps.curvature_zero)} lines F = 0, "
-            f"{len(res.maps.singular_set)} lines det J_G = 0")
+    return (
+        f"F and the singularity margin on {grid}×{grid}: {len(res.maps.curvature_zero)} lines F = 0, "
+        f"{len(res.maps.singular_set)} lines det J_G = 0"
+    )
 
 
 def stage_search(res: ExperimentResult) -> str:
@@ -137,19 +139,24 @@ def stage_search(res: ExperimentResult) -> str:
         raise StageError(f"loop search ({result.method}) failed: {result.message}")
     res.search.zeta_surface = zeta_surface(arm, result.loop)
     named = ", ".join(f"{k} = {v:.5f}" for k, v in result.loop.describe().items() if isinstance(v, float))
-    return (f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.iterations} "
-            f"iterations, {result.zeta_evaluations} ζ evaluations; {result.loop.family}"
-            + (f" {named}" if named else f", area {result.area:.6f} rad² kept"))
+    return (
+        f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.iterations} "
+        f"iterations, {result.zeta_evaluations} ζ evaluations; {result.loop.family}"
+        + (f" {named}" if named else f", area {result.area:.6f} rad² kept")
+    )
 
 
 def stage_simulation(res: ExperimentResult) -> str:
     spec = res.spec
     assert res.search is not None
-    runs = [simulate_cycles(res.arm, loop, spec.base, spec.simulation, name)
-            for name, loop in (("initial", res.initial_loop), ("converged", res.search.result.loop))]
+    runs = [
+        simulate_cycles(res.arm, loop, spec.base, spec.simulation, name)
+        for name, loop in (("initial", res.initial_loop), ("converged", res.search.result.loop))
+    ]
     res.simulation = SimulationStage(runs, spec.simulation.cycles, spec.simulation.period)
     return f"{spec.simulation.cycles} cycles; " + "; ".join(
-        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle" for r in runs)
+        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle" for r in runs
+    )
 
 
 def stage_tracking(res: ExperimentResult) -> str:
@@ -166,21 +173,30 @@ def stage_tracking(res: ExperimentResult) -> str:
     res.tracking = TrackingStage(c_w, circle)
     if not c_w.success:
         raise StageError(f"workspace tracking of C_W failed: {c_w.message}")
-    text = (f"C_W for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
-            f"max error {c_w.max_tracking_error:.2e} m")
+    text = (
+        f"C_W for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
+        f"max error {c_w.max_tracking_error:.2e} m"
+    )
     if circle is not None:
-        text += (f"; circle: max |Δθ| {np.max(np.abs(circle.joint_drift)):.2e} rad" if circle.success
-                 else f"; circle: {circle.message}")
+        text += (
+            f"; circle: max |Δθ| {np.max(np.abs(circle.joint_drift)):.2e} rad"
+            if circle.success
+            else f"; circle: {circle.message}"
+        )
     return text
 
 
 STAGES: tuple[tuple[str, Callable[[ExperimentResult], str]], ...] = (
-    ("maps", stage_maps), ("loop search", stage_search), ("cycle simulation", stage_simulation),
-    ("workspace tracking", stage_tracking))
+    ("maps", stage_maps),
+    ("loop search", stage_search),
+    ("cycle simulation", stage_simulation),
+    ("workspace tracking", stage_tracking),
+)
 
 
-def run_stages(res: ExperimentResult, after_stage: Callable[[Any], None] | None = None,
-               progress: Callable[[str], None] = print) -> ExperimentResult:
+def run_stages(
+    res: ExperimentResult, after_stage: Callable[[Any], None] | None = None, progress: Callable[[str], None] = print
+) -> ExperimentResult:
     """Run every stage in order; hand each stage's result to ``after_stage`` (for recording),
     even when the stage failed part-way (what it produced is recorded)."""
     for k, (name, stage) in enumerate(STAGES, 1):

@@ -20,8 +20,8 @@ from pathlib import Path
 
 from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError
 from ..records.base import Recorder
-from ..records.sinks import check_destination
 from ..records.results import results_dict, write_results
+from ..records.sinks import check_destination
 from .experiment import ExperimentResult, build, run_stages
 from .spec import Spec
 from .timeline import Timeline
@@ -54,7 +54,7 @@ def new_run_dir(spec: Spec, out: Path | None, logs: Path = Path("logs")) -> tupl
         except OSError as exc:
             raise PipelineError(f"--out {out}: cannot create it ({exc.strerror})") from None
         return out, run_id
-    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     run_dir = logs / spec.name / f"{stamp}-{run_id}"
     run_dir.mkdir(parents=True, exist_ok=False)
     return run_dir, run_id
@@ -62,33 +62,48 @@ def new_run_dir(spec: Spec, out: Path | None, logs: Path = Path("logs")) -> tupl
 
 def _git_commit() -> str | None:
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                             text=True, timeout=5)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5
+        )
         return out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         return None
 
 
 def _manifest(spec: Spec, run_id: str, started: str) -> dict:
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in _PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {
-        "run_id": run_id, "experiment": spec.name, "spec": str(spec.path), "urdf": str(spec.urdf),
-        "python": sys.version.split()[0], "platform": platform.platform(), "machine": platform.machine(),
-        "packages": versions, "git_commit": _git_commit(), "argv": sys.argv, "started": started,
+        "run_id": run_id,
+        "experiment": spec.name,
+        "spec": str(spec.path),
+        "urdf": str(spec.urdf),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "packages": versions,
+        "git_commit": _git_commit(),
+        "argv": sys.argv,
+        "started": started,
     }
 
 
 def _now() -> str:
-    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
-def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url: str | None = None,
-             progress=print, logs: Path = Path("logs")) -> RunOutcome:
+def run_spec(
+    spec: Spec,
+    out: Path | None = None,
+    rerun: str = "save",
+    rerun_url: str | None = None,
+    progress=print,
+    logs: Path = Path("logs"),
+) -> RunOutcome:
     """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``."""
     if rerun not in RERUN_MODES:
         raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
@@ -109,8 +124,9 @@ def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url
         if rerun != "off":
             from ..records.rerun import RerunRecorder
 
-            recorders.append(RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf,
-                                           res.arm.joint_names))
+            recorders.append(
+                RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf, res.arm.joint_names)
+            )
         run_stages(res, Timeline(recorders), progress)
         status, code = "complete", EXIT_COMPLETE
     except PipelineError as exc:
@@ -123,7 +139,7 @@ def run_spec(spec: Spec, out: Path | None = None, rerun: str = "save", rerun_url
         for r in recorders:
             try:
                 r.close()
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 error = error or f"closing {type(r).__name__} failed: {exc}"
                 status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
     from ..records.figures import write_figures

@@ -28,8 +28,11 @@ from ..settings import MapSettings, SearchSettings, SimulationSettings, Tracking
 class ExperimentTable:
     """``[experiment]``."""
 
-    name: str = key(REQUIRED, pattern=r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}",
-                    doc="run directories go to logs/<name>/ (letters, digits, '_', '-', '.'; not first)")
+    name: str = key(
+        REQUIRED,
+        pattern=r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}",
+        doc="run directories go to logs/<name>/ (letters, digits, '_', '-', '.'; not first)",
+    )
     description: str = key("", doc="one line for the report")
 
 
@@ -75,9 +78,15 @@ class ReferenceTable:
 
 #: every section a spec may have, and the dataclass of its table
 SECTIONS: dict[str, type] = {
-    "experiment": ExperimentTable, "robot": RobotTable, "start": StartTable, "loop": LoopTable,
-    "search": SearchSettings, "maps": MapSettings, "simulation": SimulationSettings,
-    "tracking": TrackingSettings, "reference": ReferenceTable,
+    "experiment": ExperimentTable,
+    "robot": RobotTable,
+    "start": StartTable,
+    "loop": LoopTable,
+    "search": SearchSettings,
+    "maps": MapSettings,
+    "simulation": SimulationSettings,
+    "tracking": TrackingSettings,
+    "reference": ReferenceTable,
 }
 REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
 
@@ -210,5 +219,5 @@ def describe_keys() -> str:
         lines += [f"[{section}]"] + ["  " + line for line in describe_table(cls, section)]
         if section == "loop":
             for name, family in FAMILIES.items():
-                lines += [f"  # family = \"{name}\":"] + ["  " + line for line in describe_table(family.Table, "loop")]
+                lines += [f'  # family = "{name}":'] + ["  " + line for line in describe_table(family.Table, "loop")]
     return "\n".join(lines)

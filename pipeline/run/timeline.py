@@ -34,10 +34,15 @@ def _(result: CurvatureMap) -> list[Record]:
 
 @records_of.register
 def _(result: SearchStage) -> list[Record]:
-    items: list[Record] = [SearchRecord(r.method, r.iterates, r.parameter_names, ITERATE_STEP)
-                           for r in (result.result, result.alternative) if r is not None]
-    loops = {"initial": result.result.initial_loop.plane_points(RING),
-             "converged": result.result.loop.plane_points(RING)}
+    items: list[Record] = [
+        SearchRecord(r.method, r.iterates, r.parameter_names, ITERATE_STEP)
+        for r in (result.result, result.alternative)
+        if r is not None
+    ]
+    loops = {
+        "initial": result.result.initial_loop.plane_points(RING),
+        "converged": result.result.loop.plane_points(RING),
+    }
     if result.reference is not None:
         loops["note_ellipse_II"] = result.reference.loop.plane_points(RING)
     return items + [LoopCurves(loops)]
@@ -50,8 +55,11 @@ def _(result: SimulationStage) -> list[Record]:
 
 @records_of.register
 def _(result: TrackingStage) -> list[Record]:
-    return [MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop)
-            for t in (result.c_w, result.circle) if t is not None and len(t.trajectory.t) > 1]
+    return [
+        MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop)
+        for t in (result.c_w, result.circle)
+        if t is not None and len(t.trajectory.t) > 1
+    ]
 
 
 def duration(item: Record) -> float:

@@ -7,6 +7,7 @@ singular set det J_G = 0 as contour polylines (contourpy, the contour engine of 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -31,8 +32,12 @@ class CurvatureMap:
     section: ClassVar[str] = "maps"  #: its key in results.json
 
     def to_json(self) -> dict[str, Any]:
-        return {"grid": len(self.axis), "plane": [i + 1 for i in self.plane],
-                "curvature_zero_lines": len(self.curvature_zero), "singular_lines": len(self.singular_set)}
+        return {
+            "grid": len(self.axis),
+            "plane": [i + 1 for i in self.plane],
+            "curvature_zero_lines": len(self.curvature_zero),
+            "singular_lines": len(self.singular_set),
+        }
 
 
 def _contours(axis: np.ndarray, values: np.ndarray, level: float) -> list[np.ndarray]:
@@ -40,7 +45,9 @@ def _contours(axis: np.ndarray, values: np.ndarray, level: float) -> list[np.nda
     return [np.asarray(line) for line in gen.lines(level) if len(line) > 1]
 
 
-def curvature_map(arm: FreeFloatingArm, start, plane=(0, 1), settings: MapSettings = MapSettings()) -> CurvatureMap:
+def curvature_map(
+    arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int] = (0, 1), settings: MapSettings = MapSettings()
+) -> CurvatureMap:
     """F and the singularity margin on a grid × grid sampling of [−π, π)² (batched)."""
     grid = settings.grid
     axis = -np.pi + 2 * np.pi * np.arange(grid) / grid
@@ -51,5 +58,6 @@ def curvature_map(arm: FreeFloatingArm, start, plane=(0, 1), settings: MapSettin
     f = arm.curvature_matrix(theta)[..., p, q]
     margin = singularity_margin(arm.generalized_jacobian(theta))
     singular = _contours(axis, margin, 0.0) if arm.n == 2 else []
-    return CurvatureMap((int(p), int(q)), axis, f, margin, _contours(axis, f, 0.0), singular,
-                        tuple(float(x) for x in start))
+    return CurvatureMap(
+        (int(p), int(q)), axis, f, margin, _contours(axis, f, 0.0), singular, tuple(float(x) for x in start)
+    )

@@ -54,9 +54,11 @@ class LoopCheck:
     crosses_singularity: bool
 
     def to_json(self) -> dict[str, Any]:
-        return {"encloses_curvature_zero": self.encloses_curvature_zero,
-                "singularity_margin": self.singularity_margin,
-                "crosses_singularity": self.crosses_singularity}
+        return {
+            "encloses_curvature_zero": self.encloses_curvature_zero,
+            "singularity_margin": self.singularity_margin,
+            "crosses_singularity": self.crosses_singularity,
+        }
 
 
 def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
@@ -189,7 +191,9 @@ def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
     return _Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations (|ζ| = {abs(zeta):.3e})")
 
 
-def _newton_line(z: _Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int):
+def _newton_line(
+    z: _Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
+) -> tuple[Any, np.ndarray | None, dict[float, tuple[np.ndarray, float, np.ndarray]]]:
     """Newton (``root_scalar``) on ζ(x₀ + s d) = 0 along the descent direction d at x₀.
 
     Returns (sol or None, d, evaluated), ``evaluated`` mapping each s tried to (x, ζ, ∇ζ);
@@ -201,7 +205,7 @@ def _newton_line(z: _Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray,
     direction = -np.sign(zeta0) * grad0 / norm
     evaluated = {0.0: (x0, zeta0, grad0)}
 
-    def along(s: float):
+    def along(s: float) -> tuple[float, float]:
         if s not in evaluated:
             x = x0 + s * direction
             if not z.chart.valid(x):
@@ -242,13 +246,18 @@ def _newton(z: _Objective, s: SearchSettings) -> _Outcome:
         # its extremum): start a new line from the best point met, along the descent direction there.
         best = min(evaluated.values(), key=lambda e: abs(e[1]))
         if steps >= cap or best is evaluated[0.0]:
-            return _Outcome(best[0], best[1], steps, False,
-                            f"no convergence in {steps} Newton steps (|ζ| = {abs(best[1]):.3e})")
+            return _Outcome(
+                best[0], best[1], steps, False, f"no convergence in {steps} Newton steps (|ζ| = {abs(best[1]):.3e})"
+            )
         x, zeta, grad = best
 
 
-def search_loop(arm: FreeFloatingArm, initial: PlaneLoop, settings: SearchSettings = SearchSettings(),
-                family: LoopFamily | None = None) -> LoopSearchResult:
+def search_loop(
+    arm: FreeFloatingArm,
+    initial: PlaneLoop,
+    settings: SearchSettings = SearchSettings(),
+    family: LoopFamily | None = None,
+) -> LoopSearchResult:
     """Search the loops of ``initial``'s family and area for a holonomic loop (ζ = 0).
 
     Args:
@@ -268,15 +277,27 @@ def search_loop(arm: FreeFloatingArm, initial: PlaneLoop, settings: SearchSettin
     success, message = outcome.success, outcome.message
     if success and check.crosses_singularity:
         success = False
-        message = (f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
-                   f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)")
+        message = (
+            f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
+            f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)"
+        )
     elif success and not check.encloses_curvature_zero:
         success = False
         message = "the converged loop does not enclose a point where F = 0"
     return LoopSearchResult(
-        method=settings.method, success=success, message=message, initial_loop=initial, loop=loop,
-        initial_zeta=z.iterates.zeta[0], zeta=zeta, iterations=int(outcome.iterations),
-        zeta_evaluations=z.count, gradient_evaluations=z.gradients, tolerance=settings.tolerance,
-        initial_check=initial_check, check=check, iterates=z.iterates,
+        method=settings.method,
+        success=success,
+        message=message,
+        initial_loop=initial,
+        loop=loop,
+        initial_zeta=z.iterates.zeta[0],
+        zeta=zeta,
+        iterations=int(outcome.iterations),
+        zeta_evaluations=z.count,
+        gradient_evaluations=z.gradients,
+        tolerance=settings.tolerance,
+        initial_check=initial_check,
+        check=check,
+        iterates=z.iterates,
         parameter_names=initial.parameter_names,
     )

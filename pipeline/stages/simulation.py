@@ -14,10 +14,12 @@ the change of θ0 (ζ of the loop; zero for a holonomic loop) and the end-effect
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ..errors import StageError
@@ -41,7 +43,7 @@ class LoopDrive:
     def __init__(self, loop: PlaneLoop, period: float):
         self.loop, self.period = loop, float(period)
 
-    def __call__(self, t) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         s, ds = timing_law(np.asarray(t, float) / self.period)
         return self.loop.points(s), self.loop.tangent(s) * (ds / self.period)[..., None]
 
@@ -52,13 +54,12 @@ class LoopDrive:
         return theta, tangent * (ds / self.period)
 
 
-def base_rhs(arm: FreeFloatingArm, drive: LoopDrive):
+def base_rhs(arm: FreeFloatingArm, drive: LoopDrive) -> Callable[[float, np.ndarray], np.ndarray]:
     """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop."""
 
-    def rhs(t, y):
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta, rate = drive.at(t)
-        g, _ = arm.base_velocity_map_at(theta, y[2])
-        return g @ rate
+        return arm.base_velocity_map_at(theta, y[2]) @ rate
 
     return rhs
 
@@ -99,15 +100,28 @@ class CycleSimulationResult:
         }
 
 
-def simulate_cycles(arm: FreeFloatingArm, loop: PlaneLoop, base0=(0.0, 0.0, 0.0),
-                    settings: SimulationSettings = SimulationSettings(), name: str = "loop",
-                    rtol: float = RTOL, atol: float = ATOL) -> CycleSimulationResult:
+def simulate_cycles(
+    arm: FreeFloatingArm,
+    loop: PlaneLoop,
+    base0: ArrayLike = (0.0, 0.0, 0.0),
+    settings: SimulationSettings = SimulationSettings(),
+    name: str = "loop",
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> CycleSimulationResult:
     """Drive the joints around ``loop`` for ``settings.cycles`` cycles from base pose ``base0``."""
     period, cycles, per = settings.period, settings.cycles, settings.samples_per_cycle
     drive = LoopDrive(loop, period)
     t_end = cycles * period
-    sol = solve_ivp(base_rhs(arm, drive), (0.0, t_end), np.asarray(base0, float), method="DOP853",
-                    dense_output=True, rtol=rtol, atol=atol)
+    sol = solve_ivp(
+        base_rhs(arm, drive),
+        (0.0, t_end),
+        np.asarray(base0, float),
+        method="DOP853",
+        dense_output=True,
+        rtol=rtol,
+        atol=atol,
+    )
     if not sol.success:
         raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
     t = np.linspace(0.0, t_end, cycles * per + 1)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ..loops.family import TWO_PI, PlaneLoop
@@ -39,7 +40,7 @@ class WorkspacePath(Protocol):
 
     period: float
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """x_d(t), shape (..., 2), m."""
         ...
 
@@ -55,13 +56,20 @@ class LoopImage:
     then x_d(t) = x_E(θ(t), base(t)) and ẋ_d(t) = J_G(θ0(t), θ(t)) θ̇(t), periodic in t.
     """
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0, period: float = 1.0):
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0: ArrayLike, period: float = 1.0):
         self.arm, self.period = arm, float(period)
         self.drive = LoopDrive(loop, period)
-        self._base = solve_ivp(base_rhs(arm, self.drive), (0.0, period), np.asarray(base0, float), method="DOP853",
-                               dense_output=True, rtol=RTOL, atol=ATOL).sol
+        self._base = solve_ivp(
+            base_rhs(arm, self.drive),
+            (0.0, period),
+            np.asarray(base0, float),
+            method="DOP853",
+            dense_output=True,
+            rtol=RTOL,
+            atol=ATOL,
+        ).sol
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         tau = np.mod(np.asarray(t, float), self.period)
         theta, _ = self.drive(tau)
         return self.arm.end_effector_position(theta, self._base(tau).T)
@@ -69,7 +77,7 @@ class LoopImage:
     def velocity(self, t: float) -> np.ndarray:
         tau = float(t) % self.period
         theta, rate = self.drive.at(tau)
-        _, j_g = self.arm.base_velocity_map_at(theta, float(self._base(tau)[2]), jacobian=True)
+        _, j_g = self.arm.base_velocity_map_and_jacobian_at(theta, float(self._base(tau)[2]))
         return j_g @ rate
 
 
@@ -80,13 +88,13 @@ class Circle:
     of Sec. IV.
     """
 
-    def __init__(self, start, center, period: float = 1.0):
+    def __init__(self, start: ArrayLike, center: ArrayLike, period: float = 1.0):
         self.start, self.center, self.period = np.asarray(start, float), np.asarray(center, float), float(period)
         offset = self.start - self.center
         self.radius = float(np.hypot(*offset))
         self._phase = float(np.arctan2(offset[1], offset[0]))
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         s, _ = timing_law(np.asarray(t, float) / self.period)
         angle = self._phase + TWO_PI * s
         return self.center + self.radius * np.stack([np.cos(angle), np.sin(angle)], -1)
@@ -120,8 +128,10 @@ class SingularityStop:
 
     @property
     def message(self) -> str:
-        return (f"dynamic singularity reached at t = {self.t:.4f} s, θ = ({', '.join(f'{x:.4f}' for x in self.theta)})"
-                f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})")
+        return (
+            f"dynamic singularity reached at t = {self.t:.4f} s, θ = ({', '.join(f'{x:.4f}' for x in self.theta)})"
+            f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})"
+        )
 
     def to_json(self) -> dict[str, Any]:
         return {"t": self.t, "theta0": self.theta0, "theta": list(self.theta), "margin": self.margin}
@@ -169,25 +179,32 @@ class TrackingResult:
         }
 
 
-def track(arm: FreeFloatingArm, path: WorkspacePath, theta_start, base0,
-          settings: TrackingSettings = TrackingSettings(), name: str = "C_W",
-          singular_threshold: float = TRACKING_SINGULAR_THRESHOLD, rtol: float = RTOL,
-          atol: float = ATOL) -> TrackingResult:
+def track(
+    arm: FreeFloatingArm,
+    path: WorkspacePath,
+    theta_start: ArrayLike,
+    base0: ArrayLike,
+    settings: TrackingSettings = TrackingSettings(),
+    name: str = "C_W",
+    singular_threshold: float = TRACKING_SINGULAR_THRESHOLD,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> TrackingResult:
     """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0)."""
     gain, per = settings.gain, settings.samples_per_cycle
     period = path.period
 
-    def rhs(t, y):
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
         base, theta = y[:3], y[3:]
-        g, j_g = arm.base_velocity_map_at(theta, base[2], jacobian=True)
+        g, j_g = arm.base_velocity_map_and_jacobian_at(theta, base[2])
         xdot = path.velocity(t)
         if gain:
             xdot = xdot + gain * (path.position(t) - arm.end_effector_position(theta, base))
         rate = resolved_rates(j_g, xdot)
         return np.concatenate([g @ rate, rate])
 
-    def singular(t, y):
-        _, j_g = arm.base_velocity_map_at(y[3:], y[2], jacobian=True)
+    def singular(t: float, y: np.ndarray) -> float:
+        _, j_g = arm.base_velocity_map_and_jacobian_at(y[3:], y[2])
         return abs(float(singularity_margin(j_g))) - singular_threshold
 
     singular.terminal = True  # type: ignore[attr-defined]
@@ -195,17 +212,21 @@ def track(arm: FreeFloatingArm, path: WorkspacePath, theta_start, base0,
 
     y0 = np.concatenate([np.asarray(base0, float), np.asarray(theta_start, float)])
     t_end = settings.cycles * period
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", events=singular, dense_output=True,
-                    rtol=rtol, atol=atol)
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", events=singular, dense_output=True, rtol=rtol, atol=atol)
     times = np.linspace(0.0, t_end, settings.cycles * per + 1)
     stop = None
     success, message = True, f"tracked {settings.cycles} cycles"
     if sol.status == 1:  # the singularity event: the motion ends there, and so do the samples
         t_hit, y_hit = float(sol.t_events[0][0]), sol.y_events[0][0]
         times = np.append(times[times < t_hit], t_hit)
-        _, j_hit = arm.base_velocity_map_at(y_hit[3:], y_hit[2], jacobian=True)
-        stop = SingularityStop(t_hit, float(y_hit[2]), tuple(float(x) for x in y_hit[3:]),
-                               float(singularity_margin(j_hit)), margin_label(arm.n))
+        _, j_hit = arm.base_velocity_map_and_jacobian_at(y_hit[3:], y_hit[2])
+        stop = SingularityStop(
+            t_hit,
+            float(y_hit[2]),
+            tuple(float(x) for x in y_hit[3:]),
+            float(singularity_margin(j_hit)),
+            margin_label(arm.n),
+        )
         success, message = False, stop.message
     elif not sol.success:
         success, message = False, f"tracking: the integrator failed ({sol.message})"
@@ -235,5 +256,13 @@ def track(arm: FreeFloatingArm, path: WorkspacePath, theta_start, base0,
     )
 
 
-__all__ = ["Circle", "LoopImage", "SingularityStop", "TrackingResult", "WorkspacePath", "margin_unit",
-           "resolved_rates", "track"]
+__all__ = [
+    "Circle",
+    "LoopImage",
+    "SingularityStop",
+    "TrackingResult",
+    "WorkspacePath",
+    "margin_unit",
+    "resolved_rates",
+    "track",
+]

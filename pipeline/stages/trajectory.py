@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..loops.family import TWO_PI
 from ..model.arm import FreeFloatingArm
@@ -25,7 +26,7 @@ from ..model.arm import FreeFloatingArm
 DIFFERENTIATION_STEP = 1e-3  #: step of :func:`differentiate` as a fraction of a cycle
 
 
-def timing_law(tau):
+def timing_law(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Loop parameter s(τ) = τ − sin(2πτ)/(2π) and ds/dτ = 1 − cos(2πτ), τ in cycles.
 
     s advances by exactly 1 per cycle and its rate vanishes at whole cycles, so the joints
@@ -40,8 +41,9 @@ def timing_law_at(tau: float) -> tuple[float, float]:
     return tau - math.sin(TWO_PI * tau) / TWO_PI, 1.0 - math.cos(TWO_PI * tau)
 
 
-def differentiate(fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, h: float,
-                  span: tuple[float, float] | None = None) -> np.ndarray:
+def differentiate(
+    fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, h: float, span: tuple[float, float] | None = None
+) -> np.ndarray:
     r"""d/dt of a smooth ``fn`` (vectorized, (T,) ↦ (d, T)) at t, as (T, d), error O(h⁴).
 
     Central five-point stencil :math:`(-f(t+2h) + 8f(t+h) - 8f(t-h) + f(t-2h)) / 12h`; within
@@ -59,8 +61,10 @@ def differentiate(fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, h: floa
     for mask, d in ((fwd & ~bwd, -h), (bwd, h)):  # d < 0: the points lie ahead of t
         if np.any(mask):
             tm = t[mask]
-            out[mask] = ((25 * fn(tm) - 48 * fn(tm - d) + 36 * fn(tm - 2 * d) - 16 * fn(tm - 3 * d)
-                          + 3 * fn(tm - 4 * d)) / (12 * d)).T
+            out[mask] = (
+                (25 * fn(tm) - 48 * fn(tm - d) + 36 * fn(tm - 2 * d) - 16 * fn(tm - 3 * d) + 3 * fn(tm - 4 * d))
+                / (12 * d)
+            ).T
     return out
 
 
@@ -89,11 +93,22 @@ class Trajectory:
         return float(np.max(np.linalg.norm(self.center_of_mass - self.center_of_mass[0], axis=1)))
 
 
-def sample_trajectory(arm: FreeFloatingArm, t, theta, theta_rate, base, base_rate) -> Trajectory:
+def sample_trajectory(
+    arm: FreeFloatingArm, t: ArrayLike, theta: ArrayLike, theta_rate: ArrayLike, base: ArrayLike, base_rate: ArrayLike
+) -> Trajectory:
     """Fill in the kinematics and the momentum of sampled states and their rates."""
     theta, base = np.asarray(theta, float), np.asarray(base, float)
     theta_rate, base_rate = np.asarray(theta_rate, float), np.asarray(base_rate, float)
     kin = arm.kinematics(theta, base)
     momentum = arm.momentum(theta, base, base_rate, theta_rate)
-    return Trajectory(np.asarray(t, float), theta, theta_rate, base, base_rate,
-                      kin.end_effector, kin.center_of_mass, kin.link_poses, momentum)
+    return Trajectory(
+        np.asarray(t, float),
+        theta,
+        theta_rate,
+        base,
+        base_rate,
+        kin.end_effector,
+        kin.center_of_mass,
+        kin.link_poses,
+        momentum,
+    )

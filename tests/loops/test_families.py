@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 from matplotlib.path import Path as PolygonPath
-from shapes import START, kidney
 
 from pipeline.loops import FAMILIES, EllipseFamily, EllipseLoop, FourierFamily
+
+from shapes import START, kidney
 
 T = np.linspace(0.0, 1.0, 37)
 
@@ -32,8 +33,9 @@ def test_the_ellipse_is_eq_8():
     loop = EllipseLoop(START, (0, 1), 0.4, 0.25, 0.2)
     np.testing.assert_allclose(loop.plane_points(T), eq8(T, 0.4, 0.25, 0.2), atol=1e-15)
     h = 1e-6
-    np.testing.assert_allclose(loop.plane_tangent(T), (eq8(T + h, 0.4, 0.25, 0.2) - eq8(T - h, 0.4, 0.25, 0.2)) / (2 * h),
-                               atol=1e-8)
+    np.testing.assert_allclose(
+        loop.plane_tangent(T), (eq8(T + h, 0.4, 0.25, 0.2) - eq8(T - h, 0.4, 0.25, 0.2)) / (2 * h), atol=1e-8
+    )
 
 
 def test_fourier_at_one_harmonic_holds_the_ellipse():
@@ -90,8 +92,9 @@ def test_interior_points_lie_inside_a_non_convex_loop():
     assert PolygonPath(boundary).contains_points(inside).all()
 
 
-@pytest.mark.parametrize("make", [lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), kidney],
-                         ids=["ellipse", "fourier"])
+@pytest.mark.parametrize(
+    "make", [lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), kidney], ids=["ellipse", "fourier"]
+)
 def test_parameter_derivatives_are_finite_differences(make):
     fam, p = make()
     d = fam.parameter_derivatives(p, T)
@@ -104,9 +107,15 @@ def test_parameter_derivatives_are_finite_differences(make):
     assert len(fam.loop(p).parameter_names) == len(p)
 
 
-@pytest.mark.parametrize("make, metric", [(lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "log"),
-                                          (lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "radians"),
-                                          (kidney, "log")], ids=["ellipse-log", "ellipse-radians", "fourier"])
+@pytest.mark.parametrize(
+    "make, metric",
+    [
+        (lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "log"),
+        (lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), "radians"),
+        (kidney, "log"),
+    ],
+    ids=["ellipse-log", "ellipse-radians", "fourier"],
+)
 def test_charts_keep_the_area_and_their_jacobian_is_right(make, metric):
     fam, p = make()
     chart = fam.chart(p, metric)

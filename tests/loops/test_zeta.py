@@ -2,10 +2,11 @@
 
 import numpy as np
 import pytest
-from shapes import kidney
 
 from pipeline.loops import EllipseFamily, EllipseLoop, FourierFamily
 from pipeline.loops.zeta import zeta_gradient, zeta_line, zeta_surface
+
+from shapes import kidney
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 ELLIPSE_II = ELLIPSE_I.with_params(0.49696, 0.20122, -0.04531)
@@ -19,18 +20,26 @@ def test_ellipse_ii_is_holonomic(paper_arm):
     assert abs(zeta_line(paper_arm, ELLIPSE_II)) < 1e-7
 
 
-@pytest.mark.parametrize("loop", [ELLIPSE_I, ELLIPSE_II, kidney()[0].loop(kidney()[1]),
-                                  EllipseLoop((0.3, 0.9), (0, 1), 0.02, 0.01, 0.5)],
-                         ids=["I", "II", "kidney", "small"])
+@pytest.mark.parametrize(
+    "loop",
+    [ELLIPSE_I, ELLIPSE_II, kidney()[0].loop(kidney()[1]), EllipseLoop((0.3, 0.9), (0, 1), 0.02, 0.01, 0.5)],
+    ids=["I", "II", "kidney", "small"],
+)
 def test_line_and_surface_integrals_agree(paper_arm, loop):
     """Stokes: g on the boundary against F inside, two different quantities of the model."""
     line, surface = zeta_line(paper_arm, loop, 256), zeta_surface(paper_arm, loop, (24, 256))
     assert abs(line - surface) <= 1e-15 + 1e-10 * abs(line)
 
 
-@pytest.mark.parametrize("make", [lambda: (EllipseFamily((1.75, -0.15), (0, 1)), np.array([0.4, 0.25, 0.2])),
-                                  lambda: FourierFamily.from_ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2, 2),
-                                  kidney], ids=["ellipse", "fourier-from-I", "kidney"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: (EllipseFamily((1.75, -0.15), (0, 1)), np.array([0.4, 0.25, 0.2])),
+        lambda: FourierFamily.from_ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2, 2),
+        kidney,
+    ],
+    ids=["ellipse", "fourier-from-I", "kidney"],
+)
 def test_exact_gradient_matches_finite_differences(paper_arm, make):
     fam, p = make()
     grad = zeta_gradient(paper_arm, fam, p)

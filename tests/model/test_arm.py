@@ -3,12 +3,12 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, write_urdf
-
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pipeline.model.arm import FreeFloatingArm
+
+from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, write_urdf
 
 RNG = np.random.default_rng(7)
 
@@ -32,13 +32,13 @@ def test_model_matches_closed_form(tmp_path, params):
 def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
     arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
     for theta, theta0 in zip(RNG.uniform(-np.pi, np.pi, (10, params.n)), RNG.uniform(-np.pi, np.pi, 10)):
-        g, j_g = arm.base_velocity_map_at(theta, theta0, jacobian=True)
+        g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
         g_ref, j_ref = closed_form(params, theta)
         rot = np.array([[np.cos(theta0), -np.sin(theta0)], [np.sin(theta0), np.cos(theta0)]])
         np.testing.assert_allclose(g[2], g_ref, rtol=0, atol=1e-10)
         np.testing.assert_allclose(j_g, rot @ j_ref, rtol=0, atol=1e-10)
         np.testing.assert_allclose(g, arm.base_velocity_map(theta, theta0), rtol=0, atol=1e-14)
-        assert arm.base_velocity_map_at(theta, theta0)[1] is None
+        np.testing.assert_allclose(arm.base_velocity_map_at(theta, theta0), g, rtol=0, atol=0)
 
 
 def test_jacobian_rotates_with_the_base(paper_arm):
@@ -85,9 +85,18 @@ def _arms():
     link = st.tuples(st.floats(0.5, 40.0), st.floats(0.02, 5.0), st.tuples(pos, off), st.tuples(pos, off))
     return st.builds(
         lambda base_m, base_i, links, tip: type(PAPER)(
-            masses=[base_m] + [l[0] for l in links], izz=[base_i] + [l[1] for l in links],
-            coms=[(0.0, 0.0)] + [l[2] for l in links], joints=[l[3] for l in links], tip=tip, name="random"),
-        st.floats(20.0, 400.0), st.floats(1.0, 100.0), st.lists(link, min_size=2, max_size=3), st.tuples(pos, off))
+            masses=[base_m] + [k[0] for k in links],
+            izz=[base_i] + [k[1] for k in links],
+            coms=[(0.0, 0.0)] + [k[2] for k in links],
+            joints=[k[3] for k in links],
+            tip=tip,
+            name="random",
+        ),
+        st.floats(20.0, 400.0),
+        st.floats(1.0, 100.0),
+        st.lists(link, min_size=2, max_size=3),
+        st.tuples(pos, off),
+    )
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -100,4 +109,3 @@ def test_random_arms_match_the_closed_form(tmp_path, params, seed):
     np.testing.assert_allclose(arm.connection(theta), g_ref, rtol=0, atol=1e-10)
     np.testing.assert_allclose(arm.generalized_jacobian(theta), j_ref, rtol=0, atol=1e-10)
     np.testing.assert_allclose(arm.curvature_matrix(theta), closed_form_curvature(params, theta), rtol=1e-8, atol=1e-10)
-

@@ -4,10 +4,11 @@ import subprocess
 import sys
 
 import pytest
-from arms import PAPER, write_urdf
-from specs import ROOT
 
 from pipeline.run.cli import main
+
+from arms import PAPER, write_urdf
+from specs import ROOT
 
 
 def _urdf_error(capsys, path, *extra):
@@ -59,10 +60,17 @@ def test_joint_origin_that_is_not_three_numbers(capsys, tmp_path):
 
 
 def test_branching_tree(capsys, tmp_path):
-    params = type(PAPER)(**{**PAPER.__dict__, "extra_joint_xml": (
-        '<link name="side"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
-        '</inertial></link><joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>'
-        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')})
+    params = type(PAPER)(
+        **{
+            **PAPER.__dict__,
+            "extra_joint_xml": (
+                '<link name="side"><inertial><mass value="1"/>'
+                '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+                '</inertial></link><joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>'
+                '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+            ),
+        }
+    )
     err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
     assert "link 'link1' branches" in err
 

@@ -5,9 +5,10 @@ import subprocess
 
 import numpy as np
 import pytest
-from specs import RERUN, read_mcap
 
 from pipeline.run.cli import main
+
+from specs import RERUN, read_mcap
 
 
 def test_mcap_reads_back_to_the_results(short_run):
@@ -37,8 +38,13 @@ def test_mcap_reads_back_to_the_results(short_run):
 
 def test_rrd_verifies_and_holds_the_story(short_run):
     _, run, _ = short_run
-    proc = subprocess.run([str(RERUN), "rrd", "verify", str(run / "run.rrd")], capture_output=True, text=True,
-                          env={"RERUN_ANALYTICS": "false", "PATH": ""}, timeout=120)
+    proc = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(run / "run.rrd")],
+        capture_output=True,
+        text=True,
+        env={"RERUN_ANALYTICS": "false", "PATH": ""},
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     from rerun.chunk import RrdReader
 

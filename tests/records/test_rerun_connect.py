@@ -13,10 +13,11 @@ import warnings
 
 import pytest
 from rerun.chunk import RrdReader
-from specs import RERUN, write_spec
 
-from pipeline.run.cli import main
 from pipeline.records.sinks import wait_for_server
+from pipeline.run.cli import main
+
+from specs import RERUN, write_spec
 
 
 def _free_port() -> int:
@@ -32,10 +33,13 @@ class GrpcServer:
         self.port = _free_port()
         self.url = f"rerun+http://127.0.0.1:{self.port}/proxy"
         self.received = folder / "received.rrd"
-        self.log = open(folder / "server.log", "wb")
+        self.log = open(folder / "server.log", "wb")  # noqa: SIM115 (closed in stop())
         self.proc = subprocess.Popen(
             [str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(self.received)],
-            stdout=self.log, stderr=subprocess.STDOUT, env=dict(os.environ, RERUN_ANALYTICS="false"))
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            env=dict(os.environ, RERUN_ANALYTICS="false"),
+        )
         wait_for_server(self.url, 30.0)
 
     def stop(self) -> None:
@@ -70,8 +74,10 @@ def _rows(summary: str) -> list[str]:
 
 def test_connect_streams_the_run_to_a_server(server, tmp_path):
     out = tmp_path / "run"
-    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect",
-                 "--rerun-url", server.url]) == 0
+    assert (
+        main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect", "--rerun-url", server.url])
+        == 0
+    )
     assert json.loads((out / "results.json").read_text())["status"] == "complete"
     received = _rows(server.received_summary())
     written = _rows(str(RrdReader(out / "run.rrd").store().summary()))
@@ -95,17 +101,28 @@ def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("url", ["http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1:9876/", "rerun+http://:9876/proxy",
-                                 "rerun+http://127.0.0.1:port/proxy"])
+@pytest.mark.parametrize(
+    "url",
+    [
+        "http://127.0.0.1:9876/proxy",
+        "rerun+http://127.0.0.1:9876/",
+        "rerun+http://:9876/proxy",
+        "rerun+http://127.0.0.1:port/proxy",
+    ],
+)
 def test_a_bad_url_is_refused(tmp_path, capsys, url):
-    assert main(["run", str(write_spec(tmp_path)), "--out", str(tmp_path / "run"), "--rerun", "connect",
-                 "--rerun-url", url]) == 2
+    assert (
+        main(
+            ["run", str(write_spec(tmp_path)), "--out", str(tmp_path / "run"), "--rerun", "connect", "--rerun-url", url]
+        )
+        == 2
+    )
     assert f"--rerun-url '{url}' is not a Rerun gRPC URL" in capsys.readouterr().err
 
 
 def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
-    from pipeline.run import experiment
     from pipeline.records import sinks as rerun_sinks
+    from pipeline.run import experiment
 
     real = experiment.simulate_cycles
 
@@ -116,12 +133,19 @@ def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
     monkeypatch.setattr(experiment, "simulate_cycles", server_dies)
     monkeypatch.setattr(rerun_sinks, "FLUSH_TIMEOUT", 3.0)
     out = tmp_path / "run"
-    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect",
-                 "--rerun-url", server.url]) == 1
+    assert (
+        main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect", "--rerun-url", server.url])
+        == 1
+    )
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "the Rerun stream did not drain" in res["error"]
-    proc = subprocess.run([str(RERUN), "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True,
-                          env={"RERUN_ANALYTICS": "false", "PATH": ""}, timeout=120)
+    proc = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(out / "run.rrd")],
+        capture_output=True,
+        text=True,
+        env={"RERUN_ANALYTICS": "false", "PATH": ""},
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr  # the file sink still finished its file
 
 

@@ -5,9 +5,18 @@ import math
 
 from pipeline.run.cli import main
 
-KEYS = ("model_batched_us_per_config", "model_loop_us_per_config", "model_single_path_us_per_config",
-        "zeta_us_per_eval", "search_fast_ms", "search_paper_ms", "paper_run_s", "paper_run_peak_mb",
-        "mcap_samples_per_s", "rerun_samples_per_s")
+KEYS = (
+    "model_batched_us_per_config",
+    "model_loop_us_per_config",
+    "model_single_path_us_per_config",
+    "zeta_us_per_eval",
+    "search_fast_ms",
+    "search_paper_ms",
+    "paper_run_s",
+    "paper_run_peak_mb",
+    "mcap_samples_per_s",
+    "rerun_samples_per_s",
+)
 
 
 def test_bench_reports_every_figure(tmp_path, capsys):

@@ -5,11 +5,12 @@ import subprocess
 import sys
 
 import pytest
-from specs import ROOT, SHORT, read_mcap, write_spec
 
 from pipeline.run import runner as runner_module
 from pipeline.run.cli import main
 from pipeline.run.spec import load_spec
+
+from specs import ROOT, SHORT, read_mcap, write_spec
 
 
 def test_short_run_completes_with_every_record(short_run):
@@ -37,8 +38,14 @@ def test_short_run_completes_with_every_record(short_run):
 def test_the_fourier_spec_runs_end_to_end(tmp_path):
     out = tmp_path / "run"
     spec = load_spec(ROOT / "experiments" / "paper_fourier.toml").replace(
-        {"simulation.cycles": 2, "simulation.samples_per_cycle": 20, "tracking.cycles": 2,
-         "tracking.samples_per_cycle": 20, "maps.grid": 24})
+        {
+            "simulation.cycles": 2,
+            "simulation.samples_per_cycle": 20,
+            "tracking.cycles": 2,
+            "tracking.samples_per_cycle": 20,
+            "maps.grid": 24,
+        }
+    )
     outcome = runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
     assert outcome.status == "complete", outcome.error
     ls = outcome.results["loop_search"]
@@ -94,7 +101,9 @@ def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatc
 
 
 def test_failed_search_fails_the_run(tmp_path):
-    spec = write_spec(tmp_path, SHORT.replace("[maps]", "[search]\nmethod = \"steepest-descent\"\nmax_iterations = 2\n[maps]"))
+    spec = write_spec(
+        tmp_path, SHORT.replace("[maps]", '[search]\nmethod = "steepest-descent"\nmax_iterations = 2\n[maps]')
+    )
     out = tmp_path / "run"
     assert main(["run", str(spec), "--out", str(out), "--rerun", "off"]) == 1
     res = json.loads((out / "results.json").read_text())
@@ -104,8 +113,14 @@ def test_failed_search_fails_the_run(tmp_path):
 
 def test_the_example_script_records_one_run_per_start(tmp_path):
     script = ROOT / "experiments" / "search_from_several_starts.py"
-    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
-                          env={"RERUN_ANALYTICS": "false", "MPLBACKEND": "Agg", "PATH": ""})
+    proc = subprocess.run(
+        [sys.executable, str(script)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={"RERUN_ANALYTICS": "false", "MPLBACKEND": "Agg", "PATH": ""},
+    )
     assert proc.returncode == 0, proc.stderr
     runs = sorted((tmp_path / "logs").glob("paper_start_*/*/results.json"))
     assert len(runs) == 3

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pytest
-from specs import ROOT, SHORT, write_spec
 
 from pipeline.errors import SpecError
 from pipeline.loops import EllipseLoop, FourierLoop
@@ -13,14 +12,20 @@ from pipeline.run.cli import main
 from pipeline.run.spec import load_spec
 from pipeline.settings import SearchSettings, TrackingSettings
 
-FOURIER = SHORT.replace("a = 0.4\nb = 0.25\nphi = 0.2", 'family = "fourier"\nharmonics = 2\n'
-                        "cos = [[0.39, 0.0], [0.079, 0.0]]\nsin = [[-0.05, 0.0], [0.245, 0.0]]")
+from specs import ROOT, SHORT, write_spec
+
+FOURIER = SHORT.replace(
+    "a = 0.4\nb = 0.25\nphi = 0.2",
+    'family = "fourier"\nharmonics = 2\ncos = [[0.39, 0.0], [0.079, 0.0]]\nsin = [[-0.05, 0.0], [0.245, 0.0]]',
+)
 
 
 def test_the_paper_spec_is_valid():
     spec = load_spec(ROOT / "experiments" / "paper.toml")
     loop = spec.initial_loop()
-    assert isinstance(loop, EllipseLoop) and spec.theta == (1.75, -0.15) and (loop.a, loop.b, loop.phi) == (0.4, 0.25, 0.2)
+    assert (
+        isinstance(loop, EllipseLoop) and spec.theta == (1.75, -0.15) and (loop.a, loop.b, loop.phi) == (0.4, 0.25, 0.2)
+    )
     assert spec.simulation.cycles == 20 and spec.tracking.cycles == 10 and spec.search.tolerance == 1e-10
     assert spec.urdf == (ROOT / "robots" / "paper_2link.urdf").resolve()
 
@@ -46,20 +51,28 @@ def test_a_fourier_spec_gives_a_fourier_loop(tmp_path):
     [
         (SHORT, "a = 0.4", "a = 0.4\nc = 1", "unknown key loop.c"),
         (SHORT, "a = 0.4", "a = -0.4", "loop.a must be > 0"),
-        (SHORT, "a = 0.4", "a = \"wide\"", "loop.a must be a number"),
+        (SHORT, "a = 0.4", 'a = "wide"', "loop.a must be a number"),
         (SHORT, "a = 0.4\n", "", "missing required key loop.a"),
         (SHORT, "a = 0.4", "a = nan", "loop.a must be a finite number"),
         (SHORT, "phi = 0.2", "phi = -inf", "loop.phi must be a finite number"),
         (SHORT, "cycles = 2\nsamples", "cycles = 0\nsamples", "simulation.cycles must be >= 1"),
-        (SHORT, "cycles = 2\nsamples_per_cycle = 20\ncircle", "cycles = 1.5\nsamples_per_cycle = 20\ncircle",
-         "tracking.cycles must be an integer"),
+        (
+            SHORT,
+            "cycles = 2\nsamples_per_cycle = 20\ncircle",
+            "cycles = 1.5\nsamples_per_cycle = 20\ncircle",
+            "tracking.cycles must be an integer",
+        ),
         (SHORT, "[maps]", "[mapz]", "unknown section [mapz]"),
-        (SHORT, "grid = 24", "grid = 24\nmethod = \"newton\"", "unknown key maps.method"),
+        (SHORT, "grid = 24", 'grid = 24\nmethod = "newton"', "unknown key maps.method"),
         (SHORT, "grid = 24", "grid = 3000", "maps.grid must be <= 1024"),
         (SHORT, "theta = [1.75, -0.15]", "theta = [nan, -0.15]", "start.theta[0] must be a finite number"),
-        (SHORT, "a = 0.4", "family = \"spline\"\na = 0.4", "loop.family must be one of ellipse, fourier"),
-        (SHORT, "[reference]\nzeta_initial = 1.621e-3\na = 0.49696", "[reference]\nzeta_initial = 1.621e-3",
-         "reference.a, reference.b and reference.phi go together"),
+        (SHORT, "a = 0.4", 'family = "spline"\na = 0.4', "loop.family must be one of ellipse, fourier"),
+        (
+            SHORT,
+            "[reference]\nzeta_initial = 1.621e-3\na = 0.49696",
+            "[reference]\nzeta_initial = 1.621e-3",
+            "reference.a, reference.b and reference.phi go together",
+        ),
         (FOURIER, "harmonics = 2", "harmonics = 3", "loop.cos[0] must have harmonics = 3 values"),
         (FOURIER, "sin = [[-0.05, 0.0], [0.245, 0.0]]", "", "missing required key loop.sin"),
         (FOURIER, "sin = [[-0.05, 0.0], [0.245, 0.0]]", "sin = [[0.0, 0.0], [0.0, 0.0]]", "enclose no area"),
@@ -84,7 +97,7 @@ def test_replaced_keys_are_validated_again(tmp_path):
     spec = load_spec(write_spec(tmp_path))
     moved = spec.replace({"start.theta": (1.8, -0.2), "simulation.cycles": 5})
     assert moved.theta == (1.8, -0.2) and moved.simulation.cycles == 5 and spec.simulation.cycles == 2
-    with pytest.raises(SpecError, match="simulation.cycles must be >= 1"):
+    with pytest.raises(SpecError, match=re.escape("simulation.cycles must be >= 1")):
         spec.replace({"simulation.cycles": 0})
 
 
@@ -99,10 +112,16 @@ def test_the_spec_as_run_loads_to_the_same_spec(tmp_path):
 
 
 def test_validating_a_spec_does_not_import_pinocchio():
-    code = ("import sys; from pipeline.run.spec import load_spec; load_spec(sys.argv[1]); "
-            "print('pinocchio' in sys.modules, 'pipeline.stages.search' in sys.modules)")
-    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "experiments" / "paper_fourier.toml")],
-                          capture_output=True, text=True, timeout=60)
+    code = (
+        "import sys; from pipeline.run.spec import load_spec; load_spec(sys.argv[1]); "
+        "print('pinocchio' in sys.modules, 'pipeline.stages.search' in sys.modules)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(ROOT / "experiments" / "paper_fourier.toml")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["False", "False"]
 
@@ -118,6 +137,11 @@ def test_theta_of_the_wrong_length_stops_before_any_work(tmp_path, capsys):
 def test_keys_lists_every_section_with_its_defaults(capsys):
     assert main(["keys"]) == 0
     out = capsys.readouterr().out
-    for line in ("search.tolerance = 1e-10", "maps.grid = 121", "tracking.period = 1.0", "loop.harmonics = (required)",
-                 "loop.family = 'ellipse'"):
+    for line in (
+        "search.tolerance = 1e-10",
+        "maps.grid = 121",
+        "tracking.period = 1.0",
+        "loop.harmonics = (required)",
+        "loop.family = 'ellipse'",
+    ):
         assert line in out, line

@@ -2,13 +2,14 @@
 
 import numpy as np
 import pytest
-from arms import THREE, write_urdf
 
 from pipeline.loops import EllipseLoop, FourierFamily
 from pipeline.loops.zeta import zeta_line
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import SearchSettings
 from pipeline.stages.search import LINE_STEPS, search_loop
+
+from arms import THREE, write_urdf
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 

@@ -64,8 +64,9 @@ def test_generalized_jacobian_matches_finite_differences_of_the_motion(paper_arm
 
 def test_base_pose_that_keeps_the_com_matches_the_integrated_base(paper_arm):
     """Algebra (CoM fixed) against integration (momentum equations) along one cycle of path I."""
-    traj = simulate_cycles(paper_arm, ELLIPSE_I, base0=(0.3, -0.2, 0.1),
-                           settings=SimulationSettings(cycles=1, samples_per_cycle=40)).trajectory
+    traj = simulate_cycles(
+        paper_arm, ELLIPSE_I, base0=(0.3, -0.2, 0.1), settings=SimulationSettings(cycles=1, samples_per_cycle=40)
+    ).trajectory
     base = paper_arm.base_for_center_of_mass(traj.theta, traj.base[:, 2], traj.center_of_mass[0])
     np.testing.assert_allclose(base, traj.base, atol=1e-10)
     assert np.max(np.abs(traj.base[:, :2] - traj.base[0, :2])) > 1e-3  # the base did move

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from arms import THREE, write_urdf
 
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
@@ -10,6 +9,8 @@ from pipeline.settings import SimulationSettings, TrackingSettings
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
 from pipeline.stages.tracking import Circle, LoopImage, resolved_rates, track
+
+from arms import THREE, write_urdf
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 
@@ -20,8 +21,13 @@ def holonomic(paper_arm):
 
 
 def test_tracking_c_w_retraces_the_loop(paper_arm, holonomic):
-    result = track(paper_arm, LoopImage(paper_arm, holonomic, np.zeros(3)), holonomic.start, np.zeros(3),
-                   TrackingSettings(cycles=10))
+    result = track(
+        paper_arm,
+        LoopImage(paper_arm, holonomic, np.zeros(3)),
+        holonomic.start,
+        np.zeros(3),
+        TrackingSettings(cycles=10),
+    )
     assert result.success and result.cycles == 10 and result.stop is None
     assert np.max(np.abs(result.joint_drift)) <= 1e-7
     assert result.max_tracking_error <= 1e-6
@@ -30,8 +36,9 @@ def test_tracking_c_w_retraces_the_loop(paper_arm, holonomic):
 
 def test_tracking_a_circle_drifts(paper_arm, holonomic):
     start = paper_arm.end_effector_position(np.array(holonomic.start), np.zeros(3))
-    result = track(paper_arm, Circle(start, start + [0.0, -0.05]), holonomic.start, np.zeros(3),
-                   TrackingSettings(cycles=3))
+    result = track(
+        paper_arm, Circle(start, start + [0.0, -0.05]), holonomic.start, np.zeros(3), TrackingSettings(cycles=3)
+    )
     assert result.success and result.max_tracking_error <= 1e-6
     assert np.max(np.abs(result.joint_drift)) > 1e-4
 
