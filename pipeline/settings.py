@@ -33,7 +33,6 @@ class SearchSettings:
         doc="search coordinates: log (ln a for the ellipse) or radians (a itself, Eq. 10 as printed)",
     )
     fd_step: float = key(1e-6, gt=0, le=1e-2, doc="central-difference step of steepest descent, in search coordinates")
-    nodes: int = key(64, ge=8, le=4096, doc="trapezoid nodes of each ζ line integral")
 
     @property
     def iteration_cap(self) -> int:

@@ -44,6 +44,7 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -76,12 +77,15 @@ class Kinematics:
 
 
 def rotation(angle: ArrayLike) -> np.ndarray:
-    """Planar rotation matrices R(angle), shape (..., 2, 2) (a single angle: (2, 2))."""
-    if isinstance(angle, float | int):
-        c, s = math.cos(angle), math.sin(angle)
-        return np.array([[c, -s], [s, c]])
+    """Planar rotation matrices R(angle), shape (..., 2, 2)."""
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def rotate(c: Any, s: Any, x: Any, y: Any) -> tuple[Any, Any]:
+    """R(θ0) (x, y) with c = cos θ0, s = sin θ0: on Python floats (one configuration) or on arrays
+    that broadcast (a batch); both paths of :class:`FreeFloatingArm` rotate with it."""
+    return c * x - s * y, s * x + c * y
 
 
 def _encode_joints(
@@ -186,8 +190,8 @@ class FreeFloatingArm:
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ base velocity map
-    def _local_map_at(self, theta: ArrayLike) -> np.ndarray:
-        """G(0, θ) (3, n) at one configuration: :math:`-A_b^{-1} A_j` with A_b inverted by cofactors."""
+    def _local_map_at(self, theta: ArrayLike) -> list[list[float]]:
+        """G(0, θ) (3 rows of n) at one configuration: :math:`-A_b^{-1} A_j`, A_b inverted by cofactors."""
         q = self._q_single
         _encode_joints(q, np.asarray(theta, float), self._q_slots, math.cos, math.sin)
         rows = pin.computeCentroidalMap(self.model, self.data, q).tolist()
@@ -201,27 +205,36 @@ class FreeFloatingArm:
             (w * k2, w * (b * g - a * h), w * (a * e - b * d)),
         )
         joint_cols = list(zip(r0[3:], r1[3:], r2[3:]))
-        return np.array([[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv])
+        return [[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv]
 
     def base_velocity_map_at(self, theta: ArrayLike, theta0: float) -> np.ndarray:
         r"""G(θ0, θ) (3, n) at one configuration: the same numbers as :meth:`base_velocity_map`.
 
-        Less per-call overhead, for ODE right-hand sides: :math:`A_b^{-1}` by cofactors on
-        Python floats, :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j`.
+        For ODE right-hand sides, where numpy's per-call cost would exceed the arithmetic: the
+        small products run on Python floats (:math:`A_b^{-1}` by cofactors, then
+        :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j` with :func:`rotate`).
         """
-        local = self._local_map_at(theta)
-        local[:2] = rotation(float(theta0)) @ local[:2]
-        return local
+        gx, gy, g0 = self._local_map_at(theta)
+        c, s = math.cos(theta0), math.sin(theta0)
+        rx, ry = zip(*(rotate(c, s, x, y) for x, y in zip(gx, gy)))
+        return np.array([rx, ry, g0])
 
     def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
-        """G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`)."""
+        r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`).
+
+        :math:`J_G(0, \theta) = J_{E,b}\,G(0, \theta) + J_{E,j}`, then rotated by :math:`R(\theta_0)`.
+        """
         local = self._local_map_at(theta)
         pin.updateFramePlacement(self.model, self.data, self._ee_frame)
-        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2]
-        rot = rotation(float(theta0))
-        j_g = rot @ (j_e[:, :3] @ local + j_e[:, 3:])  # R(θ0) J_G(0, θ)
-        local[:2] = rot @ local[:2]
-        return local, j_g
+        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2].tolist()
+        jx, jy = (
+            [row[0] * x + row[1] * y + row[2] * z + row[3 + k] for k, (x, y, z) in enumerate(zip(*local))]
+            for row in j_e
+        )
+        c, s = math.cos(theta0), math.sin(theta0)
+        gx, gy = zip(*(rotate(c, s, x, y) for x, y in zip(local[0], local[1])))
+        ex, ey = zip(*(rotate(c, s, x, y) for x, y in zip(jx, jy)))
+        return np.array([gx, gy, local[2]]), np.array([ex, ey])
 
     def _momentum_matrices(self, q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Planar rows of A_G (N, 3, nv) and, if asked, end-effector xy Jacobians (N, 2, nv)."""
@@ -253,9 +266,9 @@ class FreeFloatingArm:
         """
         flat, lead = self._flatten(theta)
         _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
+        angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1)
         out = g_local.copy()
-        rot = rotation(np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1))
-        out[:, :2] = rot @ g_local[:, :2]
+        out[:, 0], out[:, 1] = rotate(np.cos(angle), np.sin(angle), g_local[:, 0], g_local[:, 1])
         return out.reshape(lead + (3, self.n))
 
     def connection(self, theta: ArrayLike) -> np.ndarray:
@@ -269,8 +282,10 @@ class FreeFloatingArm:
         flat, lead = self._flatten(theta)
         _, _, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
         assert j_g is not None
-        rot = rotation(np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1))
-        return (rot @ j_g).reshape(lead + (2, self.n))
+        angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1)
+        out = np.empty_like(j_g)
+        out[:, 0], out[:, 1] = rotate(np.cos(angle), np.sin(angle), j_g[:, 0], j_g[:, 1])
+        return out.reshape(lead + (2, self.n))
 
     def connection_and_jacobian(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """g(θ) (..., n) and J_G(0, θ) (..., 2, n) from one pass over the configurations."""

@@ -5,8 +5,9 @@ Drawing only: every number comes from the stage results.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -15,24 +16,29 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from ..loops.family import PlaneLoop
     from ..run.experiment import ExperimentResult
+    from ..stages.tracking import TrackingResult
 
 
 DPI = 110
 
 
-def _save(fig, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
-def _loop_line(ax, loop, **kw):
+def _loop_line(ax: Axes, loop: PlaneLoop, **kw: Any) -> None:
     pts = loop.plane_points(np.linspace(0, 1, 200))
     ax.plot(pts[:, 0], pts[:, 1], **kw)
 
 
-def _draw_loops(ax, res: ExperimentResult) -> None:
+def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
     _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
     search = res.search
     if search is None:
@@ -124,7 +130,7 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def _figure_tracking(track, title: str, path: Path) -> None:
+def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     traj = track.trajectory
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     axes[0].plot(traj.t, traj.base[:, 2], label="θ0")
@@ -167,7 +173,7 @@ def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     written = []
 
-    def make(name, fn, *args):
+    def make(name: str, fn: Callable[..., None], *args: Any) -> None:
         path = folder / name
         fn(*args, path)
         written.append(path)

@@ -21,15 +21,17 @@ its footer.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
+from typing import Any
 
 import foxglove
 import numpy as np
 from foxglove import channels as fch
 from foxglove import messages as fm
 
-from .base import LoopCurves, MapRecord, MotionRecord, SearchRecord
+from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .messages import FILE_DESCRIPTOR_SET, ArmState, SearchIterate
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
@@ -57,7 +59,7 @@ def body_lengths(link_poses: np.ndarray, end_effector: np.ndarray) -> np.ndarray
 class McapRecorder:
     """run.mcap through foxglove-sdk; implements :class:`~pipeline.records.base.Recorder`."""
 
-    def __init__(self, path: Path, body_names):
+    def __init__(self, path: Path, body_names: Sequence[str]) -> None:
         self.context = foxglove.Context()
         self.writer = foxglove.open_mcap(str(path), context=self.context)
         self.body_names = list(body_names)
@@ -68,20 +70,20 @@ class McapRecorder:
         self._channels: dict[str, object] = {}
         self._curves: list = []  #: the scene entities of the joint plane, redrawn as loops are added
 
-    def _raw(self, topic: str, kind: str, metadata: dict[str, str] | None = None):
+    def _raw(self, topic: str, kind: str, metadata: dict[str, str] | None = None) -> Any:
         if topic not in self._channels:
             self._channels[topic] = foxglove.Channel(
                 topic, schema=self._schema[kind], message_encoding="protobuf", context=self.context, metadata=metadata
             )
         return self._channels[topic]
 
-    def _typed(self, topic: str, cls):
+    def _typed(self, topic: str, cls: type) -> Any:
         if topic not in self._channels:
             self._channels[topic] = cls(topic, context=self.context)
         return self._channels[topic]
 
     @singledispatchmethod
-    def record(self, item, t0: float) -> None:
+    def record(self, item: Record, t0: float) -> None:
         raise TypeError(f"McapRecorder cannot record {type(item).__name__}")
 
     @record.register
@@ -108,7 +110,9 @@ class McapRecorder:
         )
 
     @staticmethod
-    def _lines_entity(name, lines, color, t0):
+    def _lines_entity(
+        name: str, lines: list[np.ndarray], color: tuple[float, float, float], t0: float
+    ) -> fm.SceneEntity:
         prims = [
             fm.LinePrimitive(
                 type=fm.LinePrimitiveLineType.LineStrip,

@@ -15,6 +15,7 @@ through ``send_columns``. Sinks: ``save`` (a file), ``connect`` (gRPC to a viewe
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.urdf as rru
 
-from .base import LoopCurves, MapRecord, MotionRecord, SearchRecord
+from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .sinks import close_stream, open_stream
 
 
@@ -36,14 +37,16 @@ def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
 class RerunRecorder:
     """run.rrd and live streams; implements :class:`~pipeline.records.base.Recorder`."""
 
-    def __init__(self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path, joint_names):
+    def __init__(
+        self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path, joint_names: Sequence[str]
+    ) -> None:
         self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
         self.urdf = urdf
         self.joint_names = list(joint_names)
         self.stages: list[str] = []
         self.rec.send_blueprint(self._blueprint([]))
 
-    def _blueprint(self, stages):
+    def _blueprint(self, stages: list[str]) -> rrb.Blueprint:
         series = [rrb.TimeSeriesView(origin=f"/series/{s}", name=s) for s in stages] or [
             rrb.TimeSeriesView(origin="/series")
         ]
@@ -66,7 +69,7 @@ class RerunRecorder:
         )
 
     @singledispatchmethod
-    def record(self, item, t0: float) -> None:
+    def record(self, item: Record, t0: float) -> None:
         raise TypeError(f"RerunRecorder cannot record {type(item).__name__}")
 
     @record.register

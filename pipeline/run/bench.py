@@ -13,6 +13,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,7 @@ from ..stages.simulation import simulate_cycles
 ROOT = Path(__file__).resolve().parent.parent.parent
 
 
-def _best(fn, repeat):
+def _best(fn: Callable[[], object], repeat: int) -> float:
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
@@ -37,7 +39,7 @@ def _best(fn, repeat):
     return min(times)
 
 
-def _zeta_nodes(arm, loop) -> int:
+def _zeta_nodes(arm: FreeFloatingArm, loop: EllipseLoop) -> int:
     surface = zeta_surface(arm, loop, (48, 256))
     for n in (8, 12, 16, 24, 32, 48, 64, 96, 128, 256):
         if abs(zeta_line(arm, loop, n) - surface) <= 1e-12:
@@ -126,13 +128,13 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
 
         samples = len(sim.trajectory.t)
 
-        def mcap():
+        def mcap() -> None:
             path = tmp / f"b{time.perf_counter_ns()}.mcap"
             rec = McapRecorder(path, arm.body_names)
             rec.record(MotionRecord("bench", sim.trajectory), 0.0)
             rec.close()
 
-        def rerun():
+        def rerun() -> None:
             rec = RerunRecorder(
                 f"bench{time.perf_counter_ns()}",
                 "save",
@@ -177,13 +179,13 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
 
         scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}
         for n in (16, 32, 64, 128, 256):
-            scaling["zeta_nodes"][n] = _best(lambda n=n: zeta_line(arm, loop, n), 10) * 1e6
+            scaling["zeta_nodes"][n] = _best(partial(zeta_line, arm, loop, n), 10) * 1e6
         for n in (2, 3, 5):
             chain = FreeFloatingArm(_chain_urdf(n, tmp))
             chain_loop = EllipseLoop(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
-            z_us = _best(lambda c=chain, lo=chain_loop: zeta_line(c, lo), 10) * 1e6
+            z_us = _best(partial(zeta_line, chain, chain_loop), 10) * 1e6
             r = search_loop(chain, chain_loop)
-            s_ms = _best(lambda c=chain, lo=chain_loop: search_loop(c, lo), 2) * 1e3
+            s_ms = _best(partial(search_loop, chain, chain_loop), 2) * 1e3
             scaling["links"][n] = {
                 "zeta_us": z_us,
                 "search_ms": s_ms,

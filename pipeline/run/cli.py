@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import EXIT_INTERRUPTED, PipelineError
 
 
-def _robot(args) -> int:
+def _robot(args: argparse.Namespace) -> int:
     from ..model.arm import FreeFloatingArm
     from ..model.singularity import margin_label, margin_unit, singularity_margin
 
@@ -51,7 +51,7 @@ def _robot(args) -> int:
     return 0
 
 
-def _run(args) -> int:
+def _run(args: argparse.Namespace) -> int:
     from .runner import run_spec
     from .spec import load_spec
 
@@ -59,21 +59,21 @@ def _run(args) -> int:
     return run_spec(spec, Path(args.out) if args.out else None, args.rerun, args.rerun_url).exit_code
 
 
-def _replay(args) -> int:
+def _replay(args: argparse.Namespace) -> int:
     from .replay import replay
 
     replay(Path(args.run_dir), args.rerun, args.rerun_url, Path(args.rrd) if args.rrd else None)
     return 0
 
 
-def _bench(args) -> int:
+def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmarks
 
     run_benchmarks(Path(args.json) if args.json else None, quick=args.quick)
     return 0
 
 
-def _keys(args) -> int:
+def _keys(args: argparse.Namespace) -> int:
     from .spec import describe_keys
 
     print(describe_keys())
@@ -159,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -14,6 +14,7 @@ import platform
 import subprocess
 import sys
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -101,7 +102,7 @@ def run_spec(
     out: Path | None = None,
     rerun: str = "save",
     rerun_url: str | None = None,
-    progress=print,
+    progress: Callable[[str], None] = print,
     logs: Path = Path("logs"),
 ) -> RunOutcome:
     """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``."""

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.optimize import root_scalar
 
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
-from ..loops.zeta import plane_curvature, zeta_gradient, zeta_line
+from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, margin_label, margin_unit
 from ..settings import SearchSettings
@@ -269,7 +269,7 @@ def search_loop(
     family = family or initial.make_family()
     p0 = initial.params
     chart = family.chart(p0, settings.metric)
-    z = _Objective(arm, family, chart, settings.nodes)
+    z = _Objective(arm, family, chart, LINE_NODES)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
     loop = family.loop(chart.params(outcome.x)) if chart.valid(outcome.x) else initial
     zeta = outcome.zeta if chart.valid(outcome.x) else z.iterates.zeta[0]

@@ -84,8 +84,8 @@ class LoopImage:
 class Circle:
     """The circle: counter-clockwise about ``center`` [m] through ``start`` [m], timing law as loops.
 
-    Closed in the workspace but, in general, not the image of a holonomic loop: the contrast
-    of Sec. IV.
+    Closed in the workspace but, in general, not the image of a holonomic loop: Sec. IV's
+    other case, whose joints need not come back.
     """
 
     def __init__(self, start: ArrayLike, center: ArrayLike, period: float = 1.0):

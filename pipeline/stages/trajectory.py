@@ -52,20 +52,19 @@ def differentiate(
     """
     t = np.asarray(t, float)
     lo, hi = span if span is not None else (-np.inf, np.inf)
-    out = np.empty((len(t), np.shape(fn(t[:1]))[0]))
+    # offsets (in units of h) and weights (× 1/12h) of each sample's stencil
+    central = (np.array([2.0, 1.0, -1.0, -2.0]), np.array([-1.0, 8.0, -8.0, 1.0]))
+    one_sided = (np.arange(5.0), np.array([-25.0, 48.0, -36.0, 16.0, -3.0]))  # forward; backward: negated
+    offsets = np.zeros((len(t), 5))
+    weights = np.zeros((len(t), 5))
     fwd, bwd = t - 2 * h < lo, t + 2 * h > hi
     mid = ~(fwd | bwd)
-    if np.any(mid):
-        tm = t[mid]
-        out[mid] = ((-fn(tm + 2 * h) + 8 * fn(tm + h) - 8 * fn(tm - h) + fn(tm - 2 * h)) / (12 * h)).T
-    for mask, d in ((fwd & ~bwd, -h), (bwd, h)):  # d < 0: the points lie ahead of t
-        if np.any(mask):
-            tm = t[mask]
-            out[mask] = (
-                (25 * fn(tm) - 48 * fn(tm - d) + 36 * fn(tm - 2 * d) - 16 * fn(tm - 3 * d) + 3 * fn(tm - 4 * d))
-                / (12 * d)
-            ).T
-    return out
+    offsets[mid, :4], weights[mid, :4] = central
+    offsets[fwd & ~bwd], weights[fwd & ~bwd] = one_sided
+    offsets[bwd], weights[bwd] = -one_sided[0], -one_sided[1]
+    values = np.asarray(fn((t[:, None] + h * offsets).ravel()))  # one call: (d, T·5)
+    values = values.reshape(values.shape[0], len(t), 5)
+    return np.einsum("dts,ts->td", values, weights) / (12 * h)
 
 
 @dataclass

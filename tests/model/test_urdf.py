@@ -3,11 +3,12 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from pipeline.run.cli import main
 
-from arms import PAPER, write_urdf
+from arms import PAPER, closed_form, write_urdf
 from specs import ROOT
 
 
@@ -90,6 +91,8 @@ def test_exit_status_from_a_real_process(tmp_path):
 def test_robot_command_prints_the_model(capsys):
     assert main(["robot", str(ROOT / "robots" / "paper_2link.urdf"), "--theta", "1.75", "-0.15"]) == 0
     out = capsys.readouterr().out
-    assert "total mass 203.43281 kg" in out
+    assert f"total mass {sum(PAPER.masses):.5f} kg" in out  # parameters.md: 173.43281 + 20 + 10
     assert "connection g" in out and "curvature F" in out and "generalized Jacobian" in out
-    assert "-0.30925946" in out  # g1 at (1.75, -0.15); the closed form of test_arm gives the same
+    g_ref, j_ref = closed_form(PAPER, np.array([1.75, -0.15]))
+    assert f"{g_ref[0]:.8f}"[:-1] in out  # g1 from the independent closed form, to the digits printed
+    assert f"{np.linalg.det(j_ref):.6e}"[:7] in out
