@@ -1,5 +1,6 @@
 """A short version of the paper spec for runs in tests, and the rerun CLI of this environment."""
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -58,3 +59,14 @@ def read_mcap(path):
         for _, channel, _, msg in reader.iter_decoded_messages():
             messages.setdefault(channel.topic, []).append(msg)
     return counts, schemas, (messages, metadata)
+
+
+def rrd_verify(path: Path) -> subprocess.CompletedProcess:
+    """``rerun rrd verify`` on a file (no viewer, no analytics)."""
+    return subprocess.run(
+        [str(RERUN), "rrd", "verify", str(path)],
+        capture_output=True,
+        text=True,
+        env={"RERUN_ANALYTICS": "false", "PATH": ""},
+        timeout=120,
+    )

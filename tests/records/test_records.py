@@ -1,14 +1,13 @@
 """The records of a short run read back with independent readers: mcap + protobuf, Rerun's RRD reader."""
 
 import shutil
-import subprocess
 
 import numpy as np
 import pytest
 
 from pipeline.run.cli import main
 
-from specs import RERUN, read_mcap
+from specs import read_mcap, rrd_verify
 
 
 def test_mcap_reads_back_to_the_results(short_run):
@@ -38,13 +37,7 @@ def test_mcap_reads_back_to_the_results(short_run):
 
 def test_rrd_verifies_and_holds_the_story(short_run):
     _, run, _ = short_run
-    proc = subprocess.run(
-        [str(RERUN), "rrd", "verify", str(run / "run.rrd")],
-        capture_output=True,
-        text=True,
-        env={"RERUN_ANALYTICS": "false", "PATH": ""},
-        timeout=120,
-    )
+    proc = rrd_verify(run / "run.rrd")
     assert proc.returncode == 0, proc.stderr
     from rerun.chunk import RrdReader
 

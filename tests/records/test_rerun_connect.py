@@ -17,7 +17,7 @@ from rerun.chunk import RrdReader
 from pipeline.records.sinks import wait_for_server
 from pipeline.run.cli import main
 
-from specs import RERUN, write_spec
+from specs import RERUN, rrd_verify, write_spec
 
 
 def _free_port() -> int:
@@ -139,13 +139,7 @@ def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
     )
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "the Rerun stream did not drain" in res["error"]
-    proc = subprocess.run(
-        [str(RERUN), "rrd", "verify", str(out / "run.rrd")],
-        capture_output=True,
-        text=True,
-        env={"RERUN_ANALYTICS": "false", "PATH": ""},
-        timeout=120,
-    )
+    proc = rrd_verify(out / "run.rrd")
     assert proc.returncode == 0, proc.stderr  # the file sink still finished its file
 
 
