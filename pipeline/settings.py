@@ -13,6 +13,7 @@ from .schema import key
 
 SEARCH_METHODS = ("newton", "steepest-descent")
 SEARCH_METRICS = ("log", "radians")
+SEARCH_SELECTIONS = ("nearest", "safest", "first")
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,19 @@ class SearchSettings:
         doc="search coordinates: log (ln a for the ellipse) or radians (a itself, Eq. 10 as printed)",
     )
     fd_step: float = key(1e-6, gt=0, le=1e-2, doc="central-difference step of steepest descent, in search coordinates")
+    target_zeta: float = key(
+        0.0, ge=-1.0, le=1.0, doc="the base turn per cycle the loop must give [rad] (0: a holonomic loop)"
+    )
+    select: str = key(
+        "nearest",
+        choices=SEARCH_SELECTIONS,
+        doc="which loop of the traced ζ = target set: nearest the initial loop with clearance ≥ "
+        "min_clearance, the safest, or the first root the method reaches (the note's)",
+    )
+    min_clearance: float = key(
+        0.05, ge=0, le=3.2, doc="joint-space distance a selected loop keeps from the dynamic singular set [rad]"
+    )
+    aspect: tuple[float, ...] = key((0.1, 10.0), length=2, gt=0, le=1e3, doc="bounds on b/a of the traced ellipses")
 
     @property
     def iteration_cap(self) -> int:

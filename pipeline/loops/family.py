@@ -163,7 +163,10 @@ class PlaneLoop(ABC):
 class AreaChart(Protocol):
     """Coordinates x (m,) on the loops of a family with one signed area; the search's metric."""
 
-    x0: np.ndarray  #: the coordinates of the loop the chart was made at
+    @property
+    def x0(self) -> np.ndarray:
+        """The coordinates of the loop the chart was made at."""
+        ...
 
     def params(self, x: np.ndarray) -> np.ndarray:
         """p(x) (k,), a loop of the chart's area."""

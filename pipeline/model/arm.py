@@ -142,6 +142,10 @@ class FreeFloatingArm:
         self.end_effector = end_effector
         self._ee_frame = self.model.getFrameId(end_effector)
         self.joint_names = tuple(j.name for j in self.description.revolute_joints)
+        #: (n, 2) lower and upper joint limits, rad (±inf for a continuous joint)
+        self.joint_limits = np.array(
+            [j.limits if j.limits is not None else (-np.inf, np.inf) for j in self.description.revolute_joints]
+        )
         self.n = len(self.joint_names)
         model = self.model
         # q layout of each arm joint: (start index, 1 for a revolute joint, 2 for a continuous one)
@@ -323,6 +327,11 @@ class FreeFloatingArm:
         """F(θ) of Eq. (6), shape (...), for n = 2; the matrix F_ij of shape (..., n, n) for n > 2."""
         f = self.curvature_matrix(theta)
         return f[..., 0, 1] if self.n == 2 else f
+
+    def within_limits(self, theta: ArrayLike) -> bool:
+        """Whether every joint angle of configurations (..., n) lies inside its URDF limits."""
+        theta = np.asarray(theta, float)
+        return bool(np.all((theta >= self.joint_limits[:, 0]) & (theta <= self.joint_limits[:, 1])))
 
     # ------------------------------------------------------------------ positions
     def kinematics(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:

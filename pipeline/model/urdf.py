@@ -10,6 +10,7 @@ robot is what the momentum equations of the note assume:
 - every link that has an ``<inertial>`` has a positive mass and a positive izz (the moment of
   inertia about the world z axis through its CoM, kg·m²); links without one are massless
   frames (the end effector, for instance);
+- every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none);
 - at least two revolute joints.
 
 Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the joint or link.
@@ -38,6 +39,7 @@ class ChainJoint:
     parent: str
     child: str
     axis_sign: float  #: +1 for an axis along +z, -1 along -z, 0 for a fixed joint
+    limits: tuple[float, float] | None = None  #: (lower, upper) of a revolute joint, rad; None: continuous or fixed
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,21 @@ def _check_link(link: ET.Element, where: str) -> None:
         raise UrdfError(f"{where}: izz must be > 0 (got {izz_world:g} kg·m²)")
 
 
+def _limits(joint: ET.Element, where: str) -> tuple[float, float]:
+    """(lower, upper) of a revolute joint's <limit>, rad; a revolute joint must have one."""
+    limit = joint.find("limit")
+    if limit is None or limit.get("lower") is None or limit.get("upper") is None:
+        raise UrdfError(
+            f"{where}: a revolute joint needs <limit lower=... upper=...> in rad "
+            '(use type="continuous" for a joint without limits)'
+        )
+    lower = _floats(limit.get("lower"), 1, f"{where} limit lower")[0]
+    upper = _floats(limit.get("upper"), 1, f"{where} limit upper")[0]
+    if not lower < upper:
+        raise UrdfError(f"{where}: limit lower = {lower:g} must be below upper = {upper:g} rad")
+    return float(lower), float(upper)
+
+
 def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
     jtype = joint.get("type")
     name = joint.get("name") or ""
@@ -118,6 +135,7 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
     child_link = child.get("link") if child is not None else None
     if not parent_link or not child_link:
         raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
+    limits = None
     origin = joint.find("origin")
     _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
@@ -140,11 +158,13 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
                 "is not along ±z; a planar arm needs revolute joints about z"
             )
         sign = float(np.sign(axis[2]))
+        if jtype == "revolute":
+            limits = _limits(joint, where)
     else:
         raise UrdfError(
             f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute joints about z and fixed joints"
         )
-    return ChainJoint(name, jtype, parent_link, child_link, sign)
+    return ChainJoint(name, jtype, parent_link, child_link, sign, limits)
 
 
 def describe_urdf(path: str | Path) -> ArmDescription:

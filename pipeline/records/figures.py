@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..loops.ellipse import EllipseLoop
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -43,7 +45,24 @@ def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
     search = res.search
     if search is None:
         return
-    _loop_line(ax, search.result.loop, color="tab:green", lw=2, label=f"converged ({search.result.method})")
+    if search.curve is not None:
+        for k, branch in enumerate(search.curve.branches):
+            for p in branch[::4]:
+                ring = EllipseLoop(res.initial_loop.start, res.initial_loop.plane, p.a, p.b, p.phi)
+                _loop_line(
+                    ax,
+                    ring,
+                    color="0.6",
+                    lw=0.4,
+                    alpha=0.6,
+                    label="traced ζ = target" if k == 0 and p is branch[0] else None,
+                )
+    if search.result.success and search.result.loop != search.loop:
+        _loop_line(
+            ax, search.result.loop, color="tab:red", lw=1.2, ls="--", label=f"first root ({search.result.method})"
+        )
+    mode = search.selection.mode if search.selection is not None else "first"
+    _loop_line(ax, search.loop, color="tab:green", lw=2, label=f"selected ({mode})")
     if search.alternative is not None and search.alternative.success:
         _loop_line(
             ax,
@@ -168,6 +187,70 @@ def figure_search(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
+def figure_curve(res: ExperimentResult, path: Path) -> None:
+    """The traced ζ = target set in (a, φ), coloured by clearance, over the scan's sign of ζ − target."""
+    search = res.search
+    assert search is not None and search.curve is not None
+    curve = search.curve
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    a_grid = np.exp(curve.scan_u)
+    ax.contourf(
+        a_grid,
+        curve.scan_phi,
+        np.sign(curve.scan_zeta - curve.target).T,
+        levels=[-1.5, 0, 1.5],
+        colors=["#dde6f5", "#f5e3dd"],
+        alpha=0.8,
+    )
+    points = curve.points
+    sc = ax.scatter(
+        [p.a for p in points],
+        [p.phi for p in points],
+        c=[p.clearance for p in points],
+        cmap="viridis",
+        s=14,
+        vmin=0.0,
+        edgecolors="none",
+        zorder=3,
+    )
+    fig.colorbar(sc, ax=ax, label="clearance from det J_G = 0 [rad]")
+    limits = [p for p in points if not p.within_limits]
+    if limits:
+        ax.scatter([p.a for p in limits], [p.phi for p in limits], marker="x", c="k", s=18, label="leaves joint limits")
+    init = res.initial_loop
+    marks: list[tuple[PlaneLoop, str, str]] = [(init, "o", "initial loop")]
+    if search.result.success:
+        marks.append((search.result.loop, "s", f"first root ({search.result.method})"))
+    if search.reference is not None:
+        marks.append((search.reference.loop, "D", "the note's ellipse II"))
+    mode = search.selection.mode if search.selection is not None else "first"
+    marks.append((search.loop, "*", f"selected ({mode})"))
+    for loop, marker, label in marks:
+        if isinstance(loop, EllipseLoop):
+            phi = np.pi - (np.pi - loop.phi) % (2 * np.pi)
+            ax.plot(
+                loop.a,
+                phi,
+                marker,
+                ms=12 if marker == "*" else 8,
+                mfc="none" if marker != "*" else "tab:red",
+                mec="tab:red" if marker == "*" else "k",
+                mew=1.5,
+                label=label,
+                zorder=4,
+            )
+    ax.set_xscale("log")
+    ax.set(
+        xlabel="a [rad] (b = ab₀/a)",
+        ylabel="φ [rad]",
+        ylim=(-np.pi, np.pi),
+        title=f"Loops with ζ = {curve.target:g} rad at area {np.pi * curve.product:.4f} rad² "
+        f"(shading: sign of ζ − target on the scan)",
+    )
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    _save(fig, path)
+
+
 def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
     """Every figure the finished stages allow; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -183,6 +266,8 @@ def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
         make("fig2_zoom.png", figure_zoom, res)
     if res.search is not None:
         make("search_convergence.png", figure_search, res)
+        if res.search.curve is not None:
+            make("search_curve.png", figure_curve, res)
     if res.simulation is not None and len(res.simulation.runs) == 2:
         make("fig3_end_effector.png", figure_end_effector, res)
     if res.tracking is not None:

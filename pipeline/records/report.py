@@ -27,6 +27,73 @@ def _loop(d: dict[str, Any]) -> str:
     return f"{d['family']}, area {d['area']:.6f} rad²"
 
 
+def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> list[str]:
+    ref, init, first = ls.get("reference"), ls["initial"], ls["first"]
+    lines = [
+        "",
+        "## Loop search (Sec. III, Eq. 8–10)",
+        "",
+        "| quantity | the note | this run |",
+        "|---|---|---|",
+        f"| ζ of the initial loop [rad] | {_f(zeta_note)} | {_f(init['zeta'])} |",
+    ]
+    if ref:
+        rc = ref["check"]
+        lines.append(f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(ref['zeta'])} |")
+        lines.append(
+            f"| ellipse II encloses F = 0 / min {margin} / clearance | yes / no singularity | "
+            f"{'yes' if rc['encloses_curvature_zero'] else 'no'} / {rc['singularity_margin']:.4f} / "
+            f"{rc['clearance']:.3f} rad |"
+        )
+    for r in [first] + ([ls["alternative"]] if "alternative" in ls else []):
+        c = r["converged"]
+        lines.append(
+            f"| first root, {r['method']} | {_loop(ref) if ref else '—'} | {_loop(c)}, ζ = {c['zeta']:.1e} "
+            f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations), clearance "
+            f"{r['check']['clearance']:.3f} rad |"
+        )
+    if "converged" in ls:
+        conv = ls["converged"]
+        lines.append(
+            f"| selected loop ({ls['select']}) | — | {_loop(conv)}, ζ = {conv['zeta']:.1e}, clearance "
+            f"{conv['clearance']:.3f} rad |"
+        )
+    curve = ls.get("curve")
+    if curve:
+        points = curve["points"]
+        best = max(points, key=lambda p: p["clearance"]) if points else None
+        lines += [
+            "",
+            f"Traced set ζ = {curve['target']:g} rad at area {curve['area']:.5f} rad², b/a in "
+            f"[{curve['aspect'][0]:g}, {curve['aspect'][1]:g}], all φ: {curve['branches']} branches, "
+            f"{len(points)} loops"
+            + (
+                f"; the largest clearance {best['clearance']:.3f} rad at a = {best['a']:.4f}, φ = {best['phi']:.4f}."
+                if best
+                else "."
+            ),
+        ]
+        if ref and points:
+            near = min(points, key=lambda p: ((p["a"] - ref["a"]) / ref["a"]) ** 2 + (p["phi"] - ref["phi"]) ** 2)
+            lines.append(
+                f"The note's ellipse II (a = {ref['a']:.5f}, φ = {ref['phi']:.5f}) lies on the traced set: "
+                f"the nearest traced loop has a = {near['a']:.5f}, φ = {near['phi']:.5f} "
+                f"(clearance {near['clearance']:.3f} rad; ellipse II's own {ref['check']['clearance']:.3f} rad)."
+            )
+    if ls.get("warning"):
+        lines += ["", f"Warning: {ls['warning']}"]
+    if "check" in ls:
+        check, conv = ls["check"], ls["converged"]
+        lines += [
+            "",
+            f"Selected loop (family {ls['family']}): encloses F = 0: {check['encloses_curvature_zero']}; "
+            f"min {margin} on it {check['singularity_margin']:.4f}; clearance {conv['clearance']:.3f} rad; "
+            f"signed area {conv['area']:.6f} rad² (initial {init['area']:.6f}); ζ by the surface "
+            f"integral {_f(ls.get('zeta_surface'), '.2e')} rad.",
+        ]
+    return lines
+
+
 def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
     """Write the report from the results document (the numbers) and the figure files."""
     lines = [f"# Run report: {doc['experiment']}", "", f"Status: **{doc['status']}**"]
@@ -44,38 +111,7 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
         ]
     ls = doc.get("loop_search")
     if ls:
-        ref = ls.get("reference")
-        conv, init = ls["converged"], ls["initial"]
-        lines += [
-            "",
-            "## Loop search (Sec. III, Eq. 8–10)",
-            "",
-            "| quantity | the note | this run |",
-            "|---|---|---|",
-            f"| ζ of the initial loop [rad] | {_f(doc.get('reference_zeta_initial'))} | {_f(init['zeta'])} |",
-        ]
-        if ref:
-            rc = ref["check"]
-            lines.append(f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(ref['zeta'])} |")
-            lines.append(
-                f"| ellipse II encloses F = 0 / min {margin} | yes / no singularity | "
-                f"{'yes' if rc['encloses_curvature_zero'] else 'no'} / {rc['singularity_margin']:.4f} |"
-            )
-        for r in [ls] + ([ls["alternative"]] if "alternative" in ls else []):
-            c = r["converged"]
-            note = _loop(ref) if ref else "—"
-            lines.append(
-                f"| converged loop, {r['method']} | {note} | {_loop(c)}, ζ = {c['zeta']:.1e} "
-                f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations) |"
-            )
-        check = ls["check"]
-        lines += [
-            "",
-            f"Converged loop ({ls['method']}, family {ls['family']}): encloses F = 0: "
-            f"{check['encloses_curvature_zero']}; min {margin} on it {check['singularity_margin']:.4f}; "
-            f"signed area {conv['area']:.6f} rad² (initial {init['area']:.6f}); ζ by the surface "
-            f"integral {_f(ls.get('zeta_surface'), '.2e')} rad.",
-        ]
+        lines += _loop_search(ls, doc.get("reference_zeta_initial"), margin)
     sim = doc.get("simulation")
     if sim and "initial" in sim:
         lines += [

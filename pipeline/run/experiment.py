@@ -18,8 +18,10 @@ from ..loops.ellipse import EllipseLoop
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
 from ..model.arm import FreeFloatingArm
+from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
+from ..stages.selection import Selection, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
 from ..stages.tracking import Circle, LoopImage, TrackingResult, track
 from .spec import Spec, check_against_arm
@@ -39,18 +41,35 @@ class ReferenceLoop:
 
 @dataclass
 class SearchStage:
-    """The loop search stage: the spec's method, the other method for comparison, the reference."""
+    """The loop search stage: the method's first root, the other method for comparison, the traced
+    ζ = target set, the selected loop, and the reference."""
 
     section: ClassVar[str] = "loop_search"  #: its key in results.json
 
-    result: LoopSearchResult
+    result: LoopSearchResult  #: the method's first root
     alternative: LoopSearchResult | None
     reference: ReferenceLoop | None
-    zeta_surface: float | None  #: ζ of the converged loop by the surface integral, rad
+    zeta_surface: float | None  #: ζ of the selected loop by the surface integral, rad
+    curve: ZetaCurve | None = None
+    selection: Selection | None = None
+
+    @property
+    def loop(self) -> PlaneLoop:
+        """The loop the later stages run: the selected one (the first root before selection)."""
+        return self.selection.loop if self.selection is not None else self.result.loop
 
     def to_json(self) -> dict[str, Any]:
-        out = self.result.to_json()
+        first = self.result.to_json()
+        out = {k: first[k] for k in ("method", "family", "initial", "tolerance", "area")}
+        out["first"] = first
+        if self.selection is not None:
+            sel = self.selection
+            out.update(sel.to_json())
+            out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
+            out["check"] = sel.check.to_json()
         out["zeta_surface"] = self.zeta_surface
+        if self.curve is not None:
+            out["curve"] = self.curve.to_json()
         if self.alternative is not None:
             out["alternative"] = self.alternative.to_json()
         if self.reference is not None:
@@ -110,7 +129,7 @@ class ExperimentResult:
 def build(spec: Spec) -> ExperimentResult:
     """Load the arm and check the spec against it (no stage has run yet)."""
     arm = FreeFloatingArm(spec.urdf, spec.robot.end_effector)
-    check_against_arm(spec, arm.n)
+    check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
     return ExperimentResult(spec, arm, spec.initial_loop())
 
 
@@ -134,16 +153,29 @@ def stage_search(res: ExperimentResult) -> str:
         a, b, phi = spec.reference.loop
         loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
         reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop))
-    res.search = SearchStage(result, alternative, reference, None)
-    if not result.success:
-        raise StageError(f"loop search ({result.method}) failed: {result.message}")
-    res.search.zeta_surface = zeta_surface(arm, result.loop)
-    named = ", ".join(f"{k} = {v:.5f}" for k, v in result.loop.describe().items() if isinstance(v, float))
-    return (
+    stage = res.search = SearchStage(result, alternative, reference, None)
+    if s.select != "first" and isinstance(res.initial_loop, EllipseLoop):
+        stage.curve = trace_zeta_curve(arm, res.initial_loop, s, [result.loop] if result.success else [])
+    selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s)
+    if not selection.success:
+        raise StageError(f"loop search failed: {selection.message}")
+    stage.zeta_surface = zeta_surface(arm, selection.loop)
+    named = ", ".join(f"{k} = {v:.5f}" for k, v in selection.loop.describe().items() if isinstance(v, float))
+    first = (
         f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.iterations} "
-        f"iterations, {result.zeta_evaluations} ζ evaluations; {result.loop.family}"
-        + (f" {named}" if named else f", area {result.area:.6f} rad² kept")
+        f"iterations, {result.zeta_evaluations} ζ evaluations"
     )
+    traced = (
+        ""
+        if stage.curve is None
+        else f"; traced {len(stage.curve.points)} loops on {len(stage.curve.branches)} branches"
+    )
+    text = (
+        f"{first}{traced}; selected ({selection.mode}) {selection.loop.family} "
+        + (named if named else f"with area {selection.loop.area:.6f} rad²")
+        + f", clearance {selection.clearance:.3f} rad"
+    )
+    return text + (f" — warning: {selection.warning}" if selection.warning else "")
 
 
 def stage_simulation(res: ExperimentResult) -> str:
@@ -151,7 +183,7 @@ def stage_simulation(res: ExperimentResult) -> str:
     assert res.search is not None
     runs = [
         simulate_cycles(res.arm, loop, spec.base, spec.simulation, name)
-        for name, loop in (("initial", res.initial_loop), ("converged", res.search.result.loop))
+        for name, loop in (("initial", res.initial_loop), ("converged", res.search.loop))
     ]
     res.simulation = SimulationStage(runs, spec.simulation.cycles, spec.simulation.period)
     return f"{spec.simulation.cycles} cycles; " + "; ".join(
@@ -163,7 +195,7 @@ def stage_tracking(res: ExperimentResult) -> str:
     spec, arm = res.spec, res.arm
     assert res.search is not None
     settings = spec.tracking
-    image = LoopImage(arm, res.search.result.loop, spec.base, settings.period)
+    image = LoopImage(arm, res.search.loop, spec.base, settings.period)
     c_w = track(arm, image, spec.theta, spec.base, settings, "C_W")
     circle = None
     if settings.circle_center is not None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -182,6 +183,9 @@ def parse_spec(data: dict, path: Path) -> Spec:
     theta = tables["start"].theta
     if max(loop.plane) > len(theta):
         raise SpecError(f"{path}: loop.plane joint {max(loop.plane)} is beyond start.theta's {len(theta)} joints")
+    lo, hi = tables["search"].aspect
+    if not lo < hi:
+        raise SpecError(f"{path}: search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")
     reference = tables["reference"]
     given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
     if given and len(given) != 3:
@@ -204,12 +208,18 @@ def load_spec(path: str | Path) -> Spec:
     return parse_spec(data, path.resolve())
 
 
-def check_against_arm(spec: Spec, joint_count: int) -> None:
-    """The checks that need the arm: start.theta must give every joint an angle."""
-    if len(spec.theta) != joint_count:
+def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequence[Sequence[float]]) -> None:
+    """The checks that need the arm: start.theta gives every joint an angle inside its limits."""
+    if len(spec.theta) != len(joint_names):
         raise SpecError(
-            f"start.theta has {len(spec.theta)} values but the arm {spec.urdf.name} has {joint_count} joints"
+            f"start.theta has {len(spec.theta)} values but the arm {spec.urdf.name} has {len(joint_names)} joints"
         )
+    for k, (name, theta, (lo, hi)) in enumerate(zip(joint_names, spec.theta, joint_limits)):
+        if not lo <= theta <= hi:
+            raise SpecError(
+                f"start.theta[{k}] = {theta:g} rad is outside joint '{name}''s limits "
+                f"[{lo:g}, {hi:g}] rad in {spec.urdf.name}"
+            )
 
 
 def describe_keys() -> str:

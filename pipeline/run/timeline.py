@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..loops.ellipse import EllipseLoop
 from ..records.base import LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
 from ..stages.maps import CurvatureMap
 from .experiment import SearchStage, SimulationStage, TrackingStage
@@ -41,10 +42,18 @@ def _(result: SearchStage) -> list[Record]:
     ]
     loops = {
         "initial": result.result.initial_loop.plane_points(RING),
-        "converged": result.result.loop.plane_points(RING),
+        "selected": result.loop.plane_points(RING),
     }
+    if result.result.success and result.result.loop != result.loop:
+        loops["first_root"] = result.result.loop.plane_points(RING)
     if result.reference is not None:
         loops["note_ellipse_II"] = result.reference.loop.plane_points(RING)
+    if result.curve is not None:  # every fifth traced loop, to show the set without hiding the map
+        for branch in result.curve.branches:
+            for p in branch[::5]:
+                loops[f"curve_{p.branch}_{branch.index(p)}"] = EllipseLoop(
+                    result.loop.start, result.loop.plane, p.a, p.b, p.phi
+                ).plane_points(RING)
     return items + [LoopCurves(loops)]
 
 

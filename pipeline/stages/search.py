@@ -39,7 +39,8 @@ from scipy.optimize import root_scalar
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
 from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
-from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, margin_label, margin_unit
+from ..model.clearance import clearance_of, margin_and_gradient
+from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
 from ..settings import SearchSettings
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
@@ -52,21 +53,33 @@ class LoopCheck:
     encloses_curvature_zero: bool  #: F takes both signs (or zero) inside the loop
     singularity_margin: float  #: smallest |det J_G| [m²] (σ_min [m/rad] for n > 2) on the loop
     crosses_singularity: bool
+    clearance: float  #: rad, joint-space distance from the singular set (:mod:`pipeline.model.clearance`)
+    within_limits: bool  #: every joint inside its URDF limits along the loop
 
     def to_json(self) -> dict[str, Any]:
         return {
             "encloses_curvature_zero": self.encloses_curvature_zero,
             "singularity_margin": self.singularity_margin,
             "crosses_singularity": self.crosses_singularity,
+            "clearance": self.clearance,
+            "within_limits": self.within_limits,
         }
 
 
 def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
-    """Does the loop enclose F = 0, and how close does it come to a dynamic singularity?"""
+    """Does the loop enclose F = 0, how close does it come to a dynamic singularity, does it keep
+    inside the joint limits? (:data:`BOUNDARY_SAMPLES` samples of the boundary.)"""
     f = plane_curvature(arm, loop, loop.interior_points())
     encloses = bool(np.min(f) <= 0.0 <= np.max(f))
-    margin = margin_at(arm, loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES))
-    return LoopCheck(encloses, float(np.min(np.abs(margin))), crosses_singularity(margin))
+    theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
+    margin, grad = margin_and_gradient(arm, theta, loop.plane)
+    return LoopCheck(
+        encloses,
+        float(np.min(np.abs(margin))),
+        crosses_singularity(margin),
+        clearance_of(margin, grad),
+        arm.within_limits(theta),
+    )
 
 
 def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
@@ -132,27 +145,28 @@ class LoopSearchResult:
 
 
 class _Objective:
-    """ζ on a chart x ↦ loop, counting evaluations and recording iterates."""
+    """The residual ζ − target on a chart x ↦ loop, counting evaluations and recording iterates (ζ)."""
 
-    def __init__(self, arm: FreeFloatingArm, family: LoopFamily, chart: AreaChart, nodes: int):
-        self.arm, self.family, self.chart, self.nodes = arm, family, chart, nodes
+    def __init__(self, arm: FreeFloatingArm, family: LoopFamily, chart: AreaChart, nodes: int, target: float):
+        self.arm, self.family, self.chart, self.nodes, self.target = arm, family, chart, nodes, target
         self.count = 0
         self.gradients = 0
         self.iterates = SearchIterates()
 
-    def record(self, x: np.ndarray, zeta: float) -> None:
-        self.iterates.add(self.chart.params(x), zeta, self.count)
+    def record(self, x: np.ndarray, residual: float) -> None:
+        self.iterates.add(self.chart.params(x), residual + self.target, self.count)
 
     def zeta(self, x: np.ndarray) -> float:
+        """ζ(x) − target."""
         self.count += 1
-        return zeta_line(self.arm, self.family.loop(self.chart.params(x)), self.nodes)
+        return zeta_line(self.arm, self.family.loop(self.chart.params(x)), self.nodes) - self.target
 
     def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        """ζ and ∇_x ζ at x."""
+        """ζ(x) − target and ∇_x ζ."""
         self.count += 1
         self.gradients += 1
         zg = zeta_gradient(self.arm, self.family, self.chart.params(x), self.nodes)
-        return zg.zeta, zg.gradient @ self.chart.jacobian(x)
+        return zg.zeta - self.target, zg.gradient @ self.chart.jacobian(x)
 
 
 @dataclass
@@ -164,6 +178,10 @@ class _Outcome:
     message: str
 
 
+def _goal(s: SearchSettings) -> str:
+    return "|ζ|" if s.target_zeta == 0 else f"|ζ − {s.target_zeta:g}|"
+
+
 def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
     x, cap, h = z.chart.x0.copy(), s.iteration_cap, s.fd_step
     zeta = z.zeta(x)
@@ -172,7 +190,7 @@ def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
     unit = np.eye(len(x))
     for iteration in range(cap + 1):
         if abs(zeta) <= s.tolerance:
-            return _Outcome(x, zeta, iteration, True, f"|ζ| ≤ {s.tolerance:g} after {iteration} iterations")
+            return _Outcome(x, zeta, iteration, True, f"{_goal(s)} ≤ {s.tolerance:g} after {iteration} iterations")
         if iteration == cap:
             break
         grad = np.array([(z.zeta(x + h * e) - z.zeta(x - h * e)) / (2 * h) for e in unit])
@@ -188,7 +206,7 @@ def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
             eta *= 0.5
         x, zeta = new_x, new_zeta
         z.record(x, zeta)
-    return _Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations (|ζ| = {abs(zeta):.3e})")
+    return _Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations ({_goal(s)} = {abs(zeta):.3e})")
 
 
 def _newton_line(
@@ -225,7 +243,14 @@ def _newton(z: _Objective, s: SearchSettings) -> _Outcome:
     zeta, grad = z.gradient(x)
     z.record(x, zeta)
     if abs(zeta) <= s.tolerance:
-        return _Outcome(x, zeta, 0, True, "the initial loop is already holonomic")
+        return _Outcome(
+            x,
+            zeta,
+            0,
+            True,
+            "the initial loop already "
+            + ("is holonomic" if s.target_zeta == 0 else f"turns the base by ζ = {s.target_zeta:g} rad"),
+        )
     steps, cap = 0, s.iteration_cap
     while True:
         try:
@@ -240,14 +265,18 @@ def _newton(z: _Objective, s: SearchSettings) -> _Outcome:
             zeta = z.zeta(x)
             z.record(x, zeta)
             if abs(zeta) <= s.tolerance:
-                return _Outcome(x, zeta, steps, True, f"|ζ| ≤ {s.tolerance:g} after {steps} Newton steps")
-            return _Outcome(x, zeta, steps, False, f"Newton stopped at |ζ| = {abs(zeta):.3e}")
+                return _Outcome(x, zeta, steps, True, f"{_goal(s)} ≤ {s.tolerance:g} after {steps} Newton steps")
+            return _Outcome(x, zeta, steps, False, f"Newton stopped at {_goal(s)} = {abs(zeta):.3e}")
         # Not converged on this line (it may hold no root: ζ keeps its sign and Newton circles
         # its extremum): start a new line from the best point met, along the descent direction there.
         best = min(evaluated.values(), key=lambda e: abs(e[1]))
         if steps >= cap or best is evaluated[0.0]:
             return _Outcome(
-                best[0], best[1], steps, False, f"no convergence in {steps} Newton steps (|ζ| = {abs(best[1]):.3e})"
+                best[0],
+                best[1],
+                steps,
+                False,
+                f"no convergence in {steps} Newton steps ({_goal(s)} = {abs(best[1]):.3e})",
             )
         x, zeta, grad = best
 
@@ -269,10 +298,10 @@ def search_loop(
     family = family or initial.make_family()
     p0 = initial.params
     chart = family.chart(p0, settings.metric)
-    z = _Objective(arm, family, chart, LINE_NODES)
+    z = _Objective(arm, family, chart, LINE_NODES, settings.target_zeta)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
     loop = family.loop(chart.params(outcome.x)) if chart.valid(outcome.x) else initial
-    zeta = outcome.zeta if chart.valid(outcome.x) else z.iterates.zeta[0]
+    zeta = outcome.zeta + settings.target_zeta if chart.valid(outcome.x) else z.iterates.zeta[0]
     initial_check, check = check_loop(arm, initial), check_loop(arm, loop)
     success, message = outcome.success, outcome.message
     if success and check.crosses_singularity:
@@ -281,7 +310,7 @@ def search_loop(
             f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
             f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)"
         )
-    elif success and not check.encloses_curvature_zero:
+    elif success and settings.target_zeta == 0 and not check.encloses_curvature_zero:
         success = False
         message = "the converged loop does not enclose a point where F = 0"
     return LoopSearchResult(

@@ -26,9 +26,9 @@ def test_mcap_reads_back_to_the_results(short_run):
     np.testing.assert_allclose(per_cycle, res["simulation"]["initial"]["theta0_change_per_cycle"], rtol=0, atol=1e-15)
     assert max(abs(m.angular_momentum_z) for m in states) == pytest.approx(0.0, abs=1e-5)
     iterates = messages["/loop_search/newton"]
-    assert iterates[-1].zeta == res["loop_search"]["converged"]["zeta"]
+    assert iterates[-1].zeta == res["loop_search"]["first"]["converged"]["zeta"]
     assert metadata["/loop_search/newton"] == {"parameters": "a,b,phi"}
-    c = res["loop_search"]["converged"]
+    c = res["loop_search"]["first"]["converged"]
     assert list(iterates[-1].params) == [c["a"], c["b"], c["phi"]]
     assert len(iterates) == len({m.iteration for m in iterates})
     tf = messages["/tracking/C_W/tf"][-1].transforms

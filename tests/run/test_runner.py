@@ -100,15 +100,19 @@ def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatc
     assert "/loop_search/newton" in counts and "/simulation/initial/tf" not in counts
 
 
-def test_failed_search_fails_the_run(tmp_path):
-    spec = write_spec(
-        tmp_path, SHORT.replace("[maps]", '[search]\nmethod = "steepest-descent"\nmax_iterations = 2\n[maps]')
-    )
+def test_a_failed_first_root_fails_the_run_only_when_it_is_the_selection(tmp_path):
+    capped = SHORT.replace("[maps]", '[search]\nmethod = "steepest-descent"\nmax_iterations = 2\nselect = "first"\n[maps]')
     out = tmp_path / "run"
-    assert main(["run", str(spec), "--out", str(out), "--rerun", "off"]) == 1
+    assert main(["run", str(write_spec(tmp_path, capped)), "--out", str(out), "--rerun", "off"]) == 1
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "no convergence in 2 iterations" in res["error"]
-    assert res["loop_search"]["success"] is False
+    assert res["loop_search"]["first"]["success"] is False
+    # the same capped method with the default selection: the traced set still gives a safe loop
+    nearest = capped.replace('select = "first"\n', "")
+    out = tmp_path / "nearest"
+    assert main(["run", str(write_spec(tmp_path, nearest, "nearest.toml")), "--out", str(out), "--rerun", "off"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["loop_search"]["first"]["success"] is False and res["loop_search"]["check"]["clearance"] >= 0.05
 
 
 def test_the_example_script_records_one_run_per_start(tmp_path):

@@ -1,0 +1,293 @@
+r"""The whole ζ = target set of the constant-area ellipse family, traced branch by branch.
+
+At a fixed area the ellipses through the start form a cylinder of coordinates
+x = (u, φ) = (ln a, φ) with b = ab₀/a, φ periodic (φ and φ + π are different ellipses: the
+start is at the other end of the a-axis). The loops that turn the base by ``target`` per cycle
+form curves ζ(x) = target on it (holonomic loops for target 0). Within the aspect bounds
+b/a ∈ [r₀, r₁], i.e. u ∈ [½ ln(ab₀/r₁), ½ ln(ab₀/r₀)]:
+
+1. **scan**: ζ on a coarse grid of x (one batched model call); every sign change of ζ − target
+   between neighbouring grid points brackets a point of the set, refined by Brent's method
+   (``scipy.optimize.brentq``) along the grid line. Seeds also come from the search's own root.
+2. **continuation**: from each seed not already on a traced branch, pseudo-arclength steps along
+   the tangent t ⟂ ∇ζ (predictor x + h t), then Newton projection back onto the set along ∇ζ
+   (corrector x ← x − (ζ − target) ∇ζ / |∇ζ|²) to |ζ − target| ≤ tolerance, with the exact gradient
+   of :mod:`pipeline.loops.zeta`; the step h adapts (halved where the corrector fails or the
+   tangent turns by more than :data:`MAX_TURN`). A branch ends at the aspect bounds or where it
+   closes on itself.
+
+Every point carries its loop's clearance (:mod:`pipeline.model.clearance`), whether it lies
+inside the joint limits, and whether it encloses F = 0 (for target 0 it must: ζ = ∫_D F dA = 0
+over a region of non-zero area makes F take both signs or vanish in D).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..loops.ellipse import EllipseFamily, EllipseLoop
+from ..loops.family import PlaneLoop
+from ..loops.zeta import plane_curvature, zeta_gradient, zeta_line, zeta_lines
+from ..model.arm import FreeFloatingArm
+from ..model.clearance import path_clearance
+from ..settings import SearchSettings
+
+SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
+SCAN_NODES = 32  #: trapezoid nodes of the scan's ζ (its sign is all the scan needs)
+STEP = (0.002, 0.02, 0.08)  #: continuation step in x: smallest, first, largest
+GRADIENT_NODES = 32  #: boundary nodes of the corrector's gradient (its residual keeps LINE_NODES)
+MAX_TURN = 0.3  #: rad, the largest turn of the tangent per step
+MAX_POINTS = 400  #: per branch
+CORRECTOR_STEPS = 8
+CLEARANCE_SAMPLES = 64  #: loop samples for the clearance of each traced point
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One traced loop: an ellipse through the start with the family's area and ζ = target."""
+
+    a: float  #: rad
+    b: float  #: rad
+    phi: float  #: rad, in (−π, π]
+    zeta: float  #: rad
+    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it)
+    encloses_curvature_zero: bool
+    within_limits: bool  #: every joint stays inside its URDF limits along the loop
+    branch: int
+
+    @property
+    def x(self) -> np.ndarray:
+        """Chart coordinates (ln a, φ)."""
+        return np.array([math.log(self.a), self.phi])
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "a": self.a,
+            "b": self.b,
+            "phi": self.phi,
+            "zeta": self.zeta,
+            "clearance": self.clearance,
+            "encloses_curvature_zero": self.encloses_curvature_zero,
+            "within_limits": self.within_limits,
+            "branch": self.branch,
+        }
+
+
+@dataclass
+class ZetaCurve:
+    """The traced set ζ = target of one constant-area ellipse family."""
+
+    target: float  #: rad
+    product: float  #: a·b of every traced ellipse, rad² (area π a b)
+    aspect: tuple[float, float]  #: bounds on b/a
+    branches: list[list[CurvePoint]] = field(default_factory=list)
+    scan_u: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (U,) ln a of the scan rows
+    scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
+    scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
+    gradient_evaluations: int = 0
+
+    @property
+    def points(self) -> list[CurvePoint]:
+        return [p for branch in self.branches for p in branch]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "target": self.target,
+            "aspect": list(self.aspect),
+            "area": math.pi * self.product,
+            "branches": len(self.branches),
+            "gradient_evaluations": self.gradient_evaluations,
+            "points": [p.to_json() for p in self.points],
+        }
+
+
+def wrap(phi: float) -> float:
+    """φ in (−π, π]."""
+    return math.pi - (math.pi - phi) % (2 * math.pi)
+
+
+def chart_distance(x: np.ndarray, y: np.ndarray) -> float:
+    """Distance in (ln a, φ) with φ periodic."""
+    return math.hypot(x[0] - y[0], wrap(x[1] - y[1]))
+
+
+class ZetaSet:
+    """The set ζ = target of one constant-area ellipse family, as a scan, a corrector and points."""
+
+    def __init__(self, arm: FreeFloatingArm, initial: EllipseLoop, settings: SearchSettings):
+        self.arm, self.settings = arm, settings
+        self.family = EllipseFamily(initial.start, initial.plane)
+        self.product = initial.a * initial.b
+        self.chart = self.family.chart(initial.params, "log")
+        lo, hi = settings.aspect
+        self.u_range = (0.5 * math.log(self.product / hi), 0.5 * math.log(self.product / lo))
+        self.target, self.tol = settings.target_zeta, settings.tolerance
+        self.gradients = 0
+
+    def loop(self, x: np.ndarray) -> EllipseLoop:
+        return self.family.loop(self.chart.params(x))
+
+    def residual(self, x: np.ndarray) -> float:
+        return zeta_line(self.arm, self.loop(x)) - self.target
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
+        self.gradients += 1
+        zg = zeta_gradient(self.arm, self.family, self.chart.params(x), GRADIENT_NODES)
+        return zg.gradient @ self.chart.jacobian(x)
+
+    def correct(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, int] | None:
+        """Newton projection onto ζ = target along ∇ζ: (x, ζ − target, ∇ζ, steps), or None if it
+        does not converge. The gradient returned is the last step's (for the tangent)."""
+        g = None
+        for k in range(CORRECTOR_STEPS):
+            r = self.residual(x)
+            if abs(r) <= self.tol and g is not None:
+                return x, r, g, k
+            g = self.gradient(x)
+            if abs(r) > self.tol:
+                x = x - r * g / float(g @ g)
+            if not self.inside(x, slack=0.5):
+                return None
+        return None
+
+    def polish(self, x: np.ndarray, steps: int = 4) -> np.ndarray:
+        """More Newton steps along ∇ζ, while they shrink |ζ − target| (to rounding for a selected loop)."""
+        r = self.residual(x)
+        for _ in range(steps):
+            g = self.gradient(x)
+            new = x - r * g / float(g @ g)
+            new_r = self.residual(new)
+            if not abs(new_r) < abs(r):
+                break
+            x, r = new, new_r
+        return x
+
+    def inside(self, x: np.ndarray, slack: float = 0.0) -> bool:
+        return self.u_range[0] - slack <= x[0] <= self.u_range[1] + slack
+
+    def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        u = np.linspace(*self.u_range, SCAN[0])
+        phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
+        loops = [self.loop(np.array([ui, pj])) for ui in u for pj in phi]
+        zeta = zeta_lines(self.arm, loops, SCAN_NODES).reshape(len(u), len(phi))
+        return u, phi, zeta
+
+    def brackets(self, u: np.ndarray, phi: np.ndarray, zeta: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Grid edges (x₀, x₁) across which ζ − target changes sign, along rows (φ) and columns (ln a)."""
+        r = zeta - self.target
+        out = []
+        for i, ui in enumerate(u):
+            for j in range(len(phi)):
+                k = (j + 1) % len(phi)
+                if r[i, j] * r[i, k] < 0:
+                    out.append((np.array([ui, phi[j]]), np.array([ui, phi[k] if k else phi[k] + 2 * math.pi])))
+        for j, pj in enumerate(phi):
+            for i in range(len(u) - 1):
+                if r[i, j] * r[i + 1, j] < 0:
+                    out.append((np.array([u[i], pj]), np.array([u[i + 1], pj])))
+        return out
+
+    def refine(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
+        """The point of the set on the grid edge x₀–x₁ (Brent's method)."""
+        s = brentq(lambda s: self.residual(x0 + s * (x1 - x0)), 0.0, 1.0, xtol=1e-13)
+        x = x0 + s * (x1 - x0)
+        return np.array([x[0], wrap(x[1])])
+
+    def follow(self, start: tuple[np.ndarray, float, np.ndarray, int], sign: float) -> list[tuple[np.ndarray, float]]:
+        """Points (x, ζ − target) from a corrected seed in one direction along the set (the seed excluded)."""
+        x, _, g, _ = start
+        seed = x
+        tangent = sign * np.array([-g[1], g[0]]) / float(np.linalg.norm(g))
+        h = STEP[1]
+        out: list[tuple[np.ndarray, float]] = []
+        while len(out) < MAX_POINTS:
+            guess = x + h * tangent
+            corrected = self.correct(guess) if self.inside(guess, slack=STEP[2]) else None
+            if corrected is not None:
+                new, r, g, steps = corrected
+                new_tangent = np.array([-g[1], g[0]]) / float(np.linalg.norm(g))
+                new_tangent *= np.sign(new_tangent @ tangent) or 1.0
+                if float(new_tangent @ tangent) >= math.cos(MAX_TURN):
+                    if not self.inside(new):
+                        break
+                    out.append((new, r))
+                    x, tangent = new, new_tangent
+                    if chart_distance(x, seed) < 0.5 * h and len(out) > 3:
+                        break  # the branch closed on itself
+                    h = min(1.5 * h, STEP[2]) if steps <= 2 else h
+                    continue
+            h *= 0.5
+            if h < STEP[0]:
+                break
+        return out
+
+    def point(self, x: np.ndarray, residual: float, branch: int) -> CurvePoint:
+        loop = self.loop(x)
+        theta = loop.points(np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES)
+        if self.target == 0:
+            encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
+        else:
+            f = plane_curvature(self.arm, loop, loop.interior_points())
+            encloses = bool(np.min(f) <= 0.0 <= np.max(f))
+        return CurvePoint(
+            loop.a,
+            loop.b,
+            wrap(loop.phi),
+            residual + self.target,
+            path_clearance(self.arm, theta, loop.plane),
+            encloses,
+            self.arm.within_limits(theta),
+            branch,
+        )
+
+
+def trace_zeta_curve(
+    arm: FreeFloatingArm,
+    initial: EllipseLoop,
+    settings: SearchSettings = SearchSettings(),
+    seeds: Sequence[PlaneLoop] = (),
+) -> ZetaCurve:
+    """Every branch of ζ = ``settings.target_zeta`` in the ellipse family of ``initial``'s area,
+    within ``settings.aspect``; ``seeds`` (loops of the family, e.g. the search's root) are traced first."""
+    tracer = ZetaSet(arm, initial, settings)
+    u, phi, zeta = tracer.scan()
+    curve = ZetaCurve(
+        settings.target_zeta,
+        tracer.product,
+        (settings.aspect[0], settings.aspect[1]),
+        scan_u=u,
+        scan_phi=phi,
+        scan_zeta=zeta,
+    )
+    cell = max(u[1] - u[0], phi[1] - phi[0])
+    traced: list[np.ndarray] = []
+
+    def covered(x: np.ndarray, radius: float) -> bool:
+        return any(chart_distance(x, p) < radius for p in traced)
+
+    candidates: list[Any] = [np.array([math.log(s.a), wrap(s.phi)]) for s in seeds if isinstance(s, EllipseLoop)]
+    candidates += tracer.brackets(u, phi, zeta)
+    for candidate in candidates:
+        if isinstance(candidate, tuple):  # a scan bracket: skip it if a traced branch passes by
+            if covered(0.5 * (candidate[0] + candidate[1]), cell):
+                continue
+            candidate = tracer.refine(*candidate)
+        if not tracer.inside(candidate) or covered(candidate, STEP[2]):
+            continue
+        start = tracer.correct(candidate)
+        if start is None:
+            continue
+        ahead, back = tracer.follow(start, 1.0), tracer.follow(start, -1.0)
+        xs = back[::-1] + [(start[0], start[1])] + ahead
+        traced += [x for x, _ in xs]
+        index = len(curve.branches)
+        curve.branches.append([tracer.point(x, r, index) for x, r in xs])
+    curve.gradient_evaluations = tracer.gradients
+    return curve
