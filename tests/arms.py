@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from hypothesis import strategies as st
 
 
 @dataclass
@@ -154,3 +155,24 @@ THREE = PlanarArm(
     tip=(0.5, 0.0),
     name="three_link",
 )
+
+
+def planar_arms(max_links: int = 3):
+    """Random planar arms: 2 to ``max_links`` links, CoMs and joints off the link axes, any mass ratio."""
+    pos = st.floats(0.05, 1.5)
+    off = st.floats(-0.3, 0.3)
+    link = st.tuples(st.floats(0.5, 40.0), st.floats(0.02, 5.0), st.tuples(pos, off), st.tuples(pos, off))
+    return st.builds(
+        lambda base_m, base_i, links, tip: PlanarArm(
+            masses=[base_m] + [k[0] for k in links],
+            izz=[base_i] + [k[1] for k in links],
+            coms=[(0.0, 0.0)] + [k[2] for k in links],
+            joints=[k[3] for k in links],
+            tip=tip,
+            name="random",
+        ),
+        st.floats(20.0, 400.0),
+        st.floats(1.0, 100.0),
+        st.lists(link, min_size=2, max_size=max_links),
+        st.tuples(pos, off),
+    )

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from pipeline.model.arm import FreeFloatingArm
 
-from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, write_urdf
+from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, planar_arms, write_urdf
 
 RNG = np.random.default_rng(7)
 
@@ -78,29 +78,8 @@ def test_continuous_joints_give_the_same_model(tmp_path):
     np.testing.assert_allclose(a.curvature(theta), b.curvature(theta), atol=1e-12)
 
 
-def _arms():
-    """Random planar arms: 2 or 3 links, CoMs and joints off the link axes, any mass ratio."""
-    pos = st.floats(0.05, 1.5)
-    off = st.floats(-0.3, 0.3)
-    link = st.tuples(st.floats(0.5, 40.0), st.floats(0.02, 5.0), st.tuples(pos, off), st.tuples(pos, off))
-    return st.builds(
-        lambda base_m, base_i, links, tip: type(PAPER)(
-            masses=[base_m] + [k[0] for k in links],
-            izz=[base_i] + [k[1] for k in links],
-            coms=[(0.0, 0.0)] + [k[2] for k in links],
-            joints=[k[3] for k in links],
-            tip=tip,
-            name="random",
-        ),
-        st.floats(20.0, 400.0),
-        st.floats(1.0, 100.0),
-        st.lists(link, min_size=2, max_size=3),
-        st.tuples(pos, off),
-    )
-
-
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(params=_arms(), seed=st.integers(0, 2**31))
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(params=planar_arms(), seed=st.integers(0, 2**31))
 def test_random_arms_match_the_closed_form(tmp_path, params, seed):
     """Any planar arm the strategy draws: Pinocchio's g, J_G and F against the barycentric closed form."""
     arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))

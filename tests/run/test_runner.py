@@ -101,7 +101,9 @@ def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatc
 
 
 def test_a_failed_first_root_fails_the_run_only_when_it_is_the_selection(tmp_path):
-    capped = SHORT.replace("[maps]", '[search]\nmethod = "steepest-descent"\nmax_iterations = 2\nselect = "first"\n[maps]')
+    capped = SHORT.replace(
+        "[maps]", '[search]\nmethod = "steepest-descent"\nmax_iterations = 2\nselect = "first"\n[maps]'
+    )
     out = tmp_path / "run"
     assert main(["run", str(write_spec(tmp_path, capped)), "--out", str(out), "--rerun", "off"]) == 1
     res = json.loads((out / "results.json").read_text())

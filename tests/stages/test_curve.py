@@ -1,0 +1,192 @@
+"""The traced ζ = target set and the selection: loop-curve.md, the closed form, random arms, limits."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pipeline.errors import UrdfError
+from pipeline.loops import EllipseLoop
+from pipeline.loops.zeta import zeta_line
+from pipeline.model.arm import FreeFloatingArm
+from pipeline.settings import SearchSettings, SimulationSettings
+from pipeline.stages.curve import trace_zeta_curve, wrap
+from pipeline.stages.search import search_loop
+from pipeline.stages.selection import select_loop
+from pipeline.stages.simulation import simulate_cycles
+
+from arms import PAPER, PlanarArm, closed_form, planar_arms, write_urdf
+
+ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
+#: the main branch of loop-curve.md: a → (φ, clearance), an independent closed-form model
+MAIN_BRANCH = {
+    0.40: (-0.04125, 0.028),
+    0.45: (-0.04339, 0.055),
+    0.50: (-0.04543, 0.076),
+    0.55: (-0.04749, 0.092),
+    0.60: (-0.04958, 0.102),
+    0.65: (-0.05171, 0.105),
+    0.70: (-0.05387, 0.097),
+    0.80: (-0.05822, 0.059),
+}
+
+
+@pytest.fixture(scope="module")
+def traced(paper_arm):
+    first = search_loop(paper_arm, ELLIPSE_I)
+    return first, trace_zeta_curve(paper_arm, ELLIPSE_I, SearchSettings(), [first.loop])
+
+
+def test_the_traced_set_is_the_curve_of_loop_curve_md(paper_arm, traced):
+    _, curve = traced
+    main = [
+        b
+        for b in curve.branches
+        if any(0.3 < p.a < 0.9 for p in b) and all(abs(p.phi) < 0.2 for p in b if 0.3 < p.a < 0.9)
+    ]
+    assert len(main) == 1
+    branch = sorted((p for p in main[0] if 0.3 < p.a < 0.9), key=lambda p: p.a)
+    a = np.array([p.a for p in branch])
+    for a_ref, (phi_ref, clearance_ref) in MAIN_BRANCH.items():
+        assert np.interp(a_ref, a, [p.phi for p in branch]) == pytest.approx(phi_ref, abs=2e-4)
+        assert np.interp(a_ref, a, [p.clearance for p in branch]) == pytest.approx(clearance_ref, abs=0.006)
+    # the mirror branch, φ ≈ −3.06, hugs the singular set everywhere
+    mirror = [p for p in curve.points if abs(wrap(p.phi + 3.055)) < 0.05 and 0.3 < p.a < 0.8]
+    assert len(mirror) >= 5 and all(p.clearance <= 0.002 for p in mirror)
+
+
+def test_every_traced_loop_is_holonomic_and_keeps_the_area(paper_arm, traced):
+    _, curve = traced
+    lo, hi = curve.aspect
+    for p in curve.points[::3]:
+        loop = EllipseLoop((1.75, -0.15), (0, 1), p.a, p.b, p.phi)
+        assert abs(zeta_line(paper_arm, loop, 512)) <= 1e-10  # independently, with 8× the nodes
+        assert p.a * p.b == pytest.approx(0.1, rel=1e-12)
+        assert lo * (1 - 1e-9) <= p.b / p.a <= hi * (1 + 1e-9)
+
+
+def test_nearest_selects_a_safe_loop_nearer_than_the_notes(paper_arm, traced):
+    first, curve = traced
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings())
+    assert chosen.success and chosen.warning is None
+    assert chosen.clearance >= 0.05 and chosen.check.within_limits and chosen.check.encloses_curvature_zero
+    assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-14  # polished to rounding
+    # it is on the edge of the safe part: clearance 0.05, between the first root (0.016) and ellipse II (0.075)
+    assert chosen.clearance == pytest.approx(0.05, abs=2e-4)
+    assert first.loop.a < chosen.loop.a < 0.49696
+
+
+def test_safest_selects_the_largest_clearance(paper_arm, traced):
+    first, curve = traced
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings(select="safest"))
+    assert chosen.success and chosen.clearance == pytest.approx(0.105, abs=0.004)  # loop-curve.md: 0.105 at a ≈ 0.65
+    assert 0.58 < chosen.loop.a < 0.68
+
+
+def test_first_is_the_methods_root(paper_arm, traced):
+    first, curve = traced
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings(select="first"))
+    assert chosen.loop == first.loop and chosen.clearance == pytest.approx(0.017, abs=0.003)
+
+
+def test_a_reorientation_loop_turns_the_base_by_its_target(paper_arm):
+    target = 1e-3
+    s = SearchSettings(target_zeta=target)
+    first = search_loop(paper_arm, ELLIPSE_I, s)
+    assert first.success and abs(first.zeta - target) <= 1e-10
+    curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [first.loop])
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    assert chosen.success and chosen.clearance >= 0.05
+    sim = simulate_cycles(paper_arm, chosen.loop, settings=SimulationSettings(cycles=5, samples_per_cycle=40))
+    np.testing.assert_allclose(sim.theta0_change_per_cycle, target, rtol=0, atol=1e-10)
+
+
+def test_traced_loops_that_leave_the_joint_limits_are_no_candidates(tmp_path):
+    path = write_urdf(PAPER, tmp_path / "limited.urdf")
+    path.write_text(path.read_text().replace('lower="-10" upper="10"', 'lower="-0.5" upper="0.3"'))  # both joints
+    text = path.read_text()
+    first_joint_end = text.index("</joint>")
+    path.write_text(
+        text[:first_joint_end].replace('lower="-0.5" upper="0.3"', 'lower="-10" upper="10"') + text[first_joint_end:]
+    )  # joint 1 free, joint 2 in [−0.5, 0.3]
+    arm = FreeFloatingArm(path)
+    assert arm.joint_limits.tolist() == [[-10.0, 10.0], [-0.5, 0.3]]
+    first = search_loop(arm, ELLIPSE_I)
+    curve = trace_zeta_curve(arm, ELLIPSE_I, SearchSettings(), [first.loop])
+    outside = [p for p in curve.points if not p.within_limits]
+    assert outside  # the set holds loops that leave [−0.5, 0.3] in θ2 ...
+    for p in outside[:5]:
+        theta2 = EllipseLoop((1.75, -0.15), (0, 1), p.a, p.b, p.phi).points(np.linspace(0, 1, 256))[:, 1]
+        assert theta2.min() < -0.5 or theta2.max() > 0.3
+    chosen = select_loop(arm, ELLIPSE_I, first, curve, SearchSettings(select="safest"))
+    theta2 = chosen.loop.points(np.linspace(0, 1, 1000))[:, 1]
+    assert chosen.success and theta2.min() >= -0.5 and theta2.max() <= 0.3  # ... and the selection avoids them
+
+
+@pytest.mark.parametrize(
+    "limit, message", [('lower="0.5" upper="-0.5"', "must be below upper"), ("", "a revolute joint needs <limit")]
+)
+def test_bad_joint_limits_are_urdf_errors(tmp_path, limit, message):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf")
+    text = path.read_text().replace(
+        '<limit lower="-10" upper="10" effort="1" velocity="1"/>',
+        f"<limit {limit} effort='1' velocity='1'/>" if limit else "",
+        1,
+    )
+    path.write_text(text)
+    with pytest.raises(UrdfError, match=message):
+        FreeFloatingArm(path)
+
+
+def _closed_form_zeta(params: PlanarArm, loop: EllipseLoop, nodes: int = 48) -> float:
+    t = np.arange(nodes) / nodes
+    theta, tangent = loop.points(t), loop.plane_tangent(t)
+    return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(theta, tangent)]))
+
+
+def _closed_form_safe(params: PlanarArm, loop: EllipseLoop, samples: int = 128) -> bool:
+    det = [np.linalg.det(closed_form(params, th)[1]) for th in loop.points(np.arange(samples) / samples)]
+    return bool(min(np.abs(det)) > 1e-4 and (max(det) < 0 or min(det) > 0))
+
+
+@settings(max_examples=8, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    params=planar_arms(max_links=2),
+    start=st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+    a=st.floats(0.2, 0.45),
+    b=st.floats(0.1, 0.3),
+    phi=st.floats(-3, 3),
+)
+def test_random_arms_get_a_safe_loop_whenever_the_closed_form_finds_one(tmp_path, params, start, a, b, phi):
+    """An independent scan with the closed-form model: rows of ln a, roots of ζ in φ, det J_G along each."""
+    initial = EllipseLoop(start, (0, 1), a, b, phi)
+    product = a * b
+    safe_exists = False
+    for u in np.linspace(0.5 * math.log(product / 10), 0.5 * math.log(product / 0.1), 6):
+        grid = np.linspace(-math.pi, math.pi, 25)
+        loops = [EllipseLoop(start, (0, 1), math.exp(u), product / math.exp(u), p) for p in grid]
+        z = [_closed_form_zeta(params, loop, 24) for loop in loops]
+        for j in range(len(grid) - 1):
+            if z[j] * z[j + 1] < 0:
+                lo, hi = grid[j], grid[j + 1]
+                for _ in range(30):  # bisection on the closed-form ζ
+                    mid = 0.5 * (lo + hi)
+                    zm = _closed_form_zeta(params, EllipseLoop(start, (0, 1), math.exp(u), product / math.exp(u), mid))
+                    zl = _closed_form_zeta(params, EllipseLoop(start, (0, 1), math.exp(u), product / math.exp(u), lo))
+                    lo, hi = (mid, hi) if zl * zm > 0 else (lo, mid)
+                root = EllipseLoop(start, (0, 1), math.exp(u), product / math.exp(u), 0.5 * (lo + hi))
+                safe_exists = safe_exists or _closed_form_safe(params, root)
+        if safe_exists:
+            break
+    if not safe_exists:
+        return
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    first = search_loop(arm, initial)
+    curve = trace_zeta_curve(arm, initial, SearchSettings(), [first.loop] if first.success else [])
+    chosen = select_loop(arm, initial, first, curve, SearchSettings())
+    assert chosen.success, chosen.message
+    assert isinstance(chosen.loop, EllipseLoop)
+    assert abs(_closed_form_zeta(params, chosen.loop, 96)) <= 1e-9  # the closed form confirms: holonomic ...
+    assert _closed_form_safe(params, chosen.loop, 256)  # ... and clear of det J_G = 0
