@@ -13,7 +13,7 @@ from .schema import key
 
 SEARCH_METHODS = ("newton", "steepest-descent")
 SEARCH_METRICS = ("log", "radians")
-SEARCH_SELECTIONS = ("nearest", "safest", "first")
+SEARCH_SELECTIONS = ("nearest", "safest", "first", "optimal")
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,8 @@ class SearchSettings:
         "nearest",
         choices=SEARCH_SELECTIONS,
         doc="which loop of the traced ζ = target set: nearest the initial loop with clearance ≥ "
-        "min_clearance, the safest, or the first root the method reaches (the note's)",
+        "min_clearance, the safest, the first root the method reaches (the note's), or the optimal loop of "
+        "the family (largest clearance, SLSQP over its parameters)",
     )
     min_clearance: float = key(
         0.05, ge=0, le=3.2, doc="joint-space distance a selected loop keeps from the dynamic singular set [rad]"

@@ -247,7 +247,8 @@ def figure_curve(res: ExperimentResult, path: Path) -> None:
         title=f"Loops with ζ = {curve.target:g} rad at area {np.pi * curve.product:.4f} rad² "
         f"(shading: sign of ζ − target on the scan)",
     )
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     _save(fig, path)
 
 

@@ -80,6 +80,13 @@ def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> li
                 f"the nearest traced loop has a = {near['a']:.5f}, φ = {near['phi']:.5f} "
                 f"(clearance {near['clearance']:.3f} rad; ellipse II's own {ref['check']['clearance']:.3f} rad)."
             )
+    if ls.get("best_ellipse_clearance") is not None and "converged" in ls:
+        best, chosen = ls["best_ellipse_clearance"], ls["converged"]["clearance"]
+        lines += [
+            "",
+            f"Optimal loop: clearance {chosen:.3f} rad against {best:.3f} rad for the safest Eq. (8) "
+            f"ellipse of the same area" + (f" ({chosen / best:.2f}×)." if best > 0 else "."),
+        ]
     if ls.get("warning"):
         lines += ["", f"Warning: {ls['warning']}"]
     if "check" in ls:

@@ -120,6 +120,17 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"{out['search_paper_ms'] / out['search_fast_ms']:.1f}× the time)"
     )
 
+    first = results["newton"]
+    from ..stages.curve import trace_zeta_curve
+
+    out["search_curve_ms"] = _best(lambda: trace_zeta_curve(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
+    curve = trace_zeta_curve(arm, loop, SearchSettings(), [first.loop])
+    out["search_curve_points"] = len(curve.points)
+    print(
+        f"ζ = 0 set of the paper's ellipse family, b/a in [0.1, 10]: {out['search_curve_ms']:.0f} ms, "
+        f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.gradient_evaluations} exact gradients"
+    )
+
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         sim = simulate_cycles(arm, results["newton"].loop, settings=SimulationSettings(cycles=2))

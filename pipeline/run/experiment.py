@@ -21,7 +21,7 @@ from ..model.arm import FreeFloatingArm
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
-from ..stages.selection import Selection, select_loop
+from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
 from ..stages.tracking import Circle, LoopImage, TrackingResult, track
 from .spec import Spec, check_against_arm
@@ -154,8 +154,10 @@ def stage_search(res: ExperimentResult) -> str:
         loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
         reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop))
     stage = res.search = SearchStage(result, alternative, reference, None)
-    if s.select != "first" and isinstance(res.initial_loop, EllipseLoop):
-        stage.curve = trace_zeta_curve(arm, res.initial_loop, s, [result.loop] if result.success else [])
+    ellipse = ellipse_of(res.initial_loop)
+    if ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is res.initial_loop)):
+        seeds = [result.loop] if result.success and ellipse is res.initial_loop else []
+        stage.curve = trace_zeta_curve(arm, ellipse, s, seeds)
     selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s)
     if not selection.success:
         raise StageError(f"loop search failed: {selection.message}")
@@ -194,6 +196,11 @@ def stage_simulation(res: ExperimentResult) -> str:
 def stage_tracking(res: ExperimentResult) -> str:
     spec, arm = res.spec, res.arm
     assert res.search is not None
+    if spec.search.target_zeta != 0:
+        return (
+            f"skipped: the loop turns the base by ζ = {spec.search.target_zeta:g} rad per cycle, so its "
+            "end-effector image is not a closed path to track"
+        )
     settings = spec.tracking
     image = LoopImage(arm, res.search.loop, spec.base, settings.period)
     c_w = track(arm, image, spec.theta, spec.base, settings, "C_W")

@@ -28,6 +28,7 @@ from ..model.arm import FreeFloatingArm
 from ..model.clearance import path_clearance
 from ..settings import SearchSettings
 from .curve import CurvePoint, ZetaCurve, ZetaSet, chart_distance
+from .optimal import optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
 BISECTIONS = 12  #: halvings of the chord between the nearest safe traced loop and its unsafe neighbour
@@ -44,13 +45,20 @@ class Selection:
     zeta: float  #: rad
     check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
     warning: str | None = None
+    best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
 
     @property
     def clearance(self) -> float:
         return self.check.clearance
 
     def to_json(self) -> dict[str, Any]:
-        return {"select": self.mode, "success": self.success, "message": self.message, "warning": self.warning}
+        return {
+            "select": self.mode,
+            "success": self.success,
+            "message": self.message,
+            "warning": self.warning,
+            "best_ellipse_clearance": self.best_ellipse_clearance,
+        }
 
 
 def evaluate(
@@ -94,6 +102,8 @@ def select_loop(
     arm: FreeFloatingArm, initial: PlaneLoop, first: LoopSearchResult, curve: ZetaCurve | None, settings: SearchSettings
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``)."""
+    if settings.select == "optimal":
+        return select_optimal(arm, initial, first, curve, settings)
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
         return evaluate(arm, first.loop, "first", first.message + note, zeta=first.zeta, success=first.success)
@@ -146,3 +156,68 @@ def select_loop(
         "nearest",
         f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
     )
+
+
+def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:
+    """The Eq. (8) ellipse family's member with ``loop``'s start, plane and signed area (a circle), or
+    None for a clockwise loop (Eq. 8's ellipses run counter-clockwise)."""
+    if isinstance(loop, EllipseLoop):
+        return loop
+    if loop.area <= 0:
+        return None
+    radius = math.sqrt(loop.area / math.pi)
+    return EllipseLoop(loop.start, loop.plane, radius, radius, 0.0)
+
+
+def select_optimal(
+    arm: FreeFloatingArm, initial: PlaneLoop, first: LoopSearchResult, curve: ZetaCurve | None, settings: SearchSettings
+) -> Selection:
+    """``"optimal"``: the family's clearest loop with ζ = target (:mod:`pipeline.stages.optimal`), started
+    from the clearer of the method's root and the safest traced ellipse of the same area."""
+    family = initial.make_family()
+    starts: list[PlaneLoop] = []
+    if first.success and not first.check.crosses_singularity:
+        starts.append(first.loop)
+    best_ellipse = None
+    usable = [p for p in (curve.points if curve is not None else []) if _usable(p)]
+    if usable:
+        best_ellipse = max(usable, key=lambda p: p.clearance)
+        if isinstance(initial, EllipseLoop):
+            starts.append(EllipseLoop(initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi))
+        elif hasattr(family, "from_ellipse"):
+            _, p = family.from_ellipse(
+                initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi, family.harmonics
+            )
+            starts.append(family.loop(p))
+    if not starts:
+        return evaluate(
+            arm,
+            first.loop,
+            "optimal",
+            "no loop with ζ = target clear of the singular set to start "
+            "the optimization from (the method's root crosses it, and no traced ellipse is clear)",
+            zeta=first.zeta,
+            success=False,
+        )
+    start = max(starts, key=lambda loop: check_loop(arm, loop).clearance)
+    loop, iterations = optimal_loop(arm, start, settings, family)
+    chosen = evaluate(arm, loop, "optimal", "")
+    baseline = evaluate(arm, start, "optimal", "")
+    if (
+        chosen.check.crosses_singularity
+        or not chosen.check.within_limits
+        or chosen.clearance < baseline.clearance
+        or abs(chosen.zeta - settings.target_zeta) > settings.tolerance
+    ):
+        chosen = baseline  # the optimization did not improve on its start
+    chosen.best_ellipse_clearance = best_ellipse.clearance if best_ellipse is not None else None
+    gain = (
+        ""
+        if best_ellipse is None
+        else f"; the safest Eq. (8) ellipse of this area keeps {best_ellipse.clearance:.3f} rad"
+    )
+    chosen.message = (
+        f"the clearest {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
+        f"{iterations} iterations: clearance {chosen.clearance:.3f} rad{gain}"
+    )
+    return chosen

@@ -16,6 +16,7 @@ KEYS = (
     "paper_run_peak_mb",
     "mcap_samples_per_s",
     "rerun_samples_per_s",
+    "search_curve_ms",
 )
 
 

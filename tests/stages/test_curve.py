@@ -190,3 +190,20 @@ def test_random_arms_get_a_safe_loop_whenever_the_closed_form_finds_one(tmp_path
     assert isinstance(chosen.loop, EllipseLoop)
     assert abs(_closed_form_zeta(params, chosen.loop, 96)) <= 1e-9  # the closed form confirms: holonomic ...
     assert _closed_form_safe(params, chosen.loop, 256)  # ... and clear of det J_G = 0
+
+
+def test_optimal_fourier_loops_are_clearer_than_any_ellipse(paper_arm):
+    """Where no ellipse of Eq. (8) keeps 0.05 rad, the clearest two-harmonic Fourier loop does."""
+    from pipeline.loops import FourierFamily
+
+    r = math.sqrt(0.17)
+    circle = EllipseLoop((1.75, -0.15), (0, 1), r, r, 0.0)
+    curve = trace_zeta_curve(paper_arm, circle, SearchSettings())
+    best_ellipse = max(p.clearance for p in curve.points)
+    assert 0 < best_ellipse < 0.03  # every holonomic ellipse of this area comes close to det J_G = 0
+    family, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), r, r, 0.0, harmonics=2)
+    first = search_loop(paper_arm, family.loop(p))
+    chosen = select_loop(paper_arm, family.loop(p), first, curve, SearchSettings(select="optimal"))
+    assert chosen.success and chosen.clearance > 0.08 and chosen.best_ellipse_clearance == best_ellipse
+    assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-12 and chosen.loop.area == pytest.approx(0.17 * math.pi)
+    assert not chosen.check.crosses_singularity
