@@ -13,7 +13,8 @@ class                     exit code  meaning
 :class:`StageError`       1          a stage could not produce a valid result
 ========================  =========  =====================================================
 
-Ctrl-C (``KeyboardInterrupt``) ends a run with :data:`EXIT_INTERRUPTED`.
+A signal ends a run with 128 + its number (:class:`RunInterrupted`): 130 for SIGINT (Ctrl-C), 143
+for SIGTERM, 129 for SIGHUP.
 """
 
 from __future__ import annotations
@@ -42,3 +43,18 @@ class StageError(PipelineError):
     """A stage could not produce a valid result (no convergence, a dynamic singularity, ...)."""
 
     exit_code = EXIT_FAILED_RUN
+
+
+class RunInterrupted(BaseException):
+    """A signal (SIGINT, SIGTERM, SIGHUP) ended a run; exit status 128 + the signal's number.
+
+    A ``BaseException`` like ``KeyboardInterrupt``, so that no ``except Exception`` swallows it.
+    """
+
+    def __init__(self, signum: int):
+        import signal
+
+        self.signum = signum
+        self.name = signal.Signals(signum).name
+        self.exit_code = 128 + signum
+        super().__init__(f"interrupted by {self.name}")

@@ -43,7 +43,7 @@ def write_urdf(arm: PlanarArm, path, *, joint_axis="0 0 1", joint_rpy="0 0 0", b
         cx, cy = arm.coms[k]
         links.append(
             f'<link name="{name}"><inertial><origin xyz="{cx} {cy} 0" rpy="0 0 0"/><mass value="{m}"/>'
-            f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="{izz}"/></inertial>'
+            f'<inertia ixx="{izz / 2}" ixy="0" ixz="0" iyy="{izz / 2}" iyz="0" izz="{izz}"/></inertial>'
             f'<visual><geometry><box size="0.2 0.05 0.05"/></geometry></visual></link>'
         )
     for i in range(1, arm.n + 1):

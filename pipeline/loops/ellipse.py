@@ -30,14 +30,17 @@ from ..schema import REQUIRED, key
 from .family import TWO_PI, PlaneLoop
 
 MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
+#: rad; the smallest semi-axis a spec may give: ζ of a loop scales with its area, and below this
+#: it would sink under the search tolerance without the loop being holonomic
+MIN_SPEC_AXIS = 1e-3
 
 
 @dataclass(frozen=True)
 class EllipseTable:
     """``[loop]`` keys of ``family = "ellipse"`` (Eq. 8, 14)."""
 
-    a: float = key(REQUIRED, gt=0, le=math.pi, doc="semi-axis along u = (cos φ, sin φ) [rad]")
-    b: float = key(REQUIRED, gt=0, le=math.pi, doc="semi-axis along v = (−sin φ, cos φ) [rad]")
+    a: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along u = (cos φ, sin φ) [rad]")
+    b: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along v = (−sin φ, cos φ) [rad]")
     phi: float = key(REQUIRED, doc="angle of the a-axis from the θ_p axis [rad]")
 
 

@@ -31,6 +31,7 @@ from ..errors import SpecError
 from ..schema import REQUIRED, key
 from .family import TWO_PI, PlaneLoop
 
+MIN_SPEC_AREA = 1e-6  #: rad², the smallest |area| a spec's loop may enclose
 MIN_AREA_FRACTION = 1e-6  #: a chart point whose area falls below this fraction of A₀ is a collapsed loop
 
 
@@ -54,8 +55,12 @@ class FourierTable:
             for i, row in enumerate(rows):
                 if len(row) != self.harmonics:
                     raise SpecError(f"loop.{name}[{i}] must have harmonics = {self.harmonics} values (got {len(row)})")
-        if signed_area(np.array(self.cos), np.array(self.sin)) == 0.0:
-            raise SpecError("loop.cos and loop.sin enclose no area (π Σ k (C_1k S_2k − S_1k C_2k) = 0)")
+        area = signed_area(np.array(self.cos), np.array(self.sin))
+        if abs(area) < MIN_SPEC_AREA:
+            raise SpecError(
+                f"loop.cos and loop.sin enclose an area of {area:.3g} rad² (π Σ k (C_1k S_2k − S_1k C_2k)); "
+                f"a loop needs at least {MIN_SPEC_AREA:g} rad² for ζ to be resolved"
+            )
 
 
 @dataclass(frozen=True)

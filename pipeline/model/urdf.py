@@ -10,7 +10,10 @@ robot is what the momentum equations of the note assume:
 - every link that has an ``<inertial>`` has a positive mass and a positive izz (the moment of
   inertia about the world z axis through its CoM, kg·m²); links without one are massless
   frames (the end effector, for instance);
-- every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none);
+- every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none), and no
+  joint mimics another;
+- every inertia tensor is one a rigid body can have: positive semi-definite, its principal
+  moments obeying the triangle inequality;
 - at least two revolute joints.
 
 Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the joint or link.
@@ -104,6 +107,18 @@ def _check_link(link: ET.Element, where: str) -> None:
             [vals["ixz"], vals["iyz"], vals["izz"]],
         ]
     )
+    eigen = np.linalg.eigvalsh(tensor)
+    if eigen[0] < -_TOL * max(1.0, abs(eigen[-1])):
+        raise UrdfError(
+            f"{where}: the inertia tensor is not positive semi-definite (principal moments "
+            f"{', '.join(f'{e:.4g}' for e in eigen)} kg·m²)"
+        )
+    if eigen[0] + eigen[1] < eigen[2] * (1 - 1e-9) - _TOL:
+        raise UrdfError(
+            f"{where}: the principal moments {', '.join(f'{e:.4g}' for e in eigen)} kg·m² break the "
+            "triangle inequality (each must be at most the sum of the other two): no rigid body has them. Planar "
+            "motion uses izz only; for a flat body give ixx = iyy = izz/2"
+        )
     origin = inertial.find("origin")
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} inertial rpy")
     rot = _rotation_rpy(rpy)
@@ -135,6 +150,11 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
     child_link = child.get("link") if child is not None else None
     if not parent_link or not child_link:
         raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
+    if joint.find("mimic") is not None:
+        raise UrdfError(
+            f"{where}: <mimic> joints are not supported (each joint of the arm moves on its own); "
+            "remove the <mimic> element or the joint"
+        )
     limits = None
     origin = joint.find("origin")
     _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")

@@ -1,6 +1,9 @@
 """run.mcap: every trajectory of every stage, for Foxglove and Rerun.
 
-Written with foxglove-sdk (one ``foxglove.Context`` per run, protobuf encoding, zstd chunks).
+Written with the ``mcap`` library's writer (protobuf encoding, zstd chunks); the Foxglove messages
+and their schemas come from foxglove-sdk. The file is written through :class:`_NamedFile`, so the
+first write that fails (a full disk, a file-size limit) raises an ``OSError`` naming the file and
+ends the run, instead of a stream of failed writes.
 Topics, per stage ``S`` (``simulation/initial``, ``simulation/converged``, ``tracking/C_W``,
 ``tracking/circle``):
 
@@ -24,12 +27,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
-from typing import Any
+from typing import IO, cast
 
-import foxglove
 import numpy as np
-from foxglove import channels as fch
 from foxglove import messages as fm
+from mcap.writer import CompressionType, Writer
 
 from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .messages import FILE_DESCRIPTOR_SET, ArmState, SearchIterate
@@ -56,31 +58,62 @@ def body_lengths(link_poses: np.ndarray, end_effector: np.ndarray) -> np.ndarray
     return np.linalg.norm(ends - link_poses[:, :2], axis=1)
 
 
+class _NamedFile:
+    """An unbuffered binary file whose failed writes raise ``OSError`` with the file's path."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self._file = open(path, "wb", buffering=0)  # noqa: SIM115 (closed in close())
+
+    def _named(self, exc: OSError) -> OSError:
+        return OSError(exc.errno, exc.strerror, str(self.path))
+
+    def write(self, data: bytes) -> int:
+        view, done = memoryview(data), 0
+        try:
+            while done < len(view):  # an unbuffered write may take part of the data
+                done += self._file.write(view[done:]) or 0
+        except OSError as exc:
+            raise self._named(exc) from None
+        return done
+
+    def tell(self) -> int:
+        return self._file.tell()
+
+    def flush(self) -> None:
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
 class McapRecorder:
     """run.mcap through foxglove-sdk; implements :class:`~pipeline.records.base.Recorder`."""
 
     def __init__(self, path: Path, body_names: Sequence[str]) -> None:
-        self.context = foxglove.Context()
-        self.writer = foxglove.open_mcap(str(path), context=self.context)
+        self.file = _NamedFile(Path(path))
+        self.writer = Writer(cast(IO[bytes], self.file), compression=CompressionType.ZSTD)
+        self.writer.start(profile="", library="pipeline (mcap)")
         self.body_names = list(body_names)
-        self._schema = {
-            name: foxglove.Schema(name=f"pipeline.{name}", encoding="protobuf", data=FILE_DESCRIPTOR_SET)
-            for name in ("ArmState", "SearchIterate")
-        }
-        self._channels: dict[str, object] = {}
-        self._curves: list = []  #: the scene entities of the joint plane, redrawn as loops are added
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
 
-    def _raw(self, topic: str, kind: str, metadata: dict[str, str] | None = None) -> Any:
+    def _schema(self, name: str) -> int:
+        if name not in self._schemas:
+            if name.startswith("pipeline."):
+                data = FILE_DESCRIPTOR_SET
+            else:
+                data = getattr(fm, name.removeprefix("foxglove.")).get_schema().data
+            self._schemas[name] = self.writer.register_schema(name=name, encoding="protobuf", data=data)
+        return self._schemas[name]
+
+    def _log(self, topic: str, schema: str, payload: bytes, t: float, metadata: dict[str, str] | None = None) -> None:
         if topic not in self._channels:
-            self._channels[topic] = foxglove.Channel(
-                topic, schema=self._schema[kind], message_encoding="protobuf", context=self.context, metadata=metadata
+            self._channels[topic] = self.writer.register_channel(
+                topic=topic, message_encoding="protobuf", schema_id=self._schema(schema), metadata=metadata or {}
             )
-        return self._channels[topic]
-
-    def _typed(self, topic: str, cls: type) -> Any:
-        if topic not in self._channels:
-            self._channels[topic] = cls(topic, context=self.context)
-        return self._channels[topic]
+        ns = _ns(t)
+        self.writer.add_message(channel_id=self._channels[topic], log_time=ns, data=payload, publish_time=ns)
 
     @singledispatchmethod
     def record(self, item: Record, t0: float) -> None:
@@ -105,9 +138,7 @@ class McapRecorder:
         self._plane(t0)
 
     def _plane(self, t0: float) -> None:
-        self._typed("/maps/contours", fch.SceneUpdateChannel).log(
-            fm.SceneUpdate(entities=self._curves), log_time=_ns(t0)
-        )
+        self._log("/maps/contours", "foxglove.SceneUpdate", fm.SceneUpdate(entities=self._curves).encode(), t0)
 
     @staticmethod
     def _lines_entity(
@@ -128,9 +159,7 @@ class McapRecorder:
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
-        channel = self._raw(
-            f"/loop_search/{item.method}", "SearchIterate", {"parameters": ",".join(item.parameter_names)}
-        )
+        topic, meta = f"/loop_search/{item.method}", {"parameters": ",".join(item.parameter_names)}
         it = item.iterates
         for k in range(len(it.zeta)):
             msg = SearchIterate(
@@ -140,13 +169,11 @@ class McapRecorder:
                 abs_zeta=abs(it.zeta[k]),
                 evaluations=it.evaluations[k],
             )
-            channel.log(msg.SerializeToString(), log_time=_ns(t0 + k * item.step))
+            self._log(topic, "pipeline.SearchIterate", msg.SerializeToString(), t0 + k * item.step, meta)
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
         stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
-        tf = self._typed(f"/{stage}/tf", fch.FrameTransformsChannel)
-        state = self._raw(f"/{stage}/state", "ArmState")
         lengths = body_lengths(traj.link_poses[0], traj.end_effector[0])
         cubes = []
         for b, (name, length) in enumerate(zip(self.body_names, lengths)):
@@ -168,7 +195,7 @@ class McapRecorder:
                     ],
                 )
             )
-        self._typed(f"/{stage}/arm", fch.SceneUpdateChannel).log(fm.SceneUpdate(entities=cubes), log_time=_ns(t0))
+        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=cubes).encode(), t0)
         for k, t in enumerate(traj.t):
             when = t0 + float(t)
             stamp = _stamp(when)
@@ -192,7 +219,9 @@ class McapRecorder:
                     rotation=_yaw(0.0),
                 )
             )
-            tf.log(fm.FrameTransforms(transforms=transforms), log_time=_ns(when))
+            self._log(
+                f"/{stage}/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=transforms).encode(), when
+            )
             msg = ArmState(
                 t=float(t),
                 theta=traj.theta[k].tolist(),
@@ -210,7 +239,10 @@ class McapRecorder:
             )
             if reference is not None and error is not None:
                 msg.reference_x, msg.reference_y, msg.tracking_error = reference[k, 0], reference[k, 1], error[k]
-            state.log(msg.SerializeToString(), log_time=_ns(when))
+            self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when)
 
     def close(self) -> None:
-        self.writer.close()
+        try:
+            self.writer.finish()
+        finally:
+            self.file.close()

@@ -25,6 +25,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.urdf as rru
 
+from ..errors import PipelineError
 from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .sinks import close_stream, open_stream
 
@@ -41,7 +42,7 @@ class RerunRecorder:
         self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path, joint_names: Sequence[str]
     ) -> None:
         self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
-        self.urdf = urdf
+        self.urdf, self.rrd_path = urdf, rrd_path
         self.joint_names = list(joint_names)
         self.stages: list[str] = []
         self.rec.send_blueprint(self._blueprint([]))
@@ -165,4 +166,7 @@ class RerunRecorder:
         self.rec.send_blueprint(self._blueprint(self.stages))
 
     def close(self) -> None:
-        close_stream(self.rec)
+        try:
+            close_stream(self.rec)
+        except PipelineError as exc:
+            raise PipelineError(f"{self.rrd_path or 'the Rerun stream'} could not be finished: {exc}") from None

@@ -25,11 +25,11 @@ SPAWN_TIMEOUT = 15.0  #: seconds to wait for a spawned viewer to start listening
 
 def grpc_address(url: str) -> tuple[str, int]:
     """(host, port) of a Rerun gRPC URL ``rerun+http://HOST:PORT/proxy``; bad URLs raise."""
-    parts = urlsplit(url)
     try:
+        parts = urlsplit(url)
         port = parts.port
-    except ValueError:
-        port = -1
+    except ValueError:  # a broken IPv6 bracket, a port that is no number
+        raise PipelineError(f"--rerun-url '{url}' is not a Rerun gRPC URL like {DEFAULT_URL}") from None
     if parts.scheme not in _SCHEMES or not parts.hostname or parts.path != "/proxy" or port == -1:
         raise PipelineError(f"--rerun-url '{url}' is not a Rerun gRPC URL like {DEFAULT_URL}")
     return parts.hostname, port if port is not None else _SCHEMES[parts.scheme]

@@ -50,13 +50,13 @@ def _zeta_nodes(arm: FreeFloatingArm, loop: EllipseLoop) -> int:
 def _chain_urdf(n: int, folder: Path) -> Path:
     links = [
         '<link name="base"><inertial><mass value="150"/>'
-        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="40"/></inertial></link>'
+        '<inertia ixx="20" ixy="0" ixz="0" iyy="20" iyz="0" izz="40"/></inertial></link>'
     ]
     joints = []
     for i in range(1, n + 1):
         links.append(
             f'<link name="link{i}"><inertial><origin xyz="0.3 0 0"/><mass value="{12 / i}"/>'
-            f'<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="{0.5 / i}"/></inertial></link>'
+            f'<inertia ixx="{0.25 / i}" ixy="0" ixz="0" iyy="{0.25 / i}" iyz="0" izz="{0.5 / i}"/></inertial></link>'
         )
         parent = "base" if i == 1 else f"link{i - 1}"
         joints.append(

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EXIT_INTERRUPTED, PipelineError
+from ..errors import EXIT_INTERRUPTED, PipelineError, RunInterrupted
 
 
 def _robot(args: argparse.Namespace) -> int:
@@ -21,6 +21,11 @@ def _robot(args: argparse.Namespace) -> int:
     from ..model.singularity import margin_label, margin_unit, singularity_margin
 
     arm = FreeFloatingArm(args.urdf, args.end_effector)
+    theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
+    if theta.shape != (arm.n,):
+        raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size})")
+    if not np.all(np.isfinite(theta)):
+        raise PipelineError(f"--theta must be finite numbers in rad (got {theta.tolist()})")
     d = arm.description
     print(f"robot '{d.robot_name}' from {args.urdf}")
     print(f"bodies ({len(arm.bodies)}; fixed links merged):")
@@ -35,9 +40,6 @@ def _robot(args: argparse.Namespace) -> int:
         axis = "" if j.axis_sign == 0 else f" about {'+' if j.axis_sign > 0 else '-'}z"
         print(f"  {j.name:<20} {j.type}{axis}   {j.parent} → {j.child}")
     print(f"end effector: {arm.end_effector}")
-    theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
-    if theta.shape != (arm.n,):
-        raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size})")
     g = arm.connection(theta)
     j_g = arm.generalized_jacobian(theta)
     np.set_printoptions(precision=8, suppress=False)
@@ -69,7 +71,12 @@ def _replay(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmarks
 
-    run_benchmarks(Path(args.json) if args.json else None, quick=args.quick)
+    json_path = Path(args.json) if args.json else None
+    if json_path is not None:
+        from .paths import writable_new_file
+
+        writable_new_file(json_path, "--json")  # before the benchmark, not after it
+    run_benchmarks(json_path, quick=args.quick)
     return 0
 
 
@@ -169,3 +176,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except RunInterrupted as exc:
+        print(str(exc), file=sys.stderr)
+        return exc.exit_code

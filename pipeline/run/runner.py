@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import platform
+import signal
 import subprocess
 import sys
 import uuid
@@ -19,11 +20,12 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError
+from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted
 from ..records.base import Recorder
 from ..records.results import results_dict, write_results
 from ..records.sinks import check_destination
 from .experiment import ExperimentResult, build, run_stages
+from .signals import signals_deferred, signals_end_the_run
 from .spec import Spec
 from .timeline import Timeline
 
@@ -48,10 +50,12 @@ def new_run_dir(spec: Spec, out: Path | None, logs: Path = Path("logs")) -> tupl
     run_id = uuid.uuid4().hex[:8]
     if out is not None:
         out = Path(out)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise PipelineError(f"--out {out} exists and is not an empty directory; refusing to touch it")
         try:
-            out.mkdir(parents=True, exist_ok=True)
+            if out.is_dir() and not any(out.iterdir()):
+                out.rmdir()  # an empty folder counts as free; creating it again below is the claim
+            out.mkdir(parents=True, exist_ok=False)  # atomic: fails if anything took the path meanwhile
+        except FileExistsError:
+            raise PipelineError(f"--out {out} exists and is not an empty directory; refusing to touch it") from None
         except OSError as exc:
             raise PipelineError(f"--out {out}: cannot create it ({exc.strerror})") from None
         return out, run_id
@@ -118,40 +122,70 @@ def run_spec(
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
-    try:
-        from ..records.mcap import McapRecorder
+    with signals_end_the_run():
+        try:
+            from ..records.mcap import McapRecorder
 
-        recorders.append(McapRecorder(run_dir / "run.mcap", res.arm.body_names))
-        if rerun != "off":
-            from ..records.rerun import RerunRecorder
+            recorders.append(McapRecorder(run_dir / "run.mcap", res.arm.body_names))
+            if rerun != "off":
+                from ..records.rerun import RerunRecorder
 
-            recorders.append(
-                RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf, res.arm.joint_names)
-            )
-        run_stages(res, Timeline(recorders), progress)
-        status, code = "complete", EXIT_COMPLETE
-    except PipelineError as exc:
-        error = str(exc)  # inside a run every error fails the run (exit 1)
-    except KeyboardInterrupt:
-        status, error, code = "interrupted", "interrupted (Ctrl-C)", EXIT_INTERRUPTED
-    except Exception as exc:  # an unexpected failure must still leave a failed, finished run
-        error = f"{type(exc).__name__}: {exc}"
-    finally:
+                recorders.append(
+                    RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf, res.arm.joint_names)
+                )
+            run_stages(res, Timeline(recorders), progress)
+            status, code = "complete", EXIT_COMPLETE
+        except RunInterrupted as exc:
+            status, error, code = "interrupted", _interrupted(exc.signum), exc.exit_code
+        except KeyboardInterrupt:
+            status, error, code = "interrupted", _interrupted(signal.SIGINT), EXIT_INTERRUPTED
+        except PipelineError as exc:
+            error = str(exc)  # inside a run every error fails the run (exit 1)
+        except OSError as exc:
+            error = write_error(exc)
+        except Exception as exc:  # an unexpected failure must still leave a failed, finished run
+            error = f"{type(exc).__name__}: {exc}"
+    received: list[int] = []
+    with signals_deferred(received):  # the records are finished whatever arrives now
         for r in recorders:
             try:
                 r.close()
             except Exception as exc:
-                error = error or f"closing {type(r).__name__} failed: {exc}"
+                error = error or (
+                    write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}"
+                )
                 status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
-    from ..records.figures import write_figures
-    from ..records.report import write_report
+        from ..records.figures import write_figures
+        from ..records.report import write_report
 
-    figures = write_figures(res, run_dir / "figures")
-    extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
-    doc = results_dict(status, error, spec.name, res.arm, res.stage_results, extra)
-    write_report(run_dir / "report.md", doc, figures)
-    manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
-    (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    write_results(run_dir / "results.json", doc)
+        try:
+            figures = write_figures(res, run_dir / "figures")
+        except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
+            figures = []
+            error = error or f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}"
+            status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
+        extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
+        doc = results_dict(status, error, spec.name, res.arm, res.stage_results, extra)
+        manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
+        try:
+            write_report(run_dir / "report.md", doc, figures)
+            (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+            write_results(run_dir / "results.json", doc)
+        except OSError as exc:
+            error = f"the run's records could not be finished: {write_error(exc)}"
+            status, code = "failed", EXIT_FAILED_RUN
+    if received:
+        progress(f"({', '.join(signal.Signals(s).name for s in received)} arrived while the records were finished)")
     progress(f"{status}: {run_dir}" + (f" — {error}" if error else ""))
     return RunOutcome(run_dir, status, error, res, doc, code)
+
+
+def _interrupted(signum: int) -> str:
+    name = signal.Signals(signum).name
+    return f"interrupted by {name}" + (" (Ctrl-C)" if signum == signal.SIGINT else "")
+
+
+def write_error(exc: OSError) -> str:
+    """An OS error as a message that names the file: 'cannot write run.mcap: File too large'."""
+    where = f" {exc.filename}" if exc.filename else ""
+    return f"cannot write{where}: {exc.strerror or exc}"

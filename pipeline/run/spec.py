@@ -90,6 +90,9 @@ SECTIONS: dict[str, type] = {
     "reference": ReferenceTable,
 }
 REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
+#: samples of one recorded motion (cycles × samples_per_cycle): about 300 bytes each in memory,
+#: and a minute of integration at the paper's rates
+MAX_SAMPLES = 200_000
 
 
 @dataclass(frozen=True)
@@ -183,6 +186,20 @@ def parse_spec(data: dict, path: Path) -> Spec:
     theta = tables["start"].theta
     if max(loop.plane) > len(theta):
         raise SpecError(f"{path}: loop.plane joint {max(loop.plane)} is beyond start.theta's {len(theta)} joints")
+    for section in ("simulation", "tracking"):
+        table = tables[section]
+        if table.cycles * table.samples_per_cycle > MAX_SAMPLES:
+            raise SpecError(
+                f"{path}: {section}.cycles × {section}.samples_per_cycle = "
+                f"{table.cycles * table.samples_per_cycle} samples; at most {MAX_SAMPLES} fit a run "
+                f"(lower either)"
+            )
+    center = tables["tracking"].circle_center
+    if center is not None and math.hypot(*center) < 1e-6:
+        raise SpecError(
+            f"{path}: tracking.circle_center must be an offset of at least 1e-6 m (got {list(center)}): "
+            "a circle of radius 0 is not a path"
+        )
     lo, hi = tables["search"].aspect
     if not lo < hi:
         raise SpecError(f"{path}: search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")

@@ -50,7 +50,7 @@ def test_a_fourier_spec_gives_a_fourier_loop(tmp_path):
     "text, old, new, message",
     [
         (SHORT, "a = 0.4", "a = 0.4\nc = 1", "unknown key loop.c"),
-        (SHORT, "a = 0.4", "a = -0.4", "loop.a must be > 0"),
+        (SHORT, "a = 0.4", "a = -0.4", "loop.a must be >= 0.001"),
         (SHORT, "a = 0.4", 'a = "wide"', "loop.a must be a number"),
         (SHORT, "a = 0.4\n", "", "missing required key loop.a"),
         (SHORT, "a = 0.4", "a = nan", "loop.a must be a finite number"),
@@ -75,7 +75,7 @@ def test_a_fourier_spec_gives_a_fourier_loop(tmp_path):
         ),
         (FOURIER, "harmonics = 2", "harmonics = 3", "loop.cos[0] must have harmonics = 3 values"),
         (FOURIER, "sin = [[-0.05, 0.0], [0.245, 0.0]]", "", "missing required key loop.sin"),
-        (FOURIER, "sin = [[-0.05, 0.0], [0.245, 0.0]]", "sin = [[0.0, 0.0], [0.0, 0.0]]", "enclose no area"),
+        (FOURIER, "sin = [[-0.05, 0.0], [0.245, 0.0]]", "sin = [[0.0, 0.0], [0.0, 0.0]]", "enclose an area of 0 rad²"),
         (FOURIER, "harmonics = 2", "harmonics = 2\na = 0.3", "unknown key loop.a"),
     ],
 )
