@@ -70,6 +70,12 @@ class SimulationSettings:
     cycles: int = key(20, ge=1, le=2_000, doc="cycles of joint motion")
     period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
     samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
+    integrator: str = key(
+        "quadrature",
+        choices=("quadrature", "ode"),
+        doc="quadrature: θ0 = ∫ g·θ′ by a Fourier rule and the base from the fixed CoM; "
+        "ode: solve_ivp on the momentum equations",
+    )
 
 
 @dataclass(frozen=True)

@@ -88,6 +88,12 @@ def rotate(c: Any, s: Any, x: Any, y: Any) -> tuple[Any, Any]:
     return c * x - s * y, s * x + c * y
 
 
+def _planar(placement: pin.SE3) -> tuple[float, float, float]:
+    """(x, y, yaw) of a placement in the plane (the URDF check allows only yaw rotations)."""
+    r = placement.rotation
+    return float(placement.translation[0]), float(placement.translation[1]), float(np.arctan2(r[1, 0], r[0, 0]))
+
+
 def _encode_joints(
     q: np.ndarray, theta: np.ndarray, slots: list[tuple[int, int]], cos: Callable, sin: Callable
 ) -> None:
@@ -165,7 +171,35 @@ class FreeFloatingArm:
             for name, jid in zip(self.body_names, range(1, model.njoints))
         )
         self.total_mass = float(sum(b.mass for b in self.bodies))
+        self._chain, self._frames, self._ee, self._masses = self._planar_tree()
         self._q_single = self.configuration(np.zeros(self.n))
+
+    def _planar_tree(self) -> tuple[list, list, tuple, list]:
+        """The model as planar transforms: per arm joint (parent index in the pose list, placement
+        (x, y, yaw), joint-angle column, axis sign); body frames and the end effector as
+        (pose index, placement); bodies as (pose index, mass, CoM x, y)."""
+        model = self.model
+        if np.linalg.norm(_planar(model.jointPlacements[1])) > 1e-12:
+            raise UrdfError(f"{self.urdf_path}: the root joint has a placement; the base must be the root link")
+        signs = {j.name: j.axis_sign for j in self.description.revolute_joints}
+        chain = []
+        for jid in range(2, model.njoints):
+            name = model.names[jid]
+            chain.append(
+                (model.parents[jid] - 1, _planar(model.jointPlacements[jid]), self.joint_names.index(name), signs[name])
+            )
+        frames = [(model.frames[f].parentJoint - 1, _planar(model.frames[f].placement)) for f in self._body_frames]
+        ee = (model.frames[self._ee_frame].parentJoint - 1, _planar(model.frames[self._ee_frame].placement))
+        masses = [
+            (
+                jid - 1,
+                float(model.inertias[jid].mass),
+                float(model.inertias[jid].lever[0]),
+                float(model.inertias[jid].lever[1]),
+            )
+            for jid in range(1, model.njoints)
+        ]
+        return chain, frames, ee, masses
 
     # ------------------------------------------------------------------ configurations
     def _flatten(self, theta: ArrayLike) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -335,24 +369,34 @@ class FreeFloatingArm:
 
     # ------------------------------------------------------------------ positions
     def kinematics(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:
-        """End effector, system CoM and body-frame poses at joint angles (..., n) and base poses (..., 3)."""
+        r"""End effector, system CoM and body-frame poses at joint angles (..., n) and base poses (..., 3).
+
+        Batched: planar poses (x, y, yaw) compose as :math:`(p, a) \circ (p', a') = (p + R(a) p', a + a')`
+        along the chain, from the model's joint placements, joint axes (±z), frame placements and body
+        CoMs; no per-configuration call. The same numbers as Pinocchio's forward kinematics (tested).
+        """
         flat, lead = self._flatten(theta)
-        q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,)))
-        q = q.reshape(-1, self.model.nq)
-        model, data = self.model, self.data
-        count, frames = q.shape[0], self._body_frames
-        ee = np.empty((count, 2))
-        com = np.empty((count, 2))
-        poses = np.empty((count, len(frames), 3))
-        for k in range(count):
-            com[k] = pin.centerOfMass(model, data, q[k])[:2]  # also runs forward kinematics
-            pin.updateFramePlacements(model, data)
-            ee[k] = data.oMf[self._ee_frame].translation[:2]
-            for b, fid in enumerate(frames):
-                placement = data.oMf[fid]
-                poses[k, b, :2] = placement.translation[:2]
-                poses[k, b, 2] = np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0])
-        return Kinematics(ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3)))
+        base = np.broadcast_to(np.asarray(base, float), lead + (3,)).reshape(-1, 3)
+        joints = [(base[:, 0], base[:, 1], base[:, 2])]  # the planar root joint, at the base pose
+        for parent, (px, py, pa), column, sign in self._chain:
+            x, y, a = joints[parent]
+            c, s = np.cos(a), np.sin(a)
+            joints.append((x + c * px - s * py, y + s * px + c * py, a + pa + sign * flat[:, column]))
+
+        def frame(joint: int, offset: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            x, y, a = joints[joint]
+            c, s = np.cos(a), np.sin(a)
+            return x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1], a + offset[2]
+
+        poses = np.stack([np.stack(frame(j, off), -1) for j, off in self._frames], 1)
+        poses[..., 2] = np.arctan2(np.sin(poses[..., 2]), np.cos(poses[..., 2]))
+        ex, ey, _ = frame(*self._ee)
+        com = sum(m * np.stack(frame(j, (lx, ly, 0.0))[:2], -1) for j, m, lx, ly in self._masses) / self.total_mass
+        return Kinematics(
+            np.stack([ex, ey], -1).reshape(lead + (2,)),
+            np.asarray(com).reshape(lead + (2,)),
+            poses.reshape(lead + (len(self._frames), 3)),
+        )
 
     def end_effector_position(self, theta: ArrayLike, base: ArrayLike) -> np.ndarray:
         """End-effector position (..., 2) [m] in the inertial frame."""

@@ -27,7 +27,7 @@ import rerun.urdf as rru
 
 from ..errors import PipelineError
 from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
-from .sinks import close_stream, open_stream
+from .sinks import close_stream, flush_stream, open_stream, write_failure
 
 
 def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
@@ -164,9 +164,14 @@ class RerunRecorder:
             rr.LineStrips3D([np.column_stack([traj.end_effector, np.zeros(count)])], radii=0.004),
         )
         self.rec.send_blueprint(self._blueprint(self.stages))
+        if self.rrd_path is not None:
+            flush_stream(self.rec, self.rrd_path)  # a file sink that failed (a full disk) ends the run here
 
     def close(self) -> None:
         try:
             close_stream(self.rec)
         except PipelineError as exc:
-            raise PipelineError(f"{self.rrd_path or 'the Rerun stream'} could not be finished: {exc}") from None
+            cause = write_failure(self.rrd_path)
+            raise PipelineError(
+                cause or f"{self.rrd_path or 'the Rerun stream'} could not be finished: {exc}"
+            ) from None

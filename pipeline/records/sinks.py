@@ -90,6 +90,36 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, rrd:
     return rec
 
 
+def write_failure(path: Path | None) -> str | None:
+    """Why writing ``path`` fails, when the file system can tell: its size reached the process's
+    file-size limit, or the disk is full. None when neither explains it."""
+    if path is None:
+        return None
+    import os
+    import resource
+
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    try:
+        size = path.stat().st_size
+        if limit != resource.RLIM_INFINITY and size >= limit - 65536:
+            return f"cannot write {path}: File too large (the file-size limit is {limit} bytes)"
+        fs = os.statvfs(path.parent)
+        if fs.f_bavail * fs.f_frsize < 65536:
+            return f"cannot write {path}: No space left on device"
+    except OSError:
+        return None
+    return None
+
+
+def flush_stream(rec: rr.RecordingStream, path: Path | None) -> None:
+    """Drain the stream's sinks within :data:`FLUSH_TIMEOUT`; a sink that cannot (a full disk, a
+    server gone) raises PipelineError."""
+    try:
+        rec.flush(timeout_sec=FLUSH_TIMEOUT)
+    except RuntimeError as exc:
+        raise PipelineError(write_failure(path) or f"the Rerun stream did not drain: {exc}") from None
+
+
 def close_stream(rec: rr.RecordingStream) -> None:
     """Drain and close every sink; a stream that cannot drain in :data:`FLUSH_TIMEOUT` raises."""
     try:

@@ -182,7 +182,14 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         out["paper_run_status"] = "complete" if proc.returncode == 0 else f"exit {proc.returncode}"
         stages = json.loads((tmp / "paper" / "manifest.json").read_text()).get("stage_seconds", {})
-        out["paper_run_stage_s"] = stages
+        names = {
+            "maps": "maps",
+            "loop search": "loop_search",
+            "cycle simulation": "simulation",
+            "workspace tracking": "tracking",
+            "records": "records",
+        }
+        out["stage_s"] = {names[k]: v for k, v in stages.items() if k in names}
         print(
             f"paper run (separate process): {out['paper_run_s']:.2f} s, peak {out['paper_run_peak_mb']:.0f} MB "
             f"({out['paper_run_status']}); stages " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())

@@ -14,6 +14,7 @@ import platform
 import signal
 import subprocess
 import sys
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -146,6 +147,7 @@ def run_spec(
         except Exception as exc:  # an unexpected failure must still leave a failed, finished run
             error = f"{type(exc).__name__}: {exc}"
     received: list[int] = []
+    finishing = time.perf_counter()
     with signals_deferred(received):  # the records are finished whatever arrives now
         for r in recorders:
             try:
@@ -166,6 +168,7 @@ def run_spec(
             status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
         extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
         doc = results_dict(status, error, spec.name, res.arm, res.stage_results, extra)
+        res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
         manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
         try:
             write_report(run_dir / "report.md", doc, figures)

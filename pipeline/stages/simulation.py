@@ -30,6 +30,8 @@ from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_
 
 RTOL = 1e-12
 ATOL = 1e-12
+QUADRATURE_NODES = 32  #: first node count of the base quadrature (doubled until its spectrum has decayed)
+MAX_QUADRATURE_NODES = 4096
 
 
 class LoopDrive:
@@ -100,6 +102,39 @@ class CycleSimulationResult:
         }
 
 
+class BaseQuadrature:
+    r"""θ0 along a loop by spectral quadrature: :math:`\theta_0(\sigma) = \theta_0(0) + \Phi(\sigma)`,
+    :math:`\Phi(\sigma) = \int_0^\sigma h`, with h(σ) = g(θ(σ))·θ′(σ) the loop's 1-periodic integrand.
+
+    From h at N nodes (:func:`numpy.fft.rfft`), :math:`h = \zeta + \sum_k A_k\cos 2\pi k\sigma +
+    B_k\sin 2\pi k\sigma` and :math:`\Phi(\sigma) = \zeta\sigma + \sum_k [A_k \sin 2\pi k\sigma +
+    B_k (1 - \cos 2\pi k\sigma)] / 2\pi k`: exact to rounding once the spectrum of h has decayed,
+    which N is doubled until it has (the top quarter of the coefficients below 1e-15 of |h|).
+    """
+
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+        while True:
+            sigma = np.arange(nodes) / nodes
+            h = np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1)
+            c = np.fft.rfft(h) / nodes
+            scale = max(float(np.max(np.abs(h))), 1e-300)
+            if np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * scale or nodes >= MAX_QUADRATURE_NODES:
+                break
+            nodes *= 2
+        self.nodes = nodes
+        self.zeta = float(c[0].real)  #: ζ of the loop, rad
+        keep = c[1 : (nodes + 1) // 2]  # below the Nyquist frequency
+        self._k = np.arange(1, len(keep) + 1)
+        self._a, self._b = 2 * keep.real, -2 * keep.imag
+
+    def __call__(self, sigma: ArrayLike) -> np.ndarray:
+        """Φ(σ) [rad] at loop parameters σ (any shape; σ beyond 1 counts whole cycles)."""
+        sigma = np.asarray(sigma, float)
+        w = 2 * np.pi * self._k * sigma[..., None]
+        series = (self._a * np.sin(w) + self._b * (1.0 - np.cos(w))) / (2 * np.pi * self._k)
+        return self.zeta * sigma + np.sum(series, axis=-1)
+
+
 def simulate_cycles(
     arm: FreeFloatingArm,
     loop: PlaneLoop,
@@ -109,25 +144,40 @@ def simulate_cycles(
     rtol: float = RTOL,
     atol: float = ATOL,
 ) -> CycleSimulationResult:
-    """Drive the joints around ``loop`` for ``settings.cycles`` cycles from base pose ``base0``."""
+    """Drive the joints around ``loop`` for ``settings.cycles`` cycles from base pose ``base0``.
+
+    ``settings.integrator``: ``"quadrature"`` (default) integrates θ0 by :class:`BaseQuadrature` and
+    puts the base where the system CoM stays put (zero linear momentum); ``"ode"`` integrates the
+    momentum equations with ``solve_ivp`` (DOP853, ``rtol``, ``atol``). Either way the base rates
+    of the momentum check are derivatives of the computed motion, not G θ̇.
+    """
     period, cycles, per = settings.period, settings.cycles, settings.samples_per_cycle
     drive = LoopDrive(loop, period)
     t_end = cycles * period
-    sol = solve_ivp(
-        base_rhs(arm, drive),
-        (0.0, t_end),
-        np.asarray(base0, float),
-        method="DOP853",
-        dense_output=True,
-        rtol=rtol,
-        atol=atol,
-    )
-    if not sol.success:
-        raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
     t = np.linspace(0.0, t_end, cycles * per + 1)
     theta, rate = drive(t)
-    base = sol.sol(t).T
-    base_rate = differentiate(sol.sol, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
+    base0 = np.asarray(base0, float)
+    if settings.integrator == "quadrature":
+        quadrature = BaseQuadrature(arm, loop)
+        com = arm.kinematics(loop.start, base0).center_of_mass
+
+        def pose(times: np.ndarray) -> np.ndarray:
+            s, _ = timing_law(times / period)
+            angles = base0[2] + quadrature(s)
+            return arm.base_for_center_of_mass(loop.points(s), angles, com).T
+
+        base = pose(t).T
+        evaluations, integrator = quadrature.nodes, f"Fourier quadrature of g·θ′, {quadrature.nodes} nodes per cycle"
+    else:
+        sol = solve_ivp(
+            base_rhs(arm, drive), (0.0, t_end), base0, method="DOP853", dense_output=True, rtol=rtol, atol=atol
+        )
+        if not sol.success:
+            raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
+        pose = sol.sol
+        base = sol.sol(t).T
+        evaluations, integrator = int(sol.nfev), f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}"
+    base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
     traj = sample_trajectory(arm, t, theta, rate, base, base_rate)
     ends = np.arange(cycles + 1) * per
     return CycleSimulationResult(
@@ -138,6 +188,6 @@ def simulate_cycles(
         trajectory=traj,
         theta0_change_per_cycle=np.diff(traj.base[ends, 2]),
         ee_closure_per_cycle=np.linalg.norm(np.diff(traj.end_effector[ends], axis=0), axis=1),
-        rhs_evaluations=int(sol.nfev),
-        integrator=f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}",
+        rhs_evaluations=evaluations,
+        integrator=integrator,
     )

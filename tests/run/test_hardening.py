@@ -151,13 +151,8 @@ def test_replay_of_a_damaged_mcap_fails_and_writes_nothing(capsys, tmp_path, sho
 
 
 def _start_run(tmp_path, name, **kw):
-    spec = write_spec(
-        tmp_path,
-        SHORT.replace(
-            "cycles = 2\nsamples_per_cycle = 20\n[tracking]", "cycles = 40\nsamples_per_cycle = 20\n[tracking]"
-        ),
-        f"{name}.toml",
-    )
+    long = SHORT.replace("cycles = 2\nsamples_per_cycle = 20\ncircle", "cycles = 60\nsamples_per_cycle = 20\ncircle")
+    spec = write_spec(tmp_path, long, f"{name}.toml")
     out = tmp_path / name
     proc = subprocess.Popen(
         [sys.executable, "-u", "-m", "pipeline", "run", str(spec), "--out", str(out)],
@@ -173,8 +168,8 @@ def _start_run(tmp_path, name, **kw):
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
 def test_a_signal_leaves_finished_records_that_say_so(tmp_path, sig, code):
     proc, out = _start_run(tmp_path, f"sig{sig}")
-    for line in proc.stdout:  # wait until the cycle simulation (40 cycles) is under way
-        if line.startswith("[2/4]"):
+    for line in proc.stdout:  # wait until tracking (60 cycles of an ODE) is under way
+        if line.startswith("[3/4]"):
             break
     time.sleep(0.3)
     proc.send_signal(sig)

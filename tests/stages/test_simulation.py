@@ -40,16 +40,35 @@ def test_momentum_stays_zero_along_a_simulated_motion(paper_arm):
     assert np.max(np.abs(sim.trajectory.base_rate)) > 1e-2  # the base really moved
 
 
-def test_the_momentum_check_sees_a_right_hand_side_wrong_by_a_tenth_of_a_percent(paper_arm, monkeypatch):
-    real = simulation.base_rhs
+@pytest.mark.parametrize("integrator", ["quadrature", "ode"])
+def test_the_momentum_check_sees_a_base_rate_wrong_by_a_tenth_of_a_percent(paper_arm, monkeypatch, integrator):
+    settings = SimulationSettings(cycles=2, samples_per_cycle=50, integrator=integrator)
+    assert simulate_cycles(paper_arm, ELLIPSE_I, settings=settings).trajectory.max_momentum <= MOMENTUM_TOLERANCE
+    if integrator == "ode":
+        real = simulation.base_rhs
 
-    def wrong(arm, drive):
-        rhs = real(arm, drive)
-        return lambda t, y: 1.001 * rhs(t, y)
+        def wrong(arm, drive):
+            rhs = real(arm, drive)
+            return lambda t, y: 1.001 * rhs(t, y)
 
-    monkeypatch.setattr(simulation, "base_rhs", wrong)
-    sim = simulate_cycles(paper_arm, ELLIPSE_I, settings=SimulationSettings(cycles=2, samples_per_cycle=50))
+        monkeypatch.setattr(simulation, "base_rhs", wrong)
+    else:  # the quadrature's integrand g·θ′, wrong by 0.1%
+        connection = paper_arm.connection
+        monkeypatch.setattr(paper_arm, "connection", lambda theta: 1.001 * connection(theta))
+    sim = simulate_cycles(paper_arm, ELLIPSE_I, settings=settings)
     assert sim.trajectory.max_momentum > 10 * MOMENTUM_TOLERANCE
+
+
+def test_the_quadrature_is_the_ode_solution(paper_arm):
+    """The default Fourier quadrature against solve_ivp on the momentum equations, sample by sample."""
+    runs = {
+        i: simulate_cycles(paper_arm, ELLIPSE_I, (0.3, -0.2, 0.1), SimulationSettings(cycles=5, integrator=i))
+        for i in ("quadrature", "ode")
+    }
+    q, o = runs["quadrature"].trajectory, runs["ode"].trajectory
+    assert np.max(np.abs(q.base - o.base)) <= 1e-11
+    assert np.max(np.abs(q.end_effector - o.end_effector)) <= 1e-11
+    assert q.max_com_drift <= 1e-14  # the base is placed where the CoM stays: exact by construction
 
 
 def test_generalized_jacobian_matches_finite_differences_of_the_motion(paper_arm):
