@@ -29,8 +29,11 @@ if TYPE_CHECKING:
 DPI = 110
 
 
+#: subplot margins (figure fractions) in place of a layout pass, which costs a third of a figure's time
+MARGINS = {"left": 0.1, "right": 0.96, "bottom": 0.11, "top": 0.9, "wspace": 0.28}
+
+
 def _save(fig: Figure, path: Path) -> None:
-    fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
@@ -81,7 +84,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
     m = res.maps
     assert m is not None
     p, q = (i + 1 for i in m.plane)
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
     lim = np.percentile(np.abs(m.curvature), 98)
     im = ax.pcolormesh(m.axis, m.axis, m.curvature, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
     fig.colorbar(im, ax=ax, label="F [1/rad]")
@@ -106,7 +109,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     """Fig. 2 near the start configuration, where the loops live."""
     m = res.maps
     assert m is not None
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
     p, q = m.plane
     ring = res.initial_loop.plane_points(np.linspace(0.0, 1.0, 200))
     c = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
@@ -131,7 +134,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
 
 def figure_end_effector(res: ExperimentResult, path: Path) -> None:
     """Fig. 3: the end effector over the simulated cycles of the initial and converged loops."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), gridspec_kw=MARGINS)
     assert res.simulation is not None
     for ax, sim in zip(axes, res.simulation.runs):
         name = sim.name
@@ -151,7 +154,7 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
 
 def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     traj = track.trajectory
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw=MARGINS)
     axes[0].plot(traj.t, traj.base[:, 2], label="θ0")
     for i in range(traj.theta.shape[1]):
         axes[0].plot(traj.t, traj.theta[:, i], label=f"θ{i + 1}")
@@ -175,7 +178,7 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
 
 def figure_search(res: ExperimentResult, path: Path) -> None:
     """|ζ| against ζ evaluations for both search methods."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(6, 4), gridspec_kw={**MARGINS, "left": 0.16})
     assert res.search is not None
     for r in (res.search.result, res.search.alternative):
         if r is not None:
@@ -192,7 +195,7 @@ def figure_curve(res: ExperimentResult, path: Path) -> None:
     search = res.search
     assert search is not None and search.curve is not None
     curve = search.curve
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = plt.subplots(figsize=(8, 5.5), gridspec_kw=MARGINS)
     a_grid = np.exp(curve.scan_u)
     ax.contourf(
         a_grid,

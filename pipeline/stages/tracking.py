@@ -29,8 +29,8 @@ from ..loops.family import TWO_PI, PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..settings import TrackingSettings
-from .simulation import ATOL, RTOL, LoopDrive, base_rhs
-from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law
+from .simulation import ATOL, RTOL, BaseQuadrature
+from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
 
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m² (n = 2) or m/rad (n > 2)
 
@@ -50,35 +50,47 @@ class WorkspacePath(Protocol):
 
 
 class LoopImage:
-    """C_W: the closed end-effector path traced by one cycle of a joint loop C_J.
+    r"""C_W: the closed end-effector path traced by one cycle of a holonomic joint loop C_J.
 
-    The base motion of that cycle is integrated once (``solve_ivp`` with dense output);
-    then x_d(t) = x_E(θ(t), base(t)) and ẋ_d(t) = J_G(θ0(t), θ(t)) θ̇(t), periodic in t.
+    Along the loop (parameter σ ∈ [0, 1)) the base follows from the quadrature of
+    :class:`~pipeline.stages.simulation.BaseQuadrature` and the fixed CoM, so x_E(σ) is a
+    1-periodic function, known at N nodes and kept as its Fourier series (N doubled until the
+    series has converged). With the timing law, :math:`x_d(t) = x_E(s(t/T))` and
+    :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time.
     """
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0: ArrayLike, period: float = 1.0):
-        self.arm, self.period = arm, float(period)
-        self.drive = LoopDrive(loop, period)
-        self._base = solve_ivp(
-            base_rhs(arm, self.drive),
-            (0.0, period),
-            np.asarray(base0, float),
-            method="DOP853",
-            dense_output=True,
-            rtol=RTOL,
-            atol=ATOL,
-        ).sol
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0: ArrayLike, period: float = 1.0, nodes: int = 64):
+        self.period = float(period)
+        base0 = np.asarray(base0, float)
+        quadrature = BaseQuadrature(arm, loop)
+        com = arm.kinematics(loop.start, base0).center_of_mass
+        while True:
+            sigma = np.arange(nodes) / nodes
+            theta = loop.points(sigma)
+            base = arm.base_for_center_of_mass(theta, base0[2] + quadrature(sigma), com)
+            c = np.fft.rfft(arm.kinematics(theta, base).end_effector, axis=0) / nodes  # (K, 2)
+            if np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * max(1.0, float(np.max(np.abs(c)))) or nodes >= 4096:
+                break
+            nodes *= 2
+        keep = c[: (nodes + 1) // 2]
+        self._mean = keep[0].real
+        self._k = np.arange(1, len(keep))
+        self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)
+        self._w = 2 * np.pi * self._k
+
+    def _series(self, sigma: np.ndarray, derivative: bool) -> np.ndarray:
+        w = self._w * sigma[..., None]
+        if derivative:
+            return (-np.sin(w) * self._w) @ self._cos + (np.cos(w) * self._w) @ self._sin
+        return self._mean + np.cos(w) @ self._cos + np.sin(w) @ self._sin
 
     def position(self, t: ArrayLike) -> np.ndarray:
-        tau = np.mod(np.asarray(t, float), self.period)
-        theta, _ = self.drive(tau)
-        return self.arm.end_effector_position(theta, self._base(tau).T)
+        s, _ = timing_law(np.asarray(t, float) / self.period)
+        return self._series(np.asarray(s), False)
 
     def velocity(self, t: float) -> np.ndarray:
-        tau = float(t) % self.period
-        theta, rate = self.drive.at(tau)
-        _, j_g = self.arm.base_velocity_map_and_jacobian_at(theta, float(self._base(tau)[2]))
-        return j_g @ rate
+        s, ds = timing_law_at(float(t) / self.period)
+        return self._series(np.asarray(s), True) * (ds / self.period)
 
 
 class Circle:

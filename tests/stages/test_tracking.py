@@ -77,3 +77,20 @@ def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):
     assert result.success and result.max_tracking_error <= 1e-6
     per_cycle = np.abs(np.diff(result.state_per_cycle, axis=0))
     assert np.all(per_cycle.max(axis=1) > 1e-5)  # ... but J_G⁺ does not retrace it: drift every cycle
+
+
+def test_the_loop_image_is_the_end_effector_of_an_integrated_cycle(paper_arm, holonomic):
+    """C_W as a Fourier series against x_E along one cycle integrated by solve_ivp (the momentum equations)."""
+    image = LoopImage(paper_arm, holonomic, (0.3, -0.2, 0.1), period=1.5)
+    sim = simulate_cycles(
+        paper_arm,
+        holonomic,
+        (0.3, -0.2, 0.1),
+        SimulationSettings(cycles=1, period=1.5, samples_per_cycle=200, integrator="ode"),
+    )
+    traj = sim.trajectory
+    np.testing.assert_allclose(image.position(traj.t), traj.end_effector, rtol=0, atol=2e-11)
+    h = 1e-5
+    for t in traj.t[1:-1:17]:
+        fd = (image.position(t + h) - image.position(t - h)) / (2 * h)
+        np.testing.assert_allclose(image.velocity(t), fd, rtol=0, atol=1e-8)
