@@ -4,7 +4,7 @@ The only layer that talks to Pinocchio. Everything above works on numpy arrays o
 """
 
 from .arm import Body, FreeFloatingArm, Kinematics, rotation
-from .singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_at, singularity_margin
+from .singularity import SINGULAR_THRESHOLD, crosses_singularity, singularity_margin
 from .urdf import ArmDescription, ChainJoint, describe_urdf
 
 __all__ = [
@@ -16,7 +16,6 @@ __all__ = [
     "Kinematics",
     "crosses_singularity",
     "describe_urdf",
-    "margin_at",
     "rotation",
     "singularity_margin",
 ]

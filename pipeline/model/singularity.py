@@ -11,9 +11,6 @@ The **singularity margin** m(θ) measures the distance from rank loss:
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
-
-from .arm import FreeFloatingArm
 
 #: below this |margin| a configuration counts as singular (m² for n = 2, m/rad for n > 2)
 SINGULAR_THRESHOLD = 1e-6
@@ -35,11 +32,6 @@ def singularity_margin(jacobian: np.ndarray) -> np.ndarray:
     if jacobian.shape[-1] == 2:
         return np.linalg.det(jacobian)
     return np.linalg.svd(jacobian, compute_uv=False)[..., -1]
-
-
-def margin_at(arm: FreeFloatingArm, theta: ArrayLike) -> np.ndarray:
-    """The singularity margin at joint angles (..., n)."""
-    return singularity_margin(arm.generalized_jacobian(theta))
 
 
 def crosses_singularity(margin: np.ndarray, threshold: float = SINGULAR_THRESHOLD) -> bool:
