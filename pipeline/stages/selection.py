@@ -114,6 +114,19 @@ def select_loop(
         f"{math.pi * curve.product:.5g} rad²: {len(curve.branches)} branches, {len(points)} loops"
     )
     usable = [p for p in points if _usable(p)]
+    if not points and curve.scan_zeta.size:
+        lo, hi = float(curve.scan_zeta.min()), float(curve.scan_zeta.max())
+        return evaluate(
+            arm,
+            first.loop,
+            settings.select,
+            f"no loop of the ellipse family reaches ζ = {curve.target:g} "
+            f"rad: at area {math.pi * curve.product:.5g} rad² its loops give ζ from {lo:.3g} to {hi:.3g} rad "
+            f"(b/a in [{curve.aspect[0]:g}, {curve.aspect[1]:g}]); choose a search.target_zeta in that "
+            "range or a larger loop",
+            zeta=first.zeta,
+            success=False,
+        )
     if not usable:
         top = max((p.clearance for p in points), default=0.0)
         return evaluate(

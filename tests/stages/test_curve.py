@@ -207,3 +207,14 @@ def test_optimal_fourier_loops_are_clearer_than_any_ellipse(paper_arm):
     assert chosen.success and chosen.clearance > 0.08 and chosen.best_ellipse_clearance == best_ellipse
     assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-12 and chosen.loop.area == pytest.approx(0.17 * math.pi)
     assert not chosen.check.crosses_singularity
+
+
+def test_an_unreachable_target_says_which_zeta_the_family_can_give(paper_arm):
+    s = SearchSettings(target_zeta=0.5)
+    first = search_loop(paper_arm, ELLIPSE_I, s)
+    curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [])
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    assert not first.success and not chosen.success and not curve.points
+    lo, hi = curve.scan_zeta.min(), curve.scan_zeta.max()
+    assert -0.05 < lo < 0 < hi < 0.05  # ellipse I's area gives |ζ| of a few 1e-2 rad at most
+    assert "no loop of the ellipse family reaches ζ = 0.5 rad" in chosen.message and f"{hi:.3g}" in chosen.message
