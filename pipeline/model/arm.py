@@ -398,6 +398,25 @@ class FreeFloatingArm:
             poses.reshape(lead + (len(self._frames), 3)),
         )
 
+    def kinematics_by_pinocchio(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:
+        """:meth:`kinematics` by Pinocchio's forward kinematics, one configuration at a time: the
+        reference the batched path is tested and benchmarked against."""
+        flat, lead = self._flatten(theta)
+        q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,))).reshape(-1, self.model.nq)
+        model, data, frames = self.model, self.data, self._body_frames
+        ee, com, poses = np.empty((len(q), 2)), np.empty((len(q), 2)), np.empty((len(q), len(frames), 3))
+        for k in range(len(q)):
+            com[k] = pin.centerOfMass(model, data, q[k])[:2]  # also runs forward kinematics
+            pin.updateFramePlacements(model, data)
+            ee[k] = data.oMf[self._ee_frame].translation[:2]
+            for b, fid in enumerate(frames):
+                placement = data.oMf[fid]
+                poses[k, b] = (
+                    *placement.translation[:2],
+                    np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]),
+                )
+        return Kinematics(ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3)))
+
     def end_effector_position(self, theta: ArrayLike, base: ArrayLike) -> np.ndarray:
         """End-effector position (..., 2) [m] in the inertial frame."""
         return self.kinematics(theta, base).end_effector

@@ -96,6 +96,18 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)"
     )
 
+    bases = np.random.default_rng(1).uniform(-1, 1, (count, 3))
+    kin_batched = _best(lambda: arm.kinematics(thetas, bases), repeat) / count * 1e6
+    kin_single = (
+        _best(lambda: arm.kinematics_by_pinocchio(one, bases[: len(one)]), max(1, repeat // 2)) / len(one) * 1e6
+    )
+    out["kinematics_batched_us_per_sample"] = kin_batched
+    out["kinematics_pinocchio_us_per_sample"] = kin_single
+    print(
+        f"kinematics (end effector, CoM, body poses): batched SE(2) {kin_batched:.2f} µs/sample, Pinocchio one "
+        f"at a time {kin_single:.2f} µs/sample ({kin_single / kin_batched:.0f}×)"
+    )
+
     loop = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
     out["zeta_us_per_eval"] = _best(lambda: zeta_line(arm, loop), 20) * 1e6
     out["zeta_nodes"] = _zeta_nodes(arm, loop)

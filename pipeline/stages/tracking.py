@@ -202,27 +202,34 @@ def track(
     rtol: float = RTOL,
     atol: float = ATOL,
 ) -> TrackingResult:
-    """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0)."""
+    """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
+
+    The integrated state is (θ0, θ): zero linear momentum keeps the system CoM where it started,
+    which fixes the base position (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
+    """
     gain, per = settings.gain, settings.samples_per_cycle
     period = path.period
+    base0 = np.asarray(base0, float)
+    com = arm.kinematics(np.asarray(theta_start, float), base0).center_of_mass
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        base, theta = y[:3], y[3:]
-        g, j_g = arm.base_velocity_map_and_jacobian_at(theta, base[2])
+        theta0, theta = y[0], y[1:]
+        g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
         xdot = path.velocity(t)
         if gain:
+            base = arm.base_for_center_of_mass(theta, theta0, com)
             xdot = xdot + gain * (path.position(t) - arm.end_effector_position(theta, base))
         rate = resolved_rates(j_g, xdot)
-        return np.concatenate([g @ rate, rate])
+        return np.concatenate([[g[2] @ rate], rate])
 
     def singular(t: float, y: np.ndarray) -> float:
-        _, j_g = arm.base_velocity_map_and_jacobian_at(y[3:], y[2])
+        _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
         return abs(float(singularity_margin(j_g))) - singular_threshold
 
     singular.terminal = True  # type: ignore[attr-defined]
     singular.direction = -1  # type: ignore[attr-defined]
 
-    y0 = np.concatenate([np.asarray(base0, float), np.asarray(theta_start, float)])
+    y0 = np.concatenate([[base0[2]], np.asarray(theta_start, float)])
     t_end = settings.cycles * period
     sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", events=singular, dense_output=True, rtol=rtol, atol=atol)
     times = np.linspace(0.0, t_end, settings.cycles * per + 1)
@@ -231,11 +238,11 @@ def track(
     if sol.status == 1:  # the singularity event: the motion ends there, and so do the samples
         t_hit, y_hit = float(sol.t_events[0][0]), sol.y_events[0][0]
         times = np.append(times[times < t_hit], t_hit)
-        _, j_hit = arm.base_velocity_map_and_jacobian_at(y_hit[3:], y_hit[2])
+        _, j_hit = arm.base_velocity_map_and_jacobian_at(y_hit[1:], y_hit[0])
         stop = SingularityStop(
             t_hit,
-            float(y_hit[2]),
-            tuple(float(x) for x in y_hit[3:]),
+            float(y_hit[0]),
+            tuple(float(x) for x in y_hit[1:]),
             float(singularity_margin(j_hit)),
             margin_label(arm.n),
         )
@@ -243,10 +250,18 @@ def track(
     elif not sol.success:
         success, message = False, f"tracking: the integrator failed ({sol.message})"
         times = times[times <= sol.t[-1]]
-    states = sol.sol(times).T
+
+    def motion(t: np.ndarray) -> np.ndarray:
+        """(x0, y0, θ0, θ) at times t, (3 + n, T): the integrated (θ0, θ) and the base from the CoM."""
+        y = sol.sol(t)
+        base = arm.base_for_center_of_mass(y[1:].T, y[0], com)
+        return np.vstack([base.T[:2], y])
+
+    states = motion(times).T
     if stop is not None:
-        states[-1] = sol.y_events[0][0]
-    rates = differentiate(sol.sol, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
+        y_hit = sol.y_events[0][0]
+        states[-1] = np.concatenate([arm.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
+    rates = differentiate(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
     traj = sample_trajectory(arm, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
     reference = path.position(times)
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples

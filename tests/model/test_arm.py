@@ -90,19 +90,6 @@ def test_random_arms_match_the_closed_form(tmp_path, params, seed):
     np.testing.assert_allclose(arm.curvature_matrix(theta), closed_form_curvature(params, theta), rtol=1e-8, atol=1e-10)
 
 
-def pinocchio_kinematics(arm, theta, base):
-    """Pinocchio's forward kinematics, one configuration at a time: the reference for the batched SE(2) path."""
-    q = arm.configuration(theta, base)
-    pin.centerOfMass(arm.model, arm.data, q)
-    pin.updateFramePlacements(arm.model, arm.data)
-    ee = arm.data.oMf[arm.model.getFrameId(arm.end_effector)].translation[:2]
-    poses = []
-    for name in arm.body_names:
-        placement = arm.data.oMf[arm.model.getFrameId(name)]
-        poses.append([*placement.translation[:2], np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0])])
-    return ee, arm.data.com[0][:2], np.array(poses)
-
-
 @pytest.mark.parametrize(
     "edit",
     [{}, {"joint_axis": "0 0 -1"}, {"joint_rpy": "0 0 0.3"}, {"continuous": True}],
@@ -119,9 +106,7 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
     )
     thetas = RNG.uniform(-np.pi, np.pi, (20, 2))
     bases = RNG.uniform(-2, 2, (20, 3))
-    kin = arm.kinematics(thetas, bases)
-    for k in range(20):
-        ee, com, poses = pinocchio_kinematics(arm, thetas[k], bases[k])
-        np.testing.assert_allclose(kin.end_effector[k], ee, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(kin.center_of_mass[k], com, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(kin.link_poses[k], poses, rtol=0, atol=1e-13)
+    kin, ref = arm.kinematics(thetas, bases), arm.kinematics_by_pinocchio(thetas, bases)
+    np.testing.assert_allclose(kin.end_effector, ref.end_effector, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(kin.center_of_mass, ref.center_of_mass, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(kin.link_poses, ref.link_poses, rtol=0, atol=1e-13)
