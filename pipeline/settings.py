@@ -89,3 +89,13 @@ class TrackingSettings:
     circle_center: tuple[float, ...] | None = key(
         None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W"
     )
+
+
+@dataclass(frozen=True)
+class RobustnessSettings:
+    """``[robustness]``: the model's loop on the plant (:mod:`pipeline.stages.robustness`)."""
+
+    cycles: int = key(20, ge=1, le=2_000, doc="open-loop cycles of the model's loop on the plant")
+    correction_cycles: int = key(40, ge=2, le=500, doc="the most cycles the correction may take")
+    tolerance: float = key(1e-10, gt=0, le=1e-4, doc="|Δθ0| per cycle, and the final attitude error, to reach [rad]")
+    max_turn: float = key(0.01, gt=0, le=0.5, doc="the largest base turn a reorientation cycle may aim at [rad]")

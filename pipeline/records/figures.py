@@ -255,6 +255,33 @@ def figure_curve(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
+def figure_robustness(res: ExperimentResult, path: Path) -> None:
+    """|Δθ0| per cycle on the plant: the model's loop open loop against the corrected cycles."""
+    r = res.robustness
+    assert r is not None
+    fig, ax = plt.subplots(figsize=(7, 4.5), gridspec_kw={**MARGINS, "left": 0.13})
+    floor = 1e-18
+    k = np.arange(1, len(r.open_loop.theta0_change_per_cycle) + 1)
+    ax.semilogy(
+        k,
+        np.maximum(np.abs(r.open_loop.theta0_change_per_cycle), floor),
+        "o-",
+        ms=3,
+        label="model's loop, open loop: |Δθ0|",
+    )
+    c = np.arange(1, len(r.cycles) + 1)
+    ax.semilogy(c, [max(abs(x.theta0_change), floor) for x in r.cycles], "s-", ms=4, label="corrected: |Δθ0|")
+    ax.semilogy(
+        c, [max(abs(x.attitude_error), floor) for x in r.cycles], "^--", ms=4, label="corrected: |attitude error|"
+    )
+    if r.holonomic_cycles is not None:
+        ax.axvline(r.holonomic_cycles + 0.5, color="0.5", ls=":", lw=1, label="holonomic, then reorientation")
+    ax.axhline(r.tolerance, color="k", ls=":", lw=1, label="tolerance")
+    ax.set(xlabel="cycle", ylabel="[rad]", title="Repeatable motion on the plant from the measured attitude")
+    ax.legend(loc="lower right", fontsize=8)
+    _save(fig, path)
+
+
 def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
     """Every figure the finished stages allow; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -274,6 +301,8 @@ def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
             make("search_curve.png", figure_curve, res)
     if res.simulation is not None and len(res.simulation.runs) == 2:
         make("fig3_end_effector.png", figure_end_effector, res)
+    if res.robustness is not None:
+        make("robustness.png", figure_robustness, res)
     if res.tracking is not None:
         c_w, circle = res.tracking.c_w, res.tracking.circle
         make("fig4_tracking.png", _figure_tracking, c_w, f"Fig. 4 — tracking C_W with J_G⁺, {c_w.cycles} cycles")

@@ -164,6 +164,28 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
             f"The note: the drift of the configuration variables is negligible along C_W. "
             f"Here the largest is {worst:.2e} rad: {verdict}.",
         ]
+    rob = doc.get("robustness")
+    if rob:
+        o, c = rob["open_loop"], rob["corrected"]
+        drift = o["joint_drift_per_cycle"]
+        tracked = (
+            f"joint drift per cycle {', '.join(f'{x:.2e}' for x in drift)} rad over {o['tracking_cycles']} cycles"
+            if drift is not None
+            else _cell(o["tracking_message"])
+        )
+        lines += [
+            "",
+            "## Repeatable motion on the plant (the note's future work)",
+            "",
+            "| | Δθ0 per cycle [rad] | notes |",
+            "|---|---|---|",
+            f"| the model's loop, open loop on the plant | {o['theta0_drift_per_cycle']:.3e} | x_E drifts "
+            f"{o['ee_drift_per_cycle']:.2e} m per cycle |",
+            f"| the model's C_W tracked on the plant with the model's J_G⁺ | — | {tracked} |",
+            f"| corrected from the measured attitude, after {c['cycles']} cycles | "
+            f"{c['theta0_drift_per_cycle']:.1e} | attitude error {c['final_attitude_error']:.1e} rad after "
+            f"{c['total_cycles']} cycles |",
+        ]
     if figures:
         lines += ["", "## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figures]
     path.write_text("\n".join(lines) + "\n")

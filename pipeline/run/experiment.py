@@ -6,20 +6,24 @@ result to the recorders. A script can call :func:`run_stages` (or each stage fun
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import StageError
+from ..errors import SpecError, StageError
 from ..loops.ellipse import EllipseLoop
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
 from ..model.arm import FreeFloatingArm
+from ..model.plant import perturb_urdf
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
+from ..stages.robustness import RobustnessResult, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
@@ -118,19 +122,33 @@ class ExperimentResult:
     search: SearchStage | None = None
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
+    robustness: RobustnessResult | None = None
+    plant: FreeFloatingArm | None = None  #: the arm as it really is (``[plant]``), or None
     durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
 
     @property
     def stage_results(self) -> list[Any]:
         """The results of the stages that completed, in order."""
-        return [r for r in (self.maps, self.search, self.simulation, self.tracking) if r is not None]
+        return [r for r in (self.maps, self.search, self.simulation, self.tracking, self.robustness) if r is not None]
 
 
 def build(spec: Spec) -> ExperimentResult:
-    """Load the arm and check the spec against it (no stage has run yet)."""
+    """Load the arm (and the plant, if the spec has one) and check the spec against them (no stage
+    has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy."""
     arm = FreeFloatingArm(spec.urdf, spec.robot.end_effector)
     check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
-    return ExperimentResult(spec, arm, spec.initial_loop())
+    plant = None
+    if spec.plant_urdf is not None:
+        plant = FreeFloatingArm(spec.plant_urdf, spec.robot.end_effector)
+    elif spec.plant.perturbed:
+        p = spec.plant
+        folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
+        plant = FreeFloatingArm(
+            perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effector
+        )
+    if plant is not None and plant.joint_names != arm.joint_names:
+        raise SpecError(f"the plant's joints {plant.joint_names} are not the model's {arm.joint_names}")
+    return ExperimentResult(spec, arm, spec.initial_loop(), plant=plant)
 
 
 def stage_maps(res: ExperimentResult) -> str:
@@ -225,11 +243,40 @@ def stage_tracking(res: ExperimentResult) -> str:
     return text
 
 
+def stage_robustness(res: ExperimentResult) -> str:
+    spec = res.spec
+    if res.plant is None:
+        return "skipped: the spec has no [plant]"
+    assert res.search is not None
+    if spec.search.target_zeta != 0:
+        return "skipped: the correction drives a holonomic loop, and this spec's loop has a target ζ"
+    r = res.robustness = robustness(
+        res.arm, res.plant, res.search.loop, spec.theta, spec.base, spec.robustness, spec.simulation.period
+    )
+    if r.holonomic_cycles is None:
+        raise StageError(
+            f"robustness: the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
+            f"{len(r.cycles)} cycles (last {r.cycles[-1].theta0_change:.3e} rad)"
+        )
+    tracked = (
+        f"C_W on the plant with the model's J_G⁺: {r.tracking.message}"
+        if r.tracking.stop is not None
+        else f"C_W on the plant: max |Δθ| {np.max(np.abs(r.tracking.joint_drift)) / r.tracking.cycles:.2e} rad/cycle"
+    )
+    return (
+        f"{tracked}; "
+        f"open loop on the plant: Δθ0 {r.open_loop.theta0_drift_per_cycle:.3e} rad/cycle; corrected from the "
+        f"measured attitude in {r.holonomic_cycles} cycles to {r.theta0_drift_per_cycle:.1e} rad/cycle, "
+        f"attitude error {r.final_attitude_error:.1e} rad after {len(r.cycles)} cycles"
+    )
+
+
 STAGES: tuple[tuple[str, Callable[[ExperimentResult], str]], ...] = (
     ("maps", stage_maps),
     ("loop search", stage_search),
     ("cycle simulation", stage_simulation),
     ("workspace tracking", stage_tracking),
+    ("robustness", stage_robustness),
 )
 
 

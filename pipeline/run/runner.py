@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import platform
+import shutil
 import signal
 import subprocess
 import sys
@@ -118,6 +119,8 @@ def run_spec(
     run_dir, run_id = new_run_dir(spec, out, logs)
     progress(f"run {run_id}: {spec.name} → {run_dir}")
     (run_dir / "spec.toml").write_text(spec.as_run())
+    if res.plant is not None and spec.plant.perturbed:
+        shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
     manifest = _manifest(spec, run_id, _now())
     (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))

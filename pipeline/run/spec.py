@@ -22,7 +22,7 @@ from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
 from ..schema import REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
-from ..settings import MapSettings, SearchSettings, SimulationSettings, TrackingSettings
+from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,21 @@ class ReferenceTable:
         return (self.a, self.b, self.phi)
 
 
+@dataclass(frozen=True)
+class PlantTable:
+    """``[plant]``: the arm as it really is; loops and J_G still come from ``[robot]`` (the model)."""
+
+    urdf: str | None = key(None, doc="the true arm's URDF, relative to the spec file (or perturb the model:)")
+    mass: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's mass")
+    izz: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's izz")
+    com: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each CoM coordinate")
+    seed: int = key(0, ge=0, le=2**32 - 1, doc="seed of the perturbation draws")
+
+    @property
+    def perturbed(self) -> bool:
+        return self.mass > 0 or self.izz > 0 or self.com > 0
+
+
 #: every section a spec may have, and the dataclass of its table
 SECTIONS: dict[str, type] = {
     "experiment": ExperimentTable,
@@ -88,6 +103,8 @@ SECTIONS: dict[str, type] = {
     "simulation": SimulationSettings,
     "tracking": TrackingSettings,
     "reference": ReferenceTable,
+    "plant": PlantTable,
+    "robustness": RobustnessSettings,
 }
 REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
 #: samples of one recorded motion (cycles × samples_per_cycle): about 300 bytes each in memory,
@@ -111,6 +128,8 @@ class Spec:
     simulation: SimulationSettings
     tracking: TrackingSettings
     reference: ReferenceTable
+    plant: PlantTable
+    robustness: RobustnessSettings
 
     @property
     def name(self) -> str:
@@ -119,6 +138,14 @@ class Spec:
     @property
     def urdf(self) -> Path:
         urdf = Path(self.robot.urdf)
+        return urdf if urdf.is_absolute() else (self.path.parent / urdf).resolve()
+
+    @property
+    def plant_urdf(self) -> Path | None:
+        """The true arm's URDF from ``[plant] urdf`` (a perturbed plant is written into the run directory)."""
+        if self.plant.urdf is None:
+            return None
+        urdf = Path(self.plant.urdf)
         return urdf if urdf.is_absolute() else (self.path.parent / urdf).resolve()
 
     @property
@@ -151,6 +178,8 @@ class Spec:
         """The spec as a TOML document that runs the same from anywhere (the URDF path absolute)."""
         data = copy.deepcopy(self.data)
         data["robot"]["urdf"] = str(self.urdf)
+        if self.plant_urdf is not None:
+            data["plant"]["urdf"] = str(self.plant_urdf)
         return dump_toml(data)
 
 
@@ -203,6 +232,11 @@ def parse_spec(data: dict, path: Path) -> Spec:
     lo, hi = tables["search"].aspect
     if not lo < hi:
         raise SpecError(f"{path}: search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")
+    plant = tables["plant"]
+    if plant.urdf is not None and plant.perturbed:
+        raise SpecError(f"{path}: [plant] takes either urdf or the perturbation (mass, izz, com), not both")
+    if "plant" in data and plant.urdf is None and not plant.perturbed:
+        raise SpecError(f"{path}: [plant] needs urdf, or a standard deviation mass, izz or com above 0")
     reference = tables["reference"]
     given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
     if given and len(given) != 3:

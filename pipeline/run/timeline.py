@@ -15,6 +15,7 @@ import numpy as np
 from ..loops.ellipse import EllipseLoop
 from ..records.base import LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
 from ..stages.maps import CurvatureMap
+from ..stages.robustness import RobustnessResult
 from .experiment import SearchStage, SimulationStage, TrackingStage
 
 GAP = 1.0  #: seconds between items on the recorded timeline
@@ -69,6 +70,22 @@ def _(result: TrackingStage) -> list[Record]:
         for t in (result.c_w, result.circle)
         if t is not None and len(t.trajectory.t) > 1
     ]
+
+
+@records_of.register
+def _(result: RobustnessResult) -> list[Record]:
+    items: list[Record] = [
+        MotionRecord("robustness/open_loop", result.open_loop.trajectory),
+        MotionRecord(
+            "robustness/C_W_on_plant",
+            result.tracking.trajectory,
+            result.tracking.reference,
+            result.tracking.tracking_error,
+        ),
+    ]
+    if result.corrected is not None:
+        items.append(MotionRecord("robustness/corrected", result.corrected))
+    return items
 
 
 def duration(item: Record) -> float:

@@ -201,26 +201,33 @@ def track(
     singular_threshold: float = TRACKING_SINGULAR_THRESHOLD,
     rtol: float = RTOL,
     atol: float = ATOL,
+    plant: FreeFloatingArm | None = None,
 ) -> TrackingResult:
     """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
 
     The integrated state is (θ0, θ): zero linear momentum keeps the system CoM where it started,
     which fixes the base position (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
+
+    With a ``plant`` (the arm as it really is), the controller still uses the model ``arm``'s J_G⁺
+    at the measured (θ0, θ), but the base turns by the plant's connection, θ̇0 = g_plant(θ)·θ̇, and
+    positions and momentum are the plant's.
     """
     gain, per = settings.gain, settings.samples_per_cycle
     period = path.period
     base0 = np.asarray(base0, float)
-    com = arm.kinematics(np.asarray(theta_start, float), base0).center_of_mass
+    real = plant if plant is not None else arm
+    com = real.kinematics(np.asarray(theta_start, float), base0).center_of_mass
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta0, theta = y[0], y[1:]
         g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
         xdot = path.velocity(t)
         if gain:
-            base = arm.base_for_center_of_mass(theta, theta0, com)
-            xdot = xdot + gain * (path.position(t) - arm.end_effector_position(theta, base))
+            base = real.base_for_center_of_mass(theta, theta0, com)
+            xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))
         rate = resolved_rates(j_g, xdot)
-        return np.concatenate([[g[2] @ rate], rate])
+        g0 = g[2] if plant is None else plant.base_velocity_map_at(theta, theta0)[2]
+        return np.concatenate([[g0 @ rate], rate])
 
     def singular(t: float, y: np.ndarray) -> float:
         _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
@@ -254,15 +261,15 @@ def track(
     def motion(t: np.ndarray) -> np.ndarray:
         """(x0, y0, θ0, θ) at times t, (3 + n, T): the integrated (θ0, θ) and the base from the CoM."""
         y = sol.sol(t)
-        base = arm.base_for_center_of_mass(y[1:].T, y[0], com)
+        base = real.base_for_center_of_mass(y[1:].T, y[0], com)
         return np.vstack([base.T[:2], y])
 
     states = motion(times).T
     if stop is not None:
         y_hit = sol.y_events[0][0]
-        states[-1] = np.concatenate([arm.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
+        states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
     rates = differentiate(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
-    traj = sample_trajectory(arm, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
+    traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
     reference = path.position(times)
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
     margins = singularity_margin(arm.generalized_jacobian(traj.theta))

@@ -169,7 +169,7 @@ def _start_run(tmp_path, name, **kw):
 def test_a_signal_leaves_finished_records_that_say_so(tmp_path, sig, code):
     proc, out = _start_run(tmp_path, f"sig{sig}")
     for line in proc.stdout:  # wait until tracking (60 cycles of an ODE) is under way
-        if line.startswith("[3/4]"):
+        if line.startswith("[3/"):  # the cycle simulation is done: tracking runs next
             break
     time.sleep(0.3)
     proc.send_signal(sig)

@@ -134,3 +134,41 @@ def test_the_example_script_records_one_run_per_start(tmp_path):
         res = json.loads(path.read_text())
         assert res["status"] == "complete" and abs(res["loop_search"]["converged"]["zeta"]) <= 1e-10
         assert str(path.parent.relative_to(tmp_path)) in proc.stdout
+
+
+def test_the_robust_spec_runs_end_to_end(tmp_path):
+    out = tmp_path / "robust"
+    spec = load_spec(ROOT / "experiments" / "robust.toml").replace(
+        {
+            "robustness.cycles": 3,
+            "simulation.cycles": 2,
+            "simulation.samples_per_cycle": 20,
+            "tracking.cycles": 2,
+            "tracking.samples_per_cycle": 20,
+            "maps.grid": 24,
+        }
+    )
+    outcome = runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
+    assert outcome.status == "complete", outcome.error
+    rob = outcome.results["robustness"]
+    assert abs(rob["open_loop"]["theta0_drift_per_cycle"]) > 1e-7  # the model's loop drifts on the plant
+    assert rob["corrected"]["success"] and abs(rob["corrected"]["theta0_drift_per_cycle"]) <= 1e-10
+    assert abs(rob["corrected"]["final_attitude_error"]) <= 1e-10 and len(rob["corrected"]["loops"]) >= 3
+    assert (out / "plant.urdf").is_file() and (out / "figures" / "robustness.png").is_file()
+    counts, _, _ = read_mcap(out / "run.mcap")
+    assert counts["/robustness/corrected/state"] > 40 and "/robustness/open_loop/tf" in counts
+    assert "Repeatable motion on the plant" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "table, needle",
+    [
+        ('[plant]\nurdf = "x.urdf"\nmass = 0.05', "not both"),
+        ("[plant]\nseed = 3", "needs urdf, or a standard deviation"),
+    ],
+)
+def test_a_plant_needs_one_kind_of_truth(tmp_path, table, needle):
+    from pipeline.errors import SpecError
+
+    with pytest.raises(SpecError, match=needle):
+        load_spec(write_spec(tmp_path, SHORT + "\n" + table + "\n"))

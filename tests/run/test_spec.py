@@ -36,7 +36,7 @@ def test_defaults_come_from_the_settings_tables(tmp_path):
     assert spec.tracking == TrackingSettings(cycles=2, samples_per_cycle=20, circle_center=(0.0, -0.05))
 
 
-@pytest.mark.parametrize("name", ["paper.toml", "paper_fourier.toml", "offset_2link.toml", "three_link.toml"])
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "experiments").glob("*.toml")))
 def test_every_shipped_spec_is_valid(name):
     load_spec(ROOT / "experiments" / name)
 

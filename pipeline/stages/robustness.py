@@ -1,0 +1,220 @@
+r"""Repeatable motion without exact parameters: the model's loop on the plant, and its correction.
+
+A loop found on the model is holonomic for the model. On the plant (the arm as it is) the same
+joint loop turns the base by ζ_plant(loop) per cycle: the **open-loop drift**. Tracking the
+model's C_W with the model's J_G⁺ drifts too.
+
+**Cycle-to-cycle correction.** Only the base attitude is measured, once per cycle (a star
+tracker), so only Δθ0 of each cycle is known: ζ_plant of the loop just run. The loop moves along
+one line of the family's constant-area chart, x(s) = x₀ + s d, with d the direction of the
+model's exact ∇ζ at x₀; along it ζ_plant(s) is a smooth function of one variable, and secant
+steps (the slope started from the model's |∇ζ|, then updated from each pair of measured cycles)
+
+.. math:: s_{k+1} = s_k - \frac{\Delta\theta_{0,k} - \zeta^*_k}{\sigma_k}, \qquad
+          \sigma_{k+1} = \frac{\Delta\theta_{0,k+1} - \Delta\theta_{0,k}}{s_{k+1} - s_k}
+
+drive it to the target ζ*. First ζ* = 0 until |Δθ0| ≤ ``tolerance``: a holonomic loop of the
+plant. The attitude error accumulated meanwhile is then removed by reorientation loops on the
+same line, ζ*_k = −(attitude error so far), clamped to ±``max_turn`` per cycle, until the error
+is below the tolerance. Every cycle starts and ends at the start configuration at rest, so the
+loop may change between cycles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..loops.family import PlaneLoop
+from ..loops.zeta import zeta_gradient
+from ..model.arm import FreeFloatingArm
+from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
+from .simulation import CycleSimulationResult, simulate_cycles
+from .tracking import LoopImage, TrackingResult, track
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class CorrectedCycle:
+    """One cycle of the correction, as it was run on the plant."""
+
+    index: int  #: 1-based
+    phase: str  #: "holonomic" (driving Δθ0 to 0) or "reorient" (removing the attitude error)
+    loop: PlaneLoop
+    target: float  #: ζ* of the cycle, rad
+    theta0_change: float  #: the measured Δθ0 of the cycle, rad
+    attitude_error: float  #: θ0 − θ0(0) after the cycle, rad
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "cycle": self.index,
+            "phase": self.phase,
+            **self.loop.describe(),
+            "target": self.target,
+            "theta0_change": self.theta0_change,
+            "attitude_error": self.attitude_error,
+        }
+
+
+@dataclass
+class RobustnessResult:
+    """The model's loop on the plant, open loop and corrected cycle by cycle."""
+
+    open_loop: CycleSimulationResult  #: the model's loop, run on the plant
+    tracking: TrackingResult  #: the model's C_W tracked on the plant with the model's J_G⁺
+    cycles: list[CorrectedCycle] = field(default_factory=list)
+    holonomic_cycles: int | None = None  #: cycles until |Δθ0| ≤ tolerance (None: not reached)
+    corrected: Trajectory | None = None  #: every corrected cycle, end to end
+    tolerance: float = 1e-10
+
+    section: ClassVar[str] = "robustness"
+
+    @property
+    def theta0_drift_per_cycle(self) -> float:
+        """The last holonomic-phase cycle's |Δθ0|, rad (the corrected loop's drift on the plant)."""
+        holonomic = [c for c in self.cycles if c.phase == "holonomic"]
+        return holonomic[-1].theta0_change if holonomic else float("nan")
+
+    @property
+    def final_attitude_error(self) -> float:
+        return self.cycles[-1].attitude_error if self.cycles else 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.holonomic_cycles is not None and abs(self.final_attitude_error) <= self.tolerance
+
+    def to_json(self) -> dict[str, Any]:
+        t = self.tracking
+        return {
+            "open_loop": {
+                "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
+                "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
+                "joint_drift_per_cycle": (t.joint_drift / t.cycles).tolist() if t.cycles else None,
+                "tracking_cycles": t.cycles,
+                "tracking_message": t.message,
+                "tracking_stop": None if t.stop is None else t.stop.to_json(),
+                "max_tracking_error": t.max_tracking_error,
+            },
+            "corrected": {
+                "success": self.success,
+                "cycles": self.holonomic_cycles,
+                "total_cycles": len(self.cycles),
+                "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
+                "final_attitude_error": self.final_attitude_error,
+                "loops": [c.to_json() for c in self.cycles],
+            },
+        }
+
+
+def correct_cycles(
+    model: FreeFloatingArm,
+    plant: FreeFloatingArm,
+    loop: PlaneLoop,
+    base0: ArrayLike,
+    settings: RobustnessSettings,
+    period: float = 1.0,
+    samples_per_cycle: int = 40,
+) -> tuple[list[CorrectedCycle], int | None, Trajectory | None]:
+    """The cycle-to-cycle correction of the module doc: the cycles run, the cycle at which the loop
+    became holonomic on the plant, and the plant's motion over all of them."""
+    family = loop.make_family()
+    chart = family.chart(loop.params, "log")
+    grad = zeta_gradient(model, family, loop.params).gradient @ chart.jacobian(chart.x0)
+    direction = grad / np.linalg.norm(grad)
+    slope = float(np.linalg.norm(grad))  # dζ/ds along d, from the model
+    s, previous = 0.0, None
+    base = np.asarray(base0, float)
+    attitude, holonomic_at, cycles, motions = 0.0, None, [], []
+    for k in range(1, settings.correction_cycles + 1):
+        phase = "holonomic" if holonomic_at is None else "reorient"
+        target = 0.0 if phase == "holonomic" else float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
+        current = family.loop(chart.params(chart.x0 + s * direction))
+        sim = simulate_cycles(
+            plant, current, base, SimulationSettings(cycles=1, period=period, samples_per_cycle=samples_per_cycle)
+        )
+        change = float(sim.theta0_change_per_cycle[0])  # the star tracker's reading, once per cycle
+        attitude += change
+        base = sim.trajectory.base[-1]
+        cycles.append(CorrectedCycle(k, phase, current, target, change, attitude))
+        motions.append(sim.trajectory)
+        if phase == "holonomic" and abs(change) <= settings.tolerance:
+            holonomic_at = k
+        if holonomic_at is not None and abs(attitude) <= settings.tolerance:
+            break
+        if previous is not None and abs(s - previous[0]) > 1e-15:
+            secant = (change - previous[1]) / (s - previous[0])
+            if np.isfinite(secant) and secant != 0.0:
+                slope = secant
+        previous = (s, change)
+        next_target = 0.0 if holonomic_at is None else float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
+        s -= (change - next_target) / slope  # the secant step onto ζ_plant(s) = the next cycle's target
+    return cycles, holonomic_at, _joined(motions, period)
+
+
+def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:
+    """Cycles end to end on one clock (each cycle's first sample is the previous one's last)."""
+    if not motions:
+        return None
+    parts = [motions[0]] + [_tail(m) for m in motions[1:]]
+    offsets = [k * period for k in range(len(motions))]
+    fields = {}
+    for name in (
+        "theta",
+        "theta_rate",
+        "base",
+        "base_rate",
+        "end_effector",
+        "center_of_mass",
+        "link_poses",
+        "momentum",
+    ):
+        fields[name] = np.concatenate([getattr(p, name) for p in parts])
+    t = np.concatenate([p.t + off for p, off in zip(parts, offsets)])
+    return Trajectory(t=t, **fields)
+
+
+def _tail(m: Trajectory) -> Trajectory:
+    return Trajectory(
+        m.t[1:],
+        m.theta[1:],
+        m.theta_rate[1:],
+        m.base[1:],
+        m.base_rate[1:],
+        m.end_effector[1:],
+        m.center_of_mass[1:],
+        m.link_poses[1:],
+        m.momentum[1:],
+    )
+
+
+def robustness(
+    model: FreeFloatingArm,
+    plant: FreeFloatingArm,
+    loop: PlaneLoop,
+    theta_start: ArrayLike,
+    base0: ArrayLike,
+    settings: RobustnessSettings = RobustnessSettings(),
+    period: float = 1.0,
+    samples_per_cycle: int = 40,
+) -> RobustnessResult:
+    """The model's ``loop`` on the ``plant``: open loop for ``settings.cycles``, C_W tracked with the
+    model's J_G⁺, then the cycle-to-cycle correction."""
+    sim = SimulationSettings(cycles=settings.cycles, period=period, samples_per_cycle=samples_per_cycle)
+    open_loop = simulate_cycles(plant, loop, base0, sim, "open_loop")
+    tracked = track(
+        model,
+        LoopImage(model, loop, base0, period),
+        theta_start,
+        base0,
+        TrackingSettings(cycles=settings.cycles, period=period, samples_per_cycle=samples_per_cycle),
+        "C_W_on_plant",
+        plant=plant,
+    )
+    cycles, holonomic_at, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle)
+    return RobustnessResult(open_loop, tracked, cycles, holonomic_at, motion, settings.tolerance)
+
+
+__all__ = ["CorrectedCycle", "RobustnessResult", "correct_cycles", "robustness"]

@@ -1,0 +1,90 @@
+"""Repeatable motion without exact parameters: plant, open-loop drift against the closed form, correction."""
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from pipeline.loops import EllipseLoop
+from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.plant import perturb_urdf
+from pipeline.settings import RobustnessSettings
+from pipeline.stages.robustness import correct_cycles, robustness
+from pipeline.stages.search import search_loop
+
+from arms import PAPER, PlanarArm, closed_form, write_urdf
+
+ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
+
+
+def plant_params(path) -> PlanarArm:
+    """Read a plant URDF written by the test arms' writer back into closed-form parameters."""
+    root = ET.parse(path).getroot()
+    masses, izz, coms = [], [], []
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        masses.append(float(inertial.find("mass").get("value")))
+        izz.append(float(inertial.find("inertia").get("izz")))
+        x, y, _ = (float(v) for v in inertial.find("origin").get("xyz").split())
+        coms.append((x, y))
+    return PlanarArm(masses=masses, izz=izz, coms=coms, joints=PAPER.joints, tip=PAPER.tip, name="plant")
+
+
+def closed_form_zeta(params: PlanarArm, loop, nodes: int = 128) -> float:
+    t = np.arange(nodes) / nodes
+    return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(loop.points(t), loop.tangent(t))]))
+
+
+@pytest.fixture(scope="module")
+def model_and_loop(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("model")
+    model = FreeFloatingArm(write_urdf(PAPER, folder / "paper.urdf"))
+    return folder, model, search_loop(model, ELLIPSE_I).loop
+
+
+def test_perturbation_is_seeded_and_relative(model_and_loop, tmp_path):
+    folder, _, _ = model_and_loop
+    a = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "a.urdf", 0.05, 0.05, 0.05, seed=3))
+    b = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "b.urdf", 0.05, 0.05, 0.05, seed=3))
+    c = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "c.urdf", 0.05, 0.05, 0.05, seed=4))
+    assert a.masses == b.masses and a.masses != c.masses
+    ratios = np.array(a.masses) / np.array(PAPER.masses)
+    assert np.all(np.abs(ratios - 1) < 0.25) and np.any(np.abs(ratios - 1) > 1e-4)
+    same = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "d.urdf", 0.0, 0.0, 0.0, seed=3))
+    np.testing.assert_allclose(same.masses, PAPER.masses, rtol=1e-15)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 5])
+def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model_and_loop, tmp_path, seed):
+    folder, model, loop = model_and_loop
+    path = perturb_urdf(folder / "paper.urdf", tmp_path / "plant.urdf", 0.05, 0.05, 0.05, seed)
+    plant, params = FreeFloatingArm(path), plant_params(path)
+    result = robustness(model, plant, loop, loop.start, (0.0, 0.0, 0.0), RobustnessSettings(cycles=3))
+    zeta_plant = closed_form_zeta(params, loop)  # the independent closed form, on the plant's parameters
+    assert abs(zeta_plant) > 1e-7  # the model's holonomic loop does drift on the plant ...
+    np.testing.assert_allclose(result.open_loop.theta0_change_per_cycle, zeta_plant, rtol=1e-8, atol=1e-13)
+    assert result.success and result.holonomic_cycles <= 10  # ... and the correction removes it
+    corrected = [c for c in result.cycles if c.phase == "holonomic"][-1].loop
+    assert abs(closed_form_zeta(params, corrected)) <= 1e-10  # holonomic for the plant, by the closed form
+    assert abs(result.final_attitude_error) <= 1e-10
+    assert corrected.area == pytest.approx(loop.area, rel=1e-12)  # the correction keeps the area
+
+
+def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path, monkeypatch):
+    """The plant's ζ gradient is never asked for: the slope comes from the model, then from measurements."""
+    folder, model, loop = model_and_loop
+    plant = FreeFloatingArm(perturb_urdf(folder / "paper.urdf", tmp_path / "p.urdf", 0.05, 0.05, 0.05, 1))
+    from pipeline.stages import robustness as module
+
+    real = module.zeta_gradient
+    calls = []
+
+    def watched(arm, *args, **kw):
+        calls.append(arm)
+        return real(arm, *args, **kw)
+
+    monkeypatch.setattr(module, "zeta_gradient", watched)
+    _, holonomic_at, _ = correct_cycles(model, plant, loop, (0.0, 0.0, 0.0), RobustnessSettings())
+    assert holonomic_at is not None and all(arm is model for arm in calls)
