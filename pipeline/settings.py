@@ -86,6 +86,16 @@ class TrackingSettings:
     period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
     samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
     gain: float = key(0.0, ge=0, le=100.0, doc="proportional feedback on the end-effector error [1/s] (0: the note's)")
+    law: str = key(
+        "pseudoinverse",
+        choices=("pseudoinverse", "repetitive"),
+        doc="pseudoinverse: θ̇ = J_G⁺ẋ (the note's); repetitive: plus, in the null space of J_G, the "
+        "holonomic loop's own rate and feedback on the joints' and base angle's deviation from it",
+    )
+    joint_gain: float = key(5.0, ge=0, le=100.0, doc="repetitive law: feedback on θ* − θ in the null space [1/s]")
+    base_gain: float = key(
+        5.0, ge=0, le=100.0, doc="repetitive law: feedback on θ0* − θ0 along g in the null space [1/s]"
+    )
     circle_center: tuple[float, ...] | None = key(
         None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W"
     )

@@ -63,6 +63,7 @@ class LoopImage:
         self.period = float(period)
         base0 = np.asarray(base0, float)
         quadrature = BaseQuadrature(arm, loop)
+        self.loop, self._quadrature, self._theta0 = loop, quadrature, float(base0[2])
         com = arm.kinematics(loop.start, base0).center_of_mass
         while True:
             sigma = np.arange(nodes) / nodes
@@ -77,6 +78,12 @@ class LoopImage:
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)
         self._w = 2 * np.pi * self._k
+
+    def joints(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """The loop itself at one time: θ*(t) (n,), θ̇*(t) (n,) and the base angle θ0*(t) [rad, rad/s, rad]."""
+        s, ds = timing_law_at(float(t) / self.period)
+        theta, tangent = self.loop.at(s)
+        return theta, tangent * (ds / self.period), self._theta0 + float(self._quadrature(s))
 
     def _series(self, sigma: np.ndarray, derivative: bool) -> np.ndarray:
         w = self._w * sigma[..., None]
@@ -203,7 +210,14 @@ def track(
     atol: float = ATOL,
     plant: FreeFloatingArm | None = None,
 ) -> TrackingResult:
-    """Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
+    r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
+
+    ``settings.law = "repetitive"`` (for a :class:`LoopImage`, whose loop is known) adds, in the null
+    space N = I − J_G⁺J_G, the loop's own rate and feedback toward the loop:
+    :math:`\dot\theta = J_G^+\dot x_d + N[\dot\theta^* + K_\theta(\theta^* - \theta)
+    + K_0(\theta_0^* - \theta_0) g]`.
+    On the loop, :math:`J_G^+\dot x_d + N\dot\theta^* = \dot\theta^*` exactly (ẋ_d = J_G θ̇*), so it retraces
+    the holonomic loop instead of drifting; for n = 2 N = 0 and it is the pseudoinverse.
 
     The integrated state is (θ0, θ): zero linear momentum keeps the system CoM where it started,
     which fixes the base position (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
@@ -218,6 +232,9 @@ def track(
     real = plant if plant is not None else arm
     com = real.kinematics(np.asarray(theta_start, float), base0).center_of_mass
 
+    repetitive = settings.law == "repetitive" and isinstance(path, LoopImage)
+    k_theta, k_base = settings.joint_gain, settings.base_gain
+
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta0, theta = y[0], y[1:]
         g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
@@ -226,6 +243,11 @@ def track(
             base = real.base_for_center_of_mass(theta, theta0, com)
             xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))
         rate = resolved_rates(j_g, xdot)
+        if repetitive:  # the loop's own rate and feedback toward it, projected onto the null space of J_G
+            assert isinstance(path, LoopImage)
+            theta_ref, rate_ref, theta0_ref = path.joints(t)
+            u = rate_ref + k_theta * (theta_ref - theta) + k_base * (theta0_ref - theta0) * g[2]
+            rate = rate + u - resolved_rates(j_g, j_g @ u)
         g0 = g[2] if plant is None else plant.base_velocity_map_at(theta, theta0)[2]
         return np.concatenate([[g0 @ rate], rate])
 

@@ -94,3 +94,22 @@ def test_the_loop_image_is_the_end_effector_of_an_integrated_cycle(paper_arm, ho
     for t in traj.t[1:-1:17]:
         fd = (image.position(t + h) - image.position(t - h)) / (2 * h)
         np.testing.assert_allclose(image.velocity(t), fd, rtol=0, atol=1e-8)
+
+
+def test_the_repetitive_law_retraces_the_three_link_loop(tmp_path):
+    """Pseudoinverse tracking of C_W drifts every cycle on a redundant arm; the repetitive law does not."""
+    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    loop = search_loop(arm, EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)).loop
+    image = LoopImage(arm, loop, np.zeros(3))
+    drift = {}
+    for law in ("pseudoinverse", "repetitive"):
+        r = track(arm, image, loop.start, np.zeros(3), TrackingSettings(cycles=10, samples_per_cycle=40, law=law))
+        assert r.success and r.cycles == 10 and r.max_tracking_error <= 1e-8  # both track the end-effector path
+        drift[law] = np.abs(np.diff(r.state_per_cycle, axis=0)).max(axis=1)  # (θ0, θ) change per cycle
+    assert np.all(drift["pseudoinverse"] > 1e-3)
+    assert np.all(drift["repetitive"] <= 1e-8)  # every cycle, from the first
+    np.testing.assert_allclose(  # and the joints are back on the loop at each cycle's start
+        track(arm, image, loop.start, np.zeros(3), TrackingSettings(cycles=3, law="repetitive")).state_per_cycle[:, 1:],
+        [loop.start] * 4,
+        atol=1e-9,
+    )
