@@ -13,6 +13,21 @@ from pipeline.run.spec import load_spec
 from specs import ROOT, SHORT, read_mcap, write_spec
 
 
+SHORTER = {
+    "simulation.cycles": 2,
+    "simulation.samples_per_cycle": 20,
+    "tracking.cycles": 2,
+    "tracking.samples_per_cycle": 20,
+    "maps.grid": 24,
+}
+
+
+def run_short(path, out, extra=None):
+    """A shipped spec with short stages, run without Rerun and without progress lines."""
+    spec = load_spec(path).replace({**SHORTER, **(extra or {})})
+    return runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
+
+
 def test_short_run_completes_with_every_record(short_run):
     code, run, res = short_run
     assert code == 0 and res["status"] == "complete" and res["error"] is None
@@ -37,16 +52,7 @@ def test_short_run_completes_with_every_record(short_run):
 
 def test_the_fourier_spec_runs_end_to_end(tmp_path):
     out = tmp_path / "run"
-    spec = load_spec(ROOT / "experiments" / "paper_fourier.toml").replace(
-        {
-            "simulation.cycles": 2,
-            "simulation.samples_per_cycle": 20,
-            "tracking.cycles": 2,
-            "tracking.samples_per_cycle": 20,
-            "maps.grid": 24,
-        }
-    )
-    outcome = runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
+    outcome = run_short(ROOT / "experiments" / "paper_fourier.toml", out)
     assert outcome.status == "complete", outcome.error
     ls = outcome.results["loop_search"]
     assert ls["family"] == "fourier" and abs(ls["converged"]["zeta"]) <= 1e-10
@@ -138,17 +144,7 @@ def test_the_example_script_records_one_run_per_start(tmp_path):
 
 def test_the_robust_spec_runs_end_to_end(tmp_path):
     out = tmp_path / "robust"
-    spec = load_spec(ROOT / "experiments" / "robust.toml").replace(
-        {
-            "robustness.cycles": 3,
-            "simulation.cycles": 2,
-            "simulation.samples_per_cycle": 20,
-            "tracking.cycles": 2,
-            "tracking.samples_per_cycle": 20,
-            "maps.grid": 24,
-        }
-    )
-    outcome = runner_module.run_spec(spec, out, rerun="off", progress=lambda _: None)
+    outcome = run_short(ROOT / "experiments" / "robust.toml", out, {"robustness.cycles": 3})
     assert outcome.status == "complete", outcome.error
     rob = outcome.results["robustness"]
     assert abs(rob["open_loop"]["theta0_drift_per_cycle"]) > 1e-7  # the model's loop drifts on the plant
