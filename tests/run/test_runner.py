@@ -12,7 +12,6 @@ from pipeline.run.spec import load_spec
 
 from specs import ROOT, SHORT, read_mcap, write_spec
 
-
 SHORTER = {
     "simulation.cycles": 2,
     "simulation.samples_per_cycle": 20,
