@@ -1,5 +1,16 @@
+"""``python -m pipeline``: the command line of :mod:`pipeline.run.cli`.
+
+Every record is closed and every stream flushed when ``main`` returns, so the process ends there
+with ``os._exit``: the interpreter's teardown of the numerical and recording SDKs (scipy,
+matplotlib, rerun: about 0.3 s) has nothing left to do but costs as much as a stage.
+"""
+
+import os
 import sys
 
 from .run.cli import main
 
-sys.exit(main())
+code = main()
+sys.stdout.flush()
+sys.stderr.flush()
+os._exit(code)
