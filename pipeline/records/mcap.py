@@ -39,13 +39,11 @@ from .messages import FILE_DESCRIPTOR_SET, ArmState, SearchIterate
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
 
 
-def _ns(t: float) -> int:
-    return round(t * 1e9)
-
-
-def _stamp(t: float) -> fm.Timestamp:
-    ns = _ns(t)
-    return fm.Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+def _relative(parent: np.ndarray, child: np.ndarray) -> tuple[float, float, float]:
+    """The planar pose (x, y, yaw) of ``child`` in the frame of ``parent`` (both world poses)."""
+    c, s = np.cos(parent[2]), np.sin(parent[2])
+    dx, dy = child[0] - parent[0], child[1] - parent[1]
+    return float(c * dx + s * dy), float(-s * dx + c * dy), float(child[2] - parent[2])
 
 
 def _yaw(angle: float) -> fm.Quaternion:
@@ -90,13 +88,51 @@ class _NamedFile:
 class McapRecorder:
     """run.mcap through foxglove-sdk; implements :class:`~pipeline.records.base.Recorder`."""
 
-    def __init__(self, path: Path, body_names: Sequence[str]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        body_names: Sequence[str],
+        joint_names: Sequence[str] = (),
+        start_ns: int = 0,
+        metadata: dict[str, str] | None = None,
+        attachments: Sequence[tuple[str, str, bytes]] = (),
+    ) -> None:
+        """``start_ns``: the run's start (ns since the epoch), where the timeline's t = 0 lies, so that
+        Foxglove shows the run's own date; ``metadata`` (a record named ``run``) and ``attachments``
+        ((name, media type, bytes): the spec, the URDF) go into the file's summary."""
         self.file = _NamedFile(Path(path))
         self.writer = Writer(cast(IO[bytes], self.file), compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="pipeline (mcap)")
-        self.body_names = list(body_names)
+        self.body_names, self.joint_names = list(body_names), list(joint_names)
+        self.start_ns = int(start_ns)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        if metadata:
+            self.writer.add_metadata("run", {k: str(v) for k, v in metadata.items()})
+        for name, media_type, data in attachments:
+            self.writer.add_attachment(
+                create_time=self.start_ns, log_time=self.start_ns, name=name, media_type=media_type, data=data
+            )
+
+    def _ns(self, t: float) -> int:
+        """Log time [ns since the epoch] of timeline time t [s]."""
+        return self.start_ns + round(t * 1e9)
+
+    def _stamp(self, t: float) -> fm.Timestamp:
+        ns = self._ns(t)
+        return fm.Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+    def _event(self, t: float, level: str, message: str) -> None:
+        """A ``foxglove.Log`` on ``/events``: what happened at timeline time t."""
+        log = fm.Log(
+            timestamp=self._stamp(t),
+            level=getattr(fm.LogLevel, level),
+            message=message,
+            name="pipeline",
+            file="",
+            line=0,
+        )
+        self._log("/events", "foxglove.Log", log.encode(), t)
 
     def _schema(self, name: str) -> int:
         if name not in self._schemas:
@@ -112,7 +148,7 @@ class McapRecorder:
             self._channels[topic] = self.writer.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=self._schema(schema), metadata=metadata or {}
             )
-        ns = _ns(t)
+        ns = self._ns(t)
         self.writer.add_message(channel_id=self._channels[topic], log_time=ns, data=payload, publish_time=ns)
 
     @singledispatchmethod
@@ -138,11 +174,18 @@ class McapRecorder:
         self._plane(t0)
 
     def _plane(self, t0: float) -> None:
+        plane = fm.FrameTransform(
+            timestamp=self._stamp(t0),
+            parent_frame_id="world",
+            child_frame_id="joint_plane",
+            translation=fm.Vector3(x=0.0, y=0.0, z=0.0),
+            rotation=_yaw(0.0),
+        )
+        self._log("/maps/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=[plane]).encode(), t0)
         self._log("/maps/contours", "foxglove.SceneUpdate", fm.SceneUpdate(entities=self._curves).encode(), t0)
 
-    @staticmethod
     def _lines_entity(
-        name: str, lines: list[np.ndarray], color: tuple[float, float, float], t0: float
+        self, name: str, lines: list[np.ndarray], color: tuple[float, float, float], t0: float
     ) -> fm.SceneEntity:
         prims = [
             fm.LinePrimitive(
@@ -155,7 +198,9 @@ class McapRecorder:
             )
             for line in lines
         ]
-        return fm.SceneEntity(timestamp=_stamp(t0), frame_id="joint_plane", id=name, lines=prims, frame_locked=True)
+        return fm.SceneEntity(
+            timestamp=self._stamp(t0), frame_id="joint_plane", id=name, lines=prims, frame_locked=True
+        )
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
@@ -182,7 +227,7 @@ class McapRecorder:
             center = 0.0 if b == 0 else length / 2
             cubes.append(
                 fm.SceneEntity(
-                    timestamp=_stamp(t0),
+                    timestamp=self._stamp(t0),
                     frame_id=f"{stage}/{name}",
                     id=name,
                     frame_locked=True,
@@ -196,32 +241,44 @@ class McapRecorder:
                 )
             )
         self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=cubes).encode(), t0)
+        self._event(t0, "Info", f"{stage}: {len(traj.t)} samples over {float(traj.t[-1]):.3f} s")
         for k, t in enumerate(traj.t):
             when = t0 + float(t)
-            stamp = _stamp(when)
+            stamp = self._stamp(when)
+            poses = traj.link_poses[k]
+            chain = [("world", self.body_names[0], (float(poses[0, 0]), float(poses[0, 1]), float(poses[0, 2])))]
+            chain += [
+                (self.body_names[b - 1], self.body_names[b], _relative(poses[b - 1], poses[b]))
+                for b in range(1, len(self.body_names))
+            ]
+            ee = traj.end_effector[k]
+            chain.append(
+                (self.body_names[-1], "end_effector", _relative(poses[-1], np.array([ee[0], ee[1], poses[-1, 2]])))
+            )
             transforms = [
                 fm.FrameTransform(
                     timestamp=stamp,
-                    parent_frame_id="world",
-                    child_frame_id=f"{stage}/{name}",
-                    translation=fm.Vector3(x=float(p[0]), y=float(p[1]), z=0.0),
-                    rotation=_yaw(float(p[2])),
+                    parent_frame_id=parent if parent == "world" else f"{stage}/{parent}",
+                    child_frame_id=f"{stage}/{child}",
+                    translation=fm.Vector3(x=x, y=y, z=0.0),
+                    rotation=_yaw(yaw),
                 )
-                for name, p in zip(self.body_names, traj.link_poses[k])
+                for parent, child, (x, y, yaw) in chain
             ]
-            ee = traj.end_effector[k]
-            transforms.append(
-                fm.FrameTransform(
-                    timestamp=stamp,
-                    parent_frame_id="world",
-                    child_frame_id=f"{stage}/end_effector",
-                    translation=fm.Vector3(x=float(ee[0]), y=float(ee[1]), z=0.0),
-                    rotation=_yaw(0.0),
-                )
-            )
             self._log(
                 f"/{stage}/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=transforms).encode(), when
             )
+            if self.joint_names:
+                joints = fm.JointStates(
+                    timestamp=stamp,
+                    joints=[
+                        fm.JointState(
+                            name=name, position=float(traj.theta[k, j]), velocity=float(traj.theta_rate[k, j])
+                        )
+                        for j, name in enumerate(self.joint_names)
+                    ],
+                )
+                self._log(f"/{stage}/joint_states", "foxglove.JointStates", joints.encode(), when)
             msg = ArmState(
                 t=float(t),
                 theta=traj.theta[k].tolist(),
@@ -240,6 +297,14 @@ class McapRecorder:
             if reference is not None and error is not None:
                 msg.reference_x, msg.reference_y, msg.tracking_error = reference[k, 0], reference[k, 1], error[k]
             self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when)
+        end = t0 + float(traj.t[-1])
+        if item.stop is not None:
+            self._event(t0 + item.stop.t, "Warning", f"{stage}: {item.stop.message}")
+        deletions = [
+            fm.SceneEntityDeletion(timestamp=self._stamp(end), type=fm.SceneEntityDeletionType.MatchingId, id=name)
+            for name in self.body_names
+        ]
+        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(deletions=deletions).encode(), end)
 
     def close(self) -> None:
         try:

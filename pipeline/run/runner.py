@@ -121,6 +121,7 @@ def run_spec(
     (run_dir / "spec.toml").write_text(spec.as_run())
     if res.plant is not None and spec.plant.perturbed:
         shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
+    start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
     manifest = _manifest(spec, run_id, _now())
     (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
@@ -130,7 +131,29 @@ def run_spec(
         try:
             from ..records.mcap import McapRecorder
 
-            recorders.append(McapRecorder(run_dir / "run.mcap", res.arm.body_names))
+            attachments = [
+                ("spec.toml", "application/toml", (run_dir / "spec.toml").read_bytes()),
+                (spec.urdf.name, "application/xml", spec.urdf.read_bytes()),
+            ]
+            if res.plant is not None:
+                attachments.append(("plant.urdf", "application/xml", res.plant.urdf_path.read_bytes()))
+            recorders.append(
+                McapRecorder(
+                    run_dir / "run.mcap",
+                    res.arm.body_names,
+                    res.arm.joint_names,
+                    start_ns,
+                    {
+                        "run_id": run_id,
+                        "experiment": spec.name,
+                        "started": manifest["started"],
+                        "git_commit": manifest["git_commit"] or "",
+                        "python": manifest["python"],
+                        **{f"package.{k}": v or "" for k, v in manifest["packages"].items()},
+                    },
+                    attachments,
+                )
+            )
             if rerun != "off":
                 from ..records.rerun import RerunRecorder
 

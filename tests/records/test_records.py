@@ -1,5 +1,6 @@
 """The records of a short run read back with independent readers: mcap + protobuf, Rerun's RRD reader."""
 
+import json
 import shutil
 
 import numpy as np
@@ -65,3 +66,50 @@ def test_the_report_follows_the_numbers(short_run):
     for line in report.splitlines():  # no table row broken by an unescaped '|'
         if line.startswith("| ") and "---" not in line:
             assert line.replace("\\|", "").count("|") in (4, 5, 6), line
+
+
+def test_mcap_holds_a_chain_of_frames_times_metadata_and_attachments(short_run):
+    """What Foxglove needs: the run's own clock, a kinematic chain, a defined joint plane, joint states,
+    deletions when a stage ends, events, and the spec, URDF and versions inside the file."""
+    import datetime as dt
+
+    from mcap.reader import make_reader
+
+    _, run, res = short_run
+    _, schemas, (messages, _) = read_mcap(run / "run.mcap")
+    started = dt.datetime.fromisoformat(json.loads((run / "manifest.json").read_text())["started"])
+    with open(run / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        first = min(m.log_time for _, _, m in reader.iter_messages())
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        attachments = {a.name: a.data for a in reader.iter_attachments()}
+    assert abs(first / 1e9 - started.timestamp()) < 60  # the run's date, not 1970
+    assert metadata["run"]["experiment"] == "paper_short" and metadata["run"]["package.pin"]
+    assert b"[experiment]" in attachments["spec.toml"] and b"<robot" in attachments["paper_2link.urdf"]
+    tf = {t.child_frame_id: t.parent_frame_id for t in messages["/tracking/C_W/tf"][-1].transforms}
+    assert tf["tracking/C_W/base"] == "world" and tf["tracking/C_W/link1"] == "tracking/C_W/base"
+    assert tf["tracking/C_W/end_effector"] == "tracking/C_W/link2"
+    assert messages["/maps/tf"][0].transforms[0].child_frame_id == "joint_plane"
+    joints = messages["/simulation/initial/joint_states"]
+    states = messages["/simulation/initial/state"]
+    assert [j.position for j in joints[7].joints] == list(states[7].theta)
+    assert schemas["/simulation/initial/joint_states"] == "foxglove.JointStates"
+    assert {d.id for d in messages["/simulation/initial/arm"][-1].deletions} == {"base", "link1", "link2"}
+    events = [e.message for e in messages["/events"]]
+    assert "simulation/initial: 41 samples over 2.000 s" in events and len(events) == 4  # one per motion
+    assert res["tracking"]["circle"]["stop"] is None  # (a stop would add a warning event)
+
+
+def test_the_chain_of_frames_composes_to_the_world_poses(short_run):
+    """The relative transforms, composed along the chain, give back the world poses of the ArmState."""
+    _, run, _ = short_run
+    _, _, (messages, _) = read_mcap(run / "run.mcap")
+    for tf, state in zip(messages["/simulation/initial/tf"][::9], messages["/simulation/initial/state"][::9]):
+        frames = {t.child_frame_id: t for t in tf.transforms}
+        x = y = yaw = 0.0
+        for name in ("base", "link1", "link2", "end_effector"):
+            t = frames[f"simulation/initial/{name}"]
+            c, s = np.cos(yaw), np.sin(yaw)
+            x, y = x + c * t.translation.x - s * t.translation.y, y + s * t.translation.x + c * t.translation.y
+            yaw += 2 * np.arctan2(t.rotation.z, t.rotation.w)
+        assert (x, y) == pytest.approx((state.ee_x, state.ee_y), abs=1e-12)
