@@ -79,6 +79,15 @@ def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
         _loop_line(ax, search.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
 
 
+def _slice(res: ExperimentResult) -> str:
+    """For n > 2: which joints the map holds, and where (the map is a slice of the joint space)."""
+    assert res.maps is not None
+    held = [i for i in range(res.arm.n) if i not in res.maps.plane]
+    if not held:
+        return ""
+    return "\n(a slice at " + ", ".join(f"θ{i + 1} = {res.spec.theta[i]:g}" for i in held) + " rad)"
+
+
 def figure_map(res: ExperimentResult, path: Path) -> None:
     """Fig. 2: F over the joint torus, F = 0, det J_G = 0, and the loops."""
     m = res.maps
@@ -99,7 +108,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
         ylabel=f"θ{q} [rad]",
         xlim=(-np.pi, np.pi),
         ylim=(-np.pi, np.pi),
-        title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops",
+        title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops" + _slice(res),
     )
     ax.legend(loc="lower left", fontsize=8)
     _save(fig, path)
@@ -111,13 +120,17 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     assert m is not None
     fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
     p, q = m.plane
-    ring = res.initial_loop.plane_points(np.linspace(0.0, 1.0, 200))
+    shown = [res.initial_loop] + ([res.search.loop] if res.search is not None else [])
+    ring = np.vstack([loop.plane_points(np.linspace(0.0, 1.0, 200)) for loop in shown])
     c = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
-    half = 1.25 * float(np.max(ring.max(axis=0) - ring.min(axis=0)))
+    half = 0.75 * float(np.max(ring.max(axis=0) - ring.min(axis=0)))
     sel = lambda v, i: (v > c[i] - half) & (v < c[i] + half)
     ip, iq = sel(m.axis, 0), sel(m.axis, 1)
-    ax.contourf(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], 21, cmap="RdBu_r")
-    ax.contour(m.axis[ip], m.axis[iq], m.curvature[np.ix_(iq, ip)], [0.0], colors="k")
+    local = m.curvature[np.ix_(iq, ip)]
+    lim = float(np.max(np.abs(local))) or 1.0
+    filled = ax.contourf(m.axis[ip], m.axis[iq], local, np.linspace(-lim, lim, 22), cmap="RdBu_r")
+    fig.colorbar(filled, ax=ax, label="F [1/rad]")
+    ax.contour(m.axis[ip], m.axis[iq], local, [0.0], colors="k")
     if m.singular_set:
         ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")
     _draw_loops(ax, res)
@@ -126,7 +139,9 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
         xlabel=f"θ{p + 1} [rad]",
         ylabel=f"θ{q + 1} [rad]",
         aspect="equal",
-        title="Loops near the start (black: F = 0, magenta: det J_G = 0)",
+        xlim=(c[0] - half, c[0] + half),
+        ylim=(c[1] - half, c[1] + half),
+        title="Loops near the start (black: F = 0, magenta: det J_G = 0)" + _slice(res),
     )
     ax.legend(loc="upper right", fontsize=8)
     _save(fig, path)
@@ -134,18 +149,18 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
 
 def figure_end_effector(res: ExperimentResult, path: Path) -> None:
     """Fig. 3: the end effector over the simulated cycles of the initial and converged loops."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5), gridspec_kw=MARGINS)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={**MARGINS, "hspace": 0.45, "top": 0.88})
     assert res.simulation is not None
     for ax, sim in zip(axes, res.simulation.runs):
         name = sim.name
         ee = sim.trajectory.end_effector
         ax.plot(ee[:, 0], ee[:, 1], lw=0.8)
         ax.plot(*ee[0], "k*", ms=9)
+        ax.set_aspect("equal", adjustable="datalim")  # metres on both axes, the panel filled
         ax.set(
             xlabel="x_E [m]",
             ylabel="y_E [m]",
-            aspect="equal",
-            title=f"{'path I' if name == 'initial' else 'converged loop'}: {sim.cycles} cycles\n"
+            title=f"{'path I' if name == 'initial' else 'selected loop'}: {sim.cycles} cycles — "
             f"Δθ0 = {sim.theta0_drift_per_cycle:.3e} rad/cycle, drift {sim.ee_drift_per_cycle:.2e} m/cycle",
         )
     fig.suptitle("Fig. 3 — end effector under cyclic joint motion")
@@ -154,12 +169,12 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
 
 def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     traj = track.trajectory
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw=MARGINS)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={**MARGINS, "bottom": 0.24})
     axes[0].plot(traj.t, traj.base[:, 2], label="θ0")
     for i in range(traj.theta.shape[1]):
         axes[0].plot(traj.t, traj.theta[:, i], label=f"θ{i + 1}")
     axes[0].set(xlabel="t [s]", ylabel="angle [rad]", title=title)
-    axes[0].legend(loc="upper left", fontsize=8)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=4, fontsize=8, frameon=False)
     drift = traj.theta - traj.theta[0]
     axes[1].plot(traj.t, traj.base[:, 2] - traj.base[0, 2], label="θ0 − θ0(0)")
     for i in range(drift.shape[1]):
@@ -167,12 +182,16 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     starts = track.state_per_cycle - track.state_per_cycle[0]
     cycle_t = np.arange(len(starts)) * track.period
     axes[1].plot(np.repeat(cycle_t, starts.shape[1]), starts.ravel(), "k.", ms=5, label="at each cycle's start")
-    axes[1].set(xlabel="t [s]", ylabel="[rad]", title=f"drift; max tracking error {track.max_tracking_error:.1e} m")
+    axes[1].set(
+        xlabel="t [s]",
+        ylabel="change from t = 0 [rad]",
+        title=f"drift; max tracking error {track.max_tracking_error:.1e} m",
+    )
     if track.stop is not None:
         axes[1].axvline(
             track.stop.t, color="m", ls="--", lw=1, label=f"dynamic singularity at t = {track.stop.t:.3f} s"
         )
-    axes[1].legend(loc="upper left", fontsize=8)
+    axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)
     _save(fig, path)
 
 
