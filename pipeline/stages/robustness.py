@@ -130,7 +130,7 @@ def correct_cycles(
     attitude, holonomic_at, cycles, motions = 0.0, None, [], []
     for k in range(1, settings.correction_cycles + 1):
         phase = "holonomic" if holonomic_at is None else "reorient"
-        target = 0.0 if phase == "holonomic" else float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
+        target = _target(holonomic_at, attitude, settings)
         current = family.loop(chart.params(chart.x0 + s * direction))
         sim = simulate_cycles(
             plant, current, base, SimulationSettings(cycles=1, period=period, samples_per_cycle=samples_per_cycle)
@@ -149,9 +149,17 @@ def correct_cycles(
             if np.isfinite(secant) and secant != 0.0:
                 slope = secant
         previous = (s, change)
-        next_target = 0.0 if holonomic_at is None else float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
-        s -= (change - next_target) / slope  # the secant step onto ζ_plant(s) = the next cycle's target
+        s -= (
+            change - _target(holonomic_at, attitude, settings)
+        ) / slope  # the secant step onto ζ_plant(s) = the next cycle's target
     return cycles, holonomic_at, _joined(motions, period)
+
+
+def _target(holonomic_at: int | None, attitude: float, settings: RobustnessSettings) -> float:
+    """ζ* of the next cycle: 0 until the loop is holonomic on the plant, then −(attitude error), clamped."""
+    if holonomic_at is None:
+        return 0.0
+    return float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
 
 
 def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:

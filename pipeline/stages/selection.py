@@ -23,6 +23,7 @@ import numpy as np
 
 from ..loops.ellipse import EllipseLoop
 from ..loops.family import BOUNDARY_SAMPLES, PlaneLoop
+from ..loops.fourier import FourierFamily
 from ..loops.zeta import zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import path_clearance
@@ -69,10 +70,12 @@ def evaluate(
     warning: str | None = None,
     zeta: float | None = None,
     success: bool = True,
+    check: LoopCheck | None = None,
 ) -> Selection:
-    """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples."""
+    """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples
+    (``zeta`` and ``check`` when they are known already, as for the search's own root)."""
     zeta = zeta_line(arm, loop) if zeta is None else zeta
-    return Selection(mode, success, message, loop, zeta, check_loop(arm, loop), warning)
+    return Selection(mode, success, message, loop, zeta, check or check_loop(arm, loop), warning)
 
 
 def _safe(p: CurvePoint, settings: SearchSettings) -> bool:
@@ -106,7 +109,9 @@ def select_loop(
         return select_optimal(arm, initial, first, curve, settings)
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
-        return evaluate(arm, first.loop, "first", first.message + note, zeta=first.zeta, success=first.success)
+        return evaluate(
+            arm, first.loop, "first", first.message + note, zeta=first.zeta, success=first.success, check=first.check
+        )
     assert isinstance(initial, EllipseLoop)
     points = curve.points
     described = (
@@ -125,6 +130,7 @@ def select_loop(
             f"(b/a in [{curve.aspect[0]:g}, {curve.aspect[1]:g}]); choose a search.target_zeta in that "
             "range or a larger loop",
             zeta=first.zeta,
+            check=first.check,
             success=False,
         )
     if not usable:
@@ -137,6 +143,7 @@ def select_loop(
             f"is clear of dynamic singularities and joint limits ({described}; best clearance "
             f"{top:.3g} rad)",
             zeta=first.zeta,
+            check=first.check,
             success=False,
         )
     x0 = np.array([math.log(initial.a), initial.phi])
@@ -197,7 +204,7 @@ def select_optimal(
         best_ellipse = max(usable, key=lambda p: p.clearance)
         if isinstance(initial, EllipseLoop):
             starts.append(EllipseLoop(initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi))
-        elif hasattr(family, "from_ellipse"):
+        elif isinstance(family, FourierFamily):  # the Fourier family holds Eq. (8)'s ellipses
             _, p = family.from_ellipse(
                 initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi, family.harmonics
             )
@@ -210,12 +217,12 @@ def select_optimal(
             "no loop with ζ = target clear of the singular set to start "
             "the optimization from (the method's root crosses it, and no traced ellipse is clear)",
             zeta=first.zeta,
+            check=first.check,
             success=False,
         )
-    start = max(starts, key=lambda loop: check_loop(arm, loop).clearance)
-    loop, iterations = optimal_loop(arm, start, settings, family)
+    baseline = max((evaluate(arm, loop, "optimal", "") for loop in starts), key=lambda s: s.clearance)
+    loop, iterations = optimal_loop(arm, baseline.loop, settings, family)
     chosen = evaluate(arm, loop, "optimal", "")
-    baseline = evaluate(arm, start, "optimal", "")
     if (
         chosen.check.crosses_singularity
         or not chosen.check.within_limits

@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 
 from ..loops.family import TWO_PI, PlaneLoop
 from ..model.arm import FreeFloatingArm
-from ..model.singularity import margin_label, margin_unit, singularity_margin
+from ..model.singularity import margin_label, singularity_margin
 from ..settings import TrackingSettings
 from .simulation import ATOL, RTOL, BaseQuadrature
 from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
@@ -318,7 +318,6 @@ __all__ = [
     "SingularityStop",
     "TrackingResult",
     "WorkspacePath",
-    "margin_unit",
     "resolved_rates",
     "track",
 ]
