@@ -18,6 +18,7 @@ This module imports nothing of the pipeline's numerics, so validating a spec is 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -108,8 +109,16 @@ def _convert(value: Any, annotation: Any, where: str, meta: dict) -> Any:
     raise TypeError(f"{where}: unsupported annotation {annotation!r}")  # a programming error
 
 
+@functools.cache
 def table_keys(cls: type) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
+
+
+@functools.cache
+def _fields(cls: type) -> tuple[tuple[dataclasses.Field, Any], ...]:
+    """Each field of a table and its resolved annotation (resolving costs more than the check)."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f, hints[f.name]) for f in dataclasses.fields(cls))
 
 
 def parse_table(cls: type, table: Any, section: str, *, ignore: tuple[str, ...] = ()) -> Any:
@@ -123,15 +132,14 @@ def parse_table(cls: type, table: Any, section: str, *, ignore: tuple[str, ...] 
     for name in table:
         if name not in names and name not in ignore:
             raise SpecError(f"unknown key {section}.{name} (known: {', '.join(names + ignore)})")
-    hints = typing.get_type_hints(cls)
     values = {}
-    for f in dataclasses.fields(cls):
+    for f, annotation in _fields(cls):
         where = f"{section}.{f.name}"
         if f.name not in table:
             if f.default is REQUIRED:
                 raise SpecError(f"missing required key {where}")
             continue
-        values[f.name] = _convert(table[f.name], hints[f.name], where, dict(f.metadata))
+        values[f.name] = _convert(table[f.name], annotation, where, dict(f.metadata))
     return cls(**values)
 
 
@@ -162,6 +170,8 @@ def _toml_value(value: Any) -> str:
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):  # an inline table ([[sweep.vary]] tables are written as a list of them)
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
     raise TypeError(f"no TOML form for {value!r}")
 
 

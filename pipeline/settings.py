@@ -14,6 +14,7 @@ from .schema import key
 SEARCH_METHODS = ("newton", "steepest-descent")
 SEARCH_METRICS = ("log", "radians")
 SEARCH_SELECTIONS = ("nearest", "safest", "first", "optimal")
+SEARCH_TRACES = ("follow", "scan")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,13 @@ class SearchSettings:
         0.05, ge=0, le=3.2, doc="joint-space distance a selected loop keeps from the dynamic singular set [rad]"
     )
     aspect: tuple[float, ...] = key((0.1, 10.0), length=2, gt=0, le=1e3, doc="bounds on b/a of the traced ellipses")
+    trace: str = key(
+        "follow",
+        choices=SEARCH_TRACES,
+        doc="follow: continue each branch of the ζ = target set from the scan's crossings (every loop); "
+        "scan: only the scan's crossings, refined together (about 10× faster, one loop per grid edge: for sweeps)",
+    )
+    compare: bool = key(True, doc="also run the other method from the same initial loop, for comparison")
 
     @property
     def iteration_cap(self) -> int:

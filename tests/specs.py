@@ -70,3 +70,17 @@ def rrd_verify(path: Path) -> subprocess.CompletedProcess:
         env={"RERUN_ANALYTICS": "false", "PATH": ""},
         timeout=120,
     )
+
+
+#: a small sweep of the paper arm: 4 × 5 starts, the scan-only search (some starts have no loop)
+SWEEP = (
+    SHORT.replace("[maps]", '[search]\ntrace = "scan"\ncompare = false\nmax_iterations = 12\n[maps]')
+    + """
+[sweep]
+stages = ["search"]
+[[sweep.vary]]
+key = "start.theta"
+range = [[-3.141592653589793, 3.141592653589793, 4], [-1.0, 1.0, 5]]
+endpoint = false
+"""
+)

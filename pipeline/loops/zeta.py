@@ -24,7 +24,6 @@ for any family (its ∂θ/∂p from :meth:`~pipeline.loops.family.LoopFamily.par
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,13 +77,3 @@ def zeta_gradient(arm: FreeFloatingArm, family: LoopFamily, p: np.ndarray, nodes
     d = family.parameter_derivatives(p, t)  # (k, N, 2)
     flux = np.mean(f * (d[..., 0] * tangent[:, 1] - d[..., 1] * tangent[:, 0]), axis=-1)
     return ZetaGradient(float(np.mean(np.sum(g * tangent, axis=-1))), flux)
-
-
-def zeta_lines(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int = LINE_NODES) -> np.ndarray:
-    """ζ of many loops of one plane (M,), rad: the trapezoid rule of :func:`zeta_line`, one batched
-    model call for all their nodes."""
-    t = np.arange(nodes) / nodes
-    theta = np.stack([loop.points(t) for loop in loops])  # (M, N, n)
-    tangent = np.stack([loop.plane_tangent(t) for loop in loops])
-    g = plane_connection(arm, loops[0], theta)
-    return np.mean(np.sum(g * tangent, axis=-1), axis=-1)

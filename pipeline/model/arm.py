@@ -31,9 +31,13 @@ world-aligned), :math:`J_G(\theta_0, \theta) = J_{E,b}\,G + J_{E,j}` [m/rad], so
 :math:`\dot x_E = J_G \dot\theta` under zero momentum. It depends on :math:`\theta_0` only
 through a rotation: :math:`J_G(\theta_0, \theta) = R(\theta_0) J_G(0, \theta)`.
 
-Every function takes configurations of shape (..., n) and returns arrays with the same
-leading shape. Pinocchio is called once per configuration (a C++ call of about a
-microsecond); the linear algebra on top is batched in numpy.
+Two paths, the same numbers (tested to rounding). Single configurations (ODE right-hand sides:
+:meth:`FreeFloatingArm.base_velocity_map_at`) call Pinocchio's ``computeCentroidalMap`` as above;
+:meth:`FreeFloatingArm.centroidal_by_pinocchio` does so for a batch, one configuration at a time,
+with F from the derivatives. Batches (every other method: shape (..., n) in, the same leading
+shape out) evaluate the same planar rows of the centroidal momentum matrix in closed form from
+the model's placements and inertias (:mod:`pipeline.model.centroidal`), with no call per
+configuration.
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
+from .centroidal import CentroidalBatch, PlanarCentroidal, PlanarTree
 from .urdf import ArmDescription, describe_urdf
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
@@ -172,6 +177,10 @@ class FreeFloatingArm:
         )
         self.total_mass = float(sum(b.mass for b in self.bodies))
         self._chain, self._frames, self._ee, self._masses = self._planar_tree()
+        izz = [b.izz for b in self.bodies]
+        self._centroidal = PlanarCentroidal(
+            PlanarTree(tuple(self._chain), tuple((*m, i) for m, i in zip(self._masses, izz)), self._ee, self.n)
+        )
         self._q_single = self.configuration(np.zeros(self.n))
 
     def _planar_tree(self) -> tuple[list, list, tuple, list]:
@@ -274,51 +283,29 @@ class FreeFloatingArm:
         ex, ey = zip(*(rotate(c, s, x, y) for x, y in zip(jx, jy)))
         return np.array([gx, gy, local[2]]), np.array([ex, ey])
 
-    def _momentum_matrices(self, q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Planar rows of A_G (N, 3, nv) and, if asked, end-effector xy Jacobians (N, 2, nv)."""
-        model, data, fid = self.model, self.data, self._ee_frame
-        count = q.shape[0]
-        a_g = np.empty((count, 6, model.nv))
-        if not jacobian:
-            for k in range(count):
-                a_g[k] = pin.computeCentroidalMap(model, data, q[k])
-            return a_g[:, _PLANAR_ROWS], None
-        j_e = np.empty((count, 6, model.nv))
-        for k in range(count):
-            a_g[k] = pin.computeCentroidalMap(model, data, q[k])
-            # computeCentroidalMap leaves the joint Jacobians data.J up to date.
-            pin.updateFramePlacement(model, data, fid)
-            j_e[k] = pin.getFrameJacobian(model, data, fid, _LWA)
-        return a_g[:, _PLANAR_ROWS], j_e[:, :2]
-
-    def _base_map_local(self, q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        a, j_e = self._momentum_matrices(q, jacobian)
-        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, 3:])
-        j_g = None if j_e is None else j_e[:, :, :3] @ g_local + j_e[:, :, 3:]
-        return a, g_local, j_g
-
     def base_velocity_map(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].
 
         The linear rows are in the inertial frame: :math:`R(\theta_0)` times the base-frame map.
         """
         flat, lead = self._flatten(theta)
-        _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
+        batch = self._centroidal.evaluate(flat, base=True)
+        assert batch.base_linear is not None
         angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1)
-        out = g_local.copy()
-        out[:, 0], out[:, 1] = rotate(np.cos(angle), np.sin(angle), g_local[:, 0], g_local[:, 1])
+        out = np.empty((flat.shape[0], 3, self.n))
+        out[:, 0], out[:, 1] = rotate(np.cos(angle), np.sin(angle), batch.base_linear[:, 0], batch.base_linear[:, 1])
+        out[:, 2] = batch.connection
         return out.reshape(lead + (3, self.n))
 
     def connection(self, theta: ArrayLike) -> np.ndarray:
         """The connection g(θ) of Eq. (3), shape (..., n): dθ0 = g·dθ (rad per rad)."""
         flat, lead = self._flatten(theta)
-        _, g_local, _ = self._base_map_local(self.configuration(flat), jacobian=False)
-        return g_local[:, 2].reshape(lead + (self.n,))
+        return self._centroidal.evaluate(flat).connection.reshape(lead + (self.n,))
 
     def generalized_jacobian(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         """J_G(θ0, θ) of Eq. (11), shape (..., 2, n): inertial ẋ_E [m/s] per joint rate [rad/s]."""
         flat, lead = self._flatten(theta)
-        _, _, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
+        j_g = self._centroidal.evaluate(flat, jacobian=True).jacobian
         assert j_g is not None
         angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1)
         out = np.empty_like(j_g)
@@ -328,15 +315,33 @@ class FreeFloatingArm:
     def connection_and_jacobian(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """g(θ) (..., n) and J_G(0, θ) (..., 2, n) from one pass over the configurations."""
         flat, lead = self._flatten(theta)
-        _, g_local, j_g = self._base_map_local(self.configuration(flat), jacobian=True)
-        assert j_g is not None
-        return g_local[:, 2].reshape(lead + (self.n,)), j_g.reshape(lead + (2, self.n))
+        batch = self._centroidal.evaluate(flat, jacobian=True)
+        assert batch.jacobian is not None
+        return batch.connection.reshape(lead + (self.n,)), batch.jacobian.reshape(lead + (2, self.n))
 
     def curvature_matrix(self, theta: ArrayLike) -> np.ndarray:
-        r"""F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j, shape (..., n, n), rad⁻¹ (analytic, see module doc)."""
+        r"""F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j, shape (..., n, n), rad⁻¹ (:mod:`~pipeline.model.centroidal`)."""
         flat, lead = self._flatten(theta)
+        f = self._centroidal.evaluate(flat, curvature=True).curvature
+        assert f is not None
+        return f.reshape(lead + (self.n, self.n))
+
+    def centroidal_by_pinocchio(self, theta: ArrayLike) -> CentroidalBatch:
+        r"""g, G's linear rows, J_G(0, θ) and F of joint angles (N, n) from Pinocchio, one configuration
+        at a time: ``computeCentroidalMap`` solved for the base rates, and F from
+        ``computeCentroidalDynamicsDerivatives`` (module doc). The reference of the batched path."""
+        flat, _ = self._flatten(theta)
         q = self.configuration(flat)
-        a, g_local, _ = self._base_map_local(q, jacobian=False)
+        model, data, fid = self.model, self.data, self._ee_frame
+        a_g, j_e = np.empty((len(q), 6, model.nv)), np.empty((len(q), 6, model.nv))
+        for k in range(len(q)):
+            a_g[k] = pin.computeCentroidalMap(model, data, q[k])
+            # computeCentroidalMap leaves the joint Jacobians data.J up to date.
+            pin.updateFramePlacement(model, data, fid)
+            j_e[k] = pin.getFrameJacobian(model, data, fid, _LWA)
+        a = a_g[:, _PLANAR_ROWS]
+        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, 3:])
+        j_g = j_e[:, :2, :3] @ g_local + j_e[:, :2, 3:]
         count, n, nv = flat.shape[0], self.n, self.model.nv
         # w[:, :, k] = [G_{:,k}; e_k]: the velocity whose momentum is zero for a unit rate of joint k
         w = np.zeros((count, nv, n))
@@ -345,7 +350,6 @@ class FreeFloatingArm:
         zero = np.zeros(nv)
         # m[c, k] = (∂A/∂θ_i) w_k for i = 0..n-1, planar rows: shape (count, n_k, 3, n_i)
         m = np.empty((count, n, 3, n))
-        model, data = self.model, self.data
         for c in range(count):
             for k in range(n):
                 dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q[c], w[c, :, k], zero)[0]
@@ -355,7 +359,7 @@ class FreeFloatingArm:
         dg_all = -np.linalg.solve(a[:, :, :3], rhs).reshape(count, 3, n, n)
         dg = dg_all[:, 2]  # (count, k, i)
         # F[i, j] = ∂g_j/∂θ_i − ∂g_i/∂θ_j = dg[j, i] − dg[i, j]
-        return (dg.transpose(0, 2, 1) - dg).reshape(lead + (n, n))
+        return CentroidalBatch(g_local[:, 2], g_local[:, :2], j_g, dg.transpose(0, 2, 1) - dg)
 
     def curvature(self, theta: ArrayLike) -> np.ndarray:
         """F(θ) of Eq. (6), shape (...), for n = 2; the matrix F_ij of shape (..., n, n) for n > 2."""

@@ -44,18 +44,18 @@ def results_dict(
     return out
 
 
-def _check_finite(node: Any, where: str = "results") -> None:
+def check_finite(node: Any, where: str = "results") -> None:
     if isinstance(node, float) and not math.isfinite(node):
         raise ValueError(f"{where} is not a finite number ({node})")
     if isinstance(node, dict):
         for k, v in node.items():
-            _check_finite(v, f"{where}.{k}")
+            check_finite(v, f"{where}.{k}")
     elif isinstance(node, list):
         for i, v in enumerate(node):
-            _check_finite(v, f"{where}[{i}]")
+            check_finite(v, f"{where}[{i}]")
 
 
 def write_results(path: Path, document: dict[str, Any]) -> None:
     """Write results.json; a non-finite number is an error, never written as NaN."""
-    _check_finite(document)
+    check_finite(document)
     path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")

@@ -75,6 +75,52 @@ def _chain_urdf(n: int, folder: Path) -> Path:
     return path
 
 
+def _atlas_spec(folder: Path, count: int) -> Path:
+    """experiments/atlas.toml on a count × count grid."""
+    text = (ROOT / "experiments" / "atlas.toml").read_text()
+    text = text.replace('"../robots/', f'"{ROOT / "robots"}/').replace(", 64]", f", {count}]")
+    path = folder / f"atlas{count}.toml"
+    path.write_text(text)
+    return path
+
+
+def sweep_benchmarks(quick: bool) -> dict:
+    """Sweep throughput on a local cluster with one and with two workers, and the atlas's wall time
+    (64 × 64; 8 × 8 with ``quick``). In-task share: seconds inside tasks over workers × wall."""
+    from ..sweep.engine import run_sweep
+    from .spec import load_spec
+
+    out: dict = {}
+    grid = 6 if quick else 16
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        spec = load_spec(_atlas_spec(tmp, grid))
+        rates = {}
+        for workers in (1, 2):
+            o = run_sweep(
+                spec, tmp / f"w{workers}", workers=workers, rerun="off", progress=lambda _: None, bar=lambda _: None
+            )
+            rates[workers] = o.tasks / o.wall_seconds
+            out[f"sweep_tasks_per_s_{workers}_workers"] = rates[workers]
+            out[f"sweep_in_task_share_{workers}_workers"] = o.task_seconds / (o.wall_seconds * workers)
+        out["sweep_scaling_efficiency"] = rates[2] / (2 * rates[1])
+        print(
+            f"sweep, {grid}×{grid} atlas tasks on a local cluster: 1 worker {rates[1]:.1f} tasks/s, 2 workers "
+            f"{rates[2]:.1f} tasks/s (scaling efficiency {out['sweep_scaling_efficiency']:.2f}; time inside tasks "
+            f"{out['sweep_in_task_share_1_workers']:.0%} and {out['sweep_in_task_share_2_workers']:.0%} of "
+            "workers × wall)"
+        )
+        size = 8 if quick else 64
+        start = time.perf_counter()
+        atlas = run_sweep(
+            load_spec(_atlas_spec(tmp, size)), tmp / "atlas", workers=2, progress=lambda _: None, bar=lambda _: None
+        )
+        out["atlas_s"] = time.perf_counter() - start
+        out["atlas_tasks"] = atlas.tasks
+        print(f"atlas, {size}×{size} starts on 2 workers, records included: {out['atlas_s']:.1f} s ({atlas.status})")
+    return out
+
+
 def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     repeat = 2 if quick else 5
     out: dict = {}
@@ -94,6 +140,16 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"one at a time {out['model_loop_us_per_config']:.2f} µs/config ({out['model_loop_over_batched']:.1f}×), "
         f"the ODE right-hand sides' single-configuration path {out['model_single_path_us_per_config']:.2f} µs/config "
         f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)"
+    )
+
+    few = thetas[:200]
+    by_pinocchio = _best(lambda: arm.centroidal_by_pinocchio(few), max(1, repeat // 2)) / len(few) * 1e6
+    closed = _best(lambda: (arm.connection_and_jacobian(thetas), arm.curvature_matrix(thetas)), repeat) / count * 1e6
+    out["model_pinocchio_us_per_config"] = by_pinocchio
+    out["model_closed_form_us_per_config"] = closed
+    print(
+        f"model: g, J_G and F: Pinocchio per configuration (computeCentroidalMap and its derivatives) "
+        f"{by_pinocchio:.2f} µs/config, the batched closed form {closed:.2f} µs/config ({by_pinocchio / closed:.0f}×)"
     )
 
     bases = np.random.default_rng(1).uniform(-1, 1, (count, 3))
@@ -232,6 +288,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
                 for n, v in scaling["links"].items()
             )
         )
+    out.update(sweep_benchmarks(quick))
     if json_path is not None:
         json_path.write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {json_path}")

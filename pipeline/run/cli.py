@@ -1,4 +1,4 @@
-"""Command line: ``python -m pipeline {robot,run,replay,bench,keys}``.
+"""Command line: ``python -m pipeline {robot,run,sweep,replay,bench,keys}``.
 
 Bad input (URDF, spec, run directory) prints ``error: <message>`` and exits with the status of
 its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits with status 1
@@ -59,6 +59,27 @@ def _run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     return run_spec(spec, Path(args.out) if args.out else None, args.rerun, args.rerun_url).exit_code
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from ..sweep.engine import run_sweep
+    from .spec import load_spec
+
+    if args.spec is None and args.resume is None:
+        raise PipelineError("give a SPEC with a [sweep] section, or --resume DIR to finish a sweep")
+    if args.workers is not None and args.workers < 1:
+        raise PipelineError(f"--workers must be at least 1 (got {args.workers})")
+    spec = load_spec(args.spec) if args.spec is not None else None
+    outcome = run_sweep(
+        spec,
+        Path(args.out) if args.out else None,
+        args.workers,
+        args.scheduler,
+        Path(args.resume) if args.resume else None,
+        args.rerun,
+        args.rerun_url,
+    )
+    return outcome.exit_code
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -129,6 +150,30 @@ def build_parser() -> argparse.ArgumentParser:
         "nothing answers stops the run before any work (exit 2)",
     )
     p.set_defaults(func=_run)
+
+    p = sub.add_parser(
+        "sweep",
+        help="run a spec's [sweep]: many tasks on Dask, one table row each",
+        description="Expand SPEC's [sweep] section into tasks (the product of its [[sweep.vary]] tables), "
+        "run each task's stages on Dask (a local cluster, or --scheduler), and write sweep.parquet (one row "
+        "per task, results.json's keys flattened), report.md with the atlas or the distributions, "
+        "sweep.mcap and sweep.rrd. Rows are written as tasks finish: an interrupted sweep keeps them, "
+        "and --resume DIR runs only what is missing.",
+    )
+    p.add_argument("spec", nargs="?", help="experiment spec with a [sweep] section, e.g. experiments/atlas.toml")
+    p.add_argument("--out", help="sweep directory; must not exist or be empty")
+    p.add_argument("--workers", type=int, help="local cluster: worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--resume", help="a sweep directory to finish (its spec.toml is used; SPEC, if given, must match)")
+    p.add_argument(
+        "--rerun",
+        choices=("save", "connect", "off"),
+        default="save",
+        help="save: write sweep.rrd at the end (default); connect: also stream the atlas to --rerun-url as "
+        "rows arrive; off: no .rrd",
+    )
+    p.add_argument("--rerun-url", help="gRPC URL of a viewer (default rerun+http://127.0.0.1:9876/proxy)")
+    p.set_defaults(func=_sweep)
 
     p = sub.add_parser(
         "replay",

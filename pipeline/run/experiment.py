@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -21,6 +21,7 @@ from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
 from ..model.arm import FreeFloatingArm
 from ..model.plant import perturb_urdf
+from ..records.results import results_dict
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
 from ..stages.robustness import RobustnessResult, robustness
@@ -126,6 +127,12 @@ class ExperimentResult:
     plant: FreeFloatingArm | None = None  #: the arm as it really is (``[plant]``), or None
     durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
 
+    def results(self, status: str, error: str | None) -> dict[str, Any]:
+        """results.json of a run (or of a sweep task): the stages that ran, and the reference."""
+        spec = self.spec
+        extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
+        return results_dict(status, error, spec.name, self.arm, self.stage_results, extra)
+
     @property
     def stage_results(self) -> list[Any]:
         """The results of the stages that completed, in order."""
@@ -164,8 +171,10 @@ def stage_search(res: ExperimentResult) -> str:
     spec, arm = res.spec, res.arm
     s = spec.search
     result = search_loop(arm, res.initial_loop, s)
-    other = "steepest-descent" if s.method == "newton" else "newton"
-    alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None))
+    alternative = None
+    if s.compare:
+        other = "steepest-descent" if s.method == "newton" else "newton"
+        alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None))
     reference = None
     if spec.reference.loop is not None:
         a, b, phi = spec.reference.loop
@@ -271,21 +280,26 @@ def stage_robustness(res: ExperimentResult) -> str:
     )
 
 
-STAGES: tuple[tuple[str, Callable[[ExperimentResult], str]], ...] = (
-    ("maps", stage_maps),
-    ("loop search", stage_search),
-    ("cycle simulation", stage_simulation),
-    ("workspace tracking", stage_tracking),
-    ("robustness", stage_robustness),
+#: (short name as in ``[sweep] stages``, name, function) of every stage, in order
+STAGES: tuple[tuple[str, str, Callable[[ExperimentResult], str]], ...] = (
+    ("maps", "maps", stage_maps),
+    ("search", "loop search", stage_search),
+    ("simulation", "cycle simulation", stage_simulation),
+    ("tracking", "workspace tracking", stage_tracking),
+    ("robustness", "robustness", stage_robustness),
 )
 
 
 def run_stages(
-    res: ExperimentResult, after_stage: Callable[[Any], None] | None = None, progress: Callable[[str], None] = print
+    res: ExperimentResult,
+    after_stage: Callable[[Any], None] | None = None,
+    progress: Callable[[str], None] = print,
+    only: Sequence[str] | None = None,
 ) -> ExperimentResult:
-    """Run every stage in order; hand each stage's result to ``after_stage`` (for recording),
-    even when the stage failed part-way (what it produced is recorded)."""
-    for k, (name, stage) in enumerate(STAGES, 1):
+    """Run every stage in order (or those named in ``only``); hand each stage's result to
+    ``after_stage`` (for recording), even when the stage failed part-way (what it produced is recorded)."""
+    stages = [(name, stage) for short, name, stage in STAGES if only is None or short in only]
+    for k, (name, stage) in enumerate(stages, 1):
         before = len(res.stage_results)
         start = time.perf_counter()
         try:
@@ -294,5 +308,5 @@ def run_stages(
             res.durations[name] = time.perf_counter() - start
             if after_stage is not None and len(res.stage_results) > before:
                 after_stage(res.stage_results[-1])
-        progress(f"[{k}/{len(STAGES)}] {name}: {summary} ({res.durations[name]:.2f} s)")
+        progress(f"[{k}/{len(stages)}] {name}: {summary} ({res.durations[name]:.2f} s)")
     return res

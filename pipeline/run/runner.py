@@ -192,8 +192,7 @@ def run_spec(
             figures = []
             error = error or f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}"
             status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
-        extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
-        doc = results_dict(status, error, spec.name, res.arm, res.stage_results, extra)
+        doc = res.results(status, error)
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
         manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
         try:

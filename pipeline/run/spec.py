@@ -11,6 +11,7 @@ imports neither Pinocchio nor the stages. ``python -m pipeline keys`` lists ever
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import tomllib
 from collections.abc import Sequence
@@ -23,6 +24,7 @@ from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
 from ..schema import REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
 from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
+from ..sweep.plan import SweepPlan, numeric_keys, parse_sweep
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,7 @@ class Spec:
     reference: ReferenceTable
     plant: PlantTable
     robustness: RobustnessSettings
+    sweep: SweepPlan | None = None  #: ``[sweep]``: for ``python -m pipeline sweep``; ``run`` runs the base spec
 
     @property
     def name(self) -> str:
@@ -137,16 +140,12 @@ class Spec:
 
     @property
     def urdf(self) -> Path:
-        urdf = Path(self.robot.urdf)
-        return urdf if urdf.is_absolute() else (self.path.parent / urdf).resolve()
+        return self.resolve(self.robot.urdf)
 
     @property
     def plant_urdf(self) -> Path | None:
         """The true arm's URDF from ``[plant] urdf`` (a perturbed plant is written into the run directory)."""
-        if self.plant.urdf is None:
-            return None
-        urdf = Path(self.plant.urdf)
-        return urdf if urdf.is_absolute() else (self.path.parent / urdf).resolve()
+        return None if self.plant.urdf is None else self.resolve(self.plant.urdf)
 
     @property
     def theta(self) -> tuple[float, ...]:
@@ -169,6 +168,7 @@ class Spec:
         """The spec with keys replaced, ``{"start.theta": [1.8, -0.2], "simulation.cycles": 5}``,
         validated again as a whole."""
         data = copy.deepcopy(self.data)
+        data.pop("sweep", None)
         for dotted, value in values.items():
             section, _, name = dotted.partition(".")
             data.setdefault(section, {})[name] = list(value) if isinstance(value, tuple) else value
@@ -180,16 +180,39 @@ class Spec:
         data["robot"]["urdf"] = str(self.urdf)
         if self.plant_urdf is not None:
             data["plant"]["urdf"] = str(self.plant_urdf)
+        for vary in data.get("sweep", {}).get("vary", []):
+            if vary.get("key") == "robot.urdf":
+                vary["values"] = [str(self.resolve(v)) for v in vary["values"]]
         return dump_toml(data)
+
+    def resolve(self, path: str) -> Path:
+        """A path of the spec, relative to the spec file."""
+        p = Path(path)
+        return p if p.is_absolute() else (self.path.parent / p).resolve()
+
+    def tasks(self) -> list[tuple[int, Spec]]:
+        """Every task of the ``[sweep]`` section as (index, spec), each validated as a whole."""
+        assert self.sweep is not None
+        out = []
+        for index, values in self.sweep.tasks():
+            try:
+                out.append((index, self.replace(values)))
+            except SpecError as exc:
+                shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+                reason = str(exc).removeprefix(f"{self.path}: ")
+                raise SpecError(f"sweep task {index} ({shown}): {reason}") from None
+        return out
 
 
 def parse_spec(data: dict, path: Path) -> Spec:
     """Validate a parsed TOML document (``path`` anchors relative paths and messages)."""
     for section, table in data.items():
-        if section not in SECTIONS:
+        if section not in SECTIONS and section != "sweep":
             raise SpecError(f"{path}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
         if not isinstance(table, dict):
             raise SpecError(f"{path}: {section} must be a table [{section}]")
+        if section == "sweep":
+            continue
     for section in REQUIRED_SECTIONS:
         if section not in data:
             raise SpecError(f"{path}: missing required section [{section}]")
@@ -241,7 +264,16 @@ def parse_spec(data: dict, path: Path) -> Spec:
     given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
     if given and len(given) != 3:
         raise SpecError(f"{path}: reference.a, reference.b and reference.phi go together")
-    return Spec(path=path, data=data, loop=loop, family_table=family_table, **tables)
+    spec = Spec(path=path, data=data, loop=loop, family_table=family_table, **tables)
+    if "sweep" not in data:
+        return spec
+    try:
+        known = numeric_keys(SECTIONS, {name: family.Table for name, family in FAMILIES.items()})
+        spec = dataclasses.replace(spec, sweep=parse_sweep(data["sweep"], known))
+        spec.tasks()  # every task's spec is valid, before any work
+    except SpecError as exc:
+        raise SpecError(f"{path}: {exc}") from None
+    return spec
 
 
 def load_spec(path: str | Path) -> Spec:

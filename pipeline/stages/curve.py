@@ -16,6 +16,11 @@ b/a ∈ [r₀, r₁], i.e. u ∈ [½ ln(ab₀/r₁), ½ ln(ab₀/r₀)]:
    tangent turns by more than :data:`MAX_TURN`). A branch ends at the aspect bounds or where it
    closes on itself.
 
+With ``search.trace = "scan"`` step 2 is left out: the set is sampled at the scan's crossings only,
+every edge refined at once by regula falsi in one batched model call per iteration. That is the
+set to the scan's resolution (a safe stretch shorter than a grid cell can be missed) at about a
+tenth of the cost: the mode for sweeps over many starts.
+
 Every point carries its loop's clearance (:mod:`pipeline.model.clearance`), whether it lies
 inside the joint limits, and whether it encloses F = 0 (for target 0 it must: ζ = ∫_D F dA = 0
 over a region of non-zero area makes F take both signs or vanish in D).
@@ -32,20 +37,22 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..loops.ellipse import EllipseFamily, EllipseLoop
-from ..loops.family import PlaneLoop
-from ..loops.zeta import plane_curvature, zeta_gradient, zeta_line, zeta_lines
+from ..loops.family import TWO_PI, PlaneLoop
+from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import path_clearance
+from ..model.clearance import clearance_of, margin_and_gradient
 from ..settings import SearchSettings
 
 SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
-SCAN_NODES = 32  #: trapezoid nodes of the scan's ζ (its sign is all the scan needs)
+SCAN_NODES = 16  #: trapezoid nodes of the scan's ζ: its sign is all the scan needs (16 nodes: ~1e-10 rad)
 STEP = (0.002, 0.02, 0.08)  #: continuation step in x: smallest, first, largest
 GRADIENT_NODES = 32  #: boundary nodes of the corrector's gradient (its residual keeps LINE_NODES)
 MAX_TURN = 0.3  #: rad, the largest turn of the tangent per step
 MAX_POINTS = 400  #: per branch
 CORRECTOR_STEPS = 8
 CLEARANCE_SAMPLES = 64  #: loop samples for the clearance of each traced point
+REFINE_ITERATIONS = 40  #: Illinois steps of the batched refinement (it converges superlinearly)
+REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach rounding on the note's arm: ~1e-16 rad)
 
 
 @dataclass(frozen=True)
@@ -123,6 +130,7 @@ class ZetaSet:
     def __init__(self, arm: FreeFloatingArm, initial: EllipseLoop, settings: SearchSettings):
         self.arm, self.settings = arm, settings
         self.family = EllipseFamily(initial.start, initial.plane)
+        self.start = initial.start_in_plane
         self.product = initial.a * initial.b
         self.chart = self.family.chart(initial.params, "log")
         lo, hi = settings.aspect
@@ -172,11 +180,31 @@ class ZetaSet:
     def inside(self, x: np.ndarray, slack: float = 0.0) -> bool:
         return self.u_range[0] - slack <= x[0] <= self.u_range[1] + slack
 
+    def residuals(self, xs: np.ndarray, nodes: int = LINE_NODES) -> np.ndarray:
+        """ζ − target at chart points xs (M, 2) by the trapezoid rule, one batched model call.
+
+        θ(t) = s + a (cos 2πt − 1) u + b sin 2πt v with u = (cos φ, sin φ), v = u⊥ (Eq. 8 through
+        the start s), a = e^x₀, b = ab₀/a, φ = x₁: the numbers of :func:`zeta_line` for each loop.
+        """
+        a = np.exp(xs[:, 0])[:, None, None]
+        b = self.product / a
+        u = np.stack([np.cos(xs[:, 1]), np.sin(xs[:, 1])], -1)[:, None, :]  # (M, 1, 2)
+        v = np.stack([-u[..., 1], u[..., 0]], -1)
+        w = TWO_PI * np.arange(nodes) / nodes
+        c, s = np.cos(w)[None, :, None], np.sin(w)[None, :, None]
+        plane = self.start + a * (c - 1.0) * u + b * s * v  # (M, N, 2)
+        tangent = TWO_PI * (-a * s * u + b * c * v)
+        theta = np.broadcast_to(np.asarray(self.family.start), plane.shape[:2] + (self.arm.n,)).copy()
+        p, q = self.family.plane
+        theta[..., p], theta[..., q] = plane[..., 0], plane[..., 1]
+        g = self.arm.connection(theta)[..., [p, q]]
+        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - self.target
+
     def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u = np.linspace(*self.u_range, SCAN[0])
         phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
-        loops = [self.loop(np.array([ui, pj])) for ui in u for pj in phi]
-        zeta = zeta_lines(self.arm, loops, SCAN_NODES).reshape(len(u), len(phi))
+        grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+        zeta = self.residuals(grid, SCAN_NODES).reshape(len(u), len(phi)) + self.target
         return u, phi, zeta
 
     def brackets(self, u: np.ndarray, phi: np.ndarray, zeta: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -192,6 +220,36 @@ class ZetaSet:
             for i in range(len(u) - 1):
                 if r[i, j] * r[i + 1, j] < 0:
                     out.append((np.array([u[i], pj]), np.array([u[i + 1], pj])))
+        return out
+
+    def refine_all(self, brackets: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, float]]:
+        """The points (x, ζ − target) of the set on many grid edges at once: the Illinois variant of
+        regula falsi on every edge, one batched model call per iteration; edges whose ends do not
+        bracket a root at the full node count, or that do not converge, give no point."""
+        if not brackets:
+            return []
+        x0 = np.array([e[0] for e in brackets])
+        dx = np.array([e[1] for e in brackets]) - x0
+        lo, hi = np.zeros(len(x0)), np.ones(len(x0))
+        f_lo, f_hi = self.residuals(x0, REFINE_NODES), self.residuals(x0 + dx, REFINE_NODES)
+        live = f_lo * f_hi < 0
+        s, f_s = np.full(len(x0), np.nan), np.full(len(x0), np.inf)
+        for _ in range(REFINE_ITERATIONS):
+            idx = np.flatnonzero(live)
+            if not idx.size:
+                break
+            new = hi[idx] - f_hi[idx] * (hi[idx] - lo[idx]) / (f_hi[idx] - f_lo[idx])
+            f_new = self.residuals(x0[idx] + new[:, None] * dx[idx], REFINE_NODES)
+            s[idx], f_s[idx] = new, f_new
+            crossed = f_new * f_hi[idx] < 0
+            lo[idx] = np.where(crossed, hi[idx], lo[idx])
+            f_lo[idx] = np.where(crossed, f_hi[idx], 0.5 * f_lo[idx])
+            hi[idx], f_hi[idx] = new, f_new
+            live[idx] = np.abs(f_new) > self.tol
+        out = []
+        for k in np.flatnonzero(np.abs(f_s) <= self.tol):
+            x = x0[k] + s[k] * dx[k]
+            out.append((np.array([x[0], wrap(x[1])]), float(f_s[k])))
         return out
 
     def refine(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
@@ -228,24 +286,36 @@ class ZetaSet:
                 break
         return out
 
-    def point(self, x: np.ndarray, residual: float, branch: int) -> CurvePoint:
-        loop = self.loop(x)
-        theta = loop.points(np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES)
-        if self.target == 0:
-            encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
-        else:
-            f = plane_curvature(self.arm, loop, loop.interior_points())
-            encloses = bool(np.min(f) <= 0.0 <= np.max(f))
-        return CurvePoint(
-            loop.a,
-            loop.b,
-            wrap(loop.phi),
-            residual + self.target,
-            path_clearance(self.arm, theta, loop.plane),
-            encloses,
-            self.arm.within_limits(theta),
-            branch,
-        )
+    def points(self, xs: Sequence[tuple[np.ndarray, float]], branches: Sequence[int]) -> list[CurvePoint]:
+        """Curve points of chart points (x, ζ − target) on the given branches: every loop's clearance
+        from one batched model call, its joint limits, and (for a target ≠ 0) whether it encloses F = 0."""
+        if not xs:
+            return []
+        loops = [self.loop(x) for x, _ in xs]
+        t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
+        theta = np.stack([loop.points(t) for loop in loops])  # (M, S, n)
+        margin, grad = margin_and_gradient(self.arm, theta.reshape(-1, self.arm.n), self.family.plane)
+        margin, grad = margin.reshape(len(loops), -1), grad.reshape(len(loops), -1, 2)
+        out = []
+        for k, (loop, (_, residual), branch) in enumerate(zip(loops, xs, branches)):
+            if self.target == 0:
+                encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
+            else:
+                f = plane_curvature(self.arm, loop, loop.interior_points())
+                encloses = bool(np.min(f) <= 0.0 <= np.max(f))
+            out.append(
+                CurvePoint(
+                    loop.a,
+                    loop.b,
+                    wrap(loop.phi),
+                    residual + self.target,
+                    clearance_of(margin[k], grad[k]),
+                    encloses,
+                    self.arm.within_limits(theta[k]),
+                    branch,
+                )
+            )
+        return out
 
 
 def trace_zeta_curve(
@@ -266,6 +336,10 @@ def trace_zeta_curve(
         scan_phi=phi,
         scan_zeta=zeta,
     )
+    if settings.trace == "scan":
+        crossings = tracer.refine_all(tracer.brackets(u, phi, zeta))
+        curve.branches = [[p] for p in tracer.points(crossings, range(len(crossings)))]
+        return curve
     cell = max(u[1] - u[0], phi[1] - phi[0])
     traced: list[np.ndarray] = []
 
@@ -288,6 +362,6 @@ def trace_zeta_curve(
         xs = back[::-1] + [(start[0], start[1])] + ahead
         traced += [x for x, _ in xs]
         index = len(curve.branches)
-        curve.branches.append([tracer.point(x, r, index) for x, r in xs])
+        curve.branches.append(tracer.points(xs, [index] * len(xs)))
     curve.gradient_evaluations = tracer.gradients
     return curve

@@ -110,3 +110,16 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
     np.testing.assert_allclose(kin.end_effector, ref.end_effector, rtol=0, atol=1e-13)
     np.testing.assert_allclose(kin.center_of_mass, ref.center_of_mass, rtol=0, atol=1e-13)
     np.testing.assert_allclose(kin.link_poses, ref.link_poses, rtol=0, atol=1e-13)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(params=planar_arms(), seed=st.integers(0, 2**31))
+def test_batched_closed_form_is_pinocchios_centroidal_map(tmp_path, params, seed):
+    """The batch's closed form against Pinocchio's computeCentroidalMap and its derivatives, per configuration."""
+    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    theta = np.random.default_rng(seed).uniform(-np.pi, np.pi, (7, params.n))
+    ref = arm.centroidal_by_pinocchio(theta)
+    np.testing.assert_allclose(arm.connection(theta), ref.connection, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.base_velocity_map(theta)[:, :2], ref.base_linear, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.generalized_jacobian(theta), ref.jacobian, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.curvature_matrix(theta), ref.curvature, rtol=1e-9, atol=1e-11)

@@ -17,6 +17,12 @@ KEYS = (
     "mcap_samples_per_s",
     "rerun_samples_per_s",
     "search_curve_ms",
+    "model_pinocchio_us_per_config",
+    "model_closed_form_us_per_config",
+    "sweep_tasks_per_s_1_workers",
+    "sweep_tasks_per_s_2_workers",
+    "sweep_scaling_efficiency",
+    "atlas_s",
 )
 
 
@@ -29,4 +35,6 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     assert out["paper_run_status"] == "complete"
     assert 2 <= out["zeta_nodes"] <= 64
     assert set(out["scaling"]["links"]) == {"2", "3", "5"}
+    assert out["atlas_tasks"] == 64
+    assert 0 < out["sweep_in_task_share_2_workers"] <= 1
     assert f"{out['paper_run_s']:.2f} s" in capsys.readouterr().out

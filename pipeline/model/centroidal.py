@@ -1,0 +1,154 @@
+r"""The planar rows of the centroidal momentum matrix in closed form, for batches of configurations.
+
+For a planar tree the zero-momentum conditions have a closed form in the bodies' CoM positions,
+so a batch needs no per-configuration call. With the base at the origin (θ0 = 0), body b's CoM
+:math:`p_b(\theta)` [m] (mass :math:`m_b` [kg], :math:`I_b` = izz about its CoM [kg·m²]), the
+system CoM :math:`c = \sum m_b p_b / M` and :math:`\rho_b = p_b - c`:
+
+- zero linear momentum fixes c in the inertial frame;
+- zero angular momentum about c, :math:`D\,\dot\theta_0 + N\cdot\dot\theta = 0`, with
+
+  .. math:: D = \sum_b m_b |\rho_b|^2 + \sum_b I_b, \qquad
+            N_k = \sum_b m_b\, \rho_b \times \partial_k p_b + \sum_b I_b\, s_{kb},
+
+  where :math:`s_{kb} = \pm 1` when joint k (axis ±z) moves body b and 0 otherwise, and
+  :math:`\partial_k p_b = s_{kb}\,(p_b - o_k)^\perp` for joint k's origin :math:`o_k`
+  (:math:`v^\perp = (-v_y, v_x)`). So the connection is :math:`g = -N/D`.
+
+Curvature, from first derivatives only (the second derivatives cancel in the antisymmetric
+part): with :math:`\partial_l D = 2\sum_b m_b\,\rho_b\cdot\partial_l p_b` and
+:math:`C_{lk} = \sum_b m_b\,\partial_l\rho_b\times\partial_k\rho_b`,
+
+.. math:: F_{lk} = \partial_l g_k - \partial_k g_l
+          = -\frac{2 C_{lk}}{D} + \frac{N_k\,\partial_l D - N_l\,\partial_k D}{D^2}.
+
+Base and end effector. The base origin is :math:`c^* - R(\theta_0)\,c`, so its velocity in the
+base frame is :math:`-(c^\perp g^T + \partial c)\,\dot\theta`: the linear rows of G. The end
+effector :math:`x_E = c^* + R(\theta_0)(e - c)` gives
+:math:`J_G(0, \theta) = (e - c)^\perp g^T + \partial e - \partial c` [m/rad].
+
+These are the numbers of Pinocchio's ``computeCentroidalMap`` (solved for the base rates) and of
+its centroidal derivatives; :class:`~pipeline.model.arm.FreeFloatingArm` keeps that path for
+single configurations and as the reference the batch is tested against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlanarTree:
+    """The arm as planar transforms, read off Pinocchio's model.
+
+    Joint poses: index 0 is the root (the base frame), index k + 1 the arm joint of ``chain[k]``.
+    """
+
+    chain: tuple[tuple[int, tuple[float, float, float], int, int], ...]  #: (parent pose, placement, column, ±1)
+    bodies: tuple[tuple[int, float, float, float, float], ...]  #: (pose, mass, CoM x, CoM y, izz)
+    end_effector: tuple[int, tuple[float, float, float]]  #: (pose, placement in it)
+    n: int  #: joint columns
+
+    def moves(self) -> np.ndarray:
+        """s (n, poses): ±1 where the joint in column k moves the joint pose (itself and its subtree)."""
+        s = np.zeros((self.n, len(self.chain) + 1))
+        for k, (_, _, column, sign) in enumerate(self.chain):
+            pose = k + 1
+            for j in range(1, len(self.chain) + 1):
+                at = j
+                while at != 0 and at != pose:
+                    at = self.chain[at - 1][0]
+                if at == pose:
+                    s[column, j] = sign
+        return s
+
+
+@dataclass(frozen=True)
+class CentroidalBatch:
+    """Zero-momentum quantities of a batch of N configurations (base at the origin, θ0 = 0)."""
+
+    connection: np.ndarray  #: g (N, n), rad/rad
+    base_linear: np.ndarray | None  #: linear rows of G (N, 2, n), base-frame m/rad
+    jacobian: np.ndarray | None  #: J_G(0, θ) (N, 2, n), m/rad
+    curvature: np.ndarray | None  #: F (N, n, n), 1/rad
+
+
+class PlanarCentroidal:
+    """Evaluates :class:`CentroidalBatch` for joint angles (N, n); see the module doc for the math."""
+
+    def __init__(self, tree: PlanarTree):
+        self.tree = tree
+        s = tree.moves()
+        self._column_pose = np.empty(tree.n, int)
+        for k, (_, _, column, _) in enumerate(tree.chain):
+            self._column_pose[column] = k + 1
+        self._body_pose = np.array([b[0] for b in tree.bodies])
+        self._mass = np.array([b[1] for b in tree.bodies])
+        self._lever = np.array([[b[2], b[3]] for b in tree.bodies])
+        self._izz_moves = s[:, self._body_pose] @ np.array([b[4] for b in tree.bodies])  # Σ_b I_b s_kb
+        self._izz = float(sum(b[4] for b in tree.bodies))
+        self._body_moves = s[:, self._body_pose]  # (n, B)
+        self._mass_moves = (self._body_moves * self._mass).T.copy()  # (B, n)
+        self._moved_mass = self._mass_moves.sum(axis=0)
+        self._ee_moves = s[:, tree.end_effector[0]]  # (n,)
+        self._total_mass = float(self._mass.sum())
+
+    def _poses(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Joint-pose x, y [m] and the cosine and sine of their yaw, each (N, poses)."""
+        count = theta.shape[0]
+        poses = len(self.tree.chain) + 1
+        x, y, a = np.zeros((count, poses)), np.zeros((count, poses)), np.zeros((count, poses))
+        c, s = np.ones((count, poses)), np.zeros((count, poses))
+        for k, (parent, (px, py, pa), column, sign) in enumerate(self.tree.chain):
+            x[:, k + 1] = x[:, parent] + c[:, parent] * px - s[:, parent] * py
+            y[:, k + 1] = y[:, parent] + s[:, parent] * px + c[:, parent] * py
+            a[:, k + 1] = a[:, parent] + pa + sign * theta[:, column]
+            c[:, k + 1], s[:, k + 1] = np.cos(a[:, k + 1]), np.sin(a[:, k + 1])
+        return x, y, c, s
+
+    def evaluate(
+        self, theta: np.ndarray, base: bool = False, jacobian: bool = False, curvature: bool = False
+    ) -> CentroidalBatch:
+        """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad."""
+        x, y, cos, sin = self._poses(theta)
+        m, lever, M = self._mass, self._lever, self._total_mass
+        pose = self._body_pose
+        c, s = cos[:, pose], sin[:, pose]
+        px = x[:, pose] + c * lever[:, 0] - s * lever[:, 1]  # (N, B)
+        py = y[:, pose] + s * lever[:, 0] + c * lever[:, 1]
+        ox, oy = x[:, self._column_pose], y[:, self._column_pose]  # joint origins (N, n)
+        ms = self._mass_moves  # (B, n): m_b s_kb
+        cx, cy = px @ m / M, py @ m / M
+        rx, ry = px - cx[:, None], py - cy[:, None]
+        d = (rx * rx + ry * ry) @ m + self._izz
+        # ρ_b × ∂_k p_b = s_kb ρ_b·(p_b − o_k); summed with m_b as products with (B, n) matrices
+        num = (rx * px + ry * py) @ ms - ox * (rx @ ms) - oy * (ry @ ms) + self._izz_moves
+        g = -num / d[:, None]
+        base_linear = j_g = f = None
+        if not (base or jacobian or curvature):
+            return CentroidalBatch(g, None, None, None)
+        # ∂c/∂θ_k = Σ_b m_b s_kb (p_b − o_k)⊥ / M
+        moved = self._moved_mass  # (n,) Σ_b m_b s_kb
+        dcx, dcy = -(py @ ms - oy * moved) / M, (px @ ms - ox * moved) / M
+        if base:
+            base_linear = np.stack([cy[:, None] * g - dcx, -cx[:, None] * g - dcy], 1)
+        if jacobian:
+            ee_pose, (ex_off, ey_off, _) = self.tree.end_effector
+            ce, se = cos[:, ee_pose], sin[:, ee_pose]
+            ex = x[:, ee_pose] + ce * ex_off - se * ey_off
+            ey = y[:, ee_pose] + se * ex_off + ce * ey_off
+            dex, dey = -self._ee_moves * (ey[:, None] - oy), self._ee_moves * (ex[:, None] - ox)
+            j_g = np.stack([-(ey - cy)[:, None] * g + dex - dcx, (ex - cx)[:, None] * g + dey - dcy], 1)
+        if curvature:
+            moves = self._body_moves  # (n, B)
+            dpx = -moves * (py[:, None, :] - oy[:, :, None])  # ∂p_b/∂θ_k (N, n, B)
+            dpy = moves * (px[:, None, :] - ox[:, :, None])
+            drx, dry = dpx - dcx[:, :, None], dpy - dcy[:, :, None]
+            cross = (drx * m) @ dry.transpose(0, 2, 1)
+            cross = cross - cross.transpose(0, 2, 1)  # Σ m (∂_lρ × ∂_kρ)
+            dd = 2 * (dpx @ (rx * m)[:, :, None] + dpy @ (ry * m)[:, :, None])[..., 0]
+            outer = num[:, None, :] * dd[:, :, None]  # N_k ∂_l D at [l, k]
+            f = -2 * cross / d[:, None, None] + (outer - outer.transpose(0, 2, 1)) / (d * d)[:, None, None]
+        return CentroidalBatch(g, base_linear, j_g, f)

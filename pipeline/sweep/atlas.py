@@ -1,0 +1,108 @@
+"""The loop atlas: over a grid of start configurations, where a usable holonomic loop exists.
+
+For a sweep of ``start.theta`` over a grid in the loop's plane (a vector ``range`` whose two
+plane elements have more than one value, the other joints held), each cell is one task's loop
+search at the spec's fixed area. A cell is
+
+- :data:`NO_LOOP`: no loop of the family reaches ζ = target at this area (the traced set is empty);
+- :data:`UNSAFE`: loops reach it, but every one meets the dynamic singular set or leaves the joint limits;
+- :data:`BELOW`: the best loop keeps a clearance > 0 but below ``search.min_clearance``;
+- :data:`SAFE`: the selected loop keeps at least ``search.min_clearance`` [rad];
+- :data:`PENDING`: no row yet.
+
+Clearances are in rad (:mod:`pipeline.model.clearance`); the grid's orientation is the note's
+(θ_p to the right, θ_q up).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .plan import SweepPlan, Vary
+
+PENDING, NO_LOOP, UNSAFE, BELOW, SAFE = 0, 1, 2, 3, 4
+LABELS = {
+    NO_LOOP: "no loop reaches ζ = target",
+    UNSAFE: "every loop meets a singularity or a limit",
+    BELOW: "best loop below the minimum clearance",
+    SAFE: "a loop keeps the minimum clearance",
+}
+
+
+@dataclass
+class Atlas:
+    """The atlas grid: cell [j, i] is θ_p = ``axis_p[i]``, θ_q = ``axis_q[j]``."""
+
+    plane: tuple[int, int]  #: 0-based joints of the grid's axes
+    axis_p: np.ndarray  #: (P,) rad
+    axis_q: np.ndarray  #: (Q,) rad
+    area: float | None = None  #: rad², the loops' area
+    kind: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), int))  #: (Q, P) of PENDING … SAFE
+    clearance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (Q, P) rad; NaN without a loop
+    curvature_zero: list[np.ndarray] = field(default_factory=list)  #: F = 0 polylines (k, 2) in (θ_p, θ_q)
+    singular_set: list[np.ndarray] = field(default_factory=list)  #: det J_G = 0 polylines
+
+    def __post_init__(self) -> None:
+        shape = (len(self.axis_q), len(self.axis_p))
+        self.kind = np.full(shape, PENDING)
+        self.clearance = np.full(shape, np.nan)
+
+    def cell(self, theta: tuple[float, ...]) -> tuple[int, int]:
+        i = int(np.argmin(np.abs(self.axis_p - theta[self.plane[0]])))
+        j = int(np.argmin(np.abs(self.axis_q - theta[self.plane[1]])))
+        return j, i
+
+    def add(self, theta: tuple[float, ...], row: dict[str, Any], min_clearance: float) -> None:
+        """Classify one task's row into its cell."""
+        j, i = self.cell(theta)
+        self.kind[j, i], self.clearance[j, i] = classify(row, min_clearance)
+        if self.area is None and row.get("loop_search.area") is not None:
+            self.area = float(row["loop_search.area"])
+
+    def counts(self) -> dict[str, int]:
+        return {LABELS[k]: int(np.sum(self.kind == k)) for k in LABELS}
+
+
+def classify(row: dict[str, Any], min_clearance: float) -> tuple[int, float]:
+    """(kind, clearance [rad] or NaN) of one task's row."""
+    clearance = row.get("loop_search.converged.clearance")
+    if row.get("status") == "complete" and clearance is not None:
+        return (SAFE if clearance >= min_clearance else BELOW), float(clearance)
+    points = row.get("loop_search.curve.points")
+    if points is not None and not json.loads(points):
+        return NO_LOOP, float("nan")
+    return UNSAFE, float("nan")
+
+
+def atlas_vary(plan: SweepPlan, plane: tuple[int, int]) -> tuple[int, Vary] | None:
+    """The vary table that makes the sweep an atlas (``start.theta`` on a grid of the plane), or None."""
+    if "search" not in plan.stages:
+        return None
+    for k, vary in enumerate(plan.varies):
+        if vary.keys != ("start.theta",) or vary.axes is None or max(plane) >= len(vary.axes):
+            continue
+        moving = [e for e, axis in enumerate(vary.axes) if len(axis) > 1]
+        if sorted(moving) == sorted(plane):
+            return k, vary
+    return None
+
+
+def build_atlas(
+    plan: SweepPlan, plane: tuple[int, int], rows: Iterable[dict[str, Any]], min_clearance: float
+) -> Atlas | None:
+    """The atlas of the rows so far (None if the sweep is not an atlas)."""
+    found = atlas_vary(plan, plane)
+    if found is None:
+        return None
+    _, vary = found
+    assert vary.axes is not None
+    atlas = Atlas(plane, np.asarray(vary.axes[plane[0]]), np.asarray(vary.axes[plane[1]]))
+    for row in rows:
+        theta = tuple(row[f"start.theta.{e}"] for e in range(len(vary.axes)))
+        atlas.add(theta, row, min_clearance)
+    return atlas

@@ -1,0 +1,307 @@
+"""Run a sweep on Dask: a local cluster by default, or any scheduler address.
+
+Sweep directory (``logs/<experiment>/<UTC time>-<id>/`` or ``--out``): ``spec.toml`` (the spec
+as swept), ``manifest.json`` (status ``running`` until the end; one entry per session),
+``rows/`` (a Parquet part per finished batch), and once every task has a row ``sweep.parquet``,
+``report.md``, ``figures/``, ``sweep.mcap`` and ``sweep.rrd``.
+
+Work. The pending tasks go out in batches (:func:`batch_size`: about eight per worker, so
+scheduling stays a small share and a lost worker costs little), each batch one Dask task of
+:func:`pipeline.sweep.task.run_batch`. Rows are written as batches finish; a worker that dies
+has its batches run again elsewhere (Dask's own rescheduling); a batch whose worker died too
+often is a set of failed rows. ``--resume DIR`` runs only the tasks without a row.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import logging
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
+from ..run.signals import signals_end_the_run
+from ..run.spec import Spec, check_against_arm, load_spec
+from ..schema import dump_toml
+from .table import TABLE, RowWriter, done_tasks, write_table
+from .task import BatchResult, run_batch
+
+MANIFEST = "manifest.json"
+BATCHES_PER_WORKER = 8
+MAX_BATCH = 64
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` returns."""
+
+    sweep_dir: Path
+    status: str  #: "complete" or "interrupted"
+    tasks: int
+    failed: int  #: rows with status "failed"
+    exit_code: int
+    wall_seconds: float  #: this session
+    task_seconds: float  #: inside the tasks, summed over workers (this session)
+    workers: int
+
+
+def batch_size(pending: int, workers: int) -> int:
+    """Tasks per Dask task: about :data:`BATCHES_PER_WORKER` batches per worker, at most :data:`MAX_BATCH`."""
+    return max(1, min(MAX_BATCH, math.ceil(pending / (BATCHES_PER_WORKER * max(workers, 1)))))
+
+
+class Progress:
+    """Tasks done, rate and time left, on one line (a TTY) or a line every few seconds."""
+
+    def __init__(self, total: int, done: int, write: Callable[[str], None] | None = None):
+        self.total, self.done, self.failed = total, done, 0
+        self.start, self.first = time.perf_counter(), done
+        self.tty = write is None and sys.stderr.isatty()
+        self.write = write or (lambda s: print(s, file=sys.stderr, end="\r" if self.tty else "\n", flush=True))
+        self.shown = 0.0
+
+    def update(self, rows: int, failed: int) -> None:
+        self.done += rows
+        self.failed += failed
+        now = time.perf_counter()
+        if self.tty or now - self.shown >= 5.0 or self.done == self.total:
+            self.shown = now
+            self.write(self.line(now))
+
+    def line(self, now: float) -> str:
+        elapsed = now - self.start
+        rate = (self.done - self.first) / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        eta = "?" if not math.isfinite(left) else f"{int(left // 60)}m{int(left % 60):02d}s"
+        return (
+            f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} tasks · {rate:.1f}/s · "
+            f"{eta} left · {self.failed} failed"
+        )
+
+
+def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
+    """Every task, checked against its arm (joint count, limits), each distinct URDF loaded once."""
+    from ..model.arm import FreeFloatingArm
+
+    tasks = spec.tasks()
+    arms: dict[tuple[Path, str], Any] = {}
+    for index, task in tasks:
+        key = (task.urdf, task.robot.end_effector)
+        if key not in arms:
+            arms[key] = FreeFloatingArm(*key)
+        arm = arms[key]
+        try:
+            check_against_arm(task, arm.joint_names, arm.joint_limits.tolist())
+        except SpecError as exc:
+            raise SpecError(f"sweep task {index}: {exc}") from None
+    return tasks
+
+
+def _base_toml(spec: Spec) -> str:
+    data = json.loads(json.dumps(spec.data))
+    data.pop("sweep")
+    data["robot"]["urdf"] = str(spec.urdf)
+    if spec.plant_urdf is not None:
+        data["plant"]["urdf"] = str(spec.plant_urdf)
+    return dump_toml(data)
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+def check_scheduler(address: str) -> None:
+    """A scheduler address that nothing answers at is bad input, found before any directory is made."""
+    import socket
+    from urllib.parse import urlparse
+
+    url = urlparse(address if "://" in address else f"tcp://{address}")
+    if url.scheme not in ("tcp", "tls") or url.hostname is None or url.port is None:
+        raise PipelineError(f"--scheduler must be tcp://HOST:PORT (got '{address}')")
+    try:
+        socket.create_connection((url.hostname, url.port), timeout=5).close()
+    except OSError as exc:
+        raise PipelineError(
+            f"--scheduler {address}: no Dask scheduler answers there ({exc.strerror or exc}); start one with "
+            "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
+        ) from None
+
+
+def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+    """(client, local cluster or None)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as exc:
+            raise PipelineError(
+                f"--scheduler {scheduler}: no Dask scheduler answers there ({exc}); start one with "
+                "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
+            ) from None
+    cluster = LocalCluster(
+        n_workers=workers or os.cpu_count() or 1,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    return Client(cluster), cluster
+
+
+def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, logs: Path) -> tuple[Spec, Path, str]:
+    """The sweep's spec and directory, new or resumed, and its id; nothing is written yet."""
+    from ..run.runner import new_run_dir
+
+    if resume is None:
+        assert spec is not None
+        if spec.sweep is None:
+            raise PipelineError(f"{spec.path} has no [sweep] section: run it with `python -m pipeline run`")
+        _check_tasks(spec)  # before any directory is made
+        sweep_dir, sweep_id = new_run_dir(spec, out, logs)
+        return spec, sweep_dir, sweep_id
+    manifest_path = resume / MANIFEST
+    if not (resume / "spec.toml").is_file() or not manifest_path.is_file():
+        raise PipelineError(f"--resume {resume}: not a sweep directory (no spec.toml and manifest.json)")
+    manifest = json.loads(manifest_path.read_text())
+    if manifest.get("kind") != "sweep":
+        raise PipelineError(f"--resume {resume}: a run directory, not a sweep's")
+    stored = load_spec(resume / "spec.toml")
+    if spec is not None and spec.as_run() != stored.as_run():
+        raise PipelineError(
+            f"--resume {resume}: the sweep there was made from a different spec; resume it without SPEC "
+            f"(`python -m pipeline sweep --resume {resume}`) or start a new sweep"
+        )
+    _check_tasks(stored)
+    return stored, resume, manifest["sweep_id"]
+
+
+def run_sweep(
+    spec: Spec | None,
+    out: Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: Path | None = None,
+    rerun: str = "save",
+    rerun_url: str | None = None,
+    progress: Callable[[str], None] = print,
+    logs: Path = Path("logs"),
+    bar: Callable[[str], None] | None = None,
+) -> SweepOutcome:
+    """Run (or resume) a sweep; see the module doc. Bad input raises before any work."""
+    from ..records.sinks import check_destination
+
+    if workers is not None and scheduler is not None:
+        raise PipelineError("--workers starts a local cluster; with --scheduler the cluster has its own workers")
+    if rerun not in ("save", "connect", "off"):
+        raise PipelineError(f"--rerun must be save, connect or off for a sweep (got '{rerun}')")
+    check_destination(rerun, rerun_url)
+    if scheduler is not None:
+        check_scheduler(scheduler)
+    spec, sweep_dir, sweep_id = open_sweep_dir(spec, out, resume, logs)
+    assert spec.sweep is not None
+    plan = spec.sweep
+    manifest_path = sweep_dir / MANIFEST
+    if (sweep_dir / TABLE).exists():
+        progress(f"the sweep in {sweep_dir} is complete ({plan.count} tasks); nothing to run")
+        return SweepOutcome(sweep_dir, "complete", plan.count, 0, EXIT_COMPLETE, 0.0, 0.0, 0)
+    if resume is None:
+        (sweep_dir / "spec.toml").write_text(spec.as_run())
+        manifest: dict[str, Any] = {"kind": "sweep", "sweep_id": sweep_id, "experiment": spec.name, "sessions": []}
+    else:
+        manifest = json.loads(manifest_path.read_text())
+    session: dict[str, Any] = {"started": _now(), "status": "running", "scheduler": scheduler or "local"}
+    manifest["sessions"].append(session)
+    manifest.update(status="running", tasks=plan.count)
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+
+    done = done_tasks(sweep_dir)
+    pending = [(i, v) for i, v in plan.tasks() if i not in done]
+    progress(f"sweep {sweep_id}: {spec.name}, {plan.count} tasks ({len(done)} done before) → {sweep_dir}")
+    writer = RowWriter(sweep_dir)
+    bar_ = Progress(plan.count, len(done), bar)
+    from .live import LiveAtlas
+
+    live = LiveAtlas(spec, sweep_id, rerun, rerun_url) if rerun == "connect" else None
+    status, code, task_seconds, count = "interrupted", EXIT_INTERRUPTED, 0.0, 0
+    started = time.perf_counter()
+    client = cluster = None
+    with signals_end_the_run():
+        try:
+            if pending:
+                client, cluster = _client(workers, scheduler)
+                count = len(client.scheduler_info()["workers"]) or 1
+                size = batch_size(len(pending), count)
+                session.update(workers=count, batch=size)
+                base, path = _base_toml(spec), str(spec.path)
+                task_seconds = _compute(client, base, path, pending, size, plan, writer, bar_, live)
+            status, code = "complete", EXIT_COMPLETE
+        except (RunInterrupted, KeyboardInterrupt) as exc:
+            code = exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED
+        finally:
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+    wall = time.perf_counter() - started
+    session.update(ended=_now(), status=status, wall_seconds=wall, task_seconds=task_seconds)
+    if live is not None:
+        live.close()
+    if status == "complete":
+        from .records import write_sweep_records
+
+        table = write_table(sweep_dir, plan.column_names)
+        write_sweep_records(spec, sweep_dir, sweep_id, table, rrd=rerun != "off")
+        progress(f"complete: {sweep_dir} ({table.num_rows} rows, {bar_.failed} failed this session)")
+    else:
+        progress(f"interrupted: {sweep_dir} — the rows written so far are kept; `--resume {sweep_dir}` runs the rest")
+    manifest.update(status=status)
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    return SweepOutcome(sweep_dir, status, plan.count, bar_.failed, code, wall, task_seconds, count)
+
+
+def _compute(
+    client: Any,
+    base: str,
+    path: str,
+    pending: list[tuple[int, dict[str, Any]]],
+    size: int,
+    plan: Any,
+    writer: RowWriter,
+    bar: Progress,
+    live: Any,
+) -> float:
+    """Submit the batches, write each one's rows as it finishes; the seconds spent inside tasks."""
+    from distributed import as_completed
+
+    batches = {}
+    for k in range(0, len(pending), size):
+        chunk = pending[k : k + size]
+        key = f"sweep-batch-{chunk[0][0]}-{writer.session}"
+        batches[client.submit(run_batch, base, path, chunk, plan.stages, pure=False, key=key)] = chunk
+    seconds = 0.0
+    for future in as_completed(list(batches)):
+        chunk = batches.pop(future)
+        try:
+            result: BatchResult = future.result()
+            rows = result.rows
+            seconds += result.seconds
+        except Exception as exc:  # the batch itself could not run (a worker died too often)
+            rows = [{"task": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"} for i, _ in chunk]
+        rows = [{**row, **plan.columns(row["task"])} for row in rows]
+        writer.write(rows)
+        if live is not None:
+            live.add(rows)
+        bar.update(len(rows), sum(r["status"] == "failed" for r in rows))
+        future.release()
+    return seconds

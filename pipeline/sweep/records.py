@@ -1,0 +1,310 @@
+"""A finished sweep's records: figures, report.md, sweep.mcap and sweep.rrd, from its table.
+
+Drawing and writing only: every number comes from ``sweep.parquet`` (and, for the atlas, from
+:func:`atlas_with_lines`, which computes the F = 0 and det J_G = 0 lines in the model layer).
+
+- An atlas sweep (:mod:`pipeline.sweep.atlas`): ``figures/atlas.png``, the grid of starts
+  coloured by the clearance of the loop found there, over F = 0 and det J_G = 0.
+- Any sweep: ``figures/distributions.png``, histograms of the headline numbers, one colour per
+  value of the swept keys that are not seeds (a Monte Carlo over ``plant.seed`` at 1 %, 5 %, 10 %).
+- ``sweep.mcap``: every row as a JSON message on ``/sweep/rows`` (log time: the sweep's start plus
+  1 ms per task, so a player steps through the tasks), the atlas as a ``foxglove.CompressedImage``
+  on ``/sweep/atlas``, the spec and the table as attachments, and the sweep's metadata.
+- ``sweep.rrd``: the atlas as an image with its lines (image pixels: θ_p to the right, θ_q up), and
+  each headline number against the task index.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from ..run.spec import Spec
+from .atlas import BELOW, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, build_atlas
+
+#: the numbers a sweep's distributions show, where its rows have them
+HEADLINES = (
+    ("loop_search.converged.clearance", "clearance of the selected loop [rad]"),
+    ("simulation.converged.theta0_drift_per_cycle", "Δθ0 per cycle of the converged loop [rad]"),
+    ("robustness.open_loop.theta0_drift_per_cycle", "open-loop Δθ0 per cycle on the plant [rad]"),
+    ("robustness.corrected.cycles", "cycles to |Δθ0| ≤ tolerance"),
+    ("robustness.corrected.final_attitude_error", "final attitude error [rad]"),
+)
+
+
+def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
+    """The atlas of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm."""
+    assert spec.sweep is not None
+    atlas = build_atlas(spec.sweep, spec.plane, rows, spec.search.min_clearance)
+    if atlas is None:
+        return None
+    from ..model.arm import FreeFloatingArm
+    from ..stages.maps import curvature_map
+
+    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effector), spec.theta, spec.plane, spec.maps)
+    atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
+    return atlas
+
+
+COLOURS = {NO_LOOP: (0.85, 0.85, 0.85), UNSAFE: (0.55, 0.2, 0.2)}
+
+
+def atlas_rgb(atlas: Atlas) -> np.ndarray:
+    """(Q, P, 3) floats in [0, 1]: viridis by clearance where a loop was found, fixed colours elsewhere;
+    row 0 is the lowest θ_q."""
+    from matplotlib import colormaps
+
+    rgb = np.ones(atlas.kind.shape + (3,))
+    found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
+    top = np.nanmax(atlas.clearance) if np.any(found) else 1.0
+    if np.any(found):
+        rgb[found] = colormaps["viridis"](atlas.clearance[found] / max(top, 1e-12))[:, :3]
+    for kind, colour in COLOURS.items():
+        rgb[atlas.kind == kind] = colour
+    return rgb
+
+
+def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Patch
+
+    p, q = atlas.plane
+    fig, ax = plt.subplots(figsize=(7.6, 6.4))
+    fig.subplots_adjust(left=0.1, right=0.86, bottom=0.2, top=0.92)
+    step_p = atlas.axis_p[1] - atlas.axis_p[0] if len(atlas.axis_p) > 1 else 0.1
+    step_q = atlas.axis_q[1] - atlas.axis_q[0] if len(atlas.axis_q) > 1 else 0.1
+    extent = (
+        atlas.axis_p[0] - step_p / 2,
+        atlas.axis_p[-1] + step_p / 2,
+        atlas.axis_q[0] - step_q / 2,
+        atlas.axis_q[-1] + step_q / 2,
+    )
+    ax.imshow(atlas_rgb(atlas), origin="lower", extent=extent, interpolation="nearest", aspect="equal")
+    for k, line in enumerate(atlas.curvature_zero):
+        ax.plot(line[:, 0], line[:, 1], color="cyan", lw=1.6, ls="--", label="F = 0" if k == 0 else None)
+    for k, line in enumerate(atlas.singular_set):
+        ax.plot(line[:, 0], line[:, 1], color="black", lw=1.6, label="det J_G = 0" if k == 0 else None)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel(f"start θ{p + 1} [rad]")
+    ax.set_ylabel(f"start θ{q + 1} [rad]")
+    area = f"{atlas.area:.4g} rad²" if atlas.area is not None else "the spec's area"
+    ax.set_title(f"{spec.name}: holonomic loops of area {area}, clearance ≥ {spec.search.min_clearance:g} rad")
+    found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
+    top = float(np.nanmax(atlas.clearance)) if np.any(found) else 1.0
+    mappable = plt.cm.ScalarMappable(Normalize(0, top), "viridis")
+    fig.colorbar(mappable, ax=ax, fraction=0.046, pad=0.03, label="clearance of the selected loop [rad]")
+    counts = atlas.counts()
+    handles = [Patch(color=COLOURS[k], label=f"{LABELS[k]} ({counts[LABELS[k]]})") for k in (NO_LOOP, UNSAFE)]
+    handles.append(
+        Patch(
+            color=plt.cm.viridis(0.8), label=f"loop found ({counts[LABELS[SAFE]]} safe, {counts[LABELS[BELOW]]} below)"
+        )
+    )
+    lines, labels = ax.get_legend_handles_labels()
+    ax.legend(
+        [*handles, *lines],
+        [str(h.get_label()) for h in handles] + labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.11),
+        ncol=2,
+        fontsize=8,
+        frameon=False,
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _groups(spec: Spec, rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """Rows grouped by the swept values that are not seeds (one group when there are none)."""
+    assert spec.sweep is not None
+    keys = [k for v in spec.sweep.varies for k in v.keys if not k.endswith("seed") and k != "start.theta"]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        label = ", ".join(f"{k} = {row.get(k)!r}" for k in keys) if keys else "all tasks"
+        groups.setdefault(label, []).append(row)
+    return groups
+
+
+def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) -> bool:
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in rows if r["status"] == "complete"]  # a failed task's numbers are not its result
+    present = [(k, label) for k, label in HEADLINES if any(r.get(k) is not None for r in rows)]
+    if not present:
+        return False
+    groups = _groups(spec, rows)
+    fig, axes = plt.subplots(1, len(present), figsize=(4.6 * len(present), 4.0), squeeze=False)
+    fig.subplots_adjust(left=0.08, right=0.97, bottom=0.3, top=0.88, wspace=0.3)
+    for ax, (key, label) in zip(axes[0], present):
+        values = {g: np.array([r[key] for r in rs if r.get(key) is not None], float) for g, rs in groups.items()}
+        logged = key.endswith(("drift_per_cycle", "attitude_error"))
+        for g, v in values.items():
+            v = np.abs(v[np.abs(v) > 0]) if logged else v
+            if v.size:
+                bins = np.geomspace(v.min(), v.max() * 1.0001, 20) if logged and v.min() < v.max() else 20
+                ax.hist(v, bins=bins, alpha=0.6, label=f"{g} ({v.size})")
+        if logged:
+            ax.set_xscale("log")
+            label = "|" + label.replace(" [rad]", "|") + " [rad]"
+        ax.set_xlabel(label)
+        ax.set_ylabel("tasks")
+    axes[0][0].legend(loc="upper center", bbox_to_anchor=(0.5 * len(present), -0.2), fontsize=8, frameon=False)
+    fig.suptitle(f"{spec.name}: {len(rows)} tasks")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path], path: Path) -> None:
+    rows = table.to_pylist()
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert spec.sweep is not None
+    lines = [
+        f"# Sweep: {spec.name}",
+        "",
+        spec.experiment.description,
+        "",
+        f"{len(rows)} tasks, stages {', '.join(spec.sweep.stages)}; {len(rows) - len(failed)} complete, "
+        f"{len(failed)} failed. The table is `sweep.parquet` (one row per task; columns as results.json's keys).",
+        "",
+        "| swept key | values |",
+        "|---|---|",
+    ]
+    for vary in spec.sweep.varies:
+        shown = ", ".join(repr(v) for v in vary.values[:4]) + (", …" if len(vary.values) > 4 else "")
+        lines.append(f"| {' and '.join(vary.keys)} | {len(vary.values)} values: {shown} |")
+    if atlas is not None:
+        lines += ["", "## Atlas", "", "| cells | count |", "|---|---|"]
+        lines += [f"| {label} | {n} |" for label, n in atlas.counts().items()]
+    for label, rs in _groups(spec, [r for r in rows if r["status"] == "complete"]).items():
+        stats = []
+        for key, name in HEADLINES:
+            v = np.array([r[key] for r in rs if r.get(key) is not None], float)
+            if v.size:
+                stats.append(f"| {name} | {np.median(v):.3g} | {v.min():.3g} | {v.max():.3g} | {v.size} |")
+        if stats:
+            lines += ["", f"## {label}", "", "| number | median | min | max | tasks |", "|---|---|---|---|---|"] + stats
+    if failed:
+        reasons: dict[str, int] = {}
+        for r in failed:
+            reason = ":".join((r.get("error") or "").split(" (")[0].split(":")[:2])[:100]
+            reasons[reason] = reasons.get(reason, 0) + 1
+        lines += ["", "## Failed tasks", "", "| reason | tasks |", "|---|---|"]
+        lines += [f"| {reason} | {n} |" for reason, n in sorted(reasons.items(), key=lambda x: -x[1])]
+    lines += [""] + [f"![{f.stem}](figures/{f.name})" for f in figures] + [""]
+    path.write_text("\n".join(lines))
+
+
+def _rows_json(rows: list[dict[str, Any]]) -> list[bytes]:
+    return [json.dumps(r, allow_nan=False, default=str).encode() for r in rows]
+
+
+def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | None, path: Path) -> None:
+    from mcap.writer import Writer
+
+    start = time.time_ns()
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="pipeline sweep")
+        row_schema = writer.register_schema("pipeline.SweepRow", "jsonschema", json.dumps({"type": "object"}).encode())
+        rows_channel = writer.register_channel("/sweep/rows", "json", row_schema)
+        for k, data in enumerate(_rows_json(table.to_pylist())):
+            writer.add_message(rows_channel, log_time=start + k * 1_000_000, data=data, publish_time=start)
+        if atlas_png is not None:
+            image_schema = writer.register_schema(
+                "foxglove.CompressedImage",
+                "jsonschema",
+                json.dumps(
+                    {
+                        "type": "object",
+                        "properties": {
+                            "timestamp": {"type": "object"},
+                            "frame_id": {"type": "string"},
+                            "data": {"type": "string", "contentEncoding": "base64"},
+                            "format": {"type": "string"},
+                        },
+                    }
+                ).encode(),
+            )
+            channel = writer.register_channel("/sweep/atlas", "json", image_schema)
+            end = start + table.num_rows * 1_000_000
+            message = {
+                "timestamp": {"sec": end // 1_000_000_000, "nsec": end % 1_000_000_000},
+                "frame_id": "atlas",
+                "data": base64.b64encode(atlas_png.read_bytes()).decode(),
+                "format": "png",
+            }
+            writer.add_message(channel, log_time=end, data=json.dumps(message).encode(), publish_time=end)
+        writer.add_metadata("sweep", {"sweep_id": sweep_id, "experiment": spec.name, "tasks": str(table.num_rows)})
+        writer.add_attachment(start, start, "spec.toml", "application/toml", spec.as_run().encode())
+        writer.finish()
+
+
+def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlas: Atlas | None, path: Path) -> None:
+    import rerun as rr
+
+    rec = rr.RecordingStream("pipeline", recording_id=sweep_id)
+    rec.save(str(path))
+    if atlas is not None:
+        log_atlas(rec, atlas)
+    rows = table.to_pylist()
+    for key, _ in HEADLINES:
+        for r in rows:
+            if r.get(key) is not None:
+                rec.set_time("task", sequence=int(r["task"]))
+                rec.log(f"tasks/{key.replace('.', '/')}", rr.Scalars(float(r[key])))
+    rec.flush()
+    rec.disconnect()
+
+
+def log_atlas(rec: Any, atlas: Atlas) -> None:
+    """The atlas as an image (θ_q up) with its F = 0 and det J_G = 0 lines in pixel coordinates."""
+    import rerun as rr
+
+    rgb = (255 * atlas_rgb(atlas)[::-1]).astype(np.uint8)  # image row 0 at the top: the highest θ_q
+    rec.log("atlas/clearance", rr.Image(rgb))
+    step_p = (atlas.axis_p[-1] - atlas.axis_p[0]) / max(len(atlas.axis_p) - 1, 1)
+    step_q = (atlas.axis_q[-1] - atlas.axis_q[0]) / max(len(atlas.axis_q) - 1, 1)
+
+    def pixels(line: np.ndarray) -> np.ndarray:
+        x = (line[:, 0] - atlas.axis_p[0]) / (step_p or 1.0) + 0.5
+        y = len(atlas.axis_q) - 0.5 - (line[:, 1] - atlas.axis_q[0]) / (step_q or 1.0)
+        return np.stack([x, y], -1)
+
+    for name, lines, colour in (
+        ("curvature_zero", atlas.curvature_zero, (255, 255, 255)),
+        ("singular_set", atlas.singular_set, (0, 0, 0)),
+    ):
+        if lines:
+            rec.log(
+                f"atlas/{name}", rr.LineStrips2D([pixels(x) for x in lines], colors=colour, radii=0.25), static=True
+            )
+
+
+def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, table: pa.Table, rrd: bool = True) -> list[Path]:
+    """Figures, report.md, sweep.mcap and sweep.rrd of a finished sweep; the figures' paths."""
+    rows = table.to_pylist()
+    atlas = atlas_with_lines(spec, rows)
+    folder = sweep_dir / "figures"
+    folder.mkdir(exist_ok=True)
+    figures = []
+    atlas_png = None
+    if atlas is not None:
+        atlas_png = folder / "atlas.png"
+        _atlas_figure(spec, atlas, atlas_png)
+        figures.append(atlas_png)
+    if _distributions_figure(spec, rows, folder / "distributions.png"):
+        figures.append(folder / "distributions.png")
+    _report(spec, table, atlas, figures, sweep_dir / "report.md")
+    _write_mcap(spec, sweep_id, table, atlas_png, sweep_dir / "sweep.mcap")
+    if rrd:
+        _write_rrd(spec, sweep_id, table, atlas, sweep_dir / "sweep.rrd")
+    return figures

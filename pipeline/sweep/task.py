@@ -1,0 +1,86 @@
+"""One sweep task, and a batch of them as one unit of Dask work: a spec in, a table row out.
+
+A task runs the same stage functions as ``python -m pipeline run`` on its spec and flattens the
+same results.json document (:meth:`pipeline.run.experiment.ExperimentResult.results`) into one row:
+nested keys joined with dots (``loop_search.converged.clearance``), lists as JSON text. A task
+that fails is a row with ``status = "failed"`` and its ``error``, and what its stages produced.
+Rows carry no times, so the same sweep gives the same table wherever and however often it runs.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import time
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import PipelineError
+from ..run.spec import Spec, parse_spec
+
+
+def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts as dotted keys; lists as JSON text (a column holds one type)."""
+    out: dict[str, Any] = {}
+    for k, v in document.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, name + "."))
+        elif isinstance(v, list):
+            out[name] = json.dumps(v, allow_nan=False)
+        else:
+            out[name] = v
+    return out
+
+
+def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
+    """The flattened results.json of ``spec`` run through ``stages`` (names of ``[sweep] stages``)."""
+    from ..records.results import check_finite
+    from ..run.experiment import build, run_stages
+
+    try:
+        res = build(spec)
+    except PipelineError as exc:
+        return {"status": "failed", "error": str(exc)}
+    status, error = "complete", None
+    try:
+        run_stages(res, progress=lambda _: None, only=stages)
+    except PipelineError as exc:
+        status, error = "failed", str(exc)
+    except Exception as exc:  # a task that raises is a failed row, never the end of the sweep
+        status, error = "failed", f"{type(exc).__name__}: {exc}"
+    document = res.results(status, error)
+    try:
+        check_finite(document)
+        return flatten(document)
+    except ValueError as exc:  # a non-finite number: not a row to keep as if it were fine
+        return {"status": "failed", "error": f"results: {exc}"}
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What a worker returns for a batch: the rows and the seconds spent computing them."""
+
+    rows: list[dict[str, Any]]
+    seconds: float  #: wall seconds inside the tasks (the rest of a batch's time is scheduling)
+
+
+@functools.lru_cache(maxsize=4)
+def _base(spec_toml: str, spec_path: str) -> Spec:
+    return parse_spec(tomllib.loads(spec_toml), Path(spec_path))
+
+
+def run_batch(
+    spec_toml: str, spec_path: str, tasks: Sequence[tuple[int, dict[str, Any]]], stages: Sequence[str]
+) -> BatchResult:
+    """Run tasks (index, {spec key: value}) of the base spec ``spec_toml`` (a sweep-less TOML
+    document, URDF paths absolute); each row gets its ``task`` index."""
+    base = _base(spec_toml, spec_path)
+    start = time.perf_counter()
+    rows = []
+    for index, values in tasks:
+        rows.append({"task": index, **task_row(base.replace(values), stages)})
+    return BatchResult(rows, time.perf_counter() - start)

@@ -1,0 +1,258 @@
+"""Sweeps on Dask: rows as tasks finish, a row equal to the run of the same spec, resume, faults.
+
+The servers are real: a local cluster on loopback, and a `dask scheduler` with `dask worker`
+processes started here and stopped by their own process ids.
+"""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from pipeline.run.runner import run_spec
+from pipeline.run.spec import load_spec
+from pipeline.sweep.engine import run_sweep
+from pipeline.sweep.table import ROWS, TABLE
+from pipeline.sweep.task import flatten
+
+from specs import SWEEP, write_spec
+
+DASK = Path(sys.executable).parent / "dask"
+
+
+def rows_of(folder: Path) -> list[dict]:
+    return pq.read_table(folder / TABLE).to_pylist()
+
+
+@pytest.fixture(scope="module")
+def local_sweep(tmp_path_factory):
+    """The small sweep on a local cluster of two workers: (spec path, sweep directory, rows)."""
+    folder = tmp_path_factory.mktemp("sweep")
+    spec_path = write_spec(folder, SWEEP)
+    outcome = run_sweep(load_spec(spec_path), folder / "local", workers=2, progress=lambda _: None, bar=lambda _: None)
+    assert outcome.exit_code == 0 and outcome.status == "complete"
+    return spec_path, folder / "local", rows_of(folder / "local")
+
+
+def test_every_task_is_a_row_in_task_order(local_sweep):
+    _, folder, rows = local_sweep
+    assert [r["task"] for r in rows] == list(range(20))
+    statuses = {r["status"] for r in rows}
+    assert statuses <= {"complete", "failed"} and "complete" in statuses and "failed" in statuses
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert all(r["error"].startswith("loop search failed") for r in failed)
+    for r in rows:
+        if r["status"] == "complete":  # a loop that keeps the minimum clearance, or the best one, with a warning
+            assert r["loop_search.converged.clearance"] >= 0.05 or r["loop_search.warning"], r
+    names = list(pq.read_table(folder / TABLE).column_names)
+    assert names[:5] == ["task", "start.theta.0", "start.theta.1", "status", "error"]
+    for name in ("report.md", "sweep.mcap", "sweep.rrd", "figures/atlas.png", "spec.toml"):
+        assert (folder / name).is_file(), name
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["sessions"][0]["workers"] == 2
+
+
+def test_a_row_equals_the_run_of_the_same_spec(local_sweep, tmp_path):
+    spec_path, _, rows = local_sweep
+    spec = load_spec(spec_path)
+    for index in (rows[7]["task"], next(r["task"] for r in rows if r["status"] == "failed")):
+        _, task = spec.tasks()[index]  # the task's own spec, without [sweep]
+        out = run_spec(task, tmp_path / f"run{index}", rerun="off", progress=lambda _: None)
+        results = flatten(json.loads((out.run_dir / "results.json").read_text()))
+        row = rows[index]
+        # `run` runs every stage; the sweep ran the search: the row has every key of those stages
+        shared = {k: v for k, v in results.items() if k.split(".")[0] not in ("maps", "simulation", "tracking")}
+        assert results["status"] in ("complete", "failed")
+        for key, value in shared.items():
+            if key in ("status", "error") and results["status"] != row["status"]:
+                continue  # a later stage of `run` may fail after a search that the row keeps as complete
+            assert row[key] == value, key
+        assert row["loop_search.converged.a"] == results["loop_search.converged.a"]
+
+
+def test_the_atlas_records_hold_the_table(local_sweep):
+    from mcap.reader import make_reader
+
+    _, folder, rows = local_sweep
+    with open(folder / "sweep.mcap", "rb") as f:
+        messages = [(c.topic, json.loads(m.data)) for _, c, m in make_reader(f).iter_messages()]
+    assert [m for t, m in messages if t == "/sweep/rows"] == rows
+    assert sum(t == "/sweep/atlas" for t, _ in messages) == 1
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(folder / "sweep.rrd")])
+    assert verify.returncode == 0
+    report = (folder / "report.md").read_text()
+    complete = sum(r["status"] == "complete" for r in rows)
+    assert f"{complete} complete, {20 - complete} failed" in report
+
+
+def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, tmp_path):
+    spec_path, folder, rows = local_sweep
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    shutil.copy(folder / "spec.toml", partial / "spec.toml")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    manifest.update(status="interrupted")
+    (partial / "manifest.json").write_text(json.dumps(manifest))
+    parts = sorted((folder / ROWS).glob("part-*.parquet"))
+    (partial / ROWS).mkdir()
+    for p in parts[: len(parts) // 2]:
+        shutil.copy(p, partial / ROWS / p.name)
+    kept = {p.name for p in (partial / ROWS).iterdir()}
+    outcome = run_sweep(None, resume=partial, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert outcome.status == "complete"
+    assert rows_of(partial) == rows
+    assert kept <= {p.name for p in (partial / ROWS).iterdir()}  # nothing written before is replaced
+    before = sum(pq.read_table(partial / ROWS / name).num_rows for name in kept)
+    new = [p for p in (partial / ROWS).glob("part-*.parquet") if p.name not in kept]
+    assert sum(pq.read_table(p).num_rows for p in new) == 20 - before > 0  # only the missing tasks ran
+    again = run_sweep(load_spec(spec_path), resume=partial, progress=lambda _: None, bar=lambda _: None)
+    assert again.exit_code == 0 and rows_of(partial) == rows
+
+
+def test_resume_refuses_another_spec(local_sweep, tmp_path):
+    _, folder, _ = local_sweep
+    other = write_spec(tmp_path, SWEEP.replace("[-1.0, 1.0, 5]", "[-1.0, 1.0, 6]"))
+    code = subprocess.run(
+        [sys.executable, "-m", "pipeline", "sweep", str(other), "--resume", str(folder)], capture_output=True, text=True
+    )
+    assert code.returncode == 2 and "different spec" in code.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for(predicate, timeout: float, what: str) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _stop(procs) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.kill(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
+    spec_path, _, rows = local_sweep
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+    scheduler = subprocess.Popen(
+        [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
+    )
+    worker_cmd = [
+        str(DASK),
+        "worker",
+        address,
+        "--nworkers",
+        "1",
+        "--nthreads",
+        "1",
+        "--no-dashboard",
+        "--host",
+        "127.0.0.1",
+    ]
+    workers = [subprocess.Popen(worker_cmd, **quiet) for _ in range(2)]
+    procs = [scheduler, *workers]
+    out = tmp_path / "remote"
+    try:
+        from distributed import Client
+
+        _wait_for(lambda: _scheduler_has(Client, address, 2), 60, "two workers on the scheduler")
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--scheduler", address],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        procs.append(sweep)
+        _wait_for(
+            lambda: len(list((out / ROWS).glob("part-*.parquet"))) >= 1 if (out / ROWS).is_dir() else False,
+            120,
+            "a first row",
+        )
+        os.kill(workers[0].pid, signal.SIGKILL)  # mid-sweep: its batches are run again on the other worker
+        output, _ = sweep.communicate(timeout=300)
+        assert sweep.returncode == 0, output
+        assert rows_of(out) == rows
+        assert len(list((out / ROWS).glob("part-*.parquet"))) >= 1
+    finally:
+        _stop(procs)
+
+
+def _scheduler_has(client_cls, address: str, count: int) -> bool:
+    try:
+        with client_cls(address, timeout="2s") as c:
+            return len(c.scheduler_info()["workers"]) >= count
+    except (OSError, TimeoutError):
+        return False
+
+
+def test_ctrl_c_keeps_the_rows_and_marks_the_sweep_interrupted(local_sweep, tmp_path):
+    spec_path, _, rows = local_sweep
+    out = tmp_path / "stopped"
+    sweep = subprocess.Popen(
+        [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--workers", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+        sweep.send_signal(signal.SIGINT)
+        output, _ = sweep.communicate(timeout=120)
+    finally:
+        if sweep.poll() is None:
+            os.kill(sweep.pid, signal.SIGKILL)
+    if sweep.returncode == 0:
+        pytest.skip("the sweep finished before the signal arrived")
+    assert sweep.returncode == 130, output
+    assert not (out / TABLE).exists()
+    assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
+    assert "--resume" in output
+    done = run_sweep(None, resume=out, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert done.status == "complete" and rows_of(out) == rows
+
+
+def test_an_unreachable_scheduler_is_bad_input(tmp_path):
+    spec = write_spec(tmp_path, SWEEP)
+    port = _free_port()
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "sweep",
+            str(spec),
+            "--out",
+            str(tmp_path / "x"),
+            "--scheduler",
+            f"tcp://127.0.0.1:{port}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and "no Dask scheduler answers" in proc.stderr
