@@ -148,6 +148,15 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
                 f"--scheduler {scheduler}: no Dask scheduler answers there ({exc}); start one with "
                 "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
             ) from None
+    # Dask's defaults for worker processes cost these numpy-heavy tasks about a third: a statistical
+    # profiler sampling every 10 ms, and MALLOC_TRIM_THRESHOLD_ = 64 kB, which hands every large
+    # temporary array back to the system (measured: 45 → 61 ms per atlas task). One thread per worker.
+    import dask
+
+    environ = {
+        k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items() if k != "MALLOC_TRIM_THRESHOLD_"
+    }
+    dask.config.set({"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": environ})
     cluster = LocalCluster(
         n_workers=workers or os.cpu_count() or 1,
         threads_per_worker=1,

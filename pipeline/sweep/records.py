@@ -28,14 +28,21 @@ import pyarrow as pa
 from ..run.spec import Spec
 from .atlas import BELOW, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, build_atlas
 
-#: the numbers a sweep's distributions show, where its rows have them
+#: the numbers a sweep's distributions show, where its rows have them; signed ones as magnitudes
 HEADLINES = (
     ("loop_search.converged.clearance", "clearance of the selected loop [rad]"),
-    ("simulation.converged.theta0_drift_per_cycle", "Δθ0 per cycle of the converged loop [rad]"),
-    ("robustness.open_loop.theta0_drift_per_cycle", "open-loop Δθ0 per cycle on the plant [rad]"),
-    ("robustness.corrected.cycles", "cycles to |Δθ0| ≤ tolerance"),
-    ("robustness.corrected.final_attitude_error", "final attitude error [rad]"),
+    ("simulation.converged.theta0_drift_per_cycle", "|Δθ0| per cycle of the converged loop [rad]"),
+    ("robustness.open_loop.theta0_drift_per_cycle", "open-loop |Δθ0| per cycle on the plant [rad]"),
+    ("robustness.corrected.cycles", "cycles until the correction holds Δθ0 within tolerance"),
+    ("robustness.corrected.final_attitude_error", "|final attitude error| [rad]"),
 )
+SIGNED = ("drift_per_cycle", "attitude_error")
+
+
+def headline_values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
+    """A headline number of the complete rows that have it (magnitudes for the signed ones)."""
+    v = np.array([r[key] for r in rows if r["status"] == "complete" and r.get(key) is not None], float)
+    return np.abs(v) if key.endswith(SIGNED) else v
 
 
 def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
@@ -136,24 +143,34 @@ def _groups(spec: Spec, rows: list[dict[str, Any]]) -> dict[str, list[dict[str, 
 def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) -> bool:
     import matplotlib.pyplot as plt
 
-    rows = [r for r in rows if r["status"] == "complete"]  # a failed task's numbers are not its result
-    present = [(k, label) for k, label in HEADLINES if any(r.get(k) is not None for r in rows)]
+    # a failed task's numbers are not its result; a number that is the same in every task shows nothing
+    present = [(k, label) for k, label in HEADLINES if len(set(headline_values(rows, k).tolist())) > 1]
     if not present:
         return False
     groups = _groups(spec, rows)
     fig, axes = plt.subplots(1, len(present), figsize=(4.6 * len(present), 4.0), squeeze=False)
     fig.subplots_adjust(left=0.08, right=0.97, bottom=0.3, top=0.88, wspace=0.3)
     for ax, (key, label) in zip(axes[0], present):
-        values = {g: np.array([r[key] for r in rs if r.get(key) is not None], float) for g, rs in groups.items()}
-        logged = key.endswith(("drift_per_cycle", "attitude_error"))
-        for g, v in values.items():
-            v = np.abs(v[np.abs(v) > 0]) if logged else v
+        every = headline_values(rows, key)
+        logged = key.endswith(SIGNED) and np.all(every > 0)
+        if np.all(every == np.round(every)):  # counts: the groups' bars side by side at each value
+            data = {g: headline_values(rs, key) for g, rs in groups.items()}
+            data = {g: v for g, v in data.items() if v.size}
+            ax.hist(list(data.values()), bins=np.arange(every.min() - 0.5, every.max() + 1.5), label=list(data))
+            ax.set_xticks(np.arange(every.min(), every.max() + 1))
+            ax.set_xlabel(label)
+            ax.set_ylabel("tasks")
+            continue
+        if logged:
+            bins: Any = np.geomspace(every.min(), every.max() * 1.0001, 25)
+        else:
+            bins = np.linspace(every.min(), every.max(), 25)
+        for g, rs in groups.items():
+            v = headline_values(rs, key)
             if v.size:
-                bins = np.geomspace(v.min(), v.max() * 1.0001, 20) if logged and v.min() < v.max() else 20
                 ax.hist(v, bins=bins, alpha=0.6, label=f"{g} ({v.size})")
         if logged:
             ax.set_xscale("log")
-            label = "|" + label.replace(" [rad]", "|") + " [rad]"
         ax.set_xlabel(label)
         ax.set_ylabel("tasks")
     axes[0][0].legend(loc="upper center", bbox_to_anchor=(0.5 * len(present), -0.2), fontsize=8, frameon=False)
@@ -184,12 +201,13 @@ def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path
     if atlas is not None:
         lines += ["", "## Atlas", "", "| cells | count |", "|---|---|"]
         lines += [f"| {label} | {n} |" for label, n in atlas.counts().items()]
-    for label, rs in _groups(spec, [r for r in rows if r["status"] == "complete"]).items():
+    for label, rs in _groups(spec, rows).items():
         stats = []
         for key, name in HEADLINES:
-            v = np.array([r[key] for r in rs if r.get(key) is not None], float)
+            v = headline_values(rs, key)
             if v.size:
-                stats.append(f"| {name} | {np.median(v):.3g} | {v.min():.3g} | {v.max():.3g} | {v.size} |")
+                cell = name.replace("|", "\\|")
+                stats.append(f"| {cell} | {np.median(v):.3g} | {v.min():.3g} | {v.max():.3g} | {v.size} |")
         if stats:
             lines += ["", f"## {label}", "", "| number | median | min | max | tasks |", "|---|---|---|---|---|"] + stats
     if failed:

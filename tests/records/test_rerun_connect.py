@@ -6,58 +6,14 @@ own run.rrd, entity by entity and row by row.
 
 import json
 import os
-import signal
-import socket
-import subprocess
-import warnings
 
 import pytest
 from rerun.chunk import RrdReader
 
-from pipeline.records.sinks import wait_for_server
 from pipeline.run.cli import main
 
-from specs import RERUN, rrd_verify, write_spec
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class GrpcServer:
-    """``rerun --serve-grpc`` on 127.0.0.1, saving everything it receives to ``received``."""
-
-    def __init__(self, folder):
-        self.port = _free_port()
-        self.url = f"rerun+http://127.0.0.1:{self.port}/proxy"
-        self.received = folder / "received.rrd"
-        self.log = open(folder / "server.log", "wb")  # noqa: SIM115 (closed in stop())
-        self.proc = subprocess.Popen(
-            [str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(self.received)],
-            stdout=self.log,
-            stderr=subprocess.STDOUT,
-            env=dict(os.environ, RERUN_ANALYTICS="false"),
-        )
-        wait_for_server(self.url, 30.0)
-
-    def stop(self) -> None:
-        """Ctrl-C the server (it finishes the saved stream), then collect what it received."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self.log.close()
-
-    def received_summary(self) -> str:
-        self.stop()
-        with warnings.catch_warnings():  # a received stream has no footer: read it whole
-            warnings.filterwarnings("ignore", "RRD file has no footer")
-            return str(RrdReader(self.received).stream().collect().summary())
+from servers import GrpcServer, free_port
+from specs import rrd_verify, write_spec
 
 
 @pytest.fixture
@@ -94,7 +50,7 @@ def test_replay_connects_to_a_server(server, tmp_path):
 
 
 def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys):
-    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
     out = tmp_path / "run"
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect", "--rerun-url", url]) == 2
     assert f"no Rerun viewer or gRPC server answers at {url}" in capsys.readouterr().err
@@ -154,7 +110,7 @@ def test_a_viewer_that_does_not_start_is_named(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
     monkeypatch.setattr(rerun_sinks, "SPAWN_TIMEOUT", 1.0)
     out = tmp_path / "run"
-    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "spawn", "--rerun-url", url]) == 1
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and f"the spawned Rerun viewer did not start listening at {url}" in res["error"]

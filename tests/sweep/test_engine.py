@@ -8,7 +8,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from pipeline.sweep.engine import run_sweep
 from pipeline.sweep.table import ROWS, TABLE
 from pipeline.sweep.task import flatten
 
+from servers import GrpcServer, free_port
 from specs import SWEEP, write_spec
 
 DASK = Path(sys.executable).parent / "dask"
@@ -126,12 +126,6 @@ def test_resume_refuses_another_spec(local_sweep, tmp_path):
     assert code.returncode == 2 and "different spec" in code.stderr
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _wait_for(predicate, timeout: float, what: str) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -155,7 +149,7 @@ def _stop(procs) -> None:
 
 def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
     spec_path, _, rows = local_sweep
-    port = _free_port()
+    port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
@@ -238,7 +232,7 @@ def test_ctrl_c_keeps_the_rows_and_marks_the_sweep_interrupted(local_sweep, tmp_
 
 def test_an_unreachable_scheduler_is_bad_input(tmp_path):
     spec = write_spec(tmp_path, SWEEP)
-    port = _free_port()
+    port = free_port()
     proc = subprocess.run(
         [
             sys.executable,
@@ -256,3 +250,27 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path):
         timeout=120,
     )
     assert proc.returncode == 2 and "no Dask scheduler answers" in proc.stderr
+
+
+def test_connect_streams_the_atlas_as_rows_arrive(local_sweep, tmp_path):
+    spec_path, _, rows = local_sweep
+    server = GrpcServer(tmp_path)
+    try:
+        out = tmp_path / "live"
+        outcome = run_sweep(
+            load_spec(spec_path),
+            out,
+            workers=1,
+            rerun="connect",
+            rerun_url=server.url,
+            progress=lambda _: None,
+            bar=lambda _: None,
+        )
+        assert outcome.status == "complete" and rows_of(out) == rows
+        summary = server.received_summary()
+    finally:
+        server.stop()
+    line = next(x for x in summary.splitlines() if x.strip().startswith("/atlas/clearance"))
+    batches = len(list((out / ROWS).glob("part-*.parquet")))
+    assert f"rows={batches} " in line and "tasks_done" in line  # one image per batch, as it arrived
+    assert "/atlas/singular_set" in summary

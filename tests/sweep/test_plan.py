@@ -11,7 +11,7 @@ from pipeline.run.experiment import STAGES
 from pipeline.run.spec import load_spec
 from pipeline.sweep import plan as sweep_plan
 
-from specs import SHORT, SWEEP, write_spec
+from specs import ROOT, SHORT, SWEEP, write_spec
 
 
 def sweep_spec(tmp_path, section: str):
@@ -122,3 +122,25 @@ def test_a_sweep_task_outside_the_joint_limits_stops_before_any_directory(tmp_pa
     assert proc.returncode == 2
     assert "sweep task 1" in proc.stderr and "outside joint" in proc.stderr
     assert not out.exists()
+
+
+def test_the_monte_carlo_rows_scale_with_the_parameter_error(tmp_path):
+    """Each plant's perturbation is the same draw scaled by the error level, so to first order the
+    open-loop drift ζ_plant of the model's holonomic loop (ζ_model = 0) is linear in it: 2 % drifts twice 1 %."""
+    from pipeline.run.spec import load_spec as load
+    from pipeline.sweep.engine import _base_toml
+    from pipeline.sweep.task import run_batch
+
+    text = (ROOT / "experiments" / "robust_montecarlo.toml").read_text()
+    text = text.replace('"../robots/', f'"{ROOT / "robots"}/').replace("[0.01, 0.05, 0.1]", "[0.01, 0.02]")
+    text = text.replace("range = [1, 20, 20]", "range = [3, 4, 2]")
+    path = tmp_path / "mc.toml"
+    path.write_text(text)
+    spec = load(path)
+    assert spec.sweep.count == 4
+    rows = run_batch(_base_toml(spec), str(spec.path), list(spec.sweep.tasks()), spec.sweep.stages).rows
+    drift = [r["robustness.open_loop.theta0_drift_per_cycle"] for r in rows]
+    assert all(r["status"] == "complete" for r in rows)
+    for seed in (0, 1):  # tasks: (1 %, seed 3), (1 %, seed 4), (2 %, seed 3), (2 %, seed 4)
+        assert drift[2 + seed] / drift[seed] == pytest.approx(2.0, rel=0.05)
+    assert all(abs(r["robustness.corrected.theta0_drift_per_cycle"]) <= 1e-10 for r in rows)

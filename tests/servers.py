@@ -1,0 +1,53 @@
+"""Servers the tests start on loopback and stop by their own process ids."""
+
+import os
+import signal
+import socket
+import subprocess
+import warnings
+
+from rerun.chunk import RrdReader
+
+from pipeline.records.sinks import wait_for_server
+
+from specs import RERUN
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class GrpcServer:
+    """``rerun --serve-grpc`` on 127.0.0.1, saving everything it receives to ``received``."""
+
+    def __init__(self, folder):
+        self.port = free_port()
+        self.url = f"rerun+http://127.0.0.1:{self.port}/proxy"
+        self.received = folder / "received.rrd"
+        self.log = open(folder / "server.log", "wb")  # noqa: SIM115 (closed in stop())
+        self.proc = subprocess.Popen(
+            [str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(self.received)],
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            env=dict(os.environ, RERUN_ANALYTICS="false"),
+        )
+        wait_for_server(self.url, 30.0)
+
+    def stop(self) -> None:
+        """Ctrl-C the server (it finishes the saved stream), then collect what it received."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.close()
+
+    def received_summary(self) -> str:
+        self.stop()
+        with warnings.catch_warnings():  # a received stream has no footer: read it whole
+            warnings.filterwarnings("ignore", "RRD file has no footer")
+            return str(RrdReader(self.received).stream().collect().summary())
