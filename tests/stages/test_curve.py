@@ -218,3 +218,32 @@ def test_an_unreachable_target_says_which_zeta_the_family_can_give(paper_arm):
     lo, hi = curve.scan_zeta.min(), curve.scan_zeta.max()
     assert -0.05 < lo < 0 < hi < 0.05  # ellipse I's area gives |ζ| of a few 1e-2 rad at most
     assert "no loop of the ellipse family reaches ζ = 0.5 rad" in chosen.message and f"{hi:.3g}" in chosen.message
+
+
+def test_the_scan_trace_samples_the_same_set(paper_arm, traced):
+    """trace = "scan": every crossing is a holonomic loop of the family (ζ by the independent line
+    integral of the loop object), on one of the branches the continuation follows, with the
+    clearance the continuation gives there; the main branch of loop-curve.md among them."""
+    from pipeline.stages.curve import ZetaSet
+
+    _, curve = traced
+    scan = trace_zeta_curve(paper_arm, ELLIPSE_I, SearchSettings(trace="scan"), [])
+    points = scan.points
+    assert len(points) >= 20 and len(scan.branches) == len(points)
+    followed = np.array([[math.log(p.a), p.phi] for p in curve.points])
+    for p in points:
+        loop = EllipseLoop(ELLIPSE_I.start, ELLIPSE_I.plane, p.a, p.b, p.phi)
+        assert abs(zeta_line(paper_arm, loop)) <= 1e-10
+        assert p.a * p.b == pytest.approx(0.1, rel=1e-12)
+        gap = np.hypot(followed[:, 0] - math.log(p.a), np.angle(np.exp(1j * (followed[:, 1] - p.phi))))
+        assert gap.min() < 0.1  # the continuation steps by at most 0.08; the branches lie ~3 rad apart
+    on_main = [p for p in points if abs(p.phi + 0.045) < 0.02 and 0.42 <= p.a <= 0.78]
+    assert on_main
+    for p in on_main:
+        near = min(MAIN_BRANCH, key=lambda a: abs(a - p.a))
+        if abs(near - p.a) < 0.01:
+            assert p.phi == pytest.approx(MAIN_BRANCH[near][0], abs=2e-3)
+    zset = ZetaSet(paper_arm, ELLIPSE_I, SearchSettings())
+    xs = np.array([[math.log(p.a), p.phi] for p in points[:5]] + [[-0.7, 0.3], [-1.2, 2.0]])
+    direct = [zeta_line(paper_arm, zset.loop(x)) for x in xs]
+    np.testing.assert_allclose(zset.residuals(xs), direct, rtol=0, atol=1e-16)
