@@ -29,6 +29,15 @@ class MotionRecord:
     reference: np.ndarray | None = None  #: (T, 2) the tracked path x_d, m
     error: np.ndarray | None = None  #: (T,) ‖x_E − x_d‖, m
     stop: SingularityStop | None = None  #: where a dynamic singularity ended it
+    period: float | None = None  #: s per cycle, for the per-cycle series
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """A notable event, said in words: the selected loop, a search that did not converge."""
+
+    text: str
+    level: str = "Info"  #: "Info", "Warning" or "Error"
 
 
 @dataclass(frozen=True)
@@ -55,7 +64,7 @@ class LoopCurves:
     loops: dict[str, np.ndarray]  #: name → (N, 2) points, rad
 
 
-Record = MotionRecord | SearchRecord | MapRecord | LoopCurves
+Record = MotionRecord | SearchRecord | MapRecord | LoopCurves | EventRecord
 
 
 class Recorder(Protocol):

@@ -33,7 +33,7 @@ import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
-from .base import LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .messages import FILE_DESCRIPTOR_SET, ArmState, SearchIterate
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
@@ -215,6 +215,10 @@ class McapRecorder:
                 evaluations=it.evaluations[k],
             )
             self._log(topic, "pipeline.SearchIterate", msg.SerializeToString(), t0 + k * item.step, meta)
+
+    @record.register
+    def _(self, item: EventRecord, t0: float) -> None:
+        self._event(t0, item.level, item.text)
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:

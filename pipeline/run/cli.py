@@ -1,4 +1,4 @@
-"""Command line: ``python -m pipeline {robot,run,sweep,replay,bench,keys}``.
+"""Command line: ``python -m pipeline {robot,run,sweep,replay,screenshot,bench,keys}``.
 
 Bad input (URDF, spec, run directory) prints ``error: <message>`` and exits with the status of
 its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits with status 1
@@ -80,6 +80,17 @@ def _sweep(args: argparse.Namespace) -> int:
         args.rerun_url,
     )
     return outcome.exit_code
+
+
+def _screenshot(args: argparse.Namespace) -> int:
+    from .screenshot import screenshot
+
+    run_dir = Path(args.run_dir)
+    out = Path(args.out) if args.out else run_dir / "figures" / "rerun_web.png"
+    shot = screenshot(run_dir / args.rrd, out, args.chromium)
+    state = "loaded" if shot.loaded else "did NOT finish loading (the screenshot shows how far it got)"
+    print(f"Rerun's web viewer {state} in {shot.seconds:.0f} s: {shot.path}")
+    return 0 if shot.loaded else 1
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -190,6 +201,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun-url", help="gRPC URL for connect or spawn (default rerun+http://127.0.0.1:9876/proxy)")
     p.add_argument("--rrd", help="with save: the .rrd file to write (default RUN_DIR/replay.rrd)")
     p.set_defaults(func=_replay)
+
+    p = sub.add_parser(
+        "screenshot",
+        help="open a run's .rrd in Rerun's web viewer in headless Chromium and save a PNG",
+        description="Serve RUN_DIR/run.rrd with `rerun --serve-web` on loopback, open Rerun's web viewer in "
+        "headless Chromium (software WebGL; about a minute), and save a screenshot once the viewer has "
+        "loaded and drawn the recording. Needs Chromium (Debian: apt-get install chromium).",
+    )
+    p.add_argument("run_dir", help="a run (or sweep) directory")
+    p.add_argument("--rrd", default="run.rrd", help="the recording in RUN_DIR (default run.rrd; sweep.rrd for a sweep)")
+    p.add_argument("--out", help="the PNG to write (default RUN_DIR/figures/rerun_web.png; must not exist)")
+    p.add_argument("--chromium", help="the browser's executable (default: chromium on PATH)")
+    p.set_defaults(func=_screenshot)
 
     p = sub.add_parser(
         "bench",

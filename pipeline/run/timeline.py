@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..loops.ellipse import EllipseLoop
-from ..records.base import LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
+from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
 from ..stages.maps import CurvatureMap
 from ..stages.robustness import RobustnessResult
 from .experiment import SearchStage, SimulationStage, TrackingStage
@@ -55,18 +55,35 @@ def _(result: SearchStage) -> list[Record]:
                 loops[f"curve_{p.branch}_{branch.index(p)}"] = EllipseLoop(
                     result.loop.start, result.loop.plane, p.a, p.b, p.phi
                 ).plane_points(RING)
-    return items + [LoopCurves(loops)]
+    events = [
+        EventRecord(f"loop search ({r.method}): {r.message}", "Info" if r.success else "Warning")
+        for r in (result.result, result.alternative)
+        if r is not None
+    ]
+    if result.selection is not None:
+        sel = result.selection
+        named = ", ".join(f"{k} = {v:.5f}" for k, v in sel.loop.describe().items() if isinstance(v, float))
+        text = (
+            f"selected ({sel.mode}) {sel.loop.family} {named}: ζ = {sel.zeta:.2e} rad, "
+            f"clearance {sel.clearance:.3f} rad"
+            if sel.success
+            else f"no loop selected: {sel.message}"
+        )
+        events.append(EventRecord(text, "Info" if sel.success else "Error"))
+        if sel.warning:
+            events.append(EventRecord(f"selection: {sel.warning}", "Warning"))
+    return items + [LoopCurves(loops)] + events
 
 
 @records_of.register
 def _(result: SimulationStage) -> list[Record]:
-    return [MotionRecord(f"simulation/{r.name}", r.trajectory) for r in result.runs]
+    return [MotionRecord(f"simulation/{r.name}", r.trajectory, period=result.period) for r in result.runs]
 
 
 @records_of.register
 def _(result: TrackingStage) -> list[Record]:
     return [
-        MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop)
+        MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop, t.period)
         for t in (result.c_w, result.circle)
         if t is not None and len(t.trajectory.t) > 1
     ]

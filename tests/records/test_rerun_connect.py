@@ -24,8 +24,16 @@ def server(tmp_path):
 
 
 def _rows(summary: str) -> list[str]:
-    """The summary's per-entity lines (entity path, row count, timelines, columns), sorted."""
-    return sorted(line.strip() for line in summary.splitlines() if line.strip().startswith("/"))
+    """Per entity and kind of chunk (static or not, timelines, columns): the rows summed over its chunks,
+    sorted (a file and a stream cut the same rows into chunks differently)."""
+    totals: dict[str, int] = {}
+    for line in summary.splitlines():
+        line = line.strip()
+        if line.startswith("/"):
+            path, rest = line.split(" rows=", 1)
+            count, kind = rest.split(" ", 1)
+            totals[f"{path} {kind}"] = totals.get(f"{path} {kind}", 0) + int(count)
+    return sorted(f"{key} rows={n}" for key, n in totals.items())
 
 
 def test_connect_streams_the_run_to_a_server(server, tmp_path):
@@ -39,7 +47,8 @@ def test_connect_streams_the_run_to_a_server(server, tmp_path):
     written = _rows(str(RrdReader(out / "run.rrd").store().summary()))
     assert received == written
     assert any(line.startswith("/tracking_C_W/tf/") for line in received)
-    assert any(line.startswith("/series/simulation_converged/theta0 ") for line in received)
+    assert any(line.startswith("/series/simulation_converged/angles/theta0 ") for line in received)
+    assert any(line.startswith("/events ") and line.endswith("rows=7") for line in received)
 
 
 def test_replay_connects_to_a_server(server, tmp_path):
