@@ -10,7 +10,10 @@ import sys
 
 from .run.cli import main
 
-code = main()
-sys.stdout.flush()
-sys.stderr.flush()
+try:
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+except BrokenPipeError:  # the reader went away (`... | head`): what it wanted, it has
+    code = 0
 os._exit(code)

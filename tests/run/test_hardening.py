@@ -198,3 +198,31 @@ def test_a_full_disk_ends_the_run_promptly_with_one_message(tmp_path):
     assert res["status"] == "failed" and "cannot write" in res["error"] and "File too large" in res["error"]
     assert "run.mcap" in res["error"] or "run.rrd" in res["error"]
     assert len(err.splitlines()) < 20 and "Traceback" not in err  # no flood
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """`python -m pipeline robot … | head -1`: no traceback when the pipe closes."""
+    import subprocess
+    import sys
+
+    from specs import ROOT
+
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "robot",
+            str(ROOT / "robots" / "three_link.urdf"),
+            "--theta",
+            "2",
+            "-0.5",
+            "0.6",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout.readline().startswith(b"robot 'three_link'")
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=120)
+    assert b"Traceback" not in err and proc.returncode == 0
