@@ -1,6 +1,6 @@
 """The loop atlas: over a grid of start configurations, where a usable holonomic loop exists.
 
-For a sweep of ``start.theta`` over a grid in the loop's plane (a vector ``range`` whose two
+For a sweep of ``start.theta`` alone over a grid in the loop's plane (a vector ``range`` whose two
 plane elements have more than one value, the other joints held), each cell is one task's loop
 search at the spec's fixed area. A cell is
 
@@ -81,7 +81,7 @@ def classify(row: dict[str, Any], min_clearance: float) -> tuple[int, float]:
 
 def atlas_vary(plan: SweepPlan, plane: tuple[int, int]) -> tuple[int, Vary] | None:
     """The vary table that makes the sweep an atlas (``start.theta`` on a grid of the plane), or None."""
-    if "search" not in plan.stages:
+    if "search" not in plan.stages or len(plan.varies) != 1:  # one loop per cell: nothing else may vary
         return None
     for k, vary in enumerate(plan.varies):
         if vary.keys != ("start.theta",) or vary.axes is None or max(plane) >= len(vary.axes):

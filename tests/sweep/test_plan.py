@@ -144,3 +144,14 @@ def test_the_monte_carlo_rows_scale_with_the_parameter_error(tmp_path):
     for seed in (0, 1):  # tasks: (1 %, seed 3), (1 %, seed 4), (2 %, seed 3), (2 %, seed 4)
         assert drift[2 + seed] / drift[seed] == pytest.approx(2.0, rel=0.05)
     assert all(abs(r["robustness.corrected.theta0_drift_per_cycle"]) <= 1e-10 for r in rows)
+
+
+def test_an_atlas_is_a_grid_of_starts_and_nothing_else(tmp_path):
+    from pipeline.sweep.atlas import atlas_vary
+
+    spec = load_spec(write_spec(tmp_path, SWEEP))
+    assert atlas_vary(spec.sweep, spec.plane) is not None
+    more = load_spec(write_spec(tmp_path, SWEEP + "[[sweep.vary]]\nkey = 'loop.a'\nvalues = [0.3, 0.4]\n", "more.toml"))
+    assert atlas_vary(more.sweep, more.plane) is None  # two areas would share a cell
+    line = load_spec(write_spec(tmp_path, SWEEP.replace("[-1.0, 1.0, 5]", "[-0.15, -0.15, 1]"), "line.toml"))
+    assert atlas_vary(line.sweep, line.plane) is None  # a line of starts is not a map of the plane
