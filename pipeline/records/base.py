@@ -29,7 +29,8 @@ class MotionRecord:
     reference: np.ndarray | None = None  #: (T, 2) the tracked path x_d, m
     error: np.ndarray | None = None  #: (T,) ‖x_E − x_d‖, m
     stop: SingularityStop | None = None  #: where a dynamic singularity ended it
-    period: float | None = None  #: s per cycle, for the per-cycle series
+    period: float | None = None  #: s per cycle
+    theta0_change_per_cycle: np.ndarray | None = None  #: (cycles,) Δθ0 of each whole cycle, rad
 
 
 @dataclass(frozen=True)

@@ -233,17 +233,15 @@ class RerunRecorder:
         self._scalars(f"{series}/momentum/angular", times, traj.momentum[:, 2], "L [kg·m²/s]")
         if error is not None:
             self._scalars(f"{series}/tracking_error/norm", times, error, "‖x_E − x_d‖")
-        if item.period is not None:
-            ends = np.arange(1, int(np.floor(float(traj.t[-1]) / item.period + 1e-9)) + 1) * item.period
-            if ends.size:
-                at = np.interp(np.concatenate([[0.0], ends]), traj.t, traj.base[:, 2])
-                path = f"{series}/per_cycle/theta0_change"
-                self.rec.log(path, rr.SeriesPoints(names="Δθ0 of the cycle", marker_sizes=3.0), static=True)
-                self.rec.send_columns(
-                    path,
-                    indexes=[rr.TimeColumn("time", duration=t0 + ends)],
-                    columns=rr.Scalars.columns(scalars=np.diff(at)),
-                )
+        if item.theta0_change_per_cycle is not None and item.period is not None and item.theta0_change_per_cycle.size:
+            ends = item.period * np.arange(1, item.theta0_change_per_cycle.size + 1)
+            path = f"{series}/per_cycle/theta0_change"
+            self.rec.log(path, rr.SeriesPoints(names="Δθ0 of the cycle", marker_sizes=3.0), static=True)
+            self.rec.send_columns(
+                path,
+                indexes=[rr.TimeColumn("time", duration=t0 + ends)],
+                columns=rr.Scalars.columns(scalars=item.theta0_change_per_cycle),
+            )
         points = np.column_stack([traj.end_effector, np.zeros(len(traj.t))])
         if item.reference is not None:
             self.rec.set_time("time", duration=t0)

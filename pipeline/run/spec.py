@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import tomllib
 from collections.abc import Sequence
@@ -191,7 +192,12 @@ class Spec:
         return p if p.is_absolute() else (self.path.parent / p).resolve()
 
     def tasks(self) -> list[tuple[int, Spec]]:
-        """Every task of the ``[sweep]`` section as (index, spec), each validated as a whole."""
+        """Every task of the ``[sweep]`` section as (index, spec), each validated as a whole (once:
+        validating the spec already made them)."""
+        return self._tasks
+
+    @functools.cached_property
+    def _tasks(self) -> list[tuple[int, Spec]]:
         assert self.sweep is not None
         out = []
         for index, values in self.sweep.tasks():

@@ -77,13 +77,26 @@ def _(result: SearchStage) -> list[Record]:
 
 @records_of.register
 def _(result: SimulationStage) -> list[Record]:
-    return [MotionRecord(f"simulation/{r.name}", r.trajectory, period=result.period) for r in result.runs]
+    return [
+        MotionRecord(
+            f"simulation/{r.name}", r.trajectory, period=r.period, theta0_change_per_cycle=r.theta0_change_per_cycle
+        )
+        for r in result.runs
+    ]
 
 
 @records_of.register
 def _(result: TrackingStage) -> list[Record]:
     return [
-        MotionRecord(f"tracking/{t.name}", t.trajectory, t.reference, t.tracking_error, t.stop, t.period)
+        MotionRecord(
+            f"tracking/{t.name}",
+            t.trajectory,
+            t.reference,
+            t.tracking_error,
+            t.stop,
+            t.period,
+            np.diff(t.state_per_cycle[:, 0]),
+        )
         for t in (result.c_w, result.circle)
         if t is not None and len(t.trajectory.t) > 1
     ]

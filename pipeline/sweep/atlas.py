@@ -19,11 +19,14 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .plan import SweepPlan, Vary
+
+if TYPE_CHECKING:
+    from ..run.spec import Spec
 
 PENDING, NO_LOOP, UNSAFE, BELOW, SAFE = 0, 1, 2, 3, 4
 LABELS = {
@@ -105,4 +108,18 @@ def build_atlas(
     for row in rows:
         theta = tuple(row[f"start.theta.{e}"] for e in range(len(vary.axes)))
         atlas.add(theta, row, min_clearance)
+    return atlas
+
+
+def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
+    """The atlas of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm."""
+    assert spec.sweep is not None
+    atlas = build_atlas(spec.sweep, spec.plane, rows, spec.search.min_clearance)
+    if atlas is None:
+        return None
+    from ..model.arm import FreeFloatingArm
+    from ..stages.maps import curvature_map
+
+    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effector), spec.theta, spec.plane, spec.maps)
+    atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
     return atlas

@@ -29,7 +29,6 @@ from typing import Any
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
 from ..run.signals import signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
-from ..schema import dump_toml
 from .table import TABLE, RowWriter, done_tasks, write_table
 from .task import BatchResult, run_batch
 
@@ -106,15 +105,6 @@ def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
     return tasks
 
 
-def _base_toml(spec: Spec) -> str:
-    data = json.loads(json.dumps(spec.data))
-    data.pop("sweep")
-    data["robot"]["urdf"] = str(spec.urdf)
-    if spec.plant_urdf is not None:
-        data["plant"]["urdf"] = str(spec.plant_urdf)
-    return dump_toml(data)
-
-
 def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
@@ -130,10 +120,14 @@ def check_scheduler(address: str) -> None:
     try:
         socket.create_connection((url.hostname, url.port), timeout=5).close()
     except OSError as exc:
-        raise PipelineError(
-            f"--scheduler {address}: no Dask scheduler answers there ({exc.strerror or exc}); start one with "
-            "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
-        ) from None
+        raise _no_scheduler(address, exc.strerror or str(exc)) from None
+
+
+def _no_scheduler(address: str, reason: str) -> PipelineError:
+    return PipelineError(
+        f"--scheduler {address}: no Dask scheduler answers there ({reason}); start one with "
+        "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
+    )
 
 
 def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
@@ -144,10 +138,7 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
-            raise PipelineError(
-                f"--scheduler {scheduler}: no Dask scheduler answers there ({exc}); start one with "
-                "`dask scheduler` (or dask-jobqueue / dask-kubernetes) and pass its tcp:// address"
-            ) from None
+            raise _no_scheduler(scheduler, str(exc)) from None
     # Dask's defaults for worker processes cost these numpy-heavy tasks about a third: a statistical
     # profiler sampling every 10 ms, and MALLOC_TRIM_THRESHOLD_ = 64 kB, which hands every large
     # temporary array back to the system (measured: 45 → 61 ms per atlas task). One thread per worker.
@@ -252,7 +243,7 @@ def run_sweep(
                 count = len(client.scheduler_info()["workers"]) or 1
                 size = batch_size(len(pending), count)
                 session.update(workers=count, batch=size)
-                base, path = _base_toml(spec), str(spec.path)
+                base, path = spec.replace({}).as_run(), str(spec.path)  # without [sweep], paths absolute
                 task_seconds = _compute(client, base, path, pending, size, plan, writer, bar_, live)
             status, code = "complete", EXIT_COMPLETE
         except (RunInterrupted, KeyboardInterrupt) as exc:

@@ -16,7 +16,7 @@ class LiveAtlas:
 
     def __init__(self, spec: Spec, sweep_id: str, mode: str, url: str | None):
         from ..records.sinks import open_stream
-        from .records import atlas_with_lines
+        from .atlas import atlas_with_lines
 
         self.spec = spec
         self.atlas = atlas_with_lines(spec, [])

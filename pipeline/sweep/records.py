@@ -1,7 +1,7 @@
 """A finished sweep's records: figures, report.md, sweep.mcap and sweep.rrd, from its table.
 
 Drawing and writing only: every number comes from ``sweep.parquet`` (and, for the atlas, from
-:func:`atlas_with_lines`, which computes the F = 0 and det J_G = 0 lines in the model layer).
+:func:`pipeline.sweep.atlas.atlas_with_lines`, which computes the F = 0 and det J_G = 0 lines).
 
 - An atlas sweep (:mod:`pipeline.sweep.atlas`): ``figures/atlas.png``, the grid of starts
   coloured by the clearance of the loop found there, over F = 0 and det J_G = 0.
@@ -26,7 +26,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..run.spec import Spec
-from .atlas import BELOW, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, build_atlas
+from .atlas import BELOW, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlas_with_lines
 
 #: the numbers a sweep's distributions show, where its rows have them; signed ones as magnitudes
 HEADLINES = (
@@ -43,20 +43,6 @@ def headline_values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
     """A headline number of the complete rows that have it (magnitudes for the signed ones)."""
     v = np.array([r[key] for r in rows if r["status"] == "complete" and r.get(key) is not None], float)
     return np.abs(v) if key.endswith(SIGNED) else v
-
-
-def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
-    """The atlas of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm."""
-    assert spec.sweep is not None
-    atlas = build_atlas(spec.sweep, spec.plane, rows, spec.search.min_clearance)
-    if atlas is None:
-        return None
-    from ..model.arm import FreeFloatingArm
-    from ..stages.maps import curvature_map
-
-    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effector), spec.theta, spec.plane, spec.maps)
-    atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
-    return atlas
 
 
 COLOURS = {NO_LOOP: (0.85, 0.85, 0.85), UNSAFE: (0.55, 0.2, 0.2)}

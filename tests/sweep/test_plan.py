@@ -128,7 +128,6 @@ def test_the_monte_carlo_rows_scale_with_the_parameter_error(tmp_path):
     """Each plant's perturbation is the same draw scaled by the error level, so to first order the
     open-loop drift ζ_plant of the model's holonomic loop (ζ_model = 0) is linear in it: 2 % drifts twice 1 %."""
     from pipeline.run.spec import load_spec as load
-    from pipeline.sweep.engine import _base_toml
     from pipeline.sweep.task import run_batch
 
     text = (ROOT / "experiments" / "robust_montecarlo.toml").read_text()
@@ -138,7 +137,7 @@ def test_the_monte_carlo_rows_scale_with_the_parameter_error(tmp_path):
     path.write_text(text)
     spec = load(path)
     assert spec.sweep.count == 4
-    rows = run_batch(_base_toml(spec), str(spec.path), list(spec.sweep.tasks()), spec.sweep.stages).rows
+    rows = run_batch(spec.replace({}).as_run(), str(spec.path), list(spec.sweep.tasks()), spec.sweep.stages).rows
     drift = [r["robustness.open_loop.theta0_drift_per_cycle"] for r in rows]
     assert all(r["status"] == "complete" for r in rows)
     for seed in (0, 1):  # tasks: (1 %, seed 3), (1 %, seed 4), (2 %, seed 3), (2 %, seed 4)
