@@ -98,11 +98,25 @@ class TrackingSettings:
         "pseudoinverse",
         choices=("pseudoinverse", "repetitive"),
         doc="pseudoinverse: θ̇ = J_G⁺ẋ (the note's); repetitive: plus, in the null space of J_G, the "
-        "holonomic loop's own rate and feedback on the joints' and base angle's deviation from it",
+        "holonomic loop's own rate, feedback toward it, and a cycle-to-cycle correction from the measured "
+        "base attitude (pipeline.stages.laws)",
     )
-    joint_gain: float = key(5.0, ge=0, le=100.0, doc="repetitive law: feedback on θ* − θ in the null space [1/s]")
-    base_gain: float = key(
-        5.0, ge=0, le=100.0, doc="repetitive law: feedback on θ0* − θ0 along g in the null space [1/s]"
+    joint_gain: float = key(20.0, ge=0, le=100.0, doc="repetitive law: feedback on θ* − θ in the null space [1/s]")
+    correct: bool = key(
+        True, doc="repetitive law: correct cycle to cycle from the measured base attitude (false: the feedback alone)"
+    )
+    correction_tolerance: float = key(
+        1e-10, gt=0, le=1e-3, doc="repetitive law: |Δθ0| per cycle, then the attitude error, to reach [rad]"
+    )
+    max_turn: float = key(
+        5e-4, gt=0, le=0.05, doc="repetitive law: the largest base turn a correcting cycle aims at [rad]"
+    )
+    start_offset: tuple[float, ...] | None = key(
+        None,
+        le=1.0,
+        ge=-1.0,
+        doc="joint offsets added to start.theta for tracking [rad]; the joints it leaves at 0 are re-solved "
+        "to put the end effector back on the path's first point (a start off the loop, in its null space)",
     )
     circle_center: tuple[float, ...] | None = key(
         None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W"

@@ -39,6 +39,7 @@ class EventRecord:
 
     text: str
     level: str = "Info"  #: "Info", "Warning" or "Error"
+    at: float = 0.0  #: when, in seconds after the item's start on the timeline
 
 
 @dataclass(frozen=True)

@@ -169,7 +169,9 @@ def figure_end_effector(res: ExperimentResult, path: Path) -> None:
 
 def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     traj = track.trajectory
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={**MARGINS, "bottom": 0.24})
+    fig, axes = plt.subplots(
+        1, 3, figsize=(17, 5), gridspec_kw={**MARGINS, "left": 0.06, "bottom": 0.24, "width_ratios": [1, 1, 0.8]}
+    )
     axes[0].plot(traj.t, traj.base[:, 2], label="θ0")
     for i in range(traj.theta.shape[1]):
         axes[0].plot(traj.t, traj.theta[:, i], label=f"θ{i + 1}")
@@ -192,6 +194,13 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
             track.stop.t, color="m", ls="--", lw=1, label=f"dynamic singularity at t = {track.stop.t:.3f} s"
         )
     axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)
+    work = axes[2]
+    work.plot(track.reference[:, 0], track.reference[:, 1], color="0.6", lw=4, label=f"{track.name}: x_d, the path")
+    work.plot(traj.end_effector[:, 0], traj.end_effector[:, 1], color="tab:blue", lw=1, label="x_E, as tracked")
+    work.plot(*traj.end_effector[0], "k*", ms=9, label="start")
+    work.set_aspect("equal", adjustable="datalim")
+    work.set(xlabel="x [m]", ylabel="y [m]", title="the workspace: the path against the end effector")
+    work.legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)
     _save(fig, path)
 
 
@@ -301,6 +310,36 @@ def figure_robustness(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
+def figure_repetitive(res: ExperimentResult, path: Path) -> None:
+    """The repetitive law against the pseudoinverse, cycle by cycle: |Δθ0|, the attitude error, the amplitude."""
+    t = res.tracking
+    assert t is not None and t.c_w.correction is not None
+    c = t.c_w.correction
+    floor = 1e-18
+    fig, (ax, amp) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={**MARGINS, "bottom": 0.25, "top": 0.85})
+    k = np.arange(1, len(c.cycles) + 1)
+    if t.pseudoinverse is not None and t.pseudoinverse.cycles:
+        d = np.abs(t.pseudoinverse.theta0_change_per_cycle)
+        ax.semilogy(np.arange(1, len(d) + 1), np.maximum(d, floor), "o-", ms=3, label="pseudoinverse: |Δθ0|")
+    ax.semilogy(k, [max(abs(x.theta0_change), floor) for x in c.cycles], "s-", ms=4, label="repetitive: |Δθ0|")
+    ax.semilogy(k, [max(abs(x.attitude_error), floor) for x in c.cycles], "^--", ms=4, label="repetitive: |θ0 − θ0(0)|")
+    for cycle, label in ((c.repeat_cycle, "repeats"), (c.reoriented_cycle, "attitude back")):
+        if cycle is not None:
+            ax.axvline(cycle + 0.5, color="0.5", ls=":", lw=1)
+            ax.annotate(label, (cycle + 0.6, 0.02), xycoords=("data", "axes fraction"), fontsize=8, rotation=90)
+    ax.axhline(c.tolerance, color="k", ls=":", lw=1, label="tolerance")
+    ax.set(xlabel="cycle", ylabel="[rad]", title=f"C_W from the tracking start, {len(c.cycles)} cycles")
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, fontsize=8, frameon=False)
+    amp.plot(k, [x.amplitude for x in c.cycles], "o-", ms=3)
+    amp.set(
+        xlabel="cycle",
+        ylabel="amplitude a of the null-space shape [rad]",
+        title=f"the correction (model slope {c.model_slope:.2e} rad of base turn per rad)",
+    )
+    fig.suptitle("Repetitive tracking: the cycle-to-cycle correction from the measured base attitude")
+    _save(fig, path)
+
+
 def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
     """Every figure the finished stages allow; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -324,7 +363,14 @@ def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
         make("robustness.png", figure_robustness, res)
     if res.tracking is not None:
         c_w, circle = res.tracking.c_w, res.tracking.circle
-        make("fig4_tracking.png", _figure_tracking, c_w, f"Fig. 4 — tracking C_W with J_G⁺, {c_w.cycles} cycles")
+        make(
+            "fig4_tracking.png",
+            _figure_tracking,
+            c_w,
+            f"Fig. 4 — tracking C_W ({c_w.law}), {c_w.cycles} cycles",
+        )
+        if c_w.correction is not None and c_w.correction.cycles:
+            make("tracking_repetitive.png", figure_repetitive, res)
         if circle is not None and len(circle.trajectory.t) > 1:
             make("tracking_circle.png", _figure_tracking, circle, f"the circle, tracked {circle.cycles} cycles")
     return written

@@ -5,18 +5,30 @@ and their schemas come from foxglove-sdk. The file is written through :class:`_N
 first write that fails (a full disk, a file-size limit) raises an ``OSError`` naming the file and
 ends the run, instead of a stream of failed writes.
 Topics, per stage ``S`` (``simulation/initial``, ``simulation/converged``, ``tracking/C_W``,
-``tracking/circle``):
+``tracking/C_W_pseudoinverse``, ``tracking/circle``, ``robustness/…``):
 
-- ``/S/tf`` — ``foxglove.FrameTransforms``: world → ``S/<body>`` for every body frame, and
-  world → ``S/end_effector``;
-- ``/S/arm`` — ``foxglove.SceneUpdate``: a cube per body, locked to its frame;
-- ``/S/state`` — ``pipeline.ArmState``: θ, θ̇, base pose, end effector, CoM, momentum
-  (and for tracking the reference and the error);
+- ``/S/tf`` — ``foxglove.FrameTransforms``: the kinematic chain world → ``S/<base>`` →
+  ``S/<link1>`` → … → ``S/end_effector``;
+- ``/S/arm`` — ``foxglove.SceneUpdate``: each body's URDF visuals (boxes, cylinders, spheres; a box
+  along a body without any), locked to its frame, deleted when the stage ends;
+- ``/S/joint_states`` — ``foxglove.JointStates``: θ and θ̇ by joint name;
+- ``/S/state`` — ``pipeline.ArmState``: θ, θ̇, the base pose and its rate, end effector, CoM,
+  momentum (and for tracking the reference and the error); its channel's metadata ``t0`` is the
+  stage's start on the timeline [s];
+- ``/S/per_cycle`` — ``pipeline.CycleChange``: Δθ0 of each whole cycle, at its end (metadata
+  ``period``);
 - ``/loop_search/<method>`` — ``pipeline.SearchIterate`` per iterate (the channel's metadata
-  ``parameters`` names the entries of ``params``);
-- ``/maps/contours`` — ``foxglove.SceneUpdate`` in frame ``joint_plane`` (x = θ_p, y = θ_q):
-  F = 0 (black), det J_G = 0 (magenta), the loops.
+  ``parameters`` names the entries of ``params``; ``step`` and ``t0`` place them on the timeline);
+- ``/maps/tf`` defines the frame ``joint_plane`` (x = θ_p, y = θ_q [rad]); ``/maps/grid`` —
+  ``foxglove.Grid`` in it: F and the singularity margin at every grid point, with F's colour
+  (metadata: ``plane``, ``axis``, ``start``); ``/maps/contours`` — ``foxglove.SceneUpdate``: F = 0
+  (black), det J_G = 0 (magenta), the loops;
+- ``/events`` — ``foxglove.Log``: a stage starts, a singularity stops a motion, the search's
+  outcome, the selected loop, the repetitive law's correction.
 
+Log times are the run's own clock (``start_ns``, the run's start, plus timeline time). The file's
+metadata record ``run`` holds the run id, experiment, start, versions; its attachments the spec,
+the URDF (and the plant's) and results.json. :mod:`pipeline.records.mcap_reader` reads it all back.
 Stages follow one another on one timeline starting at t = 0 (the runner gives each item its start).
 The writer is closed in ``close()``, which the runner calls in ``finally``: the file always has
 its footer.
@@ -24,19 +36,34 @@ its footer.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
 from typing import IO, cast
 
+import matplotlib
 import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
+from ..stages.maps import CurvatureMap
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
-from .messages import FILE_DESCRIPTOR_SET, ArmState, SearchIterate
+from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
+from .visuals import Visual
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
+
+#: one cell of ``/maps/grid``: F [rad⁻¹], the singularity margin [m² or m/rad], and F's colour
+GRID_CELL = np.dtype(
+    [("curvature", "<f8"), ("singularity", "<f8"), ("red", "u1"), ("green", "u1"), ("blue", "u1"), ("alpha", "u1")]
+)
+GRID_OFFSETS = {name: GRID_CELL.fields[name][1] for name in GRID_CELL.names}  # type: ignore[index, union-attr]
+GRID_TYPES = {
+    "curvature": fm.PackedElementFieldNumericType.Float64,
+    "singularity": fm.PackedElementFieldNumericType.Float64,
+    **{c: fm.PackedElementFieldNumericType.Uint8 for c in ("red", "green", "blue", "alpha")},
+}
 
 
 def _relative(parent: np.ndarray, child: np.ndarray) -> tuple[float, float, float]:
@@ -96,23 +123,31 @@ class McapRecorder:
         start_ns: int = 0,
         metadata: dict[str, str] | None = None,
         attachments: Sequence[tuple[str, str, bytes]] = (),
+        visuals: dict[str, list[Visual]] | None = None,
     ) -> None:
         """``start_ns``: the run's start (ns since the epoch), where the timeline's t = 0 lies, so that
         Foxglove shows the run's own date; ``metadata`` (a record named ``run``) and ``attachments``
-        ((name, media type, bytes): the spec, the URDF) go into the file's summary."""
+        ((name, media type, bytes): the spec, the URDF) go into the file's summary; ``visuals`` (the URDF's,
+        by body) draw the arm, a box along each body that has none."""
         self.file = _NamedFile(Path(path))
         self.writer = Writer(cast(IO[bytes], self.file), compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="pipeline (mcap)")
         self.body_names, self.joint_names = list(body_names), list(joint_names)
+        self.visuals = visuals or {}
         self.start_ns = int(start_ns)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        if metadata:
-            self.writer.add_metadata("run", {k: str(v) for k, v in metadata.items()})
+        if metadata is not None:
+            run = {k: str(v) for k, v in metadata.items()} | {"start_ns": str(self.start_ns)}
+            self.writer.add_metadata("run", run)
         for name, media_type, data in attachments:
-            self.writer.add_attachment(
-                create_time=self.start_ns, log_time=self.start_ns, name=name, media_type=media_type, data=data
-            )
+            self.attach(name, media_type, data)
+
+    def attach(self, name: str, media_type: str, data: bytes) -> None:
+        """An attachment in the file's summary (a spec, a URDF, results.json), dated at the run's start."""
+        self.writer.add_attachment(
+            create_time=self.start_ns, log_time=self.start_ns, name=name, media_type=media_type, data=data
+        )
 
     def _ns(self, t: float) -> int:
         """Log time [ns since the epoch] of timeline time t [s]."""
@@ -158,6 +193,7 @@ class McapRecorder:
     @record.register
     def _(self, item: MapRecord, t0: float) -> None:
         maps = item.maps
+        self._grid(maps, t0)
         self._curves = [
             self._lines_entity(name, lines, color, t0)
             for name, lines, color in (
@@ -172,6 +208,41 @@ class McapRecorder:
         for k, (name, pts) in enumerate(item.loops.items()):
             self._curves.append(self._lines_entity(f"loop_{name}", [pts], _COLORS[(k + 1) % len(_COLORS)], t0))
         self._plane(t0)
+
+    def _grid(self, maps: CurvatureMap, t0: float) -> None:
+        """``/maps/grid``: F and the singularity margin at every grid point, with F's colour (as in run.rrd)."""
+        axis = maps.axis
+        step = float(axis[1] - axis[0])
+        lim = float(np.percentile(np.abs(maps.curvature), 98)) or 1.0
+        rgba = matplotlib.colormaps["RdBu_r"](np.clip(0.5 + 0.5 * maps.curvature / lim, 0, 1))
+        cells = np.zeros(maps.curvature.shape, dtype=GRID_CELL)
+        cells["curvature"], cells["singularity"] = maps.curvature, maps.singularity
+        for k, name in enumerate(("red", "green", "blue", "alpha")):
+            cells[name] = np.round(255 * rgba[..., k]).astype(np.uint8)
+        fields = [
+            fm.PackedElementField(name=name, offset=offset, type=GRID_TYPES[name])
+            for name, offset in GRID_OFFSETS.items()
+        ]
+        grid = fm.Grid(
+            timestamp=self._stamp(t0),
+            frame_id="joint_plane",
+            pose=fm.Pose(
+                position=fm.Vector3(x=float(axis[0]) - step / 2, y=float(axis[0]) - step / 2, z=0.0),
+                orientation=_yaw(0.0),
+            ),
+            column_count=len(axis),
+            cell_size=fm.Vector2(x=step, y=step),
+            row_stride=GRID_CELL.itemsize * len(axis),
+            cell_stride=GRID_CELL.itemsize,
+            fields=fields,
+            data=cells.tobytes(),
+        )
+        meta = {
+            "plane": json.dumps(list(maps.plane)),
+            "axis": json.dumps(axis.tolist()),
+            "start": json.dumps(maps.start),
+        }
+        self._log("/maps/grid", "foxglove.Grid", grid.encode(), t0, meta)
 
     def _plane(self, t0: float) -> None:
         plane = fm.FrameTransform(
@@ -204,7 +275,8 @@ class McapRecorder:
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
-        topic, meta = f"/loop_search/{item.method}", {"parameters": ",".join(item.parameter_names)}
+        topic = f"/loop_search/{item.method}"
+        meta = {"parameters": ",".join(item.parameter_names), "step": repr(item.step), "t0": repr(t0)}
         it = item.iterates
         for k in range(len(it.zeta)):
             msg = SearchIterate(
@@ -218,34 +290,28 @@ class McapRecorder:
 
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
-        self._event(t0, item.level, item.text)
+        self._event(t0 + item.at, item.level, item.text)
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
         stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
         lengths = body_lengths(traj.link_poses[0], traj.end_effector[0])
-        cubes = []
+        entities = []
         for b, (name, length) in enumerate(zip(self.body_names, lengths)):
-            color = _COLORS[b % len(_COLORS)]
-            size = (2 * length, 2 * length, 0.1) if b == 0 else (length, 0.06, 0.06)
-            center = 0.0 if b == 0 else length / 2
-            cubes.append(
+            cubes, cylinders, spheres = self._primitives(b, name, length)
+            entities.append(
                 fm.SceneEntity(
                     timestamp=self._stamp(t0),
                     frame_id=f"{stage}/{name}",
                     id=name,
                     frame_locked=True,
-                    cubes=[
-                        fm.CubePrimitive(
-                            pose=fm.Pose(position=fm.Vector3(x=center, y=0.0, z=0.0), orientation=_yaw(0.0)),
-                            size=fm.Vector3(x=size[0], y=size[1], z=size[2]),
-                            color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0),
-                        )
-                    ],
+                    cubes=cubes,
+                    cylinders=cylinders,
+                    spheres=spheres,
                 )
             )
-        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=cubes).encode(), t0)
-        self._event(t0, "Info", f"{stage}: {len(traj.t)} samples over {float(traj.t[-1]):.3f} s")
+        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=entities).encode(), t0)
+        state_meta = {"t0": repr(t0), "tracked": "true" if reference is not None and error is not None else "false"}
         for k, t in enumerate(traj.t):
             when = t0 + float(t)
             stamp = self._stamp(when)
@@ -298,17 +364,60 @@ class McapRecorder:
                 momentum_y=traj.momentum[k, 1],
                 angular_momentum_z=traj.momentum[k, 2],
             )
+            msg.x0_rate, msg.y0_rate, msg.theta0_rate = (float(x) for x in traj.base_rate[k])
             if reference is not None and error is not None:
                 msg.reference_x, msg.reference_y, msg.tracking_error = reference[k, 0], reference[k, 1], error[k]
-            self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when)
+            self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, state_meta)
         end = t0 + float(traj.t[-1])
-        if item.stop is not None:
-            self._event(t0 + item.stop.t, "Warning", f"{stage}: {item.stop.message}")
+        changes = item.theta0_change_per_cycle
+        if changes is not None and item.period is not None:
+            for k, change in enumerate(changes):
+                msg = CycleChange(cycle=k, theta0_change=float(change))
+                when = t0 + item.period * (k + 1)
+                self._log(
+                    f"/{stage}/per_cycle",
+                    "pipeline.CycleChange",
+                    msg.SerializeToString(),
+                    when,
+                    {"period": repr(item.period)},
+                )
         deletions = [
             fm.SceneEntityDeletion(timestamp=self._stamp(end), type=fm.SceneEntityDeletionType.MatchingId, id=name)
             for name in self.body_names
         ]
         self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(deletions=deletions).encode(), end)
+
+    def _primitives(self, b: int, name: str, length: float) -> tuple[list, list, list]:
+        """The body's URDF visuals as Foxglove primitives; a box along the body when it has none."""
+        fallback = _COLORS[b % len(_COLORS)]
+        shapes: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
+        for v in self.visuals.get(name, []):
+            r, g, bl, a = v.rgba if v.rgba is not None else (*fallback, 1.0)
+            pose = fm.Pose(
+                position=fm.Vector3(x=v.position[0], y=v.position[1], z=v.position[2]),
+                orientation=fm.Quaternion(x=v.quaternion[0], y=v.quaternion[1], z=v.quaternion[2], w=v.quaternion[3]),
+            )
+            size = fm.Vector3(x=v.size[0], y=v.size[1], z=v.size[2])
+            color = fm.Color(r=r, g=g, b=bl, a=a)
+            if v.shape == "box":
+                shapes["cubes"].append(fm.CubePrimitive(pose=pose, size=size, color=color))
+            elif v.shape == "cylinder":
+                shapes["cylinders"].append(
+                    fm.CylinderPrimitive(pose=pose, size=size, bottom_scale=1.0, top_scale=1.0, color=color)
+                )
+            else:
+                shapes["spheres"].append(fm.SpherePrimitive(pose=pose, size=size, color=color))
+        if not any(shapes.values()):
+            size3 = (2 * length, 2 * length, 0.1) if b == 0 else (length, 0.06, 0.06)
+            center = 0.0 if b == 0 else length / 2
+            shapes["cubes"].append(
+                fm.CubePrimitive(
+                    pose=fm.Pose(position=fm.Vector3(x=center, y=0.0, z=0.0), orientation=_yaw(0.0)),
+                    size=fm.Vector3(x=size3[0], y=size3[1], z=size3[2]),
+                    color=fm.Color(r=fallback[0], g=fallback[1], b=fallback[2], a=1.0),
+                )
+            )
+        return shapes["cubes"], shapes["cylinders"], shapes["spheres"]
 
     def close(self) -> None:
         try:

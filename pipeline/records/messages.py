@@ -1,6 +1,7 @@
 """Protobuf messages of the pipeline's numeric series (built at import, no protoc needed).
 
 ``pipeline.ArmState``: one sample of a motion (plottable fields: ``theta[0]``, ``theta0``, ...).
+``pipeline.CycleChange``: Δθ0 of one whole cycle of a motion, at the cycle's end.
 ``pipeline.SearchIterate``: one iterate of a loop search (the family's parameters in the order
 its channel's ``parameters`` metadata names them, ζ, |ζ|, evaluations so far).
 The schema written to MCAP is the FileDescriptorSet of this file, so any protobuf reader
@@ -31,6 +32,13 @@ _MESSAGES = {
         ("reference_x", _F.TYPE_DOUBLE, False),
         ("reference_y", _F.TYPE_DOUBLE, False),
         ("tracking_error", _F.TYPE_DOUBLE, False),
+        ("x0_rate", _F.TYPE_DOUBLE, False),
+        ("y0_rate", _F.TYPE_DOUBLE, False),
+        ("theta0_rate", _F.TYPE_DOUBLE, False),
+    ],
+    "CycleChange": [
+        ("cycle", _F.TYPE_INT64, False),
+        ("theta0_change", _F.TYPE_DOUBLE, False),
     ],
     "SearchIterate": [
         ("iteration", _F.TYPE_INT64, False),
@@ -58,4 +66,5 @@ _POOL = descriptor_pool.DescriptorPool()
 _POOL.Add(_FILE)
 ArmState = message_factory.GetMessageClass(_POOL.FindMessageTypeByName("pipeline.ArmState"))
 SearchIterate = message_factory.GetMessageClass(_POOL.FindMessageTypeByName("pipeline.SearchIterate"))
+CycleChange = message_factory.GetMessageClass(_POOL.FindMessageTypeByName("pipeline.CycleChange"))
 FILE_DESCRIPTOR_SET = descriptor_pb2.FileDescriptorSet(file=[_FILE]).SerializeToString()

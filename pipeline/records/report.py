@@ -144,26 +144,65 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
     if trk:
         lines += [
             "",
-            f"## Workspace tracking with J_G⁺ (Sec. IV, Fig. 4), {trk['cycles']} cycles",
+            f"## Workspace tracking (Sec. IV, Fig. 4), {trk['cycles']} cycles, law: {trk['law']}",
             "",
-            f"| path | Δθ0, Δθ1, … after the last cycle [rad] | max tracking error [m] | min {margin} |",
-            "|---|---|---|---|",
         ]
-        for name, t in (("C_W (image of the converged loop)", trk), ("circle", trk.get("circle"))):
+        if trk.get("start"):
+            lines += [
+                "Tracking starts at θ = ("
+                + ", ".join(f"{x:.4f}" for x in trk["start"])
+                + ") rad, moved from start.theta by tracking.start_offset.",
+                "",
+            ]
+        lines += [
+            f"| path | law | Δθ0 in the last cycle [rad] | Δθ0, Δθ1, … after the last cycle [rad] | "
+            f"max tracking error [m] | min {margin} |",
+            "|---|---|---|---|---|---|",
+        ]
+        runs = (
+            ("C_W (image of the converged loop)", trk),
+            ("C_W, for comparison", trk.get("pseudoinverse")),
+            ("circle", trk.get("circle")),
+        )
+        for name, t in runs:
             if t:
                 drift = ", ".join(f"{x:.2e}" for x in t["joint_drift"])
+                last = t["theta0_change_per_cycle"]
                 lines.append(
-                    f"| {name} | {drift} | {t['max_tracking_error']:.2e} | {t['min_singularity_margin']:.4f} |"
+                    f"| {name} | {t['law']} | {f'{last[-1]:.2e}' if last else '—'} | {drift} | "
+                    f"{t['max_tracking_error']:.2e} | {t['min_singularity_margin']:.4f} |"
                 )
                 if not t["success"]:
-                    lines.append(f"| | {_cell(t['message'])} | | |")
-        worst = max(abs(x) for x in trk["joint_drift"])
-        verdict = "negligible, as the note says" if worst < 1e-6 else "not negligible"
-        lines += [
-            "",
-            f"The note: the drift of the configuration variables is negligible along C_W. "
-            f"Here the largest is {worst:.2e} rad: {verdict}.",
-        ]
+                    lines.append(f"| | | | {_cell(t['message'])} | | |")
+        correction = trk.get("correction")
+        if correction:
+            last = correction["theta0_drift_per_cycle"]
+            pinv = (trk.get("pseudoinverse") or {}).get("theta0_change_per_cycle") or []
+            ratio = f", {abs(pinv[-1]) / max(abs(last), 1e-300):.1e}× less" if pinv else ""
+            repeated = (
+                f"repeats (|Δθ0| ≤ {correction['tolerance']:g} rad per cycle) after {correction['repeat_cycle']} cycles"
+                if correction["repeat_cycle"]
+                else f"does not repeat within {trk['cycles']} cycles"
+            )
+            back = (
+                f"the base is back at its start attitude after {correction['reoriented_cycle']} cycles"
+                if correction["reoriented_cycle"]
+                else f"the base is still {correction['final_attitude_error']:.1e} rad from its start attitude"
+            )
+            lines += [
+                "",
+                f"The repetitive law's correction (from the measured base attitude, once per cycle): the motion "
+                f"{repeated}; {back}. In the last cycle the base turned {last:.1e} rad"
+                + (f" against the pseudoinverse's {pinv[-1]:.1e} rad{ratio}." if pinv else "."),
+            ]
+        elif trk["law"] == "pseudoinverse":
+            worst = max(abs(x) for x in trk["joint_drift"])
+            verdict = "negligible, as the note says" if worst < 1e-6 else "not negligible"
+            lines += [
+                "",
+                f"The note: the drift of the configuration variables is negligible along C_W. "
+                f"Here the largest is {worst:.2e} rad: {verdict}.",
+            ]
     rob = doc.get("robustness")
     if rob:
         o, c = rob["open_loop"], rob["corrected"]

@@ -171,7 +171,7 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
-        self._event(t0, item.text, item.level)
+        self._event(t0 + item.at, item.text, item.level)
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
@@ -222,7 +222,6 @@ class RerunRecorder:
                 indexes=index,
                 columns=joint.compute_transform_columns(traj.theta[first, j].tolist(), clamp=False),
             )
-        self._event(t0, f"{item.name}: {len(traj.t)} samples over {float(traj.t[-1]):.3f} s")
         series, times = f"series/{entity}", t0 + traj.t
         self._scalars(f"{series}/angles/theta0", times, traj.base[:, 2], "θ0 (base)")
         for j in range(traj.theta.shape[1]):
@@ -250,8 +249,6 @@ class RerunRecorder:
         for k in np.unique(np.linspace(1, len(traj.t) - 1, min(TRACE_SNAPSHOTS, len(traj.t) - 1)).astype(int)):
             self.rec.set_time("time", duration=float(times[k]))
             self.rec.log(f"{entity}/end_effector_path", rr.LineStrips3D([points[: k + 1]], radii=0.004))
-        if item.stop is not None:
-            self._event(t0 + item.stop.t, f"{item.name}: {item.stop.message}", "Warning")
         self.rec.send_blueprint(self._blueprint(self.stages))
         if self.rrd_path is not None:
             flush_stream(self.rec, self.rrd_path)  # a file sink that failed (a full disk) ends the run here

@@ -28,7 +28,7 @@ from ..stages.robustness import RobustnessResult, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
-from ..stages.tracking import Circle, LoopImage, TrackingResult, track
+from ..stages.tracking import Circle, LoopImage, TrackingResult, start_on_path, track
 from .spec import Spec, check_against_arm
 
 
@@ -98,17 +98,27 @@ class SimulationStage:
 
 @dataclass
 class TrackingStage:
-    """Tracking of C_W (the image of the converged loop) and of the circle."""
+    """Tracking of C_W (the image of the converged loop) and of the circle; under the repetitive law,
+    C_W by the pseudoinverse too, from the same start, for comparison."""
 
     section: ClassVar[str] = "tracking"  #: its key in results.json
 
     c_w: TrackingResult
     circle: TrackingResult | None
+    pseudoinverse: TrackingResult | None = None
+    start: tuple[float, ...] | None = None  #: the tracking start when moved by tracking.start_offset, rad
+
+    @property
+    def runs(self) -> list[TrackingResult]:
+        return [t for t in (self.c_w, self.pseudoinverse, self.circle) if t is not None]
 
     def to_json(self) -> dict[str, Any]:
         out = self.c_w.to_json()
-        if self.circle is not None:
-            out["circle"] = self.circle.to_json()
+        if self.start is not None:
+            out["start"] = list(self.start)
+        for key, run in (("pseudoinverse", self.pseudoinverse), ("circle", self.circle)):
+            if run is not None:
+                out[key] = run.to_json()
         return out
 
 
@@ -230,19 +240,34 @@ def stage_tracking(res: ExperimentResult) -> str:
         )
     settings = spec.tracking
     image = LoopImage(arm, res.search.loop, spec.base, settings.period)
-    c_w = track(arm, image, spec.theta, spec.base, settings, "C_W")
+    start = np.asarray(spec.theta, float)
+    if settings.start_offset is not None:
+        try:
+            offset = np.asarray(settings.start_offset)
+            start = start_on_path(arm, image, start + offset, spec.base, np.flatnonzero(offset))
+        except ValueError as exc:
+            raise StageError(str(exc)) from None
+    c_w = track(arm, image, start, spec.base, settings, "C_W")
+    compare = None
+    if settings.law != "pseudoinverse":
+        compare = track(arm, image, start, spec.base, replace(settings, law="pseudoinverse"), "C_W_pseudoinverse")
     circle = None
     if settings.circle_center is not None:
-        start = image.position(0.0)
-        path = Circle(start, start + np.asarray(settings.circle_center), settings.period)
-        circle = track(arm, path, spec.theta, spec.base, settings, "circle")
-    res.tracking = TrackingStage(c_w, circle)
+        first = image.position(0.0)
+        path = Circle(first, first + np.asarray(settings.circle_center), settings.period)
+        circle = track(arm, path, start, spec.base, settings, "circle")
+    moved = None if settings.start_offset is None else tuple(float(x) for x in start)
+    res.tracking = TrackingStage(c_w, circle, compare, moved)
     if not c_w.success:
         raise StageError(f"workspace tracking of C_W failed: {c_w.message}")
     text = (
-        f"C_W for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
+        f"C_W ({c_w.law}) for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
         f"max error {c_w.max_tracking_error:.2e} m"
     )
+    if c_w.correction is not None:
+        text += f"; {c_w.correction.summary}"
+    if compare is not None and compare.success and compare.cycles:
+        text += f"; pseudoinverse: last cycle's Δθ0 {compare.theta0_change_per_cycle[-1]:.2e} rad"
     if circle is not None:
         text += (
             f"; circle: max |Δθ| {np.max(np.abs(circle.joint_drift)):.2e} rad"

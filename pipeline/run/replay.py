@@ -1,16 +1,19 @@
-"""Replay a recorded run: stream its run.mcap into Rerun again.
+"""Replay a recorded run: run.mcap into Rerun again, with the same views as the run's own run.rrd.
 
-Rerun's MCAP loader decodes the Foxglove protobuf messages (frame transforms, scene updates)
-and the pipeline's own protobuf series; the stream goes to a spawned viewer, a gRPC server, or
-an .rrd file.
+The file is decoded with its own embedded schemas back into the record items that wrote it
+(:mod:`pipeline.records.mcap_reader`), and those go to the same Rerun recorder the run used, with
+the URDF attached to the file; so the replay draws the arm from its URDF, the map as an image, the
+series by unit and the events, exactly as run.rrd does. The stream goes to a spawned viewer, a
+gRPC server, or an .rrd file.
 """
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 from ..errors import PipelineError
-from ..records.sinks import check_destination, close_stream, open_stream
+from ..records.sinks import check_destination
 from .paths import writable_new_file
 
 
@@ -26,9 +29,25 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         rrd = None
     check_mcap(mcap)
     check_destination(mode, url)
-    rec = open_stream("pipeline-replay", f"replay-{Path(run_dir).name}", mode, url, rrd)
-    rec.log_file_from_path(mcap)
-    close_stream(rec)
+    from ..records.mcap_reader import read_run
+    from ..records.rerun import RerunRecorder
+
+    run = read_run(mcap)
+    try:
+        urdf_name, urdf = run.urdf
+    except KeyError:
+        raise PipelineError(f"{mcap}: no URDF attached to the file; it was not written by this pipeline") from None
+    with tempfile.TemporaryDirectory() as folder:
+        urdf_path = Path(folder) / urdf_name
+        urdf_path.write_bytes(urdf)
+        recorder = RerunRecorder(
+            run.metadata.get("run_id", Path(run_dir).name), mode, rrd, url, urdf_path, run.joint_names
+        )
+        try:
+            for t0, item in run.items:
+                recorder.record(item, t0)
+        finally:
+            recorder.close()
     return rrd
 
 

@@ -127,9 +127,11 @@ def run_spec(
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
+    mcap = None
     with signals_end_the_run():
         try:
             from ..records.mcap import McapRecorder
+            from ..records.visuals import urdf_visuals
 
             attachments = [
                 ("spec.toml", "application/toml", (run_dir / "spec.toml").read_bytes()),
@@ -137,23 +139,23 @@ def run_spec(
             ]
             if res.plant is not None:
                 attachments.append(("plant.urdf", "application/xml", res.plant.urdf_path.read_bytes()))
-            recorders.append(
-                McapRecorder(
-                    run_dir / "run.mcap",
-                    res.arm.body_names,
-                    res.arm.joint_names,
-                    start_ns,
-                    {
-                        "run_id": run_id,
-                        "experiment": spec.name,
-                        "started": manifest["started"],
-                        "git_commit": manifest["git_commit"] or "",
-                        "python": manifest["python"],
-                        **{f"package.{k}": v or "" for k, v in manifest["packages"].items()},
-                    },
-                    attachments,
-                )
+            mcap = McapRecorder(
+                run_dir / "run.mcap",
+                res.arm.body_names,
+                res.arm.joint_names,
+                start_ns,
+                {
+                    "run_id": run_id,
+                    "experiment": spec.name,
+                    "started": manifest["started"],
+                    "git_commit": manifest["git_commit"] or "",
+                    "python": manifest["python"],
+                    **{f"package.{k}": v or "" for k, v in manifest["packages"].items()},
+                },
+                attachments,
+                urdf_visuals(spec.urdf, res.arm.body_names),
             )
+            recorders.append(mcap)
             if rerun != "off":
                 from ..records.rerun import RerunRecorder
 
@@ -177,7 +179,11 @@ def run_spec(
     with signals_deferred(received):  # the records are finished whatever arrives now
         for r in recorders:
             try:
-                r.close()
+                try:
+                    if r is mcap:  # the results as they stand, inside the file: its status is this run's
+                        mcap.attach("results.json", "application/json", json.dumps(res.results(status, error)).encode())
+                finally:
+                    r.close()
             except Exception as exc:
                 error = error or (
                     write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}"

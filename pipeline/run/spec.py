@@ -303,6 +303,11 @@ def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequ
         raise SpecError(
             f"start.theta has {len(spec.theta)} values but the arm {spec.urdf.name} has {len(joint_names)} joints"
         )
+    offset = spec.tracking.start_offset
+    if offset is not None and len(offset) != len(joint_names):
+        raise SpecError(
+            f"tracking.start_offset has {len(offset)} values but the arm {spec.urdf.name} has {len(joint_names)} joints"
+        )
     for k, (name, theta, (lo, hi)) in enumerate(zip(joint_names, spec.theta, joint_limits)):
         if not lo <= theta <= hi:
             raise SpecError(

@@ -87,7 +87,7 @@ def _(result: SimulationStage) -> list[Record]:
 
 @records_of.register
 def _(result: TrackingStage) -> list[Record]:
-    return [
+    items: list[Record] = [
         MotionRecord(
             f"tracking/{t.name}",
             t.trajectory,
@@ -95,10 +95,15 @@ def _(result: TrackingStage) -> list[Record]:
             t.tracking_error,
             t.stop,
             t.period,
-            np.diff(t.state_per_cycle[:, 0]),
+            t.theta0_change_per_cycle,
         )
-        for t in (result.c_w, result.circle)
-        if t is not None and len(t.trajectory.t) > 1
+        for t in result.runs
+        if len(t.trajectory.t) > 1
+    ]
+    return items + [
+        EventRecord(f"tracking {t.name} ({t.law}): {t.correction.summary}")
+        for t in result.runs
+        if t.correction is not None
     ]
 
 
@@ -116,6 +121,15 @@ def _(result: RobustnessResult) -> list[Record]:
     if result.corrected is not None:
         items.append(MotionRecord("robustness/corrected", result.corrected))
     return items
+
+
+def motion_events(item: MotionRecord) -> list[Record]:
+    """The events that go with a motion: it starts (its samples and span), and where a singularity stopped it."""
+    traj = item.trajectory
+    events: list[Record] = [EventRecord(f"{item.name}: {len(traj.t)} samples over {float(traj.t[-1]):.3f} s")]
+    if item.stop is not None:
+        events.append(EventRecord(f"{item.name}: {item.stop.message}", "Warning", item.stop.t))
+    return events
 
 
 def duration(item: Record) -> float:
@@ -137,7 +151,10 @@ class Timeline:
         self.clock = 0.0
 
     def __call__(self, result: Any) -> None:
+        items = []
         for item in records_of(result):
+            items += (motion_events(item) if isinstance(item, MotionRecord) else []) + [item]
+        for item in items:
             for recorder in self.recorders:
                 recorder.record(item, self.clock)
             self.clock += duration(item)

@@ -18,17 +18,20 @@ A dynamic singularity on the way (|det J_G| [m²], or σ_min [m/rad] for n > 2, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
+from scipy.optimize import least_squares
 
 from ..loops.family import TWO_PI, PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, singularity_margin
 from ..settings import TrackingSettings
+from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
 from .simulation import ATOL, RTOL, BaseQuadrature
 from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
 
@@ -124,17 +127,6 @@ class Circle:
         return self.radius * TWO_PI * ds / self.period * np.array([-np.sin(angle), np.cos(angle)])
 
 
-def resolved_rates(j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (2, n) J_G.
-
-    :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form.
-    """
-    (p, r), (_, s) = (j_g @ j_g.T).tolist()
-    x, y = xdot.tolist()
-    det = p * s - r * r
-    return j_g.T @ np.array([(s * x - r * y) / det, (p * y - r * x) / det])
-
-
 @dataclass(frozen=True)
 class SingularityStop:
     """Where tracking met a dynamic singularity: the state at the stop."""
@@ -161,6 +153,7 @@ class TrackingResult:
     """Tracking of one closed workspace path."""
 
     name: str  #: "C_W" or "circle"
+    law: str  #: the tracking law's name
     success: bool
     message: str
     cycles: int  #: whole cycles completed
@@ -173,6 +166,12 @@ class TrackingResult:
     min_singularity_margin: float  #: smallest |margin| at the samples (m² or m/rad)
     stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
     rhs_evaluations: int
+    correction: CycleCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
+
+    @property
+    def theta0_change_per_cycle(self) -> np.ndarray:
+        """(cycles,) Δθ0 over each completed cycle, rad."""
+        return np.diff(self.state_per_cycle[:, 0])
 
     @property
     def joint_drift(self) -> np.ndarray:
@@ -185,6 +184,7 @@ class TrackingResult:
 
     def to_json(self) -> dict[str, Any]:
         return {
+            "law": self.law,
             "success": self.success,
             "message": self.message,
             "cycles": self.cycles,
@@ -195,7 +195,60 @@ class TrackingResult:
             "max_momentum": self.trajectory.max_momentum,
             "state_per_cycle": self.state_per_cycle.tolist(),
             "stop": None if self.stop is None else self.stop.to_json(),
+            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
+            "correction": None if self.correction is None else self.correction.to_json(),
         }
+
+
+def start_on_path(
+    arm: FreeFloatingArm, path: WorkspacePath, theta: ArrayLike, base0: ArrayLike, held: ArrayLike = ()
+) -> np.ndarray:
+    """Joints near ``theta`` [rad] that put the end effector on x_d(0), the base at ``base0``.
+
+    The joints in ``held`` keep their angles when at least two others remain; the others are solved
+    for by ``scipy.optimize.least_squares`` from ``theta``, to 1e-12 m.
+    """
+    theta, base0 = np.array(theta, float), np.asarray(base0, float)
+    free = [k for k in range(arm.n) if k not in set(np.asarray(held, int).tolist())]
+    free = free if len(free) >= 2 else list(range(arm.n))
+    target = path.position(np.zeros(1))[0]
+
+    def miss(q: np.ndarray) -> np.ndarray:
+        trial = theta.copy()
+        trial[free] = q
+        return arm.end_effector_position(trial, base0) - target
+
+    fit = least_squares(miss, theta[free], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    if not np.linalg.norm(fit.fun) <= 1e-12:
+        raise ValueError(
+            f"tracking: no configuration near θ = {np.round(theta, 4).tolist()} rad puts the end effector on the "
+            f"path's first point (closest {np.linalg.norm(fit.fun):.2e} m away); use a smaller tracking.start_offset"
+        )
+    theta[free] = fit.x
+    return theta
+
+
+def tracking_law(
+    arm: FreeFloatingArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings
+) -> Pseudoinverse | Repetitive:
+    """The law ``settings.law`` names, for ``path`` from ``theta_start``: the repetitive law's reference is
+    the loop when ``path`` is a :class:`LoopImage`, else ``theta_start`` held still."""
+    if settings.law == "pseudoinverse":
+        return Pseudoinverse()
+    if isinstance(path, LoopImage):
+        image = path
+
+        def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
+            theta, rate, _ = image.joints(t)
+            return theta, rate
+
+    else:
+        still = np.array(theta_start, float), np.zeros(arm.n)
+
+        def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
+            return still
+
+    return Repetitive(reference, settings.joint_gain, path.period)
 
 
 def track(
@@ -212,17 +265,16 @@ def track(
 ) -> TrackingResult:
     r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
 
-    ``settings.law = "repetitive"`` (for a :class:`LoopImage`, whose loop is known) adds, in the null
-    space N = I − J_G⁺J_G, the loop's own rate and feedback toward the loop:
-    :math:`\dot\theta = J_G^+\dot x_d + N[\dot\theta^* + K_\theta(\theta^* - \theta)
-    + K_0(\theta_0^* - \theta_0) g]`.
-    On the loop, :math:`J_G^+\dot x_d + N\dot\theta^* = \dot\theta^*` exactly (ẋ_d = J_G θ̇*), so it retraces
-    the holonomic loop instead of drifting; for n = 2 N = 0 and it is the pseudoinverse.
+    ``settings.law`` picks the law (:mod:`pipeline.stages.laws`). The repetitive law on a redundant
+    arm runs the cycle-to-cycle correction: after cycle 0 its null-space shape comes from the loop
+    (for a :class:`LoopImage`) or from cycle 0's own motion, and the model's slope from two model
+    cycles; after every cycle the measured base turn sets the next cycle's amplitude.
 
-    The integrated state is (θ0, θ): zero linear momentum keeps the system CoM where it started,
-    which fixes the base position (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
+    The integrated state is (θ0, θ), one ``solve_ivp`` per cycle: zero linear momentum keeps the system
+    CoM where it started, which fixes the base position
+    (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
 
-    With a ``plant`` (the arm as it really is), the controller still uses the model ``arm``'s J_G⁺
+    With a ``plant`` (the arm as it really is), the controller still uses the model ``arm``'s J_G
     at the measured (θ0, θ), but the base turns by the plant's connection, θ̇0 = g_plant(θ)·θ̇, and
     positions and momentum are the plant's.
     """
@@ -231,25 +283,26 @@ def track(
     base0 = np.asarray(base0, float)
     real = plant if plant is not None else arm
     com = real.kinematics(np.asarray(theta_start, float), base0).center_of_mass
+    law = tracking_law(arm, path, theta_start, settings)
+    correction = (
+        CycleCorrection(settings.correction_tolerance, settings.max_turn)
+        if isinstance(law, Repetitive) and settings.correct and arm.n > 2
+        else None
+    )
 
-    repetitive = settings.law == "repetitive" and isinstance(path, LoopImage)
-    k_theta, k_base = settings.joint_gain, settings.base_gain
+    def rhs_of(law: TrackingLaw, system: FreeFloatingArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            theta0, theta = y[0], y[1:]
+            g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
+            xdot = path.velocity(t)
+            if gain:
+                base = real.base_for_center_of_mass(theta, theta0, com)
+                xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))
+            rate = law.rates(t, theta, j_g, xdot)
+            g0 = g[2] if system is None else system.base_velocity_map_at(theta, theta0)[2]
+            return np.concatenate([[g0 @ rate], rate])
 
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        theta0, theta = y[0], y[1:]
-        g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
-        xdot = path.velocity(t)
-        if gain:
-            base = real.base_for_center_of_mass(theta, theta0, com)
-            xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))
-        rate = resolved_rates(j_g, xdot)
-        if repetitive:  # the loop's own rate and feedback toward it, projected onto the null space of J_G
-            assert isinstance(path, LoopImage)
-            theta_ref, rate_ref, theta0_ref = path.joints(t)
-            u = rate_ref + k_theta * (theta_ref - theta) + k_base * (theta0_ref - theta0) * g[2]
-            rate = rate + u - resolved_rates(j_g, j_g @ u)
-        g0 = g[2] if plant is None else plant.base_velocity_map_at(theta, theta0)[2]
-        return np.concatenate([[g0 @ rate], rate])
+        return rhs
 
     def singular(t: float, y: np.ndarray) -> float:
         _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
@@ -258,14 +311,66 @@ def track(
     singular.terminal = True  # type: ignore[attr-defined]
     singular.direction = -1  # type: ignore[attr-defined]
 
+    def cycle(law: TrackingLaw, y: np.ndarray, k: int, system: FreeFloatingArm | None) -> Any:
+        return solve_ivp(
+            rhs_of(law, system),
+            (k * period, (k + 1) * period),
+            y,
+            method="DOP853",
+            events=singular,
+            dense_output=True,
+            rtol=rtol,
+            atol=atol,
+        )
+
     y0 = np.concatenate([[base0[2]], np.asarray(theta_start, float)])
-    t_end = settings.cycles * period
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", events=singular, dense_output=True, rtol=rtol, atol=atol)
-    times = np.linspace(0.0, t_end, settings.cycles * per + 1)
+    segments: list[Any] = []
+    y = y0
+    for k in range(settings.cycles):
+        sol = cycle(law, y, k, plant)
+        segments.append(sol)
+        if sol.status != 0:
+            break
+        y_next = sol.y[:, -1]
+        if correction is not None:
+            assert isinstance(law, Repetitive)
+            predicted = None
+            if k == 0:
+                tau = np.arange(SHAPE_NODES) / SHAPE_NODES
+                if isinstance(path, LoopImage):
+                    samples = [path.joints(t)[:2] for t in tau * period]
+                    theta_s, rate_s = (np.array(x) for x in zip(*samples))
+                else:
+                    ys = sol.sol(tau * period)
+                    theta_s = ys[1:].T
+                    rate_s = np.array([rhs_of(law, None)(t, yk)[1:] for t, yk in zip(tau * period, ys.T)])
+                shape = null_shape(arm, theta_s, rate_s)
+                if shape is None:
+                    correction = None
+                else:
+                    law = replace(law, shape=shape)
+                    up, still, down = (
+                        cycle(law.with_amplitude(a), y_next, 1, None).y[0, -1] - y_next[0]
+                        for a in (SLOPE_STEP, 0.0, -SLOPE_STEP)
+                    )
+                    slope = (up - down) / (2 * SLOPE_STEP)
+                    correction = None if not abs(slope) > 1e-12 else correction
+                    if correction is not None:
+                        correction.start(slope)
+                        predicted = still
+            if correction is not None:
+                law = law.with_amplitude(
+                    correction.update(law.amplitude, y_next[0] - y[0], y_next[0] - y0[0], predicted)
+                )
+        y = y_next
+
+    last = segments[-1]
+    t_end = float(last.t[-1])
+    times = np.linspace(0.0, settings.cycles * period, settings.cycles * per + 1)
     stop = None
     success, message = True, f"tracked {settings.cycles} cycles"
-    if sol.status == 1:  # the singularity event: the motion ends there, and so do the samples
-        t_hit, y_hit = float(sol.t_events[0][0]), sol.y_events[0][0]
+    if last.status == 1:  # the singularity event: the motion ends there, and so do the samples
+        t_hit, y_hit = float(last.t_events[0][0]), last.y_events[0][0]
         times = np.append(times[times < t_hit], t_hit)
         _, j_hit = arm.base_velocity_map_and_jacobian_at(y_hit[1:], y_hit[0])
         stop = SingularityStop(
@@ -276,19 +381,22 @@ def track(
             margin_label(arm.n),
         )
         success, message = False, stop.message
-    elif not sol.success:
-        success, message = False, f"tracking: the integrator failed ({sol.message})"
-        times = times[times <= sol.t[-1]]
+    elif last.status != 0:
+        success, message = False, f"tracking: the integrator failed ({last.message})"
+        times = times[times <= t_end]
 
     def motion(t: np.ndarray) -> np.ndarray:
         """(x0, y0, θ0, θ) at times t, (3 + n, T): the integrated (θ0, θ) and the base from the CoM."""
-        y = sol.sol(t)
+        k = np.clip((t // period).astype(int), 0, len(segments) - 1)
+        y = np.empty((arm.n + 1, len(t)))
+        for j in np.unique(k):
+            y[:, k == j] = segments[j].sol(t[k == j])
         base = real.base_for_center_of_mass(y[1:].T, y[0], com)
         return np.vstack([base.T[:2], y])
 
     states = motion(times).T
     if stop is not None:
-        y_hit = sol.y_events[0][0]
+        y_hit = last.y_events[0][0]
         states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
     rates = differentiate(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
     traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
@@ -297,6 +405,7 @@ def track(
     margins = singularity_margin(arm.generalized_jacobian(traj.theta))
     return TrackingResult(
         name=name,
+        law=law.name,
         success=success,
         message=message,
         cycles=int(done),
@@ -308,7 +417,8 @@ def track(
         state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
         min_singularity_margin=float(np.min(np.abs(margins))),
         stop=stop,
-        rhs_evaluations=int(sol.nfev),
+        rhs_evaluations=int(sum(s.nfev for s in segments)),
+        correction=correction,
     )
 
 
@@ -318,6 +428,7 @@ __all__ = [
     "SingularityStop",
     "TrackingResult",
     "WorkspacePath",
-    "resolved_rates",
+    "start_on_path",
     "track",
+    "tracking_law",
 ]

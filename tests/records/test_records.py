@@ -2,13 +2,14 @@
 
 import json
 import shutil
+import subprocess
 
 import numpy as np
 import pytest
 
 from pipeline.run.cli import main
 
-from specs import read_mcap, rrd_verify
+from specs import RERUN, read_mcap, rrd_verify
 
 
 def test_mcap_reads_back_to_the_results(short_run):
@@ -28,7 +29,7 @@ def test_mcap_reads_back_to_the_results(short_run):
     assert max(abs(m.angular_momentum_z) for m in states) == pytest.approx(0.0, abs=1e-5)
     iterates = messages["/loop_search/newton"]
     assert iterates[-1].zeta == res["loop_search"]["first"]["converged"]["zeta"]
-    assert metadata["/loop_search/newton"] == {"parameters": "a,b,phi"}
+    assert metadata["/loop_search/newton"]["parameters"] == "a,b,phi"
     c = res["loop_search"]["first"]["converged"]
     assert list(iterates[-1].params) == [c["a"], c["b"], c["phi"]]
     assert len(iterates) == len({m.iteration for m in iterates})
@@ -47,14 +48,24 @@ def test_rrd_verifies_and_holds_the_story(short_run):
         assert entity in summary, entity
 
 
-def test_replay_to_an_rrd(short_run, tmp_path):
+def test_the_replay_of_run_mcap_is_run_rrd(short_run, tmp_path):
+    """``replay`` decodes run.mcap with its own schemas back into the run's record items and draws them
+    again: the .rrd it writes holds the same data as the run's own run.rrd (``rerun rrd compare`` after
+    both are compacted the same way, since the SDK's batching splits live-logged rows at random)."""
     _, run, _ = short_run
     copy = tmp_path / "copy"
     shutil.copytree(run, copy)
     assert main(["replay", str(copy), "--rerun", "save"]) == 0
-    from rerun.chunk import RrdReader
-
-    assert "tracking/C_W/tf" in str(RrdReader(copy / "replay.rrd").store().summary())
+    compacted = []
+    for name in ("run.rrd", "replay.rrd"):
+        out = tmp_path / f"compact-{name}"
+        proc = subprocess.run([RERUN, "rrd", "optimize", copy / name, "-o", out], capture_output=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        compacted.append(out)
+    proc = subprocess.run(
+        [RERUN, "rrd", "compare", "--unordered", *compacted], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
 
 
 def test_the_report_follows_the_numbers(short_run):
@@ -65,7 +76,7 @@ def test_the_report_follows_the_numbers(short_run):
     assert "negligible, as the note says" in report
     for line in report.splitlines():  # no table row broken by an unescaped '|'
         if line.startswith("| ") and "---" not in line:
-            assert line.replace("\\|", "").count("|") in (4, 5, 6), line
+            assert line.replace("\\|", "").count("|") in (4, 5, 6, 7), line
 
 
 def test_mcap_holds_a_chain_of_frames_times_metadata_and_attachments(short_run):
@@ -86,6 +97,8 @@ def test_mcap_holds_a_chain_of_frames_times_metadata_and_attachments(short_run):
     assert abs(first / 1e9 - started.timestamp()) < 60  # the run's date, not 1970
     assert metadata["run"]["experiment"] == "paper_short" and metadata["run"]["package.pin"]
     assert b"[experiment]" in attachments["spec.toml"] and b"<robot" in attachments["paper_2link.urdf"]
+    attached = json.loads(attachments["results.json"])  # the run's results, as results.json says
+    assert attached["status"] == res["status"] == "complete" and attached["loop_search"] == res["loop_search"]
     tf = {t.child_frame_id: t.parent_frame_id for t in messages["/tracking/C_W/tf"][-1].transforms}
     assert tf["tracking/C_W/base"] == "world" and tf["tracking/C_W/link1"] == "tracking/C_W/base"
     assert tf["tracking/C_W/end_effector"] == "tracking/C_W/link2"

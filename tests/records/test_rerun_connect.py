@@ -52,10 +52,14 @@ def test_connect_streams_the_run_to_a_server(server, tmp_path):
 
 
 def test_replay_connects_to_a_server(server, tmp_path):
+    """The replay of run.mcap streams what the run wrote to run.rrd: the same entities, row for row."""
     out = tmp_path / "run"
-    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 0
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "save"]) == 0
     assert main(["replay", str(out), "--rerun", "connect", "--rerun-url", server.url]) == 0
-    assert "/tracking/C_W/tf" in server.received_summary()
+    received = _rows(server.received_summary())
+    assert received == _rows(str(RrdReader(out / "run.rrd").store().summary()))
+    assert any(line.startswith("/tracking_C_W/tf/") for line in received)
+    assert any(line.startswith("/maps/curvature ") for line in received)
 
 
 def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys):

@@ -145,3 +145,11 @@ def test_keys_lists_every_section_with_its_defaults(capsys):
         "loop.family = 'ellipse'",
     ):
         assert line in out, line
+
+
+def test_a_start_offset_of_the_wrong_length_stops_before_any_work(tmp_path, capsys):
+    path = write_spec(tmp_path, SHORT.replace("circle_center = [0.0, -0.05]", "start_offset = [0.0, 0.0, 0.05]"))
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--rerun", "off"]) == 2
+    assert "tracking.start_offset has 3 values but the arm paper_2link.urdf has 2 joints" in capsys.readouterr().err
+    assert not out.exists()

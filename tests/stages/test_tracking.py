@@ -6,9 +6,10 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import SimulationSettings, TrackingSettings
+from pipeline.stages.laws import resolved_rates
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
-from pipeline.stages.tracking import Circle, LoopImage, resolved_rates, track
+from pipeline.stages.tracking import Circle, LoopImage, track
 
 from arms import THREE, write_urdf
 

@@ -1,0 +1,178 @@
+"""run.mcap read back into the record items that wrote it, decoded with the file's own schemas.
+
+Every message is decoded from the protobuf schema embedded in the file (``mcap-protobuf-support``),
+and the items are rebuilt from them, so a recorder fed these items draws what it drew during the
+run (:func:`pipeline.run.replay.replay` feeds them to the Rerun recorder):
+
+- ``/maps/grid`` (``foxglove.Grid``: F and the singularity margin) and the lines of the first
+  ``/maps/contours`` → :class:`~pipeline.records.base.MapRecord`; the ``loop_*`` entities of the last
+  ``/maps/contours`` → :class:`~pipeline.records.base.LoopCurves`;
+- ``/loop_search/<method>`` (``pipeline.SearchIterate``) → :class:`~pipeline.records.base.SearchRecord`;
+- ``/S/state`` (``pipeline.ArmState``), ``/S/tf`` (the chain of ``foxglove.FrameTransforms``) and
+  ``/S/per_cycle`` (``pipeline.CycleChange``) → :class:`~pipeline.records.base.MotionRecord`;
+- ``/events`` (``foxglove.Log``) → :class:`~pipeline.records.base.EventRecord`.
+
+Times on the timeline come from the channels' ``t0`` metadata and the messages' own ``t`` where
+they exist (exact), else from log times less the run's ``start_ns``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from ..stages.maps import CurvatureMap
+from ..stages.search import SearchIterates
+from ..stages.trajectory import Trajectory
+from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+
+_LEVELS = {2: "Info", 3: "Warning", 4: "Error", 5: "Error"}
+_RANK = {MapRecord: 0, SearchRecord: 1, LoopCurves: 2, EventRecord: 3, MotionRecord: 4}
+
+
+@dataclass
+class RecordedRun:
+    """What run.mcap holds, as record items on the run's timeline."""
+
+    metadata: dict[str, str]  #: the ``run`` metadata record
+    attachments: dict[str, bytes]  #: name → bytes (spec.toml, the URDF, …)
+    joint_names: list[str]
+    items: list[tuple[float, Record]]  #: (start time [s], item), in the order they were recorded
+
+    @property
+    def urdf(self) -> tuple[str, bytes]:
+        """The model's URDF attachment: (file name, bytes)."""
+        for name, data in self.attachments.items():
+            if name.endswith(".urdf") and name != "plant.urdf":
+                return name, data
+        raise KeyError("run.mcap has no URDF attachment")
+
+
+@dataclass
+class _Motion:
+    t0: float = 0.0
+    tracked: bool = False
+    states: list[Any] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)
+    changes: list[float] = field(default_factory=list)
+    period: float | None = None
+
+
+def _chain_poses(transforms: list[Any], stage: str) -> np.ndarray:
+    """World poses (x, y, yaw) of every body frame from one message of the stage's transform chain."""
+    world: dict[str, np.ndarray] = {"world": np.zeros(3)}
+    bodies = []
+    for tf in transforms:
+        parent = world[tf.parent_frame_id]
+        q = tf.rotation
+        yaw = 2 * np.arctan2(q.z, q.w)
+        c, s = np.cos(parent[2]), np.sin(parent[2])
+        x, y = tf.translation.x, tf.translation.y
+        world[tf.child_frame_id] = np.array([parent[0] + c * x - s * y, parent[1] + s * x + c * y, parent[2] + yaw])
+        if tf.child_frame_id != f"{stage}/end_effector":
+            bodies.append(world[tf.child_frame_id])
+    return np.array(bodies)
+
+
+def _motion(stage: str, m: _Motion) -> MotionRecord:
+    st = m.states
+    base = np.array([[s.x0, s.y0, s.theta0] for s in st])
+    traj = Trajectory(
+        t=np.array([s.t for s in st]),
+        theta=np.array([list(s.theta) for s in st]),
+        theta_rate=np.array([list(s.theta_rate) for s in st]),
+        base=base,
+        base_rate=np.array([[s.x0_rate, s.y0_rate, s.theta0_rate] for s in st]),
+        end_effector=np.array([[s.ee_x, s.ee_y] for s in st]),
+        center_of_mass=np.array([[s.com_x, s.com_y] for s in st]),
+        link_poses=np.array(m.poses),
+        momentum=np.array([[s.momentum_x, s.momentum_y, s.angular_momentum_z] for s in st]),
+    )
+    reference = np.array([[s.reference_x, s.reference_y] for s in st]) if m.tracked else None
+    error = np.array([s.tracking_error for s in st]) if m.tracked else None
+    changes = np.array(m.changes) if m.period is not None else None
+    return MotionRecord(stage, traj, reference, error, None, m.period, changes)
+
+
+def _lines(entity: Any) -> list[np.ndarray]:
+    return [np.array([[p.x, p.y] for p in line.points]) for line in entity.lines]
+
+
+def read_run(path: str | Path) -> RecordedRun:
+    """Decode ``path`` (a run.mcap) into the record items of the run."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        metadata: dict[str, str] = {}
+        for record in reader.iter_metadata():
+            if record.name == "run":
+                metadata = dict(record.metadata)
+        attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
+        start_ns = int(metadata.get("start_ns", "0"))
+        items: list[tuple[float, Record]] = []
+        motions: dict[str, _Motion] = {}
+        searches: dict[str, tuple[dict[str, str], SearchIterates]] = {}
+        grid: tuple[float, Any, dict[str, str]] | None = None
+        contours: list[tuple[float, Any]] = []
+        joint_names: list[str] = []
+        for _, channel, message, decoded in reader.iter_decoded_messages():
+            topic = channel.topic
+            when = (message.log_time - start_ns) / 1e9
+            if topic == "/events":
+                items.append((when, EventRecord(decoded.message, _LEVELS.get(int(decoded.level), "Info"))))
+            elif topic == "/maps/grid":
+                grid = when, decoded, dict(channel.metadata)
+            elif topic == "/maps/contours":
+                contours.append((when, decoded))
+            elif topic.startswith("/loop_search/"):
+                meta, iterates = searches.setdefault(topic, (dict(channel.metadata), SearchIterates()))
+                iterates.add(np.array(list(decoded.params)), decoded.zeta, decoded.evaluations)
+            elif topic.count("/") >= 3:
+                stage, kind = topic[1:].rsplit("/", 1)
+                m = motions.setdefault(stage, _Motion())
+                if kind == "state":
+                    m.t0, m.tracked = float(channel.metadata["t0"]), channel.metadata.get("tracked") == "true"
+                    m.states.append(decoded)
+                elif kind == "tf":
+                    m.poses.append(_chain_poses(list(decoded.transforms), stage))
+                elif kind == "per_cycle":
+                    m.period = float(channel.metadata["period"])
+                    m.changes.append(decoded.theta0_change)
+                elif kind == "joint_states" and not joint_names:
+                    joint_names = [j.name for j in decoded.joints]
+    if grid is not None and contours:
+        grid_when, g, meta = grid
+        axis = np.array(json.loads(meta["axis"]))
+        from .mcap import GRID_CELL  # the cell layout the writer used
+
+        cells = np.frombuffer(g.data, dtype=GRID_CELL).reshape(-1, len(axis))
+        lines = {e.id: _lines(e) for e in contours[0][1].entities}
+        maps = CurvatureMap(
+            plane=tuple(json.loads(meta["plane"])),
+            axis=axis,
+            curvature=cells["curvature"].copy(),
+            singularity=cells["singularity"].copy(),
+            curvature_zero=lines.get("curvature_zero", []),
+            singular_set=lines.get("singular_set", []),
+            start=tuple(json.loads(meta["start"])),
+        )
+        items.append((grid_when, MapRecord(maps)))
+        when, last = contours[-1]
+        loops = {e.id.removeprefix("loop_"): _lines(e)[0] for e in last.entities if e.id.startswith("loop_")}
+        if loops:
+            items.append((when, LoopCurves(loops)))
+    for topic, (meta, iterates) in searches.items():
+        names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
+        search = SearchRecord(topic.removeprefix("/loop_search/"), iterates, names, float(meta["step"]))
+        items.append((float(meta["t0"]), search))
+    items += [(m.t0, _motion(stage, m)) for stage, m in motions.items() if m.states]
+    items.sort(key=lambda item: (item[0], _RANK[type(item[1])]))
+    return RecordedRun(metadata, attachments, joint_names, items)
+
+
+__all__ = ["RecordedRun", "read_run"]

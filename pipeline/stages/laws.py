@@ -1,0 +1,260 @@
+r"""Tracking laws: the joint rates that follow a workspace path, and the repetitive law's correction.
+
+A law maps the measured state to joint rates that realise the path's velocity ẋ_d,
+:math:`J_G\dot\theta = \dot x_d`. For n = 2 that fixes θ̇; for n > 2 a law also chooses the
+motion in the null space of J_G, :math:`N = I - J_G^{+}J_G`, and that choice decides whether the
+motion repeats.
+
+- :class:`Pseudoinverse` (Eq. 12, the note's): :math:`\dot\theta = J_G^{+}\dot x_d`, no null-space
+  motion. The joints need not come back after a cycle, and the base drifts.
+- :class:`Repetitive`: :math:`\dot\theta = J_G^{+}\dot x_d + N\,u`,
+  :math:`u = \dot\theta_r + K_\theta(\theta_r - \theta) + a\,(\dot w + K_\theta w)`, with the
+  reference θ_r(t) (the holonomic loop θ*(t) whose image is tracked, or the start configuration
+  held still for any other closed path), the gain K_θ [1/s] and a null-space shape w(τ) of
+  amplitude a [rad]. On the holonomic loop, :math:`J_G^{+}\dot x_d + N\dot\theta^* = \dot\theta^*`, so
+  a = 0 retraces the loop. The feedback sees only the null-space part of θ_r − θ, so it settles the
+  redundant coordinate at the rate K_θ but cannot return the base angle: a start off the loop leaves a
+  base offset Δ behind, and with it a drift of about cΔ per cycle (the three-link arm: c ≈ 0.03).
+
+**Cycle-to-cycle correction** (:class:`CycleCorrection`). The base attitude is measured once per
+cycle. An excursion δ(t) of the joints that vanishes at the cycle's ends turns the base, to first
+order, by :math:`\int \delta^T F\,\dot\theta\,dt` (Stokes on the strip between the two paths). Of
+the null-space excursions the one that turns it most per radian is
+:math:`w \propto (1 - \cos 2\pi\tau)\,N F\dot\theta` (:func:`null_shape`, normalised to a peak of
+1 rad); its window keeps the reference unchanged, with zero rate, where one cycle meets the next. (The
+joints also move in the range of J_G⁺ to keep x_E on the path while the base turns, which changes
+the slope by tens of percent, so the slope is measured, never predicted.)
+
+After each cycle the amplitude a is set from the measured turn Δθ0(a) by a secant step, started
+from the model's slope ∂Δθ0/∂a (central differences of one cycle on the model): first until the
+motion repeats (|Δθ0| ≤ tolerance per cycle), then aiming at Δθ0 = −clip(e, ±max_turn) until the
+accumulated attitude error e is removed too.
+
+Gains, measured on the three-link arm from a start 0.05 rad off the loop in joint 3: K_θ = 1, 2, 5,
+10, 20 /s repeat after 29, 17, 9, 7, 6 cycles; 20 /s (the default) is also what makes a circle, no
+loop's image, repeat within 10 cycles (10 /s takes about 18). Larger starts repeat too (−0.3 rad in
+7 cycles) but return the base only at ``max_turn`` per cycle: the 2.9e-2 rad that start leaves takes
+more than 60 cycles. Larger turns per cycle need amplitudes of tenths of a radian, where Δθ0(a) is no
+longer linear and the secant overshoots.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..model.arm import FreeFloatingArm
+
+Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), θ̇_r(t) [rad, rad/s]
+
+
+def resolved_rates(j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (2, n) J_G.
+
+    :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form.
+    """
+    (p, r), (_, s) = (j_g @ j_g.T).tolist()
+    x, y = xdot.tolist()
+    det = p * s - r * r
+    return j_g.T @ np.array([(s * x - r * y) / det, (p * y - r * x) / det])
+
+
+class TrackingLaw(Protocol):
+    """Joint rates [rad/s] from the time [s], the measured joints θ [rad], J_G [m/rad] there and ẋ_d [m/s]."""
+
+    @property
+    def name(self) -> str: ...
+
+    def rates(self, t: float, theta: np.ndarray, j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Pseudoinverse:
+    r""":math:`\dot\theta = J_G^{+}\dot x_d` (Eq. 12)."""
+
+    name: str = "pseudoinverse"
+
+    def rates(self, t: float, theta: np.ndarray, j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        return resolved_rates(j_g, xdot)
+
+
+class NullShape:
+    r"""A null-space shape w(τ) (n,) [rad] over one cycle, τ = t/T ∈ [0, 1), as its Fourier series.
+
+    Built from M samples at τ_i = i/M; :meth:`__call__` gives w(τ) and dw/dτ.
+    """
+
+    def __init__(self, samples: np.ndarray):
+        m = len(samples)
+        c = np.fft.rfft(samples, axis=0) / m
+        keep = c[: (m + 1) // 2]
+        self._mean = keep[0].real
+        w = TWO_PI * np.arange(1, len(keep))
+        self._w, self._cos, self._sin = w, 2 * keep[1:].real, -2 * keep[1:].imag  # (K,), (K, n), (K, n)
+
+    def __call__(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        phase = self._w * tau
+        cos, sin = np.cos(phase), np.sin(phase)
+        value = self._mean + cos @ self._cos + sin @ self._sin
+        return value, (self._w * cos) @ self._sin - (self._w * sin) @ self._cos
+
+
+TWO_PI = 2.0 * math.pi
+SHAPE_NODES = 64  #: samples of a cycle for the null-space shape
+
+
+def null_shape(arm: FreeFloatingArm, theta: np.ndarray, rate: np.ndarray) -> NullShape | None:
+    r"""The shape :math:`w(\tau) \propto (1 - \cos 2\pi\tau)\,N F \dot\theta` along one cycle's motion.
+
+    ``theta`` and ``rate`` (M, n) are θ and θ̇ at τ_i = i/M. Normalised to max ‖w‖ = 1 rad; None
+    where it vanishes (n = 2, whose null space is empty, or a motion along which F turns nothing).
+    """
+    tau = np.arange(len(theta)) / len(theta)
+    j_g = arm.generalized_jacobian(theta)
+    f = arm.curvature_matrix(theta)
+    pinv = np.linalg.pinv(j_g)  # (M, n, 2)
+    push = np.einsum("mij,mj->mi", f, rate)  # F θ̇, (M, n)
+    null = push - np.einsum("mij,mj->mi", pinv, np.einsum("mij,mj->mi", j_g, push))
+    w = (1.0 - np.cos(TWO_PI * tau))[:, None] * null
+    peak = float(np.max(np.linalg.norm(w, axis=1)))
+    if not peak > 1e-12:
+        return None
+    return NullShape(w / peak)
+
+
+@dataclass(frozen=True)
+class Repetitive:
+    r"""The repetitive law of the module doc: J_G⁺ẋ_d plus, in the null space, the reference's rate,
+    feedback K_θ [1/s] toward it, and ``amplitude`` [rad] of ``shape``; ``period`` [s] of a cycle."""
+
+    reference: Reference
+    gain: float
+    period: float
+    shape: NullShape | None = None
+    amplitude: float = 0.0
+    name: str = "repetitive"
+
+    def rates(self, t: float, theta: np.ndarray, j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        ref, ref_rate = self.reference(t)
+        u = ref_rate + self.gain * (ref - theta)
+        if self.shape is not None and self.amplitude:
+            w, dw = self.shape((t / self.period) % 1.0)
+            u = u + self.amplitude * (dw / self.period + self.gain * w)
+        return resolved_rates(j_g, xdot) + u - resolved_rates(j_g, j_g @ u)
+
+    def with_amplitude(self, amplitude: float) -> Repetitive:
+        return replace(self, amplitude=float(amplitude))
+
+
+SLOPE_STEP = 1e-2  #: rad of amplitude, the central difference of the model's slope
+SECANT_TRUST = 5.0  #: a measured secant slope is used within this factor of the model's
+
+
+@dataclass(frozen=True)
+class CorrectionCycle:
+    """One cycle of the correction, as measured."""
+
+    cycle: int  #: 0-based
+    amplitude: float  #: a run in this cycle, rad
+    theta0_change: float  #: measured Δθ0 over the cycle, rad
+    attitude_error: float  #: θ0 − θ0(0) at the cycle's end, rad
+    phase: str  #: "repeat" (aiming at Δθ0 = 0) or "reorient" (aiming at −e)
+
+
+@dataclass
+class CycleCorrection:
+    """The cycle-to-cycle correction of the module doc, one :meth:`update` per measured cycle."""
+
+    tolerance: float  #: |Δθ0| per cycle, and |e|, to reach, rad
+    max_turn: float  #: the largest turn a reorienting cycle aims at, rad
+    model_slope: float = 0.0  #: ∂Δθ0/∂a on the model, rad/rad
+    slope: float = 0.0  #: the slope in use (the model's, then measured secants)
+    phase: str = "repeat"
+    repeat_cycle: int | None = None  #: cycles after which |Δθ0| ≤ tolerance first
+    reoriented_cycle: int | None = None  #: cycles after which |e| ≤ tolerance too
+    cycles: list[CorrectionCycle] = field(default_factory=list)
+
+    def start(self, model_slope: float) -> None:
+        self.model_slope = self.slope = float(model_slope)
+
+    def aim(self, attitude_error: float) -> float:
+        """The turn the next cycle should give, rad."""
+        if self.phase == "repeat":
+            return 0.0
+        return -max(-self.max_turn, min(self.max_turn, attitude_error))
+
+    def update(self, amplitude: float, change: float, attitude_error: float, predicted: float | None = None) -> float:
+        """Record a measured cycle (its amplitude [rad], Δθ0 and e [rad]) and return the next amplitude.
+
+        The next cycle's Δθ0 at this amplitude is taken to be this cycle's, or ``predicted`` (the
+        model's, from this cycle's end: the first step, whose measured cycle carries the start's transient).
+        """
+        k = len(self.cycles)
+        self.cycles.append(CorrectionCycle(k, amplitude, change, attitude_error, self.phase))
+        if self.phase == "repeat" and abs(change) <= self.tolerance:
+            self.phase, self.repeat_cycle = "reorient", k + 1
+        if self.phase == "reorient" and self.reoriented_cycle is None and abs(attitude_error) <= self.tolerance:
+            self.reoriented_cycle = k + 1
+        if k >= 2:  # a secant from the last two measured cycles (the first carries the start's transient)
+            prev = self.cycles[-2]
+            da = amplitude - prev.amplitude
+            if abs(da) > 1e-9 * max(1.0, abs(amplitude)):
+                secant = (change - prev.theta0_change) / da
+                ratio = secant / self.model_slope
+                if 1.0 / SECANT_TRUST <= ratio <= SECANT_TRUST:
+                    self.slope = secant
+        expected = predicted if predicted is not None else change
+        return amplitude + (self.aim(attitude_error) - expected) / self.slope
+
+    @property
+    def converged(self) -> bool:
+        return self.reoriented_cycle is not None
+
+    @property
+    def summary(self) -> str:
+        """When the motion repeated and when the attitude came back, in words."""
+        if not self.cycles:
+            return "no cycle measured"
+        last = self.cycles[-1]
+        text = (
+            f"repeats (|Δθ0| ≤ {self.tolerance:g} rad) after {self.repeat_cycle} cycles"
+            if self.repeat_cycle
+            else f"not yet repeating after {len(self.cycles)} cycles (|Δθ0| {abs(last.theta0_change):.1e} rad)"
+        )
+        text += (
+            f", attitude back after {self.reoriented_cycle}"
+            if self.reoriented_cycle
+            else f", attitude error {last.attitude_error:.1e} rad left"
+        )
+        return f"{text}; last cycle's Δθ0 {last.theta0_change:.1e} rad"
+
+    def to_json(self) -> dict[str, Any]:
+        last = self.cycles[-1] if self.cycles else None
+        return {
+            "tolerance": self.tolerance,
+            "max_turn": self.max_turn,
+            "repeat_cycle": self.repeat_cycle,
+            "reoriented_cycle": self.reoriented_cycle,
+            "model_slope": self.model_slope,
+            "theta0_drift_per_cycle": None if last is None else last.theta0_change,
+            "final_attitude_error": None if last is None else last.attitude_error,
+            "amplitude": [c.amplitude for c in self.cycles],
+            "theta0_change": [c.theta0_change for c in self.cycles],
+            "attitude_error": [c.attitude_error for c in self.cycles],
+        }
+
+
+__all__ = [
+    "CorrectionCycle",
+    "CycleCorrection",
+    "NullShape",
+    "Pseudoinverse",
+    "Repetitive",
+    "TrackingLaw",
+    "null_shape",
+    "resolved_rates",
+]
