@@ -10,10 +10,11 @@ import sys
 
 from .run.cli import main
 
-try:
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-except BrokenPipeError:  # the reader went away (`... | head`): what it wanted, it has
-    code = 0
-os._exit(code)
+if __name__ == "__main__":  # not when a worker process (multiprocessing's spawn) imports this module
+    try:
+        code = main()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:  # the reader went away (`... | head`): what it wanted, it has
+        code = 0
+    os._exit(code)

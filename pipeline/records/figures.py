@@ -5,7 +5,7 @@ Drawing only: every number comes from the stage results.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..loops.ellipse import EllipseLoop
+from .figure_kinds import FIGURES
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -82,7 +83,7 @@ def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
 def _slice(res: ExperimentResult) -> str:
     """For n > 2: which joints the map holds, and where (the map is a slice of the joint space)."""
     assert res.maps is not None
-    held = [i for i in range(res.arm.n) if i not in res.maps.plane]
+    held = [i for i in range(len(res.spec.theta)) if i not in res.maps.plane]
     if not held:
         return ""
     return "\n(a slice at " + ", ".join(f"θ{i + 1} = {res.spec.theta[i]:g}" for i in held) + " rad)"
@@ -340,37 +341,33 @@ def figure_repetitive(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
+def figure_c_w(res: ExperimentResult, path: Path) -> None:
+    """Fig. 4: tracking C_W."""
+    assert res.tracking is not None
+    c_w = res.tracking.c_w
+    _figure_tracking(c_w, f"Fig. 4 — tracking C_W ({c_w.law}), {c_w.cycles} cycles", path)
+
+
+def figure_circle(res: ExperimentResult, path: Path) -> None:
+    """The circle, a closed path that is no loop's image, tracked like C_W."""
+    assert res.tracking is not None and res.tracking.circle is not None
+    circle = res.tracking.circle
+    _figure_tracking(circle, f"the circle, tracked {circle.cycles} cycles", path)
+
+
+def draw_figures(res: ExperimentResult, folder: Path, names: Iterable[str]) -> list[Path]:
+    """Draw the figures named (those of :data:`~pipeline.records.figure_kinds.FIGURES` the results
+    allow) into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    wanted = set(names)
+    written = []
+    for kind in FIGURES:
+        if kind.name in wanted and kind.ready(res):
+            globals()[kind.draw](res, folder / kind.name)
+            written.append(folder / kind.name)
+    return written
+
+
 def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
     """Every figure the finished stages allow; returns the files written."""
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-
-    def make(name: str, fn: Callable[..., None], *args: Any) -> None:
-        path = folder / name
-        fn(*args, path)
-        written.append(path)
-
-    if res.maps is not None:
-        make("fig2_curvature_map.png", figure_map, res)
-        make("fig2_zoom.png", figure_zoom, res)
-    if res.search is not None:
-        make("search_convergence.png", figure_search, res)
-        if res.search.curve is not None:
-            make("search_curve.png", figure_curve, res)
-    if res.simulation is not None and len(res.simulation.runs) == 2:
-        make("fig3_end_effector.png", figure_end_effector, res)
-    if res.robustness is not None:
-        make("robustness.png", figure_robustness, res)
-    if res.tracking is not None:
-        c_w, circle = res.tracking.c_w, res.tracking.circle
-        make(
-            "fig4_tracking.png",
-            _figure_tracking,
-            c_w,
-            f"Fig. 4 — tracking C_W ({c_w.law}), {c_w.cycles} cycles",
-        )
-        if c_w.correction is not None and c_w.correction.cycles:
-            make("tracking_repetitive.png", figure_repetitive, res)
-        if circle is not None and len(circle.trajectory.t) > 1:
-            make("tracking_circle.png", _figure_tracking, circle, f"the circle, tracked {circle.cycles} cycles")
-    return written
+    return draw_figures(res, folder, [kind.name for kind in FIGURES])

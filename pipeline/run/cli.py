@@ -54,11 +54,18 @@ def _robot(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .runner import run_spec
+    from ..records.figure_worker import FigureWorker
     from .spec import load_spec
 
     spec = load_spec(args.spec)
-    return run_spec(spec, Path(args.out) if args.out else None, args.rerun, args.rerun_url).exit_code
+    figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
+    try:
+        from .runner import run_spec
+
+        out = Path(args.out) if args.out else None
+        return run_spec(spec, out, args.rerun, args.rerun_url, figures=figures).exit_code
+    finally:
+        figures.close()
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted
 from ..records.base import Recorder
+from ..records.figure_worker import FigureWorker
 from ..records.results import results_dict, write_results
 from ..records.sinks import check_destination
 from .experiment import ExperimentResult, build, run_stages
@@ -110,8 +111,12 @@ def run_spec(
     rerun_url: str | None = None,
     progress: Callable[[str], None] = print,
     logs: Path = Path("logs"),
+    figures: FigureWorker | None = None,
 ) -> RunOutcome:
-    """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``."""
+    """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``.
+
+    ``figures``: the worker that draws the figures (one is started here if not given; it is closed
+    before this returns)."""
     if rerun not in RERUN_MODES:
         raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
     check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
@@ -122,6 +127,8 @@ def run_spec(
     if res.plant is not None and spec.plant.perturbed:
         shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
     start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
+    figures = figures if figures is not None else FigureWorker()
+    figures.folder = run_dir / "figures"
     manifest = _manifest(spec, run_id, _now())
     (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
@@ -162,7 +169,13 @@ def run_spec(
                 recorders.append(
                     RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf, res.arm.joint_names)
                 )
-            run_stages(res, Timeline(recorders), progress)
+            timeline = Timeline(recorders)
+
+            def after_stage(result: object) -> None:
+                timeline(result)
+                figures.update(res)  # every figure whose stages are final, drawn meanwhile
+
+            run_stages(res, after_stage, progress)
             status, code = "complete", EXIT_COMPLETE
         except RunInterrupted as exc:
             status, error, code = "interrupted", _interrupted(exc.signum), exc.exit_code
@@ -189,20 +202,19 @@ def run_spec(
                     write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}"
                 )
                 status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
-        from ..records.figures import write_figures
         from ..records.report import write_report
 
         try:
-            figures = write_figures(res, run_dir / "figures")
+            drawn = figures.finish(res)
         except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
-            figures = []
+            drawn = []
             error = error or f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}"
             status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
         doc = res.results(status, error)
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
         manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
         try:
-            write_report(run_dir / "report.md", doc, figures)
+            write_report(run_dir / "report.md", doc, drawn)
             (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
             write_results(run_dir / "results.json", doc)
         except OSError as exc:

@@ -194,7 +194,7 @@ class CycleCorrection:
         model's, from this cycle's end: the first step, whose measured cycle carries the start's transient).
         """
         k = len(self.cycles)
-        self.cycles.append(CorrectionCycle(k, amplitude, change, attitude_error, self.phase))
+        self.cycles.append(CorrectionCycle(k, float(amplitude), float(change), float(attitude_error), self.phase))
         if self.phase == "repeat" and abs(change) <= self.tolerance:
             self.phase, self.repeat_cycle = "reorient", k + 1
         if self.phase == "reorient" and self.reoriented_cycle is None and abs(attitude_error) <= self.tolerance:
@@ -207,6 +207,8 @@ class CycleCorrection:
                 ratio = secant / self.model_slope
                 if 1.0 / SECANT_TRUST <= ratio <= SECANT_TRUST:
                     self.slope = secant
+        if not self.slope:  # no slope yet (a single cycle): nothing to correct with
+            return amplitude
         expected = predicted if predicted is not None else change
         return amplitude + (self.aim(attitude_error) - expected) / self.slope
 

@@ -335,7 +335,7 @@ def track(
         if correction is not None:
             assert isinstance(law, Repetitive)
             predicted = None
-            if k == 0:
+            if k == 0 and k + 1 < settings.cycles:  # a next cycle to correct: the shape and the model's slope
                 tau = np.arange(SHAPE_NODES) / SHAPE_NODES
                 if isinstance(path, LoopImage):
                     samples = [path.joints(t)[:2] for t in tau * period]

@@ -1,0 +1,69 @@
+"""The figures drawn in the worker process: the same files as drawn in the run's own, and a run that
+loses its worker still has every figure."""
+
+import subprocess
+import sys
+import time
+
+from pipeline.records.figure_kinds import FIGURES
+from pipeline.records.figure_worker import FigureWorker
+from pipeline.records.figures import draw_figures
+from pipeline.run.experiment import build, run_stages
+from pipeline.run.spec import load_spec
+
+from specs import ROOT, write_spec
+
+
+def wait_for(condition, timeout=120.0):
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.05)
+
+
+def short_result(tmp_path):
+    res = build(load_spec(write_spec(tmp_path)))
+    return run_stages(res, progress=lambda s: None)
+
+
+def test_the_worker_draws_what_this_process_draws(tmp_path):
+    res = short_result(tmp_path)
+    worker = FigureWorker(tmp_path / "worker")
+    worker.update(res)
+    names = [k.name for k in FIGURES if k.ready(res)]
+    wait_for(lambda: len(worker.submitted) == len(names))  # the worker took every figure
+    drawn = worker.finish(res)
+    assert [p.name for p in drawn] == names and len(names) >= 6 and not worker.pending
+    here = draw_figures(res, tmp_path / "here", names)
+    for a, b in zip(drawn, here):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_a_worker_that_dies_leaves_its_figures_to_the_run(tmp_path):
+    res = short_result(tmp_path)
+    worker = FigureWorker(tmp_path / "figures")
+    assert worker.proc is not None
+    worker.proc.kill()
+    worker.proc.wait()
+    worker.update(res)
+    wait_for(lambda: bool(worker.lost))  # a job the dead worker could not take
+    drawn = worker.finish(res)
+    assert [p.name for p in drawn] == [k.name for k in FIGURES if k.ready(res)]
+    assert all(p.stat().st_size > 10_000 for p in drawn)
+
+
+def test_a_script_without_a_main_guard_runs_once(tmp_path):
+    """The worker is a plain subprocess: a researcher's script that runs the pipeline at import level is
+    not run again by it (a multiprocessing child would import the script's __main__ again)."""
+    spec = write_spec(tmp_path)
+    marker = tmp_path / "ran.txt"
+    script = tmp_path / "script.py"
+    script.write_text(
+        "from pipeline.run.cli import main\n"
+        f"open({str(marker)!r}, 'a').write('ran\\n')\n"
+        f"main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}, '--rerun', 'off'])\n"
+    )
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert marker.read_text() == "ran\n"
+    assert (tmp_path / "run" / "figures" / "fig4_tracking.png").is_file()
