@@ -266,11 +266,21 @@ class FreeFloatingArm:
         rx, ry = zip(*(rotate(c, s, x, y) for x, y in zip(gx, gy)))
         return np.array([rx, ry, g0])
 
-    def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
-        r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`).
+    def connection_and_jacobian_rows_at(
+        self, theta: ArrayLike, theta0: float
+    ) -> tuple[list[float], list[float], list[float]]:
+        r"""g (n,) and the two rows of J_G(θ0, θ) at one configuration, as Python floats [rad/rad, m/rad].
 
-        :math:`J_G(0, \theta) = J_{E,b}\,G(0, \theta) + J_{E,j}`, then rotated by :math:`R(\theta_0)`.
+        :math:`J_G(0, \theta) = J_{E,b}\,G(0, \theta) + J_{E,j}`, then rotated by :math:`R(\theta_0)`:
+        for ODE right-hand sides that go on in plain floats.
         """
+        _, g0, ex, ey = self._rows_at(theta, theta0)
+        return g0, ex, ey
+
+    def _rows_at(
+        self, theta: ArrayLike, theta0: float
+    ) -> tuple[list[list[float]], list[float], list[float], list[float]]:
+        """G(0, θ) and g, J_G's rows at θ0: one Pinocchio pass."""
         local = self._local_map_at(theta)
         pin.updateFramePlacement(self.model, self.data, self._ee_frame)
         j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2].tolist()
@@ -279,9 +289,14 @@ class FreeFloatingArm:
             for row in j_e
         )
         c, s = math.cos(theta0), math.sin(theta0)
+        return local, local[2], [c * x - s * y for x, y in zip(jx, jy)], [s * x + c * y for x, y in zip(jx, jy)]
+
+    def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
+        r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`)."""
+        local, g0, ex, ey = self._rows_at(theta, theta0)
+        c, s = math.cos(theta0), math.sin(theta0)
         gx, gy = zip(*(rotate(c, s, x, y) for x, y in zip(local[0], local[1])))
-        ex, ey = zip(*(rotate(c, s, x, y) for x, y in zip(jx, jy)))
-        return np.array([gx, gy, local[2]]), np.array([ex, ey])
+        return np.array([gx, gy, g0]), np.array([ex, ey])
 
     def base_velocity_map(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].

@@ -18,6 +18,8 @@ A dynamic singularity on the way (|det J_G| [m²], or σ_min [m/rad] for n > 2, 
 
 from __future__ import annotations
 
+import cmath
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
@@ -81,6 +83,7 @@ class LoopImage:
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)
         self._w = 2 * np.pi * self._k
+        self._terms = list(zip(self._w.tolist(), *self._cos.T.tolist(), *self._sin.T.tolist()))  # w, ax, ay, bx, by
 
     def joints(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """The loop itself at one time: θ*(t) (n,), θ̇*(t) (n,) and the base angle θ0*(t) [rad, rad/s, rad]."""
@@ -99,8 +102,19 @@ class LoopImage:
         return self._series(np.asarray(s), False)
 
     def velocity(self, t: float) -> np.ndarray:
+        """ẋ_d(t) [m/s] on Python floats: e^{2πiks} by repeated products of e^{2πis} (K ≲ 100 harmonics,
+        rounding ~K·1e-16)."""
         s, ds = timing_law_at(float(t) / self.period)
-        return self._series(np.asarray(s), True) * (ds / self.period)
+        z = cmath.exp(2j * math.pi * s)
+        zk = 1.0 + 0.0j
+        vx = vy = 0.0
+        for w, ax, ay, bx, by in self._terms:
+            zk *= z
+            c, sn = zk.real, zk.imag
+            vx += w * (bx * c - ax * sn)
+            vy += w * (by * c - ay * sn)
+        f = ds / self.period
+        return np.array([vx * f, vy * f])
 
 
 class Circle:
@@ -122,9 +136,10 @@ class Circle:
         return self.center + self.radius * np.stack([np.cos(angle), np.sin(angle)], -1)
 
     def velocity(self, t: float) -> np.ndarray:
-        s, ds = timing_law(t / self.period)
+        s, ds = timing_law_at(float(t) / self.period)
         angle = self._phase + TWO_PI * s
-        return self.radius * TWO_PI * ds / self.period * np.array([-np.sin(angle), np.cos(angle)])
+        speed = self.radius * TWO_PI * ds / self.period
+        return np.array([-speed * math.sin(angle), speed * math.cos(angle)])
 
 
 @dataclass(frozen=True)
@@ -228,6 +243,27 @@ def start_on_path(
     return theta
 
 
+def pseudoinverse_rhs(arm: FreeFloatingArm, path: WorkspacePath) -> Callable[[float, np.ndarray], np.ndarray]:
+    r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
+    \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
+    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays)."""
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        g, jx, jy = arm.connection_and_jacobian_rows_at(y[1:], float(y[0]))
+        vx, vy = path.velocity(t).tolist()
+        p = r = s = 0.0
+        for a, b in zip(jx, jy):
+            p += a * a
+            r += a * b
+            s += b * b
+        det = p * s - r * r
+        lx, ly = (s * vx - r * vy) / det, (p * vy - r * vx) / det
+        rate = [a * lx + b * ly for a, b in zip(jx, jy)]
+        return np.array([sum(gi * ri for gi, ri in zip(g, rate)), *rate])
+
+    return rhs
+
+
 def tracking_law(
     arm: FreeFloatingArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings
 ) -> Pseudoinverse | Repetitive:
@@ -291,6 +327,9 @@ def track(
     )
 
     def rhs_of(law: TrackingLaw, system: FreeFloatingArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
+        if isinstance(law, Pseudoinverse) and not gain and system is None:
+            return pseudoinverse_rhs(arm, path)
+
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             theta0, theta = y[0], y[1:]
             g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
@@ -428,6 +467,7 @@ __all__ = [
     "SingularityStop",
     "TrackingResult",
     "WorkspacePath",
+    "pseudoinverse_rhs",
     "start_on_path",
     "track",
     "tracking_law",

@@ -9,7 +9,8 @@ from pipeline.settings import SimulationSettings, TrackingSettings
 from pipeline.stages.laws import resolved_rates
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
-from pipeline.stages.tracking import Circle, LoopImage, track
+from pipeline.stages.tracking import Circle, LoopImage, pseudoinverse_rhs, track
+from pipeline.stages.trajectory import timing_law
 
 from arms import THREE, write_urdf
 
@@ -114,3 +115,18 @@ def test_the_repetitive_law_retraces_the_three_link_loop(tmp_path):
         [loop.start] * 4,
         atol=1e-9,
     )
+
+
+def test_the_float_right_hand_side_is_eq_12(paper_arm, holonomic):
+    """The pseudoinverse's right-hand side on Python floats against numpy's pseudoinverse of J_G, and the
+    loop image's velocity by repeated products against its Fourier series evaluated by numpy."""
+    image = LoopImage(paper_arm, holonomic, np.zeros(3))
+    rhs = pseudoinverse_rhs(paper_arm, image)
+    rng = np.random.default_rng(3)
+    for t in rng.uniform(0.0, 3.0, 12):
+        y = np.concatenate([[rng.uniform(-1, 1)], np.array(holonomic.start) + rng.normal(0, 0.2, 2)])
+        g, j_g = paper_arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
+        rate = np.linalg.pinv(j_g) @ image.velocity(t)
+        np.testing.assert_allclose(rhs(t, y), [g[2] @ rate, *rate], rtol=1e-11, atol=1e-13)
+        s, ds = timing_law(t)
+        np.testing.assert_allclose(image.velocity(t), image._series(np.asarray(s), True) * ds, rtol=0, atol=1e-14)
