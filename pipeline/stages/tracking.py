@@ -10,7 +10,9 @@ integrated together with the base equations :math:`(\dot x_0, \dot y_0, \dot\the
 G\,\dot\theta` by ``solve_ivp`` (DOP853, rtol = atol = 1e-12). For n = 2 J_G⁺ = J_G⁻¹ and the
 motion is fixed by Eq. (11) alone: tracking the image C_W of a holonomic loop C_J retraces C_J.
 For n > 2 the pseudoinverse adds n − 2 velocity constraints (no motion in the null space of
-J_G), and the joints need not come back.
+J_G), and the joints need not come back; ``tracking.law = "repetitive"``
+(:mod:`pipeline.stages.laws`) chooses the null-space motion so that they do, with a
+cycle-to-cycle correction from the measured base attitude.
 
 A dynamic singularity on the way (|det J_G| [m²], or σ_min [m/rad] for n > 2, below
 ``singular_threshold``) stops the integration; the result's ``stop`` says where.
