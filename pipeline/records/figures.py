@@ -366,8 +366,3 @@ def draw_figures(res: ExperimentResult, folder: Path, names: Iterable[str]) -> l
             globals()[kind.draw](res, folder / kind.name)
             written.append(folder / kind.name)
     return written
-
-
-def write_figures(res: ExperimentResult, folder: Path) -> list[Path]:
-    """Every figure the finished stages allow; returns the files written."""
-    return draw_figures(res, folder, [kind.name for kind in FIGURES])

@@ -213,10 +213,6 @@ class CycleCorrection:
         return amplitude + (self.aim(attitude_error) - expected) / self.slope
 
     @property
-    def converged(self) -> bool:
-        return self.reoriented_cycle is not None
-
-    @property
     def summary(self) -> str:
         """When the motion repeated and when the attitude came back, in words."""
         if not self.cycles:
