@@ -31,21 +31,20 @@ world-aligned), :math:`J_G(\theta_0, \theta) = J_{E,b}\,G + J_{E,j}` [m/rad], so
 :math:`\dot x_E = J_G \dot\theta` under zero momentum. It depends on :math:`\theta_0` only
 through a rotation: :math:`J_G(\theta_0, \theta) = R(\theta_0) J_G(0, \theta)`.
 
-Two paths, the same numbers (tested to rounding). Single configurations (ODE right-hand sides:
-:meth:`FreeFloatingArm.base_velocity_map_at`) call Pinocchio's ``computeCentroidalMap`` as above;
-:meth:`FreeFloatingArm.centroidal_by_pinocchio` does so for a batch, one configuration at a time,
-with F from the derivatives. Batches (every other method: shape (..., n) in, the same leading
-shape out) evaluate the same planar rows of the centroidal momentum matrix in closed form from
-the model's placements and inertias (:mod:`pipeline.model.centroidal`), with no call per
-configuration.
+Two paths, the same numbers (tested to rounding). :meth:`FreeFloatingArm.centroidal_by_pinocchio`
+calls Pinocchio's ``computeCentroidalMap`` as above, one configuration at a time, with F from the
+derivatives: the reference. Every other method evaluates the same planar rows of the centroidal
+momentum matrix in closed form from the model's placements and inertias
+(:mod:`pipeline.model.centroidal`): batches (shape (..., n) in, the same leading shape out) with no
+call per configuration, and single configurations (ODE right-hand sides:
+:meth:`FreeFloatingArm.base_velocity_map_at`) on Python floats.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -99,20 +98,22 @@ def _planar(placement: pin.SE3) -> tuple[float, float, float]:
     return float(placement.translation[0]), float(placement.translation[1]), float(np.arctan2(r[1, 0], r[0, 0]))
 
 
-def _encode_joints(
-    q: np.ndarray, theta: np.ndarray, slots: list[tuple[int, int]], cos: Callable, sin: Callable
-) -> None:
+def _encode_joints(q: np.ndarray, theta: np.ndarray, slots: list[tuple[int, int]]) -> None:
     """Write joint angles θ (..., n) into Pinocchio configurations q (..., nq), in place.
 
-    A revolute joint stores θ; a continuous one (cos θ, sin θ). ``cos`` and ``sin`` are numpy's
-    for batches and ``math``'s for one configuration (the same numbers without numpy's call cost).
+    A revolute joint stores θ; a continuous one (cos θ, sin θ).
     """
     for j, (iq, nq) in enumerate(slots):
         if nq == 1:
             q[..., iq] = theta[..., j]
         else:
-            q[..., iq] = cos(theta[..., j])
-            q[..., iq + 1] = sin(theta[..., j])
+            q[..., iq] = np.cos(theta[..., j])
+            q[..., iq + 1] = np.sin(theta[..., j])
+
+
+def _floats(theta: ArrayLike) -> list[float]:
+    """Joint angles of one configuration as a list of Python floats."""
+    return theta if isinstance(theta, list) else np.asarray(theta, float).tolist()
 
 
 @contextlib.contextmanager
@@ -181,7 +182,6 @@ class FreeFloatingArm:
         self._centroidal = PlanarCentroidal(
             PlanarTree(tuple(self._chain), tuple((*m, i) for m, i in zip(self._masses, izz)), self._ee, self.n)
         )
-        self._q_single = self.configuration(np.zeros(self.n))
 
     def _planar_tree(self) -> tuple[list, list, tuple, list]:
         """The model as planar transforms: per arm joint (parent index in the pose list, placement
@@ -233,70 +233,29 @@ class FreeFloatingArm:
             q[:, 0:2] = base[:, 0:2]
             q[:, 2] = np.cos(base[:, 2])
             q[:, 3] = np.sin(base[:, 2])
-        _encode_joints(q, flat, self._q_slots, np.cos, np.sin)
+        _encode_joints(q, flat, self._q_slots)
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ base velocity map
-    def _local_map_at(self, theta: ArrayLike) -> list[list[float]]:
-        """G(0, θ) (3 rows of n) at one configuration: :math:`-A_b^{-1} A_j`, A_b inverted by cofactors."""
-        q = self._q_single
-        _encode_joints(q, np.asarray(theta, float), self._q_slots, math.cos, math.sin)
-        rows = pin.computeCentroidalMap(self.model, self.data, q).tolist()
-        r0, r1, r2 = (rows[i] for i in _PLANAR_ROWS)
-        (a, b, c), (d, e, f), (g, h, i) = r0[:3], r1[:3], r2[:3]
-        k0, k1, k2 = e * i - f * h, f * g - d * i, d * h - e * g
-        w = -1.0 / (a * k0 + b * k1 + c * k2)  # −1/det A_b
-        neg_inv = (
-            (w * k0, w * (c * h - b * i), w * (b * f - c * e)),
-            (w * k1, w * (a * i - c * g), w * (c * d - a * f)),
-            (w * k2, w * (b * g - a * h), w * (a * e - b * d)),
-        )
-        joint_cols = list(zip(r0[3:], r1[3:], r2[3:]))
-        return [[m0 * x + m1 * y + m2 * z for x, y, z in joint_cols] for m0, m1, m2 in neg_inv]
-
     def base_velocity_map_at(self, theta: ArrayLike, theta0: float) -> np.ndarray:
-        r"""G(θ0, θ) (3, n) at one configuration: the same numbers as :meth:`base_velocity_map`.
-
-        For ODE right-hand sides, where numpy's per-call cost would exceed the arithmetic: the
-        small products run on Python floats (:math:`A_b^{-1}` by cofactors, then
-        :math:`G = -\operatorname{diag}(R(\theta_0), 1)\,A_b^{-1} A_j` with :func:`rotate`).
-        """
-        gx, gy, g0 = self._local_map_at(theta)
-        c, s = math.cos(theta0), math.sin(theta0)
-        rx, ry = zip(*(rotate(c, s, x, y) for x, y in zip(gx, gy)))
-        return np.array([rx, ry, g0])
+        r"""G(θ0, θ) (3, n) at one configuration: the same numbers as :meth:`base_velocity_map`, on Python
+        floats (:meth:`~pipeline.model.centroidal.PlanarCentroidal.rows_at`), for ODE right-hand sides
+        where numpy's per-call cost would exceed the arithmetic."""
+        g, gx, gy, _, _ = self._centroidal.rows_at(_floats(theta), theta0)
+        return np.array([gx, gy, g])
 
     def connection_and_jacobian_rows_at(
         self, theta: ArrayLike, theta0: float
     ) -> tuple[list[float], list[float], list[float]]:
-        r"""g (n,) and the two rows of J_G(θ0, θ) at one configuration, as Python floats [rad/rad, m/rad].
-
-        :math:`J_G(0, \theta) = J_{E,b}\,G(0, \theta) + J_{E,j}`, then rotated by :math:`R(\theta_0)`:
-        for ODE right-hand sides that go on in plain floats.
-        """
-        _, g0, ex, ey = self._rows_at(theta, theta0)
-        return g0, ex, ey
-
-    def _rows_at(
-        self, theta: ArrayLike, theta0: float
-    ) -> tuple[list[list[float]], list[float], list[float], list[float]]:
-        """G(0, θ) and g, J_G's rows at θ0: one Pinocchio pass."""
-        local = self._local_map_at(theta)
-        pin.updateFramePlacement(self.model, self.data, self._ee_frame)
-        j_e = pin.getFrameJacobian(self.model, self.data, self._ee_frame, _LWA)[:2].tolist()
-        jx, jy = (
-            [row[0] * x + row[1] * y + row[2] * z + row[3 + k] for k, (x, y, z) in enumerate(zip(*local))]
-            for row in j_e
-        )
-        c, s = math.cos(theta0), math.sin(theta0)
-        return local, local[2], [c * x - s * y for x, y in zip(jx, jy)], [s * x + c * y for x, y in zip(jx, jy)]
+        r"""g (n,) and the two rows of J_G(θ0, θ) at one configuration, as Python floats [rad/rad, m/rad]:
+        for ODE right-hand sides that go on in plain floats."""
+        g, _, _, jx, jy = self._centroidal.rows_at(_floats(theta), theta0)
+        return g, jx, jy
 
     def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
         r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`)."""
-        local, g0, ex, ey = self._rows_at(theta, theta0)
-        c, s = math.cos(theta0), math.sin(theta0)
-        gx, gy = zip(*(rotate(c, s, x, y) for x, y in zip(local[0], local[1])))
-        return np.array([gx, gy, g0]), np.array([ex, ey])
+        g, gx, gy, jx, jy = self._centroidal.rows_at(_floats(theta), theta0)
+        return np.array([gx, gy, g]), np.array([jx, jy])
 
     def base_velocity_map(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..loops.ellipse import EllipseLoop
+from .colormap import curvature_limit
 from .figure_kinds import FIGURES
 
 if TYPE_CHECKING:
@@ -95,7 +96,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
     assert m is not None
     p, q = (i + 1 for i in m.plane)
     fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
-    lim = np.percentile(np.abs(m.curvature), 98)
+    lim = curvature_limit(m.curvature)  # the recorders' colour scale too
     im = ax.pcolormesh(m.axis, m.axis, m.curvature, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
     fig.colorbar(im, ax=ax, label="F [1/rad]")
     for k, line in enumerate(m.curvature_zero):

@@ -42,13 +42,13 @@ from functools import singledispatchmethod
 from pathlib import Path
 from typing import IO, cast
 
-import matplotlib
 import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
 from ..stages.maps import CurvatureMap
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .colormap import curvature_rgb8
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
 
@@ -66,11 +66,11 @@ GRID_TYPES = {
 }
 
 
-def _relative(parent: np.ndarray, child: np.ndarray) -> tuple[float, float, float]:
-    """The planar pose (x, y, yaw) of ``child`` in the frame of ``parent`` (both world poses)."""
-    c, s = np.cos(parent[2]), np.sin(parent[2])
-    dx, dy = child[0] - parent[0], child[1] - parent[1]
-    return float(c * dx + s * dy), float(-s * dx + c * dy), float(child[2] - parent[2])
+def _relative(parent: np.ndarray, child: np.ndarray) -> np.ndarray:
+    """The planar poses (..., 3) (x, y, yaw) of ``child`` in the frames of ``parent`` (both world poses, (..., 3))."""
+    c, s = np.cos(parent[..., 2]), np.sin(parent[..., 2])
+    dx, dy = child[..., 0] - parent[..., 0], child[..., 1] - parent[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, child[..., 2] - parent[..., 2]], axis=-1)
 
 
 def _yaw(angle: float) -> fm.Quaternion:
@@ -213,12 +213,12 @@ class McapRecorder:
         """``/maps/grid``: F and the singularity margin at every grid point, with F's colour (as in run.rrd)."""
         axis = maps.axis
         step = float(axis[1] - axis[0])
-        lim = float(np.percentile(np.abs(maps.curvature), 98)) or 1.0
-        rgba = matplotlib.colormaps["RdBu_r"](np.clip(0.5 + 0.5 * maps.curvature / lim, 0, 1))
+        rgb = curvature_rgb8(maps.curvature)
         cells = np.zeros(maps.curvature.shape, dtype=GRID_CELL)
         cells["curvature"], cells["singularity"] = maps.curvature, maps.singularity
-        for k, name in enumerate(("red", "green", "blue", "alpha")):
-            cells[name] = np.round(255 * rgba[..., k]).astype(np.uint8)
+        for k, name in enumerate(("red", "green", "blue")):
+            cells[name] = rgb[..., k]
+        cells["alpha"] = 255
         fields = [
             fm.PackedElementField(name=name, offset=offset, type=GRID_TYPES[name])
             for name, offset in GRID_OFFSETS.items()
@@ -311,62 +311,77 @@ class McapRecorder:
                 )
             )
         self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=entities).encode(), t0)
-        state_meta = {"t0": repr(t0), "tracked": "true" if reference is not None and error is not None else "false"}
-        for k, t in enumerate(traj.t):
-            when = t0 + float(t)
+        tracked = reference is not None and error is not None
+        state_meta = {"t0": repr(t0), "tracked": "true" if tracked else "false"}
+        frames = [f"{stage}/{name}" for name in [*self.body_names, "end_effector"]]
+        links = list(zip(["world", *frames[:-2]], frames[:-1])) + [(frames[-2], frames[-1])]
+        poses = traj.link_poses  # (T, B, 3)
+        tip = np.concatenate([traj.end_effector, poses[:, -1:, 2]], axis=1)[:, None]  # the tip, yawed as the last body
+        chain = np.concatenate([np.zeros_like(poses[:, :1]), poses, tip], axis=1)  # world, bodies, tip
+        relative = _relative(chain[:, :-1], chain[:, 1:])  # (T, B + 1, 3): each link in its parent's frame
+        half = relative[..., 2] / 2
+        columns = {
+            "xy": relative[..., :2].tolist(),
+            "qz": np.sin(half).tolist(),
+            "qw": np.cos(half).tolist(),
+            "theta": traj.theta.tolist(),
+            "theta_rate": traj.theta_rate.tolist(),
+            "base": traj.base.tolist(),
+            "base_rate": traj.base_rate.tolist(),
+            "ee": traj.end_effector.tolist(),
+            "com": traj.center_of_mass.tolist(),
+            "momentum": traj.momentum.tolist(),
+        }
+        if reference is not None and error is not None:
+            columns["reference"], columns["error"] = reference.tolist(), error.tolist()
+        for k, t in enumerate(traj.t.tolist()):
+            when = t0 + t
             stamp = self._stamp(when)
-            poses = traj.link_poses[k]
-            chain = [("world", self.body_names[0], (float(poses[0, 0]), float(poses[0, 1]), float(poses[0, 2])))]
-            chain += [
-                (self.body_names[b - 1], self.body_names[b], _relative(poses[b - 1], poses[b]))
-                for b in range(1, len(self.body_names))
-            ]
-            ee = traj.end_effector[k]
-            chain.append(
-                (self.body_names[-1], "end_effector", _relative(poses[-1], np.array([ee[0], ee[1], poses[-1, 2]])))
-            )
             transforms = [
                 fm.FrameTransform(
                     timestamp=stamp,
-                    parent_frame_id=parent if parent == "world" else f"{stage}/{parent}",
-                    child_frame_id=f"{stage}/{child}",
+                    parent_frame_id=parent,
+                    child_frame_id=child,
                     translation=fm.Vector3(x=x, y=y, z=0.0),
-                    rotation=_yaw(yaw),
+                    rotation=fm.Quaternion(x=0.0, y=0.0, z=qz, w=qw),
                 )
-                for parent, child, (x, y, yaw) in chain
+                for (parent, child), (x, y), qz, qw in zip(links, columns["xy"][k], columns["qz"][k], columns["qw"][k])
             ]
             self._log(
                 f"/{stage}/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=transforms).encode(), when
             )
+            theta, theta_rate = columns["theta"][k], columns["theta_rate"][k]
             if self.joint_names:
                 joints = fm.JointStates(
                     timestamp=stamp,
                     joints=[
-                        fm.JointState(
-                            name=name, position=float(traj.theta[k, j]), velocity=float(traj.theta_rate[k, j])
-                        )
-                        for j, name in enumerate(self.joint_names)
+                        fm.JointState(name=name, position=q, velocity=v)
+                        for name, q, v in zip(self.joint_names, theta, theta_rate)
                     ],
                 )
                 self._log(f"/{stage}/joint_states", "foxglove.JointStates", joints.encode(), when)
+            (x0, y0, theta0), (ee_x, ee_y), (com_x, com_y) = columns["base"][k], columns["ee"][k], columns["com"][k]
+            (px, py, lz), (x0_rate, y0_rate, theta0_rate) = columns["momentum"][k], columns["base_rate"][k]
             msg = ArmState(
-                t=float(t),
-                theta=traj.theta[k].tolist(),
-                theta_rate=traj.theta_rate[k].tolist(),
-                x0=traj.base[k, 0],
-                y0=traj.base[k, 1],
-                theta0=traj.base[k, 2],
-                ee_x=ee[0],
-                ee_y=ee[1],
-                com_x=traj.center_of_mass[k, 0],
-                com_y=traj.center_of_mass[k, 1],
-                momentum_x=traj.momentum[k, 0],
-                momentum_y=traj.momentum[k, 1],
-                angular_momentum_z=traj.momentum[k, 2],
+                t=t,
+                theta=theta,
+                theta_rate=theta_rate,
+                x0=x0,
+                y0=y0,
+                theta0=theta0,
+                ee_x=ee_x,
+                ee_y=ee_y,
+                com_x=com_x,
+                com_y=com_y,
+                momentum_x=px,
+                momentum_y=py,
+                angular_momentum_z=lz,
+                x0_rate=x0_rate,
+                y0_rate=y0_rate,
+                theta0_rate=theta0_rate,
             )
-            msg.x0_rate, msg.y0_rate, msg.theta0_rate = (float(x) for x in traj.base_rate[k])
-            if reference is not None and error is not None:
-                msg.reference_x, msg.reference_y, msg.tracking_error = reference[k, 0], reference[k, 1], error[k]
+            if tracked:
+                (msg.reference_x, msg.reference_y), msg.tracking_error = columns["reference"][k], columns["error"][k]
             self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, state_meta)
         end = t0 + float(traj.t[-1])
         changes = item.theta0_change_per_cycle

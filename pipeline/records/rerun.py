@@ -30,7 +30,6 @@ from functools import singledispatchmethod
 from pathlib import Path
 from typing import Any
 
-import matplotlib
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -38,6 +37,7 @@ import rerun.urdf as rru
 
 from ..errors import PipelineError
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .colormap import curvature_limit, curvature_rgb8
 from .sinks import close_stream, flush_stream, open_stream, write_failure
 
 
@@ -130,9 +130,8 @@ class RerunRecorder:
     def _(self, item: MapRecord, t0: float) -> None:
         maps = item.maps
         self.pixels = pixels = _Pixels(maps.axis)
-        lim = float(np.percentile(np.abs(maps.curvature), 98)) or 1.0
-        colors = matplotlib.colormaps["RdBu_r"](np.clip(0.5 + 0.5 * maps.curvature / lim, 0, 1))[..., :3]
-        image = (255 * colors[::-1]).astype(np.uint8)  # row i_q = 0 (the lowest θ_q) at the bottom
+        lim = curvature_limit(maps.curvature)
+        image = curvature_rgb8(maps.curvature)[::-1]  # row i_q = 0 (the lowest θ_q) at the bottom
         self.rec.log("maps/curvature", rr.Image(image), static=True)
         width = max(0.6, len(maps.axis) / 150)
         self.rec.log(

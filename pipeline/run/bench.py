@@ -232,24 +232,6 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             f"Rerun {out['rerun_samples_per_s']:.0f} samples/s"
         )
 
-        start = time.perf_counter()
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "pipeline",
-                "run",
-                str(ROOT / "experiments" / "paper.toml"),
-                "--out",
-                str(tmp / "paper"),
-            ],
-            capture_output=True,
-            text=True,
-        )
-        out["paper_run_s"] = time.perf_counter() - start
-        out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        out["paper_run_status"] = "complete" if proc.returncode == 0 else f"exit {proc.returncode}"
-        stages = json.loads((tmp / "paper" / "manifest.json").read_text()).get("stage_seconds", {})
         names = {
             "maps": "maps",
             "loop search": "loop_search",
@@ -257,10 +239,30 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             "workspace tracking": "tracking",
             "records": "records",
         }
-        out["stage_s"] = {names[k]: v for k, v in stages.items() if k in names}
+        runs, stage_runs = [], []
+        for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
+            start = time.perf_counter()
+            cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
+            proc = subprocess.run([*cmd, "--out", str(tmp / f"paper{k}")], capture_output=True, text=True)
+            runs.append(time.perf_counter() - start)
+            out["paper_run_status"] = "complete" if proc.returncode == 0 else f"exit {proc.returncode}"
+            stages = json.loads((tmp / f"paper{k}" / "manifest.json").read_text()).get("stage_seconds", {})
+            stage_runs.append({names[key]: v for key, v in stages.items() if key in names})
+        out["paper_run_s"] = float(np.median(runs))
+        out["paper_run_s_range"] = [min(runs), max(runs)]
+        out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-c", "import pipeline.run.runner, pipeline.records.mcap, pipeline.records.rerun"]
+        )
+        out["imports_s"] = time.perf_counter() - start  # what a run imports before its first stage
         print(
-            f"paper run (separate process): {out['paper_run_s']:.2f} s, peak {out['paper_run_peak_mb']:.0f} MB "
-            f"({out['paper_run_status']}); stages " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
+            f"paper run (separate process, median of {len(runs)}): {out['paper_run_s']:.2f} s "
+            f"({min(runs):.2f}–{max(runs):.2f}), peak {out['paper_run_peak_mb']:.0f} MB "
+            f"({out['paper_run_status']}); stages "
+            + ", ".join(f"{k} {v:.2f} s" for k, v in out["stage_s"].items())
+            + f"; its imports alone, in a fresh process: {out['imports_s']:.2f} s"
         )
 
         scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}

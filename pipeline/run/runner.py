@@ -172,8 +172,8 @@ def run_spec(
             timeline = Timeline(recorders)
 
             def after_stage(result: object) -> None:
+                figures.update(res)  # every figure whose stages are final, drawn while the stage is recorded
                 timeline(result)
-                figures.update(res)  # every figure whose stages are final, drawn meanwhile
 
             run_stages(res, after_stage, progress)
             status, code = "complete", EXIT_COMPLETE

@@ -51,8 +51,8 @@ class WorkspacePath(Protocol):
         """x_d(t), shape (..., 2), m."""
         ...
 
-    def velocity(self, t: float) -> np.ndarray:
-        """ẋ_d(t), shape (2,), m/s, at one time."""
+    def velocity(self, t: float) -> tuple[float, float]:
+        """ẋ_d(t) [m/s] at one time, as Python floats (for ODE right-hand sides)."""
         ...
 
 
@@ -62,7 +62,8 @@ class LoopImage:
     Along the loop (parameter σ ∈ [0, 1)) the base follows from the quadrature of
     :class:`~pipeline.stages.simulation.BaseQuadrature` and the fixed CoM, so x_E(σ) is a
     1-periodic function, known at N nodes and kept as its Fourier series (N doubled until the
-    series has converged). With the timing law, :math:`x_d(t) = x_E(s(t/T))` and
+    harmonics from N/4 up are below 1e-15 of the largest; those are dropped). With the timing
+    law, :math:`x_d(t) = x_E(s(t/T))` and
     :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time.
     """
 
@@ -80,12 +81,14 @@ class LoopImage:
             if np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * max(1.0, float(np.max(np.abs(c)))) or nodes >= 4096:
                 break
             nodes *= 2
-        keep = c[: (nodes + 1) // 2]
+        keep = c[: nodes // 4]  # the harmonics the test above found above rounding
         self._mean = keep[0].real
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)
         self._w = 2 * np.pi * self._k
-        self._terms = list(zip(self._w.tolist(), *self._cos.T.tolist(), *self._sin.T.tolist()))  # w, ax, ay, bx, by
+        # x'(s) = Re Σ_k D_k z^k with z = e^{2πis}, D_k = w_k (b_k + i a_k) per coordinate: Horner's rule
+        derivative = self._w[:, None] * (self._sin + 1j * self._cos)  # (K, 2)
+        self._horner = derivative[::-1, 0].tolist(), derivative[::-1, 1].tolist()
 
     def joints(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """The loop itself at one time: θ*(t) (n,), θ̇*(t) (n,) and the base angle θ0*(t) [rad, rad/s, rad]."""
@@ -103,20 +106,18 @@ class LoopImage:
         s, _ = timing_law(np.asarray(t, float) / self.period)
         return self._series(np.asarray(s), False)
 
-    def velocity(self, t: float) -> np.ndarray:
-        """ẋ_d(t) [m/s] on Python floats: e^{2πiks} by repeated products of e^{2πis} (K ≲ 100 harmonics,
-        rounding ~K·1e-16)."""
+    def velocity(self, t: float) -> tuple[float, float]:
+        """ẋ_d(t) [m/s] on Python floats: each coordinate's series in z = e^{2πis} by Horner's rule
+        (K ≲ 100 harmonics, rounding ~K·1e-16)."""
         s, ds = timing_law_at(float(t) / self.period)
         z = cmath.exp(2j * math.pi * s)
-        zk = 1.0 + 0.0j
-        vx = vy = 0.0
-        for w, ax, ay, bx, by in self._terms:
-            zk *= z
-            c, sn = zk.real, zk.imag
-            vx += w * (bx * c - ax * sn)
-            vy += w * (by * c - ay * sn)
+        hx, hy = self._horner
+        vx = vy = 0j
+        for dx, dy in zip(hx, hy):
+            vx = vx * z + dx
+            vy = vy * z + dy
         f = ds / self.period
-        return np.array([vx * f, vy * f])
+        return (vx * z).real * f, (vy * z).real * f
 
 
 class Circle:
@@ -137,11 +138,11 @@ class Circle:
         angle = self._phase + TWO_PI * s
         return self.center + self.radius * np.stack([np.cos(angle), np.sin(angle)], -1)
 
-    def velocity(self, t: float) -> np.ndarray:
+    def velocity(self, t: float) -> tuple[float, float]:
         s, ds = timing_law_at(float(t) / self.period)
         angle = self._phase + TWO_PI * s
         speed = self.radius * TWO_PI * ds / self.period
-        return np.array([-speed * math.sin(angle), speed * math.cos(angle)])
+        return -speed * math.sin(angle), speed * math.cos(angle)
 
 
 @dataclass(frozen=True)
@@ -251,8 +252,9 @@ def pseudoinverse_rhs(arm: FreeFloatingArm, path: WorkspacePath) -> Callable[[fl
     :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays)."""
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        g, jx, jy = arm.connection_and_jacobian_rows_at(y[1:], float(y[0]))
-        vx, vy = path.velocity(t).tolist()
+        theta0, *theta = y.tolist()
+        g, jx, jy = arm.connection_and_jacobian_rows_at(theta, theta0)
+        vx, vy = path.velocity(t)
         p = r = s = 0.0
         for a, b in zip(jx, jy):
             p += a * a
@@ -335,7 +337,7 @@ def track(
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             theta0, theta = y[0], y[1:]
             g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
-            xdot = path.velocity(t)
+            xdot = np.array(path.velocity(t))
             if gain:
                 base = real.base_for_center_of_mass(theta, theta0, com)
                 xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))

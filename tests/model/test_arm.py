@@ -112,6 +112,19 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
     np.testing.assert_allclose(kin.link_poses, ref.link_poses, rtol=0, atol=1e-13)
 
 
+@pytest.mark.parametrize("edit", [{"joint_axis": "0 0 -1"}, {"joint_rpy": "0 0 0.3"}], ids=["minus-z", "yawed-origin"])
+def test_both_closed_forms_are_pinocchios_centroidal_map_on_edited_joints(tmp_path, edit):
+    """Batches and single configurations against computeCentroidalMap, with −z axes and yawed joint origins."""
+    arm = FreeFloatingArm(write_urdf(OFFSET, tmp_path / "arm.urdf", **edit))
+    thetas = RNG.uniform(-np.pi, np.pi, (6, 2))
+    ref = arm.centroidal_by_pinocchio(thetas)
+    np.testing.assert_allclose(arm.generalized_jacobian(thetas), ref.jacobian, rtol=0, atol=1e-12)
+    for k, theta in enumerate(thetas):
+        g_at, j_at = arm.base_velocity_map_and_jacobian_at(theta, 0.0)
+        np.testing.assert_allclose(g_at, np.vstack([ref.base_linear[k], ref.connection[k]]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(j_at, ref.jacobian[k], rtol=0, atol=1e-12)
+
+
 @settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(params=planar_arms(), seed=st.integers(0, 2**31))
 def test_batched_closed_form_is_pinocchios_centroidal_map(tmp_path, params, seed):
@@ -123,3 +136,8 @@ def test_batched_closed_form_is_pinocchios_centroidal_map(tmp_path, params, seed
     np.testing.assert_allclose(arm.base_velocity_map(theta)[:, :2], ref.base_linear, rtol=0, atol=1e-12)
     np.testing.assert_allclose(arm.generalized_jacobian(theta), ref.jacobian, rtol=0, atol=1e-12)
     np.testing.assert_allclose(arm.curvature_matrix(theta), ref.curvature, rtol=1e-9, atol=1e-11)
+    for k, q in enumerate(theta):  # the single-configuration floats, against the same reference
+        g_at, j_at = arm.base_velocity_map_and_jacobian_at(q, 0.0)
+        np.testing.assert_allclose(g_at[2], ref.connection[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(g_at[:2], ref.base_linear[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(j_at, ref.jacobian[k], rtol=0, atol=1e-12)

@@ -1,12 +1,13 @@
 """The figures drawn in the worker process: the same files as drawn in the run's own, and a run that
 loses its worker still has every figure."""
 
+import pickle
 import subprocess
 import sys
 import time
 
 from pipeline.records.figure_kinds import FIGURES
-from pipeline.records.figure_worker import FigureWorker
+from pipeline.records.figure_worker import FigureWorker, plain
 from pipeline.records.figures import draw_figures
 from pipeline.run.experiment import build, run_stages
 from pipeline.run.spec import load_spec
@@ -42,14 +43,30 @@ def test_the_worker_draws_what_this_process_draws(tmp_path):
 def test_a_worker_that_dies_leaves_its_figures_to_the_run(tmp_path):
     res = short_result(tmp_path)
     worker = FigureWorker(tmp_path / "figures")
-    assert worker.proc is not None
-    worker.proc.kill()
-    worker.proc.wait()
+    assert len(worker.processes) == 2
+    for p in worker.processes:
+        assert p.proc is not None
+        p.proc.kill()
+        p.proc.wait()
     worker.update(res)
-    wait_for(lambda: bool(worker.lost))  # a job the dead worker could not take
+    wait_for(lambda: len(worker.lost) == 2)  # a job each dead worker could not take
     drawn = worker.finish(res)
     assert [p.name for p in drawn] == [k.name for k in FIGURES if k.ready(res)]
     assert all(p.stat().st_size > 10_000 for p in drawn)
+
+
+def test_when_one_worker_dies_the_other_draws_the_rest(tmp_path):
+    res = short_result(tmp_path)
+    worker = FigureWorker(tmp_path / "figures")
+    dead, alive = worker.processes
+    assert dead.proc is not None
+    dead.proc.kill()
+    dead.proc.wait()
+    worker.update(res)
+    names = [k.name for k in FIGURES if k.ready(res)]
+    drawn = worker.finish(res)
+    assert [p.name for p in drawn] == names
+    assert len(alive.submitted) >= len(names) - 1 and len(worker.lost) <= 1  # at most the job it held
 
 
 def test_a_script_without_a_main_guard_runs_once(tmp_path):
@@ -67,3 +84,18 @@ def test_a_script_without_a_main_guard_runs_once(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert marker.read_text() == "ran\n"
     assert (tmp_path / "run" / "figures" / "fig4_tracking.png").is_file()
+
+
+def test_the_results_reach_the_worker_without_scipy_or_pinocchio(tmp_path):
+    """What the worker unpickles names no module that imports scipy or Pinocchio (their imports would
+    cost the worker more than a figure), and still draws every figure (the first test compares them)."""
+    res = short_result(tmp_path)
+    data = pickle.dumps(plain(res))
+    code = (
+        "import pickle, sys; pickle.loads(sys.stdin.buffer.read()); "
+        "print(','.join(m for m in ('scipy', 'pinocchio', 'matplotlib') if m in sys.modules))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.decode().strip() == ""
+    assert plain(res).tracking.c_w.max_tracking_error == res.tracking.c_w.max_tracking_error  # properties kept

@@ -23,6 +23,7 @@ KEYS = (
     "sweep_tasks_per_s_2_workers",
     "sweep_scaling_efficiency",
     "atlas_s",
+    "imports_s",
 )
 
 
@@ -33,6 +34,7 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     for key in KEYS:
         assert math.isfinite(out[key]) and out[key] > 0, key
     assert out["paper_run_status"] == "complete"
+    assert set(out["stage_s"]) == {"maps", "loop_search", "simulation", "tracking", "records"}
     assert 2 <= out["zeta_nodes"] <= 64
     assert set(out["scaling"]["links"]) == {"2", "3", "5"}
     assert out["atlas_tasks"] == 64

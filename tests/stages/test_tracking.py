@@ -126,7 +126,7 @@ def test_the_float_right_hand_side_is_eq_12(paper_arm, holonomic):
     for t in rng.uniform(0.0, 3.0, 12):
         y = np.concatenate([[rng.uniform(-1, 1)], np.array(holonomic.start) + rng.normal(0, 0.2, 2)])
         g, j_g = paper_arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
-        rate = np.linalg.pinv(j_g) @ image.velocity(t)
+        rate = np.linalg.pinv(j_g) @ np.array(image.velocity(t))
         np.testing.assert_allclose(rhs(t, y), [g[2] @ rate, *rate], rtol=1e-11, atol=1e-13)
         s, ds = timing_law(t)
         np.testing.assert_allclose(image.velocity(t), image._series(np.asarray(s), True) * ds, rtol=0, atol=1e-14)

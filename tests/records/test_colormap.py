@@ -1,0 +1,29 @@
+"""The recorders' curvature colours are matplotlib's RdBu_r, as in the figures, without importing matplotlib."""
+
+import subprocess
+import sys
+
+import matplotlib
+import numpy as np
+
+from pipeline.records.colormap import curvature_colors, curvature_rgb8, rdbu_r
+
+from specs import ROOT
+
+
+def test_the_colours_are_matplotlibs_rdbu_r_between_the_98th_percentiles():
+    f = np.random.default_rng(3).normal(size=(40, 70)) * 2.5
+    f[0, :5] = [0.0, 1e3, -1e3, np.percentile(np.abs(f), 98), 0.0]
+    lim = np.percentile(np.abs(f), 98)
+    ref = matplotlib.colormaps["RdBu_r"](np.clip(0.5 + 0.5 * f / lim, 0, 1))[..., :3]
+    np.testing.assert_allclose(curvature_colors(f), ref, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(curvature_rgb8(f), np.round(255 * ref).astype(np.uint8))
+    x = np.linspace(0.0, 1.0, 20001)  # every entry of the table, and its edges
+    np.testing.assert_allclose(rdbu_r(x), matplotlib.colormaps["RdBu_r"](x)[:, :3], rtol=0, atol=1e-15)
+
+
+def test_recording_imports_no_matplotlib():
+    code = "import sys, pipeline.records.mcap, pipeline.records.rerun; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
