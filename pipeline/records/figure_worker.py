@@ -1,21 +1,24 @@
-"""The run's figures, drawn in a second process while the run goes on.
+"""The run's figures, drawn by worker processes while the run goes on.
 
 Drawing a figure costs more than most stages (matplotlib's import, text layout and PNG encoding:
 about 3.5 s for the paper run on two cores), and none of it is needed until the report is written.
-So a run starts two workers, ``python -m pipeline.records.figure_worker``, which import matplotlib
-while the stages run. After each stage, every figure whose inputs are final
-(:attr:`~pipeline.records.figures.FigureKind.needs`) is sent to it with a pickled copy of the
-results as plain data (:func:`plain`: without the arm's Pinocchio model, and with the stages' result
-objects as namespaces of their fields and properties, so that the worker imports neither scipy nor
-Pinocchio to read them); :meth:`FigureWorker.finish` waits for the worker's figures.
+So a run starts a worker, ``python -m pipeline.records.figure_worker``, which imports matplotlib
+while the stages run and then forks one copy of itself (two workers, one import). After each stage,
+every figure whose inputs are final (:attr:`~pipeline.records.figure_kinds.FigureKind.needs`) is
+queued for them with a pickled copy of the results as plain data (:func:`plain`: without the arm's
+Pinocchio model, and with the stages' result objects as namespaces of their fields and properties,
+so that a worker imports neither scipy nor Pinocchio to read them); whichever worker is free takes
+the next figure. :meth:`FigureWorker.finish` waits for them.
 
-The worker is a plain subprocess fed through its stdin (length-prefixed pickles; a writer thread,
-so a stage never waits for the worker to read), not a ``multiprocessing`` child: those import the
-caller's ``__main__`` again, which would run again a researcher's script that calls the runner
-without a ``__main__`` guard. It ignores SIGINT (Ctrl-C reaches the whole process group; the run
-decides what an interruption means, and the figures of finished stages are still drawn) and ends
-when its stdin closes. If it cannot start or dies, its figures are drawn in the run's own process
-(which would first have to import matplotlib: so while the worker lives, it draws every figure).
+The workers run at a lower priority (``nice`` +10), so they take the cores the run leaves idle, and
+in a process group of their own. The worker is a plain subprocess fed through pipes (length-prefixed
+pickles; a writer thread per worker, so a stage never waits for a worker to read), not a
+``multiprocessing`` child: those import the caller's ``__main__`` again, which would run again a
+researcher's script that calls the runner without a ``__main__`` guard. Workers ignore SIGINT (the
+run decides what an interruption means, and the figures of finished stages are still drawn) and end
+when their input closes. If they cannot start or die, their figures are drawn in the run's own
+process (which would first have to import matplotlib: so while a worker lives, it draws every
+figure).
 """
 
 from __future__ import annotations
@@ -91,13 +94,8 @@ def _draw(res: ExperimentResult, folder: Path, names: list[str]) -> list[Path]:
 
 
 def serve(jobs: IO[bytes], replies: IO[bytes]) -> None:
-    """The worker's loop: each job (results, folder, names) is drawn and answered with ("ok", paths) or
+    """One worker's loop: each job (results, folder, names) is drawn and answered with ("ok", paths) or
     ("error", message), until its input ends."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with contextlib.suppress(OSError):
-        os.nice(10)  # the run's own process comes first; the workers take the idle cores
-    from . import figures  # noqa: F401  (matplotlib's import, while the run's stages go on)
-
     while True:
         try:
             res, folder, names = _receive(jobs)
@@ -110,38 +108,58 @@ def serve(jobs: IO[bytes], replies: IO[bytes]) -> None:
         _send(replies, reply)
 
 
-class _Process:
-    """One worker process and the thread that feeds it jobs from the shared queue."""
+def serve_all(jobs: IO[bytes], replies: IO[bytes], more: list[tuple[int, int]]) -> None:
+    """The worker process: import matplotlib once, then fork a copy for each further (jobs, replies)
+    pair of file descriptors, so that no copy pays for the import again; each serves its own pair, and
+    this process waits for its copies before it returns."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError):
+        os.nice(10)  # the run's own process comes first; the workers take the idle cores
+    from . import figures  # noqa: F401  (matplotlib's import, while the run's stages go on)
 
-    def __init__(self, jobs: queue.Queue[Any]):
-        self.jobs = jobs
+    copies = []
+    for k, (jobs_fd, replies_fd) in enumerate(more):
+        pid = os.fork()
+        if pid == 0:  # the copy: its own pipes only, so that each pipe ends with the process that holds it
+            for fd in (jobs.fileno(), replies.fileno(), *(f for pair in more[k + 1 :] for f in pair)):
+                os.close(fd)
+            with open(jobs_fd, "rb") as own_jobs, open(replies_fd, "wb") as own_replies:
+                serve(own_jobs, own_replies)
+            os._exit(0)
+        copies.append(pid)
+        os.close(jobs_fd)
+        os.close(replies_fd)
+    serve(jobs, replies)
+    replies.flush()
+    for pid in copies:
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(pid, 0)
+
+
+class _Channel:
+    """The pipes to one worker (the process itself or one of its copies) and the thread that hands it jobs
+    from the shared queue."""
+
+    def __init__(self, jobs: queue.Queue[Any], send: IO[bytes] | None, receive: IO[bytes] | None):
+        self.jobs, self.send, self.receive = jobs, send, receive
         self.submitted: list[str] = []  #: figures it received, in order (one reply each)
-        self.lost: list[str] = []  #: figures it could not receive
-        try:
-            self.proc: subprocess.Popen[bytes] | None = subprocess.Popen(
-                [sys.executable, "-m", "pipeline.records.figure_worker"],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-            )
-        except OSError:
-            self.proc = None
+        self.lost: list[str] = []  #: figures it could not receive or answer
         self.writer = threading.Thread(target=self._write, daemon=True)
         self.writer.start()
 
     def _write(self) -> None:
-        """Hand jobs over until the end (None); a process that is gone takes no more (the others do)."""
-        proc = self.proc
-        if proc is None or proc.stdin is None:
+        """Hand jobs over until the end (None); a worker that is gone takes no more (the others do)."""
+        if self.send is None:
             return
         while (job := self.jobs.get()) is not None:
             try:
-                _send(proc.stdin, job)  # returns once the process has read most of it: it is free
+                _send(self.send, job)  # returns once the worker has read most of it: it is free
                 self.submitted.append(job[2][0])
-            except (OSError, ValueError):  # the process is gone: finish() draws this one
+            except (OSError, ValueError):  # the worker is gone: finish() draws this one
                 self.lost.append(job[2][0])
                 return
         with contextlib.suppress(OSError):
-            proc.stdin.close()
+            self.send.close()
 
     def replies(self) -> tuple[set[Path], BaseException | None]:
         """The figures it wrote and its first error, once its input is closed; what it never answered
@@ -151,9 +169,9 @@ class _Process:
         error: BaseException | None = None
         for name in self.submitted:
             try:
-                assert self.proc is not None and self.proc.stdout is not None
-                status, value = _receive(self.proc.stdout)
-            except (EOFError, OSError, AssertionError, pickle.UnpicklingError):  # the process died
+                assert self.receive is not None
+                status, value = _receive(self.receive)
+            except (EOFError, OSError, AssertionError, pickle.UnpicklingError):  # the worker died
                 self.lost.append(name)
                 continue
             if status == "ok":
@@ -162,33 +180,51 @@ class _Process:
                 error = error or (value if isinstance(value, BaseException) else RuntimeError(value))
         return written, error
 
-    def close(self, finished: bool) -> None:
-        if self.writer.is_alive():
-            if not finished and self.proc is not None:
-                self.proc.kill()  # a writer blocked on a full pipe ends with it
-            self.writer.join(timeout=60)
-        if self.proc is not None:
-            if not finished:
-                self.proc.kill()
-            try:
-                self.proc.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-            if self.proc.stdout is not None:
-                self.proc.stdout.close()
-            self.proc = None
+    def close(self) -> None:
+        self.writer.join(timeout=60)
+        for f in (self.send, self.receive):
+            if f is not None:
+                with contextlib.suppress(OSError):
+                    f.close()
+
+
+def _spawn(copies: int) -> tuple[subprocess.Popen[bytes] | None, list[tuple[IO[bytes], IO[bytes]]]]:
+    """Start the worker process with ``copies`` further pipe pairs; returns it and, per worker, this
+    process's ends (jobs to send, replies to read). In its own process group, so that the process and
+    its copies are killed together."""
+    pairs, theirs = [], []
+    for _ in range(copies):
+        jobs_r, jobs_w = os.pipe()
+        replies_r, replies_w = os.pipe()
+        pairs.append((jobs_w, replies_r))
+        theirs += [jobs_r, replies_w]
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pipeline.records.figure_worker", *map(str, theirs)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            pass_fds=theirs,
+            process_group=0,
+        )
+    except OSError:
+        proc = None
+    finally:
+        for fd in theirs:
+            os.close(fd)
+    ends = [(os.fdopen(w, "wb"), os.fdopen(r, "rb")) for w, r in pairs]
+    if proc is None:
+        for w, r in ends:
+            w.close()
+            r.close()
+        return None, []
+    assert proc.stdin is not None and proc.stdout is not None
+    return proc, [(proc.stdin, proc.stdout), *ends]
 
 
 class FigureWorker:
-    """Draws the figures of one run in ``processes`` worker processes, each figure as soon as its stages
-    are final.
-
-    One job per figure, in one queue; each process has a thread that takes the next job when the process
-    is free and hands it over (a job is larger than a pipe's buffer, and a stage must not wait for a
-    worker to read it). The workers run at a lower priority (``nice`` +10): they use the cores the run
-    leaves idle, and slow its stages little while they import matplotlib. Two processes by default: at
-    the end of a run, the last stage's figures are drawn side by side."""
+    """Draws the figures of one run in ``processes`` workers (one process and its forked copies), each
+    figure as soon as its stages are final: at the end of a run, the last stage's figures are drawn
+    side by side."""
 
     def __init__(self, folder: Path | None = None, processes: int = 2):
         self.folder = folder if folder is not None else Path("figures")  #: where the figures go (set per run)
@@ -196,17 +232,18 @@ class FigureWorker:
         self.pending: list[str] = []  #: figures to draw in the run's own process (no worker), at the end
         self.finished = False
         self._queue: queue.Queue[Any] = queue.Queue()
-        self.processes = [p for p in (_Process(self._queue) for _ in range(processes)) if p.proc is not None]
+        self.proc, ends = _spawn(processes - 1)
+        self.channels = [_Channel(self._queue, send, receive) for send, receive in ends]
 
     @property
     def submitted(self) -> list[str]:
         """The figures the workers received."""
-        return [name for p in self.processes for name in p.submitted]
+        return [name for c in self.channels for name in c.submitted]
 
     @property
     def lost(self) -> list[str]:
         """The figures no worker could receive or answer (drawn in the run's own process at the end)."""
-        return [name for p in self.processes for name in p.lost]
+        return [name for c in self.channels for name in c.lost]
 
     def update(self, res: ExperimentResult, final: bool = False) -> None:
         """Send every figure whose inputs are all in ``res`` (or, when ``final``, every figure it allows)."""
@@ -222,7 +259,7 @@ class FigureWorker:
         if not names:
             return
         self.sent.update(names)
-        if not self.processes:
+        if not self.channels:
             self.pending += names
             return
         snapshot = plain(res)
@@ -237,7 +274,7 @@ class FigureWorker:
         from .figure_kinds import FIGURES
 
         self.update(res, final=True)
-        for _ in self.processes:
+        for _ in self.channels:
             self._queue.put(None)  # one end for each writer
         error: BaseException | None = None
         written: set[Path] = set()
@@ -245,8 +282,8 @@ class FigureWorker:
             written.update(_draw(res, self.folder, self.pending))
         except Exception as exc:  # a full disk: the workers' figures are still collected
             error = exc
-        for p in self.processes:
-            drawn, failed = p.replies()
+        for c in self.channels:
+            drawn, failed = c.replies()
             written.update(drawn)
             error = error or failed
         left: list[str] = []  # jobs no worker took: every one of them had died
@@ -266,15 +303,25 @@ class FigureWorker:
     def close(self) -> None:
         """End the workers: after :meth:`finish` they have answered every job and end as their input closes;
         before (a run that ended early), nothing they draw is wanted and they are killed."""
-        for _ in self.processes:
+        if self.proc is not None and not self.finished:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.proc.pid, signal.SIGKILL)  # the process and its copies; blocked writers end
+        for _ in self.channels:
             self._queue.put(None)  # for a writer still waiting for jobs
-        for p in self.processes:
-            p.close(self.finished)
+        for c in self.channels:
+            c.close()
+        if self.proc is not None:
+            try:
+                self.proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+            self.proc = None
 
 
 if __name__ == "__main__":
     replies = sys.stdout.buffer
     sys.stdout = sys.stderr  # whatever a library prints must not reach the replies
-    serve(sys.stdin.buffer, replies)
-    replies.flush()
+    fds = [int(a) for a in sys.argv[1:]]
+    serve_all(sys.stdin.buffer, replies, list(zip(fds[::2], fds[1::2])))
     os._exit(0)  # every figure is written and answered: matplotlib's teardown would only delay the run

@@ -1,10 +1,14 @@
 """The figures drawn in the worker process: the same files as drawn in the run's own, and a run that
 loses its worker still has every figure."""
 
+import os
 import pickle
+import signal
 import subprocess
 import sys
 import time
+
+import pytest
 
 from pipeline.records.figure_kinds import FIGURES
 from pipeline.records.figure_worker import FigureWorker, plain
@@ -33,21 +37,22 @@ def test_the_worker_draws_what_this_process_draws(tmp_path):
     worker.update(res)
     names = [k.name for k in FIGURES if k.ready(res)]
     wait_for(lambda: len(worker.submitted) == len(names))  # the worker took every figure
+    group = worker.proc.pid
     drawn = worker.finish(res)
     assert [p.name for p in drawn] == names and len(names) >= 6 and not worker.pending
+    with pytest.raises(ProcessLookupError):  # the worker and its copy have ended (and were reaped)
+        os.killpg(group, 0)
     here = draw_figures(res, tmp_path / "here", names)
     for a, b in zip(drawn, here):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
-def test_a_worker_that_dies_leaves_its_figures_to_the_run(tmp_path):
+def test_workers_that_die_leave_their_figures_to_the_run(tmp_path):
     res = short_result(tmp_path)
     worker = FigureWorker(tmp_path / "figures")
-    assert len(worker.processes) == 2
-    for p in worker.processes:
-        assert p.proc is not None
-        p.proc.kill()
-        p.proc.wait()
+    assert worker.proc is not None and len(worker.channels) == 2
+    os.killpg(worker.proc.pid, signal.SIGKILL)  # the worker and its copy, by their process group
+    worker.proc.wait()
     worker.update(res)
     wait_for(lambda: len(worker.lost) == 2)  # a job each dead worker could not take
     drawn = worker.finish(res)
@@ -58,15 +63,16 @@ def test_a_worker_that_dies_leaves_its_figures_to_the_run(tmp_path):
 def test_when_one_worker_dies_the_other_draws_the_rest(tmp_path):
     res = short_result(tmp_path)
     worker = FigureWorker(tmp_path / "figures")
-    dead, alive = worker.processes
-    assert dead.proc is not None
-    dead.proc.kill()
-    dead.proc.wait()
     worker.update(res)
+    first, copy = worker.channels
+    wait_for(lambda: first.submitted and copy.submitted)  # both workers exist and each holds a figure
+    assert worker.proc is not None
+    worker.proc.kill()  # the process itself; its forked copy goes on
+    worker.proc.wait()
     names = [k.name for k in FIGURES if k.ready(res)]
     drawn = worker.finish(res)
     assert [p.name for p in drawn] == names
-    assert len(alive.submitted) >= len(names) - 1 and len(worker.lost) <= 1  # at most the job it held
+    assert len(copy.submitted) >= len(names) - 2 and len(worker.lost) <= 2  # at most the jobs the first held
 
 
 def test_a_script_without_a_main_guard_runs_once(tmp_path):
