@@ -5,6 +5,7 @@ Drawing only: every number comes from the stage results.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -14,6 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import FuncFormatter
 
 from ..loops.ellipse import EllipseLoop
 from .colormap import curvature_limit
@@ -33,11 +35,48 @@ DPI = 110
 
 #: subplot margins (figure fractions) in place of a layout pass, which costs a third of a figure's time
 MARGINS = {"left": 0.1, "right": 0.96, "bottom": 0.11, "top": 0.9, "wspace": 0.28}
+#: titles at a fixed height above their axes (axes fraction): placing each one clear of the tick labels
+#: costs another tenth of a figure's time, and no figure here has tick labels above its axes
+TITLE_Y = 1.0
 
 
 def _save(fig: Figure, path: Path) -> None:
+    for ax in fig.axes:  # log axes: their labels in plain text
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                low, high = sorted(axis.get_view_interval())
+                if low > 0 and high / low < 30:  # about a decade: numbers at 1, 2, 3 and 5 of each decade
+                    axis.set_major_formatter(NUMBERS)
+                    axis.set_minor_formatter(NUMBERS)
+                else:
+                    axis.set_major_formatter(DECADES)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade(value: float, _: Any = None) -> str:
+    """A log axis's tick label: 10ⁿ for a power of ten, else the number (plain text, where matplotlib's
+    own log labels are mathtext, a tenth of a figure's time)."""
+    if value <= 0:
+        return ""
+    exponent = round(math.log10(value))
+    if abs(value / 10.0**exponent - 1) > 1e-9:
+        return f"{value:g}"
+    return "10" + str(exponent).translate(_SUPERSCRIPT)
+
+
+def _number(value: float, _: Any = None) -> str:
+    """A short log axis's tick label: the number at 1, 2, 3 and 5 times a power of ten, else none."""
+    if value <= 0:
+        return ""
+    mantissa = value / 10.0 ** math.floor(math.log10(value) + 1e-9)
+    return f"{value:g}" if any(abs(mantissa - m) < 1e-6 for m in (1, 2, 3, 5)) else ""
+
+
+DECADES, NUMBERS = FuncFormatter(_decade), FuncFormatter(_number)
 
 
 def _loop_line(ax: Axes, loop: PlaneLoop, **kw: Any) -> None:
@@ -362,8 +401,9 @@ def draw_figures(res: ExperimentResult, folder: Path, names: Iterable[str]) -> l
     folder.mkdir(parents=True, exist_ok=True)
     wanted = set(names)
     written = []
-    for kind in FIGURES:
-        if kind.name in wanted and kind.ready(res):
-            globals()[kind.draw](res, folder / kind.name)
-            written.append(folder / kind.name)
+    with matplotlib.rc_context({"axes.titley": TITLE_Y}):
+        for kind in FIGURES:
+            if kind.name in wanted and kind.ready(res):
+                globals()[kind.draw](res, folder / kind.name)
+                written.append(folder / kind.name)
     return written

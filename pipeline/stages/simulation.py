@@ -123,16 +123,19 @@ class BaseQuadrature:
             nodes *= 2
         self.nodes = nodes
         self.zeta = float(c[0].real)  #: ζ of the loop, rad
-        keep = c[1 : (nodes + 1) // 2]  # below the Nyquist frequency
-        self._k = np.arange(1, len(keep) + 1)
-        self._a, self._b = 2 * keep.real, -2 * keep.imag
+        keep = c[1 : nodes // 4]  # the harmonics the test above found above rounding
+        k = np.arange(1, len(keep) + 1)
+        a, b = 2 * keep.real / (2 * np.pi * k), -2 * keep.imag / (2 * np.pi * k)
+        self._k = k
+        # Φ(σ) = ζσ + Σ b_k/2πk + Re Σ_k (−b_k − i a_k)/2πk · e^{2πikσ}
+        self._offset = float(np.sum(b))
+        self._coefficients = -b - 1j * a
 
     def __call__(self, sigma: ArrayLike) -> np.ndarray:
         """Φ(σ) [rad] at loop parameters σ (any shape; σ beyond 1 counts whole cycles)."""
         sigma = np.asarray(sigma, float)
-        w = 2 * np.pi * self._k * sigma[..., None]
-        series = (self._a * np.sin(w) + self._b * (1.0 - np.cos(w))) / (2 * np.pi * self._k)
-        return self.zeta * sigma + np.sum(series, axis=-1)
+        waves = np.exp((2j * np.pi) * (sigma[..., None] * self._k))
+        return self.zeta * sigma + self._offset + (waves @ self._coefficients).real
 
 
 def simulate_cycles(

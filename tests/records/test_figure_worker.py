@@ -105,3 +105,32 @@ def test_the_results_reach_the_worker_without_scipy_or_pinocchio(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.decode().strip() == ""
     assert plain(res).tracking.c_w.max_tracking_error == res.tracking.c_w.max_tracking_error  # properties kept
+
+
+def test_log_axes_are_labelled_in_plain_text(tmp_path, monkeypatch):
+    """10ⁿ and short numbers instead of mathtext (whose parser costs a tenth of a figure's time)."""
+    import matplotlib.mathtext
+
+    from pipeline.records.figures import _decade, _number
+
+    assert [_decade(v) for v in (1e-15, 1.0, 1e3, 2e-3)] == ["10⁻¹⁵", "10⁰", "10³", "0.002"]
+    assert [_number(v) for v in (0.1, 0.2, 0.3, 0.4, 0.5, 0.9, 1.0, 20.0)] == [
+        "0.1",
+        "0.2",
+        "0.3",
+        "",
+        "0.5",
+        "",
+        "1",
+        "20",
+    ]
+    parsed = []
+    original = matplotlib.mathtext.MathTextParser.parse
+    monkeypatch.setattr(
+        matplotlib.mathtext.MathTextParser,
+        "parse",
+        lambda self, s, *a, **k: parsed.append(s) or original(self, s, *a, **k),
+    )
+    res = short_result(tmp_path)
+    drawn = draw_figures(res, tmp_path / "figures", ["search_convergence.png", "search_curve.png"])
+    assert len(drawn) == 2 and parsed == []
