@@ -28,8 +28,9 @@ effector :math:`x_E = c^* + R(\theta_0)(e - c)` gives
 :math:`J_G(0, \theta) = (e - c)^\perp g^T + \partial e - \partial c` [m/rad].
 
 These are the numbers of Pinocchio's ``computeCentroidalMap`` (solved for the base rates) and of
-its centroidal derivatives; :class:`~pipeline.model.arm.FreeFloatingArm` keeps that path for
-single configurations and as the reference the batch is tested against.
+its centroidal derivatives; :meth:`~pipeline.model.arm.FreeFloatingArm.centroidal_by_pinocchio`
+keeps that path as the reference both forms here (:meth:`PlanarCentroidal.evaluate` for batches,
+:meth:`PlanarCentroidal.rows_at` for one configuration on Python floats) are tested against.
 """
 
 from __future__ import annotations

@@ -121,11 +121,13 @@ def serve_all(jobs: IO[bytes], replies: IO[bytes], more: list[tuple[int, int]]) 
     for k, (jobs_fd, replies_fd) in enumerate(more):
         pid = os.fork()
         if pid == 0:  # the copy: its own pipes only, so that each pipe ends with the process that holds it
-            for fd in (jobs.fileno(), replies.fileno(), *(f for pair in more[k + 1 :] for f in pair)):
-                os.close(fd)
-            with open(jobs_fd, "rb") as own_jobs, open(replies_fd, "wb") as own_replies:
-                serve(own_jobs, own_replies)
-            os._exit(0)
+            try:
+                for fd in (jobs.fileno(), replies.fileno(), *(f for pair in more[k + 1 :] for f in pair)):
+                    os.close(fd)
+                with open(jobs_fd, "rb") as own_jobs, open(replies_fd, "wb") as own_replies:
+                    serve(own_jobs, own_replies)
+            finally:
+                os._exit(0)  # whatever happened, the copy never goes on into its parent's code
         copies.append(pid)
         os.close(jobs_fd)
         os.close(replies_fd)

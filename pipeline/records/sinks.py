@@ -10,11 +10,13 @@ from __future__ import annotations
 import socket
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
 
-import rerun as rr
-
 from ..errors import PipelineError
+
+if TYPE_CHECKING:  # Rerun's import (about a second) only where a stream is opened: not for --rerun off
+    import rerun as rr
 
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 _SCHEMES = {"rerun+http": 80, "rerun+https": 443, "rerun": 443}  #: scheme -> default port
@@ -67,6 +69,8 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, rrd:
     first), ``spawn`` starts a viewer on the port of ``url`` and streams to it; with ``rrd`` the
     stream is also written to that file.
     """
+    import rerun as rr
+
     rec = rr.RecordingStream(app_id, recording_id=recording_id)
     sinks: list[rr.GrpcSink | rr.FileSink] = []
     if mode in ("connect", "spawn"):

@@ -109,7 +109,8 @@ class BaseQuadrature:
     From h at N nodes (:func:`numpy.fft.rfft`), :math:`h = \zeta + \sum_k A_k\cos 2\pi k\sigma +
     B_k\sin 2\pi k\sigma` and :math:`\Phi(\sigma) = \zeta\sigma + \sum_k [A_k \sin 2\pi k\sigma +
     B_k (1 - \cos 2\pi k\sigma)] / 2\pi k`: exact to rounding once the spectrum of h has decayed,
-    which N is doubled until it has (the top quarter of the coefficients below 1e-15 of |h|).
+    which N is doubled until it has (the top quarter of the coefficients below 1e-15 of |h|; the
+    series keeps the harmonics below N/4).
     """
 
     def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
@@ -118,12 +119,13 @@ class BaseQuadrature:
             h = np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1)
             c = np.fft.rfft(h) / nodes
             scale = max(float(np.max(np.abs(h))), 1e-300)
-            if np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * scale or nodes >= MAX_QUADRATURE_NODES:
+            converged = np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * scale
+            if converged or nodes >= MAX_QUADRATURE_NODES:
                 break
             nodes *= 2
         self.nodes = nodes
         self.zeta = float(c[0].real)  #: ζ of the loop, rad
-        keep = c[1 : nodes // 4]  # the harmonics the test above found above rounding
+        keep = c[1 : nodes // 4 if converged else (nodes + 1) // 2]  # above rounding (or all, below Nyquist)
         k = np.arange(1, len(keep) + 1)
         a, b = 2 * keep.real / (2 * np.pi * k), -2 * keep.imag / (2 * np.pi * k)
         self._k = k

@@ -78,10 +78,11 @@ class LoopImage:
             theta = loop.points(sigma)
             base = arm.base_for_center_of_mass(theta, base0[2] + quadrature(sigma), com)
             c = np.fft.rfft(arm.kinematics(theta, base).end_effector, axis=0) / nodes  # (K, 2)
-            if np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * max(1.0, float(np.max(np.abs(c)))) or nodes >= 4096:
+            converged = np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * max(1.0, float(np.max(np.abs(c))))
+            if converged or nodes >= 4096:
                 break
             nodes *= 2
-        keep = c[: nodes // 4]  # the harmonics the test above found above rounding
+        keep = c[: nodes // 4 if converged else (nodes + 1) // 2]  # above rounding (or all, below Nyquist)
         self._mean = keep[0].real
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)

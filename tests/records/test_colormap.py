@@ -8,7 +8,7 @@ import numpy as np
 
 from pipeline.records.colormap import curvature_colors, curvature_rgb8, rdbu_r
 
-from specs import ROOT
+from specs import ROOT, write_spec
 
 
 def test_the_colours_are_matplotlibs_rdbu_r_between_the_98th_percentiles():
@@ -22,8 +22,16 @@ def test_the_colours_are_matplotlibs_rdbu_r_between_the_98th_percentiles():
     np.testing.assert_allclose(rdbu_r(x), matplotlib.colormaps["RdBu_r"](x)[:, :3], rtol=0, atol=1e-15)
 
 
-def test_recording_imports_no_matplotlib():
-    code = "import sys, pipeline.records.mcap, pipeline.records.rerun; print('matplotlib' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+def test_a_run_imports_matplotlib_only_in_its_figure_workers_and_rerun_only_to_record(tmp_path):
+    """The run's own process never imports matplotlib (the colours come from this module, the figures
+    from the workers); with --rerun off it does not import Rerun either."""
+    spec = write_spec(tmp_path)
+    code = (
+        "import sys; from pipeline.run.cli import main; "
+        f"code = main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}, '--rerun', 'off']); "
+        "print(code, 'matplotlib' in sys.modules, 'rerun' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "False"
+    assert out.stdout.split()[-3:] == ["0", "False", "False"]
+    assert (tmp_path / "run" / "figures" / "fig2_curvature_map.png").is_file()  # drawn, by the workers
