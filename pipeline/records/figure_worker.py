@@ -142,7 +142,7 @@ class _Channel:
     """The pipes to one worker (the process itself or one of its copies) and the thread that hands it jobs
     from the shared queue."""
 
-    def __init__(self, jobs: queue.Queue[Any], send: IO[bytes] | None, receive: IO[bytes] | None):
+    def __init__(self, jobs: queue.Queue[Any], send: IO[bytes], receive: IO[bytes]):
         self.jobs, self.send, self.receive = jobs, send, receive
         self.submitted: list[str] = []  #: figures it received, in order (one reply each)
         self.lost: list[str] = []  #: figures it could not receive or answer
@@ -151,8 +151,6 @@ class _Channel:
 
     def _write(self) -> None:
         """Hand jobs over until the end (None); a worker that is gone takes no more (the others do)."""
-        if self.send is None:
-            return
         while (job := self.jobs.get()) is not None:
             try:
                 _send(self.send, job)  # returns once the worker has read most of it: it is free
@@ -171,9 +169,8 @@ class _Channel:
         error: BaseException | None = None
         for name in self.submitted:
             try:
-                assert self.receive is not None
                 status, value = _receive(self.receive)
-            except (EOFError, OSError, AssertionError, pickle.UnpicklingError):  # the worker died
+            except (EOFError, OSError, pickle.UnpicklingError):  # the worker died
                 self.lost.append(name)
                 continue
             if status == "ok":
@@ -185,9 +182,8 @@ class _Channel:
     def close(self) -> None:
         self.writer.join(timeout=60)
         for f in (self.send, self.receive):
-            if f is not None:
-                with contextlib.suppress(OSError):
-                    f.close()
+            with contextlib.suppress(OSError):
+                f.close()
 
 
 def _spawn(copies: int) -> tuple[subprocess.Popen[bytes] | None, list[tuple[IO[bytes], IO[bytes]]]]:
@@ -280,10 +276,6 @@ class FigureWorker:
             self._queue.put(None)  # one end for each writer
         error: BaseException | None = None
         written: set[Path] = set()
-        try:
-            written.update(_draw(res, self.folder, self.pending))
-        except Exception as exc:  # a full disk: the workers' figures are still collected
-            error = exc
         for c in self.channels:
             drawn, failed = c.replies()
             written.update(drawn)
@@ -292,9 +284,9 @@ class FigureWorker:
         while not self._queue.empty():
             job = self._queue.get_nowait()
             left += job[2] if job is not None else []
-        try:
-            written.update(_draw(res, self.folder, self.lost + left))
-        except Exception as exc:
+        try:  # what no worker drew: with no workers at all, every figure
+            written.update(_draw(res, self.folder, self.pending + self.lost + left))
+        except Exception as exc:  # a full disk: the workers' figures are still returned with the error
             error = error or exc
         self.finished = True
         self.close()

@@ -239,15 +239,17 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             "workspace tracking": "tracking",
             "records": "records",
         }
-        runs, stage_runs = [], []
+        runs, stage_runs, codes = [], [], []
         for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
             start = time.perf_counter()
             cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
             proc = subprocess.run([*cmd, "--out", str(tmp / f"paper{k}")], capture_output=True, text=True)
             runs.append(time.perf_counter() - start)
-            out["paper_run_status"] = "complete" if proc.returncode == 0 else f"exit {proc.returncode}"
+            codes.append(proc.returncode)
             stages = json.loads((tmp / f"paper{k}" / "manifest.json").read_text()).get("stage_seconds", {})
             stage_runs.append({names[key]: v for key, v in stages.items() if key in names})
+        failed = [c for c in codes if c != 0]
+        out["paper_run_status"] = f"exit {failed[0]}" if failed else "complete"  # complete only if every run was
         out["paper_run_s"] = float(np.median(runs))
         out["paper_run_s_range"] = [min(runs), max(runs)]
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
