@@ -35,11 +35,12 @@ keeps that path as the reference both forms here (:meth:`PlanarCentroidal.evalua
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from .straight_line import Rows, straight_line_rows
 
 
 @dataclass(frozen=True)
@@ -97,69 +98,15 @@ class PlanarCentroidal:
         self._moved_mass = self._mass_moves.sum(axis=0)
         self._ee_moves = s[:, tree.end_effector[0]]  # (n,)
         self._total_mass = float(self._mass.sum())
-        # the same tree as Python floats, for one configuration at a time (:meth:`rows_at`)
-        self._chain_f = [(p, float(x), float(y), float(a), c, float(g)) for p, (x, y, a), c, g in tree.chain]
-        self._bodies_f = [(int(b[0]), float(b[1]), float(b[2]), float(b[3])) for b in tree.bodies]
-        self._columns_f = [
-            (
-                int(self._column_pose[k]),
-                [(b, float(ms)) for b, ms in enumerate(self._mass_moves[:, k]) if ms != 0.0],
-                float(self._izz_moves[k]),
-                float(self._ee_moves[k]),
-            )
-            for k in range(tree.n)
-        ]
+        self._rows = straight_line_rows(tree)  # one configuration on Python floats (:meth:`rows_at`)
 
-    def rows_at(
-        self, theta: Sequence[float], theta0: float = 0.0
-    ) -> tuple[list[float], list[float], list[float], list[float], list[float]]:
+    def rows_at(self, theta: Sequence[float], theta0: float = 0.0) -> Rows:
         """One configuration on Python floats: g, G's two linear rows and J_G's two rows, each n numbers
         [rad/rad, m/rad], in the inertial frame of a base turned by θ0 [rad]; the formulas of
         :meth:`evaluate`, which hold in any frame, walked from the base pose (0, 0, θ0), without numpy's
-        per-call cost (for ODE right-hand sides)."""
-        xs, ys, angles, cs, ss = [0.0], [0.0], [theta0], [math.cos(theta0)], [math.sin(theta0)]
-        for parent, px, py, pa, column, sign in self._chain_f:
-            c, s = cs[parent], ss[parent]
-            xs.append(xs[parent] + c * px - s * py)
-            ys.append(ys[parent] + s * px + c * py)
-            a = angles[parent] + pa + sign * theta[column]
-            angles.append(a)
-            cs.append(math.cos(a))
-            ss.append(math.sin(a))
-        bx, by = [], []
-        mx = my = 0.0
-        for pose, m, lx, ly in self._bodies_f:
-            c, s = cs[pose], ss[pose]
-            x, y = xs[pose] + c * lx - s * ly, ys[pose] + s * lx + c * ly
-            bx.append(x)
-            by.append(y)
-            mx += m * x
-            my += m * y
-        total = self._total_mass
-        cx, cy = mx / total, my / total
-        d = self._izz
-        for (_, m, _, _), x, y in zip(self._bodies_f, bx, by):
-            d += m * ((x - cx) ** 2 + (y - cy) ** 2)
-        ee_pose, (ex_off, ey_off, _) = self.tree.end_effector
-        c, s = cs[ee_pose], ss[ee_pose]
-        ex, ey = xs[ee_pose] + c * ex_off - s * ey_off, ys[ee_pose] + s * ex_off + c * ey_off
-        g, gx, gy, jx, jy = [], [], [], [], []
-        for pose, moved, izz, ee_sign in self._columns_f:
-            ox, oy = xs[pose], ys[pose]
-            num, sx, sy = izz, 0.0, 0.0
-            for b, ms in moved:
-                ux, uy = bx[b] - ox, by[b] - oy
-                num += ms * ((bx[b] - cx) * ux + (by[b] - cy) * uy)
-                sx += ms * ux
-                sy += ms * uy
-            gk = -num / d
-            dcx, dcy = -sy / total, sx / total
-            g.append(gk)
-            gx.append(cy * gk - dcx)
-            gy.append(-cx * gk - dcy)
-            jx.append(-(ey - cy) * gk - ee_sign * (ey - oy) - dcx)
-            jy.append((ex - cx) * gk + ee_sign * (ex - ox) - dcy)
-        return g, gx, gy, jx, jy
+        per-call cost (for ODE right-hand sides): straight-line code written for this tree
+        (:mod:`pipeline.model.straight_line`)."""
+        return self._rows(theta, theta0)
 
     def _poses(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Joint-pose x, y [m] and the cosine and sine of their yaw, each (N, poses)."""

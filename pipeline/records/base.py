@@ -10,14 +10,15 @@ A new recorder is one module with a class that implements :class:`Recorder`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import numpy as np
+if TYPE_CHECKING:  # for annotations only: a recorder's process imports no stage (scipy, Pinocchio)
+    import numpy as np
 
-from ..stages.maps import CurvatureMap
-from ..stages.search import SearchIterates
-from ..stages.tracking import SingularityStop
-from ..stages.trajectory import Trajectory
+    from ..stages.maps import CurvatureMap
+    from ..stages.search import SearchIterates
+    from ..stages.tracking import SingularityStop
+    from ..stages.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,11 @@ about 3.5 s for the paper run on two cores), and none of it is needed until the 
 So a run starts a worker, ``python -m pipeline.records.figure_worker``, which imports matplotlib
 while the stages run and then forks one copy of itself (two workers, one import). After each stage,
 every figure whose inputs are final (:attr:`~pipeline.records.figure_kinds.FigureKind.needs`) is
-queued for them with a pickled copy of the results as plain data (:func:`plain`: without the arm's
-Pinocchio model, and with the stages' result objects as namespaces of their fields and properties,
-so that a worker imports neither scipy nor Pinocchio to read them); whichever worker is free takes
-the next figure. :meth:`FigureWorker.finish` waits for them.
+queued for them with a pickled copy of the results as plain data
+(:func:`~pipeline.records.transport.plain`: without the arm's Pinocchio model, and with the stages'
+result objects as namespaces of their fields and properties, so that a worker imports neither scipy
+nor Pinocchio to read them); whichever worker is free takes the next figure.
+:meth:`FigureWorker.finish` waits for them.
 
 The workers run at a lower priority (``nice`` +10), so they take the cores the run leaves idle, and
 in a process group of their own. The worker is a plain subprocess fed through pipes (length-prefixed
@@ -24,65 +25,20 @@ figure).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
-import pickle
 import queue
 import signal
-import struct
 import subprocess
 import sys
 import threading
 from pathlib import Path
-from types import SimpleNamespace
+from pickle import UnpicklingError
 from typing import IO, TYPE_CHECKING, Any
+
+from .transport import plain, receive, send
 
 if TYPE_CHECKING:
     from ..run.experiment import ExperimentResult
-
-_HEADER = struct.Struct("<Q")
-
-
-def _send(stream: IO[bytes], obj: Any) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(_HEADER.pack(len(data)) + data)
-    stream.flush()
-
-
-def _receive(stream: IO[bytes]) -> Any:
-    header = stream.read(_HEADER.size)
-    if len(header) < _HEADER.size:
-        raise EOFError
-    (size,) = _HEADER.unpack(header)
-    data = stream.read(size)
-    if len(data) < size:
-        raise EOFError
-    return pickle.loads(data)
-
-
-#: modules whose result objects :func:`plain` turns into namespaces (they import scipy or Pinocchio)
-_COMPUTING = ("pipeline.run.experiment", "pipeline.stages.", "pipeline.model.")
-
-
-def plain(obj: Any) -> Any:
-    """``obj`` as the figures read it, picklable without the computing modules: each dataclass of a stage
-    result (:data:`_COMPUTING`) becomes a ``SimpleNamespace`` of its fields and of its properties'
-    values, lists, tuples and dicts are copied through, the arm models (not dataclasses) are dropped,
-    and the rest (numbers, arrays, the spec, loops) is kept as it is."""
-    cls = type(obj)
-    if cls.__module__.startswith(_COMPUTING):
-        if not dataclasses.is_dataclass(obj):
-            return None  # FreeFloatingArm: no figure draws from the model
-        out = SimpleNamespace(**{f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)})
-        for name in {n for k in cls.__mro__ for n, v in vars(k).items() if isinstance(v, property)}:
-            with contextlib.suppress(Exception):  # a property that cannot be read is left out
-                setattr(out, name, plain(getattr(obj, name)))
-        return out
-    if cls in (list, tuple):
-        return cls(plain(x) for x in obj)
-    if cls is dict:
-        return {k: plain(v) for k, v in obj.items()}
-    return obj
 
 
 def _draw(res: ExperimentResult, folder: Path, names: list[str]) -> list[Path]:
@@ -98,14 +54,14 @@ def serve(jobs: IO[bytes], replies: IO[bytes]) -> None:
     ("error", message), until its input ends."""
     while True:
         try:
-            res, folder, names = _receive(jobs)
+            res, folder, names = receive(jobs)
         except EOFError:
             return
         try:
             reply: tuple[str, Any] = ("ok", _draw(res, folder, names))
         except Exception as exc:
             reply = ("error", f"{type(exc).__name__}: {exc}" if not isinstance(exc, OSError) else exc)
-        _send(replies, reply)
+        send(replies, reply)
 
 
 def serve_all(jobs: IO[bytes], replies: IO[bytes], more: list[tuple[int, int]]) -> None:
@@ -153,7 +109,7 @@ class _Channel:
         """Hand jobs over until the end (None); a worker that is gone takes no more (the others do)."""
         while (job := self.jobs.get()) is not None:
             try:
-                _send(self.send, job)  # returns once the worker has read most of it: it is free
+                send(self.send, job)  # returns once the worker has read most of it: it is free
                 self.submitted.append(job[2][0])
             except (OSError, ValueError):  # the worker is gone: finish() draws this one
                 self.lost.append(job[2][0])
@@ -169,8 +125,8 @@ class _Channel:
         error: BaseException | None = None
         for name in self.submitted:
             try:
-                status, value = _receive(self.receive)
-            except (EOFError, OSError, pickle.UnpicklingError):  # the worker died
+                status, value = receive(self.receive)
+            except (EOFError, OSError, UnpicklingError):  # the worker died
                 self.lost.append(name)
                 continue
             if status == "ok":

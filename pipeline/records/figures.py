@@ -31,6 +31,8 @@ if TYPE_CHECKING:
 
 
 DPI = 110
+#: zlib level of the PNG files: 1 encodes in two thirds of the time of the default (6), files about 15 % larger
+PNG_COMPRESSION = 1
 
 
 #: subplot margins (figure fractions) in place of a layout pass, which costs a third of a figure's time
@@ -50,7 +52,7 @@ def _save(fig: Figure, path: Path) -> None:
                     axis.set_minor_formatter(NUMBERS)
                 else:
                     axis.set_major_formatter(DECADES)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     plt.close(fig)
 
 

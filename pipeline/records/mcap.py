@@ -40,17 +40,19 @@ import json
 from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
-from typing import IO, cast
+from typing import IO, TYPE_CHECKING, cast
 
 import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
-from ..stages.maps import CurvatureMap
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .colormap import curvature_rgb8
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
+
+if TYPE_CHECKING:
+    from ..stages.maps import CurvatureMap
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
 

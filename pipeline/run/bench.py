@@ -255,10 +255,8 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
         start = time.perf_counter()
-        subprocess.run(
-            [sys.executable, "-c", "import pipeline.run.runner, pipeline.records.mcap, pipeline.records.rerun"]
-        )
-        out["imports_s"] = time.perf_counter() - start  # what a run imports before its first stage
+        subprocess.run([sys.executable, "-c", "import pipeline.run.runner"])
+        out["imports_s"] = time.perf_counter() - start  # the run's own imports (the recorders' are in their processes)
         print(
             f"paper run (separate process, median of {len(runs)}): {out['paper_run_s']:.2f} s "
             f"({min(runs):.2f}–{max(runs):.2f}), peak {out['paper_run_peak_mb']:.0f} MB "

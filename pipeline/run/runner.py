@@ -25,6 +25,7 @@ from pathlib import Path
 from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted
 from ..records.base import Recorder
 from ..records.figure_worker import FigureWorker
+from ..records.remote import RemoteRecorder
 from ..records.results import results_dict, write_results
 from ..records.sinks import check_destination
 from .experiment import ExperimentResult, build, run_stages
@@ -134,10 +135,9 @@ def run_spec(
     write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
-    mcap = None
+    mcap: RemoteRecorder | None = None
     with signals_end_the_run():
         try:
-            from ..records.mcap import McapRecorder
             from ..records.visuals import urdf_visuals
 
             attachments = [
@@ -146,7 +146,9 @@ def run_spec(
             ]
             if res.plant is not None:
                 attachments.append(("plant.urdf", "application/xml", res.plant.urdf_path.read_bytes()))
-            mcap = McapRecorder(
+            mcap = RemoteRecorder(  # each recorder in a process of its own, fed as the stages end
+                "run.mcap",
+                "pipeline.records.mcap:McapRecorder",
                 run_dir / "run.mcap",
                 res.arm.body_names,
                 res.arm.joint_names,
@@ -164,10 +166,17 @@ def run_spec(
             )
             recorders.append(mcap)
             if rerun != "off":
-                from ..records.rerun import RerunRecorder
-
                 recorders.append(
-                    RerunRecorder(run_id, rerun, run_dir / "run.rrd", rerun_url, spec.urdf, res.arm.joint_names)
+                    RemoteRecorder(
+                        "run.rrd" if rerun == "save" else "run.rrd and the Rerun stream",
+                        "pipeline.records.rerun:RerunRecorder",
+                        run_id,
+                        rerun,
+                        run_dir / "run.rrd",
+                        rerun_url,
+                        spec.urdf,
+                        res.arm.joint_names,
+                    )
                 )
             timeline = Timeline(recorders)
 
@@ -194,7 +203,8 @@ def run_spec(
             try:
                 try:
                     if r is mcap:  # the results as they stand, inside the file: its status is this run's
-                        mcap.attach("results.json", "application/json", json.dumps(res.results(status, error)).encode())
+                        results = json.dumps(res.results(status, error)).encode()
+                        mcap.call("attach", "results.json", "application/json", results)
                 finally:
                     r.close()
             except Exception as exc:

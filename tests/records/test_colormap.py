@@ -22,16 +22,17 @@ def test_the_colours_are_matplotlibs_rdbu_r_between_the_98th_percentiles():
     np.testing.assert_allclose(rdbu_r(x), matplotlib.colormaps["RdBu_r"](x)[:, :3], rtol=0, atol=1e-15)
 
 
-def test_a_run_imports_matplotlib_only_in_its_figure_workers_and_rerun_only_to_record(tmp_path):
+def test_a_run_imports_matplotlib_rerun_and_mcap_only_in_its_workers(tmp_path):
     """The run's own process never imports matplotlib (the colours come from this module, the figures
-    from the workers); with --rerun off it does not import Rerun either."""
+    from the workers), nor Rerun and the MCAP writer (each recorder runs in a process of its own)."""
     spec = write_spec(tmp_path)
     code = (
         "import sys; from pipeline.run.cli import main; "
-        f"code = main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}, '--rerun', 'off']); "
-        "print(code, 'matplotlib' in sys.modules, 'rerun' in sys.modules)"
+        f"code = main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}]); "
+        "print(code, *(m in sys.modules for m in ('matplotlib', 'rerun', 'mcap', 'foxglove')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split()[-3:] == ["0", "False", "False"]
+    assert out.stdout.split()[-5:] == ["0", "False", "False", "False", "False"]
     assert (tmp_path / "run" / "figures" / "fig2_curvature_map.png").is_file()  # drawn, by the workers
+    assert (tmp_path / "run" / "run.rrd").stat().st_size > 0 and (tmp_path / "run" / "run.mcap").stat().st_size > 0

@@ -11,8 +11,9 @@ import time
 import pytest
 
 from pipeline.records.figure_kinds import FIGURES
-from pipeline.records.figure_worker import FigureWorker, plain
+from pipeline.records.figure_worker import FigureWorker
 from pipeline.records.figures import draw_figures
+from pipeline.records.transport import plain
 from pipeline.run.experiment import build, run_stages
 from pipeline.run.spec import load_spec
 

@@ -1,0 +1,124 @@
+r"""The centroidal rows at one configuration as straight-line Python, written once per arm.
+
+An ODE right-hand side asks for g, G's linear rows and J_G at one configuration thousands of times.
+The formulas are those of :mod:`pipeline.model.centroidal` (walked from the base pose
+(0, 0, θ0), so every vector is in the inertial frame); here they are unrolled over the arm's tree
+into one function of plain float arithmetic, with the placements, masses and lever arms as
+literals and the terms that multiply an exact zero left out. That is what the loops over the tree
+would compute, without their list building and indexing: about three times faster for the
+note's arm.
+
+For body b (CoM :math:`p_b`, mass :math:`m_b`), joint k (origin :math:`o_k`, column k of
+:math:`s_{kb} = \pm 1` or 0), system CoM c, total mass M, izz sum :math:`I` and end effector e:
+
+.. math:: D = I + \sum_b m_b |p_b - c|^2, \quad
+          N_k = \sum_b I_b s_{kb} + \sum_b m_b s_{kb} (p_b - c)\cdot(p_b - o_k), \quad g_k = -N_k / D,
+
+.. math:: \partial_k c = \sum_b m_b s_{kb} (p_b - o_k)^\perp / M, \quad
+          G_{xy,k} = -(c^\perp g_k + \partial_k c), \quad
+          J_{G,k} = (e - c)^\perp g_k + s_{ke} (e - o_k)^\perp - \partial_k c.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .centroidal import PlanarTree
+
+#: g, G's x row, G's y row, J_G's x row, J_G's y row: n floats each (rad/rad, m/rad)
+Rows = tuple[list[float], list[float], list[float], list[float], list[float]]
+
+
+def _sum(terms: list[str]) -> str:
+    return " + ".join(terms) if terms else "0.0"
+
+
+def _placed(x: str, y: str, c: str, s: str, px: float, py: float) -> tuple[str, str]:
+    """The expressions of (x, y) + R(c, s)(px, py), without the terms of a zero offset."""
+    ex, ey = [x], [y]
+    if px != 0.0:
+        ex.append(f"+ {c} * {px!r}")
+        ey.append(f"+ {s} * {px!r}")
+    if py != 0.0:
+        ex.append(f"- {s} * {py!r}")
+        ey.append(f"+ {c} * {py!r}")
+    return " ".join(ex), " ".join(ey)
+
+
+def rows_source(tree: PlanarTree) -> str:
+    """The source of ``rows_at(theta, theta0) -> Rows`` for ``tree`` (theta: n floats [rad], theta0 [rad])."""
+    n = tree.n
+    code = [
+        "def rows_at(theta, theta0):",
+        f"    {', '.join(f'q{k}' for k in range(n))} = theta",  # n ≥ 2
+        "    x0 = 0.0",
+        "    y0 = 0.0",
+        "    a0 = theta0",
+        "    c0 = cos(a0)",
+        "    s0 = sin(a0)",
+    ]
+    for k, (parent, (px, py, pa), column, sign) in enumerate(tree.chain, 1):
+        x, y = _placed(f"x{parent}", f"y{parent}", f"c{parent}", f"s{parent}", float(px), float(py))
+        turn = f" + {float(pa)!r}" if pa != 0.0 else ""
+        code += [
+            f"    x{k} = {x}",
+            f"    y{k} = {y}",
+            f"    a{k} = a{parent}{turn} {'+' if sign > 0 else '-'} q{column}",
+            f"    c{k} = cos(a{k})",
+            f"    s{k} = sin(a{k})",
+        ]
+    bodies = [(int(p), float(m), float(lx), float(ly)) for p, m, lx, ly, _ in tree.bodies]
+    for b, (pose, _, lx, ly) in enumerate(bodies):
+        x, y = _placed(f"x{pose}", f"y{pose}", f"c{pose}", f"s{pose}", lx, ly)
+        code += [f"    bx{b} = {x}", f"    by{b} = {y}"]
+    total = sum(m for _, m, _, _ in bodies)
+    izz = float(sum(float(b[4]) for b in tree.bodies))
+    code += [
+        f"    cx = ({_sum([f'{m!r} * bx{b}' for b, (_, m, _, _) in enumerate(bodies)])}) / {total!r}",
+        f"    cy = ({_sum([f'{m!r} * by{b}' for b, (_, m, _, _) in enumerate(bodies)])}) / {total!r}",
+    ]
+    for b in range(len(bodies)):
+        code += [f"    rx{b} = bx{b} - cx", f"    ry{b} = by{b} - cy"]
+    inertia = [f"{m!r} * (rx{b} * rx{b} + ry{b} * ry{b})" for b, (_, m, _, _) in enumerate(bodies)]
+    code.append(f"    d = {_sum([repr(izz), *inertia])}")
+    ee_pose, (ex_off, ey_off, _) = tree.end_effector
+    x, y = _placed(f"x{ee_pose}", f"y{ee_pose}", f"c{ee_pose}", f"s{ee_pose}", float(ex_off), float(ey_off))
+    code += [f"    ex = {x}", f"    ey = {y}", "    erx = ex - cx", "    ery = ey - cy"]
+    moves = tree.moves()
+    pose_of = {column: k for k, (_, _, column, _) in enumerate(tree.chain, 1)}
+    for k in range(n):
+        pose = pose_of[k]
+        moved = [(b, m * float(moves[k, p])) for b, (p, m, _, _) in enumerate(bodies) if moves[k, p] != 0.0]
+        izz_k = float(sum(float(moves[k, int(b[0])]) * float(b[4]) for b in tree.bodies))
+        num, sx, sy = [repr(izz_k)], [], []
+        for b, ms in moved:
+            code += [f"    ux = bx{b} - x{pose}", f"    uy = by{b} - y{pose}"]
+            code += [f"    n{k}_{b} = {ms!r} * (rx{b} * ux + ry{b} * uy)", f"    sx{k}_{b} = {ms!r} * ux"]
+            code.append(f"    sy{k}_{b} = {ms!r} * uy")
+            num.append(f"n{k}_{b}")
+            sx.append(f"sx{k}_{b}")
+            sy.append(f"sy{k}_{b}")
+        code += [
+            f"    g{k} = -({_sum(num)}) / d",
+            f"    dcx{k} = -({_sum(sy)}) / {total!r}",
+            f"    dcy{k} = ({_sum(sx)}) / {total!r}",
+            f"    gx{k} = cy * g{k} - dcx{k}",
+            f"    gy{k} = -cx * g{k} - dcy{k}",
+        ]
+        ee_sign = float(moves[k, ee_pose])
+        own_x = f" {'-' if ee_sign > 0 else '+'} (ey - y{pose})" if ee_sign else ""
+        own_y = f" {'+' if ee_sign > 0 else '-'} (ex - x{pose})" if ee_sign else ""
+        code += [f"    jx{k} = -ery * g{k}{own_x} - dcx{k}", f"    jy{k} = erx * g{k}{own_y} - dcy{k}"]
+    rows = ", ".join("[" + ", ".join(f"{name}{k}" for k in range(n)) + "]" for name in ("g", "gx", "gy", "jx", "jy"))
+    code.append(f"    return {rows}")
+    return "\n".join(code) + "\n"
+
+
+def straight_line_rows(tree: PlanarTree) -> Callable[[Sequence[float], float], Rows]:
+    """``rows_at(theta, theta0)`` for ``tree``, compiled from :func:`rows_source`."""
+    namespace: dict[str, object] = {"cos": math.cos, "sin": math.sin}
+    exec(compile(rows_source(tree), f"<centroidal rows of a {tree.n}-joint arm>", "exec"), namespace)
+    return namespace["rows_at"]  # type: ignore[return-value]

@@ -1,0 +1,160 @@
+"""A recorder in a process of its own, so that recording one stage overlaps the next.
+
+Writing run.mcap and run.rrd costs the run's own process about as much as the stages it records
+(the Rerun SDK's import alone is about 1 s, MCAP's Python writer about 0.7 s for the paper run).
+So the runner builds each recorder in a child process, ``python -m pipeline.records.remote``, and
+sends it the record items as plain data (:func:`~pipeline.records.transport.plain`) through a
+pipe, in order; a writer thread does the sending, so a stage never waits for the child to read.
+
+The child imports only the recorder's module (neither scipy nor Pinocchio), runs at ``nice`` +10
+in a process group of its own and ignores SIGINT: the run decides what an interruption means. It
+closes its recorder when told to or when its input ends (the run's process died), so the file is
+finished either way. The first error of a call (a full disk) comes back at once; the next call
+here raises it, so the run stops at the next stage. After an error the child drops what it is
+sent but still closes its recorder. :meth:`RemoteRecorder.close` waits for the child and raises
+the first error, or says that the child died before its file was finished.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import pickle
+import queue
+import signal
+import subprocess
+import sys
+import threading
+from typing import IO, Any
+
+from ..errors import PipelineError
+from .transport import plain, receive, send
+
+
+class RemoteRecorder:
+    """A :class:`~pipeline.records.base.Recorder` built as ``factory(*args, **kwargs)`` in a child
+    process; ``factory`` names a recorder class as ``"module:Class"``. ``name`` (the file it writes)
+    is what a message about a child that died names."""
+
+    def __init__(self, name: str, factory: str, *args: Any, **kwargs: Any):
+        self.name = name
+        self._calls: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
+        self._error: BaseException | None = None  #: the first error the child reported
+        self._finished = False  #: the child answered close: its recorder is closed
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "pipeline.records.remote"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            process_group=0,
+        )
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self._writer = threading.Thread(target=self._write, args=(self.proc.stdin,), daemon=True)
+        self._reader = threading.Thread(target=self._read, args=(self.proc.stdout,), daemon=True)
+        self._writer.start()
+        self._reader.start()
+        self._calls.put(("build", factory, plain(args), plain(kwargs)))
+
+    def _write(self, stream: IO[bytes]) -> None:
+        while (message := self._calls.get()) is not None:
+            try:
+                send(stream, message)
+            except (OSError, ValueError):  # the child is gone: close() says so
+                break
+        with contextlib.suppress(OSError):
+            stream.close()
+
+    def _read(self, stream: IO[bytes]) -> None:
+        while True:
+            try:
+                kind, value = receive(stream)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                return
+            if kind == "error":
+                self._error = self._error or value
+            else:
+                self._finished = True
+
+    def call(self, method: str, *args: Any) -> None:
+        """The recorder's ``method(*args)``, after everything sent before; first raises the error the
+        child reported, if any."""
+        if self._error is not None:
+            raise self._error
+        self._calls.put(("call", method, plain(args)))
+
+    def record(self, item: Any, t0: float) -> None:
+        self.call("record", item, t0)
+
+    def close(self) -> None:
+        """Wait until the child has recorded everything and closed its recorder; raise its first error."""
+        self._calls.put(("close",))
+        self._calls.put(None)
+        self._writer.join()
+        self._reader.join()  # the child answers close, then its output ends
+        code = self.proc.wait()
+        if self._error is not None:
+            raise self._error
+        if not self._finished:
+            raise PipelineError(
+                f"the process writing {self.name} ended (exit status {code}) before the file was finished"
+            )
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """``exc`` if it survives pickling (OSError keeps its file name and reason), else a RuntimeError
+    that says the same."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
+def serve(calls: IO[bytes], replies: IO[bytes]) -> None:
+    """The child's loop: build the recorder, make its calls in order, close it at ("close",) or at the
+    end of the input; answer the first error at once and ("closed", None) at the end."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError):
+        os.nice(10)  # the run's own process comes first
+
+    def reply(kind: str, value: Any) -> None:
+        with contextlib.suppress(OSError):  # the run's process is gone: the file is still finished
+            send(replies, (kind, value))
+
+    recorder: Any = None
+    failed = False
+    while True:
+        try:
+            message = receive(calls)
+        except EOFError:
+            message = ("close",)
+        if message[0] == "close":
+            try:
+                if recorder is not None:
+                    recorder.close()
+            except Exception as exc:
+                if not failed:
+                    reply("error", _portable(exc))
+            reply("closed", None)
+            return
+        if failed:
+            continue
+        try:
+            if message[0] == "build":
+                _, factory, args, kwargs = message
+                module, name = factory.split(":")
+                recorder = getattr(importlib.import_module(module), name)(*args, **kwargs)
+            else:
+                _, method, args = message
+                getattr(recorder, method)(*args)
+        except Exception as exc:
+            failed = True
+            reply("error", _portable(exc))
+
+
+if __name__ == "__main__":
+    answers = sys.stdout.buffer
+    sys.stdout = sys.stderr  # whatever a library prints must not reach the replies
+    serve(sys.stdin.buffer, answers)
+    answers.flush()
+    os._exit(0)  # the file is closed and answered: the SDKs' teardown would only delay the run
