@@ -30,6 +30,12 @@ from ..stages.simulation import simulate_cycles
 ROOT = Path(__file__).resolve().parent.parent.parent
 
 
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of every child process ended and waited for so far."""
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
+
+
 def _best(fn: Callable[[], object], repeat: int) -> float:
     times = []
     for _ in range(repeat):
@@ -239,12 +245,13 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             "workspace tracking": "tracking",
             "records": "records",
         }
-        runs, stage_runs, codes = [], [], []
+        runs, cpu, stage_runs, codes = [], [], [], []
         for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
-            start = time.perf_counter()
+            start, used = time.perf_counter(), _children_cpu()
             cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
             proc = subprocess.run([*cmd, "--out", str(tmp / f"paper{k}")], capture_output=True, text=True)
             runs.append(time.perf_counter() - start)
+            cpu.append(_children_cpu() - used)  # the run's process and every worker it waited for
             codes.append(proc.returncode)
             stages = json.loads((tmp / f"paper{k}" / "manifest.json").read_text()).get("stage_seconds", {})
             stage_runs.append({names[key]: v for key, v in stages.items() if key in names})
@@ -252,6 +259,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         out["paper_run_status"] = f"exit {failed[0]}" if failed else "complete"  # complete only if every run was
         out["paper_run_s"] = float(np.median(runs))
         out["paper_run_s_range"] = [min(runs), max(runs)]
+        out["paper_run_cpu_s"] = float(np.median(cpu))
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
         start = time.perf_counter()
@@ -259,7 +267,8 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         out["imports_s"] = time.perf_counter() - start  # the run's own imports (the recorders' are in their processes)
         print(
             f"paper run (separate process, median of {len(runs)}): {out['paper_run_s']:.2f} s "
-            f"({min(runs):.2f}–{max(runs):.2f}), peak {out['paper_run_peak_mb']:.0f} MB "
+            f"({min(runs):.2f}–{max(runs):.2f}), CPU {out['paper_run_cpu_s']:.2f} s in all its processes, "
+            f"peak {out['paper_run_peak_mb']:.0f} MB "
             f"({out['paper_run_status']}); stages "
             + ", ".join(f"{k} {v:.2f} s" for k, v in out["stage_s"].items())
             + f"; its imports alone, in a fresh process: {out['imports_s']:.2f} s"

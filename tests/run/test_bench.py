@@ -13,6 +13,7 @@ KEYS = (
     "search_fast_ms",
     "search_paper_ms",
     "paper_run_s",
+    "paper_run_cpu_s",
     "paper_run_peak_mb",
     "mcap_samples_per_s",
     "rerun_samples_per_s",
