@@ -87,8 +87,8 @@ def rotation(angle: ArrayLike) -> np.ndarray:
 
 
 def rotate(c: Any, s: Any, x: Any, y: Any) -> tuple[Any, Any]:
-    """R(θ0) (x, y) with c = cos θ0, s = sin θ0: on Python floats (one configuration) or on arrays
-    that broadcast (a batch); both paths of :class:`FreeFloatingArm` rotate with it."""
+    """R(θ0) (x, y) with c = cos θ0, s = sin θ0, on arrays that broadcast (a batch turned by its base
+    angles)."""
     return c * x - s * y, s * x + c * y
 
 

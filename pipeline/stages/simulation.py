@@ -102,6 +102,26 @@ class CycleSimulationResult:
         }
 
 
+def converged_spectrum(
+    sample: Callable[[np.ndarray], np.ndarray],
+    nodes: int,
+    most: int,
+    scale: Callable[[np.ndarray, np.ndarray], float],
+) -> tuple[np.ndarray, int]:
+    r"""The Fourier coefficients :math:`c_k` (``rfft`` / N, along the first axis) of a 1-periodic
+    function from its values at N = ``nodes``, 2·``nodes``, ... equally spaced σ, N doubled until the
+    harmonics from N/4 up are below 1e-15·``scale(values, c)`` or N reaches ``most``. Returns the
+    harmonics below N/4 when that held (the others are rounding), else all below the Nyquist
+    frequency; and N."""
+    while True:
+        values = sample(np.arange(nodes) / nodes)
+        c = np.fft.rfft(values, axis=0) / nodes
+        converged = np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * scale(values, c)
+        if converged or nodes >= most:
+            return c[: nodes // 4 if converged else (nodes + 1) // 2], nodes
+        nodes *= 2
+
+
 class BaseQuadrature:
     r"""θ0 along a loop by spectral quadrature: :math:`\theta_0(\sigma) = \theta_0(0) + \Phi(\sigma)`,
     :math:`\Phi(\sigma) = \int_0^\sigma h`, with h(σ) = g(θ(σ))·θ′(σ) the loop's 1-periodic integrand.
@@ -114,18 +134,14 @@ class BaseQuadrature:
     """
 
     def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
-        while True:
-            sigma = np.arange(nodes) / nodes
-            h = np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1)
-            c = np.fft.rfft(h) / nodes
-            scale = max(float(np.max(np.abs(h))), 1e-300)
-            converged = np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * scale
-            if converged or nodes >= MAX_QUADRATURE_NODES:
-                break
-            nodes *= 2
-        self.nodes = nodes
+        c, self.nodes = converged_spectrum(
+            lambda sigma: np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1),
+            nodes,
+            MAX_QUADRATURE_NODES,
+            lambda h, _: max(float(np.max(np.abs(h))), 1e-300),
+        )
         self.zeta = float(c[0].real)  #: ζ of the loop, rad
-        keep = c[1 : nodes // 4 if converged else (nodes + 1) // 2]  # above rounding (or all, below Nyquist)
+        keep = c[1:]
         k = np.arange(1, len(keep) + 1)
         a, b = 2 * keep.real / (2 * np.pi * k), -2 * keep.imag / (2 * np.pi * k)
         self._k = k

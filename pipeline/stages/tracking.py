@@ -36,7 +36,7 @@ from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, singularity_margin
 from ..settings import TrackingSettings
 from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
-from .simulation import ATOL, RTOL, BaseQuadrature
+from .simulation import ATOL, RTOL, BaseQuadrature, converged_spectrum
 from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
 
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m² (n = 2) or m/rad (n > 2)
@@ -73,16 +73,13 @@ class LoopImage:
         quadrature = BaseQuadrature(arm, loop)
         self.loop, self._quadrature, self._theta0 = loop, quadrature, float(base0[2])
         com = arm.kinematics(loop.start, base0).center_of_mass
-        while True:
-            sigma = np.arange(nodes) / nodes
+
+        def end_effector(sigma: np.ndarray) -> np.ndarray:
             theta = loop.points(sigma)
             base = arm.base_for_center_of_mass(theta, base0[2] + quadrature(sigma), com)
-            c = np.fft.rfft(arm.kinematics(theta, base).end_effector, axis=0) / nodes  # (K, 2)
-            converged = np.max(np.abs(c[nodes // 4 :])) <= 1e-15 * max(1.0, float(np.max(np.abs(c))))
-            if converged or nodes >= 4096:
-                break
-            nodes *= 2
-        keep = c[: nodes // 4 if converged else (nodes + 1) // 2]  # above rounding (or all, below Nyquist)
+            return arm.kinematics(theta, base).end_effector  # (N, 2)
+
+        keep, _ = converged_spectrum(end_effector, nodes, 4096, lambda _, c: max(1.0, float(np.max(np.abs(c)))))
         self._mean = keep[0].real
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)
