@@ -35,7 +35,7 @@ from pathlib import Path
 from pickle import UnpicklingError
 from typing import IO, TYPE_CHECKING, Any
 
-from .transport import plain, receive, send
+from .transport import plain, receive, send, wait_with_cpu
 
 if TYPE_CHECKING:
     from ..run.experiment import ExperimentResult
@@ -185,6 +185,7 @@ class FigureWorker:
         self.sent: set[str] = set()
         self.pending: list[str] = []  #: figures to draw in the run's own process (no worker), at the end
         self.finished = False
+        self.cpu_s: float | None = None  #: the workers' CPU seconds (user + system), once they have ended
         self._queue: queue.Queue[Any] = queue.Queue()
         self.proc, ends = _spawn(processes - 1)
         self.channels = [_Channel(self._queue, send, receive) for send, receive in ends]
@@ -262,10 +263,10 @@ class FigureWorker:
             c.close()
         if self.proc is not None:
             try:
-                self.proc.wait(timeout=60)
+                _, self.cpu_s = wait_with_cpu(self.proc, timeout=60)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
-                self.proc.wait()
+                _, self.cpu_s = wait_with_cpu(self.proc)
             self.proc = None
 
 

@@ -29,7 +29,7 @@ import threading
 from typing import IO, Any
 
 from ..errors import PipelineError
-from .transport import plain, receive, send
+from .transport import plain, receive, send, wait_with_cpu
 
 
 class RemoteRecorder:
@@ -42,6 +42,7 @@ class RemoteRecorder:
         self._calls: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
         self._error: BaseException | None = None  #: the first error the child reported
         self._finished = False  #: the child answered close: its recorder is closed
+        self.cpu_s: float | None = None  #: the child's CPU seconds (user + system), once it has ended
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "pipeline.records.remote"],
             stdin=subprocess.PIPE,
@@ -91,7 +92,7 @@ class RemoteRecorder:
         self._calls.put(None)
         self._writer.join()
         self._reader.join()  # the child answers close, then its output ends
-        code = self.proc.wait()
+        code, self.cpu_s = wait_with_cpu(self.proc)
         if self._error is not None:
             raise self._error
         if not self._finished:

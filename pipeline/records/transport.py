@@ -1,4 +1,5 @@
-"""Results as plain data, over pipes to the run's worker processes (figures, recorders).
+"""Results as plain data, over pipes to the run's worker processes (figures, recorders), and the
+CPU those processes used.
 
 A worker receives length-prefixed pickles. What it receives is :func:`plain`: the stage result
 objects become namespaces of their fields and properties, so that unpickling them imports neither
@@ -9,8 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import pickle
 import struct
+import subprocess
+import time
 from types import SimpleNamespace
 from typing import IO, Any
 
@@ -34,6 +38,26 @@ def receive(stream: IO[bytes]) -> Any:
     if len(data) < size:
         raise EOFError
     return pickle.loads(data)
+
+
+def wait_with_cpu(proc: subprocess.Popen[bytes], timeout: float | None = None) -> tuple[int, float | None]:
+    """Wait for ``proc`` to end (at most ``timeout`` seconds: ``subprocess.TimeoutExpired``); its exit
+    status and the CPU seconds it used, user + system, with those of its own children that it waited
+    for (a figure worker's forked copies). The CPU is None if the process was already waited for."""
+    if proc.returncode is not None:
+        return proc.returncode, None
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while True:
+        try:
+            pid, status, usage = os.wait4(proc.pid, 0 if deadline is None else os.WNOHANG)
+        except ChildProcessError:  # waited for elsewhere
+            return proc.wait(), None
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return proc.returncode, usage.ru_utime + usage.ru_stime
+        if deadline is not None and time.monotonic() > deadline:
+            raise subprocess.TimeoutExpired(proc.args, timeout or 0.0)
+        time.sleep(0.002)
 
 
 #: modules whose result objects :func:`plain` turns into namespaces (they import scipy or Pinocchio)

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -88,6 +89,70 @@ def _atlas_spec(folder: Path, count: int) -> Path:
     path = folder / f"atlas{count}.toml"
     path.write_text(text)
     return path
+
+
+def _lookup(values: list) -> Callable[[float, np.ndarray], Any]:
+    """A function of (t, y) that returns ``values`` one after the other."""
+    it = iter(values)
+    return lambda t, y: next(it)
+
+
+def _event(fn: Callable[[float, np.ndarray], float], like: Any) -> Any:
+    """``fn`` as a solve_ivp event, terminal and directed as ``like``."""
+    fn.terminal, fn.direction = like.terminal, like.direction  # type: ignore[attr-defined]
+    return fn
+
+
+def tracking_floor(repeat: int) -> dict:
+    """The paper's tracking stage against its integrator's own cost: the stage, the ``solve_ivp`` calls in
+    it, and those calls replayed with every right-hand side and event value looked up from a first pass
+    (the same values, so scipy takes the same steps, evaluates the same dense output and finds the same
+    event: what remains is the integrator's floor)."""
+    from ..stages import tracking as tracking_module
+    from .experiment import build, run_stages, stage_tracking
+    from .spec import load_spec
+
+    res = run_stages(build(load_spec(ROOT / "experiments" / "paper.toml")), None, lambda _: None, ("maps", "search"))
+    real = tracking_module.solve_ivp
+    calls: list[tuple] = []
+    spent = [0.0]
+
+    def recording(fun: Callable, span: tuple, y0: np.ndarray, events: Any, **kw: Any) -> Any:
+        values: list = []
+        marks: list = []
+
+        def f(t: float, y: np.ndarray) -> np.ndarray:
+            values.append(fun(t, y))
+            return values[-1]
+
+        def g(t: float, y: np.ndarray) -> float:
+            marks.append(events(t, y))
+            return marks[-1]
+
+        start = time.perf_counter()
+        sol = real(f, span, y0, events=_event(g, events), **kw)
+        spent[0] += time.perf_counter() - start
+        calls.append((span, y0, events, kw, values, marks, sol.nfev))
+        return sol
+
+    stage = _best(lambda: stage_tracking(res), repeat)
+    tracking_module.solve_ivp = recording
+    try:
+        stage_tracking(res)
+    finally:
+        tracking_module.solve_ivp = real
+
+    def replay() -> None:
+        for span, y0, events, kw, values, marks, nfev in calls:
+            fun, event = _lookup(values), _event(_lookup(marks), events)
+            assert real(fun, span, y0, events=event, **kw).nfev == nfev  # the same steps
+
+    return {
+        "stage": stage,
+        "integration": spent[0],
+        "integrator_floor": _best(replay, repeat),
+        "rhs_evaluations": sum(c[-1] for c in calls),
+    }
 
 
 def sweep_benchmarks(quick: bool) -> dict:
@@ -238,6 +303,15 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             f"Rerun {out['rerun_samples_per_s']:.0f} samples/s"
         )
 
+        floor = tracking_floor(repeat)
+        out["tracking_s"] = {k: v for k, v in floor.items() if k != "rhs_evaluations"}
+        print(
+            f"tracking, the paper's C_W and circle: the stage {floor['stage']:.2f} s, its solve_ivp calls "
+            f"{floor['integration']:.2f} s ({floor['rhs_evaluations']} right-hand sides), the same calls replayed "
+            f"from a table: {floor['integrator_floor']:.2f} s (scipy's DOP853 stepping, dense output and event: "
+            f"the floor of this integrator; the stage is {floor['stage'] / floor['integrator_floor']:.1f}× it)"
+        )
+
         names = {
             "maps": "maps",
             "loop search": "loop_search",
@@ -245,7 +319,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             "workspace tracking": "tracking",
             "records": "records",
         }
-        runs, cpu, stage_runs, codes = [], [], [], []
+        runs, cpu, stage_runs, codes, parts = [], [], [], [], []
         for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
             start, used = time.perf_counter(), _children_cpu()
             cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
@@ -253,13 +327,16 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             runs.append(time.perf_counter() - start)
             cpu.append(_children_cpu() - used)  # the run's process and every worker it waited for
             codes.append(proc.returncode)
-            stages = json.loads((tmp / f"paper{k}" / "manifest.json").read_text()).get("stage_seconds", {})
-            stage_runs.append({names[key]: v for key, v in stages.items() if key in names})
+            manifest = json.loads((tmp / f"paper{k}" / "manifest.json").read_text())
+            stage_runs.append({names[key]: v for key, v in manifest.get("stage_seconds", {}).items() if key in names})
+            processes = manifest.get("cpu_seconds", {})
+            parts.append({**processes, "imports": cpu[-1] - sum(processes.values())})  # and the interpreter's start
         failed = [c for c in codes if c != 0]
         out["paper_run_status"] = f"exit {failed[0]}" if failed else "complete"  # complete only if every run was
         out["paper_run_s"] = float(np.median(runs))
         out["paper_run_s_range"] = [min(runs), max(runs)]
         out["paper_run_cpu_s"] = float(np.median(cpu))
+        out["paper_run_cpu_parts_s"] = {key: float(np.median([p.get(key, 0.0) for p in parts])) for key in parts[0]}
         out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
         start = time.perf_counter()
@@ -272,6 +349,12 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             f"({out['paper_run_status']}); stages "
             + ", ".join(f"{k} {v:.2f} s" for k, v in out["stage_s"].items())
             + f"; its imports alone, in a fresh process: {out['imports_s']:.2f} s"
+        )
+        print(
+            "paper run, CPU by process (median): "
+            + ", ".join(f"{k} {v:.2f} s" for k, v in out["paper_run_cpu_parts_s"].items())
+            + f" (run: the run's own process from its start; imports: its imports and start before that). On "
+            f"2 cores no schedule ends before half the sum: {out['paper_run_cpu_s'] / 2:.2f} s"
         )
 
         scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}

@@ -128,6 +128,7 @@ def run_spec(
     if res.plant is not None and spec.plant.perturbed:
         shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
     start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
+    cpu_start = time.process_time()
     figures = figures if figures is not None else FigureWorker()
     figures.folder = run_dir / "figures"
     manifest = _manifest(spec, run_id, _now())
@@ -136,6 +137,7 @@ def run_spec(
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
     mcap: RemoteRecorder | None = None
+    rerun_recorder: RemoteRecorder | None = None
     with signals_end_the_run():
         try:
             from ..records.visuals import urdf_visuals
@@ -166,18 +168,17 @@ def run_spec(
             )
             recorders.append(mcap)
             if rerun != "off":
-                recorders.append(
-                    RemoteRecorder(
-                        "run.rrd" if rerun == "save" else "run.rrd and the Rerun stream",
-                        "pipeline.records.rerun:RerunRecorder",
-                        run_id,
-                        rerun,
-                        run_dir / "run.rrd",
-                        rerun_url,
-                        spec.urdf,
-                        res.arm.joint_names,
-                    )
+                rerun_recorder = RemoteRecorder(
+                    "run.rrd" if rerun == "save" else "run.rrd and the Rerun stream",
+                    "pipeline.records.rerun:RerunRecorder",
+                    run_id,
+                    rerun,
+                    run_dir / "run.rrd",
+                    rerun_url,
+                    spec.urdf,
+                    res.arm.joint_names,
                 )
+                recorders.append(rerun_recorder)
             timeline = Timeline(recorders)
 
             def after_stage(result: object) -> None:
@@ -222,7 +223,12 @@ def run_spec(
             status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
         doc = res.results(status, error)
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
-        manifest.update(ended=_now(), status=status, stage_seconds=res.durations)
+        processes = {"run": time.process_time() - cpu_start, "figures": figures.cpu_s}
+        processes.update(
+            {"mcap": mcap.cpu_s if mcap else None, "rerun": rerun_recorder.cpu_s if rerun_recorder else None}
+        )
+        cpu = {k: v for k, v in processes.items() if v is not None}
+        manifest.update(ended=_now(), status=status, stage_seconds=res.durations, cpu_seconds=cpu)
         try:
             write_report(run_dir / "report.md", doc, drawn)
             (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")

@@ -3,6 +3,8 @@
 import json
 import math
 
+import pytest
+
 from pipeline.run.cli import main
 
 KEYS = (
@@ -36,6 +38,11 @@ def test_bench_reports_every_figure(tmp_path, capsys):
         assert math.isfinite(out[key]) and out[key] > 0, key
     assert out["paper_run_status"] == "complete"
     assert set(out["stage_s"]) == {"maps", "loop_search", "simulation", "tracking", "records"}
+    parts = out["paper_run_cpu_parts_s"]
+    assert set(parts) == {"run", "figures", "mcap", "rerun", "imports"} and min(parts.values()) > 0
+    assert sum(parts.values()) == pytest.approx(out["paper_run_cpu_s"], rel=1e-9)
+    floor = out["tracking_s"]
+    assert 0 < floor["integrator_floor"] < floor["integration"] < floor["stage"]
     assert 2 <= out["zeta_nodes"] <= 64
     assert set(out["scaling"]["links"]) == {"2", "3", "5"}
     assert out["atlas_tasks"] == 64

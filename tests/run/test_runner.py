@@ -1,8 +1,10 @@
 """The runner: a short paper run end to end, its run directory, failures and interruptions."""
 
 import json
+import resource
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -47,6 +49,28 @@ def test_short_run_completes_with_every_record(short_run):
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["packages"]["pin"] and manifest["status"] == "complete"
     assert load_spec(run / "spec.toml").initial_loop() == load_spec(run / "spec.toml").initial_loop()
+
+
+def test_the_manifest_gives_each_process_its_cpu(tmp_path):
+    """cpu_seconds against the kernel's own totals, taken here: the workers' sum is what this process's
+    waited-for children used meanwhile (the git lookup of the manifest aside), the run's own share what
+    this process used."""
+
+    def children() -> float:
+        used = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return used.ru_utime + used.ru_stime
+
+    spec = load_spec(ROOT / "experiments" / "paper.toml").replace(SHORTER)
+    before, own = children(), time.process_time()
+    outcome = runner_module.run_spec(spec, tmp_path / "run", rerun="save", progress=lambda _: None)
+    waited, own = children() - before, time.process_time() - own
+    assert outcome.status == "complete", outcome.error
+    cpu = json.loads((tmp_path / "run" / "manifest.json").read_text())["cpu_seconds"]
+    assert set(cpu) == {"run", "figures", "mcap", "rerun"}
+    workers = cpu["figures"] + cpu["mcap"] + cpu["rerun"]
+    assert min(cpu.values()) > 0 and cpu["figures"] > 0.3  # matplotlib's import alone
+    assert waited - 0.3 <= workers <= waited + 1e-6
+    assert 0 < cpu["run"] <= own + 1e-6
 
 
 def test_the_fourier_spec_runs_end_to_end(tmp_path):
