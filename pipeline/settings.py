@@ -76,7 +76,7 @@ class SimulationSettings:
     """``[simulation]``: cycles of the joints around a loop (:mod:`pipeline.stages.simulation`)."""
 
     cycles: int = key(20, ge=1, le=2_000, doc="cycles of joint motion")
-    period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
+    period: float = key(1.0, ge=1e-6, le=1e6, doc="seconds per cycle [s]")
     samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
     integrator: str = key(
         "quadrature",
@@ -91,7 +91,7 @@ class TrackingSettings:
     """``[tracking]``: resolved-rate tracking of a closed workspace path (:mod:`pipeline.stages.tracking`)."""
 
     cycles: int = key(10, ge=1, le=2_000, doc="cycles of the workspace path")
-    period: float = key(1.0, gt=0, le=1e6, doc="seconds per cycle [s]")
+    period: float = key(1.0, ge=1e-6, le=1e6, doc="seconds per cycle [s]")
     samples_per_cycle: int = key(100, ge=4, le=10_000, doc="recorded samples per cycle")
     gain: float = key(0.0, ge=0, le=100.0, doc="proportional feedback on the end-effector error [1/s] (0: the note's)")
     law: str = key(

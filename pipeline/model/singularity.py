@@ -29,8 +29,8 @@ def margin_label(n: int) -> str:
 def singularity_margin(jacobian: np.ndarray) -> np.ndarray:
     """The margin of Jacobians (..., 2, n): det J_G for n = 2, σ_min(J_G) for n > 2."""
     jacobian = np.asarray(jacobian)
-    if jacobian.shape[-1] == 2:
-        return np.linalg.det(jacobian)
+    if jacobian.shape[-1] == 2:  # the 2 × 2 determinant in closed form (LAPACK's batched LU costs ~20× more)
+        return jacobian[..., 0, 0] * jacobian[..., 1, 1] - jacobian[..., 0, 1] * jacobian[..., 1, 0]
     return np.linalg.svd(jacobian, compute_uv=False)[..., -1]
 
 

@@ -149,10 +149,13 @@ class ExperimentResult:
         return [r for r in (self.maps, self.search, self.simulation, self.tracking, self.robustness) if r is not None]
 
 
-def build(spec: Spec) -> ExperimentResult:
+def build(spec: Spec, arm: FreeFloatingArm | None = None) -> ExperimentResult:
     """Load the arm (and the plant, if the spec has one) and check the spec against them (no stage
-    has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy."""
-    arm = FreeFloatingArm(spec.urdf, spec.robot.end_effector)
+    has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy.
+
+    ``arm``: the spec's arm, already loaded from ``spec.urdf`` with ``spec.robot.end_effector`` (a
+    sweep's tasks share one)."""
+    arm = arm if arm is not None else FreeFloatingArm(spec.urdf, spec.robot.end_effector)
     check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
     plant = None
     if spec.plant_urdf is not None:

@@ -36,15 +36,26 @@ def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+@functools.lru_cache(maxsize=4)
+def _arm(urdf: Path, end_effector: str, content: bytes) -> Any:
+    """The arm of a URDF as it reads now (``content``: its bytes, so that an edited file is loaded
+    again), loaded once per worker process rather than once per task (a tenth of an atlas task)."""
+    from ..model.arm import FreeFloatingArm
+
+    return FreeFloatingArm(urdf, end_effector)
+
+
 def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
     """The flattened results.json of ``spec`` run through ``stages`` (names of ``[sweep] stages``)."""
     from ..records.results import check_finite
     from ..run.experiment import build, run_stages
 
     try:
-        res = build(spec)
+        res = build(spec, _arm(spec.urdf, spec.robot.end_effector, spec.urdf.read_bytes()))
     except PipelineError as exc:
         return {"status": "failed", "error": str(exc)}
+    except OSError as exc:  # the URDF went away after the sweep started
+        return {"status": "failed", "error": f"cannot read {spec.urdf}: {exc.strerror or exc}"}
     status, error = "complete", None
     try:
         run_stages(res, progress=lambda _: None, only=stages)

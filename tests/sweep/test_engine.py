@@ -23,7 +23,7 @@ from pipeline.sweep.table import ROWS, TABLE
 from pipeline.sweep.task import flatten
 
 from servers import GrpcServer, free_port
-from specs import SWEEP, write_spec
+from specs import ROOT, SHORT, SWEEP, write_spec
 
 DASK = Path(sys.executable).parent / "dask"
 
@@ -274,3 +274,27 @@ def test_connect_streams_the_atlas_as_rows_arrive(local_sweep, tmp_path):
     batches = len(list((out / ROWS).glob("part-*.parquet")))
     assert f"rows={batches} " in line and "tasks_done" in line  # one image per batch, as it arrived
     assert "/atlas/singular_set" in summary
+
+
+def test_tasks_share_the_arm_until_its_urdf_changes(tmp_path):
+    """One model per worker for every task of a URDF; an edited URDF is a new model. The rows are those
+    of a model loaded afresh for each (the cache cleared)."""
+    from pipeline.sweep import task
+
+    urdf = tmp_path / "arm.urdf"
+    shutil.copyfile(ROOT / "robots" / "paper_2link.urdf", urdf)
+    spec = load_spec(write_spec(tmp_path, SHORT)).replace({"robot.urdf": str(urdf)})
+    task._arm.cache_clear()
+    first, again = task.task_row(spec, ["search"]), task.task_row(spec, ["search"])
+    assert task._arm.cache_info().hits == 1 and first == again
+    text = urdf.read_text()
+    assert text.count('<mass value="10"/>') == 1  # the second link
+    urdf.write_text(text.replace('<mass value="10"/>', '<mass value="8"/>'))
+    edited = task.task_row(spec, ["search"])
+    assert task._arm.cache_info().misses == 2
+    task._arm.cache_clear()
+    assert edited == task.task_row(spec, ["search"])
+    assert edited["loop_search.initial.zeta"] != first["loop_search.initial.zeta"]
+    urdf.unlink()
+    gone = task.task_row(spec, ["search"])
+    assert gone["status"] == "failed" and "arm.urdf" in gone["error"]
