@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import json
+import threading
 import time
 import tomllib
 from collections.abc import Sequence
@@ -36,10 +37,12 @@ def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-@functools.lru_cache(maxsize=4)
-def _arm(urdf: Path, end_effector: str, content: bytes) -> Any:
+@functools.lru_cache(maxsize=8)
+def _arm(urdf: Path, end_effector: str, content: bytes, thread: int) -> Any:
     """The arm of a URDF as it reads now (``content``: its bytes, so that an edited file is loaded
-    again), loaded once per worker process rather than once per task (a tenth of an atlas task)."""
+    again), loaded once per worker thread rather than once per task (a tenth of an atlas task). One
+    per thread: a worker with several threads runs tasks side by side, and an arm's Pinocchio data is
+    scratch space."""
     from ..model.arm import FreeFloatingArm
 
     return FreeFloatingArm(urdf, end_effector)
@@ -51,7 +54,8 @@ def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
     from ..run.experiment import build, run_stages
 
     try:
-        res = build(spec, _arm(spec.urdf, spec.robot.end_effector, spec.urdf.read_bytes()))
+        arm = _arm(spec.urdf, spec.robot.end_effector, spec.urdf.read_bytes(), threading.get_ident())
+        res = build(spec, arm)
     except PipelineError as exc:
         return {"status": "failed", "error": str(exc)}
     except OSError as exc:  # the URDF went away after the sweep started

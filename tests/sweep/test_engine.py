@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -292,6 +293,9 @@ def test_tasks_share_the_arm_until_its_urdf_changes(tmp_path):
     urdf.write_text(text.replace('<mass value="10"/>', '<mass value="8"/>'))
     edited = task.task_row(spec, ["search"])
     assert task._arm.cache_info().misses == 2
+    with ThreadPoolExecutor(1) as other:  # another thread of the worker: its own arm
+        assert other.submit(task.task_row, spec, ["search"]).result() == edited
+    assert task._arm.cache_info().misses == 3
     task._arm.cache_clear()
     assert edited == task.task_row(spec, ["search"])
     assert edited["loop_search.initial.zeta"] != first["loop_search.initial.zeta"]
