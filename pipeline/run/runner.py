@@ -223,11 +223,13 @@ def run_spec(
             status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
         doc = res.results(status, error)
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
-        processes = {"run": time.process_time() - cpu_start, "figures": figures.cpu_s}
-        processes.update(
-            {"mcap": mcap.cpu_s if mcap else None, "rerun": rerun_recorder.cpu_s if rerun_recorder else None}
-        )
-        cpu = {k: v for k, v in processes.items() if v is not None}
+        processes = {
+            "run": time.process_time() - cpu_start,  # this process, from the run's start
+            "figures": figures.cpu_s,
+            "mcap": mcap.cpu_s if mcap else None,
+            "rerun": rerun_recorder.cpu_s if rerun_recorder else None,
+        }
+        cpu = {k: v for k, v in processes.items() if v is not None}  # the workers that ended
         manifest.update(ended=_now(), status=status, stage_seconds=res.durations, cpu_seconds=cpu)
         try:
             write_report(run_dir / "report.md", doc, drawn)
