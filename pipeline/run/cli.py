@@ -55,9 +55,12 @@ def _robot(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from ..records.figure_worker import FigureWorker
+    from .paths import check_out_free
     from .spec import load_spec
 
     spec = load_spec(args.spec)
+    if args.out:
+        check_out_free(Path(args.out))  # before the figure worker starts
     figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
     try:
         from .runner import run_spec

@@ -19,3 +19,15 @@ def writable_new_file(path: Path, option: str) -> None:
         path.unlink()
     except OSError as exc:
         raise PipelineError(f"{option} {path}: cannot write a file there ({exc.strerror})") from None
+
+
+def out_taken(out: Path) -> PipelineError:
+    """The error for an ``--out`` that already holds something."""
+    return PipelineError(f"--out {out} exists and is not an empty directory; refusing to touch it")
+
+
+def check_out_free(out: Path) -> None:
+    """Refuse at once an ``--out`` that already holds something (a file, or a folder with anything in
+    it), before any process starts; the run's own claim on it (creating it) is still the atomic test."""
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        raise out_taken(out)

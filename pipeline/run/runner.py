@@ -29,6 +29,7 @@ from ..records.remote import RemoteRecorder
 from ..records.results import results_dict, write_results
 from ..records.sinks import check_destination
 from .experiment import ExperimentResult, build, run_stages
+from .paths import out_taken
 from .signals import signals_deferred, signals_end_the_run
 from .spec import Spec
 from .timeline import Timeline
@@ -59,7 +60,7 @@ def new_run_dir(spec: Spec, out: Path | None, logs: Path = Path("logs")) -> tupl
                 out.rmdir()  # an empty folder counts as free; creating it again below is the claim
             out.mkdir(parents=True, exist_ok=False)  # atomic: fails if anything took the path meanwhile
         except FileExistsError:
-            raise PipelineError(f"--out {out} exists and is not an empty directory; refusing to touch it") from None
+            raise out_taken(out) from None
         except OSError as exc:
             raise PipelineError(f"--out {out}: cannot create it ({exc.strerror})") from None
         return out, run_id

@@ -93,12 +93,23 @@ def test_same_spec_same_numbers(tmp_path, short_run):
     assert first == second
 
 
-def test_refuses_to_overwrite(tmp_path, short_run, capsys):
+def test_refuses_to_overwrite(tmp_path, short_run, capsys, monkeypatch):
+    """A taken --out (a run, a file) is refused before any worker process starts."""
+
+    def no_worker(*args, **kwargs):
+        raise AssertionError("a figure worker started for a run that is refused")
+
+    monkeypatch.setattr("pipeline.records.figure_worker.FigureWorker", no_worker)
     _, run, _ = short_run
     before = (run / "results.json").read_bytes()
     assert main(["run", str(write_spec(tmp_path)), "--out", str(run)]) == 2
     assert "refusing" in capsys.readouterr().err
     assert (run / "results.json").read_bytes() == before
+    taken = tmp_path / "notes.txt"
+    taken.write_text("mine")
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(taken)]) == 2
+    assert f"--out {taken} exists and is not an empty directory" in capsys.readouterr().err
+    assert taken.read_text() == "mine"
 
 
 def test_default_run_directories_never_collide(tmp_path):
