@@ -25,3 +25,13 @@ def short_run(tmp_path_factory):
     spec = write_spec(folder)
     code = main(["run", str(spec), "--out", str(folder / "run")])
     return code, folder / "run", json.loads((folder / "run" / "results.json").read_text())
+
+
+@pytest.fixture
+def no_figure_worker(monkeypatch):
+    """Fail the test if a figure worker is started (for runs refused as bad input)."""
+
+    def no_worker(*args, **kwargs):
+        raise AssertionError("a figure worker started for a run that is refused")
+
+    monkeypatch.setattr("pipeline.records.figure_worker.FigureWorker", no_worker)

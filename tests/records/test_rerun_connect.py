@@ -62,7 +62,7 @@ def test_replay_connects_to_a_server(server, tmp_path):
     assert any(line.startswith("/maps/curvature ") for line in received)
 
 
-def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys):
+def test_connect_without_a_server_is_refused_before_any_work(tmp_path, capsys, no_figure_worker):
     url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
     out = tmp_path / "run"
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "connect", "--rerun-url", url]) == 2

@@ -93,13 +93,8 @@ def test_same_spec_same_numbers(tmp_path, short_run):
     assert first == second
 
 
-def test_refuses_to_overwrite(tmp_path, short_run, capsys, monkeypatch):
+def test_refuses_to_overwrite(tmp_path, short_run, capsys, no_figure_worker):
     """A taken --out (a run, a file) is refused before any worker process starts."""
-
-    def no_worker(*args, **kwargs):
-        raise AssertionError("a figure worker started for a run that is refused")
-
-    monkeypatch.setattr("pipeline.records.figure_worker.FigureWorker", no_worker)
     _, run, _ = short_run
     before = (run / "results.json").read_bytes()
     assert main(["run", str(write_spec(tmp_path)), "--out", str(run)]) == 2
