@@ -57,10 +57,12 @@ def _run(args: argparse.Namespace) -> int:
     from ..records.figure_worker import FigureWorker
     from ..records.sinks import check_destination
     from .paths import check_out_free
-    from .spec import load_spec
+    from .spec import check_urdfs, load_spec
 
     spec = load_spec(args.spec)
-    if args.out:  # bad output and a Rerun server that does not answer: refused before the figure worker starts
+    # a bad URDF or output, a Rerun server that does not answer: refused before the figure worker starts
+    check_urdfs(spec)
+    if args.out:
         check_out_free(Path(args.out))
     check_destination(args.rerun, args.rerun_url)
     figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them

@@ -316,6 +316,19 @@ def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequ
             )
 
 
+def check_urdfs(spec: Spec) -> None:
+    """The checks of the spec's URDFs that need no Pinocchio, for a command to make before it starts
+    anything: each one as a planar arm (:func:`pipeline.model.urdf.describe_urdf`), and the spec
+    against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them."""
+    from ..model.urdf import describe_urdf
+
+    joints = describe_urdf(spec.urdf).revolute_joints
+    limits = [j.limits if j.limits is not None else (-math.inf, math.inf) for j in joints]
+    check_against_arm(spec, [j.name for j in joints], limits)
+    if spec.plant_urdf is not None:
+        describe_urdf(spec.plant_urdf)
+
+
 def describe_keys() -> str:
     """Every section's keys with defaults, bounds and units (``python -m pipeline keys``)."""
     lines = []

@@ -73,11 +73,28 @@ def test_bad_numbers_and_names_are_refused_before_any_work(capsys, tmp_path, old
     refused(capsys, tmp_path, ["run", str(write_spec(tmp_path, SHORT.replace(old, new, 1)))], needle)
 
 
-def test_a_start_outside_the_joint_limits_is_a_spec_error(capsys, tmp_path):
+def test_a_start_outside_the_joint_limits_is_a_spec_error(capsys, tmp_path, no_figure_worker):
     text = SHORT.replace("[1.75, -0.15]", "[1.75, -7.0]")
     refused(
         capsys, tmp_path, ["run", str(write_spec(tmp_path, text))], "start.theta[1] = -7 rad is outside joint 'joint2'"
     )
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        ('type="revolute"', 'type="prismatic"', "joint 'joint1': type 'prismatic' is not allowed"),
+        ('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', "joint 'joint1': axis 1 0 0 is not along ±z"),
+        ('<mass value="10"/>', '<mass value="0"/>', "mass must be > 0"),
+    ],
+)
+def test_a_run_on_a_bad_urdf_is_refused_before_any_process_starts(capsys, tmp_path, no_figure_worker, old, new, needle):
+    text = (ROOT / "robots" / "paper_2link.urdf").read_text()
+    assert old in text
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text.replace(old, new, 1))
+    spec = write_spec(tmp_path, SHORT.replace("{urdf}", str(urdf)))
+    refused(capsys, tmp_path, ["run", str(spec)], needle)
 
 
 @pytest.mark.parametrize(
