@@ -155,9 +155,7 @@ class FreeFloatingArm:
         self._ee_frame = self.model.getFrameId(end_effector)
         self.joint_names = tuple(j.name for j in self.description.revolute_joints)
         #: (n, 2) lower and upper joint limits, rad (±inf for a continuous joint)
-        self.joint_limits = np.array(
-            [j.limits if j.limits is not None else (-np.inf, np.inf) for j in self.description.revolute_joints]
-        )
+        self.joint_limits = np.array([j.bounds for j in self.description.revolute_joints])
         self.n = len(self.joint_names)
         model = self.model
         # q layout of each arm joint: (start index, 1 for a revolute joint, 2 for a continuous one)

@@ -21,6 +21,7 @@ Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the 
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,11 @@ class ChainJoint:
     child: str
     axis_sign: float  #: +1 for an axis along +z, -1 along -z, 0 for a fixed joint
     limits: tuple[float, float] | None = None  #: (lower, upper) of a revolute joint, rad; None: continuous or fixed
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(lower, upper) [rad]: the limits, or ±inf for a joint without them (continuous)."""
+        return self.limits if self.limits is not None else (-math.inf, math.inf)
 
 
 @dataclass(frozen=True)

@@ -323,8 +323,7 @@ def check_urdfs(spec: Spec) -> None:
     from ..model.urdf import describe_urdf
 
     joints = describe_urdf(spec.urdf).revolute_joints
-    limits = [j.limits if j.limits is not None else (-math.inf, math.inf) for j in joints]
-    check_against_arm(spec, [j.name for j in joints], limits)
+    check_against_arm(spec, [j.name for j in joints], [j.bounds for j in joints])
     if spec.plant_urdf is not None:
         describe_urdf(spec.plant_urdf)
 
