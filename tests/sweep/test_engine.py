@@ -278,8 +278,8 @@ def test_connect_streams_the_atlas_as_rows_arrive(local_sweep, tmp_path):
 
 
 def test_tasks_share_the_arm_until_its_urdf_changes(tmp_path):
-    """One model per worker for every task of a URDF; an edited URDF is a new model. The rows are those
-    of a model loaded afresh for each (the cache cleared)."""
+    """One model per worker thread for every task of a URDF; an edited URDF is a new model. The rows are
+    those of a model loaded afresh (the cache cleared)."""
     from pipeline.sweep import task
 
     urdf = tmp_path / "arm.urdf"
