@@ -11,6 +11,7 @@ class                     exit code  meaning
 :class:`UrdfError`        2          a URDF that is missing, malformed or not a planar arm
 :class:`SpecError`        2          an unknown key, a missing key, a wrong type or value
 :class:`StageError`       1          a stage could not produce a valid result
+:class:`NoLoopFound`      1          the loop search's answer: the family has no loop to run
 ========================  =========  =====================================================
 
 A signal ends a run with 128 + its number (:class:`RunInterrupted`): 130 for SIGINT (Ctrl-C), 143
@@ -43,6 +44,17 @@ class StageError(PipelineError):
     """A stage could not produce a valid result (no convergence, a dynamic singularity, ...)."""
 
     exit_code = EXIT_FAILED_RUN
+
+
+class NoLoopFound(StageError):
+    """The loop search's answer is that the family has no loop to run: ``outcome`` is ``"no_root"``
+    (no loop reaches the target ζ) or ``"singular"`` (every loop that does meets the singular set or
+    leaves the joint limits). A run ends with exit status 1; a sweep task records it as a complete row
+    with that outcome (an answer, not an error)."""
+
+    def __init__(self, outcome: str, message: str):
+        self.outcome = outcome
+        super().__init__(message)
 
 
 class RunInterrupted(BaseException):

@@ -36,6 +36,10 @@ class _Required:
 REQUIRED: Any = _Required()  #: the default of a key that a spec must give
 
 
+ANGLE_BOUND = 1000.0  #: rad, the largest angle a spec may give (a start, a loop's orientation, a published ζ)
+POSITION_BOUND = 1000.0  #: m (rad for θ0), the largest base position or path offset a spec may give
+
+
 def key(
     default: Any = REQUIRED,
     *,

@@ -86,6 +86,9 @@ class SimulationSettings:
     )
 
 
+CIRCLE_BOUND = 100.0  #: m, the largest circle centre offset (ten times the reach of the largest arms in orbit)
+
+
 @dataclass(frozen=True)
 class TrackingSettings:
     """``[tracking]``: resolved-rate tracking of a closed workspace path (:mod:`pipeline.stages.tracking`)."""
@@ -119,7 +122,11 @@ class TrackingSettings:
         "to put the end effector back on the path's first point (a start off the loop, in its null space)",
     )
     circle_center: tuple[float, ...] | None = key(
-        None, length=2, doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W"
+        None,
+        length=2,
+        ge=-CIRCLE_BOUND,
+        le=CIRCLE_BOUND,
+        doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W",
     )
 
 

@@ -1,5 +1,6 @@
 """Servers the tests start on loopback and stop by their own process ids."""
 
+import contextlib
 import os
 import signal
 import socket
@@ -32,18 +33,22 @@ class GrpcServer:
             stdout=self.log,
             stderr=subprocess.STDOUT,
             env=dict(os.environ, RERUN_ANALYTICS="false"),
+            process_group=0,  # `rerun` is a wrapper around the native server: both are stopped as a group
         )
         wait_for_server(self.url, 30.0)
 
     def stop(self) -> None:
-        """Ctrl-C the server (it finishes the saved stream), then collect what it received."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        """Ctrl-C the server's process group (it finishes the saved stream), then collect what it received;
+        whatever of the group is still there after 30 s is killed."""
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            self.proc.wait(30)
+        except subprocess.TimeoutExpired:
+            pass
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait()
         self.log.close()
 
     def received_summary(self) -> str:

@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..schema import REQUIRED, key
+from ..schema import ANGLE_BOUND, REQUIRED, key
 from .family import TWO_PI, PlaneLoop
 
 MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
@@ -41,7 +41,7 @@ class EllipseTable:
 
     a: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along u = (cos φ, sin φ) [rad]")
     b: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along v = (−sin φ, cos φ) [rad]")
-    phi: float = key(REQUIRED, doc="angle of the a-axis from the θ_p axis [rad]")
+    phi: float = key(REQUIRED, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="angle of the a-axis from the θ_p axis [rad]")
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,11 @@ class EllipseLoop(PlaneLoop):
 
     def describe(self) -> dict[str, Any]:
         return {"a": self.a, "b": self.b, "phi": self.phi}
+
+    @property
+    def simple(self) -> bool:
+        """An ellipse never crosses itself."""
+        return True
 
     @property
     def axes(self) -> tuple[np.ndarray, np.ndarray]:

@@ -47,6 +47,29 @@ def _winding_numbers(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.rint(np.sum(np.arctan2(cross, dot), axis=1) / TWO_PI).astype(int)
 
 
+def self_crossings(polygon: np.ndarray) -> int:
+    """How many pairs of non-adjacent edges of the closed polygon (V, 2) cross (0: a simple loop).
+
+    Edges i and j cross where the ends of each lie strictly on opposite sides of the other
+    (orientation signs of the 2-D cross products); all pairs at once."""
+    a = np.asarray(polygon, float)
+    b = np.roll(a, -1, axis=0)
+    d = b - a  # (V, 2) edge vectors
+
+    def side(k: np.ndarray, pts: np.ndarray) -> np.ndarray:  # cross(d_k, pts - a_k) for every k and point
+        rel = pts[None, :, :] - a[:, None, :]
+        return d[:, None, 0] * rel[..., 1] - d[:, None, 1] * rel[..., 0]
+
+    idx = np.arange(len(a))
+    s_a, s_b = side(idx, a), side(idx, b)  # (edge k, edge j's start / end)
+    straddle = s_a * s_b < 0  # edge j's ends on opposite sides of edge k's line
+    cross = straddle & straddle.T
+    v = len(a)
+    i, j = np.triu_indices(v, 2)
+    keep = ~((i == 0) & (j == v - 1))  # the last edge meets the first at the start
+    return int(np.count_nonzero(cross[i[keep], j[keep]]))
+
+
 @dataclass(frozen=True)
 class PlaneLoop(ABC):
     """A closed path in the (θ_p, θ_q) plane through ``start``, embedded in the n joints."""
@@ -93,6 +116,13 @@ class PlaneLoop(ABC):
         """The parameters by name, as plain JSON values (``a``, ``b``, ``phi``; ``cos``, ``sin``)."""
 
     # ---------------------------------------------------------------- shared
+    @property
+    def simple(self) -> bool:
+        """Whether the loop does not cross itself (:data:`BOUNDARY_SAMPLES` samples). Only then is
+        :attr:`area` the area it encloses; a crossing loop's signed area weights each region by
+        its winding number."""
+        return self_crossings(self.plane_points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)) == 0
+
     @property
     def start_in_plane(self) -> np.ndarray:
         return np.array([self.start[self.plane[0]], self.start[self.plane[1]]])

@@ -46,8 +46,12 @@ class FourierTable:
     """``[loop]`` keys of ``family = "fourier"``."""
 
     harmonics: int = key(REQUIRED, ge=1, le=64, doc="K, harmonics per joint")
-    cos: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2, doc="[[C_11, …, C_1K], [C_21, …, C_2K]] [rad]")
-    sin: tuple[tuple[float, ...], ...] = key(REQUIRED, length=2, doc="[[S_11, …, S_1K], [S_21, …, S_2K]] [rad]")
+    cos: tuple[tuple[float, ...], ...] = key(
+        REQUIRED, length=2, ge=-TWO_PI, le=TWO_PI, doc="[[C_11, …, C_1K], [C_21, …, C_2K]] [rad]"
+    )
+    sin: tuple[tuple[float, ...], ...] = key(
+        REQUIRED, length=2, ge=-TWO_PI, le=TWO_PI, doc="[[S_11, …, S_1K], [S_21, …, S_2K]] [rad]"
+    )
 
     def __post_init__(self) -> None:
         for name in ("cos", "sin"):

@@ -151,6 +151,7 @@ class FreeFloatingArm:
             raise UrdfError(
                 f"{urdf}: no link or joint named '{end_effector}' for the end effector (links: {', '.join(links)})"
             )
+        self.description.check_end_effector(end_effector)
         self.end_effector = end_effector
         self._ee_frame = self.model.getFrameId(end_effector)
         self.joint_names = tuple(j.name for j in self.description.revolute_joints)

@@ -2,7 +2,7 @@ r"""Dynamic singularities: where the generalized Jacobian J_G loses rank.
 
 The **singularity margin** m(θ) measures the distance from rank loss:
 
-- n = 2: :math:`m = \det J_G(\theta)` [m²], signed, independent of θ0 (J_G rotates with the
+- n = 2: :math:`m = \det J_G(\theta)` [m²/rad²], signed, independent of θ0 (J_G rotates with the
   base); a closed path that keeps one sign of it crosses no dynamic singularity;
 - n > 2: :math:`m = \sigma_{min}(J_G(\theta))` [m/rad], the smallest singular value, ≥ 0, so
   only its size can be watched.
@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-#: below this |margin| a configuration counts as singular (m² for n = 2, m/rad for n > 2)
+#: below this |margin| a configuration counts as singular (m²/rad² for n = 2, m/rad for n > 2)
 SINGULAR_THRESHOLD = 1e-6
 
 
 def margin_unit(n: int) -> str:
     """The unit of the singularity margin of an n-joint arm."""
-    return "m²" if n == 2 else "m/rad"
+    return "m²/rad²" if n == 2 else "m/rad"
 
 
 def margin_label(n: int) -> str:

@@ -7,9 +7,12 @@ robot is what the momentum equations of the note assume:
 - every joint is revolute (or continuous) about ±z, or fixed; no prismatic, floating or
   planar joints, no tilted axis, and no roll or pitch in a joint origin, so that every
   body moves in the xy plane;
-- every link that has an ``<inertial>`` has a positive mass and a positive izz (the moment of
-  inertia about the world z axis through its CoM, kg·m²); links without one are massless
-  frames (the end effector, for instance);
+- every link that has an ``<inertial>`` has a mass from a milligram to 10⁹ kg and a positive izz
+  (the moment of inertia about the world z axis through its CoM, kg·m²); links without one are
+  massless frames on fixed joints (the end effector, for instance), and every body a revolute
+  joint moves has a mass;
+- no DTD or entity (Pinocchio's parser and this one would read the file differently), and
+  offsets within 1 km;
 - every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none), and no
   joint mimics another;
 - every inertia tensor is one a rigid body can have: positive semi-definite, its principal
@@ -31,6 +34,10 @@ import numpy as np
 from ..errors import UrdfError
 
 _TOL = 1e-9
+MAX_URDF_BYTES = 16 << 20  #: the largest URDF read
+MASS_RANGE = (1e-6, 1e9)  #: kg, a link's mass: a milligram to a million tonnes
+MAX_INERTIA = 1e12  #: kg·m², the largest inertia component
+MAX_OFFSET = 1e3  #: m, the largest joint origin or CoM offset
 _REVOLUTE = ("revolute", "continuous")
 
 
@@ -63,6 +70,25 @@ class ArmDescription:
     @property
     def revolute_joints(self) -> tuple[ChainJoint, ...]:
         return tuple(j for j in self.joints if j.type in _REVOLUTE)
+
+    @property
+    def base_fixed(self) -> tuple[str, ...]:
+        """The links and joints fixed to the base (the base link and what fixed joints carry before
+        the first revolute joint): no joint moves them, so none can be an end effector."""
+        names = [self.base_link]
+        for j in self.joints:
+            if j.type in _REVOLUTE:
+                break
+            names += [j.name, j.child]
+        return tuple(names)
+
+    def check_end_effector(self, name: str) -> None:
+        """Refuse an end effector that no joint moves (the base, or a frame fixed to it)."""
+        if name in self.base_fixed:
+            raise UrdfError(
+                f"{self.path}: the end effector '{name}' is fixed to the base '{self.base_link}': no joint moves "
+                "it, so it has no generalized Jacobian; name a link the arm carries (robot.end_effector)"
+            )
 
 
 def _floats(text: str | None, count: int, where: str) -> np.ndarray:
@@ -97,8 +123,11 @@ def _check_link(link: ET.Element, where: str) -> None:
     if mass_el is None:
         raise UrdfError(f"{where}: <inertial> has no <mass>")
     mass = _floats(mass_el.get("value"), 1, f"{where} mass")[0]
-    if mass <= 0:
-        raise UrdfError(f"{where}: mass must be > 0 (got {mass:g} kg)")
+    if not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
+        raise UrdfError(
+            f"{where}: mass must be between {MASS_RANGE[0]:g} and {MASS_RANGE[1]:g} kg (got {mass:g} kg; a link "
+            "that carries no mass is a frame on a fixed joint)"
+        )
     inertia = inertial.find("inertia")
     if inertia is None:
         raise UrdfError(f"{where}: <inertial> has no <inertia>")
@@ -106,6 +135,8 @@ def _check_link(link: ET.Element, where: str) -> None:
     vals = {}
     for name in names:
         vals[name] = _floats(inertia.get(name, "0"), 1, f"{where} inertia {name}")[0]
+        if abs(vals[name]) > MAX_INERTIA:
+            raise UrdfError(f"{where}: inertia {name} = {vals[name]:g} kg·m² is beyond {MAX_INERTIA:g} kg·m²")
     tensor = np.array(
         [
             [vals["ixx"], vals["ixy"], vals["ixz"]],
@@ -126,6 +157,11 @@ def _check_link(link: ET.Element, where: str) -> None:
             "motion uses izz only; for a flat body give ixx = iyy = izz/2"
         )
     origin = inertial.find("origin")
+    com = _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} inertial xyz")
+    if np.max(np.abs(com)) > MAX_OFFSET:
+        raise UrdfError(
+            f"{where}: the CoM offset {origin.get('xyz') if origin is not None else ''} is beyond {MAX_OFFSET:g} m"
+        )
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} inertial rpy")
     rot = _rotation_rpy(rpy)
     izz_world = (rot @ tensor @ rot.T)[2, 2]
@@ -163,7 +199,11 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
         )
     limits = None
     origin = joint.find("origin")
-    _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
+    xyz = _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
+    if np.max(np.abs(xyz)) > MAX_OFFSET:
+        raise UrdfError(
+            f"{where}: origin xyz {origin.get('xyz') if origin is not None else ''} is beyond {MAX_OFFSET:g} m"
+        )
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
     if abs(rpy[0]) > _TOL or abs(rpy[1]) > _TOL:
         raise UrdfError(
@@ -198,8 +238,18 @@ def describe_urdf(path: str | Path) -> ArmDescription:
     path = Path(path)
     if not path.is_file():
         raise UrdfError(f"URDF file not found: {path}")
+    size = path.stat().st_size
+    if size > MAX_URDF_BYTES:
+        raise UrdfError(f"{path}: {size} bytes; a URDF of a planar arm is far smaller (at most {MAX_URDF_BYTES})")
+    raw = path.read_bytes()
+    if b"<!doctype" in raw.lower() or b"<!entity" in raw.lower():
+        raise UrdfError(
+            f"{path}: the file has a DTD (<!DOCTYPE …> or <!ENTITY …>); Pinocchio's URDF parser does not read "
+            "entities the way this check does (an entity's value is silently dropped), so neither is allowed: "
+            "write the values in place"
+        )
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(raw)
     except ET.ParseError as exc:
         raise UrdfError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
@@ -256,6 +306,19 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         link = below[0].child
     if len(chain) != len(joints):
         raise UrdfError(f"{path}: some joints are not connected to the base '{base}'")
+    bodies: list[tuple[str, list[str]]] = []  # (revolute joint, the links of the rigid body it moves)
+    for j in chain:
+        if j.type in _REVOLUTE:
+            bodies.append((j.name, [j.child]))
+        elif bodies:
+            bodies[-1][1].append(j.child)
+    for mover, body in bodies:
+        if all(links[name].find("inertial") is None for name in body):
+            names = ", ".join(f"'{name}'" for name in body)
+            raise UrdfError(
+                f"{path}: link {names} moves with joint '{mover}' but has no <inertial>: a moving body needs a "
+                "mass (as an explicit zero mass is refused, so is a missing one); give it an <inertial>"
+            )
     description = ArmDescription(path, root.get("name", path.stem), base, tuple(chain))
     if len(description.revolute_joints) < 2:
         raise UrdfError(

@@ -103,12 +103,13 @@ def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
                     alpha=0.6,
                     label="traced ζ = target" if k == 0 and p is branch[0] else None,
                 )
-    if search.result.success and search.result.loop != search.loop:
+    if search.result.success and search.result.loop != search.selected:
         _loop_line(
             ax, search.result.loop, color="tab:red", lw=1.2, ls="--", label=f"first root ({search.result.method})"
         )
     mode = search.selection.mode if search.selection is not None else "first"
-    _loop_line(ax, search.loop, color="tab:green", lw=2, label=f"selected ({mode})")
+    if search.selected is not None:
+        _loop_line(ax, search.selected, color="tab:green", lw=2, label=f"selected ({mode})")
     if search.alternative is not None and search.alternative.success:
         _loop_line(
             ax,
@@ -163,7 +164,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     assert m is not None
     fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
     p, q = m.plane
-    shown = [res.initial_loop] + ([res.search.loop] if res.search is not None else [])
+    shown = [res.initial_loop] + ([res.search.selected] if res.search is not None and res.search.selected else [])
     ring = np.vstack([loop.plane_points(np.linspace(0.0, 1.0, 200)) for loop in shown])
     c = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
     half = 0.75 * float(np.max(ring.max(axis=0) - ring.min(axis=0)))
@@ -298,7 +299,8 @@ def figure_curve(res: ExperimentResult, path: Path) -> None:
     if search.reference is not None:
         marks.append((search.reference.loop, "D", "the note's ellipse II"))
     mode = search.selection.mode if search.selection is not None else "first"
-    marks.append((search.loop, "*", f"selected ({mode})"))
+    if search.selected is not None:
+        marks.append((search.selected, "*", f"selected ({mode})"))
     for loop, marker, label in marks:
         if isinstance(loop, EllipseLoop):
             phi = np.pi - (np.pi - loop.phi) % (2 * np.pi)

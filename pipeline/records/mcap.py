@@ -56,7 +56,7 @@ if TYPE_CHECKING:
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
 
-#: one cell of ``/maps/grid``: F [rad⁻¹], the singularity margin [m² or m/rad], and F's colour
+#: one cell of ``/maps/grid``: F [rad⁻¹], the singularity margin [m²/rad² or m/rad], and F's colour
 GRID_CELL = np.dtype(
     [("curvature", "<f8"), ("singularity", "<f8"), ("red", "u1"), ("green", "u1"), ("blue", "u1"), ("alpha", "u1")]
 )

@@ -104,10 +104,39 @@ def _lines(entity: Any) -> list[np.ndarray]:
     return [np.array([[p.x, p.y] for p in line.points]) for line in entity.lines]
 
 
+class UnreadableRecord(ValueError):
+    """A channel of the file whose messages do not decode into the records that write it."""
+
+
+@dataclass
+class _Cursor:
+    """Where the reader is, for the message of an error."""
+
+    where: str = "the file's metadata and attachments"
+
+    def __call__(self, topic: str) -> None:
+        self.where = f"channel {topic}"
+
+
 def read_run(path: str | Path) -> RecordedRun:
-    """Decode ``path`` (a run.mcap) into the record items of the run."""
+    """Decode ``path`` (a run.mcap) into the record items of the run.
+
+    Raises :class:`UnreadableRecord` naming the channel where a schema, a message or a channel's
+    metadata is not what the run writes (a damaged or crafted file)."""
+    cursor = _Cursor()
+    try:
+        return _read_run(path, cursor)
+    except UnreadableRecord:
+        raise
+    except Exception as exc:
+        raise UnreadableRecord(f"{cursor.where}: {type(exc).__name__}: {exc}") from None
+
+
+def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
+    factory = DecoderFactory()
+    decoders: dict[int, Any] = {}
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = make_reader(f)
         metadata: dict[str, str] = {}
         for record in reader.iter_metadata():
             if record.name == "run":
@@ -120,8 +149,14 @@ def read_run(path: str | Path) -> RecordedRun:
         grid: tuple[float, Any, dict[str, str]] | None = None
         contours: list[tuple[float, Any]] = []
         joint_names: list[str] = []
-        for _, channel, message, decoded in reader.iter_decoded_messages():
+        for schema, channel, message in reader.iter_messages():
             topic = channel.topic
+            at(topic)
+            if channel.id not in decoders:
+                decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+            if decoders[channel.id] is None:
+                raise UnreadableRecord(f"channel {topic}: no decoder for encoding {channel.message_encoding!r}")
+            decoded = decoders[channel.id](message.data)
             when = (message.log_time - start_ns) / 1e9
             if topic == "/events":
                 items.append((when, EventRecord(decoded.message, _LEVELS.get(int(decoded.level), "Info"))))
@@ -146,6 +181,7 @@ def read_run(path: str | Path) -> RecordedRun:
                 elif kind == "joint_states" and not joint_names:
                     joint_names = [j.name for j in decoded.joints]
     if grid is not None and contours:
+        at("/maps/grid")
         grid_when, g, meta = grid
         axis = np.array(json.loads(meta["axis"]))
         from .mcap import GRID_CELL  # the cell layout the writer used
@@ -167,12 +203,16 @@ def read_run(path: str | Path) -> RecordedRun:
         if loops:
             items.append((when, LoopCurves(loops)))
     for topic, (meta, iterates) in searches.items():
+        at(topic)
         names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
         search = SearchRecord(topic.removeprefix("/loop_search/"), iterates, names, float(meta["step"]))
         items.append((float(meta["t0"]), search))
-    items += [(m.t0, _motion(stage, m)) for stage, m in motions.items() if m.states]
+    for stage, m in motions.items():
+        at(f"/{stage}/state")
+        if m.states:
+            items.append((m.t0, _motion(stage, m)))
     items.sort(key=lambda item: (item[0], _RANK[type(item[1])]))
     return RecordedRun(metadata, attachments, joint_names, items)
 
 
-__all__ = ["RecordedRun", "read_run"]
+__all__ = ["RecordedRun", "UnreadableRecord", "read_run"]

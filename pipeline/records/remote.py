@@ -12,7 +12,9 @@ closes its recorder when told to or when its input ends (the run's process died)
 finished either way. The first error of a call (a full disk) comes back at once; the next call
 here raises it, so the run stops at the next stage. After an error the child drops what it is
 sent but still closes its recorder. :meth:`RemoteRecorder.close` waits for the child and raises
-the first error, or says that the child died before its file was finished.
+the first error, or says that the child died before its file was finished; a child that has not
+finished within :data:`CLOSE_TIMEOUT` is killed (and kills itself by an alarm, should the run's
+process be gone), so that no recorder outlives its run.
 """
 
 from __future__ import annotations
@@ -26,10 +28,13 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from typing import IO, Any
 
 from ..errors import PipelineError
 from .transport import plain, receive, send, wait_with_cpu
+
+CLOSE_TIMEOUT = 180.0  #: seconds a recorder process may take to finish its file once told to close
 
 
 class RemoteRecorder:
@@ -48,6 +53,8 @@ class RemoteRecorder:
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             process_group=0,
+            # the SDKs' own log lines (Rerun's file writer failing) say again what the run reports once
+            env={**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "off")},
         )
         assert self.proc.stdin is not None and self.proc.stdout is not None
         self._writer = threading.Thread(target=self._write, args=(self.proc.stdin,), daemon=True)
@@ -86,12 +93,25 @@ class RemoteRecorder:
     def record(self, item: Any, t0: float) -> None:
         self.call("record", item, t0)
 
-    def close(self) -> None:
-        """Wait until the child has recorded everything and closed its recorder; raise its first error."""
+    def close(self, timeout: float | None = None) -> None:
+        """Wait until the child has recorded everything and closed its recorder; raise its first error.
+        A child that has not finished ``timeout`` seconds (default :data:`CLOSE_TIMEOUT`) after the close
+        was sent (stuck in a library, a disk that blocks) is killed with its process group, and the
+        error names its file."""
+        timeout = CLOSE_TIMEOUT if timeout is None else timeout
         self._calls.put(("close",))
         self._calls.put(None)
-        self._writer.join()
-        self._reader.join()  # the child answers close, then its output ends
+        deadline = time.monotonic() + timeout
+        self._writer.join(timeout)
+        self._reader.join(max(0.0, deadline - time.monotonic()))  # the child answers close, then its output ends
+        if self._reader.is_alive():
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            wait_with_cpu(self.proc)
+            raise PipelineError(
+                f"the process writing {self.name} had not finished the file {timeout:g} s after the run's last "
+                "record; it was stopped, and the file may be incomplete"
+            )
         code, self.cpu_s = wait_with_cpu(self.proc)
         if self._error is not None:
             raise self._error
@@ -111,9 +131,11 @@ def _portable(exc: BaseException) -> BaseException:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
-def serve(calls: IO[bytes], replies: IO[bytes]) -> None:
+def serve(calls: IO[bytes], replies: IO[bytes]) -> Any:
     """The child's loop: build the recorder, make its calls in order, close it at ("close",) or at the
-    end of the input; answer the first error at once and ("closed", None) at the end."""
+    end of the input; answer the first error at once and ("closed", None) at the end. Returns the
+    recorder, for the caller to keep until the process ends (a Rerun stream whose sink failed blocks
+    in its finalizer)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError):
         os.nice(10)  # the run's own process comes first
@@ -130,6 +152,7 @@ def serve(calls: IO[bytes], replies: IO[bytes]) -> None:
         except EOFError:
             message = ("close",)
         if message[0] == "close":
+            signal.alarm(int(CLOSE_TIMEOUT))  # a close stuck in a library ends this process, run or no run
             try:
                 if recorder is not None:
                     recorder.close()
@@ -137,7 +160,7 @@ def serve(calls: IO[bytes], replies: IO[bytes]) -> None:
                 if not failed:
                     reply("error", _portable(exc))
             reply("closed", None)
-            return
+            return recorder
         if failed:
             continue
         try:
@@ -156,6 +179,6 @@ def serve(calls: IO[bytes], replies: IO[bytes]) -> None:
 if __name__ == "__main__":
     answers = sys.stdout.buffer
     sys.stdout = sys.stderr  # whatever a library prints must not reach the replies
-    serve(sys.stdin.buffer, answers)
+    kept = serve(sys.stdin.buffer, answers)  # never finalized: the process ends below
     answers.flush()
     os._exit(0)  # the file is closed and answered: the SDKs' teardown would only delay the run

@@ -18,13 +18,20 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def _area(d: dict[str, Any]) -> str:
+    """A loop's area in words: the enclosed area of a simple loop, the winding-weighted one of a crossing loop."""
+    if d.get("area") is not None:
+        return f"area {d['area']:.6f} rad²"
+    return f"crosses itself, winding-weighted area {d['winding_area']:.6f} rad²"
+
+
 def _loop(d: dict[str, Any]) -> str:
     """A loop's parameters in words: a, b, φ for an ellipse; the harmonics and area otherwise."""
     if d["family"] == "ellipse":
         return f"a = {d['a']:.5f}, b = {d['b']:.5f}, φ = {d['phi']:.5f}"
     if d["family"] == "fourier":
-        return f"Fourier, K = {len(d['cos'][0])}, area {d['area']:.6f} rad²"
-    return f"{d['family']}, area {d['area']:.6f} rad²"
+        return f"Fourier, K = {len(d['cos'][0])}, {_area(d)}"
+    return f"{d['family']}, {_area(d)}"
 
 
 def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> list[str]:
@@ -46,13 +53,14 @@ def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> li
             f"{rc['clearance']:.3f} rad |"
         )
     for r in [first] + ([ls["alternative"]] if "alternative" in ls else []):
-        c = r["converged"]
+        c = r["converged"] if r["success"] else r["last_iterate"]
+        state = "" if r["success"] else " (did not converge: its last iterate)"
         lines.append(
-            f"| first root, {r['method']} | {_loop(ref) if ref else '—'} | {_loop(c)}, ζ = {c['zeta']:.1e} "
+            f"| first root, {r['method']}{state} | {_loop(ref) if ref else '—'} | {_loop(c)}, ζ = {c['zeta']:.1e} "
             f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations), clearance "
             f"{r['check']['clearance']:.3f} rad |"
         )
-    if "converged" in ls:
+    if ls.get("converged", {}).get("zeta") is not None:
         conv = ls["converged"]
         lines.append(
             f"| selected loop ({ls['select']}) | — | {_loop(conv)}, ζ = {conv['zeta']:.1e}, clearance "
@@ -80,22 +88,22 @@ def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> li
                 f"the nearest traced loop has a = {near['a']:.5f}, φ = {near['phi']:.5f} "
                 f"(clearance {near['clearance']:.3f} rad; ellipse II's own {ref['check']['clearance']:.3f} rad)."
             )
-    if ls.get("best_ellipse_clearance") is not None and "converged" in ls:
+    if ls.get("best_ellipse_clearance") is not None and ls.get("converged", {}).get("clearance") is not None:
         best, chosen = ls["best_ellipse_clearance"], ls["converged"]["clearance"]
         lines += [
             "",
             f"Optimal loop: clearance {chosen:.3f} rad against {best:.3f} rad for the safest Eq. (8) "
             f"ellipse of the same area" + (f" ({chosen / best:.2f}×)." if best > 0 else "."),
         ]
-    if ls.get("warning"):
-        lines += ["", f"Warning: {ls['warning']}"]
-    if "check" in ls:
+    if ls.get("outcome"):
+        lines += ["", f"Outcome: **{ls['outcome']}** — {ls['summary']}."]
+    if ls.get("check", {}).get("clearance") is not None:
         check, conv = ls["check"], ls["converged"]
         lines += [
             "",
             f"Selected loop (family {ls['family']}): encloses F = 0: {check['encloses_curvature_zero']}; "
             f"min {margin} on it {check['singularity_margin']:.4f}; clearance {conv['clearance']:.3f} rad; "
-            f"signed area {conv['area']:.6f} rad² (initial {init['area']:.6f}); ζ by the surface "
+            f"{_area(conv)} (initial {_area(init)}); ζ by the surface "
             f"integral {_f(ls.get('zeta_surface'), '.2e')} rad.",
         ]
     return lines
@@ -107,7 +115,7 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
     if doc.get("error"):
         lines += ["", f"Error: {doc['error']}"]
     robot = doc.get("robot")
-    margin = "\\|det J_G\\| [m²]"
+    margin = "\\|det J_G\\| [m²/rad²]"
     if robot:
         m = robot["singularity_margin"]
         margin = f"\\|{m['quantity']}\\| [{m['unit']}]"

@@ -38,7 +38,7 @@ import rerun.urdf as rru
 from ..errors import PipelineError
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 from .colormap import curvature_limit, curvature_rgb8
-from .sinks import close_stream, flush_stream, open_stream, write_failure
+from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
 
 
 def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
@@ -66,10 +66,21 @@ class RerunRecorder:
     """run.rrd and live streams; implements :class:`~pipeline.records.base.Recorder`."""
 
     def __init__(
-        self, run_id: str, mode: str, rrd_path: Path | None, url: str | None, urdf: Path, joint_names: Sequence[str]
+        self,
+        run_id: str,
+        mode: str,
+        rrd_path: Path | None,
+        url: str | None,
+        urdf: Path,
+        joint_names: Sequence[str],
+        flush_timeout: float = FLUSH_TIMEOUT,
     ) -> None:
+        """``flush_timeout``: the seconds a flush may wait for the stream to drain, once per recording
+        (a stream that did not drain once is not waited for again)."""
         self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
         self.urdf, self.rrd_path = urdf, rrd_path
+        self.flush_timeout = flush_timeout
+        self.stuck = False  #: a flush timed out: the stream is closed without waiting again
         self.joint_names = list(joint_names)
         self.stages: list[str] = []
         self.pixels: _Pixels | None = None
@@ -250,11 +261,17 @@ class RerunRecorder:
             self.rec.log(f"{entity}/end_effector_path", rr.LineStrips3D([points[: k + 1]], radii=0.004))
         self.rec.send_blueprint(self._blueprint(self.stages))
         if self.rrd_path is not None:
-            flush_stream(self.rec, self.rrd_path)  # a file sink that failed (a full disk) ends the run here
+            try:  # a file sink that failed (a full disk), a server gone: the run ends here
+                flush_stream(self.rec, self.rrd_path, self.flush_timeout)
+            except PipelineError:
+                self.stuck = True
+                raise
 
     def close(self) -> None:
         try:
-            close_stream(self.rec)
+            if self.stuck:  # a flush failed already: neither wait again nor disconnect (it blocks)
+                raise PipelineError("the Rerun stream did not drain")
+            close_stream(self.rec, self.flush_timeout)
         except PipelineError as exc:
             cause = write_failure(self.rrd_path)
             raise PipelineError(

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,13 @@ def check_finite(node: Any, where: str = "results") -> None:
 
 
 def write_results(path: Path, document: dict[str, Any]) -> None:
-    """Write results.json; a non-finite number is an error, never written as NaN."""
+    """Write results.json whole or not at all (a temporary file renamed into place: a full disk leaves
+    the previous version); a non-finite number is an error (ValueError), never written as NaN."""
     check_finite(document)
-    path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
+    text = json.dumps(document, indent=2, allow_nan=False) + "\n"
+    partial = path.with_name(path.name + ".partial")
+    try:
+        partial.write_text(text)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)

@@ -115,20 +115,24 @@ def write_failure(path: Path | None) -> str | None:
     return None
 
 
-def flush_stream(rec: rr.RecordingStream, path: Path | None) -> None:
-    """Drain the stream's sinks within :data:`FLUSH_TIMEOUT`; a sink that cannot (a full disk, a
-    server gone) raises PipelineError."""
+def flush_stream(rec: rr.RecordingStream, path: Path | None, timeout: float = FLUSH_TIMEOUT) -> None:
+    """Drain the stream's sinks within ``timeout`` seconds; a sink that cannot (a full disk, a server
+    gone) raises PipelineError. A file at its size limit, or on a full disk, is said at once (the
+    SDK's file writer has stopped, and a flush would wait the whole timeout)."""
+    failure = write_failure(path)
+    if failure is not None:
+        raise PipelineError(failure)
     try:
-        rec.flush(timeout_sec=FLUSH_TIMEOUT)
+        rec.flush(timeout_sec=timeout)
     except RuntimeError as exc:
-        raise PipelineError(write_failure(path) or f"the Rerun stream did not drain: {exc}") from None
+        raise PipelineError(write_failure(path) or f"the Rerun stream did not drain in {timeout:g} s: {exc}") from None
 
 
-def close_stream(rec: rr.RecordingStream) -> None:
-    """Drain and close every sink; a stream that cannot drain in :data:`FLUSH_TIMEOUT` raises."""
+def close_stream(rec: rr.RecordingStream, timeout: float = FLUSH_TIMEOUT) -> None:
+    """Drain and close every sink; a stream that cannot drain in ``timeout`` seconds raises and is left
+    as it is (the SDK's disconnect blocks on a sink that failed: the process ends without it)."""
     try:
-        rec.flush(timeout_sec=FLUSH_TIMEOUT)
+        rec.flush(timeout_sec=timeout)
     except RuntimeError as exc:
-        raise PipelineError(f"the Rerun stream did not drain: {exc}") from None
-    finally:
-        rec.disconnect()
+        raise PipelineError(f"the Rerun stream did not drain in {timeout:g} s: {exc}") from None
+    rec.disconnect()

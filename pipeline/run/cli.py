@@ -57,6 +57,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..records.figure_worker import FigureWorker
     from ..records.sinks import check_destination
     from .paths import check_out_free
+    from .signals import signals_end_the_run
     from .spec import check_urdfs, load_spec
 
     spec = load_spec(args.spec)
@@ -65,14 +66,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.out:
         check_out_free(Path(args.out))
     check_destination(args.rerun, args.rerun_url)
-    figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
-    try:
-        from .runner import run_spec
+    with signals_end_the_run():  # a signal from here on ends the run as such, and takes the workers with it
+        figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
+        try:
+            from .runner import run_spec
 
-        out = Path(args.out) if args.out else None
-        return run_spec(spec, out, args.rerun, args.rerun_url, figures=figures).exit_code
-    finally:
-        figures.close()
+            out = Path(args.out) if args.out else None
+            return run_spec(spec, out, args.rerun, args.rerun_url, figures=figures).exit_code
+        finally:
+            figures.close()
 
 
 def _sweep(args: argparse.Namespace) -> int:

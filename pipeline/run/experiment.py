@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import SpecError, StageError
+from ..errors import NoLoopFound, SpecError, StageError
 from ..loops.ellipse import EllipseLoop
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
@@ -25,7 +25,7 @@ from ..records.results import results_dict
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
 from ..stages.robustness import RobustnessResult, robustness
-from ..stages.search import LoopCheck, LoopSearchResult, check_loop, loop_json, search_loop
+from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
 from ..stages.tracking import Circle, LoopImage, TrackingResult, start_on_path, track
@@ -63,6 +63,13 @@ class SearchStage:
         """The loop the later stages run: the selected one (the first root before selection)."""
         return self.selection.loop if self.selection is not None else self.result.loop
 
+    @property
+    def selected(self) -> PlaneLoop | None:
+        """The loop the later stages run, or None where the search found none (``no_root``, ``singular``)."""
+        if self.selection is None:
+            return self.result.loop if self.result.success else None
+        return self.selection.loop if self.selection.runnable else None
+
     def to_json(self) -> dict[str, Any]:
         first = self.result.to_json()
         out = {k: first[k] for k in ("method", "family", "initial", "tolerance", "area")}
@@ -70,8 +77,12 @@ class SearchStage:
         if self.selection is not None:
             sel = self.selection
             out.update(sel.to_json())
-            out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
-            out["check"] = sel.check.to_json()
+            if sel.runnable:
+                out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
+                out["check"] = sel.check.to_json()
+            else:  # no loop to run: no numbers, never the initial or last-tried loop's
+                out["converged"] = {**empty_loop_json(sel.loop), "clearance": None}
+                out["check"] = dict.fromkeys(sel.check.to_json())
         out["zeta_surface"] = self.zeta_surface
         if self.curve is not None:
             out["curve"] = self.curve.to_json()
@@ -199,8 +210,8 @@ def stage_search(res: ExperimentResult) -> str:
         seeds = [result.loop] if result.success and ellipse is res.initial_loop else []
         stage.curve = trace_zeta_curve(arm, ellipse, s, seeds)
     selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s)
-    if not selection.success:
-        raise StageError(f"loop search failed: {selection.message}")
+    if not selection.runnable:
+        raise NoLoopFound(selection.outcome, f"loop search: {selection.summary}")
     stage.zeta_surface = zeta_surface(arm, selection.loop)
     named = ", ".join(f"{k} = {v:.5f}" for k, v in selection.loop.describe().items() if isinstance(v, float))
     first = (
@@ -215,9 +226,9 @@ def stage_search(res: ExperimentResult) -> str:
     text = (
         f"{first}{traced}; selected ({selection.mode}) {selection.loop.family} "
         + (named if named else f"with area {selection.loop.area:.6f} rad²")
-        + f", clearance {selection.clearance:.3f} rad"
+        + f" — {selection.summary}"
     )
-    return text + (f" — warning: {selection.warning}" if selection.warning else "")
+    return text
 
 
 def stage_simulation(res: ExperimentResult) -> str:

@@ -16,6 +16,8 @@ from ..errors import PipelineError
 from ..records.sinks import check_destination
 from .paths import writable_new_file
 
+URDF_NAME = "robot.urdf"  #: the name the replay gives the attached URDF in its scratch folder
+
 
 def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path | None = None) -> Path | None:
     """Stream ``run_dir/run.mcap`` to Rerun; returns the .rrd written (mode ``save``) or None."""
@@ -29,26 +31,57 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         rrd = None
     check_mcap(mcap)
     check_destination(mode, url)
-    from ..records.mcap_reader import read_run
+    from ..records.mcap_reader import UnreadableRecord, read_run
     from ..records.rerun import RerunRecorder
 
-    run = read_run(mcap)
     try:
-        urdf_name, urdf = run.urdf
+        run = read_run(mcap)
+    except UnreadableRecord as exc:
+        raise PipelineError(f"{mcap}: {exc}; it was not written by this pipeline, or it is damaged") from None
+    try:
+        _, urdf = run.urdf
     except KeyError:
         raise PipelineError(f"{mcap}: no URDF attached to the file; it was not written by this pipeline") from None
     with tempfile.TemporaryDirectory() as folder:
-        urdf_path = Path(folder) / urdf_name
+        # a name of our own: the attachment's name is the file's to say, and may be a path anywhere
+        urdf_path = Path(folder) / URDF_NAME
         urdf_path.write_bytes(urdf)
         recorder = RerunRecorder(
             run.metadata.get("run_id", Path(run_dir).name), mode, rrd, url, urdf_path, run.joint_names
         )
+        done = False
         try:
             for t0, item in run.items:
-                recorder.record(item, t0)
+                try:
+                    recorder.record(item, t0)
+                except Exception as exc:  # what the file holds does not make a record (crafted or damaged)
+                    raise PipelineError(
+                        f"{mcap}: {_channel_of(item)} at t = {t0:.6g} s cannot be replayed "
+                        f"({type(exc).__name__}: {exc})"
+                    ) from None
+            done = True
         finally:
             recorder.close()
+            if not done and rrd is not None:
+                rrd.unlink(missing_ok=True)  # no half replay that looks whole
     return rrd
+
+
+def _channel_of(item: object) -> str:
+    """The channel a record item was read from, in words."""
+    from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, SearchRecord
+
+    if isinstance(item, MotionRecord):
+        return f"the motion on /{item.name}/state"
+    if isinstance(item, SearchRecord):
+        return f"the iterates on /loop_search/{item.method}"
+    if isinstance(item, MapRecord):
+        return "the map on /maps/grid"
+    if isinstance(item, LoopCurves):
+        return "the loops on /maps/contours"
+    if isinstance(item, EventRecord):
+        return "an event on /events"
+    return type(item).__name__
 
 
 def check_mcap(path: Path) -> int:

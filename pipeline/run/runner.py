@@ -23,11 +23,11 @@ from importlib import metadata
 from pathlib import Path
 
 from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted
+from ..records import sinks
 from ..records.base import Recorder
 from ..records.figure_worker import FigureWorker
 from ..records.remote import RemoteRecorder
-from ..records.results import results_dict, write_results
-from ..records.sinks import check_destination
+from ..records.results import check_finite, results_dict, write_results
 from .experiment import ExperimentResult, build, run_stages
 from .paths import out_taken
 from .signals import signals_deferred, signals_end_the_run
@@ -35,6 +35,7 @@ from .spec import Spec
 from .timeline import Timeline
 
 RERUN_MODES = ("save", "spawn", "connect", "off")
+MIN_ROOM = 1 << 18  #: bytes: no run's records fit in less (the smallest run.mcap is about this size)
 _PACKAGES = ("pin", "numpy", "scipy", "rerun-sdk", "mcap", "foxglove-sdk", "protobuf", "matplotlib")
 
 
@@ -121,26 +122,35 @@ def run_spec(
     before this returns)."""
     if rerun not in RERUN_MODES:
         raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
-    check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
+    sinks.check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
+    check_room(Path(out) if out is not None else logs)  # a file-size limit or a disk that cannot hold any records
     res = build(spec)  # bad URDF or spec-vs-arm mismatch: before any directory is made
-    run_dir, run_id = new_run_dir(spec, out, logs)
-    progress(f"run {run_id}: {spec.name} → {run_dir}")
-    (run_dir / "spec.toml").write_text(spec.as_run())
-    if res.plant is not None and spec.plant.perturbed:
-        shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
     start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
     cpu_start = time.process_time()
-    figures = figures if figures is not None else FigureWorker()
-    figures.folder = run_dir / "figures"
-    manifest = _manifest(spec, run_id, _now())
-    (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
     mcap: RemoteRecorder | None = None
     rerun_recorder: RemoteRecorder | None = None
+    run_dir: Path | None = None
+    manifest: dict = {}
+    received: list[int] = []
+    own_figures: FigureWorker | None = None  #: a worker this call started (and so closes)
     with signals_end_the_run():
         try:
+            with signals_deferred(received):  # the directory and its first files, or nothing
+                run_dir, run_id = new_run_dir(spec, out, logs)
+                progress(f"run {run_id}: {spec.name} → {run_dir}")
+                (run_dir / "spec.toml").write_text(spec.as_run())
+                manifest = _manifest(spec, run_id, _now())
+                (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+                write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
+            if received:  # a signal while the run directory was made: the run ends here, its records say so
+                raise RunInterrupted(received.pop(0))
+            if res.plant is not None and spec.plant.perturbed:
+                shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
+            if figures is None:
+                figures = own_figures = FigureWorker()
+            figures.folder = run_dir / "figures"
             from ..records.visuals import urdf_visuals
 
             attachments = [
@@ -178,28 +188,46 @@ def run_spec(
                     rerun_url,
                     spec.urdf,
                     res.arm.joint_names,
+                    sinks.FLUSH_TIMEOUT,
                 )
                 recorders.append(rerun_recorder)
             timeline = Timeline(recorders)
+            worker = figures
 
             def after_stage(result: object) -> None:
-                figures.update(res)  # every figure whose stages are final, drawn while the stage is recorded
+                worker.update(res)  # every figure whose stages are final, drawn while the stage is recorded
                 timeline(result)
 
             run_stages(res, after_stage, progress)
             status, code = "complete", EXIT_COMPLETE
         except RunInterrupted as exc:
+            if run_dir is None:
+                raise
             status, error, code = "interrupted", _interrupted(exc.signum), exc.exit_code
         except KeyboardInterrupt:
+            if run_dir is None:
+                raise
             status, error, code = "interrupted", _interrupted(signal.SIGINT), EXIT_INTERRUPTED
         except PipelineError as exc:
+            if run_dir is None:
+                raise  # a taken --out: bad input, and no run
             error = str(exc)  # inside a run every error fails the run (exit 1)
         except OSError as exc:
+            if run_dir is None:
+                raise PipelineError(f"the run directory could not be made: {write_error(exc)}") from None
             error = write_error(exc)
         except Exception as exc:  # an unexpected failure must still leave a failed, finished run
+            if run_dir is None:
+                raise
             error = f"{type(exc).__name__}: {exc}"
-    received: list[int] = []
+    assert run_dir is not None
     finishing = time.perf_counter()
+
+    def failed(message: str) -> None:
+        nonlocal status, code, error
+        error = error or message
+        status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
+
     with signals_deferred(received):  # the records are finished whatever arrives now
         for r in recorders:
             try:
@@ -210,39 +238,101 @@ def run_spec(
                 finally:
                     r.close()
             except Exception as exc:
-                error = error or (
-                    write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}"
-                )
-                status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
+                failed(write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}")
         from ..records.report import write_report
 
-        try:
-            drawn = figures.finish(res)
-        except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
-            drawn = []
-            error = error or f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}"
-            status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
-        doc = res.results(status, error)
+        drawn: list[Path] = []
+        if figures is not None:
+            try:
+                drawn = figures.finish(res)
+            except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
+                failed(f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}")
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
         processes = {
             "run": time.process_time() - cpu_start,  # this process, from the run's start
-            "figures": figures.cpu_s,
+            "figures": figures.cpu_s if figures is not None else None,
             "mcap": mcap.cpu_s if mcap else None,
             "rerun": rerun_recorder.cpu_s if rerun_recorder else None,
         }
         cpu = {k: v for k, v in processes.items() if v is not None}  # the workers that ended
-        manifest.update(ended=_now(), status=status, stage_seconds=res.durations, cpu_seconds=cpu)
         try:
-            write_report(run_dir / "report.md", doc, drawn)
-            (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-            write_results(run_dir / "results.json", doc)
-        except OSError as exc:
-            error = f"the run's records could not be finished: {write_error(exc)}"
-            status, code = "failed", EXIT_FAILED_RUN
+            doc = res.results(status, error)
+            check_finite(doc)
+        except Exception as exc:  # numbers that cannot be written are a failed run, said as such
+            failed(f"results: {exc}")
+            doc = results_dict(status, error, spec.name)
+        for name, write in (
+            ("report.md", lambda: write_report(run_dir / "report.md", doc, drawn)),
+            ("manifest.json", lambda: _write_manifest(run_dir, manifest, status, res.durations, cpu)),
+        ):
+            try:
+                write()
+            except Exception as exc:
+                failed(f"{name}: {write_error(exc) if isinstance(exc, OSError) else f'{type(exc).__name__}: {exc}'}")
+                doc.update(status=status, error=error)
+        if own_figures is not None:
+            own_figures.close()
+        doc = _finish_results(run_dir / "results.json", doc, spec.name)
+        status, error = doc["status"], doc["error"]
+        code = code if status != "failed" or code != EXIT_COMPLETE else EXIT_FAILED_RUN
     if received:
         progress(f"({', '.join(signal.Signals(s).name for s in received)} arrived while the records were finished)")
     progress(f"{status}: {run_dir}" + (f" — {error}" if error else ""))
     return RunOutcome(run_dir, status, error, res, doc, code)
+
+
+def _write_manifest(run_dir: Path, manifest: dict, status: str, durations: dict, cpu: dict) -> None:
+    manifest.update(ended=_now(), status=status, stage_seconds=durations, cpu_seconds=cpu)
+    (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+
+
+def _finish_results(path: Path, doc: dict, experiment: str) -> dict:
+    """Write the final results.json: the whole document, or where that cannot be written (a full
+    disk) the status (``failed``, or how the run ended) and the error alone, or where not even that can,
+    no results.json at all (never one that still says ``running``). Returns the document as it stands."""
+    try:
+        write_results(path, doc)
+        return doc
+    except OSError as exc:
+        error = f"the run's records could not be finished: {write_error(exc)}"
+        if doc.get("error"):
+            error += f" (after: {doc['error']})"
+        small = results_dict(
+            "failed" if doc.get("status") == "complete" else doc.get("status", "failed"), error, experiment
+        )
+    try:
+        write_results(path, small)
+    except OSError:
+        path.unlink(missing_ok=True)
+    return small
+
+
+def check_room(where: Path) -> None:
+    """Refuse a run whose records cannot fit anywhere, before any work: a file-size limit
+    (``ulimit -f``) or free disk below :data:`MIN_ROOM` bytes, where ``where`` (the run's folder,
+    or the nearest existing parent) lies."""
+    import os
+    import resource
+
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY and limit < MIN_ROOM:
+        raise PipelineError(
+            f"the file-size limit is {limit} bytes (ulimit -f); a run's records need files of at least "
+            f"{MIN_ROOM // 1024} KiB: raise the limit (ulimit -f unlimited)"
+        )
+    folder = Path(where).absolute()
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        fs = os.statvfs(folder)
+    except OSError:
+        return
+    free = fs.f_bavail * fs.f_frsize
+    if fs.f_blocks and free < MIN_ROOM:  # (a pseudo file system has no blocks: creating the folder answers)
+        raise PipelineError(
+            f"{folder} has {free // 1024} KiB free; a run's records need at least {MIN_ROOM // 1024} KiB: "
+            "free some space or choose another --out"
+        )
 
 
 def _interrupted(signum: int) -> str:

@@ -23,7 +23,7 @@ from typing import Any
 from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
-from ..schema import REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
+from ..schema import ANGLE_BOUND, POSITION_BOUND, REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
 from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
 from ..sweep.plan import SweepPlan, numeric_keys, parse_sweep
 
@@ -52,8 +52,12 @@ class RobotTable:
 class StartTable:
     """``[start]``: the configuration at t = 0 (Eq. 13)."""
 
-    theta: tuple[float, ...] = key(REQUIRED, doc="joint angles [rad], one per revolute joint")
-    base: tuple[float, ...] = key((0.0, 0.0, 0.0), length=3, doc="x0 [m], y0 [m], θ0 [rad] of the base")
+    theta: tuple[float, ...] = key(
+        REQUIRED, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="joint angles [rad], one per revolute joint"
+    )
+    base: tuple[float, ...] = key(
+        (0.0, 0.0, 0.0), length=3, ge=-POSITION_BOUND, le=POSITION_BOUND, doc="x0 [m], y0 [m], θ0 [rad] of the base"
+    )
 
 
 @dataclass(frozen=True)
@@ -61,17 +65,19 @@ class LoopTable:
     """``[loop]``: the initial loop; the family's own keys sit in the same table."""
 
     family: str = key("ellipse", choices=tuple(FAMILIES), doc="the loop family (its keys follow)")
-    plane: tuple[int, ...] = key((1, 2), length=2, ge=1, doc="the two joints the loop moves (1-based)")
+    plane: tuple[int, ...] = key((1, 2), length=2, ge=1, le=1000, doc="the two joints the loop moves (1-based)")
 
 
 @dataclass(frozen=True)
 class ReferenceTable:
     """``[reference]``: published numbers the report shows beside the run's."""
 
-    zeta_initial: float | None = key(None, doc="the published ζ of the initial loop [rad]")
+    zeta_initial: float | None = key(
+        None, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="the published ζ of the initial loop [rad]"
+    )
     a: float | None = key(None, gt=0, le=math.pi, doc="a published holonomic ellipse (a, b, φ) [rad]")
     b: float | None = key(None, gt=0, le=math.pi, doc="")
-    phi: float | None = key(None, doc="")
+    phi: float | None = key(None, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="")
 
     @property
     def loop(self) -> tuple[float, float, float] | None:
@@ -282,11 +288,18 @@ def parse_spec(data: dict, path: Path) -> Spec:
     return spec
 
 
+MAX_SPEC_BYTES = 1 << 20  #: a spec file's largest size
+MAX_SPEC_DEPTH = 8  #: tables and arrays nested in a spec, at most (``[[sweep.vary]]`` ranges need 4)
+
+
 def load_spec(path: str | Path) -> Spec:
     """Read and validate a spec file."""
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"spec file not found: {path}")
+    size = path.stat().st_size
+    if size > MAX_SPEC_BYTES:
+        raise SpecError(f"{path}: {size} bytes; a spec is a short text file (at most {MAX_SPEC_BYTES} bytes)")
     try:
         text = path.read_bytes().decode("utf-8")
         data = tomllib.loads(text)
@@ -294,7 +307,28 @@ def load_spec(path: str | Path) -> Spec:
         raise SpecError(f"{path}: not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise SpecError(
+            f"{path}: arrays or tables nested too deeply for TOML's parser (a spec nests at most "
+            f"{MAX_SPEC_DEPTH} levels)"
+        ) from None
+    check_depth(data, path)
     return parse_spec(data, path.resolve())
+
+
+def check_depth(data: Any, path: Path) -> None:
+    """Refuse values nested deeper than :data:`MAX_SPEC_DEPTH` (tables and arrays), naming the key."""
+    stack: list[tuple[Any, str, int]] = [(data, "", 0)]
+    while stack:
+        value, name, depth = stack.pop()
+        if depth > MAX_SPEC_DEPTH:
+            raise SpecError(
+                f"{path}: {name or 'the spec'} is nested {depth} levels deep; a spec nests at most {MAX_SPEC_DEPTH}"
+            )
+        if isinstance(value, dict):
+            stack += [(v, f"{name}.{k}" if name else str(k), depth + 1) for k, v in value.items()]
+        elif isinstance(value, list):
+            stack += [(v, f"{name}[{i}]", depth + 1) for i, v in enumerate(value)]
 
 
 def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequence[Sequence[float]]) -> None:
@@ -322,7 +356,13 @@ def check_urdfs(spec: Spec) -> None:
     against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them."""
     from ..model.urdf import describe_urdf
 
-    joints = describe_urdf(spec.urdf).revolute_joints
+    description = describe_urdf(spec.urdf)
+    if spec.robot.end_effector in description.base_fixed:
+        raise SpecError(
+            f"robot.end_effector = '{spec.robot.end_effector}' is fixed to the base '{description.base_link}' of "
+            f"{spec.urdf.name}: no joint moves it; name a link the arm carries"
+        )
+    joints = description.revolute_joints
     check_against_arm(spec, [j.name for j in joints], [j.bounds for j in joints])
     if spec.plant_urdf is not None:
         describe_urdf(spec.plant_urdf)

@@ -41,11 +41,10 @@ def _(result: SearchStage) -> list[Record]:
         for r in (result.result, result.alternative)
         if r is not None
     ]
-    loops = {
-        "initial": result.result.initial_loop.plane_points(RING),
-        "selected": result.loop.plane_points(RING),
-    }
-    if result.result.success and result.result.loop != result.loop:
+    loops = {"initial": result.result.initial_loop.plane_points(RING)}
+    if result.selected is not None:
+        loops["selected"] = result.selected.plane_points(RING)
+    if result.result.success and result.result.loop != result.selected:
         loops["first_root"] = result.result.loop.plane_points(RING)
     if result.reference is not None:
         loops["note_ellipse_II"] = result.reference.loop.plane_points(RING)
@@ -64,14 +63,12 @@ def _(result: SearchStage) -> list[Record]:
         sel = result.selection
         named = ", ".join(f"{k} = {v:.5f}" for k, v in sel.loop.describe().items() if isinstance(v, float))
         text = (
-            f"selected ({sel.mode}) {sel.loop.family} {named}: ζ = {sel.zeta:.2e} rad, "
-            f"clearance {sel.clearance:.3f} rad"
-            if sel.success
-            else f"no loop selected: {sel.message}"
+            f"selected ({sel.mode}) {sel.loop.family} {named}: ζ = {sel.zeta:.2e} rad — {sel.summary}"
+            if sel.runnable
+            else f"no loop selected — {sel.summary}"
         )
-        events.append(EventRecord(text, "Info" if sel.success else "Error"))
-        if sel.warning:
-            events.append(EventRecord(f"selection: {sel.warning}", "Warning"))
+        level = {"safe": "Info", "below_margin": "Warning"}.get(sel.outcome, "Error")
+        events.append(EventRecord(text, level))
     return items + [LoopCurves(loops)] + events
 
 

@@ -13,8 +13,10 @@ b/a ∈ [r₀, r₁], i.e. u ∈ [½ ln(ab₀/r₁), ½ ln(ab₀/r₀)]:
    the tangent t ⟂ ∇ζ (predictor x + h t), then Newton projection back onto the set along ∇ζ
    (corrector x ← x − (ζ − target) ∇ζ / |∇ζ|²) to |ζ − target| ≤ tolerance, with the exact gradient
    of :mod:`pipeline.loops.zeta`; the step h adapts (halved where the corrector fails or the
-   tangent turns by more than :data:`MAX_TURN`). A branch ends at the aspect bounds or where it
-   closes on itself.
+   tangent turns by more than :data:`MAX_TURN`). A branch ends where it closes on itself, or *on*
+   the aspect bounds: its last point is the set's crossing of the bound (Newton in φ on the bound's
+   line), so the loops at the bounds are among the traced ones. Where a branch passes out of the
+   joint limits, the last loop inside them is added (bisection along the set).
 
 With ``search.trace = "scan"`` step 2 is left out: the set is sampled at the scan's crossings only,
 every edge refined at once by regula falsi in one batched model call per iteration. That is the
@@ -51,6 +53,7 @@ MAX_TURN = 0.3  #: rad, the largest turn of the tangent per step
 MAX_POINTS = 400  #: per branch
 CORRECTOR_STEPS = 8
 CLEARANCE_SAMPLES = 64  #: loop samples for the clearance of each traced point
+LIMIT_BISECTIONS = 12  #: halvings along the set to the joint limits' edge
 REFINE_ITERATIONS = 40  #: Illinois steps of the batched refinement (it converges superlinearly)
 REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach rounding on the note's arm: ~1e-16 rad)
 
@@ -273,7 +276,10 @@ class ZetaSet:
                 new_tangent = np.array([-g[1], g[0]]) / float(np.linalg.norm(g))
                 new_tangent *= np.sign(new_tangent @ tangent) or 1.0
                 if float(new_tangent @ tangent) >= math.cos(MAX_TURN):
-                    if not self.inside(new):
+                    if not self.inside(new):  # the branch leaves the aspect box: it ends on the edge
+                        edge = self.to_edge(x, new)
+                        if edge is not None:
+                            out.append(edge)
                         break
                     out.append((new, r))
                     x, tangent = new, new_tangent
@@ -284,6 +290,55 @@ class ZetaSet:
             h *= 0.5
             if h < STEP[0]:
                 break
+        return out
+
+    def to_edge(self, inside: np.ndarray, outside: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """The point (x, ζ − target) of the set on the edge of the aspect box that the branch crosses
+        between ``inside`` and ``outside``: Newton in φ on the edge line u = const, from the chord's
+        crossing; None if it does not converge."""
+        u = self.u_range[1] if outside[0] > self.u_range[1] else self.u_range[0]
+        s = (u - inside[0]) / (outside[0] - inside[0])
+        x = np.array([u, inside[1] + s * (outside[1] - inside[1])])
+        for _ in range(CORRECTOR_STEPS):
+            r = self.residual(x)
+            if abs(r) <= self.tol:
+                return np.array([u, wrap(x[1])]), r
+            g = self.gradient(x)
+            if g[1] == 0:
+                return None
+            x = np.array([u, x[1] - r / g[1]])
+        return None
+
+    def limit_edges(self, xs: list[tuple[np.ndarray, float]]) -> list[tuple[np.ndarray, float]]:
+        """``xs`` (one branch, in order) with, between each neighbour pair of which one keeps inside the
+        joint limits and the other does not, the last point of the set inside them (bisection along
+        the set, :data:`LIMIT_BISECTIONS` halvings): so a branch's part inside the limits ends on the limit."""
+        lo, hi = self.arm.joint_limits[:, 0], self.arm.joint_limits[:, 1]
+        if not (np.isfinite(lo).any() or np.isfinite(hi).any()) or len(xs) < 2:
+            return xs
+        t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
+
+        def inside_limits(x: np.ndarray) -> bool:
+            return self.arm.within_limits(self.loop(x).points(t))
+
+        flags = [inside_limits(x) for x, _ in xs]
+        out = [xs[0]]
+        for (x0, _), (x1, _), f0, f1 in zip(xs[:-1], xs[1:], flags[:-1], flags[1:]):
+            if f0 != f1:
+                good, bad = (x0, x1.copy()) if f0 else (x1, x0.copy())
+                bad[1] = good[1] + math.remainder(bad[1] - good[1], 2 * math.pi)
+                last = None
+                for _ in range(LIMIT_BISECTIONS):
+                    mid = self.correct(0.5 * (good + bad))
+                    if mid is None:
+                        break
+                    if inside_limits(mid[0]):
+                        good, last = mid[0], (np.array([mid[0][0], wrap(mid[0][1])]), mid[1])
+                    else:
+                        bad = mid[0]
+                if last is not None:
+                    out.append(last)
+            out.append((x1, _))
         return out
 
     def points(self, xs: Sequence[tuple[np.ndarray, float]], branches: Sequence[int]) -> list[CurvePoint]:
@@ -359,7 +414,7 @@ def trace_zeta_curve(
         if start is None:
             continue
         ahead, back = tracer.follow(start, 1.0), tracer.follow(start, -1.0)
-        xs = back[::-1] + [(start[0], start[1])] + ahead
+        xs = tracer.limit_edges(back[::-1] + [(start[0], start[1])] + ahead)
         traced += [x for x, _ in xs]
         index = len(curve.branches)
         curve.branches.append(tracer.points(xs, [index] * len(xs)))

@@ -24,7 +24,7 @@ class CurvatureMap:
     plane: tuple[int, int]
     axis: np.ndarray  #: (N,) grid values of θ_p and θ_q, rad
     curvature: np.ndarray  #: (N, N) F[i_q, i_p], rad⁻¹
-    singularity: np.ndarray  #: (N, N) singularity margin: det J_G [m²] (σ_min [m/rad] for n > 2)
+    singularity: np.ndarray  #: (N, N) singularity margin: det J_G [m²/rad²] (σ_min [m/rad] for n > 2)
     curvature_zero: list[np.ndarray]  #: polylines (k, 2) of F = 0 in (θ_p, θ_q)
     singular_set: list[np.ndarray]  #: polylines of det J_G = 0 (n = 2 only; σ_min never crosses 0)
     start: tuple[float, ...]  #: the configuration whose other joints the map holds fixed

@@ -34,10 +34,16 @@ STEP_BOUND = 0.6  #: the optimization keeps each chart coordinate within this of
 
 
 def optimal_loop(
-    arm: FreeFloatingArm, start: PlaneLoop, settings: SearchSettings, family: LoopFamily | None = None
+    arm: FreeFloatingArm,
+    start: PlaneLoop,
+    settings: SearchSettings,
+    family: LoopFamily | None = None,
+    step_bound: float = STEP_BOUND,
 ) -> tuple[PlaneLoop, int]:
-    """The clearest loop of ``start``'s family and area with ζ = target, from ``start``; and the
-    number of SLSQP iterations. Returns ``start`` itself when the optimization does not improve it."""
+    """The clearest loop of ``start``'s family and area with ζ = target, from ``start`` (each chart
+    coordinate within ``step_bound`` of the start's); and the number of SLSQP iterations. Returns
+    ``start`` itself when the optimization leaves the chart. The result may cross itself: the caller
+    checks (:attr:`~pipeline.loops.family.PlaneLoop.simple`)."""
     family = family or start.make_family()
     chart = family.chart(start.params, settings.metric)
     t = np.arange(SAMPLES) / SAMPLES
@@ -110,7 +116,7 @@ def optimal_loop(
         )
     _, margin, grad, *_ = sample(x0)
     c0 = float(np.min(np.abs(margin) / np.linalg.norm(grad, axis=1)))
-    bounds = [(xi - STEP_BOUND, xi + STEP_BOUND) for xi in x0] + [(0.0, None)]
+    bounds = [(xi - step_bound, xi + step_bound) for xi in x0] + [(0.0, None)]
     result = minimize(
         lambda z: -z[-1],
         np.append(x0, c0),

@@ -51,7 +51,7 @@ class LoopCheck:
     """The Proposition of Sec. II and the singularity condition of Sec. IV for one loop."""
 
     encloses_curvature_zero: bool  #: F takes both signs (or zero) inside the loop
-    singularity_margin: float  #: smallest |det J_G| [m²] (σ_min [m/rad] for n > 2) on the loop
+    singularity_margin: float  #: smallest |det J_G| [m²/rad²] (σ_min [m/rad] for n > 2) on the loop
     crosses_singularity: bool
     clearance: float  #: rad, joint-space distance from the singular set (:mod:`pipeline.model.clearance`)
     within_limits: bool  #: every joint inside its URDF limits along the loop
@@ -83,8 +83,21 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
 
 
 def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
-    """A loop as results.json holds it: its family, its parameters by name, ζ and the signed area."""
-    return {"family": loop.family, **loop.describe(), "zeta": zeta, "area": loop.area}
+    """A loop as results.json holds it: its family, its parameters by name, ζ, whether it is simple
+    and its signed area; a loop that crosses itself has no enclosed area (``area`` null) and carries
+    its winding-weighted area ∮ θ_p dθ_q as ``winding_area`` instead."""
+    simple = loop.simple
+    out = {"family": loop.family, **loop.describe(), "zeta": zeta, "area": loop.area if simple else None}
+    out["simple"] = simple
+    if not simple:
+        out["winding_area"] = loop.area
+    return out
+
+
+def empty_loop_json(loop: PlaneLoop) -> dict[str, Any]:
+    """The keys of :func:`loop_json` for ``loop``'s family, every value null: where a search has no loop
+    to give, a record holds no number (never the initial loop's)."""
+    return dict.fromkeys(["family", *loop.describe(), "zeta", "area", "simple"]) | {"family": loop.family}
 
 
 @dataclass
@@ -133,7 +146,9 @@ class LoopSearchResult:
             "message": self.message,
             "family": self.loop.family,
             "initial": loop_json(self.initial_loop, self.initial_zeta),
-            "converged": loop_json(self.loop, self.zeta),
+            # a search that did not converge has no converged loop: its last iterate under its own name
+            "converged": loop_json(self.loop, self.zeta) if self.success else empty_loop_json(self.loop),
+            **({} if self.success else {"last_iterate": loop_json(self.loop, self.zeta)}),
             "iterations": self.iterations,
             "zeta_evaluations": self.zeta_evaluations,
             "gradient_evaluations": self.gradient_evaluations,

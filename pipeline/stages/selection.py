@@ -4,18 +4,21 @@ r"""Which holonomic loop to run: the selection on the traced ζ = target set (``
   clearance is at least ``min_clearance`` [rad] and that stays inside the joint limits; the
   boundary of that safe part is found by bisection along the branch, so the selected loop keeps
   exactly the clearance asked for when the nearest safe loop lies there. If no traced loop keeps
-  ``min_clearance``, the loop with the largest clearance that crosses no singularity, with a
-  warning.
-- ``"safest"``: the traced loop with the largest clearance.
+  ``min_clearance``, the loop with the largest clearance that crosses no singularity (outcome
+  ``below_margin``).
+- ``"safest"``: the traced loop with the largest clearance (branches end on the edges of the
+  aspect box, so a loop on the edge is among them).
 - ``"first"``: the first root the search method reaches (the note's behaviour).
+- ``"optimal"``: the clearest simple loop of the family (:mod:`pipeline.stages.optimal`).
 
-It fails (:class:`Selection` with ``success = False``) only when no loop of the family is clear of
-the singular set and inside the limits; the message says what was searched.
+Every selection says what it found (:data:`OUTCOMES`); only ``safe`` is a success, and only
+``no_root`` and ``singular`` leave the later stages nothing to run.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,40 +29,102 @@ from ..loops.family import BOUNDARY_SAMPLES, PlaneLoop
 from ..loops.fourier import FourierFamily
 from ..loops.zeta import zeta_line
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import path_clearance
+from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
+from ..model.singularity import margin_label
 from ..settings import SearchSettings
 from .curve import CurvePoint, ZetaCurve, ZetaSet, chart_distance
-from .optimal import optimal_loop
+from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
+#: the optimizer's trust regions, tried in turn until its optimum is a simple loop
+OPTIMAL_STEP_BOUNDS = (STEP_BOUND, STEP_BOUND / 2, STEP_BOUND / 4)
+EDGE_SLACK = 1e-6  #: the safe end keeps this much more than the margin, relative (so the polished loop keeps it)
 BISECTIONS = 12  #: halvings of the chord between the nearest safe traced loop and its unsafe neighbour
+
+
+#: what a loop search found, in the order of how much it has to give
+OUTCOMES = ("safe", "below_margin", "no_root", "singular")
 
 
 @dataclass
 class Selection:
-    """The loop the later stages run, and why."""
+    """The loop the later stages run, and what it is (in the manner of scipy's ``OptimizeResult``).
 
-    mode: str  #: "nearest", "safest" or "first"
-    success: bool
+    ``outcome`` is one of :data:`OUTCOMES`:
+
+    - ``"safe"``: ζ at the target, clearance ≥ ``search.min_clearance``, inside the joint limits;
+    - ``"below_margin"``: loops reach the target and stay off the singular set, but none keeps the
+      margin: the clearest is selected and the later stages run on it;
+    - ``"no_root"``: no loop of the family reaches the target (or the search did not get there);
+    - ``"singular"``: every loop that does meets the singular set or leaves the joint limits.
+
+    ``success`` is true only for ``"safe"``. For ``"no_root"`` and ``"singular"`` ``loop`` is the
+    search's last iterate, kept for drawing; no record holds its numbers as a result.
+    """
+
+    mode: str  #: "nearest", "safest", "first" or "optimal"
+    outcome: str
     message: str
     loop: PlaneLoop
     zeta: float  #: rad
     check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
-    warning: str | None = None
+    start_clearance: float = (
+        math.nan
+    )  #: rad, the start's own distance from the singular set: no loop through it keeps more
+    margin: float = 0.0  #: rad, ``search.min_clearance``
+    margin_label: str = "det J_G"  #: the singularity margin's quantity
     best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "safe"
+
+    @property
+    def runnable(self) -> bool:
+        """Whether the later stages run on :attr:`loop` (``safe`` or ``below_margin``)."""
+        return self.outcome in ("safe", "below_margin")
 
     @property
     def clearance(self) -> float:
         return self.check.clearance
 
+    @property
+    def summary(self) -> str:
+        """The outcome in words, for the stage line, the report and the events."""
+        start = f"the start itself is {self.start_clearance:.3g} rad from {self.margin_label} = 0"
+        if self.outcome == "safe":
+            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.margin:g} rad margin"
+        if self.outcome == "below_margin":
+            return f"below the {self.margin:g} rad margin: the clearest loop keeps {self.clearance:.3g} rad; {start}"
+        return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
+            f"; {start}" if self.outcome == "singular" else ""
+        )
+
     def to_json(self) -> dict[str, Any]:
         return {
             "select": self.mode,
+            "outcome": self.outcome,
+            "summary": self.summary,
             "success": self.success,
             "message": self.message,
-            "warning": self.warning,
+            "start_clearance": self.start_clearance,
             "best_ellipse_clearance": self.best_ellipse_clearance,
         }
+
+
+def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
+    """The outcome of a loop at the target ζ: ``singular`` if it meets the singular set or leaves the
+    limits, else ``safe`` or ``below_margin`` by its clearance against ``settings.min_clearance``."""
+    if check.crosses_singularity or not check.within_limits or not check.clearance > 0:
+        return "singular"
+    return "safe" if check.clearance >= settings.min_clearance else "below_margin"
+
+
+def start_clearance(arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int]) -> float:
+    """The start's own distance [rad] from the singular set, first order (:mod:`pipeline.model.clearance`):
+    every loop through the start passes it, so none keeps more."""
+    margin, grad = margin_and_gradient(arm, np.asarray(start, float)[None], plane)
+    return clearance_of(margin, grad)
 
 
 def evaluate(
@@ -67,15 +132,27 @@ def evaluate(
     loop: PlaneLoop,
     mode: str,
     message: str,
-    warning: str | None = None,
+    settings: SearchSettings,
     zeta: float | None = None,
-    success: bool = True,
     check: LoopCheck | None = None,
+    outcome: str | None = None,
 ) -> Selection:
     """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples
-    (``zeta`` and ``check`` when they are known already, as for the search's own root)."""
+    (``zeta`` and ``check`` when they are known already, as for the search's own root); the outcome from
+    the check unless given."""
     zeta = zeta_line(arm, loop) if zeta is None else zeta
-    return Selection(mode, success, message, loop, zeta, check or check_loop(arm, loop), warning)
+    check = check or check_loop(arm, loop)
+    return Selection(
+        mode,
+        outcome or outcome_of(check, settings),
+        message,
+        loop,
+        zeta,
+        check,
+        start_clearance(arm, loop.start, loop.plane),
+        settings.min_clearance,
+        margin_label(arm.n),
+    )
 
 
 def _safe(p: CurvePoint, settings: SearchSettings) -> bool:
@@ -96,9 +173,19 @@ def _bisect_to_safe_edge(zset: ZetaSet, safe: CurvePoint, unsafe: CurvePoint, se
             break
         loop = zset.loop(mid[0])
         theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)  # as the selection measures
-        ok = zset.arm.within_limits(theta) and path_clearance(zset.arm, theta, loop.plane) >= settings.min_clearance
+        keeps = path_clearance(zset.arm, theta, loop.plane) >= settings.min_clearance * (1 + EDGE_SLACK)
+        ok = zset.arm.within_limits(theta) and keeps
         good, bad = (mid[0], bad) if ok else (good, mid[0])
     return good
+
+
+def first_outcome(first: LoopSearchResult, settings: SearchSettings) -> str:
+    """The outcome of the search method's own root: ``no_root`` where it did not reach the target,
+    ``singular`` where its root meets the singular set or leaves the limits, else by its clearance."""
+    at_target = abs(first.zeta - settings.target_zeta) <= settings.tolerance
+    if not first.success and not (at_target and first.check.crosses_singularity):
+        return "no_root"
+    return outcome_of(first.check, settings)
 
 
 def select_loop(
@@ -110,7 +197,14 @@ def select_loop(
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
         return evaluate(
-            arm, first.loop, "first", first.message + note, zeta=first.zeta, success=first.success, check=first.check
+            arm,
+            first.loop,
+            "first",
+            first.message + note,
+            settings,
+            zeta=first.zeta,
+            check=first.check,
+            outcome=first_outcome(first, settings),
         )
     assert isinstance(initial, EllipseLoop)
     points = curve.points
@@ -119,7 +213,7 @@ def select_loop(
         f"{math.pi * curve.product:.5g} rad²: {len(curve.branches)} branches, {len(points)} loops"
     )
     usable = [p for p in points if _usable(p)]
-    if not points and curve.scan_zeta.size:
+    if not points:
         lo, hi = float(curve.scan_zeta.min()), float(curve.scan_zeta.max())
         return evaluate(
             arm,
@@ -129,9 +223,10 @@ def select_loop(
             f"rad: at area {math.pi * curve.product:.5g} rad² its loops give ζ from {lo:.3g} to {hi:.3g} rad "
             f"(b/a in [{curve.aspect[0]:g}, {curve.aspect[1]:g}]); choose a search.target_zeta in that "
             "range or a larger loop",
+            settings,
             zeta=first.zeta,
             check=first.check,
-            success=False,
+            outcome="no_root",
         )
     if not usable:
         top = max((p.clearance for p in points), default=0.0)
@@ -142,23 +237,18 @@ def select_loop(
             f"no loop of the ellipse family with ζ = {curve.target:g} rad "
             f"is clear of dynamic singularities and joint limits ({described}; best clearance "
             f"{top:.3g} rad)",
+            settings,
             zeta=first.zeta,
             check=first.check,
-            success=False,
+            outcome="singular",
         )
     x0 = np.array([math.log(initial.a), initial.phi])
     safe = [p for p in usable if _safe(p, settings)]
     zset = ZetaSet(arm, initial, settings)
     if settings.select == "safest" or not safe:
         best = max(usable, key=lambda p: p.clearance)
-        warning = None
-        if settings.select == "nearest":
-            warning = (
-                f"no traced loop keeps search.min_clearance = {settings.min_clearance:g} rad; the safest keeps "
-                f"{best.clearance:.3g} rad"
-            )
         loop = zset.loop(zset.polish(best.x))
-        return evaluate(arm, loop, settings.select, f"the safest of {described}", warning)
+        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings)
     nearest = min(safe, key=lambda p: chart_distance(p.x, x0))
     branch = curve.branches[nearest.branch]
     k = branch.index(nearest)
@@ -170,12 +260,14 @@ def select_loop(
             and chart_distance(branch[j].x, x0) < chart_distance(nearest.x, x0)
         ):
             x = _bisect_to_safe_edge(zset, nearest, branch[j], settings)
-    return evaluate(
+    chosen = evaluate(
         arm,
         zset.loop(zset.polish(x)),
         "nearest",
         f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
+        settings,
     )
+    return chosen
 
 
 def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:
@@ -216,28 +308,37 @@ def select_optimal(
             "optimal",
             "no loop with ζ = target clear of the singular set to start "
             "the optimization from (the method's root crosses it, and no traced ellipse is clear)",
+            settings,
             zeta=first.zeta,
             check=first.check,
-            success=False,
+            outcome="singular" if first.success or (curve is not None and curve.points) else "no_root",
         )
-    baseline = max((evaluate(arm, loop, "optimal", "") for loop in starts), key=lambda s: s.clearance)
-    loop, iterations = optimal_loop(arm, baseline.loop, settings, family)
-    chosen = evaluate(arm, loop, "optimal", "")
-    if (
-        chosen.check.crosses_singularity
-        or not chosen.check.within_limits
-        or chosen.clearance < baseline.clearance
-        or abs(chosen.zeta - settings.target_zeta) > settings.tolerance
-    ):
-        chosen = baseline  # the optimization did not improve on its start
+    baseline = max((evaluate(arm, loop, "optimal", "", settings) for loop in starts), key=lambda s: s.clearance)
+    chosen, iterations, retries = baseline, 0, 0
+    for bound in OPTIMAL_STEP_BOUNDS:  # a loop that crosses itself is not kept: try again closer to the start
+        loop, its = optimal_loop(arm, baseline.loop, settings, family, bound)
+        iterations += its
+        candidate = evaluate(arm, loop, "optimal", "", settings)
+        if not loop.simple:
+            retries += 1
+            continue
+        if (
+            not candidate.check.crosses_singularity
+            and candidate.check.within_limits
+            and candidate.clearance >= baseline.clearance
+            and abs(candidate.zeta - settings.target_zeta) <= settings.tolerance
+        ):
+            chosen = candidate  # else the optimization did not improve on its start
+        break
     chosen.best_ellipse_clearance = best_ellipse.clearance if best_ellipse is not None else None
     gain = (
         ""
         if best_ellipse is None
         else f"; the safest Eq. (8) ellipse of this area keeps {best_ellipse.clearance:.3f} rad"
     )
+    crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
     chosen.message = (
-        f"the clearest {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
-        f"{iterations} iterations: clearance {chosen.clearance:.3f} rad{gain}"
+        f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
+        f"{iterations} iterations{crossing}: clearance {chosen.clearance:.3f} rad{gain}"
     )
     return chosen

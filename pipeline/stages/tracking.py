@@ -14,7 +14,7 @@ J_G), and the joints need not come back; ``tracking.law = "repetitive"``
 (:mod:`pipeline.stages.laws`) chooses the null-space motion so that they do, with a
 cycle-to-cycle correction from the measured base attitude.
 
-A dynamic singularity on the way (|det J_G| [m²], or σ_min [m/rad] for n > 2, below
+A dynamic singularity on the way (|det J_G| [m²/rad²], or σ_min [m/rad] for n > 2, below
 ``singular_threshold``) stops the integration; the result's ``stop`` says where.
 """
 
@@ -31,15 +31,24 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
+from ..errors import StageError
 from ..loops.family import TWO_PI, PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, singularity_margin
 from ..settings import TrackingSettings
 from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
 from .simulation import ATOL, RTOL, BaseQuadrature, converged_spectrum
-from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
+from .trajectory import (
+    DIFFERENTIATION_STEP,
+    Trajectory,
+    converged_rates,
+    sample_trajectory,
+    timing_law,
+    timing_law_at,
+)
 
-TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m² (n = 2) or m/rad (n > 2)
+RHS_BUDGET = 200_000  #: right-hand sides one cycle may take before the stage gives up
+TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m²/rad² (n = 2) or m/rad (n > 2)
 
 
 class WorkspacePath(Protocol):
@@ -150,7 +159,7 @@ class SingularityStop:
     t: float  #: s
     theta0: float  #: rad
     theta: tuple[float, ...]  #: rad
-    margin: float  #: the margin there (= the threshold), m² or m/rad
+    margin: float  #: the margin there (= the threshold), m²/rad² or m/rad
     label: str  #: "det J_G" or "σ_min(J_G)"
 
     @property
@@ -179,7 +188,7 @@ class TrackingResult:
     reference: np.ndarray  #: (T, 2) x_d at the samples, m
     tracking_error: np.ndarray  #: (T,) ‖x_E − x_d‖, m
     state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
-    min_singularity_margin: float  #: smallest |margin| at the samples (m² or m/rad)
+    min_singularity_margin: float  #: smallest |margin| at the samples (m²/rad² or m/rad)
     stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
     rhs_evaluations: int
     correction: CycleCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
@@ -353,8 +362,20 @@ def track(
     singular.direction = -1  # type: ignore[attr-defined]
 
     def cycle(law: TrackingLaw, y: np.ndarray, k: int, system: FreeFloatingArm | None) -> Any:
+        fun, calls = rhs_of(law, system), [0]
+
+        def budgeted(t: float, y: np.ndarray) -> np.ndarray:
+            calls[0] += 1
+            if calls[0] > RHS_BUDGET:
+                raise StageError(
+                    f"tracking {name}: cycle {k + 1} needed more than {RHS_BUDGET} right-hand sides (about "
+                    f"2,000 is usual) at t = {t:.6g} s: the path asks for rates the arm cannot follow "
+                    "(out of reach, or too fast for tracking.period)"
+                )
+            return fun(t, y)
+
         return solve_ivp(
-            rhs_of(law, system),
+            budgeted,
             (k * period, (k + 1) * period),
             y,
             method="DOP853",
@@ -439,7 +460,7 @@ def track(
     if stop is not None:
         y_hit = last.y_events[0][0]
         states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
-    rates = differentiate(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
+    rates = converged_rates(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
     traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
     reference = path.position(times)
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples

@@ -67,6 +67,31 @@ def differentiate(
     return np.einsum("dts,ts->td", values, weights) / (12 * h)
 
 
+RATE_TOLERANCE = 1e-6  #: relative change of a rate at a tenth of the step above which the step is too coarse
+SMALLEST_STEP = 1e-6  #: the finest step :func:`converged_rates` tries, as a fraction of the first
+
+
+def converged_rates(
+    fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, h: float, span: tuple[float, float] | None = None
+) -> np.ndarray:
+    r""":func:`differentiate` at step h, and a tenth of it wherever the two disagree by more than
+    :data:`RATE_TOLERANCE` relative (|Δ| > tol · max(1, |ḟ|)): again a tenth there, down to
+    :data:`SMALLEST_STEP` · h. The stencil's error is O(h⁴ f⁽⁵⁾): where the motion's own time
+    scale shrinks toward h (the joint rates grow as J_G's margin falls near a singularity stop) the
+    step must shrink with it; elsewhere the rates are those of step h."""
+    rates = differentiate(fn, t, h, span)
+    idx = np.arange(len(t))
+    step = h
+    while idx.size and step > SMALLEST_STEP * h * 1.0001:
+        step /= 10
+        finer = differentiate(fn, t[idx], step, span)
+        coarse = rates[idx]
+        moved = np.linalg.norm(finer - coarse, axis=1) > RATE_TOLERANCE * np.maximum(1.0, np.linalg.norm(finer, axis=1))
+        rates[idx[moved]] = finer[moved]
+        idx = idx[moved]
+    return rates
+
+
 @dataclass
 class Trajectory:
     """Samples of a motion, in the inertial frame. Units: s, rad, m, kg·m/s, kg·m²/s."""

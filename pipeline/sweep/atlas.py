@@ -8,7 +8,10 @@ search at the spec's fixed area. A cell is
 - :data:`UNSAFE`: loops reach it, but every one meets the dynamic singular set or leaves the joint limits;
 - :data:`BELOW`: the best loop keeps a clearance > 0 but below ``search.min_clearance``;
 - :data:`SAFE`: the selected loop keeps at least ``search.min_clearance`` [rad];
+- :data:`FAILED`: the task ended in an error (its row's ``error`` says which);
 - :data:`PENDING`: no row yet.
+
+The kind is the row's ``loop_search.outcome`` (:mod:`pipeline.stages.selection`).
 
 Clearances are in rad (:mod:`pipeline.model.clearance`); the grid's orientation is the note's
 (θ_p to the right, θ_q up).
@@ -16,7 +19,6 @@ Clearances are in rad (:mod:`pipeline.model.clearance`); the grid's orientation 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -28,13 +30,16 @@ from .plan import SweepPlan, Vary
 if TYPE_CHECKING:
     from ..run.spec import Spec
 
-PENDING, NO_LOOP, UNSAFE, BELOW, SAFE = 0, 1, 2, 3, 4
+PENDING, NO_LOOP, UNSAFE, BELOW, SAFE, FAILED = 0, 1, 2, 3, 4, 5
 LABELS = {
     NO_LOOP: "no loop reaches ζ = target",
     UNSAFE: "every loop meets a singularity or a limit",
     BELOW: "best loop below the minimum clearance",
     SAFE: "a loop keeps the minimum clearance",
+    FAILED: "the task failed (an error, not an answer)",
 }
+#: the cell kind of each ``loop_search.outcome``
+OUTCOME_KINDS = {"safe": SAFE, "below_margin": BELOW, "no_root": NO_LOOP, "singular": UNSAFE}
 
 
 @dataclass
@@ -72,14 +77,14 @@ class Atlas:
 
 
 def classify(row: dict[str, Any], min_clearance: float) -> tuple[int, float]:
-    """(kind, clearance [rad] or NaN) of one task's row."""
+    """(kind, clearance [rad] or NaN) of one task's row: its ``loop_search.outcome``, or
+    :data:`FAILED` for a task that ended in an error."""
+    outcome = row.get("loop_search.outcome")
+    if row.get("status") != "complete" or outcome not in OUTCOME_KINDS:
+        return FAILED, float("nan")
+    kind = OUTCOME_KINDS[outcome]
     clearance = row.get("loop_search.converged.clearance")
-    if row.get("status") == "complete" and clearance is not None:
-        return (SAFE if clearance >= min_clearance else BELOW), float(clearance)
-    points = row.get("loop_search.curve.points")
-    if points is not None and not json.loads(points):
-        return NO_LOOP, float("nan")
-    return UNSAFE, float("nan")
+    return kind, float(clearance) if kind in (SAFE, BELOW) and clearance is not None else float("nan")
 
 
 def atlas_vary(plan: SweepPlan, plane: tuple[int, int]) -> tuple[int, Vary] | None:

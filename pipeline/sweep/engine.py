@@ -29,7 +29,7 @@ from typing import Any
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
 from ..run.signals import signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
-from .table import TABLE, RowWriter, done_tasks, write_table
+from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, write_table
 from .task import BatchResult, run_batch
 
 MANIFEST = "manifest.json"
@@ -225,6 +225,8 @@ def run_sweep(
     manifest.update(status="running", tasks=plan.count)
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
 
+    for part in set_aside_damaged(sweep_dir):
+        progress(f"{part}: cannot be read; set aside as {DAMAGED}, its tasks run again")
     done = done_tasks(sweep_dir)
     pending = [(i, v) for i, v in plan.tasks() if i not in done]
     progress(f"sweep {sweep_id}: {spec.name}, {plan.count} tasks ({len(done)} done before) → {sweep_dir}")

@@ -26,7 +26,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..run.spec import Spec
-from .atlas import BELOW, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlas_with_lines
+from .atlas import BELOW, FAILED, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlas_with_lines
 
 #: the numbers a sweep's distributions show, where its rows have them; signed ones as magnitudes
 HEADLINES = (
@@ -45,7 +45,7 @@ def headline_values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
     return np.abs(v) if key.endswith(SIGNED) else v
 
 
-COLOURS = {NO_LOOP: (0.85, 0.85, 0.85), UNSAFE: (0.55, 0.2, 0.2)}
+COLOURS = {NO_LOOP: (0.85, 0.85, 0.85), UNSAFE: (0.55, 0.2, 0.2), FAILED: (0.1, 0.1, 0.1)}
 
 
 def atlas_rgb(atlas: Atlas) -> np.ndarray:
@@ -95,7 +95,11 @@ def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
     mappable = plt.cm.ScalarMappable(Normalize(0, top), "viridis")
     fig.colorbar(mappable, ax=ax, fraction=0.046, pad=0.03, label="clearance of the selected loop [rad]")
     counts = atlas.counts()
-    handles = [Patch(color=COLOURS[k], label=f"{LABELS[k]} ({counts[LABELS[k]]})") for k in (NO_LOOP, UNSAFE)]
+    handles = [
+        Patch(color=COLOURS[k], label=f"{LABELS[k]} ({counts[LABELS[k]]})")
+        for k in (NO_LOOP, UNSAFE, FAILED)
+        if k != FAILED or counts[LABELS[k]]
+    ]
     handles.append(
         Patch(
             color=plt.cm.viridis(0.8), label=f"loop found ({counts[LABELS[SAFE]]} safe, {counts[LABELS[BELOW]]} below)"
@@ -160,10 +164,30 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
         ax.set_xlabel(label)
         ax.set_ylabel("tasks")
     axes[0][0].legend(loc="upper center", bbox_to_anchor=(0.5 * len(present), -0.2), fontsize=8, frameon=False)
-    fig.suptitle(f"{spec.name}: {len(rows)} tasks")
+    shown = sum(len(rs) for rs in groups.values())
+    counts = ", ".join(f"{n} {k}" for k, n in outcome_counts(rows).items() if n)
+    fig.suptitle(f"{spec.name}: {shown} tasks" + (f" ({counts})" if counts else ""))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
+
+
+#: ``loop_search.outcome`` in the words of the sweep report
+OUTCOME_WORDS = {
+    "safe": "safe: a loop keeps the minimum clearance",
+    "below_margin": "below the margin: the clearest loop keeps less",
+    "no_root": "no root: no loop reaches the target ζ",
+    "singular": "singular: every loop at the target meets the singular set or a limit",
+}
+
+
+def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many complete rows ended each search outcome (rows without a search are left out)."""
+    counts = dict.fromkeys(OUTCOME_WORDS, 0)
+    for r in rows:
+        if r["status"] == "complete" and r.get("loop_search.outcome") in counts:
+            counts[r["loop_search.outcome"]] += 1
+    return counts
 
 
 def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path], path: Path) -> None:
@@ -176,7 +200,8 @@ def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path
         spec.experiment.description,
         "",
         f"{len(rows)} tasks, stages {', '.join(spec.sweep.stages)}; {len(rows) - len(failed)} complete, "
-        f"{len(failed)} failed. The table is `sweep.parquet` (one row per task; columns as results.json's keys).",
+        f"{len(failed)} failed (an error). The table is `sweep.parquet` (one row per task; columns as "
+        "results.json's keys).",
         "",
         "| swept key | values |",
         "|---|---|",
@@ -184,6 +209,10 @@ def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path
     for vary in spec.sweep.varies:
         shown = ", ".join(repr(v) for v in vary.values[:4]) + (", …" if len(vary.values) > 4 else "")
         lines.append(f"| {' and '.join(vary.keys)} | {len(vary.values)} values: {shown} |")
+    outcomes = outcome_counts(rows)
+    if any(outcomes.values()):
+        lines += ["", "## What the searches found", "", "| outcome | tasks |", "|---|---|"]
+        lines += [f"| {OUTCOME_WORDS[k]} | {n} |" for k, n in outcomes.items()]
     if atlas is not None:
         lines += ["", "## Atlas", "", "| cells | count |", "|---|---|"]
         lines += [f"| {label} | {n} |" for label, n in atlas.counts().items()]
@@ -199,9 +228,9 @@ def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path
     if failed:
         reasons: dict[str, int] = {}
         for r in failed:
-            reason = ":".join((r.get("error") or "").split(" (")[0].split(":")[:2])[:100]
+            reason = (r.get("error") or "(no message)").replace("|", "\\|").replace("\n", " ")
             reasons[reason] = reasons.get(reason, 0) + 1
-        lines += ["", "## Failed tasks", "", "| reason | tasks |", "|---|---|"]
+        lines += ["", "## Failed tasks (errors)", "", "| error | tasks |", "|---|---|"]
         lines += [f"| {reason} | {n} |" for reason, n in sorted(reasons.items(), key=lambda x: -x[1])]
     lines += [""] + [f"![{f.stem}](figures/{f.name})" for f in figures] + [""]
     path.write_text("\n".join(lines))

@@ -2,7 +2,8 @@
 
 Each finished batch becomes one Parquet file ``rows/part-<session>-<n>.parquet``, written to a
 temporary name and renamed into place, so a killed client leaves whole parts or none. The rows
-already on disk are what ``--resume`` skips. When every task has a row, the parts are gathered
+already on disk are what ``--resume`` skips; a part that cannot be read (a disk that filled, a copy
+cut short) is renamed ``*.damaged`` and its tasks run again. When every task has a row, the parts are gathered
 into ``sweep.parquet``, sorted by task, columns in a fixed order (task, swept values, status,
 error, then the results' keys alphabetically): the same table whatever order the rows arrived in
 and however many sessions wrote them.
@@ -55,6 +56,26 @@ class RowWriter:
         os.replace(partial, path)
         self.parts += 1
         return path
+
+
+DAMAGED = ".damaged"  #: the suffix a part that cannot be read is renamed with (kept, never read again)
+
+
+def set_aside_damaged(sweep_dir: Path) -> list[str]:
+    """Rename every part under ``rows/`` that Parquet cannot read (truncated, empty, not Parquet) to
+    ``<name>.damaged``, so that its tasks count as not done and run again; returns what was set aside,
+    with the reason."""
+    folder = sweep_dir / ROWS
+    damaged = []
+    for part in sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []:
+        try:
+            table = pq.read_table(part)
+            if "task" not in table.column_names:
+                raise ValueError("it has no task column")
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            os.replace(part, part.with_name(part.name + DAMAGED))
+            damaged.append(f"{ROWS}/{part.name} ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})")
+    return damaged
 
 
 def read_rows(sweep_dir: Path) -> pa.Table | None:

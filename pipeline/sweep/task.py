@@ -3,7 +3,9 @@
 A task runs the same stage functions as ``python -m pipeline run`` on its spec and flattens the
 same results.json document (:meth:`pipeline.run.experiment.ExperimentResult.results`) into one row:
 nested keys joined with dots (``loop_search.converged.clearance``), lists as JSON text. A task
-that fails is a row with ``status = "failed"`` and its ``error``, and what its stages produced.
+whose search finds no loop to run (``loop_search.outcome`` ``no_root`` or ``singular``) is an
+answer: a ``complete`` row with that outcome and null loop values. A task that fails (an exception,
+a bad value) is a row with ``status = "failed"`` and its whole ``error``, and what its stages produced.
 Rows carry no times, so the same sweep gives the same table wherever and however often it runs.
 """
 
@@ -19,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import PipelineError
+from ..errors import NoLoopFound, PipelineError
 from ..run.spec import Spec, parse_spec
 
 
@@ -63,6 +65,8 @@ def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
     status, error = "complete", None
     try:
         run_stages(res, progress=lambda _: None, only=stages)
+    except NoLoopFound:  # an answer (the outcome says which), not an error: the later stages had nothing to run
+        pass
     except PipelineError as exc:
         status, error = "failed", str(exc)
     except Exception as exc:  # a task that raises is a failed row, never the end of the sweep

@@ -37,8 +37,8 @@ def test_malformed_xml(capsys, tmp_path):
         ({"joint_axis": "0 0.1 1"}, "joint 'joint1': axis"),
         ({"joint_rpy": "0.2 0 0"}, "joint 'joint1': origin rpy has roll/pitch"),
         ({"joint_rpy": "0 0.2 0"}, "joint 'joint1': origin rpy has roll/pitch"),
-        ({"break_mass": (1, 0.0)}, "link 'link1': mass must be > 0"),
-        ({"break_mass": (2, -3.0)}, "link 'link2': mass must be > 0"),
+        ({"break_mass": (1, 0.0)}, "link 'link1': mass must be between 1e-06 and 1e+09 kg"),
+        ({"break_mass": (2, -3.0)}, "link 'link2': mass must be between 1e-06 and 1e+09 kg"),
         ({"break_izz": (1, 0.0)}, "link 'link1': izz must be > 0"),
     ],
 )

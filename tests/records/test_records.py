@@ -112,7 +112,8 @@ def test_mcap_holds_a_chain_of_frames_times_metadata_and_attachments(short_run):
     motions = [e for e in events if " samples over " in e]
     assert "simulation/initial: 41 samples over 2.000 s" in motions and len(motions) == 4  # one per motion
     selected = [e for e in events if e.startswith("selected (nearest) ellipse a = ")]
-    assert len(selected) == 1 and f"clearance {res['loop_search']['converged']['clearance']:.3f} rad" in selected[0]
+    clearance = res["loop_search"]["converged"]["clearance"]
+    assert len(selected) == 1 and f"safe: clearance {clearance:.3g} rad ≥ the 0.05 rad margin" in selected[0]
     assert res["tracking"]["circle"]["stop"] is None  # (a stop would add a warning event)
 
 

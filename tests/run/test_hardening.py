@@ -66,6 +66,14 @@ def refused(capsys, tmp_path, argv, needle):
         ('name = "paper_short"', 'name = ".hidden"', "experiment.name '.hidden' does not match"),
         ('name = "paper_short"', 'name = "-x"', "experiment.name '-x' does not match"),
         ('name = "paper_short"', f'name = "{"n" * 300}"', "does not match"),
+        # astronomical values that are finite: every numeric key has a physical bound
+        ("phi = -0.04531", "phi = 1e308", "reference.phi must be <= 1000"),
+        ("zeta_initial = 1.621e-3", "zeta_initial = -1e300", "reference.zeta_initial must be >= -1000"),
+        ("[start]", "[start]\nbase = [1e308, 0.0, 0.0]", "start.base[0] must be <= 1000"),
+        ("theta = [1.75, -0.15]", "theta = [1.75, -1e200]", "start.theta[1] must be >= -1000"),
+        ("circle_center = [0.0, -0.05]", "circle_center = [1e308, 0.0]", "tracking.circle_center[0] must be <= 100"),
+        ("phi = 0.2", "phi = 1e300", "loop.phi must be <= 1000"),
+        ("b = 0.25", "b = 0.25\nplane = [1, 100000000000000000000]", "loop.plane[1] must be <= 1000"),
     ],
 )
 def test_bad_numbers_and_names_are_refused_before_any_work(capsys, tmp_path, old, new, needle):
@@ -85,7 +93,7 @@ def test_a_start_outside_the_joint_limits_is_a_spec_error(capsys, tmp_path, no_f
     [
         ('type="revolute"', 'type="prismatic"', "joint 'joint1': type 'prismatic' is not allowed"),
         ('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', "joint 'joint1': axis 1 0 0 is not along ±z"),
-        ('<mass value="10"/>', '<mass value="0"/>', "mass must be > 0"),
+        ('<mass value="10"/>', '<mass value="0"/>', "mass must be between 1e-06 and 1e+09 kg"),
     ],
 )
 def test_a_run_on_a_bad_urdf_is_refused_before_any_process_starts(capsys, tmp_path, no_figure_worker, old, new, needle):
@@ -243,3 +251,40 @@ def test_a_reader_that_goes_away_ends_the_command_quietly():
     proc.stdout.close()
     _, err = proc.communicate(timeout=120)
     assert b"Traceback" not in err and proc.returncode == 0
+
+
+def test_a_late_failure_still_ends_the_run_failed_with_its_message(tmp_path, capsys, monkeypatch):
+    """What goes wrong after the stages (here the report: an OverflowError) fails the run; results.json
+    says so and names it, never left at `running`."""
+    from pipeline.records import report
+
+    def overflow(*args, **kwargs):
+        raise OverflowError("(34, 'Numerical result out of range')")
+
+    monkeypatch.setattr(report, "write_report", overflow)
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "report.md: OverflowError" in res["error"]
+    assert json.loads((out / "manifest.json").read_text())["status"] == "failed"
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_results_that_cannot_be_written_whole_leave_the_status_and_the_error(tmp_path, monkeypatch):
+    """A disk that fills as the last record is written: results.json holds the status and the error, not `running`."""
+    from pipeline.records import results as results_module
+    from pipeline.run import runner
+
+    real = results_module.write_results
+
+    def full(path, document):
+        if document.get("status") != "running" and "loop_search" in document:
+            raise OSError(28, "No space left on device", str(path))
+        real(path, document)
+
+    monkeypatch.setattr(runner, "write_results", full)
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "No space left on device" in res["error"] and "results.json" in res["error"]
+    assert "loop_search" not in res

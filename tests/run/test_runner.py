@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from pipeline.run import runner as runner_module
@@ -38,14 +39,15 @@ def test_short_run_completes_with_every_record(short_run):
         assert (run / "figures" / f"{fig}.png").stat().st_size > 10_000
     ls = res["loop_search"]
     assert f"{ls['initial']['zeta']:.3e}" == "1.621e-03" and ls["initial"]["family"] == "ellipse"
-    assert set(ls["initial"]) == {"family", "a", "b", "phi", "zeta", "area"}
+    assert set(ls["initial"]) == {"family", "a", "b", "phi", "zeta", "area", "simple"} and ls["initial"]["simple"]
+    assert ls["outcome"] == "safe" and ls["start_clearance"] >= ls["converged"]["clearance"] >= 0.05
     assert abs(ls["converged"]["zeta"]) <= 1e-10 and ls["success"] and ls["check"]["encloses_curvature_zero"]
     assert ls["converged"]["area"] == pytest.approx(ls["initial"]["area"], rel=1e-12)
     assert abs(ls["reference"]["zeta"]) < 1e-7
     assert res["simulation"]["initial"]["theta0_drift_per_cycle"] == pytest.approx(ls["initial"]["zeta"], abs=1e-9)
     assert abs(res["simulation"]["converged"]["theta0_drift_per_cycle"]) <= 1e-9
     assert len(res["tracking"]["joint_drift"]) == 3 and max(map(abs, res["tracking"]["joint_drift"])) <= 1e-7
-    assert res["robot"]["singularity_margin"] == {"quantity": "det J_G", "unit": "m²"}
+    assert res["robot"]["singularity_margin"] == {"quantity": "det J_G", "unit": "m²/rad²"}
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["packages"]["pin"] and manifest["status"] == "complete"
     assert load_spec(run / "spec.toml").initial_loop() == load_spec(run / "spec.toml").initial_loop()
@@ -143,7 +145,10 @@ def test_a_failed_first_root_fails_the_run_only_when_it_is_the_selection(tmp_pat
     assert main(["run", str(write_spec(tmp_path, capped)), "--out", str(out), "--rerun", "off"]) == 1
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "no convergence in 2 iterations" in res["error"]
-    assert res["loop_search"]["first"]["success"] is False
+    first = res["loop_search"]["first"]
+    assert first["success"] is False and res["loop_search"]["outcome"] == "no_root"
+    assert first["converged"]["zeta"] is None and abs(first["last_iterate"]["zeta"]) > 1e-10
+    assert res["loop_search"]["converged"]["a"] is None  # not the last iterate's, nor the initial loop's
     # the same capped method with the default selection: the traced set still gives a safe loop
     nearest = capped.replace('select = "first"\n', "")
     out = tmp_path / "nearest"
@@ -197,3 +202,50 @@ def test_a_plant_needs_one_kind_of_truth(tmp_path, table, needle):
 
     with pytest.raises(SpecError, match=needle):
         load_spec(write_spec(tmp_path, SHORT + "\n" + table + "\n"))
+
+
+def _start_distance(theta):
+    """The distance [rad] from θ to det J_G = 0 of the closed-form model of the paper's arm (contourpy)."""
+    import contourpy
+
+    from arms import PAPER, closed_form
+
+    x, y = np.arange(theta[0] - 0.2, theta[0] + 0.2, 0.002), np.arange(theta[1] - 0.2, theta[1] + 0.2, 0.002)
+    det = np.array([[np.linalg.det(closed_form(PAPER, (xi, yj))[1]) for xi in x] for yj in y])
+    contour = np.vstack(contourpy.contour_generator(x, y, det, line_type=contourpy.LineType.Separate).lines(0.0))
+    return float(np.min(np.linalg.norm(contour - np.asarray(theta), axis=1)))
+
+
+def test_a_search_below_the_margin_completes_but_is_no_success(tmp_path, capsys):
+    """A start 0.035 rad from det J_G = 0: no loop through it keeps 0.05 rad. The run completes on the
+    clearest loop, and says what it is: outcome below_margin, success false, the start's own clearance."""
+    near = SHORT.replace("theta = [1.75, -0.15]", "theta = [1.5, 0.1]").replace(
+        "a = 0.4\nb = 0.25\nphi = 0.2", "a = 0.2\nb = 0.1\nphi = 0.3"
+    )
+    near = near[: near.index("[reference]")]
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path, near)), "--out", str(out), "--rerun", "off"]) == 0
+    ls = json.loads((out / "results.json").read_text())["loop_search"]
+    assert ls["outcome"] == "below_margin" and ls["success"] is False
+    start = _start_distance((1.5, 0.1))
+    assert ls["start_clearance"] == pytest.approx(start, abs=0.002)
+    assert 0 < ls["converged"]["clearance"] <= ls["start_clearance"] < 0.05  # no loop through the start keeps more
+    line = next(x for x in capsys.readouterr().out.splitlines() if "loop search:" in x)
+    assert "below the 0.05 rad margin: the clearest loop keeps" in line and "the start itself is 0.0353" in line
+    assert "**below_margin**" in (out / "report.md").read_text()
+
+
+def test_no_loop_clear_of_the_singular_set_fails_the_run_with_no_loop_numbers(tmp_path):
+    far = SHORT.replace("theta = [1.75, -0.15]", "theta = [2.2, 0.1]").replace(
+        "a = 0.4\nb = 0.25\nphi = 0.2", "a = 0.2\nb = 0.1\nphi = 0.3"
+    )
+    far = far[: far.index("[reference]")]
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path, far)), "--out", str(out), "--rerun", "off"]) == 1
+    res = json.loads((out / "results.json").read_text())
+    ls = res["loop_search"]
+    assert res["status"] == "failed" and ls["outcome"] == "singular" and ls["success"] is False
+    assert set(ls["converged"]) == {"family", "a", "b", "phi", "zeta", "area", "simple", "clearance"}
+    assert all(v is None for k, v in ls["converged"].items() if k != "family")
+    assert all(v is None for v in ls["check"].values())
+    assert "singular:" in res["error"] and "simulation" not in res

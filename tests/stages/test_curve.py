@@ -70,7 +70,7 @@ def test_every_traced_loop_is_holonomic_and_keeps_the_area(paper_arm, traced):
 def test_nearest_selects_a_safe_loop_nearer_than_the_notes(paper_arm, traced):
     first, curve = traced
     chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings())
-    assert chosen.success and chosen.warning is None
+    assert chosen.success and chosen.outcome == "safe"
     assert chosen.clearance >= 0.05 and chosen.check.within_limits and chosen.check.encloses_curvature_zero
     assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-14  # polished to rounding
     # it is on the edge of the safe part: clearance 0.05, between the first root (0.016) and ellipse II (0.075)
@@ -186,7 +186,8 @@ def test_random_arms_get_a_safe_loop_whenever_the_closed_form_finds_one(tmp_path
     first = search_loop(arm, initial)
     curve = trace_zeta_curve(arm, initial, SearchSettings(), [first.loop] if first.success else [])
     chosen = select_loop(arm, initial, first, curve, SearchSettings())
-    assert chosen.success, chosen.message
+    assert chosen.runnable, chosen.message  # a loop clear of det J_G = 0: safe, or the clearest below the margin
+    assert chosen.outcome == ("safe" if chosen.clearance >= 0.05 else "below_margin")
     assert isinstance(chosen.loop, EllipseLoop)
     assert abs(_closed_form_zeta(params, chosen.loop, 96)) <= 1e-9  # the closed form confirms: holonomic ...
     assert _closed_form_safe(params, chosen.loop, 256)  # ... and clear of det J_G = 0
@@ -204,9 +205,20 @@ def test_optimal_fourier_loops_are_clearer_than_any_ellipse(paper_arm):
     family, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), r, r, 0.0, harmonics=2)
     first = search_loop(paper_arm, family.loop(p))
     chosen = select_loop(paper_arm, family.loop(p), first, curve, SearchSettings(select="optimal"))
-    assert chosen.success and chosen.clearance > 0.08 and chosen.best_ellipse_clearance == best_ellipse
+    assert chosen.success and chosen.clearance > 0.07 and chosen.best_ellipse_clearance == best_ellipse
     assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-12 and chosen.loop.area == pytest.approx(0.17 * math.pi)
     assert not chosen.check.crosses_singularity
+    # a simple loop: every point of the plane is wound around 0 or 1 times (counted here by angle sums),
+    # and the region wound once has the loop's signed area
+    ring = chosen.loop.plane_points(np.arange(2048) / 2048)
+    lo, hi = ring.min(axis=0) - 0.05, ring.max(axis=0) + 0.05
+    x, y = np.meshgrid(np.linspace(lo[0], hi[0], 160), np.linspace(lo[1], hi[1], 160))
+    d = ring[None, :, :] - np.stack([x.ravel(), y.ravel()], -1)[:, None, :]
+    turn = np.angle(np.roll(d[..., 0] + 1j * d[..., 1], -1, axis=1) / (d[..., 0] + 1j * d[..., 1]))
+    winding = np.rint(turn.sum(axis=1) / (2 * math.pi)).astype(int)
+    assert set(winding.tolist()) == {0, 1}
+    cell = (x[0, 1] - x[0, 0]) * (y[1, 0] - y[0, 0])
+    assert winding.sum() * cell == pytest.approx(0.17 * math.pi, rel=0.03)
 
 
 def test_an_unreachable_target_says_which_zeta_the_family_can_give(paper_arm):
@@ -247,3 +259,45 @@ def test_the_scan_trace_samples_the_same_set(paper_arm, traced):
     xs = np.array([[math.log(p.a), p.phi] for p in points[:5]] + [[-0.7, 0.3], [-1.2, 2.0]])
     direct = [zeta_line(paper_arm, zset.loop(x)) for x in xs]
     np.testing.assert_allclose(zset.residuals(xs), direct, rtol=0, atol=1e-16)
+
+
+def _contour_distance(params: PlanarArm, rings: list[np.ndarray], step: float = 0.004) -> list[float]:
+    """The distance [rad] from each ring (S, 2) to det J_G = 0 of the closed-form model, traced by contourpy
+    on one grid around all the rings."""
+    import contourpy
+
+    every = np.vstack(rings)
+    lo, hi = every.min(axis=0) - 0.15, every.max(axis=0) + 0.15
+    x, y = np.arange(lo[0], hi[0], step), np.arange(lo[1], hi[1], step)
+    det = np.array([[np.linalg.det(closed_form(params, (xi, yj))[1]) for xi in x] for yj in y])
+    lines = contourpy.contour_generator(x, y, det, line_type=contourpy.LineType.Separate).lines(0.0)
+    contour = np.vstack(lines)
+    return [float(np.min(np.linalg.norm(r[:, None, :] - contour[None, :, :], axis=-1))) for r in rings]
+
+
+def test_safest_reaches_the_edge_of_the_aspect_box(paper_arm):
+    """With b/a ≥ 0.5 the main branch's clearance still grows at the bound (it peaks near a = 0.65,
+    loop-curve.md): the safest loop is the one *on* the bound, as a dense scan of the closed form says."""
+    from scipy.optimize import brentq
+
+    s = SearchSettings(select="safest", aspect=(0.5, 10.0))
+    first = search_loop(paper_arm, ELLIPSE_I, s)
+    curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [first.loop])
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    a_edge = math.sqrt(0.1 / 0.5)
+    assert chosen.loop.a == pytest.approx(a_edge, rel=1e-9) and chosen.loop.b / chosen.loop.a == pytest.approx(0.5)
+    assert abs(_closed_form_zeta(PAPER, chosen.loop, 96)) <= 1e-9
+    # the dense scan: the main branch's roots of the closed-form ζ for a up to the bound, and their distance
+    # from the closed-form det J_G = 0
+    scan = []
+    for a in np.linspace(0.40, a_edge, 8):
+        phi = brentq(
+            lambda f, a=a: _closed_form_zeta(PAPER, EllipseLoop(ELLIPSE_I.start, (0, 1), a, 0.1 / a, f)), -0.1, 0
+        )
+        scan.append(EllipseLoop(ELLIPSE_I.start, (0, 1), a, 0.1 / a, phi))
+    rings = [loop.plane_points(np.arange(512) / 512) for loop in [*scan, chosen.loop]]
+    *distances, chosen_distance = _contour_distance(PAPER, rings)
+    assert int(np.argmax(distances)) == len(scan) - 1  # the clearest loop of the scan is the one on the bound
+    assert chosen.loop.phi == pytest.approx(scan[-1].phi, abs=1e-6)
+    assert chosen.clearance == pytest.approx(chosen_distance, abs=0.003)
+    assert chosen.clearance >= max(distances) - 0.003

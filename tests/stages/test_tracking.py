@@ -66,6 +66,13 @@ def test_tracking_stops_at_a_dynamic_singularity(paper_arm):
     assert result.trajectory.t[-1] == stop.t and np.all(np.diff(result.trajectory.t) > 0)
     np.testing.assert_allclose(result.trajectory.theta[-1], stop.theta, atol=1e-15)
     assert result.cycles == int(stop.t // 1.0) == len(result.state_per_cycle) - 1
+    # near the stop the joint rates grow as the margin falls; the momentum check, from the rates of the
+    # integrated motion, keeps its level there: at the stop the rates are J_G⁺ ẋ_d (numpy's pseudoinverse)
+    path = Circle(start, start + [0.1, 0.0])
+    exact = np.linalg.pinv(j_g) @ np.array(path.velocity(stop.t))
+    assert np.linalg.norm(exact) > 5  # rad/s, against about 1 along the rest of the circle
+    np.testing.assert_allclose(result.trajectory.theta_rate[-1], exact, rtol=1e-6)
+    assert result.trajectory.max_momentum <= 1e-4  # kg·m/s, with rates of 1e3 rad/s at the stop (1e-7 elsewhere)
 
 
 def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):

@@ -46,13 +46,28 @@ def local_sweep(tmp_path_factory):
 def test_every_task_is_a_row_in_task_order(local_sweep):
     _, folder, rows = local_sweep
     assert [r["task"] for r in rows] == list(range(20))
-    statuses = {r["status"] for r in rows}
-    assert statuses <= {"complete", "failed"} and "complete" in statuses and "failed" in statuses
-    failed = [r for r in rows if r["status"] == "failed"]
-    assert all(r["error"].startswith("loop search failed") for r in failed)
+    # a search that finds no loop is an answer, not a failure: every row is complete, with its outcome
+    assert {r["status"] for r in rows} == {"complete"} and all(r["error"] is None for r in rows)
+    outcomes = {r["loop_search.outcome"] for r in rows}
+    assert (
+        "safe" in outcomes
+        and outcomes & {"no_root", "singular"}
+        and outcomes
+        <= {
+            "safe",
+            "below_margin",
+            "no_root",
+            "singular",
+        }
+    )
     for r in rows:
-        if r["status"] == "complete":  # a loop that keeps the minimum clearance, or the best one, with a warning
-            assert r["loop_search.converged.clearance"] >= 0.05 or r["loop_search.warning"], r
+        clearance = r["loop_search.converged.clearance"]
+        if r["loop_search.outcome"] in ("no_root", "singular"):  # no loop: no numbers, never the initial loop's
+            assert clearance is None and r["loop_search.converged.a"] is None and r["loop_search.success"] is False
+            assert r["loop_search.converged.zeta"] is None and r["loop_search.check.clearance"] is None
+        else:
+            assert (clearance >= 0.05) == (r["loop_search.outcome"] == "safe") == r["loop_search.success"], r
+            assert abs(r["loop_search.converged.zeta"]) <= 1e-10 and clearance <= r["loop_search.start_clearance"]
     names = list(pq.read_table(folder / TABLE).column_names)
     assert names[:5] == ["task", "start.theta.0", "start.theta.1", "status", "error"]
     for name in ("report.md", "sweep.mcap", "sweep.rrd", "figures/atlas.png", "spec.toml"):
@@ -64,7 +79,8 @@ def test_every_task_is_a_row_in_task_order(local_sweep):
 def test_a_row_equals_the_run_of_the_same_spec(local_sweep, tmp_path):
     spec_path, _, rows = local_sweep
     spec = load_spec(spec_path)
-    for index in (rows[7]["task"], next(r["task"] for r in rows if r["status"] == "failed")):
+    none = next(r["task"] for r in rows if r["loop_search.outcome"] in ("no_root", "singular"))
+    for index in (rows[7]["task"], none):
         _, task = spec.tasks()[index]  # the task's own spec, without [sweep]
         out = run_spec(task, tmp_path / f"run{index}", rerun="off", progress=lambda _: None)
         results = flatten(json.loads((out.run_dir / "results.json").read_text()))
@@ -116,6 +132,30 @@ def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, 
     assert sum(pq.read_table(p).num_rows for p in new) == 20 - before > 0  # only the missing tasks ran
     again = run_sweep(load_spec(spec_path), resume=partial, progress=lambda _: None, bar=lambda _: None)
     assert again.exit_code == 0 and rows_of(partial) == rows
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "not parquet"])
+def test_resume_over_a_damaged_part_runs_its_tasks_again(local_sweep, tmp_path, damage):
+    spec_path, folder, rows = local_sweep
+    partial = tmp_path / "damaged"
+    partial.mkdir()
+    shutil.copy(folder / "spec.toml", partial / "spec.toml")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    manifest.update(status="interrupted")
+    (partial / "manifest.json").write_text(json.dumps(manifest))
+    (partial / ROWS).mkdir()
+    parts = sorted((folder / ROWS).glob("part-*.parquet"))
+    for p in parts:
+        shutil.copy(p, partial / ROWS / p.name)
+    hit = partial / ROWS / parts[0].name
+    data = hit.read_bytes()
+    broken = {"truncated": data[: len(data) // 2], "empty": b"", "not parquet": b"PAR1 nothing"}[damage]
+    hit.write_bytes(broken)
+    said = []
+    outcome = run_sweep(None, resume=partial, workers=1, progress=said.append, bar=lambda _: None)
+    assert outcome.status == "complete" and rows_of(partial) == rows  # its tasks ran again, with the same rows
+    assert any(parts[0].name in line and "set aside" in line for line in said), said
+    assert hit.with_name(hit.name + ".damaged").read_bytes() == broken and not hit.exists()  # kept, not read
 
 
 def test_resume_refuses_another_spec(local_sweep, tmp_path):
