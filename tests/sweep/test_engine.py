@@ -136,7 +136,7 @@ def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, 
 
 @pytest.mark.parametrize("damage", ["truncated", "empty", "not parquet"])
 def test_resume_over_a_damaged_part_runs_its_tasks_again(local_sweep, tmp_path, damage):
-    spec_path, folder, rows = local_sweep
+    _spec_path, folder, rows = local_sweep
     partial = tmp_path / "damaged"
     partial.mkdir()
     shutil.copy(folder / "spec.toml", partial / "spec.toml")
