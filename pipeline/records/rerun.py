@@ -269,9 +269,9 @@ class RerunRecorder:
 
     def close(self) -> None:
         try:
-            if self.stuck:  # a flush failed already: neither wait again nor disconnect (it blocks)
+            close_stream(self.rec, 0.0 if self.stuck else self.flush_timeout)  # a flush failed: no second wait
+            if self.stuck:
                 raise PipelineError("the Rerun stream did not drain")
-            close_stream(self.rec, self.flush_timeout)
         except PipelineError as exc:
             cause = write_failure(self.rrd_path)
             raise PipelineError(

@@ -8,6 +8,7 @@ and every flush has a finite timeout.
 from __future__ import annotations
 
 import socket
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -21,6 +22,7 @@ if TYPE_CHECKING:  # Rerun's import (about a second) only where a stream is open
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 _SCHEMES = {"rerun+http": 80, "rerun+https": 443, "rerun": 443}  #: scheme -> default port
 FLUSH_TIMEOUT = 60.0  #: seconds a close waits for a stream to drain
+DISCONNECT_TIMEOUT = 15.0  #: seconds a close waits for the sinks to finish once drained (or given up)
 CONNECT_TIMEOUT = 2.0  #: seconds to wait for a running server to accept a connection
 SPAWN_TIMEOUT = 15.0  #: seconds to wait for a spawned viewer to start listening
 
@@ -129,10 +131,16 @@ def flush_stream(rec: rr.RecordingStream, path: Path | None, timeout: float = FL
 
 
 def close_stream(rec: rr.RecordingStream, timeout: float = FLUSH_TIMEOUT) -> None:
-    """Drain and close every sink; a stream that cannot drain in ``timeout`` seconds raises and is left
-    as it is (the SDK's disconnect blocks on a sink that failed: the process ends without it)."""
+    """Drain and close every sink; a stream that cannot drain in ``timeout`` seconds raises (0: a
+    stream known to be stuck is not waited for). Closing waits at most :data:`DISCONNECT_TIMEOUT`:
+    it finishes the file sink's footer when a server went away, but the SDK's disconnect blocks on
+    a file sink that failed, and the process then ends without it."""
     try:
-        rec.flush(timeout_sec=timeout)
+        if timeout > 0:
+            rec.flush(timeout_sec=timeout)
     except RuntimeError as exc:
         raise PipelineError(f"the Rerun stream did not drain in {timeout:g} s: {exc}") from None
-    rec.disconnect()
+    finally:
+        closing = threading.Thread(target=rec.disconnect, daemon=True)
+        closing.start()
+        closing.join(DISCONNECT_TIMEOUT)

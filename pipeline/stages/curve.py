@@ -54,6 +54,7 @@ MAX_POINTS = 400  #: per branch
 CORRECTOR_STEPS = 8
 CLEARANCE_SAMPLES = 64  #: loop samples for the clearance of each traced point
 LIMIT_BISECTIONS = 12  #: halvings along the set to the joint limits' edge
+LIMIT_SAMPLES = 1024  #: loop samples of that edge's limit test (a loop's extreme between them: ~5e-6 a)
 REFINE_ITERATIONS = 40  #: Illinois steps of the batched refinement (it converges superlinearly)
 REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach rounding on the note's arm: ~1e-16 rad)
 
@@ -316,7 +317,7 @@ class ZetaSet:
         lo, hi = self.arm.joint_limits[:, 0], self.arm.joint_limits[:, 1]
         if not (np.isfinite(lo).any() or np.isfinite(hi).any()) or len(xs) < 2:
             return xs
-        t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
+        t = np.arange(LIMIT_SAMPLES) / LIMIT_SAMPLES
 
         def inside_limits(x: np.ndarray) -> bool:
             return self.arm.within_limits(self.loop(x).points(t))

@@ -8,20 +8,10 @@ from pipeline.loops import EllipseLoop
 from pipeline.model.clearance import path_clearance
 from pipeline.model.singularity import singularity_margin
 
-#: (a, b, φ, clearance) from loop-curve.md: an independent closed-form model, grid sign changes at 0.005 rad
-LOOP_CURVE = [
-    (0.40, 0.25, -0.04125, 0.028),
-    (0.45, 0.22222, -0.04339, 0.055),
-    (0.50, 0.2, -0.04543, 0.076),
-    (0.55, 0.18182, -0.04749, 0.092),
-    (0.60, 0.16667, -0.04958, 0.102),
-    (0.65, 0.15385, -0.05171, 0.105),
-    (0.70, 0.14286, -0.05387, 0.097),
-    (0.80, 0.125, -0.05822, 0.059),
-    (0.49696, 0.20122, -0.04531, 0.075),
-    (0.382, 0.1 / 0.382, -0.0404, 0.017),
-    (0.4, 0.25, 0.2, 0.110),
-]
+from reference import loop_curve
+
+#: (a, b, φ, clearance) from loop-curve.md (tests/data): an independent closed-form model, sign changes at 0.005 rad
+LOOP_CURVE = [(r["a"], r["b"], r["phi"], r["clearance"]) for r in loop_curve() if r["clearance"] > 0.002]
 
 
 def samples(loop, n=256):

@@ -14,6 +14,8 @@ from pipeline.run.screenshot import find_chromium
 
 from specs import ROOT
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed (Debian: apt-get install chromium)")
 def test_the_web_viewer_draws_the_run(short_run):

@@ -15,6 +15,8 @@ from pipeline.run.cli import main
 from servers import GrpcServer, free_port
 from specs import rrd_verify, write_spec
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture
 def server(tmp_path):

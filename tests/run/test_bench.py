@@ -7,6 +7,8 @@ import pytest
 
 from pipeline.run.cli import main
 
+pytestmark = pytest.mark.slow
+
 KEYS = (
     "model_batched_us_per_config",
     "model_loop_us_per_config",

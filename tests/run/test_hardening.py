@@ -190,6 +190,7 @@ def _start_run(tmp_path, name, **kw):
     return proc, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
 def test_a_signal_leaves_finished_records_that_say_so(tmp_path, sig, code):
     proc, out = _start_run(tmp_path, f"sig{sig}")
@@ -210,6 +211,7 @@ def test_a_signal_leaves_finished_records_that_say_so(tmp_path, sig, code):
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_a_full_disk_ends_the_run_promptly_with_one_message(tmp_path):
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (400_000, 400_000))  # bytes per file

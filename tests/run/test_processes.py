@@ -17,6 +17,8 @@ import pytest
 
 from specs import SHORT, write_spec
 
+pytestmark = pytest.mark.slow
+
 
 def marked(marker: str) -> list[int]:
     """The processes whose environment holds ``marker``."""

@@ -18,19 +18,11 @@ from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
 
 from arms import PAPER, PlanarArm, closed_form, planar_arms, write_urdf
+from reference import main_branch
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
-#: the main branch of loop-curve.md: a → (φ, clearance), an independent closed-form model
-MAIN_BRANCH = {
-    0.40: (-0.04125, 0.028),
-    0.45: (-0.04339, 0.055),
-    0.50: (-0.04543, 0.076),
-    0.55: (-0.04749, 0.092),
-    0.60: (-0.04958, 0.102),
-    0.65: (-0.05171, 0.105),
-    0.70: (-0.05387, 0.097),
-    0.80: (-0.05822, 0.059),
-}
+#: the main branch of loop-curve.md: a → (φ, clearance), an independent closed-form model (tests/data)
+MAIN_BRANCH = main_branch()
 
 
 @pytest.fixture(scope="module")
@@ -120,6 +112,13 @@ def test_traced_loops_that_leave_the_joint_limits_are_no_candidates(tmp_path):
     for p in outside[:5]:
         theta2 = EllipseLoop((1.75, -0.15), (0, 1), p.a, p.b, p.phi).points(np.linspace(0, 1, 256))[:, 1]
         assert theta2.min() < -0.5 or theta2.max() > 0.3
+    # where a branch passes out of the limits, the last loop inside them is traced: it touches the limit
+    gaps = []
+    for p in curve.points:
+        if p.within_limits:
+            theta2 = EllipseLoop((1.75, -0.15), (0, 1), p.a, p.b, p.phi).points(np.linspace(0, 1, 4096))[:, 1]
+            gaps.append(min(theta2.min() + 0.5, 0.3 - theta2.max()))
+    assert -1e-5 <= min(gaps) < 1e-3  # (to the resolution of the limit test's 1024 samples)
     chosen = select_loop(arm, ELLIPSE_I, first, curve, SearchSettings(select="safest"))
     theta2 = chosen.loop.points(np.linspace(0, 1, 1000))[:, 1]
     assert chosen.success and theta2.min() >= -0.5 and theta2.max() <= 0.3  # ... and the selection avoids them

@@ -88,3 +88,21 @@ def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path
     monkeypatch.setattr(module, "zeta_gradient", watched)
     _, holonomic_at, _ = correct_cycles(model, plant, loop, (0.0, 0.0, 0.0), RobustnessSettings())
     assert holonomic_at is not None and all(arm is model for arm in calls)
+
+
+def test_open_loop_drift_grows_about_in_proportion_to_small_errors_only(model_and_loop, tmp_path):
+    """ζ of the model's loop on ten plants (seeds 0–9) at 1, 2 and 10 % errors, by the independent closed form:
+    from 1 % to 2 % each draw's drift grows 1.6–2.3×; at 10 % the drift is no longer proportional (a sign changes)."""
+    folder, _, loop = model_and_loop
+    ratios, signs = [], []
+    for seed in range(10):
+        zeta = {
+            e: closed_form_zeta(
+                plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / f"{seed}_{e}.urdf", e, e, e, seed)), loop
+            )
+            for e in (0.01, 0.02, 0.1)
+        }
+        ratios.append(zeta[0.02] / zeta[0.01])
+        signs.append(np.sign(zeta[0.1]) == np.sign(zeta[0.01]))
+    assert min(ratios) > 1.6 and max(ratios) < 2.3
+    assert not all(signs)

@@ -108,11 +108,14 @@ def test_the_atlas_records_hold_the_table(local_sweep):
     report = (folder / "report.md").read_text()
     complete = sum(r["status"] == "complete" for r in rows)
     assert f"{complete} complete, {20 - complete} failed" in report
+    from pipeline.sweep.records import OUTCOME_WORDS
+
+    for outcome, words in OUTCOME_WORDS.items():  # the report counts what the searches found, not "failures"
+        assert f"| {words} | {sum(r['loop_search.outcome'] == outcome for r in rows)} |" in report
 
 
-def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, tmp_path):
-    spec_path, folder, rows = local_sweep
-    partial = tmp_path / "partial"
+def _interrupted_copy(folder: Path, partial: Path, keep) -> list[Path]:
+    """``partial``: the sweep in ``folder`` as if interrupted, with the parts ``keep(parts)``; returns every part."""
     partial.mkdir()
     shutil.copy(folder / "spec.toml", partial / "spec.toml")
     manifest = json.loads((folder / "manifest.json").read_text())
@@ -120,8 +123,15 @@ def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, 
     (partial / "manifest.json").write_text(json.dumps(manifest))
     parts = sorted((folder / ROWS).glob("part-*.parquet"))
     (partial / ROWS).mkdir()
-    for p in parts[: len(parts) // 2]:
+    for p in keep(parts):
         shutil.copy(p, partial / ROWS / p.name)
+    return parts
+
+
+def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, tmp_path):
+    spec_path, folder, rows = local_sweep
+    partial = tmp_path / "partial"
+    _interrupted_copy(folder, partial, lambda parts: parts[: len(parts) // 2])
     kept = {p.name for p in (partial / ROWS).iterdir()}
     outcome = run_sweep(None, resume=partial, workers=1, progress=lambda _: None, bar=lambda _: None)
     assert outcome.status == "complete"
@@ -138,15 +148,7 @@ def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, 
 def test_resume_over_a_damaged_part_runs_its_tasks_again(local_sweep, tmp_path, damage):
     _spec_path, folder, rows = local_sweep
     partial = tmp_path / "damaged"
-    partial.mkdir()
-    shutil.copy(folder / "spec.toml", partial / "spec.toml")
-    manifest = json.loads((folder / "manifest.json").read_text())
-    manifest.update(status="interrupted")
-    (partial / "manifest.json").write_text(json.dumps(manifest))
-    (partial / ROWS).mkdir()
-    parts = sorted((folder / ROWS).glob("part-*.parquet"))
-    for p in parts:
-        shutil.copy(p, partial / ROWS / p.name)
+    parts = _interrupted_copy(folder, partial, lambda parts: parts)
     hit = partial / ROWS / parts[0].name
     data = hit.read_bytes()
     broken = {"truncated": data[: len(data) // 2], "empty": b"", "not parquet": b"PAR1 nothing"}[damage]
@@ -188,6 +190,7 @@ def _stop(procs) -> None:
             p.wait()
 
 
+@pytest.mark.slow
 def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
     spec_path, _, rows = local_sweep
     port = free_port()
@@ -245,6 +248,7 @@ def _scheduler_has(client_cls, address: str, count: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_and_marks_the_sweep_interrupted(local_sweep, tmp_path):
     spec_path, _, rows = local_sweep
     out = tmp_path / "stopped"

@@ -1,0 +1,29 @@
+"""The README is a front door that holds: its Library API snippet runs as written, its two set-up
+commands are the ones CI runs, and it stays short, with the long references in docs/."""
+
+import re
+import subprocess
+import sys
+
+from specs import ROOT
+
+README = (ROOT / "README.md").read_text()
+
+
+def test_the_library_api_snippet_runs_as_written(tmp_path):
+    code = README.split("## Library API\n\n```python\n", 1)[1].split("```", 1)[0]
+    script = tmp_path / "snippet.py"
+    script.write_text(code)
+    proc = subprocess.run([sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    outcome, drift, joints = proc.stdout.split()
+    assert outcome == "safe" and abs(float(drift)) < 1e-12 and float(joints) < 1e-9
+
+
+def test_the_readme_is_a_front_door_with_links_that_resolve():
+    assert len(README.splitlines()) <= 200
+    for target in re.findall(r"\]\((docs/[^)#]+)", README):
+        assert (ROOT / target).is_file(), target
+    ci = (ROOT / ".ci" / "run").read_text()
+    setup = re.findall(r"```\n(python3\.11 -m venv .*)\n```", README)
+    assert len(setup) == 2 and setup[1] in ci  # the main job, and the suite exactly as CI runs it
