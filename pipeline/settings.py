@@ -7,6 +7,7 @@ default instance when omitted); :mod:`pipeline.run.spec` fills them from a spec'
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .schema import key
@@ -84,6 +85,27 @@ class SimulationSettings:
         doc="quadrature: θ0 = ∫ g·θ′ by a Fourier rule and the base from the fixed CoM; "
         "ode: solve_ivp on the momentum equations",
     )
+    engine: str = key(
+        "kinematic",
+        choices=("kinematic", "mujoco"),
+        doc="kinematic: the joints follow the loop exactly, the base from momentum conservation (integrator); "
+        "mujoco: the arm in MuJoCo under full dynamics, its joints driven by torques (pipeline.stages.dynamics)",
+    )
+    timestep: float = key(
+        1e-3, ge=1e-5, le=0.1, doc="mujoco: the RK4 step [s] (shortened so that samples fall on steps)"
+    )
+    controller: str = key(
+        "computed-torque",
+        choices=("computed-torque", "pd"),
+        doc="mujoco: computed torque through the floating-base dynamics, or PD scaled by the joints' inertia",
+    )
+    kp: float = key(400.0, ge=0, le=1e6, doc="mujoco: the controller's position gain [1/s²]")
+    kd: float = key(40.0, ge=0, le=1e4, doc="mujoco: the controller's velocity gain [1/s]")
+
+    @property
+    def steps(self) -> int:
+        """MuJoCo steps of one loop's cycles."""
+        return math.ceil(self.cycles * self.period / self.timestep)
 
 
 CIRCLE_BOUND = 100.0  #: m, the largest circle centre offset (ten times the reach of the largest arms in orbit)

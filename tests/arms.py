@@ -131,6 +131,31 @@ def closed_form_curvature(arm: PlanarArm, theta, h=1e-20):
     return dg - dg.T
 
 
+def closed_form_zeta(params: PlanarArm, loop, nodes: int = 128) -> float:
+    """ζ of a loop by the trapezoid rule on the closed-form g (the line integral of Eq. 9)."""
+    t = np.arange(nodes) / nodes
+    return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(loop.points(t), loop.tangent(t))]))
+
+
+def plant_params(path, like: PlanarArm | None = None) -> PlanarArm:
+    """Read a plant URDF written by the test arms' writer (perturbed masses, izz, CoMs) back into closed-form
+    parameters; its joints and tip are those of ``like`` (default: the paper's arm)."""
+    import xml.etree.ElementTree as ET
+
+    like = like or PAPER
+    root = ET.parse(path).getroot()
+    masses, izz, coms = [], [], []
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        masses.append(float(inertial.find("mass").get("value")))
+        izz.append(float(inertial.find("inertia").get("izz")))
+        x, y, _ = (float(v) for v in inertial.find("origin").get("xyz").split())
+        coms.append((x, y))
+    return PlanarArm(masses=masses, izz=izz, coms=coms, joints=like.joints, tip=like.tip, name="plant")
+
+
 PAPER = PlanarArm(
     masses=[173.43281, 20.0, 10.0],
     izz=[47.026535, 1.6666666667, 0.8333333333],

@@ -178,9 +178,9 @@ class FreeFloatingArm:
         self.total_mass = float(sum(b.mass for b in self.bodies))
         self._chain, self._frames, self._ee, self._masses = self._planar_tree()
         izz = [b.izz for b in self.bodies]
-        self._centroidal = PlanarCentroidal(
-            PlanarTree(tuple(self._chain), tuple((*m, i) for m, i in zip(self._masses, izz)), self._ee, self.n)
-        )
+        #: the arm as planar transforms (joint placements, bodies, end effector), for other engines (MJCF)
+        self.tree = PlanarTree(tuple(self._chain), tuple((*m, i) for m, i in zip(self._masses, izz)), self._ee, self.n)
+        self._centroidal = PlanarCentroidal(self.tree)
 
     def _planar_tree(self) -> tuple[list, list, tuple, list]:
         """The model as planar transforms: per arm joint (parent index in the pose list, placement

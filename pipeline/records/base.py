@@ -32,6 +32,7 @@ class MotionRecord:
     stop: SingularityStop | None = None  #: where a dynamic singularity ended it
     period: float | None = None  #: s per cycle
     theta0_change_per_cycle: np.ndarray | None = None  #: (cycles,) Δθ0 of each whole cycle, rad
+    torques: np.ndarray | None = None  #: (T, n) joint torques [N·m] of a plant driven by torques (MuJoCo)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,8 @@ Topics, per stage ``S`` (``simulation/initial``, ``simulation/converged``, ``tra
   ``S/<link1>`` → … → ``S/end_effector``;
 - ``/S/arm`` — ``foxglove.SceneUpdate``: each body's URDF visuals (boxes, cylinders, spheres; a box
   along a body without any), locked to its frame, deleted when the stage ends;
-- ``/S/joint_states`` — ``foxglove.JointStates``: θ and θ̇ by joint name;
+- ``/S/joint_states`` — ``foxglove.JointStates``: θ and θ̇ by joint name (and the torques [N·m] as
+  ``effort`` where a plant was driven by torques);
 - ``/S/state`` — ``pipeline.ArmState``: θ, θ̇, the base pose and its rate, end effector, CoM,
   momentum (and for tracking the reference and the error); its channel's metadata ``t0`` is the
   stage's start on the timeline [s];
@@ -336,6 +337,7 @@ class McapRecorder:
         }
         if reference is not None and error is not None:
             columns["reference"], columns["error"] = reference.tolist(), error.tolist()
+        efforts = item.torques.tolist() if item.torques is not None else None
         for k, t in enumerate(traj.t.tolist()):
             when = t0 + t
             stamp = self._stamp(when)
@@ -358,7 +360,9 @@ class McapRecorder:
                     timestamp=stamp,
                     joints=[
                         fm.JointState(name=name, position=q, velocity=v)
-                        for name, q, v in zip(self.joint_names, theta, theta_rate)
+                        if efforts is None
+                        else fm.JointState(name=name, position=q, velocity=v, effort=e)
+                        for name, q, v, e in zip(self.joint_names, theta, theta_rate, efforts[k] if efforts else theta)
                     ],
                 )
                 self._log(f"/{stage}/joint_states", "foxglove.JointStates", joints.encode(), when)

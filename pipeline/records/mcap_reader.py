@@ -62,6 +62,7 @@ class _Motion:
     poses: list[np.ndarray] = field(default_factory=list)
     changes: list[float] = field(default_factory=list)
     period: float | None = None
+    torques: list[list[float]] = field(default_factory=list)  #: the joints' efforts, where a plant had torques
 
 
 def _chain_poses(transforms: list[Any], stage: str) -> np.ndarray:
@@ -97,7 +98,8 @@ def _motion(stage: str, m: _Motion) -> MotionRecord:
     reference = np.array([[s.reference_x, s.reference_y] for s in st]) if m.tracked else None
     error = np.array([s.tracking_error for s in st]) if m.tracked else None
     changes = np.array(m.changes) if m.period is not None else None
-    return MotionRecord(stage, traj, reference, error, None, m.period, changes)
+    torques = np.array(m.torques) if m.torques else None
+    return MotionRecord(stage, traj, reference, error, None, m.period, changes, torques)
 
 
 def _lines(entity: Any) -> list[np.ndarray]:
@@ -178,8 +180,11 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
                 elif kind == "per_cycle":
                     m.period = float(channel.metadata["period"])
                     m.changes.append(decoded.theta0_change)
-                elif kind == "joint_states" and not joint_names:
-                    joint_names = [j.name for j in decoded.joints]
+                elif kind == "joint_states":
+                    if not joint_names:
+                        joint_names = [j.name for j in decoded.joints]
+                    if decoded.joints and decoded.joints[0].HasField("effort"):
+                        m.torques.append([j.effort for j in decoded.joints])
     if grid is not None and contours:
         at("/maps/grid")
         grid_when, g, meta = grid

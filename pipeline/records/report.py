@@ -133,7 +133,8 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
             "",
             f"## Cycle simulation (Sec. V, Fig. 3), {sim['cycles']} cycles",
             "",
-            "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| | max CoM drift [m] |",
+            "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| [kg·m/s, kg·m²/s] | "
+            "max CoM drift [m] |",
             "|---|---|---|---|---|",
         ]
         for name in ("initial", "converged"):
@@ -148,6 +149,19 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
             "The note: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. The momentum is "
             "recomputed from the rates of the integrated motion, not from the equations integrated.",
         ]
+        if sim.get("engine") == "mujoco":
+            lines += [
+                "",
+                f"Under full dynamics in MuJoCo ({sim['initial']['integrator']}): the joints follow their path to "
+                + ", ".join(
+                    f"{sim[n]['max_joint_error']:.1e} rad ({n}, peak torques "
+                    + ", ".join(f"{t:.3g}" for t in sim[n]["peak_torque"])
+                    + " N·m)"
+                    for n in ("initial", "converged")
+                    if n in sim
+                )
+                + ".",
+            ]
     trk = doc.get("tracking")
     if trk:
         lines += [

@@ -95,6 +95,7 @@ class RerunRecorder:
                 rrb.TimeSeriesView(origin=f"/series/{s}/per_cycle", name="Δθ0 per cycle [rad]"),
                 rrb.TimeSeriesView(origin=f"/series/{s}/tracking_error", name="tracking error [m]"),
                 rrb.TimeSeriesView(origin=f"/series/{s}/momentum", name="momentum (≈ 0)"),
+                rrb.TimeSeriesView(origin=f"/series/{s}/torques", name="joint torques [N·m]"),
                 name=s,
             )
             for s in stages
@@ -242,6 +243,9 @@ class RerunRecorder:
         self._scalars(f"{series}/momentum/angular", times, traj.momentum[:, 2], "L [kg·m²/s]")
         if error is not None:
             self._scalars(f"{series}/tracking_error/norm", times, error, "‖x_E − x_d‖")
+        if item.torques is not None:
+            for j in range(item.torques.shape[1]):
+                self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]")
         if item.theta0_change_per_cycle is not None and item.period is not None and item.theta0_change_per_cycle.size:
             ends = item.period * np.arange(1, item.theta0_change_per_cycle.size + 1)
             path = f"{series}/per_cycle/theta0_change"

@@ -270,6 +270,19 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.gradient_evaluations} exact gradients"
     )
 
+    from ..stages.dynamics import simulate_dynamic_cycles
+
+    holonomic = results["newton"].loop
+    kinematic = _best(lambda: simulate_cycles(arm, holonomic, settings=SimulationSettings(cycles=1)), repeat)
+    dynamic = _best(lambda: simulate_dynamic_cycles(arm, holonomic, (0.0, 0.0, 0.0), 1, 1.0, 100, 1e-3), 1)
+    out["cycle_kinematic_s"], out["cycle_mujoco_s"] = kinematic, dynamic
+    out["cycle_mujoco_over_kinematic"] = dynamic / kinematic
+    print(
+        f"one 1 s cycle of the holonomic loop, 100 samples: kinematic (quadrature) {kinematic * 1e3:.1f} ms, "
+        f"MuJoCo under computed torque (RK4, 1,000 steps of 1 ms) {dynamic * 1e3:.0f} ms "
+        f"({out['cycle_mujoco_over_kinematic']:.0f}×)"
+    )
+
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         sim = simulate_cycles(arm, results["newton"].loop, settings=SimulationSettings(cycles=2))

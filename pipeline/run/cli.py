@@ -1,4 +1,4 @@
-"""Command line: ``python -m pipeline {robot,run,sweep,replay,screenshot,bench,keys}``.
+"""Command line: ``python -m pipeline {robot,run,sweep,replay,screenshot,bench,mjcf,keys}``.
 
 Bad input (URDF, spec, run directory) prints ``error: <message>`` and exits with the status of
 its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits with status 1
@@ -128,6 +128,25 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _mjcf(args: argparse.Namespace) -> int:
+    from ..model.arm import FreeFloatingArm
+    from ..model.mjcf import mjcf_xml
+    from .paths import writable_new_file
+
+    if not 1e-5 <= args.timestep <= 0.1:  # (NaN fails too)
+        raise PipelineError(f"--timestep must be between 1e-05 and 0.1 s (got {args.timestep})")
+    arm = FreeFloatingArm(args.urdf, args.end_effector)
+    text = mjcf_xml(arm, args.timestep)
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    out = Path(args.out)
+    writable_new_file(out, "--out")
+    out.write_text(text)
+    print(f"{out}: {arm.description.robot_name} as MJCF ({arm.n} hinges on a planar base; ixx = iyy = izz)")
+    return 0
+
+
 def _keys(args: argparse.Namespace) -> int:
     from .spec import describe_keys
 
@@ -240,6 +259,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke test)")
     p.set_defaults(func=_bench)
+
+    p = sub.add_parser(
+        "mjcf",
+        help="write the arm as a MuJoCo model (MJCF)",
+        description="Build the MuJoCo model the mujoco engine runs from URDF: a planar free-floating base "
+        "(slide x, slide y, hinge z), the links' masses, CoMs and izz (ixx = iyy = izz, which planar motion "
+        "does not see and MuJoCo's inertia check accepts), the joint limits, zero gravity, RK4.",
+    )
+    p.add_argument("urdf", help="path of the URDF")
+    p.add_argument("--end-effector", default="end_effector", help="end-effector link name (a site in the MJCF)")
+    p.add_argument("--timestep", type=float, default=1e-3, help="the integrator's step in s (default 0.001)")
+    p.add_argument("--out", help="the .xml file to write (must not exist; default: standard output)")
+    p.set_defaults(func=_mjcf)
 
     p = sub.add_parser(
         "keys",

@@ -102,9 +102,15 @@ class SimulationStage:
     runs: list[CycleSimulationResult]
     cycles: int
     period: float
+    engine: str = "kinematic"  #: "kinematic" or "mujoco"
 
     def to_json(self) -> dict[str, Any]:
-        return {"cycles": self.cycles, "period": self.period, **{r.name: r.to_json() for r in self.runs}}
+        return {
+            "cycles": self.cycles,
+            "period": self.period,
+            "engine": self.engine,
+            **{r.name: r.to_json() for r in self.runs},
+        }
 
 
 @dataclass
@@ -177,6 +183,8 @@ def build(spec: Spec, arm: FreeFloatingArm | None = None) -> ExperimentResult:
         plant = FreeFloatingArm(
             perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effector
         )
+    elif spec.plant.engine == "mujoco":
+        plant = arm  # the model's own arm, under full dynamics
     if plant is not None and plant.joint_names != arm.joint_names:
         raise SpecError(f"the plant's joints {plant.joint_names} are not the model's {arm.joint_names}")
     return ExperimentResult(spec, arm, spec.initial_loop(), plant=plant)
@@ -234,13 +242,26 @@ def stage_search(res: ExperimentResult) -> str:
 def stage_simulation(res: ExperimentResult) -> str:
     spec = res.spec
     assert res.search is not None
-    runs = [
-        simulate_cycles(res.arm, loop, spec.base, spec.simulation, name)
-        for name, loop in (("initial", res.initial_loop), ("converged", res.search.loop))
-    ]
-    res.simulation = SimulationStage(runs, spec.simulation.cycles, spec.simulation.period)
-    return f"{spec.simulation.cycles} cycles; " + "; ".join(
-        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle" for r in runs
+    s = spec.simulation
+    loops = (("initial", res.initial_loop), ("converged", res.search.loop))
+    if s.engine == "mujoco":
+        from ..stages.dynamics import Controller, simulate_dynamic_cycles
+
+        controller = Controller(s.controller, s.kp, s.kd)
+        runs = [
+            simulate_dynamic_cycles(
+                res.arm, loop, spec.base, s.cycles, s.period, s.samples_per_cycle, s.timestep, controller, name
+            )
+            for name, loop in loops
+        ]
+    else:
+        runs = [simulate_cycles(res.arm, loop, spec.base, s, name) for name, loop in loops]
+    res.simulation = SimulationStage(runs, s.cycles, s.period, s.engine)
+    engine = "" if s.engine == "kinematic" else " in MuJoCo"
+    return f"{s.cycles} cycles{engine}; " + "; ".join(
+        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle"
+        + (f", max |θ − θ_d| {r.max_joint_error:.1e} rad" if r.max_joint_error is not None else "")
+        for r in runs
     )
 
 
@@ -298,8 +319,40 @@ def stage_robustness(res: ExperimentResult) -> str:
     assert res.search is not None
     if spec.search.target_zeta != 0:
         return "skipped: the correction drives a holonomic loop, and this spec's loop has a target ζ"
+    p, sim = spec.plant, spec.simulation
+    plant_cycles = None
+    if p.engine == "mujoco":
+        from ..stages.dynamics import Controller, simulate_dynamic_cycles
+
+        controller = Controller(sim.controller, sim.kp, sim.kd, p.torque_limit)
+        plant = res.plant
+
+        def plant_cycles(loop: PlaneLoop, base0: Any, cycles: int, name: str) -> Any:
+            return simulate_dynamic_cycles(
+                plant,
+                loop,
+                base0,
+                cycles,
+                sim.period,
+                40,
+                sim.timestep,
+                controller,
+                name,
+                None,
+                p.joint_damping,
+                p.friction,
+            )
+
     r = res.robustness = robustness(
-        res.arm, res.plant, res.search.loop, spec.theta, spec.base, spec.robustness, spec.simulation.period
+        res.arm,
+        res.plant,
+        res.search.loop,
+        spec.theta,
+        spec.base,
+        spec.robustness,
+        sim.period,
+        plant_cycles=plant_cycles,
+        engine=p.engine,
     )
     if r.holonomic_cycles is None:
         raise StageError(

@@ -36,7 +36,7 @@ from .timeline import Timeline
 
 RERUN_MODES = ("save", "spawn", "connect", "off")
 MIN_ROOM = 1 << 18  #: bytes: no run's records fit in less (the smallest run.mcap is about this size)
-_PACKAGES = ("pin", "numpy", "scipy", "rerun-sdk", "mcap", "foxglove-sdk", "protobuf", "matplotlib")
+_PACKAGES = ("pin", "numpy", "scipy", "rerun-sdk", "mcap", "foxglove-sdk", "protobuf", "matplotlib", "mujoco")
 
 
 @dataclass

@@ -95,6 +95,15 @@ class PlantTable:
     izz: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's izz")
     com: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each CoM coordinate")
     seed: int = key(0, ge=0, le=2**32 - 1, doc="seed of the perturbation draws")
+    engine: str = key(
+        "kinematic",
+        choices=("kinematic", "mujoco"),
+        doc="kinematic: the plant's joints follow the loop exactly; mujoco: the plant in MuJoCo, its joints "
+        "driven by torques (the [simulation] timestep, controller and gains)",
+    )
+    joint_damping: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's viscous damping [N·m·s/rad]")
+    friction: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's Coulomb friction [N·m]")
+    torque_limit: float | None = key(None, gt=0, le=1e6, doc="mujoco: the largest torque of each joint [N·m]")
 
     @property
     def perturbed(self) -> bool:
@@ -119,6 +128,7 @@ REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
 #: samples of one recorded motion (cycles × samples_per_cycle): about 300 bytes each in memory,
 #: and a minute of integration at the paper's rates
 MAX_SAMPLES = 200_000
+MAX_MUJOCO_STEPS = 2_000_000  #: MuJoCo steps of one loop's cycles
 
 
 @dataclass(frozen=True)
@@ -258,6 +268,13 @@ def parse_spec(data: dict, path: Path) -> Spec:
                 f"{table.cycles * table.samples_per_cycle} samples; at most {MAX_SAMPLES} fit a run "
                 f"(lower either)"
             )
+    sim = tables["simulation"]
+    if sim.engine == "mujoco" and sim.steps > MAX_MUJOCO_STEPS:
+        raise SpecError(
+            f"{path}: simulation.cycles × simulation.period / simulation.timestep = {sim.steps} MuJoCo steps per "
+            f"loop; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 10,000): lower the "
+            "cycles or the period, or raise the timestep"
+        )
     center = tables["tracking"].circle_center
     if center is not None and math.hypot(*center) < 1e-6:
         raise SpecError(
@@ -270,8 +287,15 @@ def parse_spec(data: dict, path: Path) -> Spec:
     plant = tables["plant"]
     if plant.urdf is not None and plant.perturbed:
         raise SpecError(f"{path}: [plant] takes either urdf or the perturbation (mass, izz, com), not both")
-    if "plant" in data and plant.urdf is None and not plant.perturbed:
-        raise SpecError(f"{path}: [plant] needs urdf, or a standard deviation mass, izz or com above 0")
+    if "plant" in data and plant.urdf is None and not plant.perturbed and plant.engine == "kinematic":
+        raise SpecError(
+            f"{path}: [plant] needs urdf, or a standard deviation mass, izz or com above 0, or engine = "
+            '"mujoco" (the model\'s own arm under full dynamics)'
+        )
+    if plant.engine == "kinematic" and (plant.joint_damping or plant.friction or plant.torque_limit is not None):
+        raise SpecError(
+            f'{path}: plant.joint_damping, plant.friction and plant.torque_limit need plant.engine = "mujoco"'
+        )
     reference = tables["reference"]
     given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
     if given and len(given) != 3:

@@ -76,7 +76,11 @@ def _(result: SearchStage) -> list[Record]:
 def _(result: SimulationStage) -> list[Record]:
     return [
         MotionRecord(
-            f"simulation/{r.name}", r.trajectory, period=r.period, theta0_change_per_cycle=r.theta0_change_per_cycle
+            f"simulation/{r.name}",
+            r.trajectory,
+            period=r.period,
+            theta0_change_per_cycle=r.theta0_change_per_cycle,
+            torques=r.torques,
         )
         for r in result.runs
     ]

@@ -23,7 +23,7 @@ loop may change between cycles.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -69,6 +69,7 @@ class RobustnessResult:
     holonomic_cycles: int | None = None  #: cycles until |Δθ0| ≤ tolerance (None: not reached)
     corrected: Trajectory | None = None  #: every corrected cycle, end to end
     tolerance: float = 1e-10
+    engine: str = "kinematic"  #: how the plant's cycles were run: "kinematic" or "mujoco"
 
     section: ClassVar[str] = "robustness"
 
@@ -89,6 +90,7 @@ class RobustnessResult:
     def to_json(self) -> dict[str, Any]:
         t = self.tracking
         return {
+            "engine": self.engine,
             "open_loop": {
                 "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
                 "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
@@ -109,6 +111,22 @@ class RobustnessResult:
         }
 
 
+class PlantCycles(Protocol):
+    """Cycles of a loop on the plant: the measured motion, as a :class:`CycleSimulationResult`."""
+
+    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult: ...
+
+
+def kinematic_plant(plant: FreeFloatingArm, period: float, samples_per_cycle: int) -> PlantCycles:
+    """The plant whose joints follow the loop exactly; the base by the plant's own connection."""
+
+    def run(loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
+        settings = SimulationSettings(cycles=cycles, period=period, samples_per_cycle=samples_per_cycle)
+        return simulate_cycles(plant, loop, base0, settings, name)
+
+    return run
+
+
 def correct_cycles(
     model: FreeFloatingArm,
     plant: FreeFloatingArm,
@@ -117,9 +135,12 @@ def correct_cycles(
     settings: RobustnessSettings,
     period: float = 1.0,
     samples_per_cycle: int = 40,
+    plant_cycles: PlantCycles | None = None,
 ) -> tuple[list[CorrectedCycle], int | None, Trajectory | None]:
     """The cycle-to-cycle correction of the module doc: the cycles run, the cycle at which the loop
-    became holonomic on the plant, and the plant's motion over all of them."""
+    became holonomic on the plant, and the plant's motion over all of them. ``plant_cycles`` runs
+    the plant (default: :func:`kinematic_plant`)."""
+    run = plant_cycles or kinematic_plant(plant, period, samples_per_cycle)
     family = loop.make_family()
     chart = family.chart(loop.params, "log")
     grad = zeta_gradient(model, family, loop.params).gradient @ chart.jacobian(chart.x0)
@@ -132,9 +153,7 @@ def correct_cycles(
         phase = "holonomic" if holonomic_at is None else "reorient"
         target = _target(holonomic_at, attitude, settings)
         current = family.loop(chart.params(chart.x0 + s * direction))
-        sim = simulate_cycles(
-            plant, current, base, SimulationSettings(cycles=1, period=period, samples_per_cycle=samples_per_cycle)
-        )
+        sim = run(current, base, 1, f"correction_{k}")
         change = float(sim.theta0_change_per_cycle[0])  # the star tracker's reading, once per cycle
         attitude += change
         base = sim.trajectory.base[-1]
@@ -207,11 +226,15 @@ def robustness(
     settings: RobustnessSettings = RobustnessSettings(),
     period: float = 1.0,
     samples_per_cycle: int = 40,
+    plant_cycles: PlantCycles | None = None,
+    engine: str = "kinematic",
 ) -> RobustnessResult:
     """The model's ``loop`` on the ``plant``: open loop for ``settings.cycles``, C_W tracked with the
-    model's J_G⁺, then the cycle-to-cycle correction."""
-    sim = SimulationSettings(cycles=settings.cycles, period=period, samples_per_cycle=samples_per_cycle)
-    open_loop = simulate_cycles(plant, loop, base0, sim, "open_loop")
+    model's J_G⁺, then the cycle-to-cycle correction. ``plant_cycles`` runs the plant's cycles (default:
+    :func:`kinematic_plant`; ``engine`` names it); the tracking of C_W stays kinematic, with the plant's
+    connection."""
+    run = plant_cycles or kinematic_plant(plant, period, samples_per_cycle)
+    open_loop = run(loop, base0, settings.cycles, "open_loop")
     tracked = track(
         model,
         LoopImage(model, loop, base0, period),
@@ -221,8 +244,8 @@ def robustness(
         "C_W_on_plant",
         plant=plant,
     )
-    cycles, holonomic_at, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle)
-    return RobustnessResult(open_loop, tracked, cycles, holonomic_at, motion, settings.tolerance)
+    cycles, holonomic_at, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle, run)
+    return RobustnessResult(open_loop, tracked, cycles, holonomic_at, motion, settings.tolerance, engine)
 
 
 __all__ = ["CorrectedCycle", "RobustnessResult", "correct_cycles", "robustness"]

@@ -77,8 +77,11 @@ class CycleSimulationResult:
     trajectory: Trajectory
     theta0_change_per_cycle: np.ndarray  #: (cycles,) rad
     ee_closure_per_cycle: np.ndarray  #: (cycles,) m
-    rhs_evaluations: int
+    rhs_evaluations: int  #: right-hand sides, quadrature nodes, or MuJoCo steps
     integrator: str
+    max_joint_error: float | None = None  #: rad, max |θ − θ_d| of a plant driven by torques (None: exact)
+    peak_torque: tuple[float, ...] | None = None  #: N·m per joint, of a plant driven by torques
+    torques: np.ndarray | None = None  #: (T, n) N·m at the samples, of a plant driven by torques
 
     @property
     def theta0_drift_per_cycle(self) -> float:
@@ -99,6 +102,11 @@ class CycleSimulationResult:
             "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
             "ee_closure_per_cycle": self.ee_closure_per_cycle.tolist(),
             "integrator": self.integrator,
+            **(
+                {}
+                if self.max_joint_error is None
+                else {"max_joint_error": self.max_joint_error, "peak_torque": list(self.peak_torque or ())}
+            ),
         }
 
 

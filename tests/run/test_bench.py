@@ -29,6 +29,8 @@ KEYS = (
     "sweep_scaling_efficiency",
     "atlas_s",
     "imports_s",
+    "cycle_kinematic_s",
+    "cycle_mujoco_s",
 )
 
 

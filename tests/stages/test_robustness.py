@@ -1,7 +1,5 @@
 """Repeatable motion without exact parameters: plant, open-loop drift against the closed form, correction."""
 
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pytest
 
@@ -12,29 +10,9 @@ from pipeline.settings import RobustnessSettings
 from pipeline.stages.robustness import correct_cycles, robustness
 from pipeline.stages.search import search_loop
 
-from arms import PAPER, PlanarArm, closed_form, write_urdf
+from arms import PAPER, closed_form_zeta, plant_params, write_urdf
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
-
-
-def plant_params(path) -> PlanarArm:
-    """Read a plant URDF written by the test arms' writer back into closed-form parameters."""
-    root = ET.parse(path).getroot()
-    masses, izz, coms = [], [], []
-    for link in root.findall("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        masses.append(float(inertial.find("mass").get("value")))
-        izz.append(float(inertial.find("inertia").get("izz")))
-        x, y, _ = (float(v) for v in inertial.find("origin").get("xyz").split())
-        coms.append((x, y))
-    return PlanarArm(masses=masses, izz=izz, coms=coms, joints=PAPER.joints, tip=PAPER.tip, name="plant")
-
-
-def closed_form_zeta(params: PlanarArm, loop, nodes: int = 128) -> float:
-    t = np.arange(nodes) / nodes
-    return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(loop.points(t), loop.tangent(t))]))
 
 
 @pytest.fixture(scope="module")

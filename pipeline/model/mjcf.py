@@ -1,0 +1,89 @@
+r"""The arm as a MuJoCo model (MJCF), built from the same planar tree as the Pinocchio model.
+
+The free-floating base is a body on three joints, slide x, slide y and hinge z (qpos = (x0, y0,
+θ0): the base frame's pose, as Pinocchio's planar root joint has it); each arm joint is a hinge
+about ±z at its placement (x, y, yaw) in its parent body, with the URDF's limits; every body
+carries its mass at its CoM. Gravity is zero and the integrator RK4.
+
+Planar motion sees only izz. MuJoCo's compiler refuses principal moments that break the triangle
+inequality (A + B ≥ C), which planar URDFs' placeholder ixx and iyy often do; the generated model
+gives every body ixx = iyy = izz, which a rigid body can have and which changes nothing in the
+plane (every rotation is about z). A body without mass (a massless link of a chain) gets 1e-9 kg
+and 1e-12 kg·m², below anything the dynamics resolve, because MuJoCo needs a positive mass on a
+body with joints.
+"""
+
+from __future__ import annotations
+
+import math
+from xml.sax.saxutils import quoteattr
+
+from .arm import FreeFloatingArm
+
+TINY_MASS, TINY_INERTIA = 1e-9, 1e-12  #: kg, kg·m²: a massless moving body in MuJoCo's terms
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+def mjcf_xml(
+    arm: FreeFloatingArm,
+    timestep: float = 1e-3,
+    joint_damping: float = 0.0,
+    friction: float = 0.0,
+) -> str:
+    """The MJCF document of ``arm``: ``timestep`` [s] of the RK4 integrator, and each arm joint's
+    viscous ``joint_damping`` [N·m·s/rad] and Coulomb ``friction`` (MuJoCo's frictionloss) [N·m]."""
+    tree = arm.tree
+    names = arm.body_names
+    children: dict[int, list[int]] = {}
+    for k, (parent, _, _, _) in enumerate(tree.chain):
+        children.setdefault(parent, []).append(k + 1)
+    bodies = {pose: (mass, cx, cy, izz) for pose, mass, cx, cy, izz in tree.bodies}
+    ee_pose, (ex, ey, _) = tree.end_effector
+
+    def inertial(pose: int, indent: str) -> str:
+        mass, cx, cy, izz = bodies.get(pose, (0.0, 0.0, 0.0, 0.0))
+        mass, izz = max(mass, TINY_MASS), max(izz, TINY_INERTIA)
+        return (
+            f'{indent}<inertial pos="{_f(cx)} {_f(cy)} 0" mass="{_f(mass)}" '
+            f'diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>\n'
+        )
+
+    def site(pose: int, indent: str) -> str:
+        return f'{indent}<site name="end_effector" pos="{_f(ex)} {_f(ey)} 0" size="0.01"/>\n' if pose == ee_pose else ""
+
+    def body(pose: int, depth: int) -> str:
+        indent = "  " * (depth + 2)
+        _, (x, y, yaw), column, sign = tree.chain[pose - 1]
+        lo, hi = arm.joint_limits[column]
+        limit = f' range="{_f(lo)} {_f(hi)}"' if math.isfinite(lo) and math.isfinite(hi) else ""
+        out = (
+            f'{indent}<body name={quoteattr(names[pose])} pos="{_f(x)} {_f(y)} 0" euler="0 0 {_f(yaw)}">\n'
+            f'{indent}  <joint name={quoteattr(arm.joint_names[column])} type="hinge" axis="0 0 {int(sign)}"'
+            f'{limit} damping="{_f(joint_damping)}" frictionloss="{_f(friction)}"/>\n'
+        )
+        out += inertial(pose, indent + "  ") + site(pose, indent + "  ")
+        for child in children.get(pose, []):
+            out += body(child, depth + 1)
+        return out + f"{indent}</body>\n"
+
+    base = (
+        f'    <body name={quoteattr(names[0])} pos="0 0 0">\n'
+        '      <joint name="base_x" type="slide" axis="1 0 0"/>\n'
+        '      <joint name="base_y" type="slide" axis="0 1 0"/>\n'
+        '      <joint name="base_yaw" type="hinge" axis="0 0 1"/>\n'
+        + inertial(0, "      ")
+        + site(0, "      ")
+        + "".join(body(child, 1) for child in children.get(0, []))
+        + "    </body>\n"
+    )
+    return (
+        f"<mujoco model={quoteattr(arm.description.robot_name)}>\n"
+        "  <!-- generated from the URDF by pipeline.model.mjcf: a planar free-floating base (slide x, slide y,\n"
+        "       hinge z), zero gravity; ixx = iyy = izz on every body (planar motion sees izz only) -->\n"
+        '  <compiler angle="radian" autolimits="true"/>\n'
+        f'  <option gravity="0 0 0" timestep="{_f(timestep)}" integrator="RK4"/>\n'
+        "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
+    )
