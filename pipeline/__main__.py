@@ -1,4 +1,4 @@
-"""``python -m pipeline``: the command line of :mod:`pipeline.run.cli`.
+"""``python -m pipeline``: the command line of :mod:`pipeline.cli`.
 
 Every record is closed and every stream flushed when ``main`` returns, so the process ends there
 with ``os._exit``: the interpreter's teardown of the numerical and recording SDKs (scipy,
@@ -8,7 +8,7 @@ matplotlib, rerun: about 0.3 s) has nothing left to do but costs as much as a st
 import os
 import sys
 
-from .run.cli import main
+from .cli import main
 
 if __name__ == "__main__":  # not when a worker process (multiprocessing's spawn) imports this module
     try:

@@ -17,7 +17,7 @@ def short_run(tmp_path_factory):
     """One short paper run, shared by the tests that read its records: (exit code, run dir, results)."""
     import json
 
-    from pipeline.run.cli import main
+    from pipeline.cli import main
 
     from specs import write_spec
 

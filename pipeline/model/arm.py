@@ -54,7 +54,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
-from .centroidal import CentroidalBatch, PlanarCentroidal, PlanarTree
+from .centroidal import CentroidalBatch, PlanarCentroidal
+from .tree import PlanarTree
 from .urdf import ArmDescription, describe_urdf
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum

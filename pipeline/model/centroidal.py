@@ -41,32 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .straight_line import Rows, straight_line_rows
-
-
-@dataclass(frozen=True)
-class PlanarTree:
-    """The arm as planar transforms, read off Pinocchio's model.
-
-    Joint poses: index 0 is the root (the base frame), index k + 1 the arm joint of ``chain[k]``.
-    """
-
-    chain: tuple[tuple[int, tuple[float, float, float], int, int], ...]  #: (parent pose, placement, column, ±1)
-    bodies: tuple[tuple[int, float, float, float, float], ...]  #: (pose, mass, CoM x, CoM y, izz)
-    end_effector: tuple[int, tuple[float, float, float]]  #: (pose, placement in it)
-    n: int  #: joint columns
-
-    def moves(self) -> np.ndarray:
-        """s (n, poses): ±1 where the joint in column k moves the joint pose (itself and its subtree)."""
-        s = np.zeros((self.n, len(self.chain) + 1))
-        for k, (_, _, column, sign) in enumerate(self.chain):
-            pose = k + 1
-            for j in range(1, len(self.chain) + 1):
-                at = j
-                while at != 0 and at != pose:
-                    at = self.chain[at - 1][0]
-                if at == pose:
-                    s[column, j] = sign
-        return s
+from .tree import PlanarTree
 
 
 @dataclass(frozen=True)

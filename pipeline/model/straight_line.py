@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .centroidal import PlanarTree
+    from .tree import PlanarTree
 
 #: g, G's x row, G's y row, J_G's x row, J_G's y row: n floats each (rad/rad, m/rad)
 Rows = tuple[list[float], list[float], list[float], list[float], list[float]]

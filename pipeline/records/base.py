@@ -10,7 +10,7 @@ A new recorder is one module with a class that implements :class:`Recorder`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:  # for annotations only: a recorder's process imports no stage (scipy, Pinocchio)
     import numpy as np
@@ -69,6 +69,22 @@ class LoopCurves:
 
 
 Record = MotionRecord | SearchRecord | MapRecord | LoopCurves | EventRecord
+
+
+class StageResults(Protocol):
+    """What the figures read of a run: each stage's result as it stands (None before the stage has run).
+
+    The run's :class:`~pipeline.run.experiment.ExperimentResult` is one; in a figure worker the same
+    fields arrive as plain namespaces (:func:`pipeline.records.transport.plain`). Typed loosely on
+    purpose: the record layer imports no stage."""
+
+    spec: Any
+    initial_loop: Any
+    maps: Any
+    search: Any
+    simulation: Any
+    tracking: Any
+    robustness: Any
 
 
 class Recorder(Protocol):

@@ -8,10 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from ..run.experiment import ExperimentResult
+from .base import StageResults
 
 
 @dataclass(frozen=True)
@@ -20,11 +18,11 @@ class FigureKind:
 
     name: str  #: file name in figures/
     draw: str  #: the drawing function's name in :mod:`pipeline.records.figures`
-    needs: tuple[str, ...]  #: the ExperimentResult fields it draws from (all final before it is drawn)
-    ready: Callable[[ExperimentResult], bool]  #: whether the results allow it
+    needs: tuple[str, ...]  #: the StageResults fields it draws from (all final before it is drawn)
+    ready: Callable[[StageResults], bool]  #: whether the results allow it
 
 
-def _has(field: str) -> Callable[[ExperimentResult], bool]:
+def _has(field: str) -> Callable[[StageResults], bool]:
     return lambda res: getattr(res, field) is not None
 
 

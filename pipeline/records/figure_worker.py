@@ -33,15 +33,13 @@ import sys
 import threading
 from pathlib import Path
 from pickle import UnpicklingError
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
+from .base import StageResults
 from .transport import plain, receive, send, wait_with_cpu
 
-if TYPE_CHECKING:
-    from ..run.experiment import ExperimentResult
 
-
-def _draw(res: ExperimentResult, folder: Path, names: list[str]) -> list[Path]:
+def _draw(res: StageResults, folder: Path, names: list[str]) -> list[Path]:
     if not names:
         return []  # without matplotlib's import
     from .figures import draw_figures
@@ -200,7 +198,7 @@ class FigureWorker:
         """The figures no worker could receive or answer (drawn in the run's own process at the end)."""
         return [name for c in self.channels for name in c.lost]
 
-    def update(self, res: ExperimentResult, final: bool = False) -> None:
+    def update(self, res: StageResults, final: bool = False) -> None:
         """Send every figure whose inputs are all in ``res`` (or, when ``final``, every figure it allows)."""
         from .figure_kinds import FIGURES
 
@@ -221,7 +219,7 @@ class FigureWorker:
         for name in names:
             self._queue.put((snapshot, self.folder, [name]))
 
-    def finish(self, res: ExperimentResult) -> list[Path]:
+    def finish(self, res: StageResults) -> list[Path]:
         """Send what is left, collect the workers' figures (drawing here only those they could not), and
         return every figure written, in the report's order.
 

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
+from .base import StageResults
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
@@ -26,7 +28,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..loops.family import PlaneLoop
-    from ..run.experiment import ExperimentResult
     from ..stages.tracking import TrackingResult
 
 
@@ -86,7 +87,7 @@ def _loop_line(ax: Axes, loop: PlaneLoop, **kw: Any) -> None:
     ax.plot(pts[:, 0], pts[:, 1], **kw)
 
 
-def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
+def _draw_loops(ax: Axes, res: StageResults) -> None:
     _loop_line(ax, res.initial_loop, color="tab:orange", lw=2, label="I (initial)")
     search = res.search
     if search is None:
@@ -123,7 +124,7 @@ def _draw_loops(ax: Axes, res: ExperimentResult) -> None:
         _loop_line(ax, search.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
 
 
-def _slice(res: ExperimentResult) -> str:
+def _slice(res: StageResults) -> str:
     """For n > 2: which joints the map holds, and where (the map is a slice of the joint space)."""
     assert res.maps is not None
     held = [i for i in range(len(res.spec.theta)) if i not in res.maps.plane]
@@ -132,7 +133,7 @@ def _slice(res: ExperimentResult) -> str:
     return "\n(a slice at " + ", ".join(f"θ{i + 1} = {res.spec.theta[i]:g}" for i in held) + " rad)"
 
 
-def figure_map(res: ExperimentResult, path: Path) -> None:
+def figure_map(res: StageResults, path: Path) -> None:
     """Fig. 2: F over the joint torus, F = 0, det J_G = 0, and the loops."""
     m = res.maps
     assert m is not None
@@ -158,7 +159,7 @@ def figure_map(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_zoom(res: ExperimentResult, path: Path) -> None:
+def figure_zoom(res: StageResults, path: Path) -> None:
     """Fig. 2 near the start configuration, where the loops live."""
     m = res.maps
     assert m is not None
@@ -191,7 +192,7 @@ def figure_zoom(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_end_effector(res: ExperimentResult, path: Path) -> None:
+def figure_end_effector(res: StageResults, path: Path) -> None:
     """Fig. 3: the end effector over the simulated cycles of the initial and converged loops."""
     fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={**MARGINS, "hspace": 0.45, "top": 0.88})
     assert res.simulation is not None
@@ -248,7 +249,7 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_search(res: ExperimentResult, path: Path) -> None:
+def figure_search(res: StageResults, path: Path) -> None:
     """|ζ| against ζ evaluations for both search methods."""
     fig, ax = plt.subplots(figsize=(6, 4), gridspec_kw={**MARGINS, "left": 0.16})
     assert res.search is not None
@@ -262,7 +263,7 @@ def figure_search(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_curve(res: ExperimentResult, path: Path) -> None:
+def figure_curve(res: StageResults, path: Path) -> None:
     """The traced ζ = target set in (a, φ), coloured by clearance, over the scan's sign of ζ − target."""
     search = res.search
     assert search is not None and search.curve is not None
@@ -328,7 +329,7 @@ def figure_curve(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_robustness(res: ExperimentResult, path: Path) -> None:
+def figure_robustness(res: StageResults, path: Path) -> None:
     """|Δθ0| per cycle on the plant: the model's loop open loop against the corrected cycles."""
     r = res.robustness
     assert r is not None
@@ -355,7 +356,7 @@ def figure_robustness(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_repetitive(res: ExperimentResult, path: Path) -> None:
+def figure_repetitive(res: StageResults, path: Path) -> None:
     """The repetitive law against the pseudoinverse, cycle by cycle: |Δθ0|, the attitude error, the amplitude."""
     t = res.tracking
     assert t is not None and t.c_w.correction is not None
@@ -385,21 +386,21 @@ def figure_repetitive(res: ExperimentResult, path: Path) -> None:
     _save(fig, path)
 
 
-def figure_c_w(res: ExperimentResult, path: Path) -> None:
+def figure_c_w(res: StageResults, path: Path) -> None:
     """Fig. 4: tracking C_W."""
     assert res.tracking is not None
     c_w = res.tracking.c_w
     _figure_tracking(c_w, f"Fig. 4 — tracking C_W ({c_w.law}), {c_w.cycles} cycles", path)
 
 
-def figure_circle(res: ExperimentResult, path: Path) -> None:
+def figure_circle(res: StageResults, path: Path) -> None:
     """The circle, a closed path that is no loop's image, tracked like C_W."""
     assert res.tracking is not None and res.tracking.circle is not None
     circle = res.tracking.circle
     _figure_tracking(circle, f"the circle, tracked {circle.cycles} cycles", path)
 
 
-def draw_figures(res: ExperimentResult, folder: Path, names: Iterable[str]) -> list[Path]:
+def draw_figures(res: StageResults, folder: Path, names: Iterable[str]) -> list[Path]:
     """Draw the figures named (those of :data:`~pipeline.records.figure_kinds.FIGURES` the results
     allow) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)

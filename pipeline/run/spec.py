@@ -25,7 +25,7 @@ from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
 from ..schema import ANGLE_BOUND, POSITION_BOUND, REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
 from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
-from ..sweep.plan import SweepPlan, numeric_keys, parse_sweep
+from .sweep_plan import SweepPlan, numeric_keys, parse_sweep
 
 
 @dataclass(frozen=True)

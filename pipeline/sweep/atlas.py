@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .plan import SweepPlan, Vary
+from ..run.sweep_plan import SweepPlan, Vary
 
 if TYPE_CHECKING:
     from ..run.spec import Spec

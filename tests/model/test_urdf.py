@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from arms import PAPER, closed_form, write_urdf
 from specs import ROOT

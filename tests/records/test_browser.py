@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 from pipeline.run.screenshot import find_chromium
 
 from specs import ROOT

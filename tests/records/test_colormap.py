@@ -27,7 +27,7 @@ def test_a_run_imports_matplotlib_rerun_and_mcap_only_in_its_workers(tmp_path):
     from the workers), nor Rerun and the MCAP writer (each recorder runs in a process of its own)."""
     spec = write_spec(tmp_path)
     code = (
-        "import sys; from pipeline.run.cli import main; "
+        "import sys; from pipeline.cli import main; "
         f"code = main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}]); "
         "print(code, *(m in sys.modules for m in ('matplotlib', 'rerun', 'mcap', 'foxglove')))"
     )

@@ -83,7 +83,7 @@ def test_a_script_without_a_main_guard_runs_once(tmp_path):
     marker = tmp_path / "ran.txt"
     script = tmp_path / "script.py"
     script.write_text(
-        "from pipeline.run.cli import main\n"
+        "from pipeline.cli import main\n"
         f"open({str(marker)!r}, 'a').write('ran\\n')\n"
         f"main(['run', {str(spec)!r}, '--out', {str(tmp_path / 'run')!r}, '--rerun', 'off'])\n"
     )

@@ -7,7 +7,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from specs import RERUN, read_mcap, rrd_verify
 

@@ -10,7 +10,7 @@ import os
 import pytest
 from rerun.chunk import RrdReader
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from servers import GrpcServer, free_port
 from specs import rrd_verify, write_spec

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 pytestmark = pytest.mark.slow
 

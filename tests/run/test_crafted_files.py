@@ -6,7 +6,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from arms import PAPER, write_urdf
 from specs import SHORT, write_spec

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from arms import PAPER, write_urdf
 from specs import ROOT, SHORT, read_mcap, rrd_verify, write_spec

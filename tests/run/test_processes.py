@@ -117,7 +117,7 @@ def test_a_disk_without_room_for_any_records_is_refused_before_any_work(tmp_path
     """A nearly full disk (here: statvfs says 200 KiB free, like a small tmpfs) is bad input, said before any work."""
     from types import SimpleNamespace
 
-    from pipeline.run.cli import main
+    from pipeline.cli import main
 
     real = os.statvfs
 

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from pipeline.run.cli import main
+from pipeline.cli import main
 
 from specs import ROOT, read_mcap
 

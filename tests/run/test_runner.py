@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
+from pipeline.cli import main
 from pipeline.run import runner as runner_module
-from pipeline.run.cli import main
 from pipeline.run.spec import load_spec
 
 from specs import ROOT, SHORT, read_mcap, write_spec

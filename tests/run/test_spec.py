@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
+from pipeline.cli import main
 from pipeline.errors import SpecError
 from pipeline.loops import EllipseLoop, FourierLoop
-from pipeline.run.cli import main
 from pipeline.run.spec import load_spec
 from pipeline.settings import SearchSettings, TrackingSettings
 

@@ -12,10 +12,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from pipeline.cli import main
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.model.mjcf import mjcf_xml
-from pipeline.run.cli import main
 from pipeline.settings import SimulationSettings
 from pipeline.stages.dynamics import Controller, MujocoArm, simulate_dynamic_cycles
 from pipeline.stages.search import search_loop

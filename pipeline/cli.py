@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EXIT_INTERRUPTED, PipelineError, RunInterrupted
+from .errors import EXIT_INTERRUPTED, PipelineError, RunInterrupted
 
 
 def _robot(args: argparse.Namespace) -> int:
-    from ..model.arm import FreeFloatingArm
-    from ..model.singularity import margin_label, margin_unit, singularity_margin
+    from .model.arm import FreeFloatingArm
+    from .model.singularity import margin_label, margin_unit, singularity_margin
 
     arm = FreeFloatingArm(args.urdf, args.end_effector)
     theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
@@ -54,11 +54,11 @@ def _robot(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..records.figure_worker import FigureWorker
-    from ..records.sinks import check_destination
-    from .paths import check_out_free
-    from .signals import signals_end_the_run
-    from .spec import check_urdfs, load_spec
+    from .records.figure_worker import FigureWorker
+    from .records.sinks import check_destination
+    from .run.paths import check_out_free
+    from .run.signals import signals_end_the_run
+    from .run.spec import check_urdfs, load_spec
 
     spec = load_spec(args.spec)
     # a bad URDF or output, a Rerun server that does not answer: refused before the figure worker starts
@@ -69,7 +69,7 @@ def _run(args: argparse.Namespace) -> int:
     with signals_end_the_run():  # a signal from here on ends the run as such, and takes the workers with it
         figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
         try:
-            from .runner import run_spec
+            from .run.runner import run_spec
 
             out = Path(args.out) if args.out else None
             return run_spec(spec, out, args.rerun, args.rerun_url, figures=figures).exit_code
@@ -78,8 +78,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..sweep.engine import run_sweep
-    from .spec import load_spec
+    from .run.spec import load_spec
+    from .sweep.engine import run_sweep
 
     if args.spec is None and args.resume is None:
         raise PipelineError("give a SPEC with a [sweep] section, or --resume DIR to finish a sweep")
@@ -99,7 +99,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _screenshot(args: argparse.Namespace) -> int:
-    from .screenshot import screenshot
+    from .run.screenshot import screenshot
 
     run_dir = Path(args.run_dir)
     out = Path(args.out) if args.out else run_dir / "figures" / "rerun_web.png"
@@ -110,7 +110,7 @@ def _screenshot(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from .replay import replay
+    from .run.replay import replay
 
     replay(Path(args.run_dir), args.rerun, args.rerun_url, Path(args.rrd) if args.rrd else None)
     return 0
@@ -121,7 +121,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     json_path = Path(args.json) if args.json else None
     if json_path is not None:
-        from .paths import writable_new_file
+        from .run.paths import writable_new_file
 
         writable_new_file(json_path, "--json")  # before the benchmark, not after it
     run_benchmarks(json_path, quick=args.quick)
@@ -129,9 +129,9 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _mjcf(args: argparse.Namespace) -> int:
-    from ..model.arm import FreeFloatingArm
-    from ..model.mjcf import mjcf_xml
-    from .paths import writable_new_file
+    from .model.arm import FreeFloatingArm
+    from .model.mjcf import mjcf_xml
+    from .run.paths import writable_new_file
 
     if not 1e-5 <= args.timestep <= 0.1:  # (NaN fails too)
         raise PipelineError(f"--timestep must be between 1e-05 and 0.1 s (got {args.timestep})")
@@ -148,7 +148,7 @@ def _mjcf(args: argparse.Namespace) -> int:
 
 
 def _keys(args: argparse.Namespace) -> int:
-    from .spec import describe_keys
+    from .run.spec import describe_keys
 
     print(describe_keys())
     return 0

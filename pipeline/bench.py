@@ -20,13 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from ..loops.ellipse import EllipseLoop
-from ..loops.zeta import zeta_line, zeta_surface
-from ..model.arm import FreeFloatingArm
-from ..records.base import MotionRecord
-from ..settings import SearchSettings, SimulationSettings
-from ..stages.search import search_loop
-from ..stages.simulation import simulate_cycles
+from .loops.ellipse import EllipseLoop
+from .loops.zeta import zeta_line, zeta_surface
+from .model.arm import FreeFloatingArm
+from .records.base import MotionRecord
+from .settings import SearchSettings, SimulationSettings
+from .stages.search import search_loop
+from .stages.simulation import simulate_cycles
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 
@@ -108,9 +108,9 @@ def tracking_floor(repeat: int) -> dict:
     it, and those calls replayed with every right-hand side and event value looked up from a first pass
     (the same values, so scipy takes the same steps, evaluates the same dense output and finds the same
     event: what remains is the integrator's floor)."""
-    from ..stages import tracking as tracking_module
-    from .experiment import build, run_stages, stage_tracking
-    from .spec import load_spec
+    from .run.experiment import build, run_stages, stage_tracking
+    from .run.spec import load_spec
+    from .stages import tracking as tracking_module
 
     res = run_stages(build(load_spec(ROOT / "experiments" / "paper.toml")), None, lambda _: None, ("maps", "search"))
     real = tracking_module.solve_ivp
@@ -158,8 +158,8 @@ def tracking_floor(repeat: int) -> dict:
 def sweep_benchmarks(quick: bool) -> dict:
     """Sweep throughput on a local cluster with one and with two workers, and the atlas's wall time
     (64 × 64; 8 × 8 with ``quick``). In-task share: seconds inside tasks over workers × wall."""
-    from ..sweep.engine import run_sweep
-    from .spec import load_spec
+    from .run.spec import load_spec
+    from .sweep.engine import run_sweep
 
     out: dict = {}
     grid = 6 if quick else 16
@@ -260,7 +260,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     )
 
     first = results["newton"]
-    from ..stages.curve import trace_zeta_curve
+    from .stages.curve import trace_zeta_curve
 
     out["search_curve_ms"] = _best(lambda: trace_zeta_curve(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
     curve = trace_zeta_curve(arm, loop, SearchSettings(), [first.loop])
@@ -270,7 +270,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.gradient_evaluations} exact gradients"
     )
 
-    from ..stages.dynamics import simulate_dynamic_cycles
+    from .stages.dynamics import simulate_dynamic_cycles
 
     holonomic = results["newton"].loop
     kinematic = _best(lambda: simulate_cycles(arm, holonomic, settings=SimulationSettings(cycles=1)), repeat)
@@ -286,8 +286,8 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         sim = simulate_cycles(arm, results["newton"].loop, settings=SimulationSettings(cycles=2))
-        from ..records.mcap import McapRecorder
-        from ..records.rerun import RerunRecorder
+        from .records.mcap import McapRecorder
+        from .records.rerun import RerunRecorder
 
         samples = len(sim.trajectory.t)
 
