@@ -8,6 +8,7 @@ its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits w
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -27,6 +28,25 @@ def _robot(args: argparse.Namespace) -> int:
     if not np.all(np.isfinite(theta)):
         raise PipelineError(f"--theta must be finite numbers in rad (got {theta.tolist()})")
     d = arm.description
+    if args.json:
+        j_g = arm.generalized_jacobian(theta)
+        f = arm.curvature(theta)
+        doc = {
+            "joints": list(arm.joint_names),
+            "end_effectors": [arm.end_effector],
+            "theta": theta.tolist(),
+            "g": arm.connection(theta).tolist(),
+            "F": [[0.0, float(f)], [-float(f), 0.0]] if arm.n == 2 else np.asarray(f).tolist(),
+            "J_G": {arm.end_effector: j_g.tolist()},
+            "margin": {
+                "quantity": margin_label(arm.n),
+                "unit": margin_unit(arm.n),
+                "value": float(singularity_margin(j_g)),
+            },
+            "locked_inertia": float(arm.locked_inertia(theta)),
+        }
+        print(json.dumps(doc, indent=2, ensure_ascii=False))
+        return 0
     print(f"robot '{d.robot_name}' from {args.urdf}")
     print(f"bodies ({len(arm.bodies)}; fixed links merged):")
     for b in arm.bodies:
@@ -50,6 +70,7 @@ def _robot(args: argparse.Namespace) -> int:
     print(f"  generalized Jacobian J_G [m/rad]   =\n{j_g}")
     label = f"{margin_label(arm.n)} [{margin_unit(arm.n)}]"
     print(f"  {label:<34} = {float(singularity_margin(j_g)):.10e}")
+    print(f"  {'locked inertia I [kg·m²]':<34} = {float(arm.locked_inertia(theta)):.10e}")
     return 0
 
 
@@ -171,6 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("urdf", help="path of the URDF")
     p.add_argument("--end-effector", default="end_effector", help="end-effector link name (default: end_effector)")
     p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad (default: zeros)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the joints, g, F (the n × n 2-form), J_G by end effector, the singularity margin and the "
+        "locked inertia about the CoM [kg·m²] as JSON",
+    )
     p.set_defaults(func=_robot)
 
     p = sub.add_parser(

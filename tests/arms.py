@@ -120,6 +120,20 @@ def closed_form(arm: PlanarArm, theta):
     return g, j_g
 
 
+def closed_form_locked_inertia(arm: PlanarArm, theta) -> float:
+    """Σ_i I_i + m_i |ρ_i|² [kg·m²]: the system's inertia about its CoM with the joints locked (the denominator
+    of g in the closed form)."""
+    theta = np.asarray(theta, float)
+    origins, angles = [np.zeros(2)], [0.0]
+    for i in range(1, arm.n + 1):
+        origins.append(origins[i - 1] + _rot(angles[i - 1]) @ np.array(arm.joints[i - 1]))
+        angles.append(angles[i - 1] + theta[i - 1])
+    r = [origins[k] + _rot(angles[k]) @ np.array(arm.coms[k]) for k in range(arm.n + 1)]
+    m = np.array(arm.masses, float)
+    c = sum(m[k] * r[k] for k in range(arm.n + 1)) / m.sum()
+    return float(sum(arm.izz[k] + m[k] * (r[k] - c) @ (r[k] - c) for k in range(arm.n + 1)))
+
+
 def closed_form_curvature(arm: PlanarArm, theta, h=1e-20):
     """F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j by complex-step differentiation of the closed-form g."""
     n = arm.n

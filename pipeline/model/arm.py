@@ -271,6 +271,13 @@ class FreeFloatingArm:
         out[:, 2] = batch.connection
         return out.reshape(lead + (3, self.n))
 
+    def locked_inertia(self, theta: ArrayLike) -> np.ndarray:
+        """I(θ) (...,) [kg·m²]: the system's moment of inertia about its CoM with the joints locked (the
+        base-yaw column of the centroidal momentum matrix's angular row). With angular momentum L0 about
+        the CoM the base turns by θ̇0 = g·θ̇ + L0 / I(θ)."""
+        flat, lead = self._flatten(theta)
+        return self._centroidal.locked_inertia(flat).reshape(lead)
+
     def connection(self, theta: ArrayLike) -> np.ndarray:
         """The connection g(θ) of Eq. (3), shape (..., n): dθ0 = g·dθ (rad per rad)."""
         flat, lead = self._flatten(theta)

@@ -96,21 +96,33 @@ class PlanarCentroidal:
             c[:, k + 1], s[:, k + 1] = np.cos(a[:, k + 1]), np.sin(a[:, k + 1])
         return x, y, c, s
 
-    def evaluate(
-        self, theta: np.ndarray, base: bool = False, jacobian: bool = False, curvature: bool = False
-    ) -> CentroidalBatch:
-        """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad."""
+    def _about_the_com(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Joint poses (x, y, cos, sin), the bodies' CoMs p_b (px, py), the system CoM c (cx, cy),
+        ρ_b = p_b − c (rx, ry) and the locked inertia D, for joint angles (N, n)."""
         x, y, cos, sin = self._poses(theta)
         m, lever, M = self._mass, self._lever, self._total_mass
         pose = self._body_pose
         c, s = cos[:, pose], sin[:, pose]
         px = x[:, pose] + c * lever[:, 0] - s * lever[:, 1]  # (N, B)
         py = y[:, pose] + s * lever[:, 0] + c * lever[:, 1]
-        ox, oy = x[:, self._column_pose], y[:, self._column_pose]  # joint origins (N, n)
-        ms = self._mass_moves  # (B, n): m_b s_kb
         cx, cy = px @ m / M, py @ m / M
         rx, ry = px - cx[:, None], py - cy[:, None]
         d = (rx * rx + ry * ry) @ m + self._izz
+        return x, y, cos, sin, px, py, cx, cy, rx, ry, d
+
+    def locked_inertia(self, theta: np.ndarray) -> np.ndarray:
+        """D (N,) [kg·m²]: the whole system's moment of inertia about its CoM with the joints locked,
+        the base-yaw entry of the angular row of the centroidal momentum matrix."""
+        return self._about_the_com(theta)[-1]
+
+    def evaluate(
+        self, theta: np.ndarray, base: bool = False, jacobian: bool = False, curvature: bool = False
+    ) -> CentroidalBatch:
+        """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad."""
+        x, y, cos, sin, px, py, cx, cy, rx, ry, d = self._about_the_com(theta)
+        m, M = self._mass, self._total_mass
+        ox, oy = x[:, self._column_pose], y[:, self._column_pose]  # joint origins (N, n)
+        ms = self._mass_moves  # (B, n): m_b s_kb
         # ρ_b × ∂_k p_b = s_kb ρ_b·(p_b − o_k); summed with m_b as products with (B, n) matrices
         num = (rx * px + ry * py) @ ms - ox * (rx @ ms) - oy * (ry @ ms) + self._izz_moves
         g = -num / d[:, None]

@@ -149,6 +149,17 @@ def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
             "The note: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. The momentum is "
             "recomputed from the rates of the integrated motion, not from the equations integrated.",
         ]
+        if sim["initial"].get("dynamic_per_cycle") is not None:
+            lines += [
+                "",
+                "With angular momentum each cycle's turn is the geometric phase ζ plus the spin's L0 ∫ dt/I: "
+                + "; ".join(
+                    f"{n}: {sim[n]['geometric_per_cycle']:.4e} + {sim[n]['dynamic_per_cycle']:.4e} rad"
+                    for n in ("initial", "converged")
+                    if n in sim
+                )
+                + ".",
+            ]
         if sim.get("engine") == "mujoco":
             lines += [
                 "",

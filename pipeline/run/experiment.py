@@ -24,7 +24,8 @@ from ..model.plant import perturb_urdf
 from ..records.results import results_dict
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
-from ..stages.robustness import RobustnessResult, robustness
+from ..stages.net_turn import NetTurn
+from ..stages.robustness import RobustnessResult, kinematic_plant, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
@@ -39,9 +40,11 @@ class ReferenceLoop:
     loop: PlaneLoop
     zeta: float
     check: LoopCheck
+    net_turn: float | None = None  #: rad per cycle, ζ + L0 ∫ dt/I with angular momentum (else None)
 
     def to_json(self) -> dict[str, Any]:
-        return {**loop_json(self.loop, self.zeta), "check": self.check.to_json()}
+        extra = {} if self.net_turn is None else {"net_turn": self.net_turn}
+        return {**loop_json(self.loop, self.zeta), **extra, "check": self.check.to_json()}
 
 
 @dataclass
@@ -199,25 +202,32 @@ def stage_maps(res: ExperimentResult) -> str:
     )
 
 
+def net_turn(spec: Spec, arm: FreeFloatingArm) -> NetTurn | None:
+    """The dynamic part of the base's turn with the spec's angular momentum (None at zero momentum)."""
+    return NetTurn(arm, spec.start.momentum, spec.simulation.period) if spec.start.momentum else None
+
+
 def stage_search(res: ExperimentResult) -> str:
     spec, arm = res.spec, res.arm
     s = spec.search
-    result = search_loop(arm, res.initial_loop, s)
+    turn = net_turn(spec, arm)
+    result = search_loop(arm, res.initial_loop, s, turn=turn)
     alternative = None
     if s.compare:
         other = "steepest-descent" if s.method == "newton" else "newton"
-        alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None))
+        alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None), turn=turn)
     reference = None
     if spec.reference.loop is not None:
         a, b, phi = spec.reference.loop
         loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
-        reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop))
+        net = zeta_line(arm, loop) + turn.dynamic(loop) if turn is not None else None
+        reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop), net)
     stage = res.search = SearchStage(result, alternative, reference, None)
     ellipse = ellipse_of(res.initial_loop)
     if ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is res.initial_loop)):
         seeds = [result.loop] if result.success and ellipse is res.initial_loop else []
-        stage.curve = trace_zeta_curve(arm, ellipse, s, seeds)
-    selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s)
+        stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
+    selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s, turn)
     if not selection.runnable:
         raise NoLoopFound(selection.outcome, f"loop search: {selection.summary}")
     stage.zeta_surface = zeta_surface(arm, selection.loop)
@@ -250,12 +260,23 @@ def stage_simulation(res: ExperimentResult) -> str:
         controller = Controller(s.controller, s.kp, s.kd)
         runs = [
             simulate_dynamic_cycles(
-                res.arm, loop, spec.base, s.cycles, s.period, s.samples_per_cycle, s.timestep, controller, name
+                res.arm,
+                loop,
+                spec.base,
+                s.cycles,
+                s.period,
+                s.samples_per_cycle,
+                s.timestep,
+                controller,
+                name,
+                momentum=spec.start.momentum,
             )
             for name, loop in loops
         ]
     else:
-        runs = [simulate_cycles(res.arm, loop, spec.base, s, name) for name, loop in loops]
+        runs = [
+            simulate_cycles(res.arm, loop, spec.base, s, name, momentum=spec.start.momentum) for name, loop in loops
+        ]
     res.simulation = SimulationStage(runs, s.cycles, s.period, s.engine)
     engine = "" if s.engine == "kinematic" else " in MuJoCo"
     return f"{s.cycles} cycles{engine}; " + "; ".join(
@@ -274,7 +295,13 @@ def stage_tracking(res: ExperimentResult) -> str:
             "end-effector image is not a closed path to track"
         )
     settings = spec.tracking
-    image = LoopImage(arm, res.search.loop, spec.base, settings.period)
+    momentum = spec.start.momentum
+    if momentum and settings.period != spec.simulation.period:
+        return (
+            f"skipped: with angular momentum the loop closes at the timing it was found for (simulation.period "
+            f"= {spec.simulation.period:g} s), and tracking.period is {settings.period:g} s"
+        )
+    image = LoopImage(arm, res.search.loop, spec.base, settings.period, momentum=momentum)
     start = np.asarray(spec.theta, float)
     if settings.start_offset is not None:
         try:
@@ -282,15 +309,17 @@ def stage_tracking(res: ExperimentResult) -> str:
             start = start_on_path(arm, image, start + offset, spec.base, np.flatnonzero(offset))
         except ValueError as exc:
             raise StageError(str(exc)) from None
-    c_w = track(arm, image, start, spec.base, settings, "C_W")
+    c_w = track(arm, image, start, spec.base, settings, "C_W", momentum=momentum)
     compare = None
     if settings.law != "pseudoinverse":
-        compare = track(arm, image, start, spec.base, replace(settings, law="pseudoinverse"), "C_W_pseudoinverse")
+        compare = track(
+            arm, image, start, spec.base, replace(settings, law="pseudoinverse"), "C_W_pseudoinverse", momentum=momentum
+        )
     circle = None
     if settings.circle_center is not None:
         first = image.position(0.0)
         path = Circle(first, first + np.asarray(settings.circle_center), settings.period)
-        circle = track(arm, path, start, spec.base, settings, "circle")
+        circle = track(arm, path, start, spec.base, settings, "circle", momentum=momentum)
     moved = None if settings.start_offset is None else tuple(float(x) for x in start)
     res.tracking = TrackingStage(c_w, circle, compare, moved)
     if not c_w.success:
@@ -341,8 +370,11 @@ def stage_robustness(res: ExperimentResult) -> str:
                 None,
                 p.joint_damping,
                 p.friction,
+                spec.start.momentum,
             )
 
+    else:
+        plant_cycles = kinematic_plant(res.plant, sim.period, 40, spec.start.momentum)
     r = res.robustness = robustness(
         res.arm,
         res.plant,

@@ -23,7 +23,17 @@ from typing import Any
 from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
-from ..schema import ANGLE_BOUND, POSITION_BOUND, REQUIRED, describe_table, dump_toml, key, parse_table, table_keys
+from ..schema import (
+    ANGLE_BOUND,
+    MOMENTUM_BOUND,
+    POSITION_BOUND,
+    REQUIRED,
+    describe_table,
+    dump_toml,
+    key,
+    parse_table,
+    table_keys,
+)
 from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
 from .sweep_plan import SweepPlan, numeric_keys, parse_sweep
 
@@ -57,6 +67,13 @@ class StartTable:
     )
     base: tuple[float, ...] = key(
         (0.0, 0.0, 0.0), length=3, ge=-POSITION_BOUND, le=POSITION_BOUND, doc="x0 [m], y0 [m], θ0 [rad] of the base"
+    )
+    momentum: float = key(
+        0.0,
+        ge=-MOMENTUM_BOUND,
+        le=MOMENTUM_BOUND,
+        doc="angular momentum L0 about the system CoM [kg·m²/s] (linear momentum stays zero): the base also "
+        "turns at L0/I(θ), and the loop search's target is the net turn per cycle",
     )
 
 

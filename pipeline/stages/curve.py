@@ -44,6 +44,7 @@ from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
 from ..settings import SearchSettings
+from .net_turn import NetTurn
 
 SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
 SCAN_NODES = 16  #: trapezoid nodes of the scan's ζ: its sign is all the scan needs (16 nodes: ~1e-10 rad)
@@ -131,8 +132,10 @@ def chart_distance(x: np.ndarray, y: np.ndarray) -> float:
 class ZetaSet:
     """The set ζ = target of one constant-area ellipse family, as a scan, a corrector and points."""
 
-    def __init__(self, arm: FreeFloatingArm, initial: EllipseLoop, settings: SearchSettings):
-        self.arm, self.settings = arm, settings
+    def __init__(
+        self, arm: FreeFloatingArm, initial: EllipseLoop, settings: SearchSettings, turn: NetTurn | None = None
+    ):
+        self.arm, self.settings, self.turn = arm, settings, turn
         self.family = EllipseFamily(initial.start, initial.plane)
         self.start = initial.start_in_plane
         self.product = initial.a * initial.b
@@ -146,13 +149,18 @@ class ZetaSet:
         return self.family.loop(self.chart.params(x))
 
     def residual(self, x: np.ndarray) -> float:
-        return zeta_line(self.arm, self.loop(x)) - self.target
+        loop = self.loop(x)
+        dynamic = self.turn.dynamic(loop) if self.turn is not None else 0.0
+        return zeta_line(self.arm, loop) + dynamic - self.target
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
         self.gradients += 1
-        zg = zeta_gradient(self.arm, self.family, self.chart.params(x), GRADIENT_NODES)
-        return zg.gradient @ self.chart.jacobian(x)
+        p = self.chart.params(x)
+        gradient = zeta_gradient(self.arm, self.family, p, GRADIENT_NODES).gradient
+        if self.turn is not None:
+            gradient = gradient + self.turn.gradient(self.family, p)
+        return gradient @ self.chart.jacobian(x)
 
     def correct(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, int] | None:
         """Newton projection onto ζ = target along ∇ζ: (x, ζ − target, ∇ζ, steps), or None if it
@@ -202,7 +210,10 @@ class ZetaSet:
         p, q = self.family.plane
         theta[..., p], theta[..., q] = plane[..., 0], plane[..., 1]
         g = self.arm.connection(theta)[..., [p, q]]
-        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - self.target
+        zeta = np.mean(np.sum(g * tangent, axis=-1), axis=-1)
+        if self.turn is not None:  # the dynamic part, at the timing law's nodes of each loop
+            zeta = zeta + self.turn.dynamic_of(np.stack([self.loop(x).points(self.turn.nodes_sigma) for x in xs]))
+        return zeta - self.target
 
     def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u = np.linspace(*self.u_range, SCAN[0])
@@ -354,7 +365,7 @@ class ZetaSet:
         margin, grad = margin.reshape(len(loops), -1), grad.reshape(len(loops), -1, 2)
         out = []
         for k, (loop, (_, residual), branch) in enumerate(zip(loops, xs, branches)):
-            if self.target == 0:
+            if self.target == 0 and self.turn is None:
                 encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
             else:
                 f = plane_curvature(self.arm, loop, loop.interior_points())
@@ -379,10 +390,12 @@ def trace_zeta_curve(
     initial: EllipseLoop,
     settings: SearchSettings = SearchSettings(),
     seeds: Sequence[PlaneLoop] = (),
+    turn: NetTurn | None = None,
 ) -> ZetaCurve:
     """Every branch of ζ = ``settings.target_zeta`` in the ellipse family of ``initial``'s area,
-    within ``settings.aspect``; ``seeds`` (loops of the family, e.g. the search's root) are traced first."""
-    tracer = ZetaSet(arm, initial, settings)
+    within ``settings.aspect``; ``seeds`` (loops of the family, e.g. the search's root) are traced first.
+    With angular momentum (``turn``) the set is that of the net turn per cycle, ζ + L0 ∫ dt/I."""
+    tracer = ZetaSet(arm, initial, settings, turn)
     u, phi, zeta = tracer.scan()
     curve = ZetaCurve(
         settings.target_zeta,

@@ -29,7 +29,7 @@ from ..errors import StageError
 from ..loops.family import PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.mjcf import mjcf_xml
-from .simulation import CycleSimulationResult, LoopDrive
+from .simulation import CycleSimulationResult, LoopDrive, cycles_of
 from .trajectory import sample_trajectory
 
 CONTROLLERS = ("computed-torque", "pd")
@@ -76,14 +76,19 @@ class MujocoArm:
             np.ix_(self.v, self.v),
         )
 
-    def reset(self, base: ArrayLike, theta: ArrayLike, theta_rate: ArrayLike) -> None:
-        """Base pose (x0, y0, θ0) and joints; the base velocity that keeps zero momentum for the joint rates."""
+    def reset(self, base: ArrayLike, theta: ArrayLike, theta_rate: ArrayLike, momentum: float = 0.0) -> None:
+        """Base pose (x0, y0, θ0) and joints; the base velocity that gives zero linear momentum and the
+        angular momentum ``momentum`` [kg·m²/s] about the CoM for the joint rates."""
         d = self.data
         base, theta, theta_rate = (np.asarray(x, float) for x in (base, theta, theta_rate))
         d.qpos[:] = 0.0
         d.qvel[:] = 0.0
         d.qpos[:3], d.qpos[self.q], d.qvel[self.v] = base, theta, theta_rate
         d.qvel[:3] = self.arm.base_velocity_map_at(theta, float(base[2])) @ theta_rate
+        if momentum:  # the whole system turning about its CoM at L0/I
+            com = self.arm.kinematics(theta, base).center_of_mass
+            spin = momentum / float(self.arm.locked_inertia(theta))
+            d.qvel[:3] += spin * np.array([-(base[1] - com[1]), base[0] - com[0], 1.0])
         d.qfrc_applied[:] = 0.0
         self.mujoco.mj_forward(self.model, d)
 
@@ -136,6 +141,7 @@ def drive_cycles(
     cycles: int,
     samples_per_cycle: int,
     timestep: float,
+    momentum: float = 0.0,
 ) -> DynamicCycles:
     """Run ``cycles`` cycles of ``drive`` on ``plant`` from its start at rest, sampling each cycle
     ``samples_per_cycle`` times (the step is ``timestep`` shortened so that samples fall on steps)."""
@@ -151,7 +157,7 @@ def drive_cycles(
         return theta, rate, (ahead - behind) / (2 * h)
 
     theta0, rate0, _ = desired(0.0)
-    plant.reset(base0, theta0, rate0)
+    plant.reset(base0, theta0, rate0, momentum)
     count = cycles * samples_per_cycle + 1
     out = {k: np.empty((count, plant.n)) for k in ("theta", "rate", "tau")}
     base, base_rate = np.empty((count, 3)), np.empty((count, 3))
@@ -190,26 +196,28 @@ def simulate_dynamic_cycles(
     plant_arm: FreeFloatingArm | None = None,
     joint_damping: float = 0.0,
     friction: float = 0.0,
+    momentum: float = 0.0,
 ) -> CycleSimulationResult:
     """Cycles of ``loop`` on MuJoCo's arm (``plant_arm``'s, default ``arm``'s), as a result of the
     kinematic engine's shape: Δθ0 and the end effector's closure per cycle, the trajectory (its
     kinematics and momentum by Pinocchio from MuJoCo's states), the joint error and the torques."""
     real = plant_arm if plant_arm is not None else arm
     plant = MujocoArm(real, timestep, controller, joint_damping, friction)
-    run = drive_cycles(plant, LoopDrive(loop, period), base0, cycles, samples_per_cycle, timestep)
-    traj = sample_trajectory(real, run.t, run.theta, run.theta_rate, run.base, run.base_rate)
-    ends = np.arange(cycles + 1) * samples_per_cycle
-    return CycleSimulationResult(
-        name=name,
-        loop=loop,
-        cycles=cycles,
-        period=period,
-        trajectory=traj,
-        theta0_change_per_cycle=np.diff(traj.base[ends, 2]),
-        ee_closure_per_cycle=np.linalg.norm(np.diff(traj.end_effector[ends], axis=0), axis=1),
-        rhs_evaluations=run.steps,
-        integrator=f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
-        f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)",
+    run = drive_cycles(plant, LoopDrive(loop, period), base0, cycles, samples_per_cycle, timestep, momentum)
+    traj = sample_trajectory(real, run.t, run.theta, run.theta_rate, run.base, run.base_rate, momentum)
+    integrator = (
+        f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
+        f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"
+    )
+    return cycles_of(
+        name,
+        loop,
+        cycles,
+        period,
+        samples_per_cycle,
+        traj,
+        run.steps,
+        integrator,
         max_joint_error=run.max_joint_error,
         peak_torque=tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
         torques=run.torques,

@@ -27,6 +27,7 @@ from ..loops.zeta import zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import margin_and_gradient
 from ..settings import SearchSettings
+from .net_turn import NetTurn
 
 SAMPLES = 64  #: loop samples whose clearance the optimization constrains
 MAX_ITERATIONS = 40
@@ -39,6 +40,7 @@ def optimal_loop(
     settings: SearchSettings,
     family: LoopFamily | None = None,
     step_bound: float = STEP_BOUND,
+    turn: NetTurn | None = None,
 ) -> tuple[PlaneLoop, int]:
     """The clearest loop of ``start``'s family and area with ζ = target, from ``start`` (each chart
     coordinate within ``step_bound`` of the start's); and the number of SLSQP iterations. Returns
@@ -74,8 +76,11 @@ def optimal_loop(
                 jac = chart.jacobian(x)
                 dtheta = np.einsum("ktj,km->tjm", family.parameter_derivatives(p, t), jac)
                 zg = zeta_gradient(arm, family, p)
+                zeta, gradient = zg.zeta, zg.gradient
+                if turn is not None:  # the net turn per cycle with angular momentum
+                    zeta, gradient = zeta + turn.dynamic(loop), gradient + turn.gradient(family, p)
                 cache.clear()
-                cache[key] = (theta[:, list(plane)], margin, grad, dtheta, zg.zeta, zg.gradient @ jac)
+                cache[key] = (theta[:, list(plane)], margin, grad, dtheta, zeta, gradient @ jac)
         return cache[key]
 
     def clearance(z: np.ndarray) -> np.ndarray:
@@ -132,10 +137,13 @@ def optimal_loop(
     best = family.loop(chart.params(x))
     # polish ζ back onto the target with Newton steps along ∇ζ (SLSQP meets the equality to its ftol only)
     for _ in range(4):
-        r = zeta_line(arm, best) - settings.target_zeta
+        r = zeta_line(arm, best) + (turn.dynamic(best) if turn is not None else 0.0) - settings.target_zeta
         if abs(r) <= 1e-15:
             break
-        g = zeta_gradient(arm, family, chart.params(x)).gradient @ chart.jacobian(x)
+        g = zeta_gradient(arm, family, chart.params(x)).gradient
+        if turn is not None:
+            g = g + turn.gradient(family, chart.params(x))
+        g = g @ chart.jacobian(x)
         x = x - r * g / float(g @ g)
         best = family.loop(chart.params(x))
     return best, int(result.nit)

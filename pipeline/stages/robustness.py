@@ -117,12 +117,15 @@ class PlantCycles(Protocol):
     def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult: ...
 
 
-def kinematic_plant(plant: FreeFloatingArm, period: float, samples_per_cycle: int) -> PlantCycles:
-    """The plant whose joints follow the loop exactly; the base by the plant's own connection."""
+def kinematic_plant(
+    plant: FreeFloatingArm, period: float, samples_per_cycle: int, momentum: float = 0.0
+) -> PlantCycles:
+    """The plant whose joints follow the loop exactly; the base by the plant's own connection (and, with
+    angular momentum [kg·m²/s], its own locked inertia)."""
 
     def run(loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
         settings = SimulationSettings(cycles=cycles, period=period, samples_per_cycle=samples_per_cycle)
-        return simulate_cycles(plant, loop, base0, settings, name)
+        return simulate_cycles(plant, loop, base0, settings, name, momentum=momentum)
 
     return run
 
@@ -187,34 +190,17 @@ def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:
         return None
     parts = [motions[0]] + [_tail(m) for m in motions[1:]]
     offsets = [k * period for k in range(len(motions))]
-    fields = {}
-    for name in (
-        "theta",
-        "theta_rate",
-        "base",
-        "base_rate",
-        "end_effector",
-        "center_of_mass",
-        "link_poses",
-        "momentum",
-    ):
-        fields[name] = np.concatenate([getattr(p, name) for p in parts])
+    fields: dict[str, np.ndarray] = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _SAMPLED}
     t = np.concatenate([p.t + off for p, off in zip(parts, offsets)])
-    return Trajectory(t=t, **fields)
+    return Trajectory(t=t, **fields, angular_momentum=motions[0].angular_momentum)
+
+
+#: the sampled fields of a Trajectory besides t
+_SAMPLED = ("theta", "theta_rate", "base", "base_rate", "end_effector", "center_of_mass", "link_poses", "momentum")
 
 
 def _tail(m: Trajectory) -> Trajectory:
-    return Trajectory(
-        m.t[1:],
-        m.theta[1:],
-        m.theta_rate[1:],
-        m.base[1:],
-        m.base_rate[1:],
-        m.end_effector[1:],
-        m.center_of_mass[1:],
-        m.link_poses[1:],
-        m.momentum[1:],
-    )
+    return Trajectory(m.t[1:], **{name: getattr(m, name)[1:] for name in _SAMPLED}, angular_momentum=m.angular_momentum)
 
 
 def robustness(

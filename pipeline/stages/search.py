@@ -42,6 +42,7 @@ from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
 from ..settings import SearchSettings
+from .net_turn import NetTurn
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
 
@@ -162,8 +163,17 @@ class LoopSearchResult:
 class _Objective:
     """The residual ζ − target on a chart x ↦ loop, counting evaluations and recording iterates (ζ)."""
 
-    def __init__(self, arm: FreeFloatingArm, family: LoopFamily, chart: AreaChart, nodes: int, target: float):
+    def __init__(
+        self,
+        arm: FreeFloatingArm,
+        family: LoopFamily,
+        chart: AreaChart,
+        nodes: int,
+        target: float,
+        turn: NetTurn | None = None,
+    ):
         self.arm, self.family, self.chart, self.nodes, self.target = arm, family, chart, nodes, target
+        self.turn = turn
         self.count = 0
         self.gradients = 0
         self.iterates = SearchIterates()
@@ -174,14 +184,21 @@ class _Objective:
     def zeta(self, x: np.ndarray) -> float:
         """ζ(x) − target."""
         self.count += 1
-        return zeta_line(self.arm, self.family.loop(self.chart.params(x)), self.nodes) - self.target
+        loop = self.family.loop(self.chart.params(x))
+        dynamic = self.turn.dynamic(loop) if self.turn is not None else 0.0
+        return zeta_line(self.arm, loop, self.nodes) + dynamic - self.target
 
     def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """ζ(x) − target and ∇_x ζ."""
         self.count += 1
         self.gradients += 1
-        zg = zeta_gradient(self.arm, self.family, self.chart.params(x), self.nodes)
-        return zg.zeta - self.target, zg.gradient @ self.chart.jacobian(x)
+        p = self.chart.params(x)
+        zg = zeta_gradient(self.arm, self.family, p, self.nodes)
+        if self.turn is None:
+            return zg.zeta - self.target, zg.gradient @ self.chart.jacobian(x)
+        dynamic = self.turn.dynamic(self.family.loop(p))
+        gradient = zg.gradient + self.turn.gradient(self.family, p)
+        return zg.zeta + dynamic - self.target, gradient @ self.chart.jacobian(x)
 
 
 @dataclass
@@ -301,6 +318,7 @@ def search_loop(
     initial: PlaneLoop,
     settings: SearchSettings = SearchSettings(),
     family: LoopFamily | None = None,
+    turn: NetTurn | None = None,
 ) -> LoopSearchResult:
     """Search the loops of ``initial``'s family and area for a holonomic loop (ζ = 0).
 
@@ -309,11 +327,14 @@ def search_loop(
         initial: the initial loop (Eq. 14 for the note's ellipse).
         settings: method, tolerance, caps and metric (:class:`~pipeline.settings.SearchSettings`).
         family: the family to search (default: the one ``initial`` belongs to).
+        turn: with angular momentum, the dynamic part of the base's turn (:mod:`pipeline.stages.net_turn`):
+            the search then drives the *net* turn per cycle, ζ + L0 ∫ dt/I, to the target, and ``zeta``
+            in the result is that net turn.
     """
     family = family or initial.make_family()
     p0 = initial.params
     chart = family.chart(p0, settings.metric)
-    z = _Objective(arm, family, chart, LINE_NODES, settings.target_zeta)
+    z = _Objective(arm, family, chart, LINE_NODES, settings.target_zeta, turn)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
     loop = family.loop(chart.params(outcome.x)) if chart.valid(outcome.x) else initial
     zeta = outcome.zeta + settings.target_zeta if chart.valid(outcome.x) else z.iterates.zeta[0]
@@ -325,7 +346,7 @@ def search_loop(
             f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
             f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)"
         )
-    elif success and settings.target_zeta == 0 and not check.encloses_curvature_zero:
+    elif success and settings.target_zeta == 0 and turn is None and not check.encloses_curvature_zero:
         success = False
         message = "the converged loop does not enclose a point where F = 0"
     return LoopSearchResult(

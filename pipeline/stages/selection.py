@@ -33,6 +33,7 @@ from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
 from ..model.singularity import margin_label
 from ..settings import SearchSettings
 from .curve import CurvePoint, ZetaCurve, ZetaSet, chart_distance
+from .net_turn import NetTurn
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
@@ -136,11 +137,13 @@ def evaluate(
     zeta: float | None = None,
     check: LoopCheck | None = None,
     outcome: str | None = None,
+    turn: NetTurn | None = None,
 ) -> Selection:
     """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples
     (``zeta`` and ``check`` when they are known already, as for the search's own root); the outcome from
     the check unless given."""
-    zeta = zeta_line(arm, loop) if zeta is None else zeta
+    if zeta is None:
+        zeta = zeta_line(arm, loop) + (turn.dynamic(loop) if turn is not None else 0.0)
     check = check or check_loop(arm, loop)
     return Selection(
         mode,
@@ -189,11 +192,17 @@ def first_outcome(first: LoopSearchResult, settings: SearchSettings) -> str:
 
 
 def select_loop(
-    arm: FreeFloatingArm, initial: PlaneLoop, first: LoopSearchResult, curve: ZetaCurve | None, settings: SearchSettings
+    arm: FreeFloatingArm,
+    initial: PlaneLoop,
+    first: LoopSearchResult,
+    curve: ZetaCurve | None,
+    settings: SearchSettings,
+    turn: NetTurn | None = None,
 ) -> Selection:
-    """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``)."""
+    """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
+    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.stages.net_turn`)."""
     if settings.select == "optimal":
-        return select_optimal(arm, initial, first, curve, settings)
+        return select_optimal(arm, initial, first, curve, settings, turn)
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
         return evaluate(
@@ -244,11 +253,11 @@ def select_loop(
         )
     x0 = np.array([math.log(initial.a), initial.phi])
     safe = [p for p in usable if _safe(p, settings)]
-    zset = ZetaSet(arm, initial, settings)
+    zset = ZetaSet(arm, initial, settings, turn)
     if settings.select == "safest" or not safe:
         best = max(usable, key=lambda p: p.clearance)
         loop = zset.loop(zset.polish(best.x))
-        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings)
+        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings, turn=turn)
     nearest = min(safe, key=lambda p: chart_distance(p.x, x0))
     branch = curve.branches[nearest.branch]
     k = branch.index(nearest)
@@ -266,6 +275,7 @@ def select_loop(
         "nearest",
         f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
         settings,
+        turn=turn,
     )
     return chosen
 
@@ -282,7 +292,12 @@ def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:
 
 
 def select_optimal(
-    arm: FreeFloatingArm, initial: PlaneLoop, first: LoopSearchResult, curve: ZetaCurve | None, settings: SearchSettings
+    arm: FreeFloatingArm,
+    initial: PlaneLoop,
+    first: LoopSearchResult,
+    curve: ZetaCurve | None,
+    settings: SearchSettings,
+    turn: NetTurn | None = None,
 ) -> Selection:
     """``"optimal"``: the family's clearest loop with ζ = target (:mod:`pipeline.stages.optimal`), started
     from the clearer of the method's root and the safest traced ellipse of the same area."""
@@ -313,12 +328,14 @@ def select_optimal(
             check=first.check,
             outcome="singular" if first.success or (curve is not None and curve.points) else "no_root",
         )
-    baseline = max((evaluate(arm, loop, "optimal", "", settings) for loop in starts), key=lambda s: s.clearance)
+    baseline = max(
+        (evaluate(arm, loop, "optimal", "", settings, turn=turn) for loop in starts), key=lambda s: s.clearance
+    )
     chosen, iterations, retries = baseline, 0, 0
     for bound in OPTIMAL_STEP_BOUNDS:  # a loop that crosses itself is not kept: try again closer to the start
-        loop, its = optimal_loop(arm, baseline.loop, settings, family, bound)
+        loop, its = optimal_loop(arm, baseline.loop, settings, family, bound, turn)
         iterations += its
-        candidate = evaluate(arm, loop, "optimal", "", settings)
+        candidate = evaluate(arm, loop, "optimal", "", settings, turn=turn)
         if not loop.simple:
             retries += 1
             continue

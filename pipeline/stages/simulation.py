@@ -56,12 +56,23 @@ class LoopDrive:
         return theta, tangent * (ds / self.period)
 
 
-def base_rhs(arm: FreeFloatingArm, drive: LoopDrive) -> Callable[[float, np.ndarray], np.ndarray]:
-    """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop."""
+def base_rhs(
+    arm: FreeFloatingArm, drive: LoopDrive, momentum: float = 0.0, com: ArrayLike = (0.0, 0.0)
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop.
+
+    With angular momentum L0 = ``momentum`` [kg·m²/s] about the system CoM ``com`` [m] (fixed: the
+    linear momentum is zero) the whole system also turns about the CoM at L0/I(θ): the base by
+    θ̇0 = g·θ̇ + L0/I and its origin p0 by (L0/I) ẑ × (p0 − c)."""
+    cx, cy = (float(v) for v in np.asarray(com, float))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta, rate = drive.at(t)
-        return arm.base_velocity_map_at(theta, y[2]) @ rate
+        v = arm.base_velocity_map_at(theta, y[2]) @ rate
+        if momentum:
+            spin = momentum / float(arm.locked_inertia(theta))
+            v = v + spin * np.array([-(y[1] - cy), y[0] - cx, 1.0])
+        return v
 
     return rhs
 
@@ -79,6 +90,8 @@ class CycleSimulationResult:
     ee_closure_per_cycle: np.ndarray  #: (cycles,) m
     rhs_evaluations: int  #: right-hand sides, quadrature nodes, or MuJoCo steps
     integrator: str
+    geometric_per_cycle: float | None = None  #: rad, ζ of the loop (with angular momentum only)
+    dynamic_per_cycle: float | None = None  #: rad, L0 ∫ dt/I over a cycle (with angular momentum only)
     max_joint_error: float | None = None  #: rad, max |θ − θ_d| of a plant driven by torques (None: exact)
     peak_torque: tuple[float, ...] | None = None  #: N·m per joint, of a plant driven by torques
     torques: np.ndarray | None = None  #: (T, n) N·m at the samples, of a plant driven by torques
@@ -102,6 +115,11 @@ class CycleSimulationResult:
             "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
             "ee_closure_per_cycle": self.ee_closure_per_cycle.tolist(),
             "integrator": self.integrator,
+            **(
+                {}
+                if self.dynamic_per_cycle is None
+                else {"geometric_per_cycle": self.geometric_per_cycle, "dynamic_per_cycle": self.dynamic_per_cycle}
+            ),
             **(
                 {}
                 if self.max_joint_error is None
@@ -130,38 +148,53 @@ def converged_spectrum(
         nodes *= 2
 
 
-class BaseQuadrature:
-    r"""θ0 along a loop by spectral quadrature: :math:`\theta_0(\sigma) = \theta_0(0) + \Phi(\sigma)`,
-    :math:`\Phi(\sigma) = \int_0^\sigma h`, with h(σ) = g(θ(σ))·θ′(σ) the loop's 1-periodic integrand.
+class PeriodicIntegral:
+    r"""The antiderivative of a 1-periodic h by spectral quadrature: :math:`\Phi(\sigma) = \int_0^\sigma h`.
 
-    From h at N nodes (:func:`numpy.fft.rfft`), :math:`h = \zeta + \sum_k A_k\cos 2\pi k\sigma +
-    B_k\sin 2\pi k\sigma` and :math:`\Phi(\sigma) = \zeta\sigma + \sum_k [A_k \sin 2\pi k\sigma +
+    From h at N nodes (:func:`numpy.fft.rfft`), :math:`h = \bar h + \sum_k A_k\cos 2\pi k\sigma +
+    B_k\sin 2\pi k\sigma` and :math:`\Phi(\sigma) = \bar h\sigma + \sum_k [A_k \sin 2\pi k\sigma +
     B_k (1 - \cos 2\pi k\sigma)] / 2\pi k`: exact to rounding once the spectrum of h has decayed,
     which N is doubled until it has (the top quarter of the coefficients below 1e-15 of |h|; the
     series keeps the harmonics below N/4).
     """
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+    def __init__(self, sample: Callable[[np.ndarray], np.ndarray], nodes: int = QUADRATURE_NODES):
         c, self.nodes = converged_spectrum(
-            lambda sigma: np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1),
-            nodes,
-            MAX_QUADRATURE_NODES,
-            lambda h, _: max(float(np.max(np.abs(h))), 1e-300),
+            sample, nodes, MAX_QUADRATURE_NODES, lambda h, _: max(float(np.max(np.abs(h))), 1e-300)
         )
-        self.zeta = float(c[0].real)  #: ζ of the loop, rad
+        self.mean = float(c[0].real)  #: the mean of h over a period: Φ(σ + 1) − Φ(σ)
         keep = c[1:]
         k = np.arange(1, len(keep) + 1)
         a, b = 2 * keep.real / (2 * np.pi * k), -2 * keep.imag / (2 * np.pi * k)
         self._k = k
-        # Φ(σ) = ζσ + Σ b_k/2πk + Re Σ_k (−b_k − i a_k)/2πk · e^{2πikσ}
+        # Φ(σ) = h̄σ + Σ b_k/2πk + Re Σ_k (−b_k − i a_k)/2πk · e^{2πikσ}
         self._offset = float(np.sum(b))
         self._coefficients = -b - 1j * a
 
     def __call__(self, sigma: ArrayLike) -> np.ndarray:
-        """Φ(σ) [rad] at loop parameters σ (any shape; σ beyond 1 counts whole cycles)."""
+        """Φ(σ) at σ (any shape; σ beyond 1 counts whole periods)."""
         sigma = np.asarray(sigma, float)
         waves = np.exp((2j * np.pi) * (sigma[..., None] * self._k))
-        return self.zeta * sigma + self._offset + (waves @ self._coefficients).real
+        return self.mean * sigma + self._offset + (waves @ self._coefficients).real
+
+
+class BaseQuadrature(PeriodicIntegral):
+    """θ0 along a loop: :math:`\theta_0(\\sigma) = \theta_0(0) + \\Phi(\\sigma)`, the
+    :class:`PeriodicIntegral` of the loop's integrand h(σ) = g(θ(σ))·θ′(σ); its mean is ζ."""
+
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+        super().__init__(lambda sigma: np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1), nodes)
+        self.zeta = self.mean  #: ζ of the loop, rad
+
+
+class SpinQuadrature(PeriodicIntegral):
+    r"""The dynamic part of θ0 with angular momentum L0 [kg·m²/s] about the CoM:
+    :math:`L_0 \int_0^t dt'/I(\theta(t')) = L_0 T\,\Psi(\tau)`, τ = t/T, with Ψ the
+    :class:`PeriodicIntegral` of 1/I(θ_loop(s(τ))) [1/(kg·m²)] (periodic in τ: the timing law s
+    advances by one cycle per cycle); per cycle it turns the base by L0·T·mean."""
+
+    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+        super().__init__(lambda tau: 1.0 / arm.locked_inertia(loop.points(timing_law(tau)[0])), nodes)
 
 
 def simulate_cycles(
@@ -172,13 +205,16 @@ def simulate_cycles(
     name: str = "loop",
     rtol: float = RTOL,
     atol: float = ATOL,
+    momentum: float = 0.0,
 ) -> CycleSimulationResult:
     """Drive the joints around ``loop`` for ``settings.cycles`` cycles from base pose ``base0``.
 
     ``settings.integrator``: ``"quadrature"`` (default) integrates θ0 by :class:`BaseQuadrature` and
     puts the base where the system CoM stays put (zero linear momentum); ``"ode"`` integrates the
     momentum equations with ``solve_ivp`` (DOP853, ``rtol``, ``atol``). Either way the base rates
-    of the momentum check are derivatives of the computed motion, not G θ̇.
+    of the momentum check are derivatives of the computed motion, not G θ̇. ``momentum``: the angular
+    momentum L0 [kg·m²/s] about the CoM (:class:`SpinQuadrature`, :func:`base_rhs`); each cycle's turn
+    is then ζ (geometric) plus L0 ∫ dt/I (dynamic), and the momentum check checks L = L0.
     """
     period, cycles, per = settings.period, settings.cycles, settings.samples_per_cycle
     drive = LoopDrive(loop, period)
@@ -186,20 +222,29 @@ def simulate_cycles(
     t = np.linspace(0.0, t_end, cycles * per + 1)
     theta, rate = drive(t)
     base0 = np.asarray(base0, float)
+    com = arm.kinematics(loop.start, base0).center_of_mass
+    spin = SpinQuadrature(arm, loop) if momentum else None
     if settings.integrator == "quadrature":
         quadrature = BaseQuadrature(arm, loop)
-        com = arm.kinematics(loop.start, base0).center_of_mass
 
         def pose(times: np.ndarray) -> np.ndarray:
             s, _ = timing_law(times / period)
             angles = base0[2] + quadrature(s)
+            if spin is not None:
+                angles = angles + momentum * period * spin(times / period)
             return arm.base_for_center_of_mass(loop.points(s), angles, com).T
 
         base = pose(t).T
         evaluations, integrator = quadrature.nodes, f"Fourier quadrature of g·θ′, {quadrature.nodes} nodes per cycle"
     else:
         sol = solve_ivp(
-            base_rhs(arm, drive), (0.0, t_end), base0, method="DOP853", dense_output=True, rtol=rtol, atol=atol
+            base_rhs(arm, drive, momentum, com),
+            (0.0, t_end),
+            base0,
+            method="DOP853",
+            dense_output=True,
+            rtol=rtol,
+            atol=atol,
         )
         if not sol.success:
             raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
@@ -207,16 +252,40 @@ def simulate_cycles(
         base = sol.sol(t).T
         evaluations, integrator = int(sol.nfev), f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}"
     base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
-    traj = sample_trajectory(arm, t, theta, rate, base, base_rate)
-    ends = np.arange(cycles + 1) * per
+    traj = sample_trajectory(arm, t, theta, rate, base, base_rate, momentum)
+    parts = {}
+    if spin is not None:
+        parts = {
+            "geometric_per_cycle": BaseQuadrature(arm, loop).zeta,
+            "dynamic_per_cycle": momentum * period * spin.mean,
+        }
+    return cycles_of(name, loop, cycles, period, per, traj, evaluations, integrator, **parts)
+
+
+def cycles_of(
+    name: str,
+    loop: PlaneLoop,
+    cycles: int,
+    period: float,
+    samples_per_cycle: int,
+    trajectory: Trajectory,
+    evaluations: int,
+    integrator: str,
+    **plant: Any,
+) -> CycleSimulationResult:
+    """The result of ``cycles`` cycles sampled ``samples_per_cycle`` times each: Δθ0 and the end
+    effector's closure from the samples at the cycles' ends; ``plant``: the fields of a plant driven
+    by torques (``max_joint_error``, ``peak_torque``, ``torques``)."""
+    ends = np.arange(cycles + 1) * samples_per_cycle
     return CycleSimulationResult(
         name=name,
         loop=loop,
         cycles=cycles,
         period=period,
-        trajectory=traj,
-        theta0_change_per_cycle=np.diff(traj.base[ends, 2]),
-        ee_closure_per_cycle=np.linalg.norm(np.diff(traj.end_effector[ends], axis=0), axis=1),
+        trajectory=trajectory,
+        theta0_change_per_cycle=np.diff(trajectory.base[ends, 2]),
+        ee_closure_per_cycle=np.linalg.norm(np.diff(trajectory.end_effector[ends], axis=0), axis=1),
         rhs_evaluations=evaluations,
         integrator=integrator,
+        **plant,
     )

@@ -37,7 +37,7 @@ from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, singularity_margin
 from ..settings import TrackingSettings
 from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
-from .simulation import ATOL, RTOL, BaseQuadrature, converged_spectrum
+from .simulation import ATOL, RTOL, BaseQuadrature, SpinQuadrature, converged_spectrum
 from .trajectory import (
     DIFFERENTIATION_STEP,
     Trajectory,
@@ -73,20 +73,38 @@ class LoopImage:
     1-periodic function, known at N nodes and kept as its Fourier series (N doubled until the
     harmonics from N/4 up are below 1e-15 of the largest; those are dropped). With the timing
     law, :math:`x_d(t) = x_E(s(t/T))` and
-    :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time.
+    :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time. With angular momentum
+    L0 (``momentum``, kg·m²/s) the base's turn also holds L0 ∫ dt/I, which depends on the time: the
+    series is then of x_E(t/T) in the time itself, and closes only where the loop's net turn is zero.
     """
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, base0: ArrayLike, period: float = 1.0, nodes: int = 64):
+    def __init__(
+        self,
+        arm: FreeFloatingArm,
+        loop: PlaneLoop,
+        base0: ArrayLike,
+        period: float = 1.0,
+        nodes: int = 64,
+        momentum: float = 0.0,
+    ):
         self.period = float(period)
         base0 = np.asarray(base0, float)
         quadrature = BaseQuadrature(arm, loop)
         self.loop, self._quadrature, self._theta0 = loop, quadrature, float(base0[2])
+        self.momentum = float(momentum)
+        self._spin = SpinQuadrature(arm, loop) if momentum else None
         com = arm.kinematics(loop.start, base0).center_of_mass
 
-        def end_effector(sigma: np.ndarray) -> np.ndarray:
+        #: with angular momentum the base's turn depends on the time, not only on σ: the series is in τ = t/T
+        self._in_time = self._spin is not None
+
+        def end_effector(x: np.ndarray) -> np.ndarray:
+            """x_E (N, 2) at loop parameters x, or at times τ = x with angular momentum."""
+            sigma = timing_law(x)[0] if self._in_time else x
             theta = loop.points(sigma)
-            base = arm.base_for_center_of_mass(theta, base0[2] + quadrature(sigma), com)
-            return arm.kinematics(theta, base).end_effector  # (N, 2)
+            turn = self._turn(sigma, x) if self._in_time else quadrature(sigma)
+            base = arm.base_for_center_of_mass(theta, base0[2] + turn, com)
+            return arm.kinematics(theta, base).end_effector
 
         keep, _ = converged_spectrum(end_effector, nodes, 4096, lambda _, c: max(1.0, float(np.max(np.abs(c)))))
         self._mean = keep[0].real
@@ -97,11 +115,19 @@ class LoopImage:
         derivative = self._w[:, None] * (self._sin + 1j * self._cos)  # (K, 2)
         self._horner = derivative[::-1, 0].tolist(), derivative[::-1, 1].tolist()
 
+    def _turn(self, sigma: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """θ0 − θ0(0) [rad] at loop parameter σ reached at time τ = t/T: the geometric part Φ(σ), and
+        with angular momentum the dynamic part L0 T Ψ(τ) (:class:`~pipeline.stages.simulation.SpinQuadrature`)."""
+        turn = self._quadrature(sigma)
+        if self._spin is not None:
+            turn = turn + self.momentum * self.period * self._spin(tau)
+        return turn
+
     def joints(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """The loop itself at one time: θ*(t) (n,), θ̇*(t) (n,) and the base angle θ0*(t) [rad, rad/s, rad]."""
         s, ds = timing_law_at(float(t) / self.period)
         theta, tangent = self.loop.at(s)
-        return theta, tangent * (ds / self.period), self._theta0 + float(self._quadrature(s))
+        return theta, tangent * (ds / self.period), self._theta0 + float(self._turn(s, float(t) / self.period))
 
     def _series(self, sigma: np.ndarray, derivative: bool) -> np.ndarray:
         w = self._w * sigma[..., None]
@@ -110,13 +136,15 @@ class LoopImage:
         return self._mean + np.cos(w) @ self._cos + np.sin(w) @ self._sin
 
     def position(self, t: ArrayLike) -> np.ndarray:
-        s, _ = timing_law(np.asarray(t, float) / self.period)
+        tau = np.asarray(t, float) / self.period
+        s = tau if self._in_time else timing_law(tau)[0]
         return self._series(np.asarray(s), False)
 
     def velocity(self, t: float) -> tuple[float, float]:
         """ẋ_d(t) [m/s] on Python floats: each coordinate's series in z = e^{2πis} by Horner's rule
-        (K ≲ 100 harmonics, rounding ~K·1e-16)."""
-        s, ds = timing_law_at(float(t) / self.period)
+        (K ≲ 100 harmonics, rounding ~K·1e-16); in z = e^{2πiτ} with angular momentum."""
+        tau = float(t) / self.period
+        s, ds = (tau, 1.0) if self._in_time else timing_law_at(tau)
         z = cmath.exp(2j * math.pi * s)
         hx, hy = self._horner
         vx = vy = 0j
@@ -309,6 +337,7 @@ def track(
     rtol: float = RTOL,
     atol: float = ATOL,
     plant: FreeFloatingArm | None = None,
+    momentum: float = 0.0,
 ) -> TrackingResult:
     r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
 
@@ -324,6 +353,10 @@ def track(
     With a ``plant`` (the arm as it really is), the controller still uses the model ``arm``'s J_G
     at the measured (θ0, θ), but the base turns by the plant's connection, θ̇0 = g_plant(θ)·θ̇, and
     positions and momentum are the plant's.
+
+    With angular momentum L0 = ``momentum`` [kg·m²/s] about the CoM c the base also turns at L0/I(θ),
+    which moves the end effector by (L0/I) ẑ × (x_E − c) whatever the joints do: the law is given
+    ẋ_d less that drift, θ̇0 = g·θ̇ + L0/I, and the momentum check checks L = L0.
     """
     gain, per = settings.gain, settings.samples_per_cycle
     period = path.period
@@ -338,19 +371,25 @@ def track(
     )
 
     def rhs_of(law: TrackingLaw, system: FreeFloatingArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
-        if isinstance(law, Pseudoinverse) and not gain and system is None:
+        if isinstance(law, Pseudoinverse) and not gain and system is None and not momentum:
             return pseudoinverse_rhs(arm, path)
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             theta0, theta = y[0], y[1:]
             g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
             xdot = np.array(path.velocity(t))
-            if gain:
+            spin = 0.0
+            if gain or momentum:
                 base = real.base_for_center_of_mass(theta, theta0, com)
-                xdot = xdot + gain * (path.position(t) - real.end_effector_position(theta, base))
+                x_e = real.end_effector_position(theta, base)
+                if gain:
+                    xdot = xdot + gain * (path.position(t) - x_e)
+                if momentum:  # the drift the spin gives the end effector, taken out of what the joints must do
+                    spin = momentum / float(real.locked_inertia(theta))
+                    xdot = xdot - spin * np.array([-(x_e[1] - com[1]), x_e[0] - com[0]])
             rate = law.rates(t, theta, j_g, xdot)
             g0 = g[2] if system is None else system.base_velocity_map_at(theta, theta0)[2]
-            return np.concatenate([[g0 @ rate], rate])
+            return np.concatenate([[g0 @ rate + spin], rate])
 
         return rhs
 
@@ -461,7 +500,7 @@ def track(
         y_hit = last.y_events[0][0]
         states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
     rates = converged_rates(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
-    traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3])
+    traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], momentum)
     reference = path.position(times)
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
     margins = singularity_margin(arm.generalized_jacobian(traj.theta))

@@ -36,6 +36,21 @@ def timing_law(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return tau - np.sin(TWO_PI * tau) / TWO_PI, 1.0 - np.cos(TWO_PI * tau)
 
 
+def inverse_timing_law(sigma: ArrayLike) -> np.ndarray:
+    """τ with s(τ) = σ for σ in [0, 1]: scipy's elementwise bracketing root finder on [0, 1] (s is
+    increasing; s′ vanishes at the ends, where Newton's method would stall)."""
+    from scipy.optimize.elementwise import find_root
+
+    sigma = np.asarray(sigma, float)
+    found = find_root(
+        lambda tau, target: tau - np.sin(TWO_PI * tau) / TWO_PI - target,
+        (np.zeros_like(sigma), np.ones_like(sigma)),
+        args=(sigma,),
+        tolerances={"xatol": 1e-15, "xrtol": 0.0},
+    )
+    return np.asarray(found.x)
+
+
 def timing_law_at(tau: float) -> tuple[float, float]:
     """:func:`timing_law` at one τ, on Python floats."""
     return tau - math.sin(TWO_PI * tau) / TWO_PI, 1.0 - math.cos(TWO_PI * tau)
@@ -105,11 +120,14 @@ class Trajectory:
     center_of_mass: np.ndarray  #: (T, 2)
     link_poses: np.ndarray  #: (T, L, 3) x, y, yaw of each body frame
     momentum: np.ndarray  #: (T, 3) px, py, Lz from Pinocchio's computeCentroidalMomentum
+    angular_momentum: float = 0.0  #: L0, the Lz the motion must keep [kg·m²/s] (px and py must stay 0)
 
     @property
     def max_momentum(self) -> float:
-        """Largest |px|, |py| or |Lz| over the samples."""
-        return float(np.max(np.abs(self.momentum)))
+        """Largest |px|, |py| or |Lz − L0| over the samples: how far the motion is from the momentum it keeps."""
+        if not self.angular_momentum:
+            return float(np.max(np.abs(self.momentum)))
+        return float(np.max(np.abs(self.momentum - np.array([0.0, 0.0, self.angular_momentum]))))
 
     @property
     def max_com_drift(self) -> float:
@@ -118,9 +136,16 @@ class Trajectory:
 
 
 def sample_trajectory(
-    arm: FreeFloatingArm, t: ArrayLike, theta: ArrayLike, theta_rate: ArrayLike, base: ArrayLike, base_rate: ArrayLike
+    arm: FreeFloatingArm,
+    t: ArrayLike,
+    theta: ArrayLike,
+    theta_rate: ArrayLike,
+    base: ArrayLike,
+    base_rate: ArrayLike,
+    angular_momentum: float = 0.0,
 ) -> Trajectory:
-    """Fill in the kinematics and the momentum of sampled states and their rates."""
+    """Fill in the kinematics and the momentum of sampled states and their rates (``angular_momentum``:
+    the L0 [kg·m²/s] the motion keeps)."""
     theta, base = np.asarray(theta, float), np.asarray(base, float)
     theta_rate, base_rate = np.asarray(theta_rate, float), np.asarray(base_rate, float)
     kin = arm.kinematics(theta, base)
@@ -135,4 +160,5 @@ def sample_trajectory(
         kin.center_of_mass,
         kin.link_poses,
         momentum,
+        float(angular_momentum),
     )

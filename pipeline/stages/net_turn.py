@@ -1,0 +1,66 @@
+r"""The base's net turn per cycle with angular momentum: the geometric phase plus the dynamic one.
+
+With angular momentum L0 [kg·m²/s] about the system CoM (the linear momentum zero), the base turns
+by θ̇0 = g(θ)·θ̇ + L0 / I(θ), with I(θ) the locked inertia about the CoM
+(:meth:`~pipeline.model.arm.FreeFloatingArm.locked_inertia`). Over one cycle of a loop driven by
+the timing law s(τ) (period T, τ = t/T) the base turns by
+
+.. math:: \Delta\theta_0 = \zeta + L_0 \int_0^T \frac{dt}{I(\theta(t))}
+          = \zeta + L_0\,T \int_0^1 \frac{d\tau}{I(\theta_{loop}(s(\tau)))} ,
+
+which depends on the timing, not only on the path. The second integral is periodic and smooth
+in τ: the trapezoid rule on :data:`NODES` nodes converges exponentially. Its gradient in the
+family's parameters is exact but for ∇I, by central differences (step :data:`FD_STEP`):
+:math:`\partial_p \int d\tau / I = -\int (\nabla I\cdot\partial\theta/\partial p) / I^2\,d\tau`.
+With L0 = 0 every caller takes the plain ζ path, unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..loops.family import LoopFamily, PlaneLoop
+from ..model.arm import FreeFloatingArm
+from .trajectory import timing_law
+
+NODES = 64  #: trapezoid nodes in τ of the dynamic part
+FD_STEP = 1e-6  #: rad, central-difference step of ∇I
+
+
+@dataclass(frozen=True)
+class NetTurn:
+    """The dynamic part L0 ∫ dt / I of a cycle's turn, for loops run with ``period`` [s]."""
+
+    arm: FreeFloatingArm
+    momentum: float  #: L0, kg·m²/s
+    period: float  #: T, s
+
+    @property
+    def nodes_sigma(self) -> np.ndarray:
+        """The loop parameter s(τ) at the :data:`NODES` equally spaced times τ of the quadrature."""
+        return timing_law(np.arange(NODES) / NODES)[0]
+
+    def dynamic(self, loop: PlaneLoop) -> float:
+        """L0 T ∫₀¹ dτ / I(θ(s(τ))) [rad] for one loop."""
+        return float(self.dynamic_of(loop.points(self.nodes_sigma)[None])[0])
+
+    def dynamic_of(self, theta: np.ndarray) -> np.ndarray:
+        """The dynamic part (M,) [rad] of loops sampled at the timing law's nodes, θ (M, NODES, n)."""
+        inverse = 1.0 / self.arm.locked_inertia(theta)
+        return self.momentum * self.period * np.mean(inverse, axis=-1)
+
+    def gradient(self, family: LoopFamily, p: np.ndarray) -> np.ndarray:
+        """∂/∂p (k,) of :meth:`dynamic` at the family's parameters p."""
+        sigma = self.nodes_sigma
+        loop = family.loop(p)
+        theta = loop.points(sigma)  # (N, n)
+        steps = np.zeros((2, theta.shape[-1]))
+        steps[0, loop.plane[0]] = steps[1, loop.plane[1]] = FD_STEP
+        up = self.arm.locked_inertia(theta[:, None, :] + steps)  # (N, 2): the loop's plane
+        down = self.arm.locked_inertia(theta[:, None, :] - steps)
+        grad_i = (up - down) / (2 * FD_STEP)  # ∂I/∂(θ_p, θ_q) (N, 2)
+        inertia = self.arm.locked_inertia(theta)
+        dtheta = family.parameter_derivatives(p, sigma)  # (k, N, 2) in the plane
+        return -self.momentum * self.period * np.mean(np.einsum("tj,ktj->kt", grad_i, dtheta) / inertia**2, axis=-1)
