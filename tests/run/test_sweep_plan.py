@@ -9,7 +9,7 @@ import pytest
 from pipeline.errors import SpecError
 from pipeline.run.experiment import STAGES
 from pipeline.run.spec import load_spec
-from pipeline.sweep import plan as sweep_plan
+from pipeline.run import sweep_plan
 
 from specs import ROOT, SHORT, SWEEP, write_spec
 
