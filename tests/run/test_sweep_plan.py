@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from pipeline.errors import SpecError
+from pipeline.run import sweep_plan
 from pipeline.run.experiment import STAGES
 from pipeline.run.spec import load_spec
-from pipeline.run import sweep_plan
 
 from specs import ROOT, SHORT, SWEEP, write_spec
 
