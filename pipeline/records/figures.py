@@ -17,7 +17,7 @@ from .base import StageResults
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import FuncFormatter
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from ..loops.ellipse import EllipseLoop
 from .colormap import curvature_limit
@@ -163,7 +163,7 @@ def figure_zoom(res: StageResults, path: Path) -> None:
     """Fig. 2 near the start configuration, where the loops live."""
     m = res.maps
     assert m is not None
-    fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS)
+    fig, ax = plt.subplots(figsize=(7, 6), gridspec_kw=MARGINS | {"right": 0.9})  # room for the bar's label
     p, q = m.plane
     shown = [res.initial_loop] + ([res.search.selected] if res.search is not None and res.search.selected else [])
     ring = np.vstack([loop.plane_points(np.linspace(0.0, 1.0, 200)) for loop in shown])
@@ -173,8 +173,10 @@ def figure_zoom(res: StageResults, path: Path) -> None:
     ip, iq = sel(m.axis, 0), sel(m.axis, 1)
     local = m.curvature[np.ix_(iq, ip)]
     lim = float(np.max(np.abs(local))) or 1.0
-    filled = ax.contourf(m.axis[ip], m.axis[iq], local, np.linspace(-lim, lim, 22), cmap="RdBu_r")
-    fig.colorbar(filled, ax=ax, label="F [1/rad]")
+    levels = MaxNLocator(nbins=20, symmetric=True).tick_values(-lim, lim)  # round levels, symmetric about 0
+    filled = ax.contourf(m.axis[ip], m.axis[iq], local, levels, cmap="RdBu_r")
+    bar = fig.colorbar(filled, ax=ax, ticks=MaxNLocator(nbins=6, symmetric=True).tick_values(-lim, lim))
+    bar.set_label("F [1/rad]", labelpad=2)
     ax.contour(m.axis[ip], m.axis[iq], local, [0.0], colors="k")
     if m.singular_set:
         ax.contour(m.axis[ip], m.axis[iq], m.singularity[np.ix_(iq, ip)], [0.0], colors="m", linestyles="--")

@@ -80,10 +80,15 @@ def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
         atlas.axis_q[-1] + step_q / 2,
     )
     ax.imshow(atlas_rgb(atlas), origin="lower", extent=extent, interpolation="nearest", aspect="equal")
+    below = atlas.kind == BELOW  # loops that do not keep the margin: marked apart on their colour
+    if np.any(below):
+        jj, ii = np.nonzero(below)
+        ax.scatter(atlas.axis_p[ii], atlas.axis_q[jj], s=4, c="white", marker=".", linewidths=0, zorder=2)
+    # the line styles of Fig. 2 (figures/fig2_curvature_map.png)
     for k, line in enumerate(atlas.curvature_zero):
-        ax.plot(line[:, 0], line[:, 1], color="cyan", lw=1.6, ls="--", label="F = 0" if k == 0 else None)
+        ax.plot(line[:, 0], line[:, 1], "k-", lw=1.2, label="F = 0" if k == 0 else None)
     for k, line in enumerate(atlas.singular_set):
-        ax.plot(line[:, 0], line[:, 1], color="black", lw=1.6, label="det J_G = 0" if k == 0 else None)
+        ax.plot(line[:, 0], line[:, 1], "m--", lw=1.2, label="det J_G = 0" if k == 0 else None)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel(f"start θ{p + 1} [rad]")
@@ -101,8 +106,14 @@ def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
         if k != FAILED or counts[LABELS[k]]
     ]
     handles.append(
+        Patch(color=plt.cm.viridis(1.0), label=f"{LABELS[SAFE]} ({counts[LABELS[SAFE]]}; colour: its clearance)")
+    )
+    handles.append(
         Patch(
-            color=plt.cm.viridis(0.8), label=f"loop found ({counts[LABELS[SAFE]]} safe, {counts[LABELS[BELOW]]} below)"
+            facecolor=plt.cm.viridis(0.3),
+            hatch="..",
+            edgecolor="white",
+            label=f"{LABELS[BELOW]} ({counts[LABELS[BELOW]]}; dotted)",
         )
     )
     lines, labels = ax.get_legend_handles_labels()
@@ -158,7 +169,7 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
         for g, rs in groups.items():
             v = headline_values(rs, key)
             if v.size:
-                ax.hist(v, bins=bins, alpha=0.6, label=f"{g} ({v.size})")
+                ax.hist(v, bins=bins, alpha=0.6, label=f"{g} ({v.size} of {len(rs)} tasks have it)")
         if logged:
             ax.set_xscale("log")
         ax.set_xlabel(label)
