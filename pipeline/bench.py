@@ -28,7 +28,7 @@ from .settings import SearchSettings, SimulationSettings
 from .stages.search import search_loop
 from .stages.simulation import simulate_cycles
 
-ROOT = Path(__file__).resolve().parent.parent.parent
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _children_cpu() -> float:

@@ -47,8 +47,8 @@ def test_the_momentum_check_sees_a_base_rate_wrong_by_a_tenth_of_a_percent(paper
     if integrator == "ode":
         real = simulation.base_rhs
 
-        def wrong(arm, drive):
-            rhs = real(arm, drive)
+        def wrong(arm, drive, *args):
+            rhs = real(arm, drive, *args)
             return lambda t, y: 1.001 * rhs(t, y)
 
         monkeypatch.setattr(simulation, "base_rhs", wrong)
