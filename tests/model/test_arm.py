@@ -38,7 +38,12 @@ def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
         np.testing.assert_allclose(g[2], g_ref, rtol=0, atol=1e-10)
         np.testing.assert_allclose(j_g, rot @ j_ref, rtol=0, atol=1e-10)
         np.testing.assert_allclose(g, arm.base_velocity_map(theta, theta0), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(arm.base_velocity_map_at(theta, theta0), g, rtol=0, atol=0)
+        # the whole map: with the base moving at G θ̇, Pinocchio's centroidal momentum is zero
+        rates = RNG.normal(size=params.n)
+        momentum = arm.momentum(
+            theta, np.array([0.2, -0.1, theta0]), arm.base_velocity_map_at(theta, theta0) @ rates, rates
+        )
+        np.testing.assert_allclose(momentum, 0.0, atol=1e-10)
 
 
 def test_jacobian_rotates_with_the_base(paper_arm):

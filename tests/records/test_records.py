@@ -74,9 +74,14 @@ def test_the_report_follows_the_numbers(short_run):
     c = res["loop_search"]["converged"]
     assert f"a = {c['a']:.5f}, b = {c['b']:.5f}, φ = {c['phi']:.5f}" in report
     assert "negligible, as the note says" in report
-    for line in report.splitlines():  # no table row broken by an unescaped '|'
-        if line.startswith("| ") and "---" not in line:
-            assert line.replace("\\|", "").count("|") in (4, 5, 6, 7), line
+    cells = None  # no table row broken by an unescaped '|': every row has its header's cells
+    for line in report.splitlines():
+        if not line.startswith("|"):
+            cells = None
+            continue
+        count = line.replace("\\|", "").count("|")
+        cells = cells if cells is not None else count
+        assert count == cells, line
 
 
 def test_mcap_holds_a_chain_of_frames_times_metadata_and_attachments(short_run):
