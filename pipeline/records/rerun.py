@@ -83,23 +83,21 @@ class RerunRecorder:
         self.stuck = False  #: a flush timed out: the stream is closed without waiting again
         self.joint_names = list(joint_names)
         self.stages: list[str] = []
+        #: per stage, the plots beyond angles, end effector and momentum that its data fill (no empty views)
+        self.extra_plots: dict[str, list[tuple[str, str]]] = {}
         self.pixels: _Pixels | None = None
         self.rec.send_blueprint(self._blueprint([]))
 
     def _blueprint(self, stages: list[str]) -> rrb.Blueprint:
         arms = [rrb.Spatial3DView(origin=f"/{s}", name=s) for s in stages] or [rrb.Spatial3DView(origin="/")]
-        series: list[Any] = [
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=f"/series/{s}/angles", name="angles [rad]"),
-                rrb.TimeSeriesView(origin=f"/series/{s}/end_effector", name="end effector [m]"),
-                rrb.TimeSeriesView(origin=f"/series/{s}/per_cycle", name="Δθ0 per cycle [rad]"),
-                rrb.TimeSeriesView(origin=f"/series/{s}/tracking_error", name="tracking error [m]"),
-                rrb.TimeSeriesView(origin=f"/series/{s}/momentum", name="momentum (≈ 0)"),
-                rrb.TimeSeriesView(origin=f"/series/{s}/torques", name="joint torques [N·m]"),
-                name=s,
-            )
-            for s in stages
-        ] or [rrb.TimeSeriesView(origin="/series")]
+
+        def plots(s: str) -> list[Any]:  # the plots a stage has data for
+            shown = [("angles", "angles [rad]"), ("end_effector", "end effector [m]")]
+            shown += [(kind, name) for kind, name in self.extra_plots.get(s, [])]
+            shown.append(("momentum", "momentum (≈ 0, or L0)"))
+            return [rrb.TimeSeriesView(origin=f"/series/{s}/{kind}", name=name) for kind, name in shown]
+
+        series: list[Any] = [rrb.Vertical(*plots(s), name=s) for s in stages] or [rrb.TimeSeriesView(origin="/series")]
         return rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Vertical(
@@ -203,6 +201,13 @@ class RerunRecorder:
         traj, error = item.trajectory, item.error
         entity = item.name.replace("/", "_")
         self.stages.append(entity)
+        extra = self.extra_plots.setdefault(entity, [])
+        if item.theta0_change_per_cycle is not None and item.period is not None and item.theta0_change_per_cycle.size:
+            extra.append(("per_cycle", "Δθ0 per cycle [rad]"))
+        if error is not None:
+            extra.append(("tracking_error", "tracking error [m]"))
+        if item.torques is not None:
+            extra.append(("torques", "joint torques [N·m]"))
         tree = rru.UrdfTree.from_file_path(
             self.urdf,
             entity_path_prefix=entity,
