@@ -25,11 +25,12 @@ from ..records.results import results_dict
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
 from ..stages.net_turn import NetTurn
+from ..stages.paths import Circle, LoopImage
 from ..stages.robustness import RobustnessResult, kinematic_plant, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
-from ..stages.tracking import Circle, LoopImage, TrackingResult, start_on_path, track
+from ..stages.tracking import TrackingResult, start_on_path, track
 from .spec import Spec, check_against_arm
 
 

@@ -32,8 +32,9 @@ from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_gradient
 from ..model.arm import FreeFloatingArm
 from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
+from .paths import LoopImage
 from .simulation import CycleSimulationResult, simulate_cycles
-from .tracking import LoopImage, TrackingResult, track
+from .tracking import TrackingResult, track
 from .trajectory import Trajectory
 
 

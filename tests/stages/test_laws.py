@@ -7,8 +7,9 @@ from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import TrackingSettings
 from pipeline.stages.laws import CycleCorrection
+from pipeline.stages.paths import Circle, LoopImage
 from pipeline.stages.search import search_loop
-from pipeline.stages.tracking import Circle, LoopImage, start_on_path, track
+from pipeline.stages.tracking import start_on_path, track
 
 from arms import THREE, write_urdf
 

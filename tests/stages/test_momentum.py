@@ -17,10 +17,11 @@ from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import SearchSettings, SimulationSettings, TrackingSettings
 from pipeline.stages.curve import trace_zeta_curve
 from pipeline.stages.net_turn import NetTurn
+from pipeline.stages.paths import LoopImage
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
-from pipeline.stages.tracking import LoopImage, track
+from pipeline.stages.tracking import track
 from pipeline.stages.trajectory import timing_law
 
 from arms import OFFSET, PAPER, THREE, closed_form_locked_inertia, closed_form_zeta, write_urdf
