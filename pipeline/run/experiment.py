@@ -24,7 +24,7 @@ from ..model.plant import perturb_urdf
 from ..records.results import results_dict
 from ..stages.curve import ZetaCurve, trace_zeta_curve
 from ..stages.maps import CurvatureMap, curvature_map
-from ..stages.net_turn import NetTurn
+from ..stages.net_turn import NetTurn, net_zeta
 from ..stages.paths import Circle, LoopImage
 from ..stages.robustness import RobustnessResult, kinematic_plant, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
@@ -221,7 +221,7 @@ def stage_search(res: ExperimentResult) -> str:
     if spec.reference.loop is not None:
         a, b, phi = spec.reference.loop
         loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
-        net = zeta_line(arm, loop) + turn.dynamic(loop) if turn is not None else None
+        net = net_zeta(arm, loop, turn) if turn is not None else None
         reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop), net)
     stage = res.search = SearchStage(result, alternative, reference, None)
     ellipse = ellipse_of(res.initial_loop)

@@ -40,11 +40,11 @@ from scipy.optimize import brentq
 
 from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop
-from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
+from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
 from ..settings import SearchSettings
-from .net_turn import NetTurn
+from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
 SCAN_NODES = 16  #: trapezoid nodes of the scan's ζ: its sign is all the scan needs (16 nodes: ~1e-10 rad)
@@ -149,17 +149,12 @@ class ZetaSet:
         return self.family.loop(self.chart.params(x))
 
     def residual(self, x: np.ndarray) -> float:
-        loop = self.loop(x)
-        dynamic = self.turn.dynamic(loop) if self.turn is not None else 0.0
-        return zeta_line(self.arm, loop) + dynamic - self.target
+        return net_zeta(self.arm, self.loop(x), self.turn) - self.target
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
         self.gradients += 1
-        p = self.chart.params(x)
-        gradient = zeta_gradient(self.arm, self.family, p, GRADIENT_NODES).gradient
-        if self.turn is not None:
-            gradient = gradient + self.turn.gradient(self.family, p)
+        _, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, GRADIENT_NODES)
         return gradient @ self.chart.jacobian(x)
 
     def correct(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, int] | None:
@@ -198,22 +193,30 @@ class ZetaSet:
         θ(t) = s + a (cos 2πt − 1) u + b sin 2πt v with u = (cos φ, sin φ), v = u⊥ (Eq. 8 through
         the start s), a = e^x₀, b = ab₀/a, φ = x₁: the numbers of :func:`zeta_line` for each loop.
         """
+        w = TWO_PI * np.arange(nodes) / nodes
+        theta, tangent = self._loops_at(xs, w)
+        p, q = self.family.plane
+        g = self.arm.connection(theta)[..., [p, q]]
+        zeta = np.mean(np.sum(g * tangent, axis=-1), axis=-1)
+        if self.turn is not None:  # the dynamic part, at the timing law's nodes of each loop
+            zeta = zeta + self.turn.dynamic_of(self._loops_at(xs, TWO_PI * self.turn.nodes_sigma)[0])
+        return zeta - self.target
+
+    def _loops_at(self, xs: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (M, N, n) and plane tangents (M, N, 2) of the loops at chart points xs (M, 2),
+        at angles w = 2πt (N,): θ(t) = s + a (cos w − 1) u + b sin w v with u = (cos φ, sin φ), v = u⊥
+        (Eq. 8 through the start s), a = e^x₀, b = ab₀/a, φ = x₁."""
         a = np.exp(xs[:, 0])[:, None, None]
         b = self.product / a
         u = np.stack([np.cos(xs[:, 1]), np.sin(xs[:, 1])], -1)[:, None, :]  # (M, 1, 2)
         v = np.stack([-u[..., 1], u[..., 0]], -1)
-        w = TWO_PI * np.arange(nodes) / nodes
         c, s = np.cos(w)[None, :, None], np.sin(w)[None, :, None]
         plane = self.start + a * (c - 1.0) * u + b * s * v  # (M, N, 2)
         tangent = TWO_PI * (-a * s * u + b * c * v)
         theta = np.broadcast_to(np.asarray(self.family.start), plane.shape[:2] + (self.arm.n,)).copy()
         p, q = self.family.plane
         theta[..., p], theta[..., q] = plane[..., 0], plane[..., 1]
-        g = self.arm.connection(theta)[..., [p, q]]
-        zeta = np.mean(np.sum(g * tangent, axis=-1), axis=-1)
-        if self.turn is not None:  # the dynamic part, at the timing law's nodes of each loop
-            zeta = zeta + self.turn.dynamic_of(np.stack([self.loop(x).points(self.turn.nodes_sigma) for x in xs]))
-        return zeta - self.target
+        return theta, tangent
 
     def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u = np.linspace(*self.u_range, SCAN[0])

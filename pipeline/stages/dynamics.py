@@ -29,10 +29,9 @@ from ..errors import StageError
 from ..loops.family import PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.mjcf import mjcf_xml
-from .simulation import CycleSimulationResult, LoopDrive, cycles_of
+from .simulation import CycleSimulationResult, LoopDrive, cycles_of, spin_twist
 from .trajectory import sample_trajectory
 
-CONTROLLERS = ("computed-torque", "pd")
 ACCELERATION_STEP = 1e-6  #: of a cycle: the central difference of θ̇_d that gives θ̈_d
 
 
@@ -66,7 +65,6 @@ class MujocoArm:
         # qpos/qvel addresses of each arm joint column (MuJoCo orders joints depth-first, as the tree)
         self.q = np.array([self.model.jnt_qposadr[self.model.joint(name).id] for name in arm.joint_names])
         self.v = np.array([self.model.jnt_dofadr[self.model.joint(name).id] for name in arm.joint_names])
-        self.site = self.model.site("end_effector").id
         self._mass = np.zeros((self.model.nv, self.model.nv))
         base = np.arange(3)
         self._bb, self._bj, self._jb, self._jj = (
@@ -86,9 +84,7 @@ class MujocoArm:
         d.qpos[:3], d.qpos[self.q], d.qvel[self.v] = base, theta, theta_rate
         d.qvel[:3] = self.arm.base_velocity_map_at(theta, float(base[2])) @ theta_rate
         if momentum:  # the whole system turning about its CoM at L0/I
-            com = self.arm.kinematics(theta, base).center_of_mass
-            spin = momentum / float(self.arm.locked_inertia(theta))
-            d.qvel[:3] += spin * np.array([-(base[1] - com[1]), base[0] - com[0], 1.0])
+            d.qvel[:3] += spin_twist(self.arm, theta, base, self.arm.kinematics(theta, base).center_of_mass, momentum)
         d.qfrc_applied[:] = 0.0
         self.mujoco.mj_forward(self.model, d)
 

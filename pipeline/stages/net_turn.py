@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..loops.family import LoopFamily, PlaneLoop
+from ..loops.zeta import LINE_NODES, zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
 from .trajectory import timing_law
 
@@ -53,6 +54,10 @@ class NetTurn:
 
     def gradient(self, family: LoopFamily, p: np.ndarray) -> np.ndarray:
         """∂/∂p (k,) of :meth:`dynamic` at the family's parameters p."""
+        return self.value_and_gradient(family, p)[1]
+
+    def value_and_gradient(self, family: LoopFamily, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """:meth:`dynamic` of ``family.loop(p)`` [rad] and its gradient (k,), from one set of samples."""
         sigma = self.nodes_sigma
         loop = family.loop(p)
         theta = loop.points(sigma)  # (N, n)
@@ -63,4 +68,25 @@ class NetTurn:
         grad_i = (up - down) / (2 * FD_STEP)  # ∂I/∂(θ_p, θ_q) (N, 2)
         inertia = self.arm.locked_inertia(theta)
         dtheta = family.parameter_derivatives(p, sigma)  # (k, N, 2) in the plane
-        return -self.momentum * self.period * np.mean(np.einsum("tj,ktj->kt", grad_i, dtheta) / inertia**2, axis=-1)
+        scale = self.momentum * self.period
+        value = float(scale * np.mean(1.0 / inertia))
+        return value, -scale * np.mean(np.einsum("tj,ktj->kt", grad_i, dtheta) / inertia**2, axis=-1)
+
+
+def net_zeta(arm: FreeFloatingArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int = LINE_NODES) -> float:
+    """The base's turn per cycle [rad]: ζ by the line integral (``nodes`` nodes), plus with angular
+    momentum (``turn``) its dynamic part; ζ alone without."""
+    zeta = zeta_line(arm, loop, nodes)
+    return zeta if turn is None else zeta + turn.dynamic(loop)
+
+
+def net_zeta_gradient(
+    arm: FreeFloatingArm, family: LoopFamily, p: np.ndarray, turn: NetTurn | None, nodes: int = LINE_NODES
+) -> tuple[float, np.ndarray]:
+    """:func:`net_zeta` of ``family.loop(p)`` and its gradient in p (k,): ζ's exact boundary-flux
+    gradient (:func:`~pipeline.loops.zeta.zeta_gradient`), plus the dynamic part's."""
+    zg = zeta_gradient(arm, family, p, nodes)
+    if turn is None:
+        return zg.zeta, zg.gradient
+    dynamic, gradient = turn.value_and_gradient(family, p)
+    return zg.zeta + dynamic, zg.gradient + gradient

@@ -23,11 +23,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..loops.family import LoopFamily, PlaneLoop
-from ..loops.zeta import zeta_gradient, zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import margin_and_gradient
 from ..settings import SearchSettings
-from .net_turn import NetTurn
+from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 SAMPLES = 64  #: loop samples whose clearance the optimization constrains
 MAX_ITERATIONS = 40
@@ -75,10 +74,7 @@ def optimal_loop(
                 margin, grad = margin_and_gradient(arm, theta, plane)
                 jac = chart.jacobian(x)
                 dtheta = np.einsum("ktj,km->tjm", family.parameter_derivatives(p, t), jac)
-                zg = zeta_gradient(arm, family, p)
-                zeta, gradient = zg.zeta, zg.gradient
-                if turn is not None:  # the net turn per cycle with angular momentum
-                    zeta, gradient = zeta + turn.dynamic(loop), gradient + turn.gradient(family, p)
+                zeta, gradient = net_zeta_gradient(arm, family, p, turn)  # the net turn with angular momentum
                 cache.clear()
                 cache[key] = (theta[:, list(plane)], margin, grad, dtheta, zeta, gradient @ jac)
         return cache[key]
@@ -137,13 +133,10 @@ def optimal_loop(
     best = family.loop(chart.params(x))
     # polish ζ back onto the target with Newton steps along ∇ζ (SLSQP meets the equality to its ftol only)
     for _ in range(4):
-        r = zeta_line(arm, best) + (turn.dynamic(best) if turn is not None else 0.0) - settings.target_zeta
+        r = net_zeta(arm, best, turn) - settings.target_zeta
         if abs(r) <= 1e-15:
             break
-        g = zeta_gradient(arm, family, chart.params(x)).gradient
-        if turn is not None:
-            g = g + turn.gradient(family, chart.params(x))
-        g = g @ chart.jacobian(x)
+        g = net_zeta_gradient(arm, family, chart.params(x), turn)[1] @ chart.jacobian(x)
         x = x - r * g / float(g @ g)
         best = family.loop(chart.params(x))
     return best, int(result.nit)

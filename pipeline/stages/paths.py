@@ -63,9 +63,6 @@ class LoopImage:
         self._spin = SpinQuadrature(arm, loop) if momentum else None
         com = arm.kinematics(loop.start, base0).center_of_mass
 
-        #: with angular momentum the base's turn depends on the time, not only on σ: the series is in τ = t/T
-        self._in_time = self._spin is not None
-
         def end_effector(x: np.ndarray) -> np.ndarray:
             """x_E (N, 2) at loop parameters x, or at times τ = x with angular momentum."""
             sigma = timing_law(x)[0] if self._in_time else x
@@ -82,6 +79,11 @@ class LoopImage:
         # x'(s) = Re Σ_k D_k z^k with z = e^{2πis}, D_k = w_k (b_k + i a_k) per coordinate: Horner's rule
         derivative = self._w[:, None] * (self._sin + 1j * self._cos)  # (K, 2)
         self._horner = derivative[::-1, 0].tolist(), derivative[::-1, 1].tolist()
+
+    @property
+    def _in_time(self) -> bool:
+        """With angular momentum the base's turn depends on the time, not only on σ: the series is in τ = t/T."""
+        return self._spin is not None
 
     def _turn(self, sigma: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """θ0 − θ0(0) [rad] at loop parameter σ reached at time τ = t/T: the geometric part Φ(σ), and

@@ -37,12 +37,12 @@ import numpy as np
 from scipy.optimize import root_scalar
 
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
-from ..loops.zeta import LINE_NODES, plane_curvature, zeta_gradient, zeta_line
+from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
 from ..settings import SearchSettings
-from .net_turn import NetTurn
+from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
 
@@ -184,21 +184,14 @@ class _Objective:
     def zeta(self, x: np.ndarray) -> float:
         """ζ(x) − target."""
         self.count += 1
-        loop = self.family.loop(self.chart.params(x))
-        dynamic = self.turn.dynamic(loop) if self.turn is not None else 0.0
-        return zeta_line(self.arm, loop, self.nodes) + dynamic - self.target
+        return net_zeta(self.arm, self.family.loop(self.chart.params(x)), self.turn, self.nodes) - self.target
 
     def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """ζ(x) − target and ∇_x ζ."""
         self.count += 1
         self.gradients += 1
-        p = self.chart.params(x)
-        zg = zeta_gradient(self.arm, self.family, p, self.nodes)
-        if self.turn is None:
-            return zg.zeta - self.target, zg.gradient @ self.chart.jacobian(x)
-        dynamic = self.turn.dynamic(self.family.loop(p))
-        gradient = zg.gradient + self.turn.gradient(self.family, p)
-        return zg.zeta + dynamic - self.target, gradient @ self.chart.jacobian(x)
+        zeta, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, self.nodes)
+        return zeta - self.target, gradient @ self.chart.jacobian(x)
 
 
 @dataclass

@@ -27,13 +27,12 @@ import numpy as np
 from ..loops.ellipse import EllipseLoop
 from ..loops.family import BOUNDARY_SAMPLES, PlaneLoop
 from ..loops.fourier import FourierFamily
-from ..loops.zeta import zeta_line
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
 from ..model.singularity import margin_label
 from ..settings import SearchSettings
 from .curve import CurvePoint, ZetaCurve, ZetaSet, chart_distance
-from .net_turn import NetTurn
+from .net_turn import NetTurn, net_zeta
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
@@ -69,9 +68,7 @@ class Selection:
     loop: PlaneLoop
     zeta: float  #: rad
     check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
-    start_clearance: float = (
-        math.nan
-    )  #: rad, the start's own distance from the singular set: no loop through it keeps more
+    start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
     margin: float = 0.0  #: rad, ``search.min_clearance``
     margin_label: str = "det J_G"  #: the singularity margin's quantity
     best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
@@ -142,8 +139,7 @@ def evaluate(
     """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples
     (``zeta`` and ``check`` when they are known already, as for the search's own root); the outcome from
     the check unless given."""
-    if zeta is None:
-        zeta = zeta_line(arm, loop) + (turn.dynamic(loop) if turn is not None else 0.0)
+    zeta = net_zeta(arm, loop, turn) if zeta is None else zeta
     check = check or check_loop(arm, loop)
     return Selection(
         mode,

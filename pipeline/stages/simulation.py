@@ -64,17 +64,22 @@ def base_rhs(
     With angular momentum L0 = ``momentum`` [kg·m²/s] about the system CoM ``com`` [m] (fixed: the
     linear momentum is zero) the whole system also turns about the CoM at L0/I(θ): the base by
     θ̇0 = g·θ̇ + L0/I and its origin p0 by (L0/I) ẑ × (p0 − c)."""
-    cx, cy = (float(v) for v in np.asarray(com, float))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta, rate = drive.at(t)
         v = arm.base_velocity_map_at(theta, y[2]) @ rate
-        if momentum:
-            spin = momentum / float(arm.locked_inertia(theta))
-            v = v + spin * np.array([-(y[1] - cy), y[0] - cx, 1.0])
-        return v
+        return v + spin_twist(arm, theta, y, com, momentum) if momentum else v
 
     return rhs
+
+
+def spin_twist(arm: FreeFloatingArm, theta: ArrayLike, base: ArrayLike, com: ArrayLike, momentum: float) -> np.ndarray:
+    """(ẋ0, ẏ0, θ̇0) [m/s, m/s, rad/s] the angular momentum L0 = ``momentum`` [kg·m²/s] adds to the base:
+    the whole system turning about its CoM ``com`` [m] at L0/I(θ), so the base origin p0 = ``base[:2]``
+    moves by (L0/I) ẑ × (p0 − c)."""
+    (x0, y0), (cx, cy) = np.asarray(base, float)[:2], np.asarray(com, float)
+    spin = momentum / float(arm.locked_inertia(theta))
+    return spin * np.array([-(y0 - cy), x0 - cx, 1.0])
 
 
 @dataclass
@@ -224,8 +229,9 @@ def simulate_cycles(
     base0 = np.asarray(base0, float)
     com = arm.kinematics(loop.start, base0).center_of_mass
     spin = SpinQuadrature(arm, loop) if momentum else None
+    quadrature = BaseQuadrature(arm, loop) if settings.integrator == "quadrature" or spin is not None else None
     if settings.integrator == "quadrature":
-        quadrature = BaseQuadrature(arm, loop)
+        assert quadrature is not None
 
         def pose(times: np.ndarray) -> np.ndarray:
             s, _ = timing_law(times / period)
@@ -254,11 +260,8 @@ def simulate_cycles(
     base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
     traj = sample_trajectory(arm, t, theta, rate, base, base_rate, momentum)
     parts = {}
-    if spin is not None:
-        parts = {
-            "geometric_per_cycle": BaseQuadrature(arm, loop).zeta,
-            "dynamic_per_cycle": momentum * period * spin.mean,
-        }
+    if spin is not None and quadrature is not None:
+        parts = {"geometric_per_cycle": quadrature.zeta, "dynamic_per_cycle": momentum * period * spin.mean}
     return cycles_of(name, loop, cycles, period, per, traj, evaluations, integrator, **parts)
 
 
@@ -271,11 +274,11 @@ def cycles_of(
     trajectory: Trajectory,
     evaluations: int,
     integrator: str,
-    **plant: Any,
+    **parts: Any,
 ) -> CycleSimulationResult:
     """The result of ``cycles`` cycles sampled ``samples_per_cycle`` times each: Δθ0 and the end
-    effector's closure from the samples at the cycles' ends; ``plant``: the fields of a plant driven
-    by torques (``max_joint_error``, ``peak_torque``, ``torques``)."""
+    effector's closure from the samples at the cycles' ends; ``parts``: the optional fields (the turn's
+    geometric and dynamic parts with angular momentum, and those of a plant driven by torques)."""
     ends = np.arange(cycles + 1) * samples_per_cycle
     return CycleSimulationResult(
         name=name,
@@ -287,5 +290,5 @@ def cycles_of(
         ee_closure_per_cycle=np.linalg.norm(np.diff(trajectory.end_effector[ends], axis=0), axis=1),
         rhs_evaluations=evaluations,
         integrator=integrator,
-        **plant,
+        **parts,
     )

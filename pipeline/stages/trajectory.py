@@ -36,21 +36,6 @@ def timing_law(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return tau - np.sin(TWO_PI * tau) / TWO_PI, 1.0 - np.cos(TWO_PI * tau)
 
 
-def inverse_timing_law(sigma: ArrayLike) -> np.ndarray:
-    """τ with s(τ) = σ for σ in [0, 1]: scipy's elementwise bracketing root finder on [0, 1] (s is
-    increasing; s′ vanishes at the ends, where Newton's method would stall)."""
-    from scipy.optimize.elementwise import find_root
-
-    sigma = np.asarray(sigma, float)
-    found = find_root(
-        lambda tau, target: tau - np.sin(TWO_PI * tau) / TWO_PI - target,
-        (np.zeros_like(sigma), np.ones_like(sigma)),
-        args=(sigma,),
-        tolerances={"xatol": 1e-15, "xrtol": 0.0},
-    )
-    return np.asarray(found.x)
-
-
 def timing_law_at(tau: float) -> tuple[float, float]:
     """:func:`timing_law` at one τ, on Python floats."""
     return tau - math.sin(TWO_PI * tau) / TWO_PI, 1.0 - math.cos(TWO_PI * tau)
