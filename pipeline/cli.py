@@ -17,59 +17,68 @@ import numpy as np
 from .errors import EXIT_INTERRUPTED, PipelineError, RunInterrupted
 
 
+def _end_effectors(args: argparse.Namespace) -> list[str]:
+    """The --end-effector frames (given once per frame), or the default."""
+    return args.end_effector or ["end_effector"]
+
+
 def _robot(args: argparse.Namespace) -> int:
     from .model.arm import FreeFloatingArm
     from .model.singularity import margin_label, margin_unit, singularity_margin
 
-    arm = FreeFloatingArm(args.urdf, args.end_effector)
+    arm = FreeFloatingArm(args.urdf, _end_effectors(args))
+    for warning in arm.description.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
     if theta.shape != (arm.n,):
-        raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size})")
+        raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size}), in the order of its joints")
     if not np.all(np.isfinite(theta)):
         raise PipelineError(f"--theta must be finite numbers in rad (got {theta.tolist()})")
     d = arm.description
+    j_g = arm.generalized_jacobian(theta)
+    f = arm.curvature_matrix(theta)
+    label, unit = margin_label(arm.n, arm.jacobian_rows), margin_unit(arm.n, arm.jacobian_rows)
+    margin = float(singularity_margin(j_g))
     if args.json:
-        j_g = arm.generalized_jacobian(theta)
-        f = arm.curvature(theta)
         doc = {
             "joints": list(arm.joint_names),
-            "end_effectors": [arm.end_effector],
+            "end_effectors": list(arm.end_effectors),
             "theta": theta.tolist(),
             "g": arm.connection(theta).tolist(),
-            "F": [[0.0, float(f)], [-float(f), 0.0]] if arm.n == 2 else np.asarray(f).tolist(),
-            "J_G": {arm.end_effector: j_g.tolist()},
-            "margin": {
-                "quantity": margin_label(arm.n),
-                "unit": margin_unit(arm.n),
-                "value": float(singularity_margin(j_g)),
-            },
+            "F": f.tolist(),
+            "J_G": {name: j_g[2 * e : 2 * e + 2].tolist() for e, name in enumerate(arm.end_effectors)},
+            "margin": {"quantity": label, "unit": unit, "value": margin},
             "locked_inertia": float(arm.locked_inertia(theta)),
         }
         print(json.dumps(doc, indent=2, ensure_ascii=False))
         return 0
     print(f"robot '{d.robot_name}' from {args.urdf}")
     print(f"bodies ({len(arm.bodies)}; fixed links merged):")
-    for b in arm.bodies:
+    for b, parent in zip(arm.bodies, arm.body_parents):
+        on = f"   on {arm.body_names[parent]}" if parent >= 0 else ""
         print(
             f"  {b.name:<16} mass {b.mass:>11.5f} kg   izz {b.izz:>10.6f} kg·m²   "
-            f"CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m"
+            f"CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m{on}"
         )
     print(f"total mass {arm.total_mass:.5f} kg")
-    print(f"joints ({arm.n} revolute):")
+    print(f"joints ({arm.n} revolute, depth-first from the base; θ's order):")
     for j in d.joints:
         axis = "" if j.axis_sign == 0 else f" about {'+' if j.axis_sign > 0 else '-'}z"
-        print(f"  {j.name:<20} {j.type}{axis}   {j.parent} → {j.child}")
-    print(f"end effector: {arm.end_effector}")
+        column = f"θ{arm.joint_names.index(j.name) + 1:<3}" if j.name in arm.joint_names else "    "
+        print(f"  {column} {j.name:<20} {j.type}{axis}   {j.parent} → {j.child}")
+    print(f"end effector{'s' if len(arm.end_effectors) > 1 else ''}: {', '.join(arm.end_effectors)}")
     g = arm.connection(theta)
-    j_g = arm.generalized_jacobian(theta)
     np.set_printoptions(precision=8, suppress=False)
     print(f"\nat θ = {theta.tolist()} rad (base at the origin, θ0 = 0):")
     print(f"  connection g (dθ0 = g·dθ)          = {g}")
-    f = arm.curvature(theta)
-    print(f"  curvature F = ∂g2/∂θ1 − ∂g1/∂θ2    = {f:.10e} 1/rad" if arm.n == 2 else f"  curvature F_ij =\n{f}")
+    if arm.n == 2:
+        print(f"  curvature F = ∂g2/∂θ1 − ∂g1/∂θ2    = {f[0, 1]:.10e} 1/rad")
+    else:
+        print(f"  curvature F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j [1/rad] =\n{f}")
     print(f"  generalized Jacobian J_G [m/rad]   =\n{j_g}")
-    label = f"{margin_label(arm.n)} [{margin_unit(arm.n)}]"
-    print(f"  {label:<34} = {float(singularity_margin(j_g)):.10e}")
+    if len(arm.end_effectors) > 1:
+        print(f"    (rows: {', '.join(f'{name} x, y' for name in arm.end_effectors)})")
+    print(f"  {f'{label} [{unit}]':<34} = {margin:.10e}")
     print(f"  {'locked inertia I [kg·m²]':<34} = {float(arm.locked_inertia(theta)):.10e}")
     return 0
 
@@ -83,7 +92,8 @@ def _run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     # a bad URDF or output, a Rerun server that does not answer: refused before the figure worker starts
-    check_urdfs(spec)
+    for warning in check_urdfs(spec):
+        print(f"warning: {warning}", file=sys.stderr)
     if args.out:
         check_out_free(Path(args.out))
     check_destination(args.rerun, args.rerun_url)
@@ -156,7 +166,7 @@ def _mjcf(args: argparse.Namespace) -> int:
 
     if not 1e-5 <= args.timestep <= 0.1:  # (NaN fails too)
         raise PipelineError(f"--timestep must be between 1e-05 and 0.1 s (got {args.timestep})")
-    arm = FreeFloatingArm(args.urdf, args.end_effector)
+    arm = FreeFloatingArm(args.urdf, _end_effectors(args))
     text = mjcf_xml(arm, args.timestep)
     if args.out is None:
         sys.stdout.write(text)
@@ -190,8 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
         "and the connection g, curvature F and generalized Jacobian J_G at --theta.",
     )
     p.add_argument("urdf", help="path of the URDF")
-    p.add_argument("--end-effector", default="end_effector", help="end-effector link name (default: end_effector)")
-    p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad (default: zeros)")
+    p.add_argument(
+        "--end-effector",
+        action="append",
+        help="end-effector link name, once per end effector (default: end_effector); J_G stacks their rows",
+    )
+    p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad, in the joints' order (default: zeros)")
     p.add_argument(
         "--json",
         action="store_true",
@@ -295,7 +309,11 @@ def build_parser() -> argparse.ArgumentParser:
         "does not see and MuJoCo's inertia check accepts), the joint limits, zero gravity, RK4.",
     )
     p.add_argument("urdf", help="path of the URDF")
-    p.add_argument("--end-effector", default="end_effector", help="end-effector link name (a site in the MJCF)")
+    p.add_argument(
+        "--end-effector",
+        action="append",
+        help="end-effector link name, once per end effector (a site each in the MJCF)",
+    )
     p.add_argument("--timestep", type=float, default=1e-3, help="the integrator's step in s (default 0.001)")
     p.add_argument("--out", help="the .xml file to write (must not exist; default: standard output)")
     p.set_defaults(func=_mjcf)

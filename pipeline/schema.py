@@ -8,7 +8,8 @@ walks a parsed TOML table against it and returns the instance, or raises
 - unknown and missing keys;
 - the type, from the field's annotation: ``float`` (an int is accepted), ``int``, ``str``,
   ``bool``, ``tuple[float, ...]`` (a list, its ``length`` checked), ``tuple[tuple[float, ...], ...]``
-  (a list of lists), and any of these ``| None``;
+  (a list of lists), and any of these ``| None``; a union of a scalar and a list
+  (``str | tuple[str, ...]``, elements ``int | str``) takes the alternative the value's shape picks;
 - every number finite; bounds ``gt``, ``ge``, ``le``, ``lt`` (element by element for lists);
 - ``choices`` for strings, ``pattern`` (a full-match regular expression) for names.
 
@@ -88,7 +89,9 @@ def _convert(value: Any, annotation: Any, where: str, meta: dict) -> Any:
     origin = typing.get_origin(annotation)
     if origin in (typing.Union, types.UnionType):
         inner = [a for a in typing.get_args(annotation) if a is not type(None)]
-        return None if value is None else _convert(value, inner[0], where, meta)
+        if value is None:
+            return None
+        return _convert(value, _alternative(value, inner), where, meta)
     if origin is tuple:
         element = typing.get_args(annotation)[0]
         if not isinstance(value, list) or not value:
@@ -112,6 +115,15 @@ def _convert(value: Any, annotation: Any, where: str, meta: dict) -> Any:
             raise SpecError(f"{where} '{value}' does not match {meta['pattern']}")
         return value
     raise TypeError(f"{where}: unsupported annotation {annotation!r}")  # a programming error
+
+
+def _alternative(value: Any, alternatives: list[Any]) -> Any:
+    """The alternative of a union a value's shape picks: a list the tuple, a string ``str``, else the first."""
+    for annotation in alternatives:
+        is_list = typing.get_origin(annotation) is tuple
+        if (isinstance(value, list) and is_list) or (isinstance(value, str) and annotation is str):
+            return annotation
+    return next((a for a in alternatives if a is not str and typing.get_origin(a) is not tuple), alternatives[0])
 
 
 @functools.cache

@@ -150,6 +150,14 @@ class TrackingSettings:
         le=CIRCLE_BOUND,
         doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W",
     )
+    end_effector: str | None = key(
+        None, doc="the end effector that follows the path (one of robot.end_effector; default: the first)"
+    )
+    hold: tuple[str, ...] | None = key(
+        None,
+        doc="end effectors held still while the tracked one moves (zero velocity: their J_G rows join the tracked "
+        "task); the others are free, moved only through the pseudoinverse's null space",
+    )
 
 
 @dataclass(frozen=True)

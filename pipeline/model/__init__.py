@@ -8,7 +8,7 @@ The arm's names (:mod:`pipeline.model.arm`) are imported on first use, so that t
 from typing import TYPE_CHECKING, Any
 
 from .singularity import SINGULAR_THRESHOLD, crosses_singularity, singularity_margin
-from .urdf import ArmDescription, ChainJoint, describe_urdf
+from .urdf import ArmDescription, TreeJoint, describe_urdf
 
 if TYPE_CHECKING:
     from .arm import Body, FreeFloatingArm, Kinematics, rotation
@@ -28,9 +28,9 @@ __all__ = [
     "SINGULAR_THRESHOLD",
     "ArmDescription",
     "Body",
-    "ChainJoint",
     "FreeFloatingArm",
     "Kinematics",
+    "TreeJoint",
     "crosses_singularity",
     "describe_urdf",
     "rotation",

@@ -37,14 +37,14 @@ derivatives: the reference. Every other method evaluates the same planar rows of
 momentum matrix in closed form from the model's placements and inertias
 (:mod:`pipeline.model.centroidal`): batches (shape (..., n) in, the same leading shape out) with no
 call per configuration, and single configurations (ODE right-hand sides:
-:meth:`FreeFloatingArm.base_velocity_map_at`) on Python floats.
+:meth:`FreeFloatingArm.rows_at`) on Python floats.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,7 +55,8 @@ from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
 from .centroidal import CentroidalBatch, PlanarCentroidal
-from .tree import PlanarTree
+from .straight_line import Rows
+from .tree import PlanarTree, placed
 from .urdf import ArmDescription, describe_urdf
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
@@ -76,9 +77,10 @@ class Body:
 class Kinematics:
     """Positions of a batch of configurations, in the inertial frame."""
 
-    end_effector: np.ndarray  #: (..., 2) m
+    end_effector: np.ndarray  #: (..., 2) m, the first end effector
     center_of_mass: np.ndarray  #: (..., 2) m, the whole system's CoM
     link_poses: np.ndarray  #: (..., L, 3) x [m], y [m], yaw [rad] of each body frame
+    end_effectors: np.ndarray  #: (..., k, 2) m, every end effector in order
 
 
 def rotation(angle: ArrayLike) -> np.ndarray:
@@ -131,14 +133,15 @@ def _quiet_stderr() -> Iterator[None]:
 
 
 class FreeFloatingArm:
-    """A planar serial arm on a free-floating base, loaded from a URDF into Pinocchio.
+    """A planar tree of arms on a free-floating base, loaded from a URDF into Pinocchio.
 
     Args:
         urdf: path of the URDF (validated by :func:`pipeline.urdf.describe_urdf`).
-        end_effector: name of the link (or joint) whose origin is the end effector.
+        end_effector: name of the link (or joint) whose origin is the end effector, or several names:
+            J_G then stacks their rows (2k × n) in that order.
     """
 
-    def __init__(self, urdf: str | Path, end_effector: str = "end_effector"):
+    def __init__(self, urdf: str | Path, end_effector: str | Sequence[str] = "end_effector"):
         self.description: ArmDescription = describe_urdf(urdf)
         self.urdf_path = Path(urdf).resolve()
         try:
@@ -147,14 +150,21 @@ class FreeFloatingArm:
         except (RuntimeError, ValueError) as exc:
             raise UrdfError(f"{urdf}: Pinocchio could not load it ({exc})") from None
         self.data = self.model.createData()
-        if not self.model.existFrame(end_effector):
-            links = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
-            raise UrdfError(
-                f"{urdf}: no link or joint named '{end_effector}' for the end effector (links: {', '.join(links)})"
-            )
-        self.description.check_end_effector(end_effector)
-        self.end_effector = end_effector
-        self._ee_frame = self.model.getFrameId(end_effector)
+        names = (end_effector,) if isinstance(end_effector, str) else tuple(end_effector)
+        if not names or len(set(names)) != len(names):
+            raise UrdfError(f"{urdf}: end effectors must be distinct names, at least one (got {list(names)})")
+        for name in names:
+            if not self.model.existFrame(name):
+                links = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+                raise UrdfError(
+                    f"{urdf}: no link or joint named '{name}' for an end effector (links: {', '.join(links)})"
+                )
+            self.description.check_end_effector(name)
+        #: every end effector's frame name, in the order of J_G's row pairs
+        self.end_effectors = names
+        self.end_effector = names[0]  #: the first end effector
+        self._ee_frames = [self.model.getFrameId(name) for name in names]
+        self._ee_frame = self._ee_frames[0]
         self.joint_names = tuple(j.name for j in self.description.revolute_joints)
         #: (n, 2) lower and upper joint limits, rad (±inf for a continuous joint)
         self.joint_limits = np.array([j.bounds for j in self.description.revolute_joints])
@@ -165,8 +175,15 @@ class FreeFloatingArm:
         for name in self.joint_names:
             jid = model.getJointId(name)
             self._q_slots.append((model.joints[jid].idx_q, model.joints[jid].nq))
+        #: each joint column's index in Pinocchio's velocity (its own depth-first order may differ in a tree)
+        self.velocity_columns = np.array([model.joints[model.getJointId(name)].idx_v for name in self.joint_names])
         self.body_names = (self.description.base_link,) + tuple(j.child for j in self.description.revolute_joints)
+        #: the body each body hangs from (index into body_names; -1 for the base): a tree's drawing
+        self.body_parents = (-1,) + tuple(self._body_of(j.parent) for j in self.description.revolute_joints)
+        #: the body that carries each end effector (index into body_names)
+        self.end_effector_bodies = tuple(self._body_of(name) for name in names)
         self._body_frames = [model.getFrameId(name) for name in self.body_names]
+        body_joints = [1] + [model.getJointId(j.name) for j in self.description.revolute_joints]
         self.bodies = tuple(
             Body(
                 name,
@@ -174,19 +191,24 @@ class FreeFloatingArm:
                 (float(model.inertias[jid].lever[0]), float(model.inertias[jid].lever[1])),
                 float(model.inertias[jid].inertia[2, 2]),
             )
-            for name, jid in zip(self.body_names, range(1, model.njoints))
+            for name, jid in zip(self.body_names, body_joints)
         )
         self.total_mass = float(sum(b.mass for b in self.bodies))
-        self._chain, self._frames, self._ee, self._masses = self._planar_tree()
-        izz = [b.izz for b in self.bodies]
-        #: the arm as planar transforms (joint placements, bodies, end effector), for other engines (MJCF)
-        self.tree = PlanarTree(tuple(self._chain), tuple((*m, i) for m, i in zip(self._masses, izz)), self._ee, self.n)
+        #: the arm as planar transforms (joint placements, bodies, end effectors), for the batched model and MJCF
+        self.tree = self._planar_tree()
         self._centroidal = PlanarCentroidal(self.tree)
 
-    def _planar_tree(self) -> tuple[list, list, tuple, list]:
+    def _body_of(self, frame: str) -> int:
+        """The index in :attr:`body_names` of the body a link (or a joint's child) belongs to."""
+        joints = {j.name: j for j in self.description.joints}
+        link = joints[frame].child if frame in joints else frame
+        mover = self.description.link_joint(link)
+        return 0 if mover is None else 1 + self.joint_names.index(mover)
+
+    def _planar_tree(self) -> PlanarTree:
         """The model as planar transforms: per arm joint (parent index in the pose list, placement
-        (x, y, yaw), joint-angle column, axis sign); body frames and the end effector as
-        (pose index, placement); bodies as (pose index, mass, CoM x, y)."""
+        (x, y, yaw), joint-angle column, axis sign); bodies as (pose index, mass, CoM x, y, izz); end
+        effectors as (pose index, placement). Pose k is Pinocchio's joint k + 1 (0: the planar root)."""
         model = self.model
         if np.linalg.norm(_planar(model.jointPlacements[1])) > 1e-12:
             raise UrdfError(f"{self.urdf_path}: the root joint has a placement; the base must be the root link")
@@ -197,18 +219,20 @@ class FreeFloatingArm:
             chain.append(
                 (model.parents[jid] - 1, _planar(model.jointPlacements[jid]), self.joint_names.index(name), signs[name])
             )
-        frames = [(model.frames[f].parentJoint - 1, _planar(model.frames[f].placement)) for f in self._body_frames]
-        ee = (model.frames[self._ee_frame].parentJoint - 1, _planar(model.frames[self._ee_frame].placement))
-        masses = [
+        frames = model.frames
+        self._frames = [(frames[f].parentJoint - 1, _planar(frames[f].placement)) for f in self._body_frames]
+        ends = tuple((model.frames[f].parentJoint - 1, _planar(model.frames[f].placement)) for f in self._ee_frames)
+        bodies = tuple(
             (
                 jid - 1,
                 float(model.inertias[jid].mass),
                 float(model.inertias[jid].lever[0]),
                 float(model.inertias[jid].lever[1]),
+                float(model.inertias[jid].inertia[2, 2]),
             )
             for jid in range(1, model.njoints)
-        ]
-        return chain, frames, ee, masses
+        )
+        return PlanarTree(tuple(chain), bodies, ends, self.n)
 
     # ------------------------------------------------------------------ configurations
     def _flatten(self, theta: ArrayLike) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -237,25 +261,17 @@ class FreeFloatingArm:
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ base velocity map
-    def base_velocity_map_at(self, theta: ArrayLike, theta0: float) -> np.ndarray:
-        r"""G(θ0, θ) (3, n) at one configuration: the same numbers as :meth:`base_velocity_map`, on Python
-        floats (:meth:`~pipeline.model.centroidal.PlanarCentroidal.rows_at`), for ODE right-hand sides
-        where numpy's per-call cost would exceed the arithmetic."""
-        g, gx, gy, _, _ = self._centroidal.rows_at(_floats(theta), theta0)
-        return np.array([gx, gy, g])
-
-    def connection_and_jacobian_rows_at(
-        self, theta: ArrayLike, theta0: float
-    ) -> tuple[list[float], list[float], list[float]]:
-        r"""g (n,) and the two rows of J_G(θ0, θ) at one configuration, as Python floats [rad/rad, m/rad]:
-        for ODE right-hand sides that go on in plain floats."""
-        g, _, _, jx, jy = self._centroidal.rows_at(_floats(theta), theta0)
-        return g, jx, jy
+    def rows_at(self, theta: ArrayLike, theta0: float) -> Rows:
+        r"""g, G's two linear rows and J_G's 2k rows at one configuration, as Python floats [rad/rad, m/rad],
+        in the inertial frame of a base turned by θ0 [rad]: the numbers of the batched methods without
+        numpy's per-call cost, for ODE right-hand sides
+        (:meth:`~pipeline.model.centroidal.PlanarCentroidal.rows_at`)."""
+        return self._centroidal.rows_at(_floats(theta), theta0)
 
     def base_velocity_map_and_jacobian_at(self, theta: ArrayLike, theta0: float) -> tuple[np.ndarray, np.ndarray]:
-        r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2, n) at one configuration (as :meth:`generalized_jacobian`)."""
-        g, gx, gy, jx, jy = self._centroidal.rows_at(_floats(theta), theta0)
-        return np.array([gx, gy, g]), np.array([jx, jy])
+        r"""G(θ0, θ) (3, n) and J_G(θ0, θ) (2k, n) at one configuration: :meth:`rows_at` as arrays."""
+        g, gx, gy, jacobian = self._centroidal.rows_at(_floats(theta), theta0)
+        return np.array([gx, gy, g]), np.array(jacobian)
 
     def base_velocity_map(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
         r"""G(θ0, θ), shape (..., 3, n): (ẋ0 [m/s], ẏ0 [m/s], θ̇0 [rad/s]) per joint rate [rad/s].
@@ -283,22 +299,28 @@ class FreeFloatingArm:
         flat, lead = self._flatten(theta)
         return self._centroidal.evaluate(flat).connection.reshape(lead + (self.n,))
 
+    @property
+    def jacobian_rows(self) -> int:
+        """2k: the rows of J_G, two per end effector."""
+        return 2 * len(self.end_effectors)
+
     def generalized_jacobian(self, theta: ArrayLike, theta0: ArrayLike = 0.0) -> np.ndarray:
-        """J_G(θ0, θ) of Eq. (11), shape (..., 2, n): inertial ẋ_E [m/s] per joint rate [rad/s]."""
+        """J_G(θ0, θ) of Eq. (11), shape (..., 2k, n): inertial ẋ_E [m/s] per joint rate [rad/s], the rows
+        of each end effector in order."""
         flat, lead = self._flatten(theta)
         j_g = self._centroidal.evaluate(flat, jacobian=True).jacobian
         assert j_g is not None
-        angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1)
+        angle = np.broadcast_to(np.asarray(theta0, dtype=float), lead).reshape(-1, 1, 1)
         out = np.empty_like(j_g)
-        out[:, 0], out[:, 1] = rotate(np.cos(angle), np.sin(angle), j_g[:, 0], j_g[:, 1])
-        return out.reshape(lead + (2, self.n))
+        out[:, 0::2], out[:, 1::2] = rotate(np.cos(angle), np.sin(angle), j_g[:, 0::2], j_g[:, 1::2])
+        return out.reshape(lead + (self.jacobian_rows, self.n))
 
     def connection_and_jacobian(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """g(θ) (..., n) and J_G(0, θ) (..., 2, n) from one pass over the configurations."""
+        """g(θ) (..., n) and J_G(0, θ) (..., 2k, n) from one pass over the configurations."""
         flat, lead = self._flatten(theta)
         batch = self._centroidal.evaluate(flat, jacobian=True)
         assert batch.jacobian is not None
-        return batch.connection.reshape(lead + (self.n,)), batch.jacobian.reshape(lead + (2, self.n))
+        return batch.connection.reshape(lead + (self.n,)), batch.jacobian.reshape(lead + (self.jacobian_rows, self.n))
 
     def curvature_matrix(self, theta: ArrayLike) -> np.ndarray:
         r"""F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j, shape (..., n, n), rad⁻¹ (:mod:`~pipeline.model.centroidal`)."""
@@ -308,33 +330,35 @@ class FreeFloatingArm:
         return f.reshape(lead + (self.n, self.n))
 
     def centroidal_by_pinocchio(self, theta: ArrayLike) -> CentroidalBatch:
-        r"""g, G's linear rows, J_G(0, θ) and F of joint angles (N, n) from Pinocchio, one configuration
-        at a time: ``computeCentroidalMap`` solved for the base rates, and F from
+        r"""g, G's linear rows, J_G(0, θ) (every end effector's rows) and F of joint angles (N, n) from
+        Pinocchio, one configuration at a time: ``computeCentroidalMap`` solved for the base rates, and F from
         ``computeCentroidalDynamicsDerivatives`` (module doc). The reference of the batched path."""
         flat, _ = self._flatten(theta)
         q = self.configuration(flat)
-        model, data, fid = self.model, self.data, self._ee_frame
-        a_g, j_e = np.empty((len(q), 6, model.nv)), np.empty((len(q), 6, model.nv))
+        model, data = self.model, self.data
+        a_g, j_e = np.empty((len(q), 6, model.nv)), np.empty((len(q), self.jacobian_rows, model.nv))
         for k in range(len(q)):
             a_g[k] = pin.computeCentroidalMap(model, data, q[k])
             # computeCentroidalMap leaves the joint Jacobians data.J up to date.
-            pin.updateFramePlacement(model, data, fid)
-            j_e[k] = pin.getFrameJacobian(model, data, fid, _LWA)
+            for e, fid in enumerate(self._ee_frames):
+                pin.updateFramePlacement(model, data, fid)
+                j_e[k, 2 * e : 2 * e + 2] = pin.getFrameJacobian(model, data, fid, _LWA)[:2]
         a = a_g[:, _PLANAR_ROWS]
-        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, 3:])
-        j_g = j_e[:, :2, :3] @ g_local + j_e[:, :2, 3:]
+        cols = self.velocity_columns
+        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, cols])
+        j_g = j_e[:, :, :3] @ g_local + j_e[:, :, cols]
         count, n, nv = flat.shape[0], self.n, self.model.nv
         # w[:, :, k] = [G_{:,k}; e_k]: the velocity whose momentum is zero for a unit rate of joint k
         w = np.zeros((count, nv, n))
         w[:, :3] = g_local
-        w[:, 3:] = np.eye(n)
+        w[:, cols, np.arange(n)] = 1.0
         zero = np.zeros(nv)
         # m[c, k] = (∂A/∂θ_i) w_k for i = 0..n-1, planar rows: shape (count, n_k, 3, n_i)
         m = np.empty((count, n, 3, n))
         for c in range(count):
             for k in range(n):
                 dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q[c], w[c, :, k], zero)[0]
-                m[c, k] = dh_dq[_PLANAR_ROWS, 3:]
+                m[c, k] = dh_dq[_PLANAR_ROWS][:, cols]
         # ∂G/∂θ_i [:, k] = -A_b^{-1} m[c, k, :, i]; keep the yaw row: dg[c, k, i] = ∂g_k/∂θ_i
         rhs = m.transpose(0, 2, 1, 3).reshape(count, 3, n * n)
         dg_all = -np.linalg.solve(a[:, :, :3], rhs).reshape(count, 3, n, n)
@@ -362,25 +386,22 @@ class FreeFloatingArm:
         """
         flat, lead = self._flatten(theta)
         base = np.broadcast_to(np.asarray(base, float), lead + (3,)).reshape(-1, 3)
-        joints = [(base[:, 0], base[:, 1], base[:, 2])]  # the planar root joint, at the base pose
-        for parent, (px, py, pa), column, sign in self._chain:
-            x, y, a = joints[parent]
-            c, s = np.cos(a), np.sin(a)
-            joints.append((x + c * px - s * py, y + s * px + c * py, a + pa + sign * flat[:, column]))
+        walk = self.tree.walk(flat, base)
+        yaw = walk[2]
 
-        def frame(joint: int, offset: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            x, y, a = joints[joint]
-            c, s = np.cos(a), np.sin(a)
-            return x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1], a + offset[2]
+        def frame(pose: int, offset: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return (*placed(walk, pose, offset[0], offset[1]), yaw[:, pose] + offset[2])
 
         poses = np.stack([np.stack(frame(j, off), -1) for j, off in self._frames], 1)
         poses[..., 2] = np.arctan2(np.sin(poses[..., 2]), np.cos(poses[..., 2]))
-        ex, ey, _ = frame(*self._ee)
-        com = sum(m * np.stack(frame(j, (lx, ly, 0.0))[:2], -1) for j, m, lx, ly in self._masses) / self.total_mass
+        ends = np.stack([np.stack(placed(walk, j, off[0], off[1]), -1) for j, off in self.tree.end_effectors], 1)
+        com = sum(m * np.stack(placed(walk, j, lx, ly), -1) for j, m, lx, ly, _ in self.tree.bodies) / self.total_mass
+        k = len(self.end_effectors)
         return Kinematics(
-            np.stack([ex, ey], -1).reshape(lead + (2,)),
+            ends[:, 0].reshape(lead + (2,)),
             np.asarray(com).reshape(lead + (2,)),
             poses.reshape(lead + (len(self._frames), 3)),
+            ends.reshape(lead + (k, 2)),
         )
 
     def kinematics_by_pinocchio(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:
@@ -389,18 +410,25 @@ class FreeFloatingArm:
         flat, lead = self._flatten(theta)
         q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,))).reshape(-1, self.model.nq)
         model, data, frames = self.model, self.data, self._body_frames
-        ee, com, poses = np.empty((len(q), 2)), np.empty((len(q), 2)), np.empty((len(q), len(frames), 3))
+        ee, com = np.empty((len(q), len(self._ee_frames), 2)), np.empty((len(q), 2))
+        poses = np.empty((len(q), len(frames), 3))
         for k in range(len(q)):
             com[k] = pin.centerOfMass(model, data, q[k])[:2]  # also runs forward kinematics
             pin.updateFramePlacements(model, data)
-            ee[k] = data.oMf[self._ee_frame].translation[:2]
+            for e, fid in enumerate(self._ee_frames):
+                ee[k, e] = data.oMf[fid].translation[:2]
             for b, fid in enumerate(frames):
                 placement = data.oMf[fid]
                 poses[k, b] = (
                     *placement.translation[:2],
                     np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]),
                 )
-        return Kinematics(ee.reshape(lead + (2,)), com.reshape(lead + (2,)), poses.reshape(lead + (len(frames), 3)))
+        return Kinematics(
+            ee[:, 0].reshape(lead + (2,)),
+            com.reshape(lead + (2,)),
+            poses.reshape(lead + (len(frames), 3)),
+            ee.reshape(lead + (len(self._ee_frames), 2)),
+        )
 
     def end_effector_position(self, theta: ArrayLike, base: ArrayLike) -> np.ndarray:
         """End-effector position (..., 2) [m] in the inertial frame."""
@@ -432,7 +460,7 @@ class FreeFloatingArm:
         q = self.configuration(flat, base).reshape(-1, self.model.nq)
         v = np.empty((q.shape[0], self.model.nv))
         local = np.einsum("kji,kj->ki", rotation(base[:, 2]), base_rate[:, :2])  # R^T ẋ
-        v[:, :2], v[:, 2], v[:, 3:] = local, base_rate[:, 2], rates
+        v[:, :2], v[:, 2], v[:, self.velocity_columns] = local, base_rate[:, 2], rates
         out = np.empty((q.shape[0], 3))
         for k in range(q.shape[0]):
             h = pin.computeCentroidalMomentum(self.model, self.data, q[k], v[k])

@@ -22,10 +22,11 @@ part): with :math:`\partial_l D = 2\sum_b m_b\,\rho_b\cdot\partial_l p_b` and
 .. math:: F_{lk} = \partial_l g_k - \partial_k g_l
           = -\frac{2 C_{lk}}{D} + \frac{N_k\,\partial_l D - N_l\,\partial_k D}{D^2}.
 
-Base and end effector. The base origin is :math:`c^* - R(\theta_0)\,c`, so its velocity in the
-base frame is :math:`-(c^\perp g^T + \partial c)\,\dot\theta`: the linear rows of G. The end
+Base and end effectors. The base origin is :math:`c^* - R(\theta_0)\,c`, so its velocity in the
+base frame is :math:`-(c^\perp g^T + \partial c)\,\dot\theta`: the linear rows of G. An end
 effector :math:`x_E = c^* + R(\theta_0)(e - c)` gives
-:math:`J_G(0, \theta) = (e - c)^\perp g^T + \partial e - \partial c` [m/rad].
+:math:`J_G(0, \theta) = (e - c)^\perp g^T + \partial e - \partial c` [m/rad]; with several end
+effectors their rows are stacked in order (2k × n).
 
 These are the numbers of Pinocchio's ``computeCentroidalMap`` (solved for the base rates) and of
 its centroidal derivatives; :meth:`~pipeline.model.arm.FreeFloatingArm.centroidal_by_pinocchio`
@@ -37,11 +38,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .straight_line import Rows, straight_line_rows
-from .tree import PlanarTree
+from .tree import PlanarTree, placed
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,7 @@ class CentroidalBatch:
 
     connection: np.ndarray  #: g (N, n), rad/rad
     base_linear: np.ndarray | None  #: linear rows of G (N, 2, n), base-frame m/rad
-    jacobian: np.ndarray | None  #: J_G(0, θ) (N, 2, n), m/rad
+    jacobian: np.ndarray | None  #: J_G(0, θ) (N, 2k, n), m/rad: two rows per end effector
     curvature: np.ndarray | None  #: F (N, n, n), 1/rad
 
 
@@ -71,7 +73,7 @@ class PlanarCentroidal:
         self._body_moves = s[:, self._body_pose]  # (n, B)
         self._mass_moves = (self._body_moves * self._mass).T.copy()  # (B, n)
         self._moved_mass = self._mass_moves.sum(axis=0)
-        self._ee_moves = s[:, tree.end_effector[0]]  # (n,)
+        self._ee_moves = [s[:, pose] for pose, _ in tree.end_effectors]  # (n,) per end effector
         self._total_mass = float(self._mass.sum())
         self._rows = straight_line_rows(tree)  # one configuration on Python floats (:meth:`rows_at`)
 
@@ -83,32 +85,16 @@ class PlanarCentroidal:
         (:mod:`pipeline.model.straight_line`)."""
         return self._rows(theta, theta0)
 
-    def _poses(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Joint-pose x, y [m] and the cosine and sine of their yaw, each (N, poses)."""
-        count = theta.shape[0]
-        poses = len(self.tree.chain) + 1
-        x, y, a = np.zeros((count, poses)), np.zeros((count, poses)), np.zeros((count, poses))
-        c, s = np.ones((count, poses)), np.zeros((count, poses))
-        for k, (parent, (px, py, pa), column, sign) in enumerate(self.tree.chain):
-            x[:, k + 1] = x[:, parent] + c[:, parent] * px - s[:, parent] * py
-            y[:, k + 1] = y[:, parent] + s[:, parent] * px + c[:, parent] * py
-            a[:, k + 1] = a[:, parent] + pa + sign * theta[:, column]
-            c[:, k + 1], s[:, k + 1] = np.cos(a[:, k + 1]), np.sin(a[:, k + 1])
-        return x, y, c, s
-
-    def _about_the_com(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Joint poses (x, y, cos, sin), the bodies' CoMs p_b (px, py), the system CoM c (cx, cy),
-        ρ_b = p_b − c (rx, ry) and the locked inertia D, for joint angles (N, n)."""
-        x, y, cos, sin = self._poses(theta)
+    def _about_the_com(self, theta: np.ndarray) -> tuple[Any, ...]:
+        """Joint poses (:meth:`~pipeline.model.tree.PlanarTree.walk`), the bodies' CoMs p_b (px, py), the
+        system CoM c (cx, cy), ρ_b = p_b − c (rx, ry) and the locked inertia D, for joint angles (N, n)."""
+        poses = self.tree.walk(theta)
         m, lever, M = self._mass, self._lever, self._total_mass
-        pose = self._body_pose
-        c, s = cos[:, pose], sin[:, pose]
-        px = x[:, pose] + c * lever[:, 0] - s * lever[:, 1]  # (N, B)
-        py = y[:, pose] + s * lever[:, 0] + c * lever[:, 1]
+        px, py = placed(poses, self._body_pose, lever[:, 0], lever[:, 1])  # (N, B)
         cx, cy = px @ m / M, py @ m / M
         rx, ry = px - cx[:, None], py - cy[:, None]
         d = (rx * rx + ry * ry) @ m + self._izz
-        return x, y, cos, sin, px, py, cx, cy, rx, ry, d
+        return poses, px, py, cx, cy, rx, ry, d
 
     def locked_inertia(self, theta: np.ndarray) -> np.ndarray:
         """D (N,) [kg·m²]: the whole system's moment of inertia about its CoM with the joints locked,
@@ -119,7 +105,8 @@ class PlanarCentroidal:
         self, theta: np.ndarray, base: bool = False, jacobian: bool = False, curvature: bool = False
     ) -> CentroidalBatch:
         """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad."""
-        x, y, cos, sin, px, py, cx, cy, rx, ry, d = self._about_the_com(theta)
+        poses, px, py, cx, cy, rx, ry, d = self._about_the_com(theta)
+        x, y = poses[0], poses[1]
         m, M = self._mass, self._total_mass
         ox, oy = x[:, self._column_pose], y[:, self._column_pose]  # joint origins (N, n)
         ms = self._mass_moves  # (B, n): m_b s_kb
@@ -134,13 +121,13 @@ class PlanarCentroidal:
         dcx, dcy = -(py @ ms - oy * moved) / M, (px @ ms - ox * moved) / M
         if base:
             base_linear = np.stack([cy[:, None] * g - dcx, -cx[:, None] * g - dcy], 1)
-        if jacobian:
-            ee_pose, (ex_off, ey_off, _) = self.tree.end_effector
-            ce, se = cos[:, ee_pose], sin[:, ee_pose]
-            ex = x[:, ee_pose] + ce * ex_off - se * ey_off
-            ey = y[:, ee_pose] + se * ex_off + ce * ey_off
-            dex, dey = -self._ee_moves * (ey[:, None] - oy), self._ee_moves * (ex[:, None] - ox)
-            j_g = np.stack([-(ey - cy)[:, None] * g + dex - dcx, (ex - cx)[:, None] * g + dey - dcy], 1)
+        if jacobian:  # two rows per end effector, in their order
+            rows = []
+            for (ee_pose, (ex_off, ey_off, _)), ee_moves in zip(self.tree.end_effectors, self._ee_moves):
+                ex, ey = placed(poses, ee_pose, ex_off, ey_off)
+                dex, dey = -ee_moves * (ey[:, None] - oy), ee_moves * (ex[:, None] - ox)
+                rows += [-(ey - cy)[:, None] * g + dex - dcx, (ex - cx)[:, None] * g + dey - dcy]
+            j_g = np.stack(rows, 1)
         if curvature:
             moves = self._body_moves  # (n, B)
             dpx = -moves * (py[:, None, :] - oy[:, :, None])  # ∂p_b/∂θ_k (N, n, B)

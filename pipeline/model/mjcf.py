@@ -41,7 +41,6 @@ def mjcf_xml(
     for k, (parent, _, _, _) in enumerate(tree.chain):
         children.setdefault(parent, []).append(k + 1)
     bodies = {pose: (mass, cx, cy, izz) for pose, mass, cx, cy, izz in tree.bodies}
-    ee_pose, (ex, ey, _) = tree.end_effector
 
     def inertial(pose: int, indent: str) -> str:
         mass, cx, cy, izz = bodies.get(pose, (0.0, 0.0, 0.0, 0.0))
@@ -52,7 +51,11 @@ def mjcf_xml(
         )
 
     def site(pose: int, indent: str) -> str:
-        return f'{indent}<site name="end_effector" pos="{_f(ex)} {_f(ey)} 0" size="0.01"/>\n' if pose == ee_pose else ""
+        return "".join(
+            f'{indent}<site name={quoteattr(name)} pos="{_f(ex)} {_f(ey)} 0" size="0.01"/>\n'
+            for name, (at, (ex, ey, _)) in zip(arm.end_effectors, tree.end_effectors)
+            if at == pose
+        )
 
     def body(pose: int, depth: int) -> str:
         indent = "  " * (depth + 2)
@@ -60,7 +63,7 @@ def mjcf_xml(
         lo, hi = arm.joint_limits[column]
         limit = f' range="{_f(lo)} {_f(hi)}"' if math.isfinite(lo) and math.isfinite(hi) else ""
         out = (
-            f'{indent}<body name={quoteattr(names[pose])} pos="{_f(x)} {_f(y)} 0" euler="0 0 {_f(yaw)}">\n'
+            f'{indent}<body name={quoteattr(names[1 + column])} pos="{_f(x)} {_f(y)} 0" euler="0 0 {_f(yaw)}">\n'
             f'{indent}  <joint name={quoteattr(arm.joint_names[column])} type="hinge" axis="0 0 {int(sign)}"'
             f'{limit} damping="{_f(joint_damping)}" frictionloss="{_f(friction)}"/>\n'
         )

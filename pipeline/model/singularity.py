@@ -2,10 +2,11 @@ r"""Dynamic singularities: where the generalized Jacobian J_G loses rank.
 
 The **singularity margin** m(θ) measures the distance from rank loss:
 
-- n = 2: :math:`m = \det J_G(\theta)` [m²/rad²], signed, independent of θ0 (J_G rotates with the
+- J_G square (n = 2 with one end effector, n = 4 with two, …): :math:`m = \det J_G(\theta)`
+  [m²/rad² for 2 × 2, (m/rad)^n in general], signed, independent of θ0 (J_G rotates with the
   base); a closed path that keeps one sign of it crosses no dynamic singularity;
-- n > 2: :math:`m = \sigma_{min}(J_G(\theta))` [m/rad], the smallest singular value, ≥ 0, so
-  only its size can be watched.
+- otherwise: :math:`m = \sigma_{min}(J_G(\theta))` [m/rad], the smallest singular value of the
+  (stacked, 2k × n) J_G, ≥ 0, so only its size can be watched.
 """
 
 from __future__ import annotations
@@ -16,21 +17,29 @@ import numpy as np
 SINGULAR_THRESHOLD = 1e-6
 
 
-def margin_unit(n: int) -> str:
-    """The unit of the singularity margin of an n-joint arm."""
-    return "m²/rad²" if n == 2 else "m/rad"
+_POWERS = {2: "²", 3: "³", 4: "⁴", 5: "⁵", 6: "⁶", 7: "⁷", 8: "⁸", 9: "⁹"}
 
 
-def margin_label(n: int) -> str:
-    """What the margin is, in words, for messages and axes."""
-    return "det J_G" if n == 2 else "σ_min(J_G)"
+def margin_unit(n: int, rows: int = 2) -> str:
+    """The unit of the singularity margin of an n-joint arm whose J_G has ``rows`` rows (two per end effector)."""
+    if rows != n:
+        return "m/rad"
+    power = _POWERS.get(n, f"^{n}")
+    return f"m{power}/rad{power}"
+
+
+def margin_label(n: int, rows: int = 2) -> str:
+    """What the margin is, in words, for messages, axes and results.json."""
+    return "det J_G" if rows == n else "σ_min(J_G)"
 
 
 def singularity_margin(jacobian: np.ndarray) -> np.ndarray:
-    """The margin of Jacobians (..., 2, n): det J_G for n = 2, σ_min(J_G) for n > 2."""
+    """The margin of Jacobians (..., 2k, n): det J_G where J_G is square, σ_min(J_G) otherwise."""
     jacobian = np.asarray(jacobian)
-    if jacobian.shape[-1] == 2:  # the 2 × 2 determinant in closed form (LAPACK's batched LU costs ~20× more)
+    if jacobian.shape[-2:] == (2, 2):  # the 2 × 2 determinant in closed form (LAPACK's batched LU costs ~20× more)
         return jacobian[..., 0, 0] * jacobian[..., 1, 1] - jacobian[..., 0, 1] * jacobian[..., 1, 0]
+    if jacobian.shape[-2] == jacobian.shape[-1]:
+        return np.linalg.det(jacobian)
     return np.linalg.svd(jacobian, compute_uv=False)[..., -1]
 
 

@@ -16,7 +16,9 @@ For body b (CoM :math:`p_b`, mass :math:`m_b`), joint k (origin :math:`o_k`, col
 
 .. math:: \partial_k c = \sum_b m_b s_{kb} (p_b - o_k)^\perp / M, \quad
           G_{xy,k} = -(c^\perp g_k + \partial_k c), \quad
-          J_{G,k} = (e - c)^\perp g_k + s_{ke} (e - o_k)^\perp - \partial_k c.
+          J_{G,k} = (e - c)^\perp g_k + s_{ke} (e - o_k)^\perp - \partial_k c
+
+for each end effector e (two rows each, in order).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .tree import PlanarTree
 
-#: g, G's x row, G's y row, J_G's x row, J_G's y row: n floats each (rad/rad, m/rad)
-Rows = tuple[list[float], list[float], list[float], list[float], list[float]]
+#: g, G's x row, G's y row (n floats each, rad/rad and m/rad) and J_G's rows (2k lists of n floats, m/rad:
+#: x and y of each end effector in order)
+Rows = tuple[list[float], list[float], list[float], list[list[float]]]
 
 
 def _sum(terms: list[str]) -> str:
@@ -84,9 +87,9 @@ def rows_source(tree: PlanarTree) -> str:
         code += [f"    rx{b} = bx{b} - cx", f"    ry{b} = by{b} - cy"]
     inertia = [f"{m!r} * (rx{b} * rx{b} + ry{b} * ry{b})" for b, (_, m, _, _) in enumerate(bodies)]
     code.append(f"    d = {_sum([repr(izz), *inertia])}")
-    ee_pose, (ex_off, ey_off, _) = tree.end_effector
-    x, y = _placed(f"x{ee_pose}", f"y{ee_pose}", f"c{ee_pose}", f"s{ee_pose}", float(ex_off), float(ey_off))
-    code += [f"    ex = {x}", f"    ey = {y}", "    erx = ex - cx", "    ery = ey - cy"]
+    for e, (ee_pose, (ex_off, ey_off, _)) in enumerate(tree.end_effectors):
+        x, y = _placed(f"x{ee_pose}", f"y{ee_pose}", f"c{ee_pose}", f"s{ee_pose}", float(ex_off), float(ey_off))
+        code += [f"    ex{e} = {x}", f"    ey{e} = {y}", f"    erx{e} = ex{e} - cx", f"    ery{e} = ey{e} - cy"]
     moves = tree.moves()
     pose_of = {column: k for k, (_, _, column, _) in enumerate(tree.chain, 1)}
     for k in range(n):
@@ -108,12 +111,20 @@ def rows_source(tree: PlanarTree) -> str:
             f"    gx{k} = cy * g{k} - dcx{k}",
             f"    gy{k} = -cx * g{k} - dcy{k}",
         ]
-        ee_sign = float(moves[k, ee_pose])
-        own_x = f" {'-' if ee_sign > 0 else '+'} (ey - y{pose})" if ee_sign else ""
-        own_y = f" {'+' if ee_sign > 0 else '-'} (ex - x{pose})" if ee_sign else ""
-        code += [f"    jx{k} = -ery * g{k}{own_x} - dcx{k}", f"    jy{k} = erx * g{k}{own_y} - dcy{k}"]
-    rows = ", ".join("[" + ", ".join(f"{name}{k}" for k in range(n)) + "]" for name in ("g", "gx", "gy", "jx", "jy"))
-    code.append(f"    return {rows}")
+        for e, (ee_pose, _) in enumerate(tree.end_effectors):
+            ee_sign = float(moves[k, ee_pose])
+            own_x = f" {'-' if ee_sign > 0 else '+'} (ey{e} - y{pose})" if ee_sign else ""
+            own_y = f" {'+' if ee_sign > 0 else '-'} (ex{e} - x{pose})" if ee_sign else ""
+            code += [
+                f"    jx{e}_{k} = -ery{e} * g{k}{own_x} - dcx{k}",
+                f"    jy{e}_{k} = erx{e} * g{k}{own_y} - dcy{k}",
+            ]
+
+    def row(name: str) -> str:
+        return "[" + ", ".join(f"{name}{k}" for k in range(n)) + "]"
+
+    jacobian = ", ".join(row(f"j{axis}{e}_") for e in range(len(tree.end_effectors)) for axis in "xy")
+    code.append(f"    return {row('g')}, {row('gx')}, {row('gy')}, [{jacobian}]")
     return "\n".join(code) + "\n"
 
 

@@ -1,8 +1,16 @@
-"""The arm as a planar tree: joint poses, placements, bodies and the end effector, read off the model.
+r"""The arm as a planar tree: joint poses, placements, bodies and end effectors, read off the model.
 
 One description of the arm's geometry and inertia in the plane, shared by the closed-form
 centroidal rows (:mod:`pipeline.model.centroidal`), their straight-line code
-(:mod:`pipeline.model.straight_line`) and the MJCF (:mod:`pipeline.model.mjcf`).
+(:mod:`pipeline.model.straight_line`), the batched positions
+(:meth:`pipeline.model.arm.FreeFloatingArm.kinematics`) and the MJCF (:mod:`pipeline.model.mjcf`).
+
+Joint poses. Pose 0 is the root (the base frame); pose k + 1 is the frame of ``chain[k]``, the
+arm joint whose parent pose ``chain[k][0]`` comes before it. Planar poses (x, y, yaw) compose as
+:math:`(p, a) \circ (p', a') = (p + R(a)\,p', a + a')`; a revolute joint about ±z adds
+:math:`\pm\theta_k` to its placement's yaw. A tree (several arms on the base, a branch mid-arm)
+is the same list with parents that are not the previous pose: :meth:`PlanarTree.walk` is the one
+walk every batched quantity starts from.
 """
 
 from __future__ import annotations
@@ -10,6 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+#: a planar placement (x [m], y [m], yaw [rad]) in its pose's frame
+Placement = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -19,10 +30,15 @@ class PlanarTree:
     Joint poses: index 0 is the root (the base frame), index k + 1 the arm joint of ``chain[k]``.
     """
 
-    chain: tuple[tuple[int, tuple[float, float, float], int, int], ...]  #: (parent pose, placement, column, ±1)
+    chain: tuple[tuple[int, Placement, int, float], ...]  #: (parent pose, placement, column, ±1)
     bodies: tuple[tuple[int, float, float, float, float], ...]  #: (pose, mass, CoM x, CoM y, izz)
-    end_effector: tuple[int, tuple[float, float, float]]  #: (pose, placement in it)
+    end_effectors: tuple[tuple[int, Placement], ...]  #: (pose, placement in it), one per end effector
     n: int  #: joint columns
+
+    @property
+    def end_effector(self) -> tuple[int, Placement]:
+        """The first end effector's (pose, placement)."""
+        return self.end_effectors[0]
 
     def moves(self) -> np.ndarray:
         """s (n, poses): ±1 where the joint in column k moves the joint pose (itself and its subtree)."""
@@ -36,3 +52,28 @@ class PlanarTree:
                 if at == pose:
                     s[column, j] = sign
         return s
+
+    def walk(self, theta: np.ndarray, base: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """Every joint pose of joint angles θ (N, n) [rad] on base poses (N, 3) (the origin when None):
+        x, y [m], yaw [rad] and its cosine and sine, each (N, poses)."""
+        count, poses = theta.shape[0], len(self.chain) + 1
+        x, y, a = np.zeros((count, poses)), np.zeros((count, poses)), np.zeros((count, poses))
+        if base is not None:
+            x[:, 0], y[:, 0], a[:, 0] = base[:, 0], base[:, 1], base[:, 2]
+        c, s = np.cos(a), np.sin(a)
+        for k, (parent, (px, py, pa), column, sign) in enumerate(self.chain):
+            x[:, k + 1] = x[:, parent] + c[:, parent] * px - s[:, parent] * py
+            y[:, k + 1] = y[:, parent] + s[:, parent] * px + c[:, parent] * py
+            a[:, k + 1] = a[:, parent] + pa + sign * theta[:, column]
+            c[:, k + 1], s[:, k + 1] = np.cos(a[:, k + 1]), np.sin(a[:, k + 1])
+        return x, y, a, c, s
+
+
+def placed(
+    poses: tuple[np.ndarray, ...], pose: int | np.ndarray, offset_x: np.ndarray | float, offset_y: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray]:
+    """World x, y [m] of points at (offset_x, offset_y) in joint poses ``pose`` of :meth:`PlanarTree.walk`'s
+    ``poses``: :math:`p + R(a)\\,o`."""
+    x, y, _, c, s = poses
+    cp, sp = c[:, pose], s[:, pose]
+    return x[:, pose] + cp * offset_x - sp * offset_y, y[:, pose] + sp * offset_x + cp * offset_y

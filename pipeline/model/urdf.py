@@ -1,9 +1,11 @@
-"""Validation of a URDF as a planar serial arm on a free-floating base.
+"""Validation of a URDF as a planar tree on a free-floating base.
 
 Pinocchio parses any URDF; this module checks, before Pinocchio sees the file, that the
 robot is what the momentum equations of the note assume:
 
-- one root link (the spacecraft base) and a single chain of joints below it (no branching);
+- one root link (the spacecraft base) and a tree of joints below it: one arm, several arms on
+  the base (a dual-arm spacecraft), or branches further out; joints are ordered depth-first from
+  the base, a link's children in file order (the order of θ's entries everywhere);
 - every joint is revolute (or continuous) about ±z, or fixed; no prismatic, floating or
   planar joints, no tilted axis, and no roll or pitch in a joint origin, so that every
   body moves in the xy plane;
@@ -15,8 +17,10 @@ robot is what the momentum equations of the note assume:
   offsets within 1 km;
 - every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none), and no
   joint mimics another;
-- every inertia tensor is one a rigid body can have: positive semi-definite, its principal
-  moments obeying the triangle inequality;
+- every inertia tensor is positive semi-definite, and its principal moments should obey the
+  triangle inequality. Planar motion reads only izz (about the world z axis), so a tensor that
+  breaks the inequality with a positive izz (the common placeholder ixx = iyy = 0, or 1) is a
+  warning naming the link (:attr:`ArmDescription.warnings`), not a refusal;
 - at least two revolute joints.
 
 Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the joint or link.
@@ -42,8 +46,8 @@ _REVOLUTE = ("revolute", "continuous")
 
 
 @dataclass(frozen=True)
-class ChainJoint:
-    """One joint of the chain, in order from the base outward."""
+class TreeJoint:
+    """One joint of the tree, in depth-first order from the base."""
 
     name: str
     type: str
@@ -60,27 +64,38 @@ class ChainJoint:
 
 @dataclass(frozen=True)
 class ArmDescription:
-    """What the URDF declares: the base link and the chain of joints below it."""
+    """What the URDF declares: the base link and the tree of joints below it, depth-first."""
 
     path: Path
     robot_name: str
     base_link: str
-    joints: tuple[ChainJoint, ...]
+    joints: tuple[TreeJoint, ...]
+    warnings: tuple[str, ...] = ()  #: what the file does that planar motion ignores (placeholder ixx, iyy)
 
     @property
-    def revolute_joints(self) -> tuple[ChainJoint, ...]:
+    def revolute_joints(self) -> tuple[TreeJoint, ...]:
         return tuple(j for j in self.joints if j.type in _REVOLUTE)
 
     @property
     def base_fixed(self) -> tuple[str, ...]:
         """The links and joints fixed to the base (the base link and what fixed joints carry before
         the first revolute joint): no joint moves them, so none can be an end effector."""
-        names = [self.base_link]
-        for j in self.joints:
-            if j.type in _REVOLUTE:
-                break
-            names += [j.name, j.child]
+        names, fixed = [self.base_link], {self.base_link}
+        for j in self.joints:  # depth-first: a parent comes before its children
+            if j.type == "fixed" and j.parent in fixed:
+                fixed.add(j.child)
+                names += [j.name, j.child]
         return tuple(names)
+
+    def link_joint(self, link: str) -> str | None:
+        """The revolute joint that moves ``link`` (the nearest one above it), None on the base's body."""
+        parents = {j.child: j for j in self.joints}
+        while link in parents:
+            joint = parents[link]
+            if joint.type in _REVOLUTE:
+                return joint.name
+            link = joint.parent
+        return None
 
     def check_end_effector(self, name: str) -> None:
         """Refuse an end effector that no joint moves (the base, or a frame fixed to it)."""
@@ -115,10 +130,11 @@ def _rotation_rpy(rpy: np.ndarray) -> np.ndarray:
     )
 
 
-def _check_link(link: ET.Element, where: str) -> None:
+def _check_link(link: ET.Element, where: str) -> str | None:
+    """Refuse a link planar motion cannot use; return a warning for what it ignores (or None)."""
     inertial = link.find("inertial")
     if inertial is None:
-        return
+        return None
     mass_el = inertial.find("mass")
     if mass_el is None:
         raise UrdfError(f"{where}: <inertial> has no <mass>")
@@ -145,17 +161,14 @@ def _check_link(link: ET.Element, where: str) -> None:
         ]
     )
     eigen = np.linalg.eigvalsh(tensor)
+    moments = ", ".join(f"{e:.4g}" for e in eigen)
     if eigen[0] < -_TOL * max(1.0, abs(eigen[-1])):
         raise UrdfError(
-            f"{where}: the inertia tensor is not positive semi-definite (principal moments "
-            f"{', '.join(f'{e:.4g}' for e in eigen)} kg·m²)"
+            f"{where}: the inertia tensor is not positive semi-definite (principal moments {moments} kg·m²)"
         )
+    warning = None
     if eigen[0] + eigen[1] < eigen[2] * (1 - 1e-9) - _TOL:
-        raise UrdfError(
-            f"{where}: the principal moments {', '.join(f'{e:.4g}' for e in eigen)} kg·m² break the "
-            "triangle inequality (each must be at most the sum of the other two): no rigid body has them. Planar "
-            "motion uses izz only; for a flat body give ixx = iyy = izz/2"
-        )
+        warning = f"the principal moments {moments} kg·m² break the triangle inequality"
     origin = inertial.find("origin")
     com = _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} inertial xyz")
     if np.max(np.abs(com)) > MAX_OFFSET:
@@ -167,6 +180,12 @@ def _check_link(link: ET.Element, where: str) -> None:
     izz_world = (rot @ tensor @ rot.T)[2, 2]
     if izz_world <= 0:
         raise UrdfError(f"{where}: izz must be > 0 (got {izz_world:g} kg·m²)")
+    if warning is None:
+        return None
+    return (
+        f"{where}: {warning}: no rigid body has them, but planar motion reads only izz = {izz_world:g} kg·m², "
+        "so the arm is loaded as it is (for a flat body give ixx = iyy = izz/2)"
+    )
 
 
 def _limits(joint: ET.Element, where: str) -> tuple[float, float]:
@@ -184,7 +203,7 @@ def _limits(joint: ET.Element, where: str) -> tuple[float, float]:
     return float(lower), float(upper)
 
 
-def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
+def _check_joint(joint: ET.Element, where: str) -> TreeJoint:
     jtype = joint.get("type")
     name = joint.get("name") or ""
     parent, child = joint.find("parent"), joint.find("child")
@@ -226,15 +245,21 @@ def _check_joint(joint: ET.Element, where: str) -> ChainJoint:
         sign = float(np.sign(axis[2]))
         if jtype == "revolute":
             limits = _limits(joint, where)
+    elif jtype == "prismatic":
+        raise UrdfError(
+            f"{where}: a prismatic joint is not supported (the connection and J_G here are per radian of revolute "
+            'joints about z); fix it at one length (type="fixed") or model the slide as a revolute pair'
+        )
     else:
         raise UrdfError(
-            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute joints about z and fixed joints"
+            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute (or continuous) joints about "
+            "z and fixed joints"
         )
-    return ChainJoint(name, jtype, parent_link, child_link, sign, limits)
+    return TreeJoint(name, jtype, parent_link, child_link, sign, limits)
 
 
 def describe_urdf(path: str | Path) -> ArmDescription:
-    """Parse and validate ``path``; return its base link and joint chain, or raise UrdfError."""
+    """Parse and validate ``path``; return its base link and joint tree, or raise UrdfError."""
     path = Path(path)
     if not path.is_file():
         raise UrdfError(f"URDF file not found: {path}")
@@ -255,19 +280,21 @@ def describe_urdf(path: str | Path) -> ArmDescription:
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, not <robot>")
 
-    links = {}
+    links, warnings = {}, []
     for link_el in root.findall("link"):
         lname = link_el.get("name")
         if not lname:
             raise UrdfError(f"{path}: a <link> has no name")
         if lname in links:
             raise UrdfError(f"{path}: link '{lname}' is declared twice")
-        _check_link(link_el, f"{path}: link '{lname}'")
+        warning = _check_link(link_el, f"{path}: link '{lname}'")
+        if warning is not None:
+            warnings.append(warning)
         links[lname] = link_el
     if not links:
         raise UrdfError(f"{path}: no <link> elements")
 
-    joints: list[ChainJoint] = []
+    joints: list[TreeJoint] = []
     for k, joint_el in enumerate(root.findall("joint"), 1):
         jname = joint_el.get("name")
         if not jname:
@@ -275,7 +302,7 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         if any(j.name == jname for j in joints):
             raise UrdfError(f"{path}: joint '{jname}' is declared twice")
         joints.append(_check_joint(joint_el, f"{path}: joint '{jname}'"))
-    children_of: dict[str, list[ChainJoint]] = {}
+    children_of: dict[str, list[TreeJoint]] = {}
     child_links = set()
     for j in joints:
         for end in (j.parent, j.child):
@@ -293,33 +320,32 @@ def describe_urdf(path: str | Path) -> ArmDescription:
     if links[base].find("inertial") is None:
         raise UrdfError(f"{path}: the base link '{base}' has no <inertial>; the base needs a mass")
 
-    chain: list[ChainJoint] = []
-    link = base
-    while link in children_of:
-        below = children_of[link]
-        if len(below) > 1:
-            raise UrdfError(
-                f"{path}: link '{link}' branches into joints "
-                f"{[j.name for j in below]}; only serial chains are supported"
-            )
-        chain.append(below[0])
-        link = below[0].child
-    if len(chain) != len(joints):
+    tree: list[TreeJoint] = []  # depth-first from the base, a link's children in file order
+    below = list(reversed(children_of.get(base, [])))
+    while below:
+        joint = below.pop()
+        tree.append(joint)
+        below += reversed(children_of.get(joint.child, []))
+    if len(tree) != len(joints):
         raise UrdfError(f"{path}: some joints are not connected to the base '{base}'")
-    bodies: list[tuple[str, list[str]]] = []  # (revolute joint, the links of the rigid body it moves)
-    for j in chain:
+    body_of: dict[str, str | None] = {base: None}  # link → the revolute joint moving it (None: the base's body)
+    bodies: dict[str, list[str]] = {}  # revolute joint → the links of the rigid body it moves
+    for j in tree:
         if j.type in _REVOLUTE:
-            bodies.append((j.name, [j.child]))
-        elif bodies:
-            bodies[-1][1].append(j.child)
-    for mover, body in bodies:
+            body_of[j.child] = j.name
+            bodies[j.name] = [j.child]
+        else:
+            mover = body_of[j.child] = body_of[j.parent]
+            if mover is not None:
+                bodies[mover].append(j.child)
+    for mover, body in bodies.items():
         if all(links[name].find("inertial") is None for name in body):
             names = ", ".join(f"'{name}'" for name in body)
             raise UrdfError(
                 f"{path}: link {names} moves with joint '{mover}' but has no <inertial>: a moving body needs a "
                 "mass (as an explicit zero mass is refused, so is a missing one); give it an <inertial>"
             )
-    description = ArmDescription(path, root.get("name", path.stem), base, tuple(chain))
+    description = ArmDescription(path, root.get("name", path.stem), base, tuple(tree), tuple(warnings))
     if len(description.revolute_joints) < 2:
         raise UrdfError(
             f"{path}: found {len(description.revolute_joints)} revolute joint(s); a planar arm needs at least 2"

@@ -124,6 +124,13 @@ def _draw_loops(ax: Axes, res: StageResults) -> None:
         _loop_line(ax, search.reference.loop, color="k", lw=1.2, ls="-.", label="II (the note)")
 
 
+def _axis_label(res: StageResults, joint: int) -> str:
+    """θ_k [rad], with the joint's name where the spec named the plane's joints."""
+    assert res.maps is not None
+    named = any(isinstance(j, str) for j in res.spec.loop.plane) and res.maps.joint_names
+    return f"θ{joint + 1} ({res.maps.joint_names[joint]}) [rad]" if named else f"θ{joint + 1} [rad]"
+
+
 def _slice(res: StageResults) -> str:
     """For n > 2: which joints the map holds, and where (the map is a slice of the joint space)."""
     assert res.maps is not None
@@ -149,8 +156,8 @@ def figure_map(res: StageResults, path: Path) -> None:
     _draw_loops(ax, res)
     ax.plot(*[res.spec.theta[i] for i in m.plane], "k*", ms=10, label="start")
     ax.set(
-        xlabel=f"θ{p} [rad]",
-        ylabel=f"θ{q} [rad]",
+        xlabel=_axis_label(res, p - 1),
+        ylabel=_axis_label(res, q - 1),
         xlim=(-np.pi, np.pi),
         ylim=(-np.pi, np.pi),
         title="Fig. 2 — curvature F, its zero set, dynamic singularities, loops" + _slice(res),
@@ -183,8 +190,8 @@ def figure_zoom(res: StageResults, path: Path) -> None:
     _draw_loops(ax, res)
     ax.plot(res.spec.theta[p], res.spec.theta[q], "k*", ms=10)
     ax.set(
-        xlabel=f"θ{p + 1} [rad]",
-        ylabel=f"θ{q + 1} [rad]",
+        xlabel=_axis_label(res, p),
+        ylabel=_axis_label(res, q),
         aspect="equal",
         xlim=(c[0] - half, c[0] + half),
         ylim=(c[1] - half, c[1] + half),
@@ -243,8 +250,16 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)
     work = axes[2]
     work.plot(track.reference[:, 0], track.reference[:, 1], color="0.6", lw=4, label=f"{track.name}: x_d, the path")
-    work.plot(traj.end_effector[:, 0], traj.end_effector[:, 1], color="tab:blue", lw=1, label="x_E, as tracked")
-    work.plot(*traj.end_effector[0], "k*", ms=9, label="start")
+    every = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]  # (T, k, 2)
+    tracked = every[:, track.end_effector_index]
+    name = "x_E" if track.end_effector is None else track.end_effector
+    work.plot(tracked[:, 0], tracked[:, 1], color="tab:blue", lw=1, label=f"{name}, as tracked")
+    work.plot(*tracked[0], "k*", ms=9, label="start")
+    others = [e for e in range(every.shape[1]) if e != track.end_effector_index]
+    for k, e in enumerate(others):
+        other = every[:, e]
+        label = ("held" if track.held else "free") + " end effector" + ("s" if len(others) > 1 else "")
+        work.plot(other[:, 0], other[:, 1], color="tab:orange", lw=1, label=label if k == 0 else None)
     work.set_aspect("equal", adjustable="datalim")
     work.set(xlabel="x [m]", ylabel="y [m]", title="the workspace: the path against the end effector")
     work.legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)

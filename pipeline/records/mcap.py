@@ -7,8 +7,9 @@ ends the run, instead of a stream of failed writes.
 Topics, per stage ``S`` (``simulation/initial``, ``simulation/converged``, ``tracking/C_W``,
 ``tracking/C_W_pseudoinverse``, ``tracking/circle``, ``robustness/…``):
 
-- ``/S/tf`` — ``foxglove.FrameTransforms``: the kinematic chain world → ``S/<base>`` →
-  ``S/<link1>`` → … → ``S/end_effector``;
+- ``/S/tf`` — ``foxglove.FrameTransforms``: the kinematic tree world → ``S/<base>`` →
+  ``S/<link1>`` → … (each body under the body it hangs from) → ``S/end_effector`` (and
+  ``S/end_effector_2``, … for further end effectors, in ``robot.end_effector``'s order);
 - ``/S/arm`` — ``foxglove.SceneUpdate``: each body's URDF visuals (boxes, cylinders, spheres; a box
   along a body without any), locked to its frame, deleted when the stage ends;
 - ``/S/joint_states`` — ``foxglove.JointStates``: θ and θ̇ by joint name (and the torques [N·m] as
@@ -80,10 +81,19 @@ def _yaw(angle: float) -> fm.Quaternion:
     return fm.Quaternion(x=0.0, y=0.0, z=float(np.sin(angle / 2)), w=float(np.cos(angle / 2)))
 
 
-def body_lengths(link_poses: np.ndarray, end_effector: np.ndarray) -> np.ndarray:
-    """Drawing length of each body: from its frame origin to the next frame (or the end effector)."""
-    ends = np.vstack([link_poses[1:, :2], end_effector[None]])
-    return np.linalg.norm(ends - link_poses[:, :2], axis=1)
+def body_lengths(
+    link_poses: np.ndarray, end_effectors: np.ndarray, parents: Sequence[int], carriers: Sequence[int]
+) -> np.ndarray:
+    """Drawing length of each body (poses (B, 3)): from its frame origin to its first child body's, or to the
+    first end effector it carries (``end_effectors`` (k, 2) on bodies ``carriers``); 0 for neither."""
+    lengths = np.zeros(len(link_poses))
+    for b in range(len(link_poses)):
+        children = [c for c, parent in enumerate(parents) if parent == b]
+        carried = [e for e, body in enumerate(carriers) if body == b]
+        end = link_poses[children[0], :2] if children else end_effectors[carried[0]] if carried else None
+        if end is not None:
+            lengths[b] = float(np.linalg.norm(end - link_poses[b, :2]))
+    return lengths
 
 
 class _NamedFile:
@@ -127,15 +137,21 @@ class McapRecorder:
         metadata: dict[str, str] | None = None,
         attachments: Sequence[tuple[str, str, bytes]] = (),
         visuals: dict[str, list[Visual]] | None = None,
+        body_parents: Sequence[int] = (),
+        end_effector_bodies: Sequence[int] = (0,),
     ) -> None:
         """``start_ns``: the run's start (ns since the epoch), where the timeline's t = 0 lies, so that
         Foxglove shows the run's own date; ``metadata`` (a record named ``run``) and ``attachments``
         ((name, media type, bytes): the spec, the URDF) go into the file's summary; ``visuals`` (the URDF's,
-        by body) draw the arm, a box along each body that has none."""
+        by body) draw the arm, a box along each body that has none. ``body_parents`` (the body each body hangs
+        from, -1 for the base; default a chain) and ``end_effector_bodies`` (the body carrying each end effector;
+        default the last) make the frame tree of a branching arm."""
         self.file = _NamedFile(Path(path))
         self.writer = Writer(cast(IO[bytes], self.file), compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="pipeline (mcap)")
         self.body_names, self.joint_names = list(body_names), list(joint_names)
+        self.body_parents = list(body_parents) or list(range(-1, len(self.body_names) - 1))
+        self.end_effector_bodies = list(end_effector_bodies) if body_parents else [len(self.body_names) - 1]
         self.visuals = visuals or {}
         self.start_ns = int(start_ns)
         self._schemas: dict[str, int] = {}
@@ -298,7 +314,8 @@ class McapRecorder:
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
         stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
-        lengths = body_lengths(traj.link_poses[0], traj.end_effector[0])
+        ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]  # (T, k, 2)
+        lengths = body_lengths(traj.link_poses[0], ends[0], self.body_parents, self.end_effector_bodies)
         entities = []
         for b, (name, length) in enumerate(zip(self.body_names, lengths)):
             cubes, cylinders, spheres = self._primitives(b, name, length)
@@ -316,12 +333,17 @@ class McapRecorder:
         self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=entities).encode(), t0)
         tracked = reference is not None and error is not None
         state_meta = {"t0": repr(t0), "tracked": "true" if tracked else "false"}
-        frames = [f"{stage}/{name}" for name in [*self.body_names, "end_effector"]]
-        links = list(zip(["world", *frames[:-2]], frames[:-1])) + [(frames[-2], frames[-1])]
+        bodies = [f"{stage}/{name}" for name in self.body_names]
+        tips = [f"{stage}/end_effector"] + [f"{stage}/end_effector_{e + 1}" for e in range(1, ends.shape[1])]
+        carriers = self.end_effector_bodies[: ends.shape[1]]
+        links = [("world" if p < 0 else bodies[p], bodies[b]) for b, p in enumerate(self.body_parents)]
+        links += [(bodies[body], tip) for body, tip in zip(carriers, tips)]
         poses = traj.link_poses  # (T, B, 3)
-        tip = np.concatenate([traj.end_effector, poses[:, -1:, 2]], axis=1)[:, None]  # the tip, yawed as the last body
-        chain = np.concatenate([np.zeros_like(poses[:, :1]), poses, tip], axis=1)  # world, bodies, tip
-        relative = _relative(chain[:, :-1], chain[:, 1:])  # (T, B + 1, 3): each link in its parent's frame
+        tip_poses = np.concatenate([ends, poses[:, carriers, 2:3]], axis=2)  # each tip yawed as its body
+        world = np.zeros_like(poses[:, :1])
+        parent_poses = np.concatenate([world if p < 0 else poses[:, p : p + 1] for p in self.body_parents], axis=1)
+        # (T, B + k, 3): each body in its parent's frame, then each tip in its body's
+        relative = np.concatenate([_relative(parent_poses, poses), _relative(poses[:, carriers], tip_poses)], axis=1)
         half = relative[..., 2] / 2
         columns = {
             "xy": relative[..., :2].tolist(),

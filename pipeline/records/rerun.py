@@ -5,7 +5,8 @@
   with a frame prefix per stage), animated by the base pose and the joint transforms of its
   trajectory, in a 3D view of its own (one tab per stage); its pose at t = 0 is logged too, so a
   stage not yet started shows its start configuration; its end-effector trace grows with time
-  (and the tracked path is drawn beside it);
+  (and the tracked path is drawn beside it; further end effectors' traces as
+  ``<stage>/end_effector_<k>_path``, k = 2, 3, …);
 - ``series/<stage>/angles`` (θ0, θ_i [rad]), ``series/<stage>/end_effector`` (x, y [m]),
   ``series/<stage>/momentum`` (|p| [kg·m/s], L [kg·m²/s]), ``series/<stage>/tracking_error``
   [m] and ``series/<stage>/per_cycle/theta0_change`` (Δθ0 of each cycle [rad], at its end):
@@ -265,9 +266,16 @@ class RerunRecorder:
             self.rec.set_time("time", duration=t0)
             reference = np.column_stack([item.reference, np.zeros(len(item.reference))])
             self.rec.log(f"{entity}/tracked_path", rr.LineStrips3D([reference], radii=0.003, colors=[150, 150, 150]))
+        ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]
+        others = [np.column_stack([ends[:, e], np.zeros(len(traj.t))]) for e in range(1, ends.shape[1])]
         for k in np.unique(np.linspace(1, len(traj.t) - 1, min(TRACE_SNAPSHOTS, len(traj.t) - 1)).astype(int)):
             self.rec.set_time("time", duration=float(times[k]))
             self.rec.log(f"{entity}/end_effector_path", rr.LineStrips3D([points[: k + 1]], radii=0.004))
+            for e, other in enumerate(others, 2):  # the further end effectors' paths, thinner
+                self.rec.log(
+                    f"{entity}/end_effector_{e}_path",
+                    rr.LineStrips3D([other[: k + 1]], radii=0.003, colors=[230, 140, 40]),
+                )
         self.rec.send_blueprint(self._blueprint(self.stages))
         if self.rrd_path is not None:
             try:  # a file sink that failed (a full disk), a server gone: the run ends here

@@ -19,11 +19,14 @@ from ..model.singularity import margin_label, margin_unit
 def robot_json(arm: FreeFloatingArm) -> dict[str, Any]:
     return {
         "urdf": str(arm.urdf_path),
-        "end_effector": arm.end_effector,
+        "end_effector": arm.end_effector if len(arm.end_effectors) == 1 else list(arm.end_effectors),
         "joints": list(arm.joint_names),
         "bodies": [{"name": b.name, "mass": b.mass, "izz": b.izz} for b in arm.bodies],
         "total_mass": arm.total_mass,
-        "singularity_margin": {"quantity": margin_label(arm.n), "unit": margin_unit(arm.n)},
+        "singularity_margin": {
+            "quantity": margin_label(arm.n, arm.jacobian_rows),
+            "unit": margin_unit(arm.n, arm.jacobian_rows),
+        },
     }
 
 

@@ -30,7 +30,7 @@ from ..stages.robustness import RobustnessResult, kinematic_plant, robustness
 from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
 from ..stages.selection import Selection, ellipse_of, select_loop
 from ..stages.simulation import CycleSimulationResult, simulate_cycles
-from ..stages.tracking import TrackingResult, start_on_path, track
+from ..stages.tracking import TrackedEndEffectors, TrackingResult, start_on_path, track
 from .spec import Spec, check_against_arm
 
 
@@ -176,16 +176,16 @@ def build(spec: Spec, arm: FreeFloatingArm | None = None) -> ExperimentResult:
 
     ``arm``: the spec's arm, already loaded from ``spec.urdf`` with ``spec.robot.end_effector`` (a
     sweep's tasks share one)."""
-    arm = arm if arm is not None else FreeFloatingArm(spec.urdf, spec.robot.end_effector)
+    arm = arm if arm is not None else FreeFloatingArm(spec.urdf, spec.robot.end_effectors)
     check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
     plant = None
     if spec.plant_urdf is not None:
-        plant = FreeFloatingArm(spec.plant_urdf, spec.robot.end_effector)
+        plant = FreeFloatingArm(spec.plant_urdf, spec.robot.end_effectors)
     elif spec.plant.perturbed:
         p = spec.plant
         folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
         plant = FreeFloatingArm(
-            perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effector
+            perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effectors
         )
     elif spec.plant.engine == "mujoco":
         plant = arm  # the model's own arm, under full dynamics
@@ -302,12 +302,13 @@ def stage_tracking(res: ExperimentResult) -> str:
             f"skipped: with angular momentum the loop closes at the timing it was found for (simulation.period "
             f"= {spec.simulation.period:g} s), and tracking.period is {settings.period:g} s"
         )
-    image = LoopImage(arm, res.search.loop, spec.base, settings.period, momentum=momentum)
+    tracked = TrackedEndEffectors.of(arm, settings).tracked
+    image = LoopImage(arm, res.search.loop, spec.base, settings.period, momentum=momentum, end_effector=tracked)
     start = np.asarray(spec.theta, float)
     if settings.start_offset is not None:
         try:
             offset = np.asarray(settings.start_offset)
-            start = start_on_path(arm, image, start + offset, spec.base, np.flatnonzero(offset))
+            start = start_on_path(arm, image, start + offset, spec.base, np.flatnonzero(offset), tracked)
         except ValueError as exc:
             raise StageError(str(exc)) from None
     c_w = track(arm, image, start, spec.base, settings, "C_W", momentum=momentum)

@@ -176,6 +176,8 @@ def run_spec(
                 },
                 attachments,
                 urdf_visuals(spec.urdf, res.arm.body_names),
+                res.arm.body_parents,
+                res.arm.end_effector_bodies,
             )
             recorders.append(mcap)
             if rerun != "off":

@@ -55,7 +55,16 @@ class RobotTable:
     """``[robot]``."""
 
     urdf: str = key(REQUIRED, doc="the arm's URDF, relative to the spec file")
-    end_effector: str = key("end_effector", doc="the link (or joint) whose origin is the end effector")
+    end_effector: str | tuple[str, ...] = key(
+        "end_effector",
+        doc="the link (or joint) whose origin is the end effector, or a list of them: J_G stacks their rows "
+        "(2k × n) and the singularity margin is that of the stack",
+    )
+
+    @property
+    def end_effectors(self) -> tuple[str, ...]:
+        """Every end effector's frame name, in order."""
+        return (self.end_effector,) if isinstance(self.end_effector, str) else self.end_effector
 
 
 @dataclass(frozen=True)
@@ -82,7 +91,9 @@ class LoopTable:
     """``[loop]``: the initial loop; the family's own keys sit in the same table."""
 
     family: str = key("ellipse", choices=tuple(FAMILIES), doc="the loop family (its keys follow)")
-    plane: tuple[int, ...] = key((1, 2), length=2, ge=1, le=1000, doc="the two joints the loop moves (1-based)")
+    plane: tuple[int | str, ...] = key(
+        (1, 2), length=2, ge=1, le=1000, doc="the two joints the loop moves: 1-based indices or joint names"
+    )
 
 
 @dataclass(frozen=True)
@@ -189,10 +200,28 @@ class Spec:
     def base(self) -> tuple[float, ...]:
         return self.start.base
 
-    @property
+    @functools.cached_property
     def plane(self) -> tuple[int, int]:
-        """0-based joint indices of the loop plane."""
-        return (self.loop.plane[0] - 1, self.loop.plane[1] - 1)
+        """0-based joint indices of the loop plane (joint names looked up in the URDF's depth-first order)."""
+        if all(isinstance(j, int) for j in self.loop.plane):
+            return (int(self.loop.plane[0]) - 1, int(self.loop.plane[1]) - 1)
+        from ..model.urdf import describe_urdf
+
+        names = [j.name for j in describe_urdf(self.urdf).revolute_joints]
+        out = []
+        for joint in self.loop.plane:
+            if isinstance(joint, int):
+                out.append(joint - 1)
+            elif joint in names:
+                out.append(names.index(joint))
+            else:
+                raise SpecError(
+                    f"{self.path}: loop.plane names joint '{joint}', which {self.urdf.name} does not have "
+                    f"(its joints: {', '.join(names)})"
+                )
+        if out[0] == out[1]:
+            raise SpecError(f"{self.path}: loop.plane must name two different joints (got {list(self.loop.plane)})")
+        return (out[0], out[1])
 
     def initial_loop(self) -> PlaneLoop:
         family, p = FAMILIES[self.loop.family].from_table(self.family_table, self.theta, self.plane)
@@ -275,8 +304,9 @@ def parse_spec(data: dict, path: Path) -> Spec:
     if loop.plane[0] == loop.plane[1]:
         raise SpecError(f"{path}: loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
     theta = tables["start"].theta
-    if max(loop.plane) > len(theta):
-        raise SpecError(f"{path}: loop.plane joint {max(loop.plane)} is beyond start.theta's {len(theta)} joints")
+    numbers = [j for j in loop.plane if isinstance(j, int)]
+    if numbers and max(numbers) > len(theta):
+        raise SpecError(f"{path}: loop.plane joint {max(numbers)} is beyond start.theta's {len(theta)} joints")
     for section in ("simulation", "tracking"):
         table = tables[section]
         if table.cycles * table.samples_per_cycle > MAX_SAMPLES:
@@ -292,6 +322,16 @@ def parse_spec(data: dict, path: Path) -> Spec:
             f"loop; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 10,000): lower the "
             "cycles or the period, or raise the timestep"
         )
+    ends, tracking = tables["robot"].end_effectors, tables["tracking"]
+    if len(set(ends)) != len(ends):
+        raise SpecError(f"{path}: robot.end_effector names a frame twice ({list(ends)})")
+    for name in ([tracking.end_effector] if tracking.end_effector else []) + list(tracking.hold or ()):
+        if name not in ends:
+            raise SpecError(
+                f"{path}: tracking names end effector '{name}', which is not in robot.end_effector ({', '.join(ends)})"
+            )
+    if tracking.hold and (tracking.end_effector or ends[0]) in tracking.hold:
+        raise SpecError(f"{path}: tracking.hold holds the end effector that tracks the path; hold the others")
     center = tables["tracking"].circle_center
     if center is not None and math.hypot(*center) < 1e-6:
         raise SpecError(
@@ -391,22 +431,27 @@ def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequ
             )
 
 
-def check_urdfs(spec: Spec) -> None:
+def check_urdfs(spec: Spec) -> tuple[str, ...]:
     """The checks of the spec's URDFs that need no Pinocchio, for a command to make before it starts
     anything: each one as a planar arm (:func:`pipeline.model.urdf.describe_urdf`), and the spec
-    against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them."""
+    against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them. Returns the
+    URDFs' warnings (what they give that planar motion ignores)."""
     from ..model.urdf import describe_urdf
 
     description = describe_urdf(spec.urdf)
-    if spec.robot.end_effector in description.base_fixed:
-        raise SpecError(
-            f"robot.end_effector = '{spec.robot.end_effector}' is fixed to the base '{description.base_link}' of "
-            f"{spec.urdf.name}: no joint moves it; name a link the arm carries"
-        )
+    for name in spec.robot.end_effectors:
+        if name in description.base_fixed:
+            raise SpecError(
+                f"robot.end_effector '{name}' is fixed to the base '{description.base_link}' of "
+                f"{spec.urdf.name}: no joint moves it; name a link the arm carries"
+            )
     joints = description.revolute_joints
     check_against_arm(spec, [j.name for j in joints], [j.bounds for j in joints])
+    spec.plane  # noqa: B018 (joint names in loop.plane are looked up here, before any work)
+    warnings = description.warnings
     if spec.plant_urdf is not None:
-        describe_urdf(spec.plant_urdf)
+        warnings += describe_urdf(spec.plant_urdf).warnings
+    return warnings
 
 
 def describe_keys() -> str:

@@ -82,7 +82,7 @@ class MujocoArm:
         d.qpos[:] = 0.0
         d.qvel[:] = 0.0
         d.qpos[:3], d.qpos[self.q], d.qvel[self.v] = base, theta, theta_rate
-        d.qvel[:3] = self.arm.base_velocity_map_at(theta, float(base[2])) @ theta_rate
+        d.qvel[:3] = self.arm.base_velocity_map_and_jacobian_at(theta, float(base[2]))[0] @ theta_rate
         if momentum:  # the whole system turning about its CoM at L0/I
             d.qvel[:3] += spin_twist(self.arm, theta, base, self.arm.kinematics(theta, base).center_of_mass, momentum)
         d.qfrc_applied[:] = 0.0

@@ -53,10 +53,13 @@ Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), 
 
 
 def resolved_rates(j_g: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (2, n) J_G.
+    r"""Joint rates :math:`J_G^{+}\dot x = J_G^T (J_G J_G^T)^{-1} \dot x` [rad/s] for one (m, n) task Jacobian.
 
-    :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form.
+    For one end effector :math:`J_G J_G^T` is 2×2 for every n and is inverted in closed form; a task of
+    several end effectors' rows (m > 2) is solved by LAPACK.
     """
+    if j_g.shape[0] != 2:
+        return j_g.T @ np.linalg.solve(j_g @ j_g.T, xdot)
     (p, r), (_, s) = (j_g @ j_g.T).tolist()
     x, y = xdot.tolist()
     det = p * s - r * r
@@ -107,16 +110,20 @@ TWO_PI = 2.0 * math.pi
 SHAPE_NODES = 64  #: samples of a cycle for the null-space shape
 
 
-def null_shape(arm: FreeFloatingArm, theta: np.ndarray, rate: np.ndarray) -> NullShape | None:
+def null_shape(
+    arm: FreeFloatingArm, theta: np.ndarray, rate: np.ndarray, rows: list[int] | None = None
+) -> NullShape | None:
     r"""The shape :math:`w(\tau) \propto (1 - \cos 2\pi\tau)\,N F \dot\theta` along one cycle's motion.
 
     ``theta`` and ``rate`` (M, n) are θ and θ̇ at τ_i = i/M. Normalised to max ‖w‖ = 1 rad; None
     where it vanishes (n = 2, whose null space is empty, or a motion along which F turns nothing).
+    ``rows``: the rows of J_G the task uses (default: all of them).
     """
     tau = np.arange(len(theta)) / len(theta)
     j_g = arm.generalized_jacobian(theta)
+    j_g = j_g if rows is None else j_g[:, rows]
     f = arm.curvature_matrix(theta)
-    pinv = np.linalg.pinv(j_g)  # (M, n, 2)
+    pinv = np.linalg.pinv(j_g)  # (M, n, m)
     push = np.einsum("mij,mj->mi", f, rate)  # F θ̇, (M, n)
     null = push - np.einsum("mij,mj->mi", pinv, np.einsum("mij,mj->mi", j_g, push))
     w = (1.0 - np.cos(TWO_PI * tau))[:, None] * null

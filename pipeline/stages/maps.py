@@ -28,6 +28,7 @@ class CurvatureMap:
     curvature_zero: list[np.ndarray]  #: polylines (k, 2) of F = 0 in (θ_p, θ_q)
     singular_set: list[np.ndarray]  #: polylines of det J_G = 0 (n = 2 only; σ_min never crosses 0)
     start: tuple[float, ...]  #: the configuration whose other joints the map holds fixed
+    joint_names: tuple[str, ...] = ()  #: the arm's joints, in θ's order (for labels)
 
     section: ClassVar[str] = "maps"  #: its key in results.json
 
@@ -77,7 +78,14 @@ def curvature_map(
     g, j_g = arm.connection_and_jacobian(theta)
     f = periodic_derivative(g[..., q], axis=1) - periodic_derivative(g[..., p], axis=0)
     margin = singularity_margin(j_g)
-    singular = _contours(axis, margin, 0.0) if arm.n == 2 else []
+    singular = _contours(axis, margin, 0.0) if arm.jacobian_rows == arm.n else []
     return CurvatureMap(
-        (int(p), int(q)), axis, f, margin, _contours(axis, f, 0.0), singular, tuple(float(x) for x in start)
+        (int(p), int(q)),
+        axis,
+        f,
+        margin,
+        _contours(axis, f, 0.0),
+        singular,
+        tuple(float(x) for x in start),
+        tuple(arm.joint_names),
     )

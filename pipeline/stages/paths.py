@@ -44,6 +44,7 @@ class LoopImage:
     :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time. With angular momentum
     L0 (``momentum``, kg·m²/s) the base's turn also holds L0 ∫ dt/I, which depends on the time: the
     series is then of x_E(t/T) in the time itself, and closes only where the loop's net turn is zero.
+    ``end_effector`` is the index of the end effector whose image this is (of the arm's several).
     """
 
     def __init__(
@@ -54,6 +55,7 @@ class LoopImage:
         period: float = 1.0,
         nodes: int = 64,
         momentum: float = 0.0,
+        end_effector: int = 0,
     ):
         self.period = float(period)
         base0 = np.asarray(base0, float)
@@ -63,15 +65,16 @@ class LoopImage:
         self._spin = SpinQuadrature(arm, loop) if momentum else None
         com = arm.kinematics(loop.start, base0).center_of_mass
 
-        def end_effector(x: np.ndarray) -> np.ndarray:
-            """x_E (N, 2) at loop parameters x, or at times τ = x with angular momentum."""
+        def image(x: np.ndarray) -> np.ndarray:
+            """x_E (N, 2) of end effector ``end_effector`` at loop parameters x, or at times τ = x with
+            angular momentum."""
             sigma = timing_law(x)[0] if self._in_time else x
             theta = loop.points(sigma)
             turn = self._turn(sigma, x) if self._in_time else quadrature(sigma)
             base = arm.base_for_center_of_mass(theta, base0[2] + turn, com)
-            return arm.kinematics(theta, base).end_effector
+            return arm.kinematics(theta, base).end_effectors[:, end_effector]
 
-        keep, _ = converged_spectrum(end_effector, nodes, 4096, lambda _, c: max(1.0, float(np.max(np.abs(c)))))
+        keep, _ = converged_spectrum(image, nodes, 4096, lambda _, c: max(1.0, float(np.max(np.abs(c)))))
         self._mean = keep[0].real
         self._k = np.arange(1, len(keep))
         self._cos, self._sin = 2 * keep[1:].real, -2 * keep[1:].imag  # (K, 2)

@@ -191,17 +191,32 @@ def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:
         return None
     parts = [motions[0]] + [_tail(m) for m in motions[1:]]
     offsets = [k * period for k in range(len(motions))]
-    fields: dict[str, np.ndarray] = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _SAMPLED}
+    fields: dict[str, Any] = {
+        name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
+        for name in _SAMPLED
+    }
     t = np.concatenate([p.t + off for p, off in zip(parts, offsets)])
     return Trajectory(t=t, **fields, angular_momentum=motions[0].angular_momentum)
 
 
 #: the sampled fields of a Trajectory besides t
-_SAMPLED = ("theta", "theta_rate", "base", "base_rate", "end_effector", "center_of_mass", "link_poses", "momentum")
+_SAMPLED = (
+    "theta",
+    "theta_rate",
+    "base",
+    "base_rate",
+    "end_effector",
+    "center_of_mass",
+    "link_poses",
+    "momentum",
+    "end_effectors",
+)
 
 
 def _tail(m: Trajectory) -> Trajectory:
-    return Trajectory(m.t[1:], **{name: getattr(m, name)[1:] for name in _SAMPLED}, angular_momentum=m.angular_momentum)
+    fields = {name: getattr(m, name) for name in _SAMPLED}
+    tails: dict[str, Any] = {name: None if value is None else value[1:] for name, value in fields.items()}
+    return Trajectory(m.t[1:], **tails, angular_momentum=m.angular_momentum)
 
 
 def robustness(

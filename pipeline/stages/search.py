@@ -335,9 +335,10 @@ def search_loop(
     success, message = outcome.success, outcome.message
     if success and check.crosses_singularity:
         success = False
+        label, unit = margin_label(arm.n, arm.jacobian_rows), margin_unit(arm.n, arm.jacobian_rows)
         message = (
-            f"the converged loop meets a dynamic singularity (min |{margin_label(arm.n)}| = "
-            f"{check.singularity_margin:.3e} {margin_unit(arm.n)} < {SINGULAR_THRESHOLD:g} or a sign change)"
+            f"the converged loop meets a dynamic singularity (min |{label}| = "
+            f"{check.singularity_margin:.3e} {unit} < {SINGULAR_THRESHOLD:g} or a sign change)"
         )
     elif success and settings.target_zeta == 0 and turn is None and not check.encloses_curvature_zero:
         success = False

@@ -150,7 +150,7 @@ def evaluate(
         check,
         start_clearance(arm, loop.start, loop.plane),
         settings.min_clearance,
-        margin_label(arm.n),
+        margin_label(arm.n, arm.jacobian_rows),
     )
 
 

@@ -67,7 +67,7 @@ def base_rhs(
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta, rate = drive.at(t)
-        v = arm.base_velocity_map_at(theta, y[2]) @ rate
+        v = arm.base_velocity_map_and_jacobian_at(theta, y[2])[0] @ rate
         return v + spin_twist(arm, theta, y, com, momentum) if momentum else v
 
     return rhs

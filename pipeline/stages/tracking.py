@@ -31,7 +31,7 @@ from scipy.optimize import least_squares
 
 from ..errors import StageError
 from ..model.arm import FreeFloatingArm
-from ..model.singularity import margin_label, singularity_margin
+from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..settings import TrackingSettings
 from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
 from .paths import LoopImage, WorkspacePath
@@ -40,6 +40,30 @@ from .trajectory import DIFFERENTIATION_STEP, Trajectory, converged_rates, sampl
 
 RHS_BUDGET = 200_000  #: right-hand sides one cycle may take before the stage gives up
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m²/rad² (n = 2) or m/rad (n > 2)
+
+
+@dataclass(frozen=True)
+class TrackedEndEffectors:
+    """Which end effectors a tracking task moves: ``tracked`` follows x_d; the ``held`` ones keep zero
+    velocity (their J_G rows join the task with ẋ = 0); every other one is free (moved only through the
+    pseudoinverse's null space). Indices into the arm's end effectors."""
+
+    tracked: int = 0
+    held: tuple[int, ...] = ()
+
+    @classmethod
+    def of(cls, arm: FreeFloatingArm, settings: TrackingSettings) -> TrackedEndEffectors:
+        names = arm.end_effectors
+        return cls(names.index(settings.end_effector or names[0]), tuple(names.index(h) for h in settings.hold or ()))
+
+    @property
+    def rows(self) -> list[int]:
+        """The task's rows of the stacked J_G (two per end effector)."""
+        return [r for e in (self.tracked, *self.held) for r in (2 * e, 2 * e + 1)]
+
+    def velocity(self, xdot: np.ndarray) -> np.ndarray:
+        """The task velocity: ẋ_d for the tracked end effector, zero for the held ones [m/s]."""
+        return np.concatenate([xdot, np.zeros(2 * len(self.held))]) if self.held else xdot
 
 
 @dataclass(frozen=True)
@@ -82,6 +106,11 @@ class TrackingResult:
     stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
     rhs_evaluations: int
     correction: CycleCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
+    end_effector: str | None = None  #: the end effector that tracked the path (None: the arm has one)
+    end_effector_index: int = 0  #: its index among the arm's end effectors (the trajectory's end_effectors)
+    held: tuple[str, ...] = ()  #: the end effectors held still
+    margin_quantity: str = "det J_G"  #: what min_singularity_margin is, of the task's rows
+    margin_unit: str = "m²/rad²"
 
     @property
     def theta0_change_per_cycle(self) -> np.ndarray:
@@ -112,13 +141,28 @@ class TrackingResult:
             "stop": None if self.stop is None else self.stop.to_json(),
             "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
             "correction": None if self.correction is None else self.correction.to_json(),
+        } | ({} if self.end_effector is None else self._task_json())
+
+    def _task_json(self) -> dict[str, Any]:
+        """Which end effector tracked, which were held, and what min_singularity_margin measures (the task's
+        rows of J_G, not the whole stack)."""
+        return {
+            "end_effector": self.end_effector,
+            "held": list(self.held),
+            "singularity_margin": {"quantity": self.margin_quantity, "unit": self.margin_unit},
         }
 
 
 def start_on_path(
-    arm: FreeFloatingArm, path: WorkspacePath, theta: ArrayLike, base0: ArrayLike, held: ArrayLike = ()
+    arm: FreeFloatingArm,
+    path: WorkspacePath,
+    theta: ArrayLike,
+    base0: ArrayLike,
+    held: ArrayLike = (),
+    end_effector: int = 0,
 ) -> np.ndarray:
-    """Joints near ``theta`` [rad] that put the end effector on x_d(0), the base at ``base0``.
+    """Joints near ``theta`` [rad] that put end effector ``end_effector`` (an index) on x_d(0), the base at
+    ``base0``.
 
     The joints in ``held`` keep their angles when at least two others remain; the others are solved
     for by ``scipy.optimize.least_squares`` from ``theta``, to 1e-12 m.
@@ -131,7 +175,7 @@ def start_on_path(
     def miss(q: np.ndarray) -> np.ndarray:
         trial = theta.copy()
         trial[free] = q
-        return arm.end_effector_position(trial, base0) - target
+        return arm.kinematics(trial, base0).end_effectors[end_effector] - target
 
     fit = least_squares(miss, theta[free], xtol=1e-15, ftol=1e-15, gtol=1e-15)
     if not np.linalg.norm(fit.fun) <= 1e-12:
@@ -143,14 +187,18 @@ def start_on_path(
     return theta
 
 
-def pseudoinverse_rhs(arm: FreeFloatingArm, path: WorkspacePath) -> Callable[[float, np.ndarray], np.ndarray]:
+def pseudoinverse_rhs(
+    arm: FreeFloatingArm, path: WorkspacePath, end_effector: int = 0
+) -> Callable[[float, np.ndarray], np.ndarray]:
     r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
     \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
-    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays)."""
+    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays), J_G the rows of end effector
+    ``end_effector`` (an index)."""
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta0, *theta = y.tolist()
-        g, jx, jy = arm.connection_and_jacobian_rows_at(theta, theta0)
+        g, _, _, jacobian = arm.rows_at(theta, theta0)
+        jx, jy = jacobian[2 * end_effector], jacobian[2 * end_effector + 1]
         vx, vy = path.velocity(t)
         p = r = s = 0.0
         for a, b in zip(jx, jy):
@@ -226,6 +274,8 @@ def track(
     real = plant if plant is not None else arm
     com = real.kinematics(np.asarray(theta_start, float), base0).center_of_mass
     law = tracking_law(arm, path, theta_start, settings)
+    task = TrackedEndEffectors.of(arm, settings)
+    rows = task.rows
     correction = (
         CycleCorrection(settings.correction_tolerance, settings.max_turn)
         if isinstance(law, Repetitive) and settings.correct and arm.n > 2
@@ -233,31 +283,32 @@ def track(
     )
 
     def rhs_of(law: TrackingLaw, system: FreeFloatingArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
-        if isinstance(law, Pseudoinverse) and not gain and system is None and not momentum:
-            return pseudoinverse_rhs(arm, path)
+        if isinstance(law, Pseudoinverse) and not gain and system is None and not momentum and not task.held:
+            return pseudoinverse_rhs(arm, path, task.tracked)
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             theta0, theta = y[0], y[1:]
-            g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
+            g, j_all = arm.base_velocity_map_and_jacobian_at(theta, theta0)
+            j_g = j_all[rows]
             xdot = np.array(path.velocity(t))
             spin = 0.0
             if gain or momentum:
                 base = real.base_for_center_of_mass(theta, theta0, com)
-                x_e = real.end_effector_position(theta, base)
+                x_e = real.kinematics(theta, base).end_effectors[task.tracked]
                 if gain:
                     xdot = xdot + gain * (path.position(t) - x_e)
                 if momentum:  # the drift the spin gives the end effector, taken out of what the joints must do
                     spin = momentum / float(real.locked_inertia(theta))
                     xdot = xdot - spin * np.array([-(x_e[1] - com[1]), x_e[0] - com[0]])
-            rate = law.rates(t, theta, j_g, xdot)
-            g0 = g[2] if system is None else system.base_velocity_map_at(theta, theta0)[2]
+            rate = law.rates(t, theta, j_g, task.velocity(xdot))
+            g0 = g[2] if system is None else system.base_velocity_map_and_jacobian_at(theta, theta0)[0][2]
             return np.concatenate([[g0 @ rate + spin], rate])
 
         return rhs
 
     def singular(t: float, y: np.ndarray) -> float:
         _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
-        return abs(float(singularity_margin(j_g))) - singular_threshold
+        return abs(float(singularity_margin(j_g[rows]))) - singular_threshold
 
     singular.terminal = True  # type: ignore[attr-defined]
     singular.direction = -1  # type: ignore[attr-defined]
@@ -307,7 +358,7 @@ def track(
                     ys = sol.sol(tau * period)
                     theta_s = ys[1:].T
                     rate_s = np.array([rhs_of(law, None)(t, yk)[1:] for t, yk in zip(tau * period, ys.T)])
-                shape = null_shape(arm, theta_s, rate_s)
+                shape = null_shape(arm, theta_s, rate_s, rows)
                 if shape is None:
                     correction = None
                 else:
@@ -340,8 +391,8 @@ def track(
             t_hit,
             float(y_hit[0]),
             tuple(float(x) for x in y_hit[1:]),
-            float(singularity_margin(j_hit)),
-            margin_label(arm.n),
+            float(singularity_margin(j_hit[rows])),
+            margin_label(arm.n, len(rows)),
         )
         success, message = False, stop.message
     elif last.status != 0:
@@ -365,7 +416,7 @@ def track(
     traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], momentum)
     reference = path.position(times)
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
-    margins = singularity_margin(arm.generalized_jacobian(traj.theta))
+    margins = singularity_margin(arm.generalized_jacobian(traj.theta)[:, rows])
     return TrackingResult(
         name=name,
         law=law.name,
@@ -376,17 +427,23 @@ def track(
         gain=gain,
         trajectory=traj,
         reference=reference,
-        tracking_error=np.linalg.norm(traj.end_effector - reference, axis=1),
+        tracking_error=np.linalg.norm(traj.end_effector_path(task.tracked) - reference, axis=1),
         state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
         min_singularity_margin=float(np.min(np.abs(margins))),
         stop=stop,
         rhs_evaluations=int(sum(s.nfev for s in segments)),
         correction=correction,
+        end_effector=arm.end_effectors[task.tracked] if len(arm.end_effectors) > 1 else None,
+        end_effector_index=task.tracked,
+        held=tuple(arm.end_effectors[h] for h in task.held),
+        margin_quantity=margin_label(arm.n, len(rows)),
+        margin_unit=margin_unit(arm.n, len(rows)),
     )
 
 
 __all__ = [
     "SingularityStop",
+    "TrackedEndEffectors",
     "TrackingResult",
     "pseudoinverse_rhs",
     "start_on_path",

@@ -101,11 +101,16 @@ class Trajectory:
     theta_rate: np.ndarray  #: (T, n)
     base: np.ndarray  #: (T, 3) x0, y0, θ0
     base_rate: np.ndarray  #: (T, 3) d/dt of the integrated base pose
-    end_effector: np.ndarray  #: (T, 2)
+    end_effector: np.ndarray  #: (T, 2) the first end effector
     center_of_mass: np.ndarray  #: (T, 2)
     link_poses: np.ndarray  #: (T, L, 3) x, y, yaw of each body frame
     momentum: np.ndarray  #: (T, 3) px, py, Lz from Pinocchio's computeCentroidalMomentum
     angular_momentum: float = 0.0  #: L0, the Lz the motion must keep [kg·m²/s] (px and py must stay 0)
+    end_effectors: np.ndarray | None = None  #: (T, k, 2) every end effector in order (None: the first alone)
+
+    def end_effector_path(self, index: int) -> np.ndarray:
+        """(T, 2) the path of end effector ``index`` [m]."""
+        return self.end_effector if self.end_effectors is None else self.end_effectors[:, index]
 
     @property
     def max_momentum(self) -> float:
@@ -146,4 +151,5 @@ def sample_trajectory(
         kin.link_poses,
         momentum,
         float(angular_momentum),
+        kin.end_effectors if kin.end_effectors.shape[-2] > 1 else None,
     )

@@ -125,6 +125,6 @@ def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
     from ..model.arm import FreeFloatingArm
     from ..stages.maps import curvature_map
 
-    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effector), spec.theta, spec.plane, spec.maps)
+    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effectors), spec.theta, spec.plane, spec.maps)
     atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
     return atlas

@@ -92,9 +92,9 @@ def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
     from ..model.arm import FreeFloatingArm
 
     tasks = spec.tasks()
-    arms: dict[tuple[Path, str], Any] = {}
+    arms: dict[tuple[Path, tuple[str, ...]], Any] = {}
     for index, task in tasks:
-        key = (task.urdf, task.robot.end_effector)
+        key = (task.urdf, task.robot.end_effectors)
         if key not in arms:
             arms[key] = FreeFloatingArm(*key)
         arm = arms[key]

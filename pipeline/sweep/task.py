@@ -40,7 +40,7 @@ def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 @functools.lru_cache(maxsize=8)
-def _arm(urdf: Path, end_effector: str, content: bytes, thread: int) -> Any:
+def _arm(urdf: Path, end_effector: tuple[str, ...], content: bytes, thread: int) -> Any:
     """The arm of a URDF as it reads now (``content``: its bytes, so that an edited file is loaded
     again), loaded once per worker thread rather than once per task (a tenth of an atlas task). One
     per thread: a worker with several threads runs tasks side by side, and an arm's Pinocchio data is
@@ -56,7 +56,7 @@ def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
     from ..run.experiment import build, run_stages
 
     try:
-        arm = _arm(spec.urdf, spec.robot.end_effector, spec.urdf.read_bytes(), threading.get_ident())
+        arm = _arm(spec.urdf, spec.robot.end_effectors, spec.urdf.read_bytes(), threading.get_ident())
         res = build(spec, arm)
     except PipelineError as exc:
         return {"status": "failed", "error": str(exc)}

@@ -41,7 +41,7 @@ def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
         # the whole map: with the base moving at G θ̇, Pinocchio's centroidal momentum is zero
         rates = RNG.normal(size=params.n)
         momentum = arm.momentum(
-            theta, np.array([0.2, -0.1, theta0]), arm.base_velocity_map_at(theta, theta0) @ rates, rates
+            theta, np.array([0.2, -0.1, theta0]), arm.base_velocity_map_and_jacobian_at(theta, theta0)[0] @ rates, rates
         )
         np.testing.assert_allclose(momentum, 0.0, atol=1e-10)
 

@@ -47,33 +47,23 @@ def test_non_planar_or_unphysical(capsys, tmp_path, edit, needle):
     assert needle in _urdf_error(capsys, path)
 
 
-@pytest.mark.parametrize("jtype", ["prismatic", "floating", "planar"])
+@pytest.mark.parametrize("jtype", ["floating", "planar"])
 def test_joint_types_that_are_not_allowed(capsys, tmp_path, jtype):
     params = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["revolute", jtype]})
     err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
     assert f"joint 'joint2': type '{jtype}' is not allowed" in err
 
 
+def test_a_prismatic_joint_is_refused_by_name(capsys, tmp_path):
+    params = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["revolute", "prismatic"]})
+    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
+    assert "joint 'joint2': a prismatic joint is not supported" in err and 'type="fixed"' in err
+
+
 def test_joint_origin_that_is_not_three_numbers(capsys, tmp_path):
     path = write_urdf(PAPER, tmp_path / "arm.urdf")
     path.write_text(path.read_text().replace('origin xyz="1.0 0.0 0"', 'origin xyz="1.0"', 1))
     assert "joint 'joint2' origin xyz: '1.0' is not a list of 3 finite numbers" in _urdf_error(capsys, path)
-
-
-def test_branching_tree(capsys, tmp_path):
-    params = type(PAPER)(
-        **{
-            **PAPER.__dict__,
-            "extra_joint_xml": (
-                '<link name="side"><inertial><mass value="1"/>'
-                '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
-                '</inertial></link><joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>'
-                '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-            ),
-        }
-    )
-    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
-    assert "link 'link1' branches" in err
 
 
 def test_missing_end_effector(capsys):

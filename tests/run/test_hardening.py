@@ -91,7 +91,7 @@ def test_a_start_outside_the_joint_limits_is_a_spec_error(capsys, tmp_path, no_f
 @pytest.mark.parametrize(
     "old, new, needle",
     [
-        ('type="revolute"', 'type="prismatic"', "joint 'joint1': type 'prismatic' is not allowed"),
+        ('type="revolute"', 'type="prismatic"', "joint 'joint1': a prismatic joint is not supported"),
         ('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', "joint 'joint1': axis 1 0 0 is not along ±z"),
         ('<mass value="10"/>', '<mass value="0"/>', "mass must be between 1e-06 and 1e+09 kg"),
     ],
@@ -116,7 +116,6 @@ def test_a_run_on_a_bad_urdf_is_refused_before_any_process_starts(capsys, tmp_pa
         ),
         (lambda t: re.sub(r'ixx="[^"]*"', 'ixx="-0.5"', t, count=1), "not positive semi-definite"),
         (lambda t: re.sub(r'ixy="0"', 'ixy="50"', t, count=1), "not positive semi-definite"),
-        (lambda t: re.sub(r'iyy="[^"]*"', 'iyy="1000"', t, count=1), "break the triangle inequality"),
         (lambda t: t.replace('lower="-10" upper="10"', 'lower="10" upper="-10"', 1), "must be below upper"),
         (lambda t: t.replace('<joint name="joint2"', '<joint name="joint1"', 1), "joint 'joint1' is declared twice"),
         (

@@ -22,17 +22,25 @@ from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
 
 from arms import OFFSET, PAPER, THREE, closed_form_zeta, plant_params, write_urdf
-from specs import SHORT, read_mcap, write_spec
+from specs import ROOT, SHORT, read_mcap, write_spec
+from trees import random_tree, write_tree_urdf
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 
 
-@pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
+@pytest.mark.parametrize("params", [PAPER, OFFSET, THREE, "dual_arm", "tree"], ids=str)
 def test_the_mjcf_has_pinocchios_mass_matrix(tmp_path, params):
-    """MuJoCo's M(q) of the generated model equals Pinocchio's (CRBA) of the URDF on the planar dofs."""
+    """MuJoCo's M(q) of the generated model equals Pinocchio's (CRBA) of the URDF on the planar dofs; for trees
+    (whose Pinocchio velocity order is not the depth-first one), in the arm's own joint order."""
     import mujoco
 
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    if params == "dual_arm":
+        arm = FreeFloatingArm(ROOT / "robots" / "dual_arm.urdf", ["right_tool", "left_tool"])
+    elif params == "tree":
+        tree = random_tree(np.random.default_rng(11), 5)
+        arm = FreeFloatingArm(write_tree_urdf(tree, tmp_path / "tree.urdf"), ["tool1", "tool2"])
+    else:
+        arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
     plant = MujocoArm(arm)
     rng = np.random.default_rng(7)
     for _ in range(5):
@@ -47,8 +55,10 @@ def test_the_mjcf_has_pinocchios_mass_matrix(tmp_path, params):
         c, s = np.cos(base[2]), np.sin(base[2])
         frame = np.eye(arm.model.nv)
         frame[:2, :2] = [[c, s], [-s, c]]  # world (ẋ, ẏ) → base-frame (v_x, v_y)
-        order = np.r_[0:3, plant.v]
-        np.testing.assert_allclose(mass[np.ix_(order, order)], frame.T @ reference @ frame, rtol=1e-10, atol=1e-10)
+        order, columns = np.r_[0:3, plant.v], np.r_[0:3, arm.velocity_columns]
+        np.testing.assert_allclose(
+            mass[np.ix_(order, order)], (frame.T @ reference @ frame)[np.ix_(columns, columns)], rtol=1e-10, atol=1e-10
+        )
 
 
 @pytest.fixture(scope="module")
