@@ -393,7 +393,7 @@ def figure_repetitive(res: StageResults, path: Path) -> None:
     ax.axhline(c.tolerance, color="k", ls=":", lw=1, label="tolerance")
     ax.set(xlabel="cycle", ylabel="[rad]", title=f"C_W from the tracking start, {len(c.cycles)} cycles")
     ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, fontsize=8, frameon=False)
-    amp.plot(k, [x.amplitude for x in c.cycles], "o-", ms=3)
+    amp.plot(k, [x.parameter for x in c.cycles], "o-", ms=3)
     amp.set(
         xlabel="cycle",
         ylabel="amplitude a of the null-space shape [rad]",

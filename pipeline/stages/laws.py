@@ -16,7 +16,8 @@ motion repeats.
   redundant coordinate at the rate K_θ but cannot return the base angle: a start off the loop leaves a
   base offset Δ behind, and with it a drift of about cΔ per cycle (the three-link arm: c ≈ 0.03).
 
-**Cycle-to-cycle correction** (:class:`CycleCorrection`). The base attitude is measured once per
+**Cycle-to-cycle correction** (:class:`~pipeline.stages.correction.SecantCorrection`, with the amplitude
+as its parameter). The base attitude is measured once per
 cycle. An excursion δ(t) of the joints that vanishes at the cycle's ends turns the base, to first
 order, by :math:`\int \delta^T F\,\dot\theta\,dt` (Stokes on the strip between the two paths). Of
 the null-space excursions the one that turns it most per radian is
@@ -42,12 +43,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 
 from ..model.arm import FreeFloatingArm
+from .correction import SecantCorrection
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), θ̇_r(t) [rad, rad/s]
 
@@ -161,105 +163,19 @@ SLOPE_STEP = 1e-2  #: rad of amplitude, the central difference of the model's sl
 SECANT_TRUST = 5.0  #: a measured secant slope is used within this factor of the model's
 
 
-@dataclass(frozen=True)
-class CorrectionCycle:
-    """One cycle of the correction, as measured."""
-
-    cycle: int  #: 0-based
-    amplitude: float  #: a run in this cycle, rad
-    theta0_change: float  #: measured Δθ0 over the cycle, rad
-    attitude_error: float  #: θ0 − θ0(0) at the cycle's end, rad
-    phase: str  #: "repeat" (aiming at Δθ0 = 0) or "reorient" (aiming at −e)
-
-
-@dataclass
-class CycleCorrection:
-    """The cycle-to-cycle correction of the module doc, one :meth:`update` per measured cycle."""
-
-    tolerance: float  #: |Δθ0| per cycle, and |e|, to reach, rad
-    max_turn: float  #: the largest turn a reorienting cycle aims at, rad
-    model_slope: float = 0.0  #: ∂Δθ0/∂a on the model, rad/rad
-    slope: float = 0.0  #: the slope in use (the model's, then measured secants)
-    phase: str = "repeat"
-    repeat_cycle: int | None = None  #: cycles after which |Δθ0| ≤ tolerance first
-    reoriented_cycle: int | None = None  #: cycles after which |e| ≤ tolerance too
-    cycles: list[CorrectionCycle] = field(default_factory=list)
-
-    def start(self, model_slope: float) -> None:
-        self.model_slope = self.slope = float(model_slope)
-
-    def aim(self, attitude_error: float) -> float:
-        """The turn the next cycle should give, rad."""
-        if self.phase == "repeat":
-            return 0.0
-        return -max(-self.max_turn, min(self.max_turn, attitude_error))
-
-    def update(self, amplitude: float, change: float, attitude_error: float, predicted: float | None = None) -> float:
-        """Record a measured cycle (its amplitude [rad], Δθ0 and e [rad]) and return the next amplitude.
-
-        The next cycle's Δθ0 at this amplitude is taken to be this cycle's, or ``predicted`` (the
-        model's, from this cycle's end: the first step, whose measured cycle carries the start's transient).
-        """
-        k = len(self.cycles)
-        self.cycles.append(CorrectionCycle(k, float(amplitude), float(change), float(attitude_error), self.phase))
-        if self.phase == "repeat" and abs(change) <= self.tolerance:
-            self.phase, self.repeat_cycle = "reorient", k + 1
-        if self.phase == "reorient" and self.reoriented_cycle is None and abs(attitude_error) <= self.tolerance:
-            self.reoriented_cycle = k + 1
-        if k >= 2:  # a secant from the last two measured cycles (the first carries the start's transient)
-            prev = self.cycles[-2]
-            da = amplitude - prev.amplitude
-            if abs(da) > 1e-9 * max(1.0, abs(amplitude)):
-                secant = (change - prev.theta0_change) / da
-                ratio = secant / self.model_slope
-                if 1.0 / SECANT_TRUST <= ratio <= SECANT_TRUST:
-                    self.slope = secant
-        if not self.slope:  # no slope yet (a single cycle): nothing to correct with
-            return amplitude
-        expected = predicted if predicted is not None else change
-        return amplitude + (self.aim(attitude_error) - expected) / self.slope
-
-    @property
-    def summary(self) -> str:
-        """When the motion repeated and when the attitude came back, in words."""
-        if not self.cycles:
-            return "no cycle measured"
-        last = self.cycles[-1]
-        text = (
-            f"repeats (|Δθ0| ≤ {self.tolerance:g} rad) after {self.repeat_cycle} cycles"
-            if self.repeat_cycle
-            else f"not yet repeating after {len(self.cycles)} cycles (|Δθ0| {abs(last.theta0_change):.1e} rad)"
-        )
-        text += (
-            f", attitude back after {self.reoriented_cycle}"
-            if self.reoriented_cycle
-            else f", attitude error {last.attitude_error:.1e} rad left"
-        )
-        return f"{text}; last cycle's Δθ0 {last.theta0_change:.1e} rad"
-
-    def to_json(self) -> dict[str, Any]:
-        last = self.cycles[-1] if self.cycles else None
-        return {
-            "tolerance": self.tolerance,
-            "max_turn": self.max_turn,
-            "repeat_cycle": self.repeat_cycle,
-            "reoriented_cycle": self.reoriented_cycle,
-            "model_slope": self.model_slope,
-            "theta0_drift_per_cycle": None if last is None else last.theta0_change,
-            "final_attitude_error": None if last is None else last.attitude_error,
-            "amplitude": [c.amplitude for c in self.cycles],
-            "theta0_change": [c.theta0_change for c in self.cycles],
-            "attitude_error": [c.attitude_error for c in self.cycles],
-        }
+def amplitude_correction(tolerance: float, max_turn: float) -> SecantCorrection:
+    """The secant correction of the null-space amplitude a [rad]: its first cycle (which starts off the
+    periodic motion) left out of the secants, secants trusted within :data:`SECANT_TRUST` of the model's
+    slope, none from amplitude steps under 1e-9 rad."""
+    return SecantCorrection(tolerance, max_turn, first_secant=2, trust=SECANT_TRUST, min_step=1e-9)
 
 
 __all__ = [
-    "CorrectionCycle",
-    "CycleCorrection",
     "NullShape",
     "Pseudoinverse",
     "Repetitive",
     "TrackingLaw",
+    "amplitude_correction",
     "null_shape",
     "resolved_rates",
 ]

@@ -4,11 +4,12 @@ A loop found on the model is holonomic for the model. On the plant (the arm as i
 joint loop turns the base by ζ_plant(loop) per cycle: the **open-loop drift**. Tracking the
 model's C_W with the model's J_G⁺ drifts too.
 
-**Cycle-to-cycle correction.** Only the base attitude is measured, once per cycle (a star
-tracker), so only Δθ0 of each cycle is known: ζ_plant of the loop just run. The loop moves along
-one line of the family's constant-area chart, x(s) = x₀ + s d, with d the direction of the
-model's exact ∇ζ at x₀; along it ζ_plant(s) is a smooth function of one variable, and secant
-steps (the slope started from the model's |∇ζ|, then updated from each pair of measured cycles)
+**Cycle-to-cycle correction** (:class:`~pipeline.stages.correction.SecantCorrection`, with the step s
+as its parameter). Only the base attitude is measured, once per cycle (a star tracker), so only Δθ0
+of each cycle is known: ζ_plant of the loop just run. The loop moves along one line of the family's
+constant-area chart, x(s) = x₀ + s d, with d the direction of the model's exact ∇ζ at x₀; along it
+ζ_plant(s) is a smooth function of one variable, and secant steps (the slope started from the
+model's |∇ζ|, then updated from each pair of measured cycles)
 
 .. math:: s_{k+1} = s_k - \frac{\Delta\theta_{0,k} - \zeta^*_k}{\sigma_k}, \qquad
           \sigma_{k+1} = \frac{\Delta\theta_{0,k+1} - \Delta\theta_{0,k}}{s_{k+1} - s_k}
@@ -32,32 +33,11 @@ from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_gradient
 from ..model.arm import FreeFloatingArm
 from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
+from .correction import MeasuredCycle, SecantCorrection
 from .paths import LoopImage
 from .simulation import CycleSimulationResult, simulate_cycles
 from .tracking import TrackingResult, track
 from .trajectory import Trajectory
-
-
-@dataclass(frozen=True)
-class CorrectedCycle:
-    """One cycle of the correction, as it was run on the plant."""
-
-    index: int  #: 1-based
-    phase: str  #: "holonomic" (driving Δθ0 to 0) or "reorient" (removing the attitude error)
-    loop: PlaneLoop
-    target: float  #: ζ* of the cycle, rad
-    theta0_change: float  #: the measured Δθ0 of the cycle, rad
-    attitude_error: float  #: θ0 − θ0(0) after the cycle, rad
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "cycle": self.index,
-            "phase": self.phase,
-            **self.loop.describe(),
-            "target": self.target,
-            "theta0_change": self.theta0_change,
-            "attitude_error": self.attitude_error,
-        }
 
 
 @dataclass
@@ -66,13 +46,25 @@ class RobustnessResult:
 
     open_loop: CycleSimulationResult  #: the model's loop, run on the plant
     tracking: TrackingResult  #: the model's C_W tracked on the plant with the model's J_G⁺
-    cycles: list[CorrectedCycle] = field(default_factory=list)
-    holonomic_cycles: int | None = None  #: cycles until |Δθ0| ≤ tolerance (None: not reached)
+    correction: SecantCorrection  #: the cycle-to-cycle correction, each cycle as measured
+    loops: list[PlaneLoop] = field(default_factory=list)  #: the loop of each corrected cycle
     corrected: Trajectory | None = None  #: every corrected cycle, end to end
-    tolerance: float = 1e-10
     engine: str = "kinematic"  #: how the plant's cycles were run: "kinematic" or "mujoco"
 
     section: ClassVar[str] = "robustness"
+
+    @property
+    def cycles(self) -> list[MeasuredCycle]:
+        return self.correction.cycles
+
+    @property
+    def holonomic_cycles(self) -> int | None:
+        """Cycles until |Δθ0| ≤ tolerance (None: not reached)."""
+        return self.correction.repeat_cycle
+
+    @property
+    def tolerance(self) -> float:
+        return self.correction.tolerance
 
     @property
     def theta0_drift_per_cycle(self) -> float:
@@ -107,7 +99,17 @@ class RobustnessResult:
                 "total_cycles": len(self.cycles),
                 "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
                 "final_attitude_error": self.final_attitude_error,
-                "loops": [c.to_json() for c in self.cycles],
+                "loops": [
+                    {
+                        "cycle": c.index,
+                        "phase": c.phase,
+                        **loop.describe(),
+                        "target": c.target,
+                        "theta0_change": c.theta0_change,
+                        "attitude_error": c.attitude_error,
+                    }
+                    for c, loop in zip(self.cycles, self.loops)
+                ],
             },
         }
 
@@ -140,49 +142,32 @@ def correct_cycles(
     period: float = 1.0,
     samples_per_cycle: int = 40,
     plant_cycles: PlantCycles | None = None,
-) -> tuple[list[CorrectedCycle], int | None, Trajectory | None]:
-    """The cycle-to-cycle correction of the module doc: the cycles run, the cycle at which the loop
-    became holonomic on the plant, and the plant's motion over all of them. ``plant_cycles`` runs
-    the plant (default: :func:`kinematic_plant`)."""
+) -> tuple[SecantCorrection, list[PlaneLoop], Trajectory | None]:
+    """The cycle-to-cycle correction of the module doc: the correction (each cycle as measured, and
+    when the loop became holonomic on the plant), the loop of each cycle, and the plant's motion over
+    all of them. ``plant_cycles`` runs the plant (default: :func:`kinematic_plant`)."""
     run = plant_cycles or kinematic_plant(plant, period, samples_per_cycle)
     family = loop.make_family()
     chart = family.chart(loop.params, "log")
     grad = zeta_gradient(model, family, loop.params).gradient @ chart.jacobian(chart.x0)
     direction = grad / np.linalg.norm(grad)
-    slope = float(np.linalg.norm(grad))  # dζ/ds along d, from the model
-    s, previous = 0.0, None
+    correction = SecantCorrection(settings.tolerance, settings.max_turn)
+    correction.start(float(np.linalg.norm(grad)))  # dζ/ds along d, from the model
+    s, attitude = 0.0, 0.0
     base = np.asarray(base0, float)
-    attitude, holonomic_at, cycles, motions = 0.0, None, [], []
+    loops, motions = [], []
     for k in range(1, settings.correction_cycles + 1):
-        phase = "holonomic" if holonomic_at is None else "reorient"
-        target = _target(holonomic_at, attitude, settings)
         current = family.loop(chart.params(chart.x0 + s * direction))
         sim = run(current, base, 1, f"correction_{k}")
         change = float(sim.theta0_change_per_cycle[0])  # the star tracker's reading, once per cycle
         attitude += change
         base = sim.trajectory.base[-1]
-        cycles.append(CorrectedCycle(k, phase, current, target, change, attitude))
+        loops.append(current)
         motions.append(sim.trajectory)
-        if phase == "holonomic" and abs(change) <= settings.tolerance:
-            holonomic_at = k
-        if holonomic_at is not None and abs(attitude) <= settings.tolerance:
+        s = correction.update(s, change, attitude)  # the secant step onto ζ_plant(s) = the next target
+        if correction.done:
             break
-        if previous is not None and abs(s - previous[0]) > 1e-15:
-            secant = (change - previous[1]) / (s - previous[0])
-            if np.isfinite(secant) and secant != 0.0:
-                slope = secant
-        previous = (s, change)
-        s -= (
-            change - _target(holonomic_at, attitude, settings)
-        ) / slope  # the secant step onto ζ_plant(s) = the next cycle's target
-    return cycles, holonomic_at, _joined(motions, period)
-
-
-def _target(holonomic_at: int | None, attitude: float, settings: RobustnessSettings) -> float:
-    """ζ* of the next cycle: 0 until the loop is holonomic on the plant, then −(attitude error), clamped."""
-    if holonomic_at is None:
-        return 0.0
-    return float(np.clip(-attitude, -settings.max_turn, settings.max_turn))
+    return correction, loops, _joined(motions, period)
 
 
 def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:
@@ -246,8 +231,8 @@ def robustness(
         "C_W_on_plant",
         plant=plant,
     )
-    cycles, holonomic_at, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle, run)
-    return RobustnessResult(open_loop, tracked, cycles, holonomic_at, motion, settings.tolerance, engine)
+    correction, loops, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle, run)
+    return RobustnessResult(open_loop, tracked, correction, loops, motion, engine)
 
 
-__all__ = ["CorrectedCycle", "RobustnessResult", "correct_cycles", "robustness"]
+__all__ = ["RobustnessResult", "correct_cycles", "robustness"]

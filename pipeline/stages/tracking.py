@@ -33,7 +33,8 @@ from ..errors import StageError
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..settings import TrackingSettings
-from .laws import SHAPE_NODES, SLOPE_STEP, CycleCorrection, Pseudoinverse, Repetitive, TrackingLaw, null_shape
+from .correction import SecantCorrection
+from .laws import SHAPE_NODES, SLOPE_STEP, Pseudoinverse, Repetitive, TrackingLaw, amplitude_correction, null_shape
 from .paths import LoopImage, WorkspacePath
 from .simulation import ATOL, RTOL
 from .trajectory import DIFFERENTIATION_STEP, Trajectory, converged_rates, sample_trajectory
@@ -105,7 +106,7 @@ class TrackingResult:
     min_singularity_margin: float  #: smallest |margin| at the samples (m²/rad² or m/rad)
     stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
     rhs_evaluations: int
-    correction: CycleCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
+    correction: SecantCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
     end_effector: str | None = None  #: the end effector that tracked the path (None: the arm has one)
     end_effector_index: int = 0  #: its index among the arm's end effectors (the trajectory's end_effectors)
     held: tuple[str, ...] = ()  #: the end effectors held still
@@ -277,7 +278,7 @@ def track(
     task = TrackedEndEffectors.of(arm, settings)
     rows = task.rows
     correction = (
-        CycleCorrection(settings.correction_tolerance, settings.max_turn)
+        amplitude_correction(settings.correction_tolerance, settings.max_turn)
         if isinstance(law, Repetitive) and settings.correct and arm.n > 2
         else None
     )

@@ -6,7 +6,7 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import TrackingSettings
-from pipeline.stages.laws import CycleCorrection
+from pipeline.stages.laws import amplitude_correction
 from pipeline.stages.paths import Circle, LoopImage
 from pipeline.stages.search import search_loop
 from pipeline.stages.tracking import start_on_path, track
@@ -106,7 +106,7 @@ def test_the_correction_alone_makes_a_circle_repeat(three):
 def test_the_cycle_correction_on_a_linear_cycle_map():
     """Δθ0(a, e) = d + c·e + S·a, the slope known to 30 %: secants find S and both phases finish."""
     d, c, s = 3e-4, 0.03, -0.005
-    corr = CycleCorrection(tolerance=1e-10, max_turn=5e-4)
+    corr = amplitude_correction(tolerance=1e-10, max_turn=5e-4)
     corr.start(1.3 * s)
     e, a = 0.0, 0.0
     for _ in range(40):

@@ -44,7 +44,7 @@ def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model
     assert abs(zeta_plant) > 1e-7  # the model's holonomic loop does drift on the plant ...
     np.testing.assert_allclose(result.open_loop.theta0_change_per_cycle, zeta_plant, rtol=1e-8, atol=1e-13)
     assert result.success and result.holonomic_cycles <= 10  # ... and the correction removes it
-    corrected = [c for c in result.cycles if c.phase == "holonomic"][-1].loop
+    corrected = [loop for c, loop in zip(result.cycles, result.loops) if c.phase == "holonomic"][-1]
     assert abs(closed_form_zeta(params, corrected)) <= 1e-10  # holonomic for the plant, by the closed form
     assert abs(result.final_attitude_error) <= 1e-10
     assert corrected.area == pytest.approx(loop.area, rel=1e-12)  # the correction keeps the area
@@ -64,8 +64,8 @@ def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path
         return real(arm, *args, **kw)
 
     monkeypatch.setattr(module, "zeta_gradient", watched)
-    _, holonomic_at, _ = correct_cycles(model, plant, loop, (0.0, 0.0, 0.0), RobustnessSettings())
-    assert holonomic_at is not None and all(arm is model for arm in calls)
+    correction, _, _ = correct_cycles(model, plant, loop, (0.0, 0.0, 0.0), RobustnessSettings())
+    assert correction.repeat_cycle is not None and all(arm is model for arm in calls)
 
 
 def test_open_loop_drift_grows_about_in_proportion_to_small_errors_only(model_and_loop, tmp_path):
