@@ -135,10 +135,12 @@ def tracking_floor(repeat: int) -> dict:
         calls.append((span, y0, events, kw, values, marks, sol.nfev))
         return sol
 
-    stage = _best(lambda: stage_tracking(res), repeat)
+    assert res.search is not None
+    inputs = (res.spec, res.arm, res.search.loop)
+    stage = _best(lambda: stage_tracking(*inputs), repeat)
     tracking_module.solve_ivp = recording
     try:
-        stage_tracking(res)
+        stage_tracking(*inputs)
     finally:
         tracking_module.solve_ivp = real
 

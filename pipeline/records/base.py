@@ -10,15 +10,15 @@ A new recorder is one module with a class that implements :class:`Recorder`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
-if TYPE_CHECKING:  # for annotations only: a recorder's process imports no stage (scipy, Pinocchio)
+if TYPE_CHECKING:
     import numpy as np
 
-    from ..stages.maps import CurvatureMap
-    from ..stages.search import SearchIterates
-    from ..stages.tracking import SingularityStop
-    from ..stages.trajectory import Trajectory
+    from ..results.maps import CurvatureMap
+    from ..results.search import SearchIterates
+    from ..results.tracking import SingularityStop
+    from ..results.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -69,22 +69,6 @@ class LoopCurves:
 
 
 Record = MotionRecord | SearchRecord | MapRecord | LoopCurves | EventRecord
-
-
-class StageResults(Protocol):
-    """What the figures read of a run: each stage's result as it stands (None before the stage has run).
-
-    The run's :class:`~pipeline.run.experiment.ExperimentResult` is one; in a figure worker the same
-    fields arrive as plain namespaces (:func:`pipeline.records.transport.plain`). Typed loosely on
-    purpose: the record layer imports no stage."""
-
-    spec: Any
-    initial_loop: Any
-    maps: Any
-    search: Any
-    simulation: Any
-    tracking: Any
-    robustness: Any
 
 
 class Recorder(Protocol):

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .base import StageResults
+from ..results import StageResults
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,10 @@ about 3.5 s for the paper run on two cores), and none of it is needed until the 
 So a run starts a worker, ``python -m pipeline.records.figure_worker``, which imports matplotlib
 while the stages run and then forks one copy of itself (two workers, one import). After each stage,
 every figure whose inputs are final (:attr:`~pipeline.records.figure_kinds.FigureKind.needs`) is
-queued for them with a pickled copy of the results as plain data
-(:func:`~pipeline.records.transport.plain`: without the arm's Pinocchio model, and with the stages'
-result objects as namespaces of their fields and properties, so that a worker imports neither scipy
-nor Pinocchio to read them); whichever worker is free takes the next figure.
+queued for them with a pickled copy of the results (:class:`~pipeline.results.StageResults`: the
+stages' own result objects, without the arm's Pinocchio model; their modules import neither scipy
+nor Pinocchio, so neither does a worker that reads them); whichever worker is free takes the next
+figure.
 :meth:`FigureWorker.finish` waits for them.
 
 The workers run at a lower priority (``nice`` +10), so they take the cores the run leaves idle, and
@@ -35,8 +35,8 @@ from pathlib import Path
 from pickle import UnpicklingError
 from typing import IO, Any
 
-from .base import StageResults
-from .transport import plain, receive, send, wait_with_cpu
+from ..results import StageResults
+from .transport import receive, send, wait_with_cpu
 
 
 def _draw(res: StageResults, folder: Path, names: list[str]) -> list[Path]:
@@ -215,9 +215,8 @@ class FigureWorker:
         if not self.channels:
             self.pending += names
             return
-        snapshot = plain(res)
         for name in names:
-            self._queue.put((snapshot, self.folder, [name]))
+            self._queue.put((res, self.folder, [name]))
 
     def finish(self, res: StageResults) -> list[Path]:
         """Send what is left, collect the workers' figures (drawing here only those they could not), and

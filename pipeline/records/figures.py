@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
-from .base import StageResults
+from ..results import StageResults
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..loops.family import PlaneLoop
-    from ..stages.tracking import TrackingResult
+    from ..results.tracking import TrackingResult
 
 
 DPI = 110

@@ -54,7 +54,7 @@ from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
 
 if TYPE_CHECKING:
-    from ..stages.maps import CurvatureMap
+    from ..results.maps import CurvatureMap
 
 _COLORS = [(0.6, 0.6, 0.65), (0.2, 0.4, 0.8), (0.9, 0.5, 0.1), (0.2, 0.7, 0.3), (0.7, 0.2, 0.6)]
 

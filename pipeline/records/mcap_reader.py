@@ -27,9 +27,9 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from ..stages.maps import CurvatureMap
-from ..stages.search import SearchIterates
-from ..stages.trajectory import Trajectory
+from ..results.maps import CurvatureMap
+from ..results.search import SearchIterates
+from ..results.trajectory import Trajectory
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
 
 _LEVELS = {2: "Info", 3: "Warning", 4: "Error", 5: "Error"}

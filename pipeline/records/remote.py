@@ -3,7 +3,7 @@
 Writing run.mcap and run.rrd costs the run's own process about as much as the stages it records
 (the Rerun SDK's import alone is about 1 s, MCAP's Python writer about 0.7 s for the paper run).
 So the runner builds each recorder in a child process, ``python -m pipeline.records.remote``, and
-sends it the record items as plain data (:func:`~pipeline.records.transport.plain`) through a
+sends it the record items (numpy-only dataclasses: :mod:`pipeline.records.base`) through a
 pipe, in order; a writer thread does the sending, so a stage never waits for the child to read.
 
 The child imports only the recorder's module (neither scipy nor Pinocchio), runs at ``nice`` +10
@@ -32,7 +32,7 @@ import time
 from typing import IO, Any
 
 from ..errors import PipelineError
-from .transport import plain, receive, send, wait_with_cpu
+from .transport import receive, send, wait_with_cpu
 
 CLOSE_TIMEOUT = 180.0  #: seconds a recorder process may take to finish its file once told to close
 
@@ -61,7 +61,7 @@ class RemoteRecorder:
         self._reader = threading.Thread(target=self._read, args=(self.proc.stdout,), daemon=True)
         self._writer.start()
         self._reader.start()
-        self._calls.put(("build", factory, plain(args), plain(kwargs)))
+        self._calls.put(("build", factory, args, kwargs))
 
     def _write(self, stream: IO[bytes]) -> None:
         while (message := self._calls.get()) is not None:
@@ -88,7 +88,7 @@ class RemoteRecorder:
         child reported, if any."""
         if self._error is not None:
             raise self._error
-        self._calls.put(("call", method, plain(args)))
+        self._calls.put(("call", method, args))
 
     def record(self, item: Any, t0: float) -> None:
         self.call("record", item, t0)

@@ -1,21 +1,17 @@
-"""Results as plain data, over pipes to the run's worker processes (figures, recorders), and the
-CPU those processes used.
+"""Results over pipes to the run's worker processes (figures, recorders), and the CPU those processes used.
 
-A worker receives length-prefixed pickles. What it receives is :func:`plain`: the stage result
-objects become namespaces of their fields and properties, so that unpickling them imports neither
-scipy nor Pinocchio (about 1.6 s per process), only numpy.
+A worker receives length-prefixed pickles of the stages' own result objects and record items: they
+live in :mod:`pipeline.results` and :mod:`pipeline.records.base`, which import numpy and the loop
+families only, so unpickling them imports neither scipy nor Pinocchio (about 1.6 s per process).
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import os
 import pickle
 import struct
 import subprocess
 import time
-from types import SimpleNamespace
 from typing import IO, Any
 
 _HEADER = struct.Struct("<Q")
@@ -58,31 +54,3 @@ def wait_with_cpu(proc: subprocess.Popen[bytes], timeout: float | None = None) -
         if deadline is not None and time.monotonic() > deadline:
             raise subprocess.TimeoutExpired(proc.args, timeout or 0.0)
         time.sleep(0.002)
-
-
-#: modules whose result objects :func:`plain` turns into namespaces (they import scipy or Pinocchio)
-_COMPUTING = ("pipeline.run.experiment", "pipeline.stages.", "pipeline.model.")
-
-
-def plain(obj: Any) -> Any:
-    """``obj`` as a worker reads it, picklable without the computing modules: each dataclass of a stage
-    result (:data:`_COMPUTING`) becomes a ``SimpleNamespace`` of its fields and of its properties'
-    values, the other dataclasses (the record items) are rebuilt from plain fields, lists, tuples and
-    dicts are copied through, the arm models (not dataclasses) are dropped, and the rest (numbers,
-    arrays, the spec, loops) is kept as it is."""
-    cls = type(obj)
-    if cls.__module__.startswith(_COMPUTING):
-        if not dataclasses.is_dataclass(obj):
-            return None  # FreeFloatingArm: no worker reads the model
-        out = SimpleNamespace(**{f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)})
-        for name in {n for k in cls.__mro__ for n, v in vars(k).items() if isinstance(v, property)}:
-            with contextlib.suppress(Exception):  # a property that cannot be read is left out
-                setattr(out, name, plain(getattr(obj, name)))
-        return out
-    if cls.__module__.startswith("pipeline.records.") and dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return dataclasses.replace(obj, **{f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)})
-    if cls in (list, tuple):
-        return cls(plain(x) for x in obj)
-    if cls is dict:
-        return {k: plain(v) for k, v in obj.items()}
-    return obj

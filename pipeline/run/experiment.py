@@ -11,136 +11,33 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
-from ..errors import NoLoopFound, SpecError, StageError
+from ..errors import NoLoopFound, PipelineError, SpecError, StageError
 from ..loops.ellipse import EllipseLoop
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
 from ..model.arm import FreeFloatingArm
 from ..model.plant import perturb_urdf
 from ..records.results import results_dict
-from ..stages.curve import ZetaCurve, trace_zeta_curve
-from ..stages.maps import CurvatureMap, curvature_map
+from ..results import StageResults
+from ..results.maps import CurvatureMap
+from ..results.robustness import RobustnessResult
+from ..results.search import ReferenceLoop, SearchStage
+from ..results.simulation import SimulationStage
+from ..results.tracking import TrackingStage
+from ..stages.curve import trace_zeta_curve
+from ..stages.maps import curvature_map
 from ..stages.net_turn import NetTurn, net_zeta
 from ..stages.paths import Circle, LoopImage
-from ..stages.robustness import RobustnessResult, kinematic_plant, robustness
-from ..stages.search import LoopCheck, LoopSearchResult, check_loop, empty_loop_json, loop_json, search_loop
-from ..stages.selection import Selection, ellipse_of, select_loop
-from ..stages.simulation import CycleSimulationResult, simulate_cycles
-from ..stages.tracking import TrackedEndEffectors, TrackingResult, start_on_path, track
+from ..stages.robustness import kinematic_plant, robustness
+from ..stages.search import check_loop, search_loop
+from ..stages.selection import ellipse_of, select_loop
+from ..stages.simulation import simulate_cycles
+from ..stages.tracking import TrackedEndEffectors, start_on_path, track
 from .spec import Spec, check_against_arm
-
-
-@dataclass(frozen=True)
-class ReferenceLoop:
-    """A published loop (the note's ellipse II), evaluated on this arm."""
-
-    loop: PlaneLoop
-    zeta: float
-    check: LoopCheck
-    net_turn: float | None = None  #: rad per cycle, ζ + L0 ∫ dt/I with angular momentum (else None)
-
-    def to_json(self) -> dict[str, Any]:
-        extra = {} if self.net_turn is None else {"net_turn": self.net_turn}
-        return {**loop_json(self.loop, self.zeta), **extra, "check": self.check.to_json()}
-
-
-@dataclass
-class SearchStage:
-    """The loop search stage: the method's first root, the other method for comparison, the traced
-    ζ = target set, the selected loop, and the reference."""
-
-    section: ClassVar[str] = "loop_search"  #: its key in results.json
-
-    result: LoopSearchResult  #: the method's first root
-    alternative: LoopSearchResult | None
-    reference: ReferenceLoop | None
-    zeta_surface: float | None  #: ζ of the selected loop by the surface integral, rad
-    curve: ZetaCurve | None = None
-    selection: Selection | None = None
-
-    @property
-    def loop(self) -> PlaneLoop:
-        """The loop the later stages run: the selected one (the first root before selection)."""
-        return self.selection.loop if self.selection is not None else self.result.loop
-
-    @property
-    def selected(self) -> PlaneLoop | None:
-        """The loop the later stages run, or None where the search found none (``no_root``, ``singular``)."""
-        if self.selection is None:
-            return self.result.loop if self.result.success else None
-        return self.selection.loop if self.selection.runnable else None
-
-    def to_json(self) -> dict[str, Any]:
-        first = self.result.to_json()
-        out = {k: first[k] for k in ("method", "family", "initial", "tolerance", "area")}
-        out["first"] = first
-        if self.selection is not None:
-            sel = self.selection
-            out.update(sel.to_json())
-            if sel.runnable:
-                out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
-                out["check"] = sel.check.to_json()
-            else:  # no loop to run: no numbers, never the initial or last-tried loop's
-                out["converged"] = {**empty_loop_json(sel.loop), "clearance": None}
-                out["check"] = dict.fromkeys(sel.check.to_json())
-        out["zeta_surface"] = self.zeta_surface
-        if self.curve is not None:
-            out["curve"] = self.curve.to_json()
-        if self.alternative is not None:
-            out["alternative"] = self.alternative.to_json()
-        if self.reference is not None:
-            out["reference"] = self.reference.to_json()
-        return out
-
-
-@dataclass
-class SimulationStage:
-    """Cycles of the initial and of the converged loop."""
-
-    section: ClassVar[str] = "simulation"  #: its key in results.json
-
-    runs: list[CycleSimulationResult]
-    cycles: int
-    period: float
-    engine: str = "kinematic"  #: "kinematic" or "mujoco"
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "cycles": self.cycles,
-            "period": self.period,
-            "engine": self.engine,
-            **{r.name: r.to_json() for r in self.runs},
-        }
-
-
-@dataclass
-class TrackingStage:
-    """Tracking of C_W (the image of the converged loop) and of the circle; under the repetitive law,
-    C_W by the pseudoinverse too, from the same start, for comparison."""
-
-    section: ClassVar[str] = "tracking"  #: its key in results.json
-
-    c_w: TrackingResult
-    circle: TrackingResult | None
-    pseudoinverse: TrackingResult | None = None
-    start: tuple[float, ...] | None = None  #: the tracking start when moved by tracking.start_offset, rad
-
-    @property
-    def runs(self) -> list[TrackingResult]:
-        return [t for t in (self.c_w, self.pseudoinverse, self.circle) if t is not None]
-
-    def to_json(self) -> dict[str, Any]:
-        out = self.c_w.to_json()
-        if self.start is not None:
-            out["start"] = list(self.start)
-        for key, run in (("pseudoinverse", self.pseudoinverse), ("circle", self.circle)):
-            if run is not None:
-                out[key] = run.to_json()
-        return out
 
 
 @dataclass
@@ -163,6 +60,12 @@ class ExperimentResult:
         spec = self.spec
         extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
         return results_dict(status, error, spec.name, self.arm, self.stage_results, extra)
+
+    def snapshot(self) -> StageResults:
+        """Every stage's result as it stands, without the arm's model: what the figures read."""
+        return StageResults(
+            self.spec, self.initial_loop, self.maps, self.search, self.simulation, self.tracking, self.robustness
+        )
 
     @property
     def stage_results(self) -> list[Any]:
@@ -194,12 +97,24 @@ def build(spec: Spec, arm: FreeFloatingArm | None = None) -> ExperimentResult:
     return ExperimentResult(spec, arm, spec.initial_loop(), plant=plant)
 
 
-def stage_maps(res: ExperimentResult) -> str:
-    res.maps = curvature_map(res.arm, res.spec.theta, res.spec.plane, res.spec.maps)
-    grid = res.spec.maps.grid
-    return (
-        f"F and the singularity margin on {grid}×{grid}: {len(res.maps.curvature_zero)} lines F = 0, "
-        f"{len(res.maps.singular_set)} lines det J_G = 0"
+@dataclass(frozen=True)
+class StageRun:
+    """What a stage function returns: its result (None where the stage was skipped), its line for the
+    progress output, and the error that ends the run after this result is recorded (None: go on)."""
+
+    result: Any | None
+    summary: str
+    failure: PipelineError | None = None
+
+
+def stage_maps(spec: Spec, arm: FreeFloatingArm) -> StageRun:
+    """F and the singularity margin over the loop's joint plane."""
+    maps = curvature_map(arm, spec.theta, spec.plane, spec.maps)
+    grid = spec.maps.grid
+    return StageRun(
+        maps,
+        f"F and the singularity margin on {grid}×{grid}: {len(maps.curvature_zero)} lines F = 0, "
+        f"{len(maps.singular_set)} lines det J_G = 0",
     )
 
 
@@ -208,29 +123,34 @@ def net_turn(spec: Spec, arm: FreeFloatingArm) -> NetTurn | None:
     return NetTurn(arm, spec.start.momentum, spec.simulation.period) if spec.start.momentum else None
 
 
-def stage_search(res: ExperimentResult) -> str:
-    spec, arm = res.spec, res.arm
+def stage_search(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop) -> StageRun:
+    """The first root from ``initial_loop``, the other method for comparison, the traced ζ = target set
+    and the selected loop; a search with no loop to run ends the run (``NoLoopFound``) after its record."""
     s = spec.search
     turn = net_turn(spec, arm)
-    result = search_loop(arm, res.initial_loop, s, turn=turn)
+    result = search_loop(arm, initial_loop, s, turn=turn)
     alternative = None
     if s.compare:
         other = "steepest-descent" if s.method == "newton" else "newton"
-        alternative = search_loop(arm, res.initial_loop, replace(s, method=other, max_iterations=None), turn=turn)
+        alternative = search_loop(arm, initial_loop, replace(s, method=other, max_iterations=None), turn=turn)
     reference = None
     if spec.reference.loop is not None:
         a, b, phi = spec.reference.loop
         loop = EllipseLoop(spec.theta, spec.plane, a, b, phi)
         net = net_zeta(arm, loop, turn) if turn is not None else None
         reference = ReferenceLoop(loop, zeta_line(arm, loop), check_loop(arm, loop), net)
-    stage = res.search = SearchStage(result, alternative, reference, None)
-    ellipse = ellipse_of(res.initial_loop)
-    if ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is res.initial_loop)):
-        seeds = [result.loop] if result.success and ellipse is res.initial_loop else []
-        stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
-    selection = stage.selection = select_loop(arm, res.initial_loop, result, stage.curve, s, turn)
+    stage = SearchStage(result, alternative, reference, None)
+    try:
+        ellipse = ellipse_of(initial_loop)
+        if ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is initial_loop)):
+            seeds = [result.loop] if result.success and ellipse is initial_loop else []
+            stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
+        selection = stage.selection = select_loop(arm, initial_loop, result, stage.curve, s, turn)
+    except PipelineError as exc:  # the first root is a result even when what follows it fails
+        return StageRun(stage, str(exc), exc)
     if not selection.runnable:
-        raise NoLoopFound(selection.outcome, f"loop search: {selection.summary}")
+        summary = f"loop search: {selection.summary}"
+        return StageRun(stage, summary, NoLoopFound(selection.outcome, summary))
     stage.zeta_surface = zeta_surface(arm, selection.loop)
     named = ", ".join(f"{k} = {v:.5f}" for k, v in selection.loop.describe().items() if isinstance(v, float))
     first = (
@@ -247,21 +167,20 @@ def stage_search(res: ExperimentResult) -> str:
         + (named if named else f"with area {selection.loop.area:.6f} rad²")
         + f" — {selection.summary}"
     )
-    return text
+    return StageRun(stage, text)
 
 
-def stage_simulation(res: ExperimentResult) -> str:
-    spec = res.spec
-    assert res.search is not None
+def stage_simulation(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop, loop: PlaneLoop) -> StageRun:
+    """Cycles of the initial loop and of the selected ``loop``, by the spec's engine."""
     s = spec.simulation
-    loops = (("initial", res.initial_loop), ("converged", res.search.loop))
+    loops = (("initial", initial_loop), ("converged", loop))
     if s.engine == "mujoco":
         from ..stages.dynamics import Controller, simulate_dynamic_cycles
 
         controller = Controller(s.controller, s.kp, s.kd)
         runs = [
             simulate_dynamic_cycles(
-                res.arm,
+                arm,
                 loop,
                 spec.base,
                 s.cycles,
@@ -275,35 +194,38 @@ def stage_simulation(res: ExperimentResult) -> str:
             for name, loop in loops
         ]
     else:
-        runs = [
-            simulate_cycles(res.arm, loop, spec.base, s, name, momentum=spec.start.momentum) for name, loop in loops
-        ]
-    res.simulation = SimulationStage(runs, s.cycles, s.period, s.engine)
+        runs = [simulate_cycles(arm, loop, spec.base, s, name, momentum=spec.start.momentum) for name, loop in loops]
     engine = "" if s.engine == "kinematic" else " in MuJoCo"
-    return f"{s.cycles} cycles{engine}; " + "; ".join(
-        f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle"
-        + (f", max |θ − θ_d| {r.max_joint_error:.1e} rad" if r.max_joint_error is not None else "")
-        for r in runs
+    return StageRun(
+        SimulationStage(runs, s.cycles, s.period, s.engine),
+        f"{s.cycles} cycles{engine}; "
+        + "; ".join(
+            f"{r.name}: Δθ0 {r.theta0_drift_per_cycle:.3e} rad/cycle, x_E {r.ee_drift_per_cycle:.2e} m/cycle"
+            + (f", max |θ − θ_d| {r.max_joint_error:.1e} rad" if r.max_joint_error is not None else "")
+            for r in runs
+        ),
     )
 
 
-def stage_tracking(res: ExperimentResult) -> str:
-    spec, arm = res.spec, res.arm
-    assert res.search is not None
+def stage_tracking(spec: Spec, arm: FreeFloatingArm, loop: PlaneLoop) -> StageRun:
+    """C_W, the image of the selected ``loop``, tracked (and the pseudoinverse beside another law, and the
+    circle); a C_W that could not be tracked ends the run after its record."""
     if spec.search.target_zeta != 0:
-        return (
+        return StageRun(
+            None,
             f"skipped: the loop turns the base by ζ = {spec.search.target_zeta:g} rad per cycle, so its "
-            "end-effector image is not a closed path to track"
+            "end-effector image is not a closed path to track",
         )
     settings = spec.tracking
     momentum = spec.start.momentum
     if momentum and settings.period != spec.simulation.period:
-        return (
+        return StageRun(
+            None,
             f"skipped: with angular momentum the loop closes at the timing it was found for (simulation.period "
-            f"= {spec.simulation.period:g} s), and tracking.period is {settings.period:g} s"
+            f"= {spec.simulation.period:g} s), and tracking.period is {settings.period:g} s",
         )
     tracked = TrackedEndEffectors.of(arm, settings).tracked
-    image = LoopImage(arm, res.search.loop, spec.base, settings.period, momentum=momentum, end_effector=tracked)
+    image = LoopImage(arm, loop, spec.base, settings.period, momentum=momentum, end_effector=tracked)
     start = np.asarray(spec.theta, float)
     if settings.start_offset is not None:
         try:
@@ -323,9 +245,10 @@ def stage_tracking(res: ExperimentResult) -> str:
         path = Circle(first, first + np.asarray(settings.circle_center), settings.period)
         circle = track(arm, path, start, spec.base, settings, "circle", momentum=momentum)
     moved = None if settings.start_offset is None else tuple(float(x) for x in start)
-    res.tracking = TrackingStage(c_w, circle, compare, moved)
+    stage = TrackingStage(c_w, circle, compare, moved)
     if not c_w.success:
-        raise StageError(f"workspace tracking of C_W failed: {c_w.message}")
+        failure = f"workspace tracking of C_W failed: {c_w.message}"
+        return StageRun(stage, failure, StageError(failure))
     text = (
         f"C_W ({c_w.law}) for {c_w.cycles} cycles: max |Δθ| {np.max(np.abs(c_w.joint_drift)):.2e} rad, "
         f"max error {c_w.max_tracking_error:.2e} m"
@@ -340,23 +263,22 @@ def stage_tracking(res: ExperimentResult) -> str:
             if circle.success
             else f"; circle: {circle.message}"
         )
-    return text
+    return StageRun(stage, text)
 
 
-def stage_robustness(res: ExperimentResult) -> str:
-    spec = res.spec
-    if res.plant is None:
-        return "skipped: the spec has no [plant]"
-    assert res.search is not None
+def stage_robustness(spec: Spec, arm: FreeFloatingArm, plant: FreeFloatingArm | None, loop: PlaneLoop) -> StageRun:
+    """The model ``arm``'s ``loop`` on the ``plant``: open loop, C_W tracked, and the correction; a correction
+    that does not make the loop holonomic on the plant ends the run after its record."""
+    if plant is None:
+        return StageRun(None, "skipped: the spec has no [plant]")
     if spec.search.target_zeta != 0:
-        return "skipped: the correction drives a holonomic loop, and this spec's loop has a target ζ"
+        return StageRun(None, "skipped: the correction drives a holonomic loop, and this spec's loop has a target ζ")
     p, sim = spec.plant, spec.simulation
     plant_cycles = None
     if p.engine == "mujoco":
         from ..stages.dynamics import Controller, simulate_dynamic_cycles
 
         controller = Controller(sim.controller, sim.kp, sim.kd, p.torque_limit)
-        plant = res.plant
 
         def plant_cycles(loop: PlaneLoop, base0: Any, cycles: int, name: str) -> Any:
             return simulate_dynamic_cycles(
@@ -376,11 +298,11 @@ def stage_robustness(res: ExperimentResult) -> str:
             )
 
     else:
-        plant_cycles = kinematic_plant(res.plant, sim.period, 40, spec.start.momentum)
-    r = res.robustness = robustness(
-        res.arm,
-        res.plant,
-        res.search.loop,
+        plant_cycles = kinematic_plant(plant, sim.period, 40, spec.start.momentum)
+    r = robustness(
+        arm,
+        plant,
+        loop,
         spec.theta,
         spec.base,
         spec.robustness,
@@ -389,30 +311,54 @@ def stage_robustness(res: ExperimentResult) -> str:
         engine=p.engine,
     )
     if r.holonomic_cycles is None:
-        raise StageError(
+        failure = (
             f"robustness: the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
             f"{len(r.cycles)} cycles (last {r.cycles[-1].theta0_change:.3e} rad)"
         )
+        return StageRun(r, failure, StageError(failure))
     tracked = (
         f"C_W on the plant with the model's J_G⁺: {r.tracking.message}"
         if r.tracking.stop is not None
         else f"C_W on the plant: max |Δθ| {np.max(np.abs(r.tracking.joint_drift)) / r.tracking.cycles:.2e} rad/cycle"
     )
-    return (
+    return StageRun(
+        r,
         f"{tracked}; "
         f"open loop on the plant: Δθ0 {r.open_loop.theta0_drift_per_cycle:.3e} rad/cycle; corrected from the "
         f"measured attitude in {r.holonomic_cycles} cycles to {r.theta0_drift_per_cycle:.1e} rad/cycle, "
-        f"attitude error {r.final_attitude_error:.1e} rad after {len(r.cycles)} cycles"
+        f"attitude error {r.final_attitude_error:.1e} rad after {len(r.cycles)} cycles",
     )
 
 
-#: (short name as in ``[sweep] stages``, name, function) of every stage, in order
-STAGES: tuple[tuple[str, str, Callable[[ExperimentResult], str]], ...] = (
-    ("maps", "maps", stage_maps),
-    ("search", "loop search", stage_search),
-    ("simulation", "cycle simulation", stage_simulation),
-    ("tracking", "workspace tracking", stage_tracking),
-    ("robustness", "robustness", stage_robustness),
+def _selected(res: ExperimentResult) -> PlaneLoop:
+    """The loop the stages after the search run (the search has run: the stages are in order)."""
+    assert res.search is not None
+    return res.search.loop
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of an experiment: its short name (as in ``[sweep] stages``), its name, the
+    :class:`ExperimentResult` field its result goes to, and its call on the explicit inputs it takes."""
+
+    short: str
+    name: str
+    field: str
+    call: Callable[[ExperimentResult], StageRun]
+
+
+#: every stage, in order, each called on the inputs it needs and nothing else
+STAGES: tuple[Stage, ...] = (
+    Stage("maps", "maps", "maps", lambda r: stage_maps(r.spec, r.arm)),
+    Stage("search", "loop search", "search", lambda r: stage_search(r.spec, r.arm, r.initial_loop)),
+    Stage(
+        "simulation",
+        "cycle simulation",
+        "simulation",
+        lambda r: stage_simulation(r.spec, r.arm, r.initial_loop, _selected(r)),
+    ),
+    Stage("tracking", "workspace tracking", "tracking", lambda r: stage_tracking(r.spec, r.arm, _selected(r))),
+    Stage("robustness", "robustness", "robustness", lambda r: stage_robustness(r.spec, r.arm, r.plant, _selected(r))),
 )
 
 
@@ -422,17 +368,21 @@ def run_stages(
     progress: Callable[[str], None] = print,
     only: Sequence[str] | None = None,
 ) -> ExperimentResult:
-    """Run every stage in order (or those named in ``only``); hand each stage's result to
-    ``after_stage`` (for recording), even when the stage failed part-way (what it produced is recorded)."""
-    stages = [(name, stage) for short, name, stage in STAGES if only is None or short in only]
-    for k, (name, stage) in enumerate(stages, 1):
-        before = len(res.stage_results)
+    """Run every stage in order (or those named in ``only``), each result stored in ``res`` and handed to
+    ``after_stage`` (for recording), also when it ends the run (a search with no loop, a C_W that could
+    not be tracked): that stage's error is raised after its result is recorded."""
+    stages = [s for s in STAGES if only is None or s.short in only]
+    for k, stage in enumerate(stages, 1):
         start = time.perf_counter()
         try:
-            summary = stage(res)
+            out = stage.call(res)
         finally:
-            res.durations[name] = time.perf_counter() - start
-            if after_stage is not None and len(res.stage_results) > before:
-                after_stage(res.stage_results[-1])
-        progress(f"[{k}/{len(stages)}] {name}: {summary} ({res.durations[name]:.2f} s)")
+            res.durations[stage.name] = time.perf_counter() - start
+        if out.result is not None:
+            setattr(res, stage.field, out.result)
+            if after_stage is not None:
+                after_stage(out.result)
+        if out.failure is not None:
+            raise out.failure
+        progress(f"[{k}/{len(stages)}] {stage.name}: {out.summary} ({res.durations[stage.name]:.2f} s)")
     return res

@@ -197,7 +197,7 @@ def run_spec(
             worker = figures
 
             def after_stage(result: object) -> None:
-                worker.update(res)  # every figure whose stages are final, drawn while the stage is recorded
+                worker.update(res.snapshot())  # every figure whose stages are final, drawn while the stage is recorded
                 timeline(result)
 
             run_stages(res, after_stage, progress)
@@ -246,7 +246,7 @@ def run_spec(
         drawn: list[Path] = []
         if figures is not None:
             try:
-                drawn = figures.finish(res)
+                drawn = figures.finish(res.snapshot())
             except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
                 failed(f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}")
         res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report

@@ -14,9 +14,11 @@ import numpy as np
 
 from ..loops.ellipse import EllipseLoop
 from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
-from ..stages.maps import CurvatureMap
-from ..stages.robustness import RobustnessResult
-from .experiment import SearchStage, SimulationStage, TrackingStage
+from ..results.maps import CurvatureMap
+from ..results.robustness import RobustnessResult
+from ..results.search import SearchStage
+from ..results.simulation import SimulationStage
+from ..results.tracking import TrackingStage
 
 GAP = 1.0  #: seconds between items on the recorded timeline
 ITERATE_STEP = 0.01  #: seconds per search iterate on the timeline

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -43,6 +42,7 @@ from ..loops.family import TWO_PI, PlaneLoop
 from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
+from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
 from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
@@ -58,65 +58,6 @@ LIMIT_BISECTIONS = 12  #: halvings along the set to the joint limits' edge
 LIMIT_SAMPLES = 1024  #: loop samples of that edge's limit test (a loop's extreme between them: ~5e-6 a)
 REFINE_ITERATIONS = 40  #: Illinois steps of the batched refinement (it converges superlinearly)
 REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach rounding on the note's arm: ~1e-16 rad)
-
-
-@dataclass(frozen=True)
-class CurvePoint:
-    """One traced loop: an ellipse through the start with the family's area and ζ = target."""
-
-    a: float  #: rad
-    b: float  #: rad
-    phi: float  #: rad, in (−π, π]
-    zeta: float  #: rad
-    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it)
-    encloses_curvature_zero: bool
-    within_limits: bool  #: every joint stays inside its URDF limits along the loop
-    branch: int
-
-    @property
-    def x(self) -> np.ndarray:
-        """Chart coordinates (ln a, φ)."""
-        return np.array([math.log(self.a), self.phi])
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "a": self.a,
-            "b": self.b,
-            "phi": self.phi,
-            "zeta": self.zeta,
-            "clearance": self.clearance,
-            "encloses_curvature_zero": self.encloses_curvature_zero,
-            "within_limits": self.within_limits,
-            "branch": self.branch,
-        }
-
-
-@dataclass
-class ZetaCurve:
-    """The traced set ζ = target of one constant-area ellipse family."""
-
-    target: float  #: rad
-    product: float  #: a·b of every traced ellipse, rad² (area π a b)
-    aspect: tuple[float, float]  #: bounds on b/a
-    branches: list[list[CurvePoint]] = field(default_factory=list)
-    scan_u: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (U,) ln a of the scan rows
-    scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
-    scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
-    gradient_evaluations: int = 0
-
-    @property
-    def points(self) -> list[CurvePoint]:
-        return [p for branch in self.branches for p in branch]
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "target": self.target,
-            "aspect": list(self.aspect),
-            "area": math.pi * self.product,
-            "branches": len(self.branches),
-            "gradient_evaluations": self.gradient_evaluations,
-            "points": [p.to_json() for p in self.points],
-        }
 
 
 def wrap(phi: float) -> float:

@@ -16,7 +16,7 @@ motion repeats.
   redundant coordinate at the rate K_θ but cannot return the base angle: a start off the loop leaves a
   base offset Δ behind, and with it a drift of about cΔ per cycle (the three-link arm: c ≈ 0.03).
 
-**Cycle-to-cycle correction** (:class:`~pipeline.stages.correction.SecantCorrection`, with the amplitude
+**Cycle-to-cycle correction** (:class:`~pipeline.results.correction.SecantCorrection`, with the amplitude
 as its parameter). The base attitude is measured once per
 cycle. An excursion δ(t) of the joints that vanishes at the cycle's ends turns the base, to first
 order, by :math:`\int \delta^T F\,\dot\theta\,dt` (Stokes on the strip between the two paths). Of
@@ -49,7 +49,7 @@ from typing import Protocol
 import numpy as np
 
 from ..model.arm import FreeFloatingArm
-from .correction import SecantCorrection
+from ..results.correction import SecantCorrection
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), θ̇_r(t) [rad, rad/s]
 

@@ -8,37 +8,14 @@ singular set det J_G = 0 as contour polylines (contourpy, the contour engine of 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, ClassVar
 
 import contourpy
 import numpy as np
 
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import singularity_margin
+from ..results.maps import CurvatureMap
 from ..settings import MapSettings
-
-
-@dataclass
-class CurvatureMap:
-    plane: tuple[int, int]
-    axis: np.ndarray  #: (N,) grid values of θ_p and θ_q, rad
-    curvature: np.ndarray  #: (N, N) F[i_q, i_p], rad⁻¹
-    singularity: np.ndarray  #: (N, N) singularity margin: det J_G [m²/rad²] (σ_min [m/rad] for n > 2)
-    curvature_zero: list[np.ndarray]  #: polylines (k, 2) of F = 0 in (θ_p, θ_q)
-    singular_set: list[np.ndarray]  #: polylines of det J_G = 0 (n = 2 only; σ_min never crosses 0)
-    start: tuple[float, ...]  #: the configuration whose other joints the map holds fixed
-    joint_names: tuple[str, ...] = ()  #: the arm's joints, in θ's order (for labels)
-
-    section: ClassVar[str] = "maps"  #: its key in results.json
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "grid": len(self.axis),
-            "plane": [i + 1 for i in self.plane],
-            "curvature_zero_lines": len(self.curvature_zero),
-            "singular_lines": len(self.singular_set),
-        }
 
 
 def _contours(axis: np.ndarray, values: np.ndarray, level: float) -> list[np.ndarray]:

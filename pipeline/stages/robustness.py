@@ -4,7 +4,7 @@ A loop found on the model is holonomic for the model. On the plant (the arm as i
 joint loop turns the base by ζ_plant(loop) per cycle: the **open-loop drift**. Tracking the
 model's C_W with the model's J_G⁺ drifts too.
 
-**Cycle-to-cycle correction** (:class:`~pipeline.stages.correction.SecantCorrection`, with the step s
+**Cycle-to-cycle correction** (:class:`~pipeline.results.correction.SecantCorrection`, with the step s
 as its parameter). Only the base attitude is measured, once per cycle (a star tracker), so only Δθ0
 of each cycle is known: ζ_plant of the loop just run. The loop moves along one line of the family's
 constant-area chart, x(s) = x₀ + s d, with d the direction of the model's exact ∇ζ at x₀; along it
@@ -23,8 +23,7 @@ loop may change between cycles.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,86 +31,13 @@ from numpy.typing import ArrayLike
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_gradient
 from ..model.arm import FreeFloatingArm
+from ..results.correction import SecantCorrection
+from ..results.robustness import RobustnessResult
 from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
-from .correction import MeasuredCycle, SecantCorrection
 from .paths import LoopImage
 from .simulation import CycleSimulationResult, simulate_cycles
-from .tracking import TrackingResult, track
+from .tracking import track
 from .trajectory import Trajectory
-
-
-@dataclass
-class RobustnessResult:
-    """The model's loop on the plant, open loop and corrected cycle by cycle."""
-
-    open_loop: CycleSimulationResult  #: the model's loop, run on the plant
-    tracking: TrackingResult  #: the model's C_W tracked on the plant with the model's J_G⁺
-    correction: SecantCorrection  #: the cycle-to-cycle correction, each cycle as measured
-    loops: list[PlaneLoop] = field(default_factory=list)  #: the loop of each corrected cycle
-    corrected: Trajectory | None = None  #: every corrected cycle, end to end
-    engine: str = "kinematic"  #: how the plant's cycles were run: "kinematic" or "mujoco"
-
-    section: ClassVar[str] = "robustness"
-
-    @property
-    def cycles(self) -> list[MeasuredCycle]:
-        return self.correction.cycles
-
-    @property
-    def holonomic_cycles(self) -> int | None:
-        """Cycles until |Δθ0| ≤ tolerance (None: not reached)."""
-        return self.correction.repeat_cycle
-
-    @property
-    def tolerance(self) -> float:
-        return self.correction.tolerance
-
-    @property
-    def theta0_drift_per_cycle(self) -> float:
-        """The last holonomic-phase cycle's |Δθ0|, rad (the corrected loop's drift on the plant)."""
-        holonomic = [c for c in self.cycles if c.phase == "holonomic"]
-        return holonomic[-1].theta0_change if holonomic else float("nan")
-
-    @property
-    def final_attitude_error(self) -> float:
-        return self.cycles[-1].attitude_error if self.cycles else 0.0
-
-    @property
-    def success(self) -> bool:
-        return self.holonomic_cycles is not None and abs(self.final_attitude_error) <= self.tolerance
-
-    def to_json(self) -> dict[str, Any]:
-        t = self.tracking
-        return {
-            "engine": self.engine,
-            "open_loop": {
-                "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
-                "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
-                "joint_drift_per_cycle": (t.joint_drift / t.cycles).tolist() if t.cycles else None,
-                "tracking_cycles": t.cycles,
-                "tracking_message": t.message,
-                "tracking_stop": None if t.stop is None else t.stop.to_json(),
-                "max_tracking_error": t.max_tracking_error,
-            },
-            "corrected": {
-                "success": self.success,
-                "cycles": self.holonomic_cycles,
-                "total_cycles": len(self.cycles),
-                "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
-                "final_attitude_error": self.final_attitude_error,
-                "loops": [
-                    {
-                        "cycle": c.index,
-                        "phase": c.phase,
-                        **loop.describe(),
-                        "target": c.target,
-                        "theta0_change": c.theta0_change,
-                        "attitude_error": c.attitude_error,
-                    }
-                    for c, loop in zip(self.cycles, self.loops)
-                ],
-            },
-        }
 
 
 class PlantCycles(Protocol):
@@ -235,4 +161,4 @@ def robustness(
     return RobustnessResult(open_loop, tracked, correction, loops, motion, engine)
 
 
-__all__ = ["RobustnessResult", "correct_cycles", "robustness"]
+__all__ = ["correct_cycles", "robustness"]

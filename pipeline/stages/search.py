@@ -30,7 +30,7 @@ F = 0) returns ``success = False`` with the reason; it never raises.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -41,30 +41,11 @@ from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
+from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
 from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
-
-
-@dataclass(frozen=True)
-class LoopCheck:
-    """The Proposition of Sec. II and the singularity condition of Sec. IV for one loop."""
-
-    encloses_curvature_zero: bool  #: F takes both signs (or zero) inside the loop
-    singularity_margin: float  #: smallest |det J_G| [m²/rad²] (σ_min [m/rad] for n > 2) on the loop
-    crosses_singularity: bool
-    clearance: float  #: rad, joint-space distance from the singular set (:mod:`pipeline.model.clearance`)
-    within_limits: bool  #: every joint inside its URDF limits along the loop
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "encloses_curvature_zero": self.encloses_curvature_zero,
-            "singularity_margin": self.singularity_margin,
-            "crosses_singularity": self.crosses_singularity,
-            "clearance": self.clearance,
-            "within_limits": self.within_limits,
-        }
 
 
 def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
@@ -81,83 +62,6 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
         clearance_of(margin, grad),
         arm.within_limits(theta),
     )
-
-
-def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
-    """A loop as results.json holds it: its family, its parameters by name, ζ, whether it is simple
-    and its signed area; a loop that crosses itself has no enclosed area (``area`` null) and carries
-    its winding-weighted area ∮ θ_p dθ_q as ``winding_area`` instead."""
-    simple = loop.simple
-    out = {"family": loop.family, **loop.describe(), "zeta": zeta, "area": loop.area if simple else None}
-    out["simple"] = simple
-    if not simple:
-        out["winding_area"] = loop.area
-    return out
-
-
-def empty_loop_json(loop: PlaneLoop) -> dict[str, Any]:
-    """The keys of :func:`loop_json` for ``loop``'s family, every value null: where a search has no loop
-    to give, a record holds no number (never the initial loop's)."""
-    return dict.fromkeys(["family", *loop.describe(), "zeta", "area", "simple"]) | {"family": loop.family}
-
-
-@dataclass
-class SearchIterates:
-    """Every iterate of a search, for the recorders."""
-
-    params: list[np.ndarray] = field(default_factory=list)  #: the family parameters p of each iterate
-    zeta: list[float] = field(default_factory=list)  #: rad
-    evaluations: list[int] = field(default_factory=list)  #: ζ evaluations so far
-
-    def add(self, params: np.ndarray, zeta: float, evaluations: int) -> None:
-        self.params.append(np.array(params, float))
-        self.zeta.append(float(zeta))
-        self.evaluations.append(int(evaluations))
-
-
-@dataclass
-class LoopSearchResult:
-    """What a loop search returns (fields in the manner of scipy's OptimizeResult)."""
-
-    method: str
-    success: bool
-    message: str
-    initial_loop: PlaneLoop
-    loop: PlaneLoop  #: the last iterate (the holonomic loop when success)
-    initial_zeta: float  #: rad
-    zeta: float  #: rad, of ``loop``
-    iterations: int
-    zeta_evaluations: int  #: ζ values computed (a ``newton`` evaluation includes its gradient)
-    gradient_evaluations: int  #: exact gradients from the boundary flux (``newton`` only)
-    tolerance: float
-    initial_check: LoopCheck
-    check: LoopCheck  #: of ``loop``
-    iterates: SearchIterates
-    parameter_names: tuple[str, ...]  #: names of the entries of each iterate's parameters
-
-    @property
-    def area(self) -> float:
-        """The signed area kept by the search, rad²."""
-        return self.initial_loop.area
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "method": self.method,
-            "success": self.success,
-            "message": self.message,
-            "family": self.loop.family,
-            "initial": loop_json(self.initial_loop, self.initial_zeta),
-            # a search that did not converge has no converged loop: its last iterate under its own name
-            "converged": loop_json(self.loop, self.zeta) if self.success else empty_loop_json(self.loop),
-            **({} if self.success else {"last_iterate": loop_json(self.loop, self.zeta)}),
-            "iterations": self.iterations,
-            "zeta_evaluations": self.zeta_evaluations,
-            "gradient_evaluations": self.gradient_evaluations,
-            "tolerance": self.tolerance,
-            "area": self.area,
-            "check": self.check.to_json(),
-            "initial_check": self.initial_check.to_json(),
-        }
 
 
 class _Objective:

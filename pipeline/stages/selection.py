@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -30,8 +28,9 @@ from ..loops.fourier import FourierFamily
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
 from ..model.singularity import margin_label
+from ..results.search import CurvePoint, Selection, ZetaCurve
 from ..settings import SearchSettings
-from .curve import CurvePoint, ZetaCurve, ZetaSet, chart_distance
+from .curve import ZetaSet, chart_distance
 from .net_turn import NetTurn, net_zeta
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
@@ -40,74 +39,6 @@ from .search import LoopCheck, LoopSearchResult, check_loop
 OPTIMAL_STEP_BOUNDS = (STEP_BOUND, STEP_BOUND / 2, STEP_BOUND / 4)
 EDGE_SLACK = 1e-6  #: the safe end keeps this much more than the margin, relative (so the polished loop keeps it)
 BISECTIONS = 12  #: halvings of the chord between the nearest safe traced loop and its unsafe neighbour
-
-
-#: what a loop search found, in the order of how much it has to give
-OUTCOMES = ("safe", "below_margin", "no_root", "singular")
-
-
-@dataclass
-class Selection:
-    """The loop the later stages run, and what it is (in the manner of scipy's ``OptimizeResult``).
-
-    ``outcome`` is one of :data:`OUTCOMES`:
-
-    - ``"safe"``: ζ at the target, clearance ≥ ``search.min_clearance``, inside the joint limits;
-    - ``"below_margin"``: loops reach the target and stay off the singular set, but none keeps the
-      margin: the clearest is selected and the later stages run on it;
-    - ``"no_root"``: no loop of the family reaches the target (or the search did not get there);
-    - ``"singular"``: every loop that does meets the singular set or leaves the joint limits.
-
-    ``success`` is true only for ``"safe"``. For ``"no_root"`` and ``"singular"`` ``loop`` is the
-    search's last iterate, kept for drawing; no record holds its numbers as a result.
-    """
-
-    mode: str  #: "nearest", "safest", "first" or "optimal"
-    outcome: str
-    message: str
-    loop: PlaneLoop
-    zeta: float  #: rad
-    check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
-    start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
-    margin: float = 0.0  #: rad, ``search.min_clearance``
-    margin_label: str = "det J_G"  #: the singularity margin's quantity
-    best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
-
-    @property
-    def success(self) -> bool:
-        return self.outcome == "safe"
-
-    @property
-    def runnable(self) -> bool:
-        """Whether the later stages run on :attr:`loop` (``safe`` or ``below_margin``)."""
-        return self.outcome in ("safe", "below_margin")
-
-    @property
-    def clearance(self) -> float:
-        return self.check.clearance
-
-    @property
-    def summary(self) -> str:
-        """The outcome in words, for the stage line, the report and the events."""
-        start = f"the start itself is {self.start_clearance:.3g} rad from {self.margin_label} = 0"
-        if self.outcome == "safe":
-            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.margin:g} rad margin"
-        if self.outcome == "below_margin":
-            return f"below the {self.margin:g} rad margin: the clearest loop keeps {self.clearance:.3g} rad; {start}"
-        return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
-            f"; {start}" if self.outcome == "singular" else ""
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "select": self.mode,
-            "outcome": self.outcome,
-            "summary": self.summary,
-            "success": self.success,
-            "message": self.message,
-            "start_clearance": self.start_clearance,
-            "best_ellipse_clearance": self.best_ellipse_clearance,
-        }
 
 
 def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:

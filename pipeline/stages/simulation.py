@@ -15,7 +15,6 @@ the change of θ0 (ζ of the loop; zero for a holonomic loop) and the end-effect
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,6 +24,7 @@ from scipy.integrate import solve_ivp
 from ..errors import StageError
 from ..loops.family import PlaneLoop
 from ..model.arm import FreeFloatingArm
+from ..results.simulation import CycleSimulationResult
 from ..settings import SimulationSettings
 from .trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory, timing_law, timing_law_at
 
@@ -80,57 +80,6 @@ def spin_twist(arm: FreeFloatingArm, theta: ArrayLike, base: ArrayLike, com: Arr
     (x0, y0), (cx, cy) = np.asarray(base, float)[:2], np.asarray(com, float)
     spin = momentum / float(arm.locked_inertia(theta))
     return spin * np.array([-(y0 - cy), x0 - cx, 1.0])
-
-
-@dataclass
-class CycleSimulationResult:
-    """Cycles of one loop: the base's change per cycle, the end effector's closure, the checks."""
-
-    name: str  #: which loop ("initial", "converged", ...)
-    loop: PlaneLoop
-    cycles: int
-    period: float  #: s per cycle
-    trajectory: Trajectory
-    theta0_change_per_cycle: np.ndarray  #: (cycles,) rad
-    ee_closure_per_cycle: np.ndarray  #: (cycles,) m
-    rhs_evaluations: int  #: right-hand sides, quadrature nodes, or MuJoCo steps
-    integrator: str
-    geometric_per_cycle: float | None = None  #: rad, ζ of the loop (with angular momentum only)
-    dynamic_per_cycle: float | None = None  #: rad, L0 ∫ dt/I over a cycle (with angular momentum only)
-    max_joint_error: float | None = None  #: rad, max |θ − θ_d| of a plant driven by torques (None: exact)
-    peak_torque: tuple[float, ...] | None = None  #: N·m per joint, of a plant driven by torques
-    torques: np.ndarray | None = None  #: (T, n) N·m at the samples, of a plant driven by torques
-
-    @property
-    def theta0_drift_per_cycle(self) -> float:
-        """Mean θ0 change per cycle, rad."""
-        return float(np.mean(self.theta0_change_per_cycle))
-
-    @property
-    def ee_drift_per_cycle(self) -> float:
-        """Mean end-effector closure error per cycle, m."""
-        return float(np.mean(self.ee_closure_per_cycle))
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
-            "ee_drift_per_cycle": self.ee_drift_per_cycle,
-            "max_momentum": self.trajectory.max_momentum,
-            "max_com_drift": self.trajectory.max_com_drift,
-            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
-            "ee_closure_per_cycle": self.ee_closure_per_cycle.tolist(),
-            "integrator": self.integrator,
-            **(
-                {}
-                if self.dynamic_per_cycle is None
-                else {"geometric_per_cycle": self.geometric_per_cycle, "dynamic_per_cycle": self.dynamic_per_cycle}
-            ),
-            **(
-                {}
-                if self.max_joint_error is None
-                else {"max_joint_error": self.max_joint_error, "peak_torque": list(self.peak_torque or ())}
-            ),
-        }
 
 
 def converged_spectrum(

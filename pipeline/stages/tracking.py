@@ -32,12 +32,12 @@ from scipy.optimize import least_squares
 from ..errors import StageError
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit, singularity_margin
+from ..results.tracking import SingularityStop, TrackingResult
 from ..settings import TrackingSettings
-from .correction import SecantCorrection
 from .laws import SHAPE_NODES, SLOPE_STEP, Pseudoinverse, Repetitive, TrackingLaw, amplitude_correction, null_shape
 from .paths import LoopImage, WorkspacePath
 from .simulation import ATOL, RTOL
-from .trajectory import DIFFERENTIATION_STEP, Trajectory, converged_rates, sample_trajectory
+from .trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
 
 RHS_BUDGET = 200_000  #: right-hand sides one cycle may take before the stage gives up
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m²/rad² (n = 2) or m/rad (n > 2)
@@ -65,93 +65,6 @@ class TrackedEndEffectors:
     def velocity(self, xdot: np.ndarray) -> np.ndarray:
         """The task velocity: ẋ_d for the tracked end effector, zero for the held ones [m/s]."""
         return np.concatenate([xdot, np.zeros(2 * len(self.held))]) if self.held else xdot
-
-
-@dataclass(frozen=True)
-class SingularityStop:
-    """Where tracking met a dynamic singularity: the state at the stop."""
-
-    t: float  #: s
-    theta0: float  #: rad
-    theta: tuple[float, ...]  #: rad
-    margin: float  #: the margin there (= the threshold), m²/rad² or m/rad
-    label: str  #: "det J_G" or "σ_min(J_G)"
-
-    @property
-    def message(self) -> str:
-        return (
-            f"dynamic singularity reached at t = {self.t:.4f} s, θ = ({', '.join(f'{x:.4f}' for x in self.theta)})"
-            f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})"
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {"t": self.t, "theta0": self.theta0, "theta": list(self.theta), "margin": self.margin}
-
-
-@dataclass
-class TrackingResult:
-    """Tracking of one closed workspace path."""
-
-    name: str  #: "C_W" or "circle"
-    law: str  #: the tracking law's name
-    success: bool
-    message: str
-    cycles: int  #: whole cycles completed
-    period: float
-    gain: float  #: feedback gain K, 1/s
-    trajectory: Trajectory
-    reference: np.ndarray  #: (T, 2) x_d at the samples, m
-    tracking_error: np.ndarray  #: (T,) ‖x_E − x_d‖, m
-    state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
-    min_singularity_margin: float  #: smallest |margin| at the samples (m²/rad² or m/rad)
-    stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
-    rhs_evaluations: int
-    correction: SecantCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
-    end_effector: str | None = None  #: the end effector that tracked the path (None: the arm has one)
-    end_effector_index: int = 0  #: its index among the arm's end effectors (the trajectory's end_effectors)
-    held: tuple[str, ...] = ()  #: the end effectors held still
-    margin_quantity: str = "det J_G"  #: what min_singularity_margin is, of the task's rows
-    margin_unit: str = "m²/rad²"
-
-    @property
-    def theta0_change_per_cycle(self) -> np.ndarray:
-        """(cycles,) Δθ0 over each completed cycle, rad."""
-        return np.diff(self.state_per_cycle[:, 0])
-
-    @property
-    def joint_drift(self) -> np.ndarray:
-        """(n + 1,) Δθ0, Δθ1, ..., Δθn after the last completed cycle, rad."""
-        return self.state_per_cycle[-1] - self.state_per_cycle[0]
-
-    @property
-    def max_tracking_error(self) -> float:
-        return float(np.max(self.tracking_error))
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "law": self.law,
-            "success": self.success,
-            "message": self.message,
-            "cycles": self.cycles,
-            "gain": self.gain,
-            "joint_drift": self.joint_drift.tolist(),
-            "max_tracking_error": self.max_tracking_error,
-            "min_singularity_margin": self.min_singularity_margin,
-            "max_momentum": self.trajectory.max_momentum,
-            "state_per_cycle": self.state_per_cycle.tolist(),
-            "stop": None if self.stop is None else self.stop.to_json(),
-            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
-            "correction": None if self.correction is None else self.correction.to_json(),
-        } | ({} if self.end_effector is None else self._task_json())
-
-    def _task_json(self) -> dict[str, Any]:
-        """Which end effector tracked, which were held, and what min_singularity_margin measures (the task's
-        rows of J_G, not the whole stack)."""
-        return {
-            "end_effector": self.end_effector,
-            "held": list(self.held),
-            "singularity_margin": {"quantity": self.margin_quantity, "unit": self.margin_unit},
-        }
 
 
 def start_on_path(
@@ -443,9 +356,7 @@ def track(
 
 
 __all__ = [
-    "SingularityStop",
     "TrackedEndEffectors",
-    "TrackingResult",
     "pseudoinverse_rhs",
     "start_on_path",
     "track",

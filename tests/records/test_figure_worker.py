@@ -13,7 +13,6 @@ import pytest
 from pipeline.records.figure_kinds import FIGURES
 from pipeline.records.figure_worker import FigureWorker
 from pipeline.records.figures import draw_figures
-from pipeline.records.transport import plain
 from pipeline.run.experiment import build, run_stages
 from pipeline.run.spec import load_spec
 
@@ -29,7 +28,7 @@ def wait_for(condition, timeout=120.0):
 
 def short_result(tmp_path):
     res = build(load_spec(write_spec(tmp_path)))
-    return run_stages(res, progress=lambda s: None)
+    return run_stages(res, progress=lambda s: None).snapshot()
 
 
 def test_the_worker_draws_what_this_process_draws(tmp_path):
@@ -97,7 +96,7 @@ def test_the_results_reach_the_worker_without_scipy_or_pinocchio(tmp_path):
     """What the worker unpickles names no module that imports scipy or Pinocchio (their imports would
     cost the worker more than a figure), and still draws every figure (the first test compares them)."""
     res = short_result(tmp_path)
-    data = pickle.dumps(plain(res))
+    data = pickle.dumps(res)
     code = (
         "import pickle, sys; pickle.loads(sys.stdin.buffer.read()); "
         "print(','.join(m for m in ('scipy', 'pinocchio', 'matplotlib') if m in sys.modules))"
@@ -105,7 +104,9 @@ def test_the_results_reach_the_worker_without_scipy_or_pinocchio(tmp_path):
     proc = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.decode().strip() == ""
-    assert plain(res).tracking.c_w.max_tracking_error == res.tracking.c_w.max_tracking_error  # properties kept
+    copy = pickle.loads(data)  # the stages' own objects, methods and properties included
+    assert copy.tracking.c_w.max_tracking_error == res.tracking.c_w.max_tracking_error
+    assert copy.search.selected.describe() == res.search.selected.describe()
 
 
 def test_log_axes_are_labelled_in_plain_text(tmp_path, monkeypatch):

@@ -13,7 +13,6 @@ import pytest
 from pipeline.errors import PipelineError
 from pipeline.records.mcap import McapRecorder
 from pipeline.records.remote import RemoteRecorder
-from pipeline.records.transport import plain
 from pipeline.run.experiment import build, run_stages
 from pipeline.run.spec import load_spec
 from pipeline.run.timeline import Timeline, records_of
@@ -85,7 +84,7 @@ def test_the_rerun_child_writes_a_valid_recording(tmp_path, short_run):
 def test_the_items_reach_the_child_without_scipy_or_pinocchio(short_run):
     """What a recorder's process unpickles, with both recorders' modules, imports neither scipy nor
     Pinocchio (about 1.6 s each) nor matplotlib."""
-    items = [plain(item) for result in short_run.stage_results for item in records_of(result)]
+    items = [item for result in short_run.stage_results for item in records_of(result)]
     code = (
         "import pickle, sys; import pipeline.records.remote, pipeline.records.mcap, pipeline.records.rerun; "
         "pickle.loads(sys.stdin.buffer.read()); "

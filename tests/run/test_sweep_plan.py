@@ -108,7 +108,7 @@ def test_bad_sweep_sections_name_the_problem(tmp_path, section, message):
 
 
 def test_the_sweep_names_the_stages_the_runner_has():
-    assert tuple(short for short, _, _ in STAGES) == sweep_plan.STAGES
+    assert tuple(stage.short for stage in STAGES) == sweep_plan.STAGES
 
 
 def test_a_sweep_task_outside_the_joint_limits_stops_before_any_directory(tmp_path):

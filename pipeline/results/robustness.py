@@ -1,0 +1,86 @@
+"""The robustness stage's result: the model's loop on the plant, open loop and corrected cycle by cycle."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from ..loops.family import PlaneLoop
+from .correction import MeasuredCycle, SecantCorrection
+from .simulation import CycleSimulationResult
+from .tracking import TrackingResult
+from .trajectory import Trajectory
+
+
+@dataclass
+class RobustnessResult:
+    """The model's loop on the plant, open loop and corrected cycle by cycle."""
+
+    open_loop: CycleSimulationResult  #: the model's loop, run on the plant
+    tracking: TrackingResult  #: the model's C_W tracked on the plant with the model's J_G⁺
+    correction: SecantCorrection  #: the cycle-to-cycle correction, each cycle as measured
+    loops: list[PlaneLoop] = field(default_factory=list)  #: the loop of each corrected cycle
+    corrected: Trajectory | None = None  #: every corrected cycle, end to end
+    engine: str = "kinematic"  #: how the plant's cycles were run: "kinematic" or "mujoco"
+
+    section: ClassVar[str] = "robustness"
+
+    @property
+    def cycles(self) -> list[MeasuredCycle]:
+        return self.correction.cycles
+
+    @property
+    def holonomic_cycles(self) -> int | None:
+        """Cycles until |Δθ0| ≤ tolerance (None: not reached)."""
+        return self.correction.repeat_cycle
+
+    @property
+    def tolerance(self) -> float:
+        return self.correction.tolerance
+
+    @property
+    def theta0_drift_per_cycle(self) -> float:
+        """The last holonomic-phase cycle's |Δθ0|, rad (the corrected loop's drift on the plant)."""
+        holonomic = [c for c in self.cycles if c.phase == "holonomic"]
+        return holonomic[-1].theta0_change if holonomic else float("nan")
+
+    @property
+    def final_attitude_error(self) -> float:
+        return self.cycles[-1].attitude_error if self.cycles else 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.holonomic_cycles is not None and abs(self.final_attitude_error) <= self.tolerance
+
+    def to_json(self) -> dict[str, Any]:
+        t = self.tracking
+        return {
+            "engine": self.engine,
+            "open_loop": {
+                "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
+                "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
+                "joint_drift_per_cycle": (t.joint_drift / t.cycles).tolist() if t.cycles else None,
+                "tracking_cycles": t.cycles,
+                "tracking_message": t.message,
+                "tracking_stop": None if t.stop is None else t.stop.to_json(),
+                "max_tracking_error": t.max_tracking_error,
+            },
+            "corrected": {
+                "success": self.success,
+                "cycles": self.holonomic_cycles,
+                "total_cycles": len(self.cycles),
+                "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
+                "final_attitude_error": self.final_attitude_error,
+                "loops": [
+                    {
+                        "cycle": c.index,
+                        "phase": c.phase,
+                        **loop.describe(),
+                        "target": c.target,
+                        "theta0_change": c.theta0_change,
+                        "attitude_error": c.attitude_error,
+                    }
+                    for c, loop in zip(self.cycles, self.loops)
+                ],
+            },
+        }

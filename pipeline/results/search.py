@@ -1,0 +1,299 @@
+"""The loop search's results: the checks of a loop, a search's iterates and root, the traced
+ζ = target set, the selection and its outcome, and the stage that holds them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..loops.family import PlaneLoop
+
+
+@dataclass(frozen=True)
+class LoopCheck:
+    """The Proposition of Sec. II and the singularity condition of Sec. IV for one loop."""
+
+    encloses_curvature_zero: bool  #: F takes both signs (or zero) inside the loop
+    singularity_margin: float  #: smallest |det J_G| [m²/rad²] (σ_min [m/rad] for n > 2) on the loop
+    crosses_singularity: bool
+    clearance: float  #: rad, joint-space distance from the singular set (:mod:`pipeline.model.clearance`)
+    within_limits: bool  #: every joint inside its URDF limits along the loop
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "encloses_curvature_zero": self.encloses_curvature_zero,
+            "singularity_margin": self.singularity_margin,
+            "crosses_singularity": self.crosses_singularity,
+            "clearance": self.clearance,
+            "within_limits": self.within_limits,
+        }
+
+
+def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
+    """A loop as results.json holds it: its family, its parameters by name, ζ, whether it is simple
+    and its signed area; a loop that crosses itself has no enclosed area (``area`` null) and carries
+    its winding-weighted area ∮ θ_p dθ_q as ``winding_area`` instead."""
+    simple = loop.simple
+    out = {"family": loop.family, **loop.describe(), "zeta": zeta, "area": loop.area if simple else None}
+    out["simple"] = simple
+    if not simple:
+        out["winding_area"] = loop.area
+    return out
+
+
+def empty_loop_json(loop: PlaneLoop) -> dict[str, Any]:
+    """The keys of :func:`loop_json` for ``loop``'s family, every value null: where a search has no loop
+    to give, a record holds no number (never the initial loop's)."""
+    return dict.fromkeys(["family", *loop.describe(), "zeta", "area", "simple"]) | {"family": loop.family}
+
+
+@dataclass
+class SearchIterates:
+    """Every iterate of a search, for the recorders."""
+
+    params: list[np.ndarray] = field(default_factory=list)  #: the family parameters p of each iterate
+    zeta: list[float] = field(default_factory=list)  #: rad
+    evaluations: list[int] = field(default_factory=list)  #: ζ evaluations so far
+
+    def add(self, params: np.ndarray, zeta: float, evaluations: int) -> None:
+        self.params.append(np.array(params, float))
+        self.zeta.append(float(zeta))
+        self.evaluations.append(int(evaluations))
+
+
+@dataclass
+class LoopSearchResult:
+    """What a loop search returns (fields in the manner of scipy's OptimizeResult)."""
+
+    method: str
+    success: bool
+    message: str
+    initial_loop: PlaneLoop
+    loop: PlaneLoop  #: the last iterate (the holonomic loop when success)
+    initial_zeta: float  #: rad
+    zeta: float  #: rad, of ``loop``
+    iterations: int
+    zeta_evaluations: int  #: ζ values computed (a ``newton`` evaluation includes its gradient)
+    gradient_evaluations: int  #: exact gradients from the boundary flux (``newton`` only)
+    tolerance: float
+    initial_check: LoopCheck
+    check: LoopCheck  #: of ``loop``
+    iterates: SearchIterates
+    parameter_names: tuple[str, ...]  #: names of the entries of each iterate's parameters
+
+    @property
+    def area(self) -> float:
+        """The signed area kept by the search, rad²."""
+        return self.initial_loop.area
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "success": self.success,
+            "message": self.message,
+            "family": self.loop.family,
+            "initial": loop_json(self.initial_loop, self.initial_zeta),
+            # a search that did not converge has no converged loop: its last iterate under its own name
+            "converged": loop_json(self.loop, self.zeta) if self.success else empty_loop_json(self.loop),
+            **({} if self.success else {"last_iterate": loop_json(self.loop, self.zeta)}),
+            "iterations": self.iterations,
+            "zeta_evaluations": self.zeta_evaluations,
+            "gradient_evaluations": self.gradient_evaluations,
+            "tolerance": self.tolerance,
+            "area": self.area,
+            "check": self.check.to_json(),
+            "initial_check": self.initial_check.to_json(),
+        }
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One traced loop: an ellipse through the start with the family's area and ζ = target."""
+
+    a: float  #: rad
+    b: float  #: rad
+    phi: float  #: rad, in (−π, π]
+    zeta: float  #: rad
+    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it)
+    encloses_curvature_zero: bool
+    within_limits: bool  #: every joint stays inside its URDF limits along the loop
+    branch: int
+
+    @property
+    def x(self) -> np.ndarray:
+        """Chart coordinates (ln a, φ)."""
+        return np.array([math.log(self.a), self.phi])
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "a": self.a,
+            "b": self.b,
+            "phi": self.phi,
+            "zeta": self.zeta,
+            "clearance": self.clearance,
+            "encloses_curvature_zero": self.encloses_curvature_zero,
+            "within_limits": self.within_limits,
+            "branch": self.branch,
+        }
+
+
+@dataclass
+class ZetaCurve:
+    """The traced set ζ = target of one constant-area ellipse family."""
+
+    target: float  #: rad
+    product: float  #: a·b of every traced ellipse, rad² (area π a b)
+    aspect: tuple[float, float]  #: bounds on b/a
+    branches: list[list[CurvePoint]] = field(default_factory=list)
+    scan_u: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (U,) ln a of the scan rows
+    scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
+    scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
+    gradient_evaluations: int = 0
+
+    @property
+    def points(self) -> list[CurvePoint]:
+        return [p for branch in self.branches for p in branch]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "target": self.target,
+            "aspect": list(self.aspect),
+            "area": math.pi * self.product,
+            "branches": len(self.branches),
+            "gradient_evaluations": self.gradient_evaluations,
+            "points": [p.to_json() for p in self.points],
+        }
+
+
+#: what a loop search found, in the order of how much it has to give
+OUTCOMES = ("safe", "below_margin", "no_root", "singular")
+
+
+@dataclass
+class Selection:
+    """The loop the later stages run, and what it is (in the manner of scipy's ``OptimizeResult``).
+
+    ``outcome`` is one of :data:`OUTCOMES`:
+
+    - ``"safe"``: ζ at the target, clearance ≥ ``search.min_clearance``, inside the joint limits;
+    - ``"below_margin"``: loops reach the target and stay off the singular set, but none keeps the
+      margin: the clearest is selected and the later stages run on it;
+    - ``"no_root"``: no loop of the family reaches the target (or the search did not get there);
+    - ``"singular"``: every loop that does meets the singular set or leaves the joint limits.
+
+    ``success`` is true only for ``"safe"``. For ``"no_root"`` and ``"singular"`` ``loop`` is the
+    search's last iterate, kept for drawing; no record holds its numbers as a result.
+    """
+
+    mode: str  #: "nearest", "safest", "first" or "optimal"
+    outcome: str
+    message: str
+    loop: PlaneLoop
+    zeta: float  #: rad
+    check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
+    start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
+    margin: float = 0.0  #: rad, ``search.min_clearance``
+    margin_label: str = "det J_G"  #: the singularity margin's quantity
+    best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "safe"
+
+    @property
+    def runnable(self) -> bool:
+        """Whether the later stages run on :attr:`loop` (``safe`` or ``below_margin``)."""
+        return self.outcome in ("safe", "below_margin")
+
+    @property
+    def clearance(self) -> float:
+        return self.check.clearance
+
+    @property
+    def summary(self) -> str:
+        """The outcome in words, for the stage line, the report and the events."""
+        start = f"the start itself is {self.start_clearance:.3g} rad from {self.margin_label} = 0"
+        if self.outcome == "safe":
+            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.margin:g} rad margin"
+        if self.outcome == "below_margin":
+            return f"below the {self.margin:g} rad margin: the clearest loop keeps {self.clearance:.3g} rad; {start}"
+        return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
+            f"; {start}" if self.outcome == "singular" else ""
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "select": self.mode,
+            "outcome": self.outcome,
+            "summary": self.summary,
+            "success": self.success,
+            "message": self.message,
+            "start_clearance": self.start_clearance,
+            "best_ellipse_clearance": self.best_ellipse_clearance,
+        }
+
+
+@dataclass(frozen=True)
+class ReferenceLoop:
+    """A published loop (the note's ellipse II), evaluated on this arm."""
+
+    loop: PlaneLoop
+    zeta: float
+    check: LoopCheck
+    net_turn: float | None = None  #: rad per cycle, ζ + L0 ∫ dt/I with angular momentum (else None)
+
+    def to_json(self) -> dict[str, Any]:
+        extra = {} if self.net_turn is None else {"net_turn": self.net_turn}
+        return {**loop_json(self.loop, self.zeta), **extra, "check": self.check.to_json()}
+
+
+@dataclass
+class SearchStage:
+    """The loop search stage: the method's first root, the other method for comparison, the traced
+    ζ = target set, the selected loop, and the reference."""
+
+    section: ClassVar[str] = "loop_search"  #: its key in results.json
+
+    result: LoopSearchResult  #: the method's first root
+    alternative: LoopSearchResult | None
+    reference: ReferenceLoop | None
+    zeta_surface: float | None  #: ζ of the selected loop by the surface integral, rad
+    curve: ZetaCurve | None = None
+    selection: Selection | None = None
+
+    @property
+    def loop(self) -> PlaneLoop:
+        """The loop the later stages run: the selected one (the first root before selection)."""
+        return self.selection.loop if self.selection is not None else self.result.loop
+
+    @property
+    def selected(self) -> PlaneLoop | None:
+        """The loop the later stages run, or None where the search found none (``no_root``, ``singular``)."""
+        if self.selection is None:
+            return self.result.loop if self.result.success else None
+        return self.selection.loop if self.selection.runnable else None
+
+    def to_json(self) -> dict[str, Any]:
+        first = self.result.to_json()
+        out = {k: first[k] for k in ("method", "family", "initial", "tolerance", "area")}
+        out["first"] = first
+        if self.selection is not None:
+            sel = self.selection
+            out.update(sel.to_json())
+            if sel.runnable:
+                out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
+                out["check"] = sel.check.to_json()
+            else:  # no loop to run: no numbers, never the initial or last-tried loop's
+                out["converged"] = {**empty_loop_json(sel.loop), "clearance": None}
+                out["check"] = dict.fromkeys(sel.check.to_json())
+        out["zeta_surface"] = self.zeta_surface
+        if self.curve is not None:
+            out["curve"] = self.curve.to_json()
+        if self.alternative is not None:
+            out["alternative"] = self.alternative.to_json()
+        if self.reference is not None:
+            out["reference"] = self.reference.to_json()
+        return out

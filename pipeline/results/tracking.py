@@ -1,0 +1,124 @@
+"""Workspace tracking's results: one tracked path, where a singularity stopped it, and the stage."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .correction import SecantCorrection
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class SingularityStop:
+    """Where tracking met a dynamic singularity: the state at the stop."""
+
+    t: float  #: s
+    theta0: float  #: rad
+    theta: tuple[float, ...]  #: rad
+    margin: float  #: the margin there (= the threshold), m²/rad² or m/rad
+    label: str  #: "det J_G" or "σ_min(J_G)"
+
+    @property
+    def message(self) -> str:
+        return (
+            f"dynamic singularity reached at t = {self.t:.4f} s, θ = ({', '.join(f'{x:.4f}' for x in self.theta)})"
+            f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})"
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return {"t": self.t, "theta0": self.theta0, "theta": list(self.theta), "margin": self.margin}
+
+
+@dataclass
+class TrackingResult:
+    """Tracking of one closed workspace path."""
+
+    name: str  #: "C_W" or "circle"
+    law: str  #: the tracking law's name
+    success: bool
+    message: str
+    cycles: int  #: whole cycles completed
+    period: float
+    gain: float  #: feedback gain K, 1/s
+    trajectory: Trajectory
+    reference: np.ndarray  #: (T, 2) x_d at the samples, m
+    tracking_error: np.ndarray  #: (T,) ‖x_E − x_d‖, m
+    state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
+    min_singularity_margin: float  #: smallest |margin| at the samples (m²/rad² or m/rad)
+    stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
+    rhs_evaluations: int
+    correction: SecantCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
+    end_effector: str | None = None  #: the end effector that tracked the path (None: the arm has one)
+    end_effector_index: int = 0  #: its index among the arm's end effectors (the trajectory's end_effectors)
+    held: tuple[str, ...] = ()  #: the end effectors held still
+    margin_quantity: str = "det J_G"  #: what min_singularity_margin is, of the task's rows
+    margin_unit: str = "m²/rad²"
+
+    @property
+    def theta0_change_per_cycle(self) -> np.ndarray:
+        """(cycles,) Δθ0 over each completed cycle, rad."""
+        return np.diff(self.state_per_cycle[:, 0])
+
+    @property
+    def joint_drift(self) -> np.ndarray:
+        """(n + 1,) Δθ0, Δθ1, ..., Δθn after the last completed cycle, rad."""
+        return self.state_per_cycle[-1] - self.state_per_cycle[0]
+
+    @property
+    def max_tracking_error(self) -> float:
+        return float(np.max(self.tracking_error))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "law": self.law,
+            "success": self.success,
+            "message": self.message,
+            "cycles": self.cycles,
+            "gain": self.gain,
+            "joint_drift": self.joint_drift.tolist(),
+            "max_tracking_error": self.max_tracking_error,
+            "min_singularity_margin": self.min_singularity_margin,
+            "max_momentum": self.trajectory.max_momentum,
+            "state_per_cycle": self.state_per_cycle.tolist(),
+            "stop": None if self.stop is None else self.stop.to_json(),
+            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
+            "correction": None if self.correction is None else self.correction.to_json(),
+        } | ({} if self.end_effector is None else self._task_json())
+
+    def _task_json(self) -> dict[str, Any]:
+        """Which end effector tracked, which were held, and what min_singularity_margin measures (the task's
+        rows of J_G, not the whole stack)."""
+        return {
+            "end_effector": self.end_effector,
+            "held": list(self.held),
+            "singularity_margin": {"quantity": self.margin_quantity, "unit": self.margin_unit},
+        }
+
+
+@dataclass
+class TrackingStage:
+    """Tracking of C_W (the image of the converged loop) and of the circle; under the repetitive law,
+    C_W by the pseudoinverse too, from the same start, for comparison."""
+
+    section: ClassVar[str] = "tracking"  #: its key in results.json
+
+    c_w: TrackingResult
+    circle: TrackingResult | None
+    pseudoinverse: TrackingResult | None = None
+    start: tuple[float, ...] | None = None  #: the tracking start when moved by tracking.start_offset, rad
+
+    @property
+    def runs(self) -> list[TrackingResult]:
+        return [t for t in (self.c_w, self.pseudoinverse, self.circle) if t is not None]
+
+    def to_json(self) -> dict[str, Any]:
+        out = self.c_w.to_json()
+        if self.start is not None:
+            out["start"] = list(self.start)
+        for key, run in (("pseudoinverse", self.pseudoinverse), ("circle", self.circle)):
+            if run is not None:
+                out[key] = run.to_json()
+        return out
