@@ -50,6 +50,7 @@ import numpy as np
 
 from ..model.arm import FreeFloatingArm
 from ..results.correction import SecantCorrection
+from .paths import WorkspacePath
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), θ̇_r(t) [rad, rad/s]
 
@@ -159,6 +160,32 @@ class Repetitive:
         return replace(self, amplitude=float(amplitude))
 
 
+def pseudoinverse_rhs(
+    arm: FreeFloatingArm, path: WorkspacePath, end_effector: int = 0
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
+    \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
+    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays), J_G the rows of end effector
+    ``end_effector`` (an index)."""
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        theta0, *theta = y.tolist()
+        g, _, _, jacobian = arm.rows_at(theta, theta0)
+        jx, jy = jacobian[2 * end_effector], jacobian[2 * end_effector + 1]
+        vx, vy = path.velocity(t)
+        p = r = s = 0.0
+        for a, b in zip(jx, jy):
+            p += a * a
+            r += a * b
+            s += b * b
+        det = p * s - r * r
+        lx, ly = (s * vx - r * vy) / det, (p * vy - r * vx) / det
+        rate = [a * lx + b * ly for a, b in zip(jx, jy)]
+        return np.array([sum(gi * ri for gi, ri in zip(g, rate)), *rate])
+
+    return rhs
+
+
 SLOPE_STEP = 1e-2  #: rad of amplitude, the central difference of the model's slope
 SECANT_TRUST = 5.0  #: a measured secant slope is used within this factor of the model's
 
@@ -170,6 +197,31 @@ def amplitude_correction(tolerance: float, max_turn: float) -> SecantCorrection:
     return SecantCorrection(tolerance, max_turn, first_secant=2, trust=SECANT_TRUST, min_step=1e-9)
 
 
+def start_correction(
+    arm: FreeFloatingArm,
+    law: Repetitive,
+    theta: np.ndarray,
+    rate: np.ndarray,
+    rows: list[int],
+    model_turn: Callable[[Repetitive], float],
+) -> tuple[Repetitive, float, float] | None:
+    r"""The repetitive law's correction, started after its first cycle: the null-space shape
+    (:func:`null_shape`) of one cycle's motion θ, θ̇ (M, n) for the task's ``rows`` of J_G, and the
+    model's slope ∂Δθ0/∂a by central differences (:data:`SLOPE_STEP`) of ``model_turn(law)``, the
+    base's turn [rad] over one model cycle from the first cycle's end. Returns the shaped law, the slope
+    and the turn at a = 0 (the next cycle's prediction), or None where there is nothing to correct
+    with (no shape, or a slope under 1e-12)."""
+    shape = null_shape(arm, theta, rate, rows)
+    if shape is None:
+        return None
+    law = replace(law, shape=shape)
+    up, still, down = (model_turn(law.with_amplitude(a)) for a in (SLOPE_STEP, 0.0, -SLOPE_STEP))
+    slope = (up - down) / (2 * SLOPE_STEP)
+    if not abs(slope) > 1e-12:
+        return None
+    return law, slope, still
+
+
 __all__ = [
     "NullShape",
     "Pseudoinverse",
@@ -177,5 +229,7 @@ __all__ = [
     "TrackingLaw",
     "amplitude_correction",
     "null_shape",
+    "pseudoinverse_rhs",
     "resolved_rates",
+    "start_correction",
 ]

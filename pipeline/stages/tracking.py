@@ -21,7 +21,7 @@ A dynamic singularity on the way (|det J_G| [m²/rad²], or σ_min [m/rad] for n
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,15 @@ from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..results.tracking import SingularityStop, TrackingResult
 from ..settings import TrackingSettings
-from .laws import SHAPE_NODES, SLOPE_STEP, Pseudoinverse, Repetitive, TrackingLaw, amplitude_correction, null_shape
+from .laws import (
+    SHAPE_NODES,
+    Pseudoinverse,
+    Repetitive,
+    TrackingLaw,
+    amplitude_correction,
+    pseudoinverse_rhs,
+    start_correction,
+)
 from .paths import LoopImage, WorkspacePath
 from .simulation import ATOL, RTOL
 from .trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
@@ -99,32 +107,6 @@ def start_on_path(
         )
     theta[free] = fit.x
     return theta
-
-
-def pseudoinverse_rhs(
-    arm: FreeFloatingArm, path: WorkspacePath, end_effector: int = 0
-) -> Callable[[float, np.ndarray], np.ndarray]:
-    r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
-    \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
-    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays), J_G the rows of end effector
-    ``end_effector`` (an index)."""
-
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        theta0, *theta = y.tolist()
-        g, _, _, jacobian = arm.rows_at(theta, theta0)
-        jx, jy = jacobian[2 * end_effector], jacobian[2 * end_effector + 1]
-        vx, vy = path.velocity(t)
-        p = r = s = 0.0
-        for a, b in zip(jx, jy):
-            p += a * a
-            r += a * b
-            s += b * b
-        det = p * s - r * r
-        lx, ly = (s * vx - r * vy) / det, (p * vy - r * vx) / det
-        rate = [a * lx + b * ly for a, b in zip(jx, jy)]
-        return np.array([sum(gi * ri for gi, ri in zip(g, rate)), *rate])
-
-    return rhs
 
 
 def tracking_law(
@@ -272,20 +254,16 @@ def track(
                     ys = sol.sol(tau * period)
                     theta_s = ys[1:].T
                     rate_s = np.array([rhs_of(law, None)(t, yk)[1:] for t, yk in zip(tau * period, ys.T)])
-                shape = null_shape(arm, theta_s, rate_s, rows)
-                if shape is None:
+
+                def model_turn(shaped: Repetitive, start: np.ndarray = y_next) -> float:
+                    return float(cycle(shaped, start, 1, None).y[0, -1] - start[0])
+
+                started = start_correction(arm, law, theta_s, rate_s, rows, model_turn)
+                if started is None:
                     correction = None
                 else:
-                    law = replace(law, shape=shape)
-                    up, still, down = (
-                        cycle(law.with_amplitude(a), y_next, 1, None).y[0, -1] - y_next[0]
-                        for a in (SLOPE_STEP, 0.0, -SLOPE_STEP)
-                    )
-                    slope = (up - down) / (2 * SLOPE_STEP)
-                    correction = None if not abs(slope) > 1e-12 else correction
-                    if correction is not None:
-                        correction.start(slope)
-                        predicted = still
+                    law, slope, predicted = started
+                    correction.start(slope)
             if correction is not None:
                 law = law.with_amplitude(
                     correction.update(law.amplitude, y_next[0] - y[0], y_next[0] - y0[0], predicted)
@@ -357,7 +335,6 @@ def track(
 
 __all__ = [
     "TrackedEndEffectors",
-    "pseudoinverse_rhs",
     "start_on_path",
     "track",
     "tracking_law",

@@ -6,11 +6,11 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import SimulationSettings, TrackingSettings
-from pipeline.stages.laws import resolved_rates
+from pipeline.stages.laws import pseudoinverse_rhs, resolved_rates
 from pipeline.stages.paths import Circle, LoopImage
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
-from pipeline.stages.tracking import pseudoinverse_rhs, track
+from pipeline.stages.tracking import track
 from pipeline.stages.trajectory import timing_law
 
 from arms import THREE, write_urdf
