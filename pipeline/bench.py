@@ -23,6 +23,7 @@ import numpy as np
 from .loops.ellipse import EllipseLoop
 from .loops.zeta import zeta_line, zeta_surface
 from .model.arm import FreeFloatingArm
+from .model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 from .records.base import MotionRecord
 from .settings import SearchSettings, SimulationSettings
 from .stages.search import search_loop
@@ -216,7 +217,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     )
 
     few = thetas[:200]
-    by_pinocchio = _best(lambda: arm.centroidal_by_pinocchio(few), max(1, repeat // 2)) / len(few) * 1e6
+    by_pinocchio = _best(lambda: centroidal_by_pinocchio(arm, few), max(1, repeat // 2)) / len(few) * 1e6
     closed = _best(lambda: (arm.connection_and_jacobian(thetas), arm.curvature_matrix(thetas)), repeat) / count * 1e6
     out["model_pinocchio_us_per_config"] = by_pinocchio
     out["model_closed_form_us_per_config"] = closed
@@ -228,7 +229,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     bases = np.random.default_rng(1).uniform(-1, 1, (count, 3))
     kin_batched = _best(lambda: arm.kinematics(thetas, bases), repeat) / count * 1e6
     kin_single = (
-        _best(lambda: arm.kinematics_by_pinocchio(one, bases[: len(one)]), max(1, repeat // 2)) / len(one) * 1e6
+        _best(lambda: kinematics_by_pinocchio(arm, one, bases[: len(one)]), max(1, repeat // 2)) / len(one) * 1e6
     )
     out["kinematics_batched_us_per_sample"] = kin_batched
     out["kinematics_pinocchio_us_per_sample"] = kin_single

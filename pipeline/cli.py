@@ -134,9 +134,11 @@ def _screenshot(args: argparse.Namespace) -> int:
 
     run_dir = Path(args.run_dir)
     out = Path(args.out) if args.out else run_dir / "figures" / "rerun_web.png"
-    shot = screenshot(run_dir / args.rrd, out, args.chromium)
+    shot = screenshot(run_dir / args.rrd, out, args.chromium, tabs=args.tabs)
     state = "loaded" if shot.loaded else "did NOT finish loading (the screenshot shows how far it got)"
     print(f"Rerun's web viewer {state} in {shot.seconds:.0f} s: {shot.path}")
+    for path in shot.tabs:
+        print(f"  a tab: {path}")
     return 0 if shot.loaded else 1
 
 
@@ -289,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd", default="run.rrd", help="the recording in RUN_DIR (default run.rrd; sweep.rrd for a sweep)")
     p.add_argument("--out", help="the PNG to write (default RUN_DIR/figures/rerun_web.png; must not exist)")
     p.add_argument("--chromium", help="the browser's executable (default: chromium on PATH)")
+    p.add_argument(
+        "--tabs", action="store_true", help="also click each tab of the layout and save one PNG per tab (<out>_<k>.png)"
+    )
     p.set_defaults(func=_screenshot)
 
     p = sub.add_parser(

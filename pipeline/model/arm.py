@@ -31,7 +31,7 @@ world-aligned), :math:`J_G(\theta_0, \theta) = J_{E,b}\,G + J_{E,j}` [m/rad], so
 :math:`\dot x_E = J_G \dot\theta` under zero momentum. It depends on :math:`\theta_0` only
 through a rotation: :math:`J_G(\theta_0, \theta) = R(\theta_0) J_G(0, \theta)`.
 
-Two paths, the same numbers (tested to rounding). :meth:`FreeFloatingArm.centroidal_by_pinocchio`
+Two paths, the same numbers (tested to rounding). :func:`pipeline.model.reference.centroidal_by_pinocchio`
 calls Pinocchio's ``computeCentroidalMap`` as above, one configuration at a time, with F from the
 derivatives: the reference. Every other method evaluates the same planar rows of the centroidal
 momentum matrix in closed form from the model's placements and inertias
@@ -54,13 +54,10 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
-from .centroidal import CentroidalBatch, PlanarCentroidal
+from .centroidal import PlanarCentroidal
 from .straight_line import Rows
 from .tree import PlanarTree, placed
 from .urdf import ArmDescription, describe_urdf
-
-_PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
@@ -329,43 +326,6 @@ class FreeFloatingArm:
         assert f is not None
         return f.reshape(lead + (self.n, self.n))
 
-    def centroidal_by_pinocchio(self, theta: ArrayLike) -> CentroidalBatch:
-        r"""g, G's linear rows, J_G(0, θ) (every end effector's rows) and F of joint angles (N, n) from
-        Pinocchio, one configuration at a time: ``computeCentroidalMap`` solved for the base rates, and F from
-        ``computeCentroidalDynamicsDerivatives`` (module doc). The reference of the batched path."""
-        flat, _ = self._flatten(theta)
-        q = self.configuration(flat)
-        model, data = self.model, self.data
-        a_g, j_e = np.empty((len(q), 6, model.nv)), np.empty((len(q), self.jacobian_rows, model.nv))
-        for k in range(len(q)):
-            a_g[k] = pin.computeCentroidalMap(model, data, q[k])
-            # computeCentroidalMap leaves the joint Jacobians data.J up to date.
-            for e, fid in enumerate(self._ee_frames):
-                pin.updateFramePlacement(model, data, fid)
-                j_e[k, 2 * e : 2 * e + 2] = pin.getFrameJacobian(model, data, fid, _LWA)[:2]
-        a = a_g[:, _PLANAR_ROWS]
-        cols = self.velocity_columns
-        g_local = -np.linalg.solve(a[:, :, :3], a[:, :, cols])
-        j_g = j_e[:, :, :3] @ g_local + j_e[:, :, cols]
-        count, n, nv = flat.shape[0], self.n, self.model.nv
-        # w[:, :, k] = [G_{:,k}; e_k]: the velocity whose momentum is zero for a unit rate of joint k
-        w = np.zeros((count, nv, n))
-        w[:, :3] = g_local
-        w[:, cols, np.arange(n)] = 1.0
-        zero = np.zeros(nv)
-        # m[c, k] = (∂A/∂θ_i) w_k for i = 0..n-1, planar rows: shape (count, n_k, 3, n_i)
-        m = np.empty((count, n, 3, n))
-        for c in range(count):
-            for k in range(n):
-                dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q[c], w[c, :, k], zero)[0]
-                m[c, k] = dh_dq[_PLANAR_ROWS][:, cols]
-        # ∂G/∂θ_i [:, k] = -A_b^{-1} m[c, k, :, i]; keep the yaw row: dg[c, k, i] = ∂g_k/∂θ_i
-        rhs = m.transpose(0, 2, 1, 3).reshape(count, 3, n * n)
-        dg_all = -np.linalg.solve(a[:, :, :3], rhs).reshape(count, 3, n, n)
-        dg = dg_all[:, 2]  # (count, k, i)
-        # F[i, j] = ∂g_j/∂θ_i − ∂g_i/∂θ_j = dg[j, i] − dg[i, j]
-        return CentroidalBatch(g_local[:, 2], g_local[:, :2], j_g, dg.transpose(0, 2, 1) - dg)
-
     def curvature(self, theta: ArrayLike) -> np.ndarray:
         """F(θ) of Eq. (6), shape (...), for n = 2; the matrix F_ij of shape (..., n, n) for n > 2."""
         f = self.curvature_matrix(theta)
@@ -402,32 +362,6 @@ class FreeFloatingArm:
             np.asarray(com).reshape(lead + (2,)),
             poses.reshape(lead + (len(self._frames), 3)),
             ends.reshape(lead + (k, 2)),
-        )
-
-    def kinematics_by_pinocchio(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:
-        """:meth:`kinematics` by Pinocchio's forward kinematics, one configuration at a time: the
-        reference the batched path is tested and benchmarked against."""
-        flat, lead = self._flatten(theta)
-        q = self.configuration(flat, np.broadcast_to(np.asarray(base, float), lead + (3,))).reshape(-1, self.model.nq)
-        model, data, frames = self.model, self.data, self._body_frames
-        ee, com = np.empty((len(q), len(self._ee_frames), 2)), np.empty((len(q), 2))
-        poses = np.empty((len(q), len(frames), 3))
-        for k in range(len(q)):
-            com[k] = pin.centerOfMass(model, data, q[k])[:2]  # also runs forward kinematics
-            pin.updateFramePlacements(model, data)
-            for e, fid in enumerate(self._ee_frames):
-                ee[k, e] = data.oMf[fid].translation[:2]
-            for b, fid in enumerate(frames):
-                placement = data.oMf[fid]
-                poses[k, b] = (
-                    *placement.translation[:2],
-                    np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]),
-                )
-        return Kinematics(
-            ee[:, 0].reshape(lead + (2,)),
-            com.reshape(lead + (2,)),
-            poses.reshape(lead + (len(frames), 3)),
-            ee.reshape(lead + (len(self._ee_frames), 2)),
         )
 
     def end_effector_position(self, theta: ArrayLike, base: ArrayLike) -> np.ndarray:

@@ -29,7 +29,7 @@ effector :math:`x_E = c^* + R(\theta_0)(e - c)` gives
 effectors their rows are stacked in order (2k × n).
 
 These are the numbers of Pinocchio's ``computeCentroidalMap`` (solved for the base rates) and of
-its centroidal derivatives; :meth:`~pipeline.model.arm.FreeFloatingArm.centroidal_by_pinocchio`
+its centroidal derivatives; :func:`~pipeline.model.reference.centroidal_by_pinocchio`
 keeps that path as the reference both forms here (:meth:`PlanarCentroidal.evaluate` for batches,
 :meth:`PlanarCentroidal.rows_at` for one configuration on Python floats) are tested against.
 """

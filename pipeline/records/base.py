@@ -63,12 +63,22 @@ class MapRecord:
 
 @dataclass(frozen=True)
 class LoopCurves:
-    """Loops drawn in the joint plane (x = θ_p, y = θ_q), by name."""
+    """Loops drawn in the joint plane (x = θ_p, y = θ_q): the key loops by name, and the traced set's
+    loops with their clearance (drawn thin, unnamed, coloured by clearance)."""
 
     loops: dict[str, np.ndarray]  #: name → (N, 2) points, rad
+    traced: tuple[tuple[np.ndarray, float], ...] = ()  #: ((N, 2) points [rad], clearance [rad]) per loop
 
 
-Record = MotionRecord | SearchRecord | MapRecord | LoopCurves | EventRecord
+@dataclass(frozen=True)
+class SummaryRecord:
+    """What ran and its headline numbers, in words: a line for the run, then one per finished stage
+    (each replaces the last: the overview as it stands)."""
+
+    lines: tuple[str, ...]
+
+
+Record = MotionRecord | SearchRecord | MapRecord | LoopCurves | EventRecord | SummaryRecord
 
 
 class Recorder(Protocol):

@@ -21,12 +21,16 @@ Topics, per stage ``S`` (``simulation/initial``, ``simulation/converged``, ``tra
   ``period``);
 - ``/loop_search/<method>`` — ``pipeline.SearchIterate`` per iterate (the channel's metadata
   ``parameters`` names the entries of ``params``; ``step`` and ``t0`` place them on the timeline);
-- ``/maps/tf`` defines the frame ``joint_plane`` (x = θ_p, y = θ_q [rad]); ``/maps/grid`` —
-  ``foxglove.Grid`` in it: F and the singularity margin at every grid point, with F's colour
-  (metadata: ``plane``, ``axis``, ``start``); ``/maps/contours`` — ``foxglove.SceneUpdate``: F = 0
-  (black), det J_G = 0 (magenta), the loops;
+- ``/maps/tf`` defines the frame ``joint_plane`` (x = θ_p, y = θ_q [rad]) under the root ``maps``: a
+  scene of its own, apart from the arm's ``world`` (radians are not metres; Foxglove shows it with
+  ``maps`` as the display frame); ``/maps/grid`` — ``foxglove.Grid`` in it: F and the singularity
+  margin at every grid point, with F's colour (metadata: ``plane``, ``axis``, ``start``);
+  ``/maps/contours`` — ``foxglove.SceneUpdate``: F = 0 (black), det J_G = 0 (magenta), the key loops
+  (``loop_<name>``) and the traced set, thin (``traced_<k>``, its clearance [rad] in the metadata);
 - ``/events`` — ``foxglove.Log``: a stage starts, a singularity stops a motion, the search's
-  outcome, the selected loop, the repetitive law's correction.
+  outcome, the selected loop, the repetitive law's correction;
+- the metadata record ``overview``: what ran and each finished stage's headline line, in order
+  (keys ``00``, ``01``, …), and when on the timeline each was added (``00.t``, … [s]).
 
 Log times are the run's own clock (``start_ns``, the run's start, plus timeline time). The file's
 metadata record ``run`` holds the run id, experiment, start, versions; its attachments the spec,
@@ -48,7 +52,7 @@ import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
-from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
 from .colormap import curvature_rgb8
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
@@ -155,6 +159,9 @@ class McapRecorder:
         self.visuals = visuals or {}
         self.start_ns = int(start_ns)
         self._schemas: dict[str, int] = {}
+        self._overview: tuple[str, ...] = ()
+        self._overview_times: list[float] = []  #: when each line was added, on the timeline [s]
+        self._motions: list[tuple[str, bool]] = []  #: (stage, tracked) of each motion written
         self._channels: dict[str, int] = {}
         if metadata is not None:
             run = {k: str(v) for k, v in metadata.items()} | {"start_ns": str(self.start_ns)}
@@ -226,6 +233,9 @@ class McapRecorder:
     def _(self, item: LoopCurves, t0: float) -> None:
         for k, (name, pts) in enumerate(item.loops.items()):
             self._curves.append(self._lines_entity(f"loop_{name}", [pts], _COLORS[(k + 1) % len(_COLORS)], t0))
+        for k, (pts, clearance) in enumerate(item.traced):  # thin grey, the clearance [rad] in the metadata
+            clear = [fm.KeyValuePair(key="clearance", value=repr(float(clearance)))]
+            self._curves.append(self._lines_entity(f"traced_{k}", [pts], (0.55, 0.55, 0.6), t0, 1.0, clear))
         self._plane(t0)
 
     def _grid(self, maps: CurvatureMap, t0: float) -> None:
@@ -264,9 +274,9 @@ class McapRecorder:
         self._log("/maps/grid", "foxglove.Grid", grid.encode(), t0, meta)
 
     def _plane(self, t0: float) -> None:
-        plane = fm.FrameTransform(
+        plane = fm.FrameTransform(  # a scene of its own: a root frame apart from the arm's world
             timestamp=self._stamp(t0),
-            parent_frame_id="world",
+            parent_frame_id="maps",
             child_frame_id="joint_plane",
             translation=fm.Vector3(x=0.0, y=0.0, z=0.0),
             rotation=_yaw(0.0),
@@ -275,13 +285,19 @@ class McapRecorder:
         self._log("/maps/contours", "foxglove.SceneUpdate", fm.SceneUpdate(entities=self._curves).encode(), t0)
 
     def _lines_entity(
-        self, name: str, lines: list[np.ndarray], color: tuple[float, float, float], t0: float
+        self,
+        name: str,
+        lines: list[np.ndarray],
+        color: tuple[float, float, float],
+        t0: float,
+        thickness: float = 2.0,
+        metadata: list[fm.KeyValuePair] | None = None,
     ) -> fm.SceneEntity:
         prims = [
             fm.LinePrimitive(
                 type=fm.LinePrimitiveLineType.LineStrip,
                 pose=fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=_yaw(0.0)),
-                thickness=2.0,
+                thickness=thickness,
                 scale_invariant=True,
                 points=[fm.Point3(x=float(x), y=float(y), z=0.0) for x, y in line],
                 color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0),
@@ -289,7 +305,12 @@ class McapRecorder:
             for line in lines
         ]
         return fm.SceneEntity(
-            timestamp=self._stamp(t0), frame_id="joint_plane", id=name, lines=prims, frame_locked=True
+            timestamp=self._stamp(t0),
+            frame_id="joint_plane",
+            id=name,
+            lines=prims,
+            frame_locked=True,
+            metadata=metadata,
         )
 
     @record.register
@@ -314,6 +335,7 @@ class McapRecorder:
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
         stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
+        self._motions.append((stage, reference is not None and error is not None))
         ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]  # (T, k, 2)
         lengths = body_lengths(traj.link_poses[0], ends[0], self.body_parents, self.end_effector_bodies)
         entities = []
@@ -462,8 +484,28 @@ class McapRecorder:
             )
         return shapes["cubes"], shapes["cylinders"], shapes["spheres"]
 
+    @record.register
+    def _(self, item: SummaryRecord, t0: float) -> None:
+        self._overview = item.lines  # the last one stands: written with the file's summary
+        self._overview_times.append(t0)
+
     def close(self) -> None:
         try:
+            if self._overview:  # what ran and its headline numbers, as the metadata record ``overview``
+                lines = {f"{k:02d}": line for k, line in enumerate(self._overview)}
+                times = {f"{k:02d}.t": repr(t) for k, t in enumerate(self._overview_times)}
+                self.writer.add_metadata("overview", lines | times)
             self.writer.finish()
         finally:
             self.file.close()
+        self._write_layout()
+
+    def _write_layout(self) -> None:
+        """``foxglove_layout.json`` beside the file: a Foxglove layout for the topics it holds."""
+        from .foxglove_layout import layout
+
+        stages = [s for s, _ in self._motions]
+        tracked = dict(self._motions).get("tracking/C_W", bool(self._motions and self._motions[-1][1]))
+        document = layout(stages, len(self.joint_names), tracked)
+        path = self.file.path.with_name("foxglove_layout.json")
+        path.write_text(json.dumps(document, indent=1, ensure_ascii=False) + "\n")

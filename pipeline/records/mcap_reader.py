@@ -30,7 +30,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from ..results.maps import CurvatureMap
 from ..results.search import SearchIterates
 from ..results.trajectory import Trajectory
-from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
 
 _LEVELS = {2: "Info", 3: "Warning", 4: "Error", 5: "Error"}
 _RANK = {MapRecord: 0, SearchRecord: 1, LoopCurves: 2, EventRecord: 3, MotionRecord: 4}
@@ -140,9 +140,13 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
     with open(path, "rb") as f:
         reader = make_reader(f)
         metadata: dict[str, str] = {}
+        overview: list[tuple[str, float]] = []  #: (line, when it was added [s])
         for record in reader.iter_metadata():
             if record.name == "run":
                 metadata = dict(record.metadata)
+            elif record.name == "overview":
+                keys = sorted(k for k in record.metadata if not k.endswith(".t"))
+                overview = [(record.metadata[k], float(record.metadata.get(f"{k}.t", "0"))) for k in keys]
         attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
         start_ns = int(metadata.get("start_ns", "0"))
         items: list[tuple[float, Record]] = []
@@ -205,8 +209,13 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
         items.append((grid_when, MapRecord(maps)))
         when, last = contours[-1]
         loops = {e.id.removeprefix("loop_"): _lines(e)[0] for e in last.entities if e.id.startswith("loop_")}
-        if loops:
-            items.append((when, LoopCurves(loops)))
+        traced = tuple(
+            (_lines(e)[0], float(next((m.value for m in e.metadata if m.key == "clearance"), "nan")))
+            for e in last.entities
+            if e.id.startswith("traced_")
+        )
+        if loops or traced:
+            items.append((when, LoopCurves(loops, traced)))
     for topic, (meta, iterates) in searches.items():
         at(topic)
         names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
@@ -217,6 +226,9 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
         if m.states:
             items.append((m.t0, _motion(stage, m)))
     items.sort(key=lambda item: (item[0], _RANK[type(item[1])]))
+    # the overview as the run sent it: a line at a time (its last state is the file's metadata)
+    said = tuple(line for line, _ in overview)
+    items += [(t, SummaryRecord(said[: k + 1])) for k, (_, t) in enumerate(overview)]
     return RecordedRun(metadata, attachments, joint_names, items)
 
 

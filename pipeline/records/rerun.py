@@ -9,7 +9,9 @@
   ``<stage>/end_effector_<k>_path``, k = 2, 3, …);
 - ``series/<stage>/angles`` (θ0, θ_i [rad]), ``series/<stage>/end_effector`` (x, y [m]),
   ``series/<stage>/momentum`` (|p| [kg·m/s], L [kg·m²/s]), ``series/<stage>/tracking_error``
-  [m] and ``series/<stage>/per_cycle/theta0_change`` (Δθ0 of each cycle [rad], at its end):
+  [m] and ``series/<stage>/per_cycle/theta0_change`` (Δθ0 of each cycle [rad], at its end; a
+  quantity far from 1 is recorded in 10⁻³ᵏ of its unit, the power in its name: the viewer prints
+  plain decimals):
   one plot per unit, each line named;
 - ``loop_search/<method>/log10_abs_zeta``: log₁₀ |ζ| per iteration (timeline ``iteration``);
 - ``maps``: F over the joint plane as an image (θ_p to the right, θ_q up: the note's
@@ -37,7 +39,7 @@ import rerun.blueprint as rrb
 import rerun.urdf as rru
 
 from ..errors import PipelineError
-from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord
+from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
 from .colormap import curvature_limit, curvature_rgb8
 from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
 
@@ -48,6 +50,27 @@ def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
 
 
 TRACE_SNAPSHOTS = 100  #: how many times a stage's end-effector trace is drawn again as it grows
+MAX_PLOTS = 3  #: time-series plots per stage tab (each readable at 1600 × 1000)
+#: matplotlib's tab10, the figures' line colours: θ0, θ1, … get the same colour in run.rrd as in the PNGs
+TAB10 = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
+#: the key loops of Fig. 2: their colour (as in fig2_curvature_map.png) and label
+KEY_LOOPS = {
+    "initial": ((255, 127, 14), "initial loop"),
+    "first_root": ((214, 39, 40), "first root"),
+    "selected": ((44, 160, 44), "selected"),
+    "note_ellipse_II": ((148, 103, 189), "the note's ellipse II"),
+}
 _LEVELS = {"Info": rr.TextLogLevel.INFO, "Warning": rr.TextLogLevel.WARN, "Error": rr.TextLogLevel.ERROR}
 
 
@@ -61,6 +84,33 @@ class _Pixels:
         x = (points[:, 0] - self.start) / self.step + 0.5
         y = self.count - 0.5 - (points[:, 1] - self.start) / self.step
         return np.stack([x, y], -1)
+
+
+Point = tuple[float, float, float]
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def engineering(values: np.ndarray) -> tuple[float, str]:
+    """(factor, label) that bring ``values`` to a few units: 10^(−3k) for the largest |value| outside
+    [10⁻³, 10⁴), and its label "10⁻¹² " to put before the unit (the viewer's axes print plain decimals, so a
+    series of 10⁻¹⁵ rad would read "0.000 000 000 000 001")."""
+    finite = np.abs(np.asarray(values, float))
+    finite = finite[np.isfinite(finite)]
+    peak = float(finite.max()) if finite.size else 0.0
+    if peak == 0.0 or 1e-3 <= peak < 1e4:
+        return 1.0, ""
+    exponent = 3 * int(np.floor(np.log10(peak) / 3))
+    return 10.0 ** (-exponent), f"10{str(exponent).translate(_SUPERSCRIPT)} "
+
+
+def _eye_above(points: np.ndarray, end_effector: np.ndarray) -> tuple[Point, Point]:
+    """An eye on the +z axis over the motion's extent (body frames (T, B, 2) and the end effector (T, 2)
+    [m]), far enough up for all of it to fill the view, and the point below it that it looks at."""
+    xy = np.concatenate([points.reshape(-1, 2), end_effector.reshape(-1, 2)])
+    low, high = xy.min(axis=0), xy.max(axis=0)
+    center = (low + high) / 2
+    reach = float(np.max(high - low)) + 1.0  # m, with a margin for the bodies' own size (a base plate)
+    return (float(center[0]), float(center[1]), 1.8 * reach), (float(center[0]), float(center[1]), 0.0)
 
 
 class RerunRecorder:
@@ -87,42 +137,91 @@ class RerunRecorder:
         #: per stage, the plots beyond angles, end effector and momentum that its data fill (no empty views)
         self.extra_plots: dict[str, list[tuple[str, str]]] = {}
         self.pixels: _Pixels | None = None
+        #: per stage, where its 3D view's eye is and what it looks at: above the plane, the motion in view
+        self.eyes: dict[str, tuple[Point, Point]] = {}
+        self.spans: dict[str, tuple[float, float]] = {}  #: per stage, its motion's start and end on the timeline [s]
+        #: (stage, plot) → the lowest and highest values of its series, and how many series it has
+        self.extents: dict[tuple[str, str], tuple[float, float, int]] = {}
         self.rec.send_blueprint(self._blueprint([]))
 
     def _blueprint(self, stages: list[str]) -> rrb.Blueprint:
-        arms = [rrb.Spatial3DView(origin=f"/{s}", name=s) for s in stages] or [rrb.Spatial3DView(origin="/")]
+        """One tab per task: the overview (what ran, its headline numbers, the events), the loop search
+        (Fig. 2, its legend, the convergence), and each moving stage (its arm seen from above the joint
+        plane and at most :data:`MAX_PLOTS` plots, only those its data fill)."""
 
-        def plots(s: str) -> list[Any]:  # the plots a stage has data for
-            shown = [("angles", "angles [rad]"), ("end_effector", "end effector [m]")]
-            shown += [(kind, name) for kind, name in self.extra_plots.get(s, [])]
-            shown.append(("momentum", "momentum (≈ 0, or L0)"))
-            return [rrb.TimeSeriesView(origin=f"/series/{s}/{kind}", name=name) for kind, name in shown]
+        def plots(s: str) -> list[Any]:
+            shown = [("angles", "angles [rad]")] + list(self.extra_plots.get(s, []))
+            shown += [("end_effector", "end effector [m]"), ("momentum", "momentum (≈ 0, or L0; units in the legend)")]
+            start, end = self.spans.get(s, (0.0, 1.0))
+            pad = 0.03 * (end - start)
+            # the x axis over the whole motion, so that points at the cycles' ends are not on its edges
+            axis = rrb.TimeAxis(
+                view_range=rr.encodings.TimeRange(
+                    start=rrb.TimeRangeBoundary.absolute(seconds=start - pad),
+                    end=rrb.TimeRangeBoundary.absolute(seconds=end + pad),
+                )
+            )
+            return [
+                rrb.TimeSeriesView(
+                    origin=f"/series/{s}/{kind}",
+                    name=name,
+                    axis_x=axis,
+                    axis_y=self._headroom(s, kind),
+                    plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
+                )
+                for kind, name in shown[:MAX_PLOTS]
+            ]
 
-        series: list[Any] = [rrb.Vertical(*plots(s), name=s) for s in stages] or [rrb.TimeSeriesView(origin="/series")]
-        return rrb.Blueprint(
+        def arm(s: str) -> Any:
+            eye = self.eyes.get(s)
+            controls = None if eye is None else rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=(0, 1, 0))
+            return rrb.Spatial3DView(origin=f"/{s}", name=f"{s}: the arm from above", eye_controls=controls)
+
+        tabs: list[Any] = [
             rrb.Horizontal(
-                rrb.Vertical(
-                    rrb.Tabs(*arms, name="arm"),
-                    rrb.Horizontal(
-                        rrb.Spatial2DView(origin="/maps", name="Fig. 2: F on the joint plane (θ_q up)"),
-                        rrb.TextDocumentView(origin="/maps/legend", name="map legend"),
-                        column_shares=[3, 1],
-                    ),
-                    row_shares=[3, 2],
-                ),
-                rrb.Vertical(
-                    rrb.Tabs(*series, name="series"),
-                    rrb.TimeSeriesView(origin="/loop_search", name="log10 |ζ| per iteration"),
-                    rrb.TextLogView(origin="/events", name="events"),
-                    row_shares=[4, 2, 1],
-                ),
+                rrb.TextDocumentView(origin="/overview", name="what ran"),
+                rrb.TextLogView(origin="/events", name="events"),
+                column_shares=[3, 2],
+                name="overview",
             ),
-            rrb.TimePanel(timeline="time", state="expanded"),
-            collapse_panels=True,
-        )
+            rrb.Horizontal(
+                rrb.Spatial2DView(origin="/maps", name="Fig. 2: F on the joint plane (θ_q up)"),
+                rrb.Vertical(
+                    rrb.TextDocumentView(origin="/maps/legend", name="map legend"),
+                    rrb.TimeSeriesView(origin="/loop_search", name="log10 |ζ| per iteration"),
+                    row_shares=[1, 1],
+                ),
+                column_shares=[3, 2],
+                name="loop search",
+            ),
+        ]
+        tabs += [rrb.Horizontal(arm(s), rrb.Vertical(*plots(s)), column_shares=[1, 1], name=s) for s in stages]
+        return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="time", state="collapsed"), collapse_panels=True)
 
-    def _scalars(self, path: str, times: np.ndarray, values: np.ndarray, name: str) -> None:
-        self.rec.log(path, rr.SeriesLines(names=name), static=True)
+    def _headroom(self, stage: str, kind: str) -> Any:
+        """A plot's y range: its values', with room above them for the legend (a line per series, at the
+        top left), so that the legend covers no data."""
+        if (stage, kind) not in self.extents:
+            return None
+        low, high, series = self.extents[(stage, kind)]
+        span = (high - low) or max(abs(high), 1.0)
+        return rrb.ScalarAxis(range=(low - 0.05 * span, high + (0.05 + 0.13 * series) * span))
+
+    def _extent(self, path: str, values: np.ndarray) -> None:
+        """Widen the extent of the plot ``series/<stage>/<kind>/…`` by ``values``; count its series."""
+        _, stage, kind = path.split("/")[:3]
+        finite = np.asarray(values, float)
+        finite = finite[np.isfinite(finite)]
+        if not finite.size:
+            return
+        low, high, series = self.extents.get((stage, kind), (float(finite.min()), float(finite.max()), 0))
+        self.extents[(stage, kind)] = (min(low, float(finite.min())), max(high, float(finite.max())), series + 1)
+
+    def _scalars(
+        self, path: str, times: np.ndarray, values: np.ndarray, name: str, color: tuple[int, int, int] | None = None
+    ) -> None:
+        self._extent(path, values)
+        self.rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
         self.rec.send_columns(
             path,
             indexes=[rr.TimeColumn("time", duration=times)],
@@ -164,30 +263,93 @@ class RerunRecorder:
             f"- y: θ{q} from {lo:.3f} to {hi:.3f} rad, bottom to top\n"
             f"- colour: F from −{lim:.3g} (blue) through 0 (white) to +{lim:.3g} rad⁻¹ (red), clipped\n"
             "- black: F = 0; magenta: det J_G = 0 (the dynamic singular set)\n"
-            "- loops: the initial loop, the search's first root, the selected loop, and traced loops of the "
-            "ζ = 0 set"
+            "- key loops, thick and labelled: the initial loop (orange), the search's first root (red), the "
+            "selected loop (green), the note's ellipse II (purple)\n"
+            "- thin, pale grey to steel blue by clearance: every fifth traced loop of the ζ = target set"
         )
         if len(maps.start) > 2:
             held = ", ".join(f"θ{k + 1} = {v:.3g}" for k, v in enumerate(maps.start) if k not in maps.plane)
             legend += f"\n- a slice: {held} rad held"
         self.rec.log("maps/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
+        self._axes(maps, p, q)
+
+    def _axes(self, maps: Any, p: int, q: int) -> None:
+        """Tick marks at whole radians along the image's bottom and left edges, their values, and the axes'
+        names: the 2D view draws no axes of its own."""
+        assert self.pixels is not None
+        pixels, count = self.pixels, len(maps.axis)
+        tick = max(2.0, count / 60)
+        lo, hi = float(maps.axis[0]), float(maps.axis[-1])
+        values = np.arange(np.ceil(lo), np.floor(hi) + 1)
+        bottom = pixels(np.column_stack([values, np.full_like(values, lo)]))[:, 0]
+        left = pixels(np.column_stack([np.full_like(values, lo), values]))[:, 1]
+        marks = [[[x, count], [x, count + tick]] for x in bottom] + [[[0, y], [-tick, y]] for y in left]
+        self.rec.log("maps/axes/ticks", rr.LineStrips2D(marks, colors=[60, 60, 60], radii=0.2 * tick), static=True)
+        labels = [f"{v:g}".replace("-", "−") for v in values]
+        self.rec.log(
+            "maps/axes/values",
+            rr.Points2D(
+                np.concatenate(
+                    [
+                        np.column_stack([bottom, np.full_like(bottom, count + 2.5 * tick)]),
+                        np.column_stack([np.full_like(left, -2.5 * tick), left]),
+                    ]
+                ),
+                labels=labels + labels,
+                radii=0.01,
+                colors=[60, 60, 60],
+                show_labels=True,
+            ),
+            static=True,
+        )
+        self.rec.log(
+            "maps/axes/names",
+            rr.Points2D(
+                [[count / 2, count + 5 * tick], [-8 * tick, count / 2]],
+                labels=[f"θ{p} [rad]", f"θ{q} [rad]"],
+                radii=0.01,
+                colors=[20, 20, 20],
+                show_labels=True,
+            ),
+            static=True,
+        )
 
     @record.register
     def _(self, item: LoopCurves, t0: float) -> None:
-        for name, pts in item.loops.items():
-            strip = self.pixels(pts) if self.pixels is not None else pts * np.array([1.0, -1.0])
-            radius = 0.6 if self.pixels is not None else 0.01
-            self.rec.log(f"maps/loops/{name}", rr.LineStrips2D([strip], radii=radius, labels=[name]), static=True)
+        place = self.pixels if self.pixels is not None else (lambda pts: pts * np.array([1.0, -1.0]))
+        scale = 1.0 if self.pixels is None else max(1.0, self.pixels.count / 150)
+        if item.traced:  # the traced set: thin, unnamed, from pale grey (no clearance) to steel blue (the most)
+            clearances = np.array([max(0.0, c) if np.isfinite(c) else 0.0 for _, c in item.traced])
+            share = clearances / clearances.max() if clearances.max() > 0 else clearances
+            pale, blue = np.array([205, 205, 210]), np.array([70, 110, 160])
+            colors = np.round(pale + np.outer(share, blue - pale)).astype(np.uint8)
+            strips = [place(pts) for pts, _ in item.traced]
+            self.rec.log("maps/traced", rr.LineStrips2D(strips, radii=0.35 * scale, colors=colors), static=True)
+        for name, pts in item.loops.items():  # the key loops: thick, in the figure's colours, labelled
+            color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
+            self.rec.log(
+                f"maps/loops/{name}",
+                rr.LineStrips2D([place(pts)], radii=1.1 * scale, colors=[color], labels=[label], show_labels=True),
+                static=True,
+            )
 
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
         self._event(t0 + item.at, item.text, item.level)
 
     @record.register
+    def _(self, item: SummaryRecord, t0: float) -> None:
+        head, *stages = item.lines
+        text = f"**{head}**\n\n" + "\n".join(f"- {line}" for line in stages)
+        self.rec.set_time("time", duration=t0)  # the overview as it stood then: the last one at the run's end
+        self.rec.log("overview", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN))
+
+    @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
         z = np.abs(np.asarray(item.iterates.zeta))
         path = f"loop_search/{item.method}/log10_abs_zeta"
-        self.rec.log(path, rr.SeriesLines(names=f"log10 |ζ| ({item.method})"), static=True)
+        color = TAB10[0] if item.method == "newton" else TAB10[1]
+        self.rec.log(path, rr.SeriesLines(names=f"log10 |ζ| ({item.method})", colors=color), static=True)
         self.rec.send_columns(
             path,
             indexes=[
@@ -202,11 +364,20 @@ class RerunRecorder:
         traj, error = item.trajectory, item.error
         entity = item.name.replace("/", "_")
         self.stages.append(entity)
+        self.eyes[entity] = _eye_above(traj.link_poses[..., :2], traj.end_effector)
+        self.spans[entity] = (t0, t0 + float(traj.t[-1]))
         extra = self.extra_plots.setdefault(entity, [])
-        if item.theta0_change_per_cycle is not None and item.period is not None and item.theta0_change_per_cycle.size:
-            extra.append(("per_cycle", "Δθ0 per cycle [rad]"))
+        changes = item.theta0_change_per_cycle if item.period is not None else None
+        has_changes = changes is not None and changes.size > 0
+        change_scale, change_unit = engineering(changes) if changes is not None and has_changes else (1.0, "")
+        error_scale, error_unit = engineering(error) if error is not None else (1.0, "")
+        if has_changes:
+            extra.append(("per_cycle", f"Δθ0 per cycle [{change_unit}rad]"))
+            assert changes is not None
+            low, high = min(0.0, float(changes.min())) * change_scale, max(0.0, float(changes.max())) * change_scale
+            self.extents[(entity, "per_cycle")] = (low, high, 1)  # with 0: a drift reads against no drift
         if error is not None:
-            extra.append(("tracking_error", "tracking error [m]"))
+            extra.append(("tracking_error", f"tracking error [{error_unit}m]"))
         if item.torques is not None:
             extra.append(("torques", "joint torques [N·m]"))
         tree = rru.UrdfTree.from_file_path(
@@ -240,37 +411,44 @@ class RerunRecorder:
                 columns=joint.compute_transform_columns(traj.theta[first, j].tolist(), clamp=False),
             )
         series, times = f"series/{entity}", t0 + traj.t
-        self._scalars(f"{series}/angles/theta0", times, traj.base[:, 2], "θ0 (base)")
+        self._scalars(f"{series}/angles/theta0", times, traj.base[:, 2], "θ0 (base)", TAB10[0])
         for j in range(traj.theta.shape[1]):
-            self._scalars(f"{series}/angles/theta{j + 1}", times, traj.theta[:, j], f"θ{j + 1}")
+            color = TAB10[(j + 1) % len(TAB10)]
+            self._scalars(f"{series}/angles/theta{j + 1}", times, traj.theta[:, j], f"θ{j + 1}", color)
         self._scalars(f"{series}/end_effector/x", times, traj.end_effector[:, 0], "x_E")
         self._scalars(f"{series}/end_effector/y", times, traj.end_effector[:, 1], "y_E")
-        self._scalars(f"{series}/momentum/linear", times, np.linalg.norm(traj.momentum[:, :2], axis=1), "|p| [kg·m/s]")
-        self._scalars(f"{series}/momentum/angular", times, traj.momentum[:, 2], "L [kg·m²/s]")
+        linear = np.linalg.norm(traj.momentum[:, :2], axis=1)
+        scale, unit = engineering(linear)
+        self._scalars(f"{series}/momentum/linear", times, scale * linear, f"|p| [{unit}kg·m/s]")
+        scale, unit = engineering(traj.momentum[:, 2])
+        self._scalars(f"{series}/momentum/angular", times, scale * traj.momentum[:, 2], f"L [{unit}kg·m²/s]")
         if error is not None:
-            self._scalars(f"{series}/tracking_error/norm", times, error, "‖x_E − x_d‖")
+            self._scalars(f"{series}/tracking_error/norm", times, error_scale * error, f"‖x_E − x_d‖ [{error_unit}m]")
         if item.torques is not None:
             for j in range(item.torques.shape[1]):
                 self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]")
-        if item.theta0_change_per_cycle is not None and item.period is not None and item.theta0_change_per_cycle.size:
-            ends = item.period * np.arange(1, item.theta0_change_per_cycle.size + 1)
+        if has_changes:
+            assert changes is not None and item.period is not None
+            ends = item.period * np.arange(1, changes.size + 1)
             path = f"{series}/per_cycle/theta0_change"
-            self.rec.log(path, rr.SeriesPoints(names="Δθ0 of the cycle", marker_sizes=3.0), static=True)
+            self.rec.log(path, rr.SeriesPoints(names="Δθ0 of the cycle", marker_sizes=5.0), static=True)
             self.rec.send_columns(
                 path,
                 indexes=[rr.TimeColumn("time", duration=t0 + ends)],
-                columns=rr.Scalars.columns(scalars=item.theta0_change_per_cycle),
+                columns=rr.Scalars.columns(scalars=change_scale * changes),
             )
         points = np.column_stack([traj.end_effector, np.zeros(len(traj.t))])
         if item.reference is not None:
             self.rec.set_time("time", duration=t0)
             reference = np.column_stack([item.reference, np.zeros(len(item.reference))])
-            self.rec.log(f"{entity}/tracked_path", rr.LineStrips3D([reference], radii=0.003, colors=[150, 150, 150]))
+            tracked = rr.LineStrips3D([reference], radii=0.008, colors=[170, 170, 175])  # wide and grey, under it
+            self.rec.log(f"{entity}/tracked_path", tracked)
         ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]
         others = [np.column_stack([ends[:, e], np.zeros(len(traj.t))]) for e in range(1, ends.shape[1])]
         for k in np.unique(np.linspace(1, len(traj.t) - 1, min(TRACE_SNAPSHOTS, len(traj.t) - 1)).astype(int)):
             self.rec.set_time("time", duration=float(times[k]))
-            self.rec.log(f"{entity}/end_effector_path", rr.LineStrips3D([points[: k + 1]], radii=0.004))
+            trace = rr.LineStrips3D([points[: k + 1]], radii=0.004, colors=[TAB10[3]])  # red on the grey path
+            self.rec.log(f"{entity}/end_effector_path", trace)
             for e, other in enumerate(others, 2):  # the further end effectors' paths, thinner
                 self.rec.log(
                     f"{entity}/end_effector_{e}_path",

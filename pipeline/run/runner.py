@@ -8,6 +8,7 @@ Run directory (never reused): ``logs/<experiment>/<UTC time>-<short id>/`` or ``
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import json
 import platform
@@ -129,6 +130,8 @@ def run_spec(
     cpu_start = time.process_time()
     status, error, code = "failed", None, EXIT_FAILED_RUN
     recorders: list[Recorder] = []
+    timeline: Timeline | None = None
+    overview: list[str] = []  #: what ran and its headline numbers, line by line (the records' overview)
     mcap: RemoteRecorder | None = None
     rerun_recorder: RemoteRecorder | None = None
     run_dir: Path | None = None
@@ -195,12 +198,19 @@ def run_spec(
                 recorders.append(rerun_recorder)
             timeline = Timeline(recorders)
             worker = figures
+            overview.append(_headline(res))
+            timeline.summary(overview)
 
             def after_stage(result: object) -> None:
                 worker.update(res.snapshot())  # every figure whose stages are final, drawn while the stage is recorded
                 timeline(result)
 
-            run_stages(res, after_stage, progress)
+            def stage_line(line: str) -> None:
+                progress(line)
+                overview.append(line.split("] ", 1)[-1])  # "[k/n] stage: …" without its counter
+                timeline.summary(overview)
+
+            run_stages(res, after_stage, stage_line)
             status, code = "complete", EXIT_COMPLETE
         except RunInterrupted as exc:
             if run_dir is None:
@@ -231,6 +241,9 @@ def run_spec(
         status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
 
     with signals_deferred(received):  # the records are finished whatever arrives now
+        if timeline is not None and (status != "complete" or error):
+            with contextlib.suppress(Exception):  # the overview says how the run ended, if it can
+                timeline.summary([*overview, f"{'failed' if status == 'failed' else status}: {error}"])
         for r in recorders:
             try:
                 try:
@@ -335,6 +348,17 @@ def check_room(where: Path) -> None:
             f"{folder} has {free // 1024} KiB free; a run's records need at least {MIN_ROOM // 1024} KiB: "
             "free some space or choose another --out"
         )
+
+
+def _headline(res: ExperimentResult) -> str:
+    """The overview's first line: the experiment and the arm it runs on."""
+    spec, arm = res.spec, res.arm
+    what = f"{spec.name}: {spec.experiment.description}" if spec.experiment.description else spec.name
+    ends = ", ".join(arm.end_effectors)
+    return (
+        f"{what} — {arm.description.robot_name}, {arm.n} joints ({', '.join(arm.joint_names)}), "
+        f"end effector{'s' if len(arm.end_effectors) > 1 else ''} {ends}"
+    )
 
 
 def _interrupted(signum: int) -> str:

@@ -5,8 +5,11 @@ Chromium (WebGL through SwiftShader: ``--use-angle=swiftshader``; WebGPU has no 
 waits over the DevTools protocol until the viewer has loaded (its canvas is up and the loading
 screen gone) and then until two screenshots in a row are the same (the recording has streamed
 in and been drawn), and saves the last one as a PNG (default
-``RUN_DIR/figures/rerun_web.png``; a new file, never one that exists). Both processes are
-stopped by their own process ids.
+``RUN_DIR/figures/rerun_web.png``; a new file, never one that exists). With ``tabs``, it then
+clicks each tab of the viewer's top tab bar in turn (found in the picture: the dark label
+clusters of the bar's row), waits until that tab is drawn, and saves one PNG per tab,
+``<out stem>_<k>.png``. The page is 1600 Ã— 1000 CSS pixels. Both processes are stopped by their
+own process ids.
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ LOAD_TIMEOUT = 240.0  #: s for the viewer to load and draw in software WebGL (1â
 SETTLE = 15.0  #: s at least after loading, for the recording to stream in and draw
 STEP = 10.0  #: s between screenshots: the last is kept once two in a row are the same
 TOP_BAR = 40  #: px of the viewer's top bar
+TAB_ROW = (40, 58)  #: px, the rows of the blueprint's top tab bar (just under the viewer's top bar)
+TAB_GAP = 14  #: px of background between two tabs' labels (a label's own gaps are narrower)
+WIDTH, HEIGHT = 1600, 1000  #: CSS pixels of the page
 CHROMIUM_FLAGS = (
     "--headless=new",
     "--no-sandbox",
@@ -60,6 +66,25 @@ class Screenshot:
     path: Path
     loaded: bool  #: the viewer's canvas came up and the loading screen went away
     seconds: float  #: from the browser's start to the capture
+    tabs: tuple[Path, ...] = ()  #: one picture per tab, in the tab bar's order (with ``tabs``)
+
+
+def tab_centres(png: bytes) -> list[float]:
+    """The x [px] of each tab label's centre in the tab bar of a viewer screenshot."""
+    import io
+
+    from matplotlib import image
+
+    pixels = image.imread(io.BytesIO(png), format="png")[TAB_ROW[0] : TAB_ROW[1], :, :3]
+    dark = (pixels.mean(axis=2) < 0.55).any(axis=0)
+    columns = [x for x in range(len(dark)) if dark[x]]
+    clusters: list[list[int]] = []
+    for x in columns:
+        if clusters and x - clusters[-1][-1] <= TAB_GAP:
+            clusters[-1].append(x)
+        else:
+            clusters.append([x])
+    return [(c[0] + c[-1]) / 2 for c in clusters if c[-1] - c[0] >= 20]
 
 
 def find_chromium() -> str | None:
@@ -99,7 +124,7 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
-async def _capture(debug_port: int, timeout: float, settle: float) -> tuple[bytes, bool]:
+async def _capture(debug_port: int, timeout: float, settle: float, tabs: bool) -> tuple[bytes, bool, list[bytes]]:
     from tornado.websocket import websocket_connect
 
     with urllib.request.urlopen(f"http://127.0.0.1:{debug_port}/json/list", timeout=10) as r:
@@ -118,6 +143,7 @@ async def _capture(debug_port: int, timeout: float, settle: float) -> tuple[byte
             if reply.get("id") == key:
                 return reply.get("result", {})
 
+    await call("Emulation.setDeviceMetricsOverride", width=WIDTH, height=HEIGHT, deviceScaleFactor=1, mobile=False)
     loaded = False
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -128,24 +154,44 @@ async def _capture(debug_port: int, timeout: float, settle: float) -> tuple[byte
         await asyncio.sleep(1.0)
     # then until the picture stops changing (the recording has streamed in and been drawn)
     # (the top bar is left out of the comparison: its latency counter ticks every second)
-    previous, settled_at = b"", time.monotonic() + settle
-    below_bar = {"x": 0, "y": TOP_BAR, "width": 1600, "height": 1000 - TOP_BAR, "scale": 1}
-    while loaded:
-        view = base64.b64decode((await call("Page.captureScreenshot", format="png", clip=below_bar))["data"])
-        now = time.monotonic()
-        if (view == previous and now >= settled_at) or now >= end + settle:
-            break
-        previous = view
-        await asyncio.sleep(STEP)
-    png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+    below_bar = {"x": 0, "y": TOP_BAR, "width": WIDTH, "height": HEIGHT - TOP_BAR, "scale": 1}
+
+    async def settled(settle: float, limit: float) -> bytes:
+        """The page once two pictures in a row are the same (``settle`` s at least, ``limit`` s at most)."""
+        previous, start = b"", time.monotonic()
+        while True:
+            view = base64.b64decode((await call("Page.captureScreenshot", format="png", clip=below_bar))["data"])
+            now = time.monotonic()
+            if (view == previous and now >= start + settle) or now >= start + limit:
+                break
+            previous = view
+            await asyncio.sleep(STEP)
+        return base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+
+    png = await settled(settle, max(end - time.monotonic(), 0.0) + settle) if loaded else b""
+    if not loaded:
+        png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+    pictures = []
+    if tabs and loaded:
+        y = (TAB_ROW[0] + TAB_ROW[1]) / 2
+        for x in tab_centres(png):
+            for kind in ("mousePressed", "mouseReleased"):
+                await call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
+            pictures.append(await settled(STEP, 120.0))
     ws.close()
-    return png, loaded
+    return png, loaded, pictures
 
 
 def screenshot(
-    rrd: Path, out: Path, chromium: str | None = None, timeout: float = LOAD_TIMEOUT, settle: float = SETTLE
+    rrd: Path,
+    out: Path,
+    chromium: str | None = None,
+    timeout: float = LOAD_TIMEOUT,
+    settle: float = SETTLE,
+    tabs: bool = False,
 ) -> Screenshot:
-    """Serve ``rrd`` with Rerun's web viewer and save Chromium's screenshot of it to ``out``."""
+    """Serve ``rrd`` with Rerun's web viewer and save Chromium's screenshot of it to ``out`` (and, with
+    ``tabs``, one of each tab to ``<out stem>_<k>.png``)."""
     rrd, out = Path(rrd), Path(out)
     if not rrd.is_file():
         raise PipelineError(f"{rrd}: no such recording to show")
@@ -194,13 +240,19 @@ def screenshot(
                 start_new_session=True,
             )
             _wait_port(debug, 60, "Chromium's DevTools endpoint")
-            png, loaded = asyncio.run(_capture(debug, timeout, settle))
+            png, loaded, pictures = asyncio.run(_capture(debug, timeout, settle, tabs))
             seconds = time.monotonic() - start
             _stop(browser_proc)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(png)
+        written = []
+        for k, picture in enumerate(pictures, 1):
+            path = out.with_name(f"{out.stem}_{k}{out.suffix}")
+            writable_new_file(path, "--out")
+            path.write_bytes(picture)
+            written.append(path)
     finally:
         if browser_proc is not None:
             _stop(browser_proc)
         _stop(server)
-    return Screenshot(out, loaded, seconds)
+    return Screenshot(out, loaded, seconds, tuple(written))

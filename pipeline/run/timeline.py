@@ -13,7 +13,16 @@ from typing import Any
 import numpy as np
 
 from ..loops.ellipse import EllipseLoop
-from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, Recorder, SearchRecord
+from ..records.base import (
+    EventRecord,
+    LoopCurves,
+    MapRecord,
+    MotionRecord,
+    Record,
+    Recorder,
+    SearchRecord,
+    SummaryRecord,
+)
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
 from ..results.search import SearchStage
@@ -50,12 +59,12 @@ def _(result: SearchStage) -> list[Record]:
         loops["first_root"] = result.result.loop.plane_points(RING)
     if result.reference is not None:
         loops["note_ellipse_II"] = result.reference.loop.plane_points(RING)
+    traced = []
     if result.curve is not None:  # every fifth traced loop, to show the set without hiding the map
         for branch in result.curve.branches:
             for p in branch[::5]:
-                loops[f"curve_{p.branch}_{branch.index(p)}"] = EllipseLoop(
-                    result.loop.start, result.loop.plane, p.a, p.b, p.phi
-                ).plane_points(RING)
+                points = EllipseLoop(result.loop.start, result.loop.plane, p.a, p.b, p.phi).plane_points(RING)
+                traced.append((points, p.clearance))
     events = [
         EventRecord(f"loop search ({r.method}): {r.message}", "Info" if r.success else "Warning")
         for r in (result.result, result.alternative)
@@ -71,7 +80,7 @@ def _(result: SearchStage) -> list[Record]:
         )
         level = {"safe": "Info", "below_margin": "Warning"}.get(sel.outcome, "Error")
         events.append(EventRecord(text, level))
-    return items + [LoopCurves(loops)] + events
+    return items + [LoopCurves(loops, tuple(traced))] + events
 
 
 @records_of.register
@@ -152,6 +161,11 @@ class Timeline:
     def __init__(self, recorders: list[Recorder]):
         self.recorders = recorders
         self.clock = 0.0
+
+    def summary(self, lines: list[str]) -> None:
+        """What ran and its headline numbers so far, to every recorder (it takes no time on the timeline)."""
+        for recorder in self.recorders:
+            recorder.record(SummaryRecord(tuple(lines)), self.clock)
 
     def __call__(self, result: Any) -> None:
         items = []

@@ -22,6 +22,15 @@ class LiveAtlas:
         self.atlas = atlas_with_lines(spec, [])
         self.rec = open_stream("pipeline", sweep_id, mode, url, None) if self.atlas else None
         self.done = 0
+        if self.rec is not None:  # the file's atlas tab, on the timeline of tasks done
+            import rerun.blueprint as rrb
+
+            from .records import atlas_view
+
+            blueprint = rrb.Blueprint(
+                rrb.Tabs(atlas_view()), rrb.TimePanel(timeline="tasks_done", state="collapsed"), collapse_panels=True
+            )
+            self.rec.send_blueprint(blueprint)
 
     def add(self, rows: list[dict[str, Any]]) -> None:
         if self.atlas is None or self.rec is None:

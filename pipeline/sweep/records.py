@@ -10,8 +10,10 @@ Drawing and writing only: every number comes from ``sweep.parquet`` (and, for th
 - ``sweep.mcap``: every row as a JSON message on ``/sweep/rows`` (log time: the sweep's start plus
   1 ms per task, so a player steps through the tasks), the atlas as a ``foxglove.CompressedImage``
   on ``/sweep/atlas``, the spec and the table as attachments, and the sweep's metadata.
-- ``sweep.rrd``: the atlas as an image with its lines (image pixels: θ_p to the right, θ_q up), and
-  each headline number against the task index.
+- ``sweep.rrd``: the atlas as an image with its lines (image pixels: θ_p to the right, θ_q up) and
+  a legend with its colour scale, static (every timeline shows it); each headline number as points
+  over the first swept number (x: its value, y: the headline), and against the task index (timeline
+  ``task``); a blueprint that opens on the atlas (or, without one, on the headlines).
 """
 
 from __future__ import annotations
@@ -292,29 +294,95 @@ def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | No
         writer.finish()
 
 
+def swept_number(spec: Spec) -> str | None:
+    """The column of the first swept key that takes numbers (an element of a vector for a vector range),
+    the x of the headline plots; None when no swept key is a number."""
+    assert spec.sweep is not None
+    for vary in spec.sweep.varies:
+        first = vary.values[0] if vary.values else None
+        if isinstance(first, tuple):
+            moving = [k for k, axis in enumerate(vary.axes or ()) if len(axis) > 1] or [0]
+            return f"{vary.keys[0]}.{moving[0]}"
+        if isinstance(first, int | float) and not isinstance(first, bool):
+            return vary.keys[0]
+    return None
+
+
 def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlas: Atlas | None, path: Path) -> None:
     import rerun as rr
+    import rerun.blueprint as rrb
 
     rec = rr.RecordingStream("pipeline", recording_id=sweep_id)
     rec.save(str(path))
     if atlas is not None:
-        log_atlas(rec, atlas)
+        log_atlas(rec, atlas, static=True)
     rows = table.to_pylist()
-    for key, _ in HEADLINES:
-        for r in rows:
-            if r.get(key) is not None:
-                rec.set_time("task", sequence=int(r["task"]))
-                rec.log(f"tasks/{key.replace('.', '/')}", rr.Scalars(float(r[key])))
+    x_key = swept_number(spec)
+    shown = []
+    for key, label in HEADLINES:
+        have = [r for r in rows if r.get(key) is not None]
+        if not have:
+            continue
+        shown.append((key, label))
+        for r in have:
+            rec.set_time("task", sequence=int(r["task"]))
+            rec.log(f"tasks/{key.replace('.', '/')}", rr.Scalars(float(r[key])))
+        if x_key is not None:
+            xy = np.array([[float(r[x_key]), float(r[key])] for r in have if r.get(x_key) is not None])
+            if len(xy):
+                span = np.ptp(xy, axis=0)
+                radius = 0.004 * float(max(span.max(), 1e-12))
+                rec.log(f"over/{key.replace('.', '/')}", rr.Points2D(xy * [1, -1], radii=radius), static=True)
+    views: list[Any] = [atlas_view()] if atlas is not None else []
+    plots = [rrb.TimeSeriesView(origin=f"/tasks/{k.replace('.', '/')}", name=f"{label} by task") for k, label in shown]
+    if x_key is not None and atlas is None:
+        over = [
+            rrb.Spatial2DView(origin=f"/over/{k.replace('.', '/')}", name=f"{label} (y, down) over {x_key} (x)")
+            for k, label in shown
+        ]
+        views.append(rrb.Grid(*over, name=f"over {x_key}"))
+    if plots:
+        views.append(rrb.Grid(*plots, name="by task"))
+    if views:
+        rec.send_blueprint(
+            rrb.Blueprint(rrb.Tabs(*views), rrb.TimePanel(timeline="task", state="collapsed"), collapse_panels=True)
+        )
     rec.flush()
     rec.disconnect()
 
 
-def log_atlas(rec: Any, atlas: Atlas) -> None:
-    """The atlas as an image (θ_q up) with its F = 0 and det J_G = 0 lines in pixel coordinates."""
+def atlas_view() -> Any:
+    """The atlas tab: the image with its lines, and its legend."""
+    import rerun.blueprint as rrb
+
+    return rrb.Horizontal(
+        rrb.Spatial2DView(origin="/atlas", contents=["/atlas/**", "- /atlas/legend"], name="atlas"),
+        rrb.TextDocumentView(origin="/atlas/legend", name="what the colours say"),
+        column_shares=[3, 1],
+        name="atlas",
+    )
+
+
+def log_atlas(rec: Any, atlas: Atlas, static: bool = False) -> None:
+    """The atlas as an image (θ_q up) with its F = 0 and det J_G = 0 lines in pixel coordinates, and a legend
+    (``static``: on every timeline, as the file has it; live, it is sent again on ``tasks_done``)."""
     import rerun as rr
 
     rgb = (255 * atlas_rgb(atlas)[::-1]).astype(np.uint8)  # image row 0 at the top: the highest θ_q
-    rec.log("atlas/clearance", rr.Image(rgb))
+    rec.log("atlas/clearance", rr.Image(rgb), static=static)
+    found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
+    top = float(np.nanmax(atlas.clearance)) if np.any(found) else 0.0
+    p, q = (i + 1 for i in atlas.plane)
+    legend = (
+        f"**The loop atlas**: one cell per start (θ{p} from {atlas.axis_p[0]:.3f} to {atlas.axis_p[-1]:.3f} rad, "
+        f"left to right; θ{q} from {atlas.axis_q[0]:.3f} to {atlas.axis_q[-1]:.3f} rad, bottom to top).\n\n"
+        f"- viridis, dark to yellow: the clearance of the loop found there, 0 to {top:.3g} rad\n"
+        "- light grey: no loop reaches the target ζ\n"
+        "- dark red: every loop at the target meets a singularity or a limit\n"
+        "- black: the task failed (an error, not an answer)\n"
+        "- white lines: F = 0; black lines: det J_G = 0"
+    )
+    rec.log("atlas/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
     step_p = (atlas.axis_p[-1] - atlas.axis_p[0]) / max(len(atlas.axis_p) - 1, 1)
     step_q = (atlas.axis_q[-1] - atlas.axis_q[0]) / max(len(atlas.axis_q) - 1, 1)
 
@@ -329,7 +397,9 @@ def log_atlas(rec: Any, atlas: Atlas) -> None:
     ):
         if lines:
             rec.log(
-                f"atlas/{name}", rr.LineStrips2D([pixels(x) for x in lines], colors=colour, radii=0.25), static=True
+                f"atlas/{name}",
+                rr.LineStrips2D([pixels(x) for x in lines], colors=colour, radii=max(0.08, len(atlas.axis_p) / 250)),
+                static=True,
             )
 
 

@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 
 from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, planar_arms, write_urdf
 
@@ -111,7 +112,7 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
     )
     thetas = RNG.uniform(-np.pi, np.pi, (20, 2))
     bases = RNG.uniform(-2, 2, (20, 3))
-    kin, ref = arm.kinematics(thetas, bases), arm.kinematics_by_pinocchio(thetas, bases)
+    kin, ref = arm.kinematics(thetas, bases), kinematics_by_pinocchio(arm, thetas, bases)
     np.testing.assert_allclose(kin.end_effector, ref.end_effector, rtol=0, atol=1e-13)
     np.testing.assert_allclose(kin.center_of_mass, ref.center_of_mass, rtol=0, atol=1e-13)
     np.testing.assert_allclose(kin.link_poses, ref.link_poses, rtol=0, atol=1e-13)
@@ -122,7 +123,7 @@ def test_both_closed_forms_are_pinocchios_centroidal_map_on_edited_joints(tmp_pa
     """Batches and single configurations against computeCentroidalMap, with −z axes and yawed joint origins."""
     arm = FreeFloatingArm(write_urdf(OFFSET, tmp_path / "arm.urdf", **edit))
     thetas = RNG.uniform(-np.pi, np.pi, (6, 2))
-    ref = arm.centroidal_by_pinocchio(thetas)
+    ref = centroidal_by_pinocchio(arm, thetas)
     np.testing.assert_allclose(arm.generalized_jacobian(thetas), ref.jacobian, rtol=0, atol=1e-12)
     for k, theta in enumerate(thetas):
         g_at, j_at = arm.base_velocity_map_and_jacobian_at(theta, 0.0)
@@ -136,7 +137,7 @@ def test_batched_closed_form_is_pinocchios_centroidal_map(tmp_path, params, seed
     """The batch's closed form against Pinocchio's computeCentroidalMap and its derivatives, per configuration."""
     arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
     theta = np.random.default_rng(seed).uniform(-np.pi, np.pi, (7, params.n))
-    ref = arm.centroidal_by_pinocchio(theta)
+    ref = centroidal_by_pinocchio(arm, theta)
     np.testing.assert_allclose(arm.connection(theta), ref.connection, rtol=0, atol=1e-12)
     np.testing.assert_allclose(arm.base_velocity_map(theta)[:, :2], ref.base_linear, rtol=0, atol=1e-12)
     np.testing.assert_allclose(arm.generalized_jacobian(theta), ref.jacobian, rtol=0, atol=1e-12)

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from pipeline.cli import main
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 from pipeline.model.singularity import margin_label, singularity_margin
 
 from arms import PlanarArm, closed_form, write_urdf
@@ -37,7 +38,7 @@ def test_random_trees_match_the_independent_model(tmp_path_factory, seed, n):
     theta = rng.uniform(-2, 2, (4, n))
     g, j_g = arm.connection_and_jacobian(theta)
     f = arm.curvature_matrix(theta)
-    pin_ref = arm.centroidal_by_pinocchio(theta)
+    pin_ref = centroidal_by_pinocchio(arm, theta)
     for k, th in enumerate(theta):
         g_ref, j_ref = tree_model(tree, th)
         f_ref = tree_curvature(tree, th)
@@ -72,7 +73,7 @@ def test_a_branch_mid_arm_and_at_the_base_with_file_order(tmp_path):
     assert np.allclose(arm.connection(theta), g_ref, atol=1e-12)
     assert np.allclose(arm.generalized_jacobian(theta), j_ref, atol=1e-12)
     # the tools' positions from the batched walk and from Pinocchio's forward kinematics
-    kin, ref = arm.kinematics(theta, [0.1, -0.2, 0.3]), arm.kinematics_by_pinocchio(theta, [0.1, -0.2, 0.3])
+    kin, ref = arm.kinematics(theta, [0.1, -0.2, 0.3]), kinematics_by_pinocchio(arm, theta, [0.1, -0.2, 0.3])
     assert kin.end_effectors.shape == (2, 2)
     assert np.allclose(kin.end_effectors, ref.end_effectors, atol=1e-12)
     assert arm.body_parents == (-1, 0, 0, 2, 2)  # body4 and body1 on the base; body3 and body2 on body1

@@ -135,3 +135,50 @@ def test_the_chain_of_frames_composes_to_the_world_poses(short_run):
             x, y = x + c * t.translation.x - s * t.translation.y, y + s * t.translation.x + c * t.translation.y
             yaw += 2 * np.arctan2(t.rotation.z, t.rotation.w)
         assert (x, y) == pytest.approx((state.ee_x, state.ee_y), abs=1e-12)
+
+
+def test_the_foxglove_layout_names_only_topics_the_file_holds(short_run):
+    """foxglove_layout.json: the arm from straight above in ``world``, the map in its own scene, and plots of
+    fields run.mcap's messages have."""
+    from pipeline.records.foxglove_layout import topics_of
+
+    _, run, _ = short_run
+    layout = json.loads((run / "foxglove_layout.json").read_text())
+    counts, _, (messages, _) = read_mcap(run / "run.mcap")
+    assert topics_of(layout) <= set(counts)
+    arm, plane = layout["configById"]["3D!arm"], layout["configById"]["3D!map"]
+    assert arm["followTf"] == "world" and arm["cameraState"]["phi"] == 0.0  # looking down the +z axis
+    assert plane["followTf"] == "maps"
+    state = messages["/tracking/C_W/state"][0]
+    for panel in ("Plot!angles", "Plot!second"):
+        for path in layout["configById"][panel]["paths"]:
+            field = path["value"].split(".", 1)[1].split("[")[0]
+            assert field in state.DESCRIPTOR.fields_by_name, field  # a field ArmState has
+    # the joint plane is a scene of its own, not under the arm's world
+    plane_tf = messages["/maps/tf"][0].transforms[0]
+    assert (plane_tf.parent_frame_id, plane_tf.child_frame_id) == ("maps", "joint_plane")
+
+
+def test_the_overview_says_what_ran(short_run):
+    """run.mcap's overview metadata and run.rrd's overview document: the experiment, the arm, a line per stage."""
+    from mcap.reader import make_reader
+    from rerun.chunk import RrdReader
+
+    _, run, res = short_run
+    with open(run / "run.mcap", "rb") as f:
+        overview = {m.name: m.metadata for m in make_reader(f).iter_metadata()}["overview"]
+    lines = [overview[k] for k in sorted(overview) if not k.endswith(".t")]
+    times = [float(overview[k]) for k in sorted(overview) if k.endswith(".t")]
+    assert len(times) == len(lines) and times == sorted(times)  # each line when it was added
+    assert lines[0].startswith("paper_short") and "paper_2link, 2 joints (joint1, joint2)" in lines[0]
+    assert [line.split(":")[0] for line in lines[1:]] == [
+        "maps",
+        "loop search",
+        "cycle simulation",
+        "workspace tracking",
+        "robustness",
+    ]
+    zeta = res["loop_search"]["first"]["initial"]["zeta"]
+    assert f"ζ {zeta:.4e}" in lines[2]
+    summary = str(RrdReader(run / "run.rrd").store().summary())
+    assert "/overview" in summary and "TextDocument" in summary

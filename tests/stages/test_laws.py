@@ -5,6 +5,7 @@ import pytest
 
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.reference import centroidal_by_pinocchio
 from pipeline.settings import TrackingSettings
 from pipeline.stages.laws import amplitude_correction
 from pipeline.stages.paths import Circle, LoopImage
@@ -29,7 +30,7 @@ def turn_by_quadrature(arm, run, first_cycle):
     integrated θ0."""
     traj = run.trajectory
     k = first_cycle * PER
-    g = arm.centroidal_by_pinocchio(traj.theta[k:]).connection
+    g = centroidal_by_pinocchio(arm, traj.theta[k:]).connection
     rate = np.einsum("ti,ti->t", g, traj.theta_rate[k:])
     return float(np.sum((rate[1:] + rate[:-1]) / 2 * np.diff(traj.t[k:])))
 
