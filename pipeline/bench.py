@@ -104,6 +104,45 @@ def _event(fn: Callable[[float, np.ndarray], float], like: Any) -> Any:
     return fn
 
 
+def refinement_rows(arm: FreeFloatingArm, loop: EllipseLoop, repeat: int) -> dict:
+    """The traced set's batched refinement of the scan's crossings (Illinois regula falsi, one batched model
+    call per step) against scipy's elementwise root finder (``scipy.optimize.elementwise.find_root``,
+    Chandrupatla's method) on the same brackets and residuals, to the same |ζ − target| tolerance."""
+    from scipy.optimize.elementwise import find_root
+
+    from .stages.curve import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
+
+    tracer = ZetaSet(arm, loop, SearchSettings(trace="scan"))
+    brackets = tracer.brackets(*tracer.scan())
+    x0 = np.array([e[0] for e in brackets])
+    dx = np.array([e[1] for e in brackets]) - x0
+
+    def residual(t: np.ndarray, u0: np.ndarray, p0: np.ndarray, du: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        flat = np.stack([u0 + t * du, p0 + t * dp], -1).reshape(-1, 2)
+        return tracer.residuals(flat, REFINE_NODES).reshape(t.shape)
+
+    def by_scipy() -> Any:
+        return find_root(
+            residual,
+            (np.zeros(len(x0)), np.ones(len(x0))),
+            args=(x0[:, 0], x0[:, 1], dx[:, 0], dx[:, 1]),
+            tolerances={"fatol": tracer.tol, "xatol": 0.0, "xrtol": 0.0},
+            maxiter=REFINE_ITERATIONS,
+        )
+
+    own = tracer.refine_all(brackets)
+    found = by_scipy()
+    theirs = x0 + found.x[:, None] * dx
+    ours = np.array([x for x, _ in own])
+    theirs[:, 1] = [wrap(float(phi)) for phi in theirs[:, 1]]
+    return {
+        "refine_brackets": len(brackets),
+        "refine_illinois_ms": _best(lambda: tracer.refine_all(brackets), repeat) * 1e3,
+        "refine_scipy_ms": _best(by_scipy, repeat) * 1e3,
+        "refine_max_dx": float(np.max(np.abs(ours - theirs))) if len(ours) == len(theirs) else float("nan"),
+    }
+
+
 def tracking_floor(repeat: int) -> dict:
     """The paper's tracking stage against its integrator's own cost: the stage, the ``solve_ivp`` calls in
     it, and those calls replayed with every right-hand side and event value looked up from a first pass
@@ -271,6 +310,13 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     print(
         f"ζ = 0 set of the paper's ellipse family, b/a in [0.1, 10]: {out['search_curve_ms']:.0f} ms, "
         f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.gradient_evaluations} exact gradients"
+    )
+    out.update(refinement_rows(arm, loop, repeat))
+    print(
+        f"refining the scan's {out['refine_brackets']} crossings: Illinois {out['refine_illinois_ms']:.1f} ms, "
+        f"scipy's elementwise find_root {out['refine_scipy_ms']:.1f} ms "
+        f"({out['refine_scipy_ms'] / out['refine_illinois_ms']:.1f}×; "
+        f"roots within {out['refine_max_dx']:.1e} in the chart)"
     )
 
     from .stages.dynamics import simulate_dynamic_cycles

@@ -22,6 +22,8 @@ KEYS = (
     "mcap_samples_per_s",
     "rerun_samples_per_s",
     "search_curve_ms",
+    "refine_illinois_ms",
+    "refine_scipy_ms",
     "model_pinocchio_us_per_config",
     "model_closed_form_us_per_config",
     "sweep_tasks_per_s_1_workers",
