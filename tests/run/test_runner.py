@@ -216,6 +216,7 @@ def _start_distance(theta):
     return float(np.min(np.linalg.norm(contour - np.asarray(theta), axis=1)))
 
 
+@pytest.mark.slow
 def test_a_search_below_the_margin_completes_but_is_no_success(tmp_path, capsys):
     """A start 0.035 rad from det J_G = 0: no loop through it keeps 0.05 rad. The run completes on the
     clearest loop, and says what it is: outcome below_margin, success false, the start's own clearance."""

@@ -150,6 +150,7 @@ def _closed_form_safe(params: PlanarArm, loop: EllipseLoop, samples: int = 128) 
     return bool(min(np.abs(det)) > 1e-4 and (max(det) < 0 or min(det) > 0))
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     params=planar_arms(max_links=2),
@@ -274,6 +275,7 @@ def _contour_distance(params: PlanarArm, rings: list[np.ndarray], step: float = 
     return [float(np.min(np.linalg.norm(r[:, None, :] - contour[None, :, :], axis=-1))) for r in rings]
 
 
+@pytest.mark.slow
 def test_safest_reaches_the_edge_of_the_aspect_box(paper_arm):
     """With b/a ≥ 0.5 the main branch's clearance still grows at the bound (it peaks near a = 0.65,
     loop-curve.md): the safest loop is the one *on* the bound, as a dense scan of the closed form says."""
