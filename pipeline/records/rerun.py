@@ -103,6 +103,21 @@ def engineering(values: np.ndarray) -> tuple[float, str]:
     return 10.0 ** (-exponent), f"10{str(exponent).translate(_SUPERSCRIPT)} "
 
 
+def inside_runs(strip: np.ndarray, size: float) -> list[np.ndarray]:
+    """The runs of a polyline (N, 2) [px] that lie inside the square image [0, size]²: a loop that leaves
+    the map is drawn up to its edge, not over the axes."""
+    inside = np.all((strip >= 0.0) & (strip <= size), axis=1)
+    runs, start = [], None
+    for k, keep in enumerate([*inside.tolist(), False]):
+        if keep and start is None:
+            start = k
+        elif not keep and start is not None:
+            if k - start > 1:
+                runs.append(strip[start:k])
+            start = None
+    return runs
+
+
 def _eye_above(points: np.ndarray, end_effector: np.ndarray) -> tuple[Point, Point]:
     """An eye on the +z axis over the motion's extent (body frames (T, B, 2) and the end effector (T, 2)
     [m]), far enough up for all of it to fill the view, and the point below it that it looks at."""
@@ -316,20 +331,32 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: LoopCurves, t0: float) -> None:
-        place = self.pixels if self.pixels is not None else (lambda pts: pts * np.array([1.0, -1.0]))
-        scale = 1.0 if self.pixels is None else max(1.0, self.pixels.count / 150)
+        pixels = self.pixels
+
+        def place(pts: np.ndarray) -> list[np.ndarray]:
+            if pixels is None:
+                return [pts * np.array([1.0, -1.0])]
+            return inside_runs(pixels(pts), float(pixels.count))
+
+        scale = 1.0 if pixels is None else max(1.0, pixels.count / 150)
         if item.traced:  # the traced set: thin, unnamed, from pale grey (no clearance) to steel blue (the most)
             clearances = np.array([max(0.0, c) if np.isfinite(c) else 0.0 for _, c in item.traced])
             share = clearances / clearances.max() if clearances.max() > 0 else clearances
             pale, blue = np.array([205, 205, 210]), np.array([70, 110, 160])
-            colors = np.round(pale + np.outer(share, blue - pale)).astype(np.uint8)
-            strips = [place(pts) for pts, _ in item.traced]
-            self.rec.log("maps/traced", rr.LineStrips2D(strips, radii=0.35 * scale, colors=colors), static=True)
+            shades = np.round(pale + np.outer(share, blue - pale)).astype(np.uint8)
+            shaded = [(run, shade) for (pts, _), shade in zip(item.traced, shades) for run in place(pts)]
+            if shaded:
+                strips, colors = [r for r, _ in shaded], np.array([c for _, c in shaded])
+                self.rec.log("maps/traced", rr.LineStrips2D(strips, radii=0.35 * scale, colors=colors), static=True)
         for name, pts in item.loops.items():  # the key loops: thick, in the figure's colours, labelled
             color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
+            runs = place(pts)
+            if not runs:
+                continue
+            labels = [label] + [""] * (len(runs) - 1)  # one label per loop
             self.rec.log(
                 f"maps/loops/{name}",
-                rr.LineStrips2D([place(pts)], radii=1.1 * scale, colors=[color], labels=[label], show_labels=True),
+                rr.LineStrips2D(runs, radii=1.1 * scale, colors=[color], labels=labels, show_labels=True),
                 static=True,
             )
 
