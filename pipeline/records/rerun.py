@@ -258,7 +258,7 @@ class RerunRecorder:
         lim = curvature_limit(maps.curvature)
         image = curvature_rgb8(maps.curvature)[::-1]  # row i_q = 0 (the lowest θ_q) at the bottom
         self.rec.log("maps/curvature", rr.Image(image), static=True)
-        width = max(0.6, len(maps.axis) / 150)
+        width = len(maps.axis) / 150  # image pixels: the same share of the map at any grid
         self.rec.log(
             "maps/curvature_zero",
             rr.LineStrips2D([pixels(x) for x in maps.curvature_zero], colors=[0, 0, 0], radii=width),
@@ -293,7 +293,7 @@ class RerunRecorder:
         names: the 2D view draws no axes of its own."""
         assert self.pixels is not None
         pixels, count = self.pixels, len(maps.axis)
-        tick = max(2.0, count / 60)
+        tick = count / 60
         lo, hi = float(maps.axis[0]), float(maps.axis[-1])
         values = np.arange(np.ceil(lo), np.floor(hi) + 1)
         bottom = pixels(np.column_stack([values, np.full_like(values, lo)]))[:, 0]
@@ -338,7 +338,7 @@ class RerunRecorder:
                 return [pts * np.array([1.0, -1.0])]
             return inside_runs(pixels(pts), float(pixels.count))
 
-        scale = 1.0 if pixels is None else max(1.0, pixels.count / 150)
+        scale = 1.0 if pixels is None else pixels.count / 150
         if item.traced:  # the traced set: thin, unnamed, from pale grey (no clearance) to steel blue (the most)
             clearances = np.array([max(0.0, c) if np.isfinite(c) else 0.0 for _, c in item.traced])
             share = clearances / clearances.max() if clearances.max() > 0 else clearances
