@@ -17,6 +17,15 @@ import numpy as np
 from .errors import EXIT_INTERRUPTED, PipelineError, RunInterrupted
 
 
+def _end_effector_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--end-effector NAME``, given once per end effector (read by :func:`_end_effectors`)."""
+    parser.add_argument(
+        "--end-effector",
+        action="append",
+        help=f"end-effector link name, once per end effector (default: end_effector); {what}",
+    )
+
+
 def _end_effectors(args: argparse.Namespace) -> list[str]:
     """The --end-effector frames (given once per frame), or the default."""
     return args.end_effector or ["end_effector"]
@@ -202,11 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and the connection g, curvature F and generalized Jacobian J_G at --theta.",
     )
     p.add_argument("urdf", help="path of the URDF")
-    p.add_argument(
-        "--end-effector",
-        action="append",
-        help="end-effector link name, once per end effector (default: end_effector); J_G stacks their rows",
-    )
+    _end_effector_option(p, "J_G stacks their rows")
     p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad, in the joints' order (default: zeros)")
     p.add_argument(
         "--json",
@@ -314,11 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
         "does not see and MuJoCo's inertia check accepts), the joint limits, zero gravity, RK4.",
     )
     p.add_argument("urdf", help="path of the URDF")
-    p.add_argument(
-        "--end-effector",
-        action="append",
-        help="end-effector link name, once per end effector (a site each in the MJCF)",
-    )
+    _end_effector_option(p, "a site each in the MJCF")
     p.add_argument("--timestep", type=float, default=1e-3, help="the integrator's step in s (default 0.001)")
     p.add_argument("--out", help="the .xml file to write (must not exist; default: standard output)")
     p.set_defaults(func=_mjcf)

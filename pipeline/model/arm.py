@@ -161,7 +161,6 @@ class FreeFloatingArm:
         self.end_effectors = names
         self.end_effector = names[0]  #: the first end effector
         self._ee_frames = [self.model.getFrameId(name) for name in names]
-        self._ee_frame = self._ee_frames[0]
         self.joint_names = tuple(j.name for j in self.description.revolute_joints)
         #: (n, 2) lower and upper joint limits, rad (±inf for a continuous joint)
         self.joint_limits = np.array([j.bounds for j in self.description.revolute_joints])

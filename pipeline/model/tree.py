@@ -35,11 +35,6 @@ class PlanarTree:
     end_effectors: tuple[tuple[int, Placement], ...]  #: (pose, placement in it), one per end effector
     n: int  #: joint columns
 
-    @property
-    def end_effector(self) -> tuple[int, Placement]:
-        """The first end effector's (pose, placement)."""
-        return self.end_effectors[0]
-
     def moves(self) -> np.ndarray:
         """s (n, poses): ±1 where the joint in column k moves the joint pose (itself and its subtree)."""
         s = np.zeros((self.n, len(self.chain) + 1))

@@ -336,7 +336,7 @@ class McapRecorder:
     def _(self, item: MotionRecord, t0: float) -> None:
         stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
         self._motions.append((stage, reference is not None and error is not None))
-        ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]  # (T, k, 2)
+        ends = traj.every_end_effector  # (T, k, 2)
         lengths = body_lengths(traj.link_poses[0], ends[0], self.body_parents, self.end_effector_bodies)
         entities = []
         for b, (name, length) in enumerate(zip(self.body_names, lengths)):

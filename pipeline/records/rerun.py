@@ -470,7 +470,7 @@ class RerunRecorder:
             reference = np.column_stack([item.reference, np.zeros(len(item.reference))])
             tracked = rr.LineStrips3D([reference], radii=0.008, colors=[170, 170, 175])  # wide and grey, under it
             self.rec.log(f"{entity}/tracked_path", tracked)
-        ends = traj.end_effectors if traj.end_effectors is not None else traj.end_effector[:, None]
+        ends = traj.every_end_effector
         others = [np.column_stack([ends[:, e], np.zeros(len(traj.t))]) for e in range(1, ends.shape[1])]
         for k in np.unique(np.linspace(1, len(traj.t) - 1, min(TRACE_SNAPSHOTS, len(traj.t) - 1)).astype(int)):
             self.rec.set_time("time", duration=float(times[k]))

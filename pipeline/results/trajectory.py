@@ -23,9 +23,14 @@ class Trajectory:
     angular_momentum: float = 0.0  #: L0, the Lz the motion must keep [kg·m²/s] (px and py must stay 0)
     end_effectors: np.ndarray | None = None  #: (T, k, 2) every end effector in order (None: the first alone)
 
+    @property
+    def every_end_effector(self) -> np.ndarray:
+        """(T, k, 2) every end effector's path [m], in order (k = 1 for an arm with one)."""
+        return self.end_effector[:, None] if self.end_effectors is None else self.end_effectors
+
     def end_effector_path(self, index: int) -> np.ndarray:
         """(T, 2) the path of end effector ``index`` [m]."""
-        return self.end_effector if self.end_effectors is None else self.end_effectors[:, index]
+        return self.every_end_effector[:, index]
 
     @property
     def max_momentum(self) -> float:
