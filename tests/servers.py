@@ -5,6 +5,7 @@ import os
 import signal
 import socket
 import subprocess
+import time
 import warnings
 
 from rerun.chunk import RrdReader
@@ -49,7 +50,22 @@ class GrpcServer:
         self.proc.wait()
         self.log.close()
 
+    def settle(self, quiet: float = 2.0, deadline: float = 60.0) -> None:
+        """Wait until the saved stream has stopped growing for ``quiet`` seconds: a client's flush
+        returns once its data is on the wire, and the server writes it to ``--save`` a moment later
+        (stopping it at once can lose the last chunks it had not written yet)."""
+        end = time.monotonic() + deadline
+        size, since = -1, time.monotonic()
+        while time.monotonic() < end:
+            now = self.received.stat().st_size if self.received.exists() else 0
+            if now != size:
+                size, since = now, time.monotonic()
+            elif time.monotonic() - since >= quiet:
+                return
+            time.sleep(0.1)
+
     def received_summary(self) -> str:
+        self.settle()
         self.stop()
         with warnings.catch_warnings():  # a received stream has no footer: read it whole
             warnings.filterwarnings("ignore", "RRD file has no footer")
