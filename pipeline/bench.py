@@ -7,7 +7,9 @@ is timed as a separate process (wall time, and peak RSS from ``resource``).
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import resource
 import subprocess
 import sys
@@ -195,6 +197,64 @@ def tracking_floor(repeat: int) -> dict:
         "integrator_floor": _best(replay, repeat),
         "rhs_evaluations": sum(c[-1] for c in calls),
     }
+
+
+def _max_rel_diff(a: Any, b: Any) -> float:
+    """The largest relative difference between the numbers of two rows (JSON text parsed), inf where
+    anything else differs (a key, a string, a type)."""
+    if isinstance(a, str) and isinstance(b, str) and a[:1] in "[{" and b[:1] in "[{":
+        with contextlib.suppress(ValueError):
+            a, b = json.loads(a), json.loads(b)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return max((_max_rel_diff(a[k], b[k]) for k in a), default=0.0) if a.keys() == b.keys() else math.inf
+    if isinstance(a, list) and isinstance(b, list):
+        return max((_max_rel_diff(x, y) for x, y in zip(a, b)), default=0.0) if len(a) == len(b) else math.inf
+    if isinstance(a, float | int) and isinstance(b, float | int) and not isinstance(a, bool):
+        return 0.0 if a == b else abs(a - b) / max(abs(a), abs(b))
+    return 0.0 if a == b else math.inf
+
+
+def atlas_block_benchmarks(quick: bool) -> dict:
+    """The atlas's tasks searched as one block (:mod:`pipeline.sweep.block`) against one by one, on
+    the same starts in one process, best of runs taken in turn; the rows' largest relative difference;
+    the block's peak of traced memory."""
+    import tracemalloc
+
+    from .sweep.task import run_batch
+
+    atlas = ROOT / "experiments" / "atlas.toml"
+    toml = atlas.read_text().split("[sweep]")[0].replace("../robots/", str(ROOT / "robots") + "/")
+    count = 16 if quick else 64
+    rng = np.random.default_rng(0)
+    tasks = [
+        (k, {"start.theta": [float(a), float(b)]}) for k, (a, b) in enumerate(rng.uniform(-np.pi, np.pi, (count, 2)))
+    ]
+    run_batch(toml, str(atlas), tasks[:2], ["search"])  # the arm and the imports
+    block, alone = math.inf, math.inf
+    for _ in range(2 if quick else 3):
+        start = time.perf_counter()
+        blocked = run_batch(toml, str(atlas), tasks, ["search"])
+        block = min(block, time.perf_counter() - start)
+        start = time.perf_counter()
+        single = run_batch(toml, str(atlas), tasks, ["search"], blocks=False)
+        alone = min(alone, time.perf_counter() - start)
+    tracemalloc.start()
+    run_batch(toml, str(atlas), tasks, ["search"])
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    out = {
+        "atlas_tasks_per_s": count / block,
+        "atlas_tasks_per_s_per_task": count / alone,
+        "atlas_block_speedup": alone / block,
+        "atlas_rows_max_rel_diff": max(_max_rel_diff(a, b) for a, b in zip(blocked.rows, single.rows)),
+        "atlas_block_peak_mb": peak,
+    }
+    print(
+        f"atlas block of {count} starts: {out['atlas_tasks_per_s']:.1f} starts/s, one by one "
+        f"{out['atlas_tasks_per_s_per_task']:.1f} starts/s ({out['atlas_block_speedup']:.2f}×); rows' largest "
+        f"relative difference {out['atlas_rows_max_rel_diff']:.1e}; peak traced memory {peak:.0f} MB"
+    )
+    return out
 
 
 def sweep_benchmarks(quick: bool) -> dict:
@@ -444,6 +504,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
                 for n, v in scaling["links"].items()
             )
         )
+    out.update(atlas_block_benchmarks(quick))
     out.update(sweep_benchmarks(quick))
     if json_path is not None:
         json_path.write_text(json.dumps(out, indent=2) + "\n")

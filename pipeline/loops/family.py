@@ -47,6 +47,19 @@ def _winding_numbers(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.rint(np.sum(np.arctan2(cross, dot), axis=1) / TWO_PI).astype(int)
 
 
+def _inside(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Whether the closed polygon (V, 2) winds around each point (M, 2): for a convex polygon (an
+    ellipse's samples) the points on the inner side of every edge, else a non-zero winding number
+    (the same set, but for points on an edge)."""
+    edge = np.roll(polygon, -1, axis=0) - polygon
+    turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
+    if not (np.all(turn > 0) or np.all(turn < 0)):
+        return _winding_numbers(polygon, points) != 0
+    rel = points[:, None, :] - polygon[None, :, :]
+    side = edge[None, :, 0] * rel[..., 1] - edge[None, :, 1] * rel[..., 0]  # (M, V)
+    return np.all(side > 0, axis=1) if turn[0] > 0 else np.all(side < 0, axis=1)
+
+
 def self_crossings(polygon: np.ndarray) -> int:
     """How many pairs of non-adjacent edges of the closed polygon (V, 2) cross (0: a simple loop).
 
@@ -186,7 +199,7 @@ class PlaneLoop(ABC):
         lo, hi = boundary.min(axis=0), boundary.max(axis=0)
         axes = [lo[i] + (hi[i] - lo[i]) * (np.arange(grid) + 0.5) / grid for i in range(2)]
         lattice = np.stack(np.meshgrid(*axes), -1).reshape(-1, 2)
-        inside = lattice[_winding_numbers(boundary, lattice) != 0]
+        inside = lattice[_inside(boundary, lattice)]
         return self.embed(np.vstack([inside, boundary]))
 
 

@@ -48,8 +48,13 @@ def plane_curvature(arm: FreeFloatingArm, loop: PlaneLoop, theta: np.ndarray) ->
 def zeta_line(arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = LINE_NODES) -> float:
     """ζ by the trapezoid rule on the line integral of g, rad."""
     t = np.arange(nodes) / nodes
-    g = plane_connection(arm, loop, loop.points(t))
-    return float(np.mean(np.sum(g * loop.plane_tangent(t), axis=-1)))
+    return line_sum(plane_connection(arm, loop, loop.points(t)), loop.plane_tangent(t))
+
+
+def line_sum(g: np.ndarray, tangent: np.ndarray) -> float:
+    """The trapezoid rule's ζ = (1/N) Σ_k g(θ(t_k))·θ′(t_k) from the plane connection (N, 2) and the
+    tangents (N, 2) at the nodes, rad."""
+    return float(np.mean(np.sum(g * tangent, axis=-1)))
 
 
 def zeta_surface(arm: FreeFloatingArm, loop: PlaneLoop, nodes: tuple[int, int] = SURFACE_NODES) -> float:
@@ -71,9 +76,16 @@ def zeta_gradient(arm: FreeFloatingArm, family: LoopFamily, p: np.ndarray, nodes
     loop = family.loop(p)
     t = np.arange(nodes) / nodes
     theta = loop.points(t)
-    tangent = loop.plane_tangent(t)
-    g = plane_connection(arm, loop, theta)
-    f = plane_curvature(arm, loop, theta)
+    return boundary_flux(
+        family, p, t, loop.plane_tangent(t), plane_connection(arm, loop, theta), plane_curvature(arm, loop, theta)
+    )
+
+
+def boundary_flux(
+    family: LoopFamily, p: np.ndarray, t: np.ndarray, tangent: np.ndarray, g: np.ndarray, f: np.ndarray
+) -> ZetaGradient:
+    """ζ and ∂ζ/∂p of ``family.loop(p)`` from its nodes t (N,), tangents (N, 2), plane connection
+    (N, 2) and curvature F_pq (N,) there (the model's part, evaluated by the caller)."""
     d = family.parameter_derivatives(p, t)  # (k, N, 2)
     flux = np.mean(f * (d[..., 0] * tangent[:, 1] - d[..., 1] * tangent[:, 0]), axis=-1)
-    return ZetaGradient(float(np.mean(np.sum(g * tangent, axis=-1))), flux)
+    return ZetaGradient(line_sum(g, tangent), flux)

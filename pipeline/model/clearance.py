@@ -41,7 +41,29 @@ def margin_and_gradient(
 
 def path_clearance(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> float:
     """The clearance [rad] of a closed path sampled at θ (N, n): min_k |m_k| / |∇m_k|, or 0."""
-    return clearance_of(*margin_and_gradient(arm, theta, plane))
+    return float(clearances(arm, np.asarray(theta, float)[None], plane)[1][0])
+
+
+def clearances(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The margins (M, S) and clearances (M,) [rad] of M closed paths sampled at θ (M, S, n).
+
+    The same numbers as :func:`margin_and_gradient` and :func:`clearance_of` path by path, for less:
+    a path that meets or crosses the singular set has clearance 0 whatever ∇m is, so the gradient's
+    four shifted evaluations are made only for the paths that do not (two model calls in all)."""
+    theta = np.asarray(theta, float)
+    count, samples = theta.shape[:2]
+    margins = singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
+    out = np.zeros(count)
+    clear = np.flatnonzero([not crosses_singularity(m, SINGULAR_THRESHOLD) for m in margins])
+    if clear.size:
+        stack = np.repeat(theta[clear][None], 4, axis=0)  # θ ± h e_p, θ ± h e_q
+        for k, (joint, sign) in enumerate(((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))):
+            stack[k, ..., joint] += sign * FD_STEP
+        shifted = singularity_margin(arm.generalized_jacobian(stack.reshape(-1, arm.n))).reshape(4, clear.size, samples)
+        grad = np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
+        for k, path in enumerate(clear):
+            out[path] = float(np.min(np.abs(margins[path]) / np.maximum(np.linalg.norm(grad[k], axis=1), 1e-300)))
+    return margins, out
 
 
 def clearance_of(margin: np.ndarray, grad: np.ndarray) -> float:

@@ -25,9 +25,10 @@ from ..records.results import results_dict
 from ..results import StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
-from ..results.search import ReferenceLoop, SearchStage
+from ..results.search import LoopSearchResult, ReferenceLoop, SearchStage, ZetaCurve
 from ..results.simulation import SimulationStage
 from ..results.tracking import TrackingStage
+from ..settings import SearchSettings
 from ..stages.curve import trace_zeta_curve
 from ..stages.maps import curvature_map
 from ..stages.net_turn import NetTurn, net_zeta
@@ -123,12 +124,27 @@ def net_turn(spec: Spec, arm: FreeFloatingArm) -> NetTurn | None:
     return NetTurn(arm, spec.start.momentum, spec.simulation.period) if spec.start.momentum else None
 
 
-def stage_search(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop) -> StageRun:
+def traces(s: SearchSettings, initial_loop: PlaneLoop) -> bool:
+    """Whether the search stage traces the ζ = target set: for the optimal selection, or for the
+    nearest or safest one from an initial ellipse."""
+    ellipse = ellipse_of(initial_loop)
+    return ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is initial_loop))
+
+
+def stage_search(
+    spec: Spec,
+    arm: FreeFloatingArm,
+    initial_loop: PlaneLoop,
+    searched: tuple[LoopSearchResult, ZetaCurve | None] | None = None,
+) -> StageRun:
     """The first root from ``initial_loop``, the other method for comparison, the traced ζ = target set
-    and the selected loop; a search with no loop to run ends the run (``NoLoopFound``) after its record."""
+    and the selected loop; a search with no loop to run ends the run (``NoLoopFound``) after its record.
+
+    ``searched``: the first root and the traced set, already computed for this spec (a block of an
+    atlas's starts searched together, :mod:`pipeline.sweep.block`); the rest of the stage is the same."""
     s = spec.search
     turn = net_turn(spec, arm)
-    result = search_loop(arm, initial_loop, s, turn=turn)
+    result = search_loop(arm, initial_loop, s, turn=turn) if searched is None else searched[0]
     alternative = None
     if s.compare:
         other = "steepest-descent" if s.method == "newton" else "newton"
@@ -142,7 +158,10 @@ def stage_search(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop) -> S
     stage = SearchStage(result, alternative, reference, None)
     try:
         ellipse = ellipse_of(initial_loop)
-        if ellipse is not None and (s.select == "optimal" or (s.select != "first" and ellipse is initial_loop)):
+        if searched is not None:
+            stage.curve = searched[1]
+        elif traces(s, initial_loop):
+            assert ellipse is not None
             seeds = [result.loop] if result.success and ellipse is initial_loop else []
             stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
         selection = stage.selection = select_loop(arm, initial_loop, result, stage.curve, s, turn)

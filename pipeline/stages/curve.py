@@ -30,8 +30,9 @@ over a region of non-zero area makes F take both signs or vanish in D).
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,8 @@ from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop
 from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearance_of, margin_and_gradient
+from ..model.clearance import clearances
+from ..model.connection_table import PlaneConnectionTable
 from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
 from .net_turn import NetTurn, net_zeta, net_zeta_gradient
@@ -58,6 +60,74 @@ LIMIT_BISECTIONS = 12  #: halvings along the set to the joint limits' edge
 LIMIT_SAMPLES = 1024  #: loop samples of that edge's limit test (a loop's extreme between them: ~5e-6 a)
 REFINE_ITERATIONS = 40  #: Illinois steps of the batched refinement (it converges superlinearly)
 REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach rounding on the note's arm: ~1e-16 rad)
+
+
+def ellipse_nodes(
+    start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles (M, N, n) and plane tangents (M, N, 2) of the ellipses at chart points xs (M, 2)
+    through the starts (n,) or (M, n) with a·b = ``product`` (a number or (M,)), at angles w = 2πt
+    (N,): θ(t) = s + a (cos w − 1) u + b sin w v with u = (cos φ, sin φ), v = u⊥ (Eq. 8 through the
+    start s), a = e^x₀, b = ab₀/a, φ = x₁."""
+    p, q = plane
+    start = np.asarray(start, float)
+    s_plane = start[..., [p, q]] if start.ndim == 1 else start[:, None, [p, q]]
+    a = np.exp(xs[:, 0])[:, None, None]
+    b = (product if np.ndim(product) == 0 else np.asarray(product)[:, None, None]) / a
+    u = np.stack([np.cos(xs[:, 1]), np.sin(xs[:, 1])], -1)[:, None, :]  # (M, 1, 2)
+    v = np.stack([-u[..., 1], u[..., 0]], -1)
+    c, s = np.cos(w)[None, :, None], np.sin(w)[None, :, None]
+    in_plane = s_plane + a * (c - 1.0) * u + b * s * v  # (M, N, 2)
+    tangent = TWO_PI * (-a * s * u + b * c * v)
+    lead = in_plane.shape[:2]
+    theta = np.broadcast_to(start if start.ndim == 1 else start[:, None, :], lead + (start.shape[-1],)).copy()
+    theta[..., p], theta[..., q] = in_plane[..., 0], in_plane[..., 1]
+    return theta, tangent
+
+
+def scan_brackets(u: np.ndarray, phi: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ends (K, 2), (K, 2) of the scan grid's edges across which r = ζ − target (len u, len phi)
+    changes sign: along the rows (φ, periodic: the last edge ends at φ₀ + 2π) row by row, then along
+    the columns (ln a) column by column."""
+    nxt = np.roll(r, -1, axis=1)
+    i, j = np.nonzero(r * nxt < 0)
+    end_phi = np.where(j + 1 < len(phi), phi[(j + 1) % len(phi)], phi[0] + 2 * math.pi)
+    rows = (np.stack([u[i], phi[j]], -1), np.stack([u[i], end_phi], -1))
+    jc, ic = np.nonzero((r[:-1] * r[1:] < 0).T)
+    cols = (np.stack([u[ic], phi[jc]], -1), np.stack([u[ic + 1], phi[jc]], -1))
+    return np.concatenate([rows[0], cols[0]]).reshape(-1, 2), np.concatenate([rows[1], cols[1]]).reshape(-1, 2)
+
+
+def refine_crossings(
+    residuals: Callable[[np.ndarray, np.ndarray], np.ndarray], x0: np.ndarray, x1: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The points (K, 2) and residuals (K,) of the set on grid edges x₀–x₁ (K, 2): the Illinois
+    variant of regula falsi on every edge at once, ``residuals(rows, xs)`` evaluating ζ − target at
+    points xs of the edges ``rows`` in one batched model call per iteration. An edge whose ends do
+    not bracket a root at the full node count, or that does not converge, has a NaN point."""
+    dx = x1 - x0
+    every = np.arange(len(x0))
+    lo, hi = np.zeros(len(x0)), np.ones(len(x0))
+    f_lo, f_hi = residuals(every, x0), residuals(every, x0 + dx)
+    live = f_lo * f_hi < 0
+    s, f_s = np.full(len(x0), np.nan), np.full(len(x0), np.inf)
+    for _ in range(REFINE_ITERATIONS):
+        idx = np.flatnonzero(live)
+        if not idx.size:
+            break
+        new = hi[idx] - f_hi[idx] * (hi[idx] - lo[idx]) / (f_hi[idx] - f_lo[idx])
+        f_new = residuals(idx, x0[idx] + new[:, None] * dx[idx])
+        s[idx], f_s[idx] = new, f_new
+        crossed = f_new * f_hi[idx] < 0
+        lo[idx] = np.where(crossed, hi[idx], lo[idx])
+        f_lo[idx] = np.where(crossed, f_hi[idx], 0.5 * f_lo[idx])
+        hi[idx], f_hi[idx] = new, f_new
+        live[idx] = np.abs(f_new) > tol
+    found = np.abs(f_s) <= tol
+    x = x0 + s[:, None] * dx
+    x[:, 1] = np.where(found, [wrap(v) if math.isfinite(v) else v for v in x[:, 1]], np.nan)
+    x[~found] = np.nan
+    return x, f_s
 
 
 def wrap(phi: float) -> float:
@@ -144,20 +214,8 @@ class ZetaSet:
         return zeta - self.target
 
     def _loops_at(self, xs: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles (M, N, n) and plane tangents (M, N, 2) of the loops at chart points xs (M, 2),
-        at angles w = 2πt (N,): θ(t) = s + a (cos w − 1) u + b sin w v with u = (cos φ, sin φ), v = u⊥
-        (Eq. 8 through the start s), a = e^x₀, b = ab₀/a, φ = x₁."""
-        a = np.exp(xs[:, 0])[:, None, None]
-        b = self.product / a
-        u = np.stack([np.cos(xs[:, 1]), np.sin(xs[:, 1])], -1)[:, None, :]  # (M, 1, 2)
-        v = np.stack([-u[..., 1], u[..., 0]], -1)
-        c, s = np.cos(w)[None, :, None], np.sin(w)[None, :, None]
-        plane = self.start + a * (c - 1.0) * u + b * s * v  # (M, N, 2)
-        tangent = TWO_PI * (-a * s * u + b * c * v)
-        theta = np.broadcast_to(np.asarray(self.family.start), plane.shape[:2] + (self.arm.n,)).copy()
-        p, q = self.family.plane
-        theta[..., p], theta[..., q] = plane[..., 0], plane[..., 1]
-        return theta, tangent
+        """Joint angles (M, N, n) and plane tangents (M, N, 2) of the loops at chart points xs (M, 2)."""
+        return ellipse_nodes(np.asarray(self.family.start), self.family.plane, self.product, xs, w)
 
     def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u = np.linspace(*self.u_range, SCAN[0])
@@ -168,48 +226,20 @@ class ZetaSet:
 
     def brackets(self, u: np.ndarray, phi: np.ndarray, zeta: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Grid edges (x₀, x₁) across which ζ − target changes sign, along rows (φ) and columns (ln a)."""
-        r = zeta - self.target
-        out = []
-        for i, ui in enumerate(u):
-            for j in range(len(phi)):
-                k = (j + 1) % len(phi)
-                if r[i, j] * r[i, k] < 0:
-                    out.append((np.array([ui, phi[j]]), np.array([ui, phi[k] if k else phi[k] + 2 * math.pi])))
-        for j, pj in enumerate(phi):
-            for i in range(len(u) - 1):
-                if r[i, j] * r[i + 1, j] < 0:
-                    out.append((np.array([u[i], pj]), np.array([u[i + 1], pj])))
-        return out
+        x0, x1 = scan_brackets(u, phi, zeta - self.target)
+        return list(zip(x0, x1))
 
     def refine_all(self, brackets: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, float]]:
-        """The points (x, ζ − target) of the set on many grid edges at once: the Illinois variant of
-        regula falsi on every edge, one batched model call per iteration; edges whose ends do not
-        bracket a root at the full node count, or that do not converge, give no point."""
+        """The points (x, ζ − target) of the set on many grid edges at once (:func:`refine_crossings`)."""
         if not brackets:
             return []
-        x0 = np.array([e[0] for e in brackets])
-        dx = np.array([e[1] for e in brackets]) - x0
-        lo, hi = np.zeros(len(x0)), np.ones(len(x0))
-        f_lo, f_hi = self.residuals(x0, REFINE_NODES), self.residuals(x0 + dx, REFINE_NODES)
-        live = f_lo * f_hi < 0
-        s, f_s = np.full(len(x0), np.nan), np.full(len(x0), np.inf)
-        for _ in range(REFINE_ITERATIONS):
-            idx = np.flatnonzero(live)
-            if not idx.size:
-                break
-            new = hi[idx] - f_hi[idx] * (hi[idx] - lo[idx]) / (f_hi[idx] - f_lo[idx])
-            f_new = self.residuals(x0[idx] + new[:, None] * dx[idx], REFINE_NODES)
-            s[idx], f_s[idx] = new, f_new
-            crossed = f_new * f_hi[idx] < 0
-            lo[idx] = np.where(crossed, hi[idx], lo[idx])
-            f_lo[idx] = np.where(crossed, f_hi[idx], 0.5 * f_lo[idx])
-            hi[idx], f_hi[idx] = new, f_new
-            live[idx] = np.abs(f_new) > self.tol
-        out = []
-        for k in np.flatnonzero(np.abs(f_s) <= self.tol):
-            x = x0[k] + s[k] * dx[k]
-            out.append((np.array([x[0], wrap(x[1])]), float(f_s[k])))
-        return out
+        x, r = refine_crossings(
+            lambda _, xs: self.residuals(xs, REFINE_NODES),
+            np.array([e[0] for e in brackets]),
+            np.array([e[1] for e in brackets]),
+            self.tol,
+        )
+        return [(x[k], float(r[k])) for k in np.flatnonzero(np.isfinite(x[:, 0]))]
 
     def refine(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
         """The point of the set on the grid edge x₀–x₁ (Brent's method)."""
@@ -300,33 +330,127 @@ class ZetaSet:
     def points(self, xs: Sequence[tuple[np.ndarray, float]], branches: Sequence[int]) -> list[CurvePoint]:
         """Curve points of chart points (x, ζ − target) on the given branches: every loop's clearance
         from one batched model call, its joint limits, and (for a target ≠ 0) whether it encloses F = 0."""
-        if not xs:
-            return []
-        loops = [self.loop(x) for x, _ in xs]
-        t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
-        theta = np.stack([loop.points(t) for loop in loops])  # (M, S, n)
-        margin, grad = margin_and_gradient(self.arm, theta.reshape(-1, self.arm.n), self.family.plane)
-        margin, grad = margin.reshape(len(loops), -1), grad.reshape(len(loops), -1, 2)
-        out = []
-        for k, (loop, (_, residual), branch) in enumerate(zip(loops, xs, branches)):
-            if self.target == 0 and self.turn is None:
+        return curve_points([(self, xs, branches)])[0]
+
+
+def curve_points(
+    sets: Sequence[tuple[ZetaSet, Sequence[tuple[np.ndarray, float]], Sequence[int]]],
+) -> list[list[CurvePoint]]:
+    """:meth:`ZetaSet.points` of several sets of one arm and plane, the clearances of all their loops
+    from one batched model call."""
+    loops = [[zset.loop(x) for x, _ in xs] for zset, xs, _ in sets]
+    every = [loop for group in loops for loop in group]
+    if not every:
+        return [[] for _ in sets]
+    zset0 = sets[0][0]
+    t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
+    theta = np.stack([loop.points(t) for loop in every])  # (M, S, n)
+    _, clearance = clearances(zset0.arm, theta, zset0.family.plane)
+    out, k = [], 0
+    for (zset, xs, branches), group in zip(sets, loops):
+        points = []
+        for loop, (_, residual), branch in zip(group, xs, branches):
+            if zset.target == 0 and zset.turn is None:
                 encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
             else:
-                f = plane_curvature(self.arm, loop, loop.interior_points())
+                f = plane_curvature(zset.arm, loop, loop.interior_points())
                 encloses = bool(np.min(f) <= 0.0 <= np.max(f))
-            out.append(
-                CurvePoint(
-                    loop.a,
-                    loop.b,
-                    wrap(loop.phi),
-                    residual + self.target,
-                    clearance_of(margin[k], grad[k]),
-                    encloses,
-                    self.arm.within_limits(theta[k]),
-                    branch,
-                )
+            point = CurvePoint(
+                loop.a,
+                loop.b,
+                wrap(loop.phi),
+                residual + zset.target,
+                float(clearance[k]),
+                encloses,
+                zset.arm.within_limits(theta[k]),
+                branch,
             )
-        return out
+            points.append(point)
+            k += 1
+        out.append(points)
+    return out
+
+
+@functools.lru_cache(maxsize=4)
+def _table(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneConnectionTable:
+    return PlaneConnectionTable(arm, start, plane)
+
+
+def _shared_table(arm: FreeFloatingArm, sets: Sequence[ZetaSet]) -> PlaneConnectionTable | None:
+    """The plane's connection table of sets whose starts differ only in the plane (an atlas's), or None."""
+    plane = sets[0].family.plane
+    held = {tuple(v for k, v in enumerate(zset.family.start) if k not in plane) for zset in sets}
+    if len(held) != 1 or len({zset.family.plane for zset in sets}) != 1:
+        return None
+    start = list(sets[0].family.start)
+    for joint in plane:
+        start[joint] = 0.0
+    return _table(arm, tuple(start), plane)
+
+
+def _scan_by_table(zset: ZetaSet, table: PlaneConnectionTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`ZetaSet.scan` from the table: ζ of every scan loop from the tabulated g, and from the
+    model wherever the table cannot tell the sign of ζ − target (|ζ̃ − target| within the band
+    √2 · bound · mean |θ′| of the nodes) or where the loop may be the scan's lowest or highest. The
+    signs, the extremes and the values there are the model's; elsewhere the values are within the band."""
+    u = np.linspace(*zset.u_range, SCAN[0])
+    phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
+    grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+    theta, tangent = zset._loops_at(grid, TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES)
+    zeta = np.mean(np.sum(table(theta[..., list(table.plane)]) * tangent, axis=-1), axis=-1)
+    band = math.sqrt(2) * table.bound * np.mean(np.linalg.norm(tangent, axis=-1), axis=-1)
+    exact = (
+        (np.abs(zeta - zset.target) <= band)
+        | (zeta - band <= np.min(zeta + band))
+        | (zeta + band >= np.max(zeta - band))
+    )
+    zeta[exact] = zset.residuals(grid[exact], SCAN_NODES) + zset.target
+    return u, phi, zeta.reshape(len(u), len(phi))
+
+
+def trace_scan_block(
+    arm: FreeFloatingArm, initials: Sequence[EllipseLoop], settings: SearchSettings
+) -> list[ZetaCurve]:
+    """:func:`trace_zeta_curve` with ``trace = "scan"`` (no angular momentum) for many initial loops in
+    one plane: each start's scan, then the crossings of all of them refined together (one model call
+    per regula falsi iteration) and their clearances from one call. The same curves as one by one."""
+    sets = [ZetaSet(arm, initial, settings) for initial in initials]
+    table = _shared_table(arm, sets)
+    scans = [zset.scan() if table is None else _scan_by_table(zset, table) for zset in sets]
+    brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
+    owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)
+    starts = np.array([zset.family.start for zset in sets])
+    products = np.array([zset.product for zset in sets])
+    plane, target = sets[0].family.plane, settings.target_zeta
+    w = TWO_PI * np.arange(REFINE_NODES) / REFINE_NODES
+
+    def residuals(rows: np.ndarray, xs: np.ndarray) -> np.ndarray:
+        theta, tangent = ellipse_nodes(starts[owner[rows]], plane, products[owner[rows]], xs, w)
+        g = arm.connection(theta)[..., list(plane)]
+        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - target
+
+    x, r = (
+        refine_crossings(
+            residuals,
+            np.concatenate([b[0] for b in brackets]),
+            np.concatenate([b[1] for b in brackets]),
+            settings.tolerance,
+        )
+        if len(owner)
+        else (np.zeros((0, 2)), np.zeros(0))
+    )
+    crossings = [
+        [(x[k], float(r[k])) for k in np.flatnonzero((owner == j) & np.isfinite(x[:, 0]))] for j in range(len(sets))
+    ]
+    points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)])
+    curves = []
+    for zset, (u, phi, zeta), group in zip(sets, scans, points):
+        curve = ZetaCurve(
+            target, zset.product, (settings.aspect[0], settings.aspect[1]), scan_u=u, scan_phi=phi, scan_zeta=zeta
+        )
+        curve.branches = [[p] for p in group]
+        curves.append(curve)
+    return curves
 
 
 def trace_zeta_curve(

@@ -30,6 +30,7 @@ F = 0) returns ``success = False`` with the reason; it never raises.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,9 +38,9 @@ import numpy as np
 from scipy.optimize import root_scalar
 
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
-from ..loops.zeta import LINE_NODES, plane_curvature
+from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearance_of, margin_and_gradient
+from ..model.clearance import clearances
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
@@ -51,20 +52,29 @@ LINE_STEPS = 8  #: Newton steps along one direction before the search restarts f
 def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
     """Does the loop enclose F = 0, how close does it come to a dynamic singularity, does it keep
     inside the joint limits? (:data:`BOUNDARY_SAMPLES` samples of the boundary.)"""
-    f = plane_curvature(arm, loop, loop.interior_points())
-    encloses = bool(np.min(f) <= 0.0 <= np.max(f))
-    theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    margin, grad = margin_and_gradient(arm, theta, loop.plane)
-    return LoopCheck(
-        encloses,
-        float(np.min(np.abs(margin))),
-        crosses_singularity(margin),
-        clearance_of(margin, grad),
-        arm.within_limits(theta),
-    )
+    return check_loops(arm, [loop])[0]
 
 
-class _Objective:
+def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop]) -> list[LoopCheck]:
+    """:func:`check_loop` of loops in one plane, in three model calls for all of them."""
+    interior = [loop.interior_points() for loop in loops]
+    f = np.split(arm.curvature_matrix(np.concatenate(interior)), np.cumsum([len(p) for p in interior])[:-1])
+    theta = np.stack([loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES) for loop in loops])
+    margins, clearance = clearances(arm, theta, loops[0].plane)
+    p, q = loops[0].plane
+    return [
+        LoopCheck(
+            bool(np.min(fk[:, p, q]) <= 0.0 <= np.max(fk[:, p, q])),
+            float(np.min(np.abs(margin))),
+            crosses_singularity(margin),
+            float(c),
+            arm.within_limits(th),
+        )
+        for fk, margin, c, th in zip(f, margins, clearance, theta)
+    ]
+
+
+class Objective:
     """The residual ζ − target on a chart x ↦ loop, counting evaluations and recording iterates (ζ)."""
 
     def __init__(
@@ -99,7 +109,7 @@ class _Objective:
 
 
 @dataclass
-class _Outcome:
+class Outcome:
     x: np.ndarray
     zeta: float
     iterations: int
@@ -111,7 +121,29 @@ def _goal(s: SearchSettings) -> str:
     return "|ζ|" if s.target_zeta == 0 else f"|ζ − {s.target_zeta:g}|"
 
 
-def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
+COLLAPSED = "the loop collapsed (an axis or the area → 0)"
+FLAT = "∇ζ = 0: no descent direction"
+
+
+def already_message(s: SearchSettings) -> str:
+    return "the initial loop already " + (
+        "is holonomic" if s.target_zeta == 0 else f"turns the base by ζ = {s.target_zeta:g} rad"
+    )
+
+
+def converged_message(s: SearchSettings, steps: int) -> str:
+    return f"{_goal(s)} ≤ {s.tolerance:g} after {steps} Newton steps"
+
+
+def stopped_message(s: SearchSettings, residual: float) -> str:
+    return f"Newton stopped at {_goal(s)} = {abs(residual):.3e}"
+
+
+def unconverged_message(s: SearchSettings, steps: int, residual: float) -> str:
+    return f"no convergence in {steps} Newton steps ({_goal(s)} = {abs(residual):.3e})"
+
+
+def _steepest_descent(z: Objective, s: SearchSettings) -> Outcome:
     x, cap, h = z.chart.x0.copy(), s.iteration_cap, s.fd_step
     zeta = z.zeta(x)
     z.record(x, zeta)
@@ -119,7 +151,7 @@ def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
     unit = np.eye(len(x))
     for iteration in range(cap + 1):
         if abs(zeta) <= s.tolerance:
-            return _Outcome(x, zeta, iteration, True, f"{_goal(s)} ≤ {s.tolerance:g} after {iteration} iterations")
+            return Outcome(x, zeta, iteration, True, f"{_goal(s)} ≤ {s.tolerance:g} after {iteration} iterations")
         if iteration == cap:
             break
         grad = np.array([(z.zeta(x + h * e) - z.zeta(x - h * e)) / (2 * h) for e in unit])
@@ -128,18 +160,18 @@ def _steepest_descent(z: _Objective, s: SearchSettings) -> _Outcome:
         while True:
             new_x = x - eta * zeta * grad
             if not z.chart.valid(new_x):
-                return _Outcome(new_x, zeta, iteration, False, "the loop collapsed (an axis or the area → 0)")
+                return Outcome(new_x, zeta, iteration, False, COLLAPSED)
             new_zeta = z.zeta(new_x)
             if abs(new_zeta) < abs(zeta) or eta < 1e-12:
                 break
             eta *= 0.5
         x, zeta = new_x, new_zeta
         z.record(x, zeta)
-    return _Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations ({_goal(s)} = {abs(zeta):.3e})")
+    return Outcome(x, zeta, cap, False, f"no convergence in {cap} iterations ({_goal(s)} = {abs(zeta):.3e})")
 
 
 def _newton_line(
-    z: _Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
+    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
 ) -> tuple[Any, np.ndarray | None, dict[float, tuple[np.ndarray, float, np.ndarray]]]:
     """Newton (``root_scalar``) on ζ(x₀ + s d) = 0 along the descent direction d at x₀.
 
@@ -156,7 +188,7 @@ def _newton_line(
         if s not in evaluated:
             x = x0 + s * direction
             if not z.chart.valid(x):
-                raise FloatingPointError("the loop collapsed (an axis or the area → 0)")
+                raise FloatingPointError(COLLAPSED)
             zeta, grad = z.gradient(x)
             evaluated[s] = (x, zeta, grad)
             z.record(x, zeta)
@@ -167,46 +199,39 @@ def _newton_line(
     return sol, direction, evaluated
 
 
-def _newton(z: _Objective, s: SearchSettings) -> _Outcome:
+def _newton(z: Objective, s: SearchSettings) -> Outcome:
     x = z.chart.x0.copy()
     zeta, grad = z.gradient(x)
     z.record(x, zeta)
     if abs(zeta) <= s.tolerance:
-        return _Outcome(
+        return Outcome(
             x,
             zeta,
             0,
             True,
-            "the initial loop already "
-            + ("is holonomic" if s.target_zeta == 0 else f"turns the base by ζ = {s.target_zeta:g} rad"),
+            already_message(s),
         )
     steps, cap = 0, s.iteration_cap
     while True:
         try:
             sol, direction, evaluated = _newton_line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
         except FloatingPointError as exc:  # the line left the chart: report where it started
-            return _Outcome(x, zeta, steps, False, str(exc))
+            return Outcome(x, zeta, steps, False, str(exc))
         if sol is None:
-            return _Outcome(x, zeta, steps, False, "∇ζ = 0: no descent direction")
+            return Outcome(x, zeta, steps, False, FLAT)
         steps += sol.iterations
         if sol.converged:
             x = x + sol.root * direction
             zeta = z.zeta(x)
             z.record(x, zeta)
             if abs(zeta) <= s.tolerance:
-                return _Outcome(x, zeta, steps, True, f"{_goal(s)} ≤ {s.tolerance:g} after {steps} Newton steps")
-            return _Outcome(x, zeta, steps, False, f"Newton stopped at {_goal(s)} = {abs(zeta):.3e}")
+                return Outcome(x, zeta, steps, True, converged_message(s, steps))
+            return Outcome(x, zeta, steps, False, stopped_message(s, zeta))
         # Not converged on this line (it may hold no root: ζ keeps its sign and Newton circles
         # its extremum): start a new line from the best point met, along the descent direction there.
         best = min(evaluated.values(), key=lambda e: abs(e[1]))
         if steps >= cap or best is evaluated[0.0]:
-            return _Outcome(
-                best[0],
-                best[1],
-                steps,
-                False,
-                f"no convergence in {steps} Newton steps ({_goal(s)} = {abs(best[1]):.3e})",
-            )
+            return Outcome(best[0], best[1], steps, False, unconverged_message(s, steps, best[1]))
         x, zeta, grad = best
 
 
@@ -229,13 +254,33 @@ def search_loop(
             in the result is that net turn.
     """
     family = family or initial.make_family()
-    p0 = initial.params
-    chart = family.chart(p0, settings.metric)
-    z = _Objective(arm, family, chart, LINE_NODES, settings.target_zeta, turn)
+    chart = family.chart(initial.params, settings.metric)
+    z = Objective(arm, family, chart, LINE_NODES, settings.target_zeta, turn)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
-    loop = family.loop(chart.params(outcome.x)) if chart.valid(outcome.x) else initial
-    zeta = outcome.zeta + settings.target_zeta if chart.valid(outcome.x) else z.iterates.zeta[0]
-    initial_check, check = check_loop(arm, initial), check_loop(arm, loop)
+    loop = last_loop(initial, z, outcome)
+    return search_result(arm, initial, loop, z, outcome, settings, check_loops(arm, [initial, loop]), turn)
+
+
+def last_loop(initial: PlaneLoop, z: Objective, outcome: Outcome) -> PlaneLoop:
+    """The loop the search ended on (the initial one where its last step left the chart)."""
+    return z.family.loop(z.chart.params(outcome.x)) if z.chart.valid(outcome.x) else initial
+
+
+def search_result(
+    arm: FreeFloatingArm,
+    initial: PlaneLoop,
+    loop: PlaneLoop,
+    z: Objective,
+    outcome: Outcome,
+    settings: SearchSettings,
+    checks: Sequence[LoopCheck],
+    turn: NetTurn | None = None,
+) -> LoopSearchResult:
+    """The result of a search that ended in ``outcome`` on ``loop``, with the checks of the initial
+    loop and of ``loop``: a converged loop that meets the singular set, or (for ζ = 0) encloses no
+    F = 0, is no success."""
+    zeta = outcome.zeta + settings.target_zeta if z.chart.valid(outcome.x) else z.iterates.zeta[0]
+    initial_check, check = checks
     success, message = outcome.success, outcome.message
     if success and check.crosses_singularity:
         success = False

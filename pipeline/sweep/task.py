@@ -50,21 +50,34 @@ def _arm(urdf: Path, end_effector: tuple[str, ...], content: bytes, thread: int)
     return FreeFloatingArm(urdf, end_effector)
 
 
-def task_row(spec: Spec, stages: Sequence[str]) -> dict[str, Any]:
-    """The flattened results.json of ``spec`` run through ``stages`` (names of ``[sweep] stages``)."""
+def task_arm(spec: Spec) -> Any:
+    """The spec's arm, shared by the tasks of this worker thread."""
+    return _arm(spec.urdf, spec.robot.end_effectors, spec.urdf.read_bytes(), threading.get_ident())
+
+
+def task_row(spec: Spec, stages: Sequence[str], searched: Any = None) -> dict[str, Any]:
+    """The flattened results.json of ``spec`` run through ``stages`` (names of ``[sweep] stages``).
+
+    ``searched``: the search stage's first root and traced set, already computed for this spec
+    (:mod:`pipeline.sweep.block`; ``stages`` is then the search alone)."""
     from ..records.results import check_finite
-    from ..run.experiment import build, run_stages
+    from ..run.experiment import build, run_stages, stage_search
 
     try:
-        arm = _arm(spec.urdf, spec.robot.end_effectors, spec.urdf.read_bytes(), threading.get_ident())
-        res = build(spec, arm)
+        res = build(spec, task_arm(spec))
     except PipelineError as exc:
         return {"status": "failed", "error": str(exc)}
     except OSError as exc:  # the URDF went away after the sweep started
         return {"status": "failed", "error": f"cannot read {spec.urdf}: {exc.strerror or exc}"}
     status, error = "complete", None
     try:
-        run_stages(res, progress=lambda _: None, only=stages)
+        if searched is None:
+            run_stages(res, progress=lambda _: None, only=stages)
+        else:
+            out = stage_search(spec, res.arm, res.initial_loop, searched)
+            res.search = out.result
+            if out.failure is not None:
+                raise out.failure
     except NoLoopFound:  # an answer (the outcome says which), not an error: the later stages had nothing to run
         pass
     except PipelineError as exc:
@@ -93,13 +106,22 @@ def _base(spec_toml: str, spec_path: str) -> Spec:
 
 
 def run_batch(
-    spec_toml: str, spec_path: str, tasks: Sequence[tuple[int, dict[str, Any]]], stages: Sequence[str]
+    spec_toml: str,
+    spec_path: str,
+    tasks: Sequence[tuple[int, dict[str, Any]]],
+    stages: Sequence[str],
+    blocks: bool = True,
 ) -> BatchResult:
     """Run tasks (index, {spec key: value}) of the base spec ``spec_toml`` (a sweep-less TOML
-    document, URDF paths absolute); each row gets its ``task`` index."""
+    document, URDF paths absolute); each row gets its ``task`` index. An atlas's tasks (the search
+    alone, see :func:`pipeline.sweep.block.block_rows`) are searched together as one block unless
+    ``blocks`` is False (one by one: the same rows)."""
+    from .block import block_rows
+
     base = _base(spec_toml, spec_path)
     start = time.perf_counter()
-    rows = []
-    for index, values in tasks:
-        rows.append({"task": index, **task_row(base.replace(values), stages)})
-    return BatchResult(rows, time.perf_counter() - start)
+    specs = [base.replace(values) for _, values in tasks]
+    rows = block_rows(specs, stages) if blocks else None
+    if rows is None:
+        rows = [task_row(spec, stages) for spec in specs]
+    return BatchResult([{"task": index, **row} for (index, _), row in zip(tasks, rows)], time.perf_counter() - start)

@@ -1,0 +1,171 @@
+r"""The loop search of many starts at once: the ``newton`` search of :mod:`pipeline.stages.search`
+for a block of starts (an atlas's), each model call batched over every start still searching.
+
+Each start runs the same iteration as :func:`~pipeline.stages.search.search_loop` with
+``method = "newton"``: Newton on ζ(x₀ + s d) = 0 along the descent direction d, restarted from the
+best point met after ``LINE_STEPS`` steps. The line's Newton steps are scipy's scalar
+``newton`` (the iteration ``root_scalar(method="newton")`` runs: s ← s − f/f′ until
+|Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
+that a block of starts advances in lockstep, each step one model call for all of them. scipy's
+vectorized ``newton`` is not used: it steps every element until all have converged, which would
+change each start's iteration count. The model evaluates each configuration alone, whatever the
+batch it is in, so a start's iterates, counts and messages are those of the one-start search
+(tested).
+
+A step's requests are of two kinds: ζ and ∇ζ at a point (the line's steps: g and F at the
+:data:`~pipeline.loops.zeta.LINE_NODES` boundary nodes) and ζ alone (the converged point).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..loops.family import PlaneLoop
+from ..loops.zeta import LINE_NODES, boundary_flux, line_sum
+from ..model.arm import FreeFloatingArm
+from ..results.search import LoopSearchResult
+from ..settings import SearchSettings
+from .search import (
+    COLLAPSED,
+    FLAT,
+    LINE_STEPS,
+    Objective,
+    Outcome,
+    already_message,
+    check_loops,
+    converged_message,
+    last_loop,
+    search_result,
+    stopped_message,
+    unconverged_message,
+)
+
+XTOL = 1e-12  #: the line's Newton tolerance in s (``root_scalar``'s ``xtol`` in the one-start search)
+
+#: a request: ("gradient", x) → (ζ − target, ∇_x ζ), or ("zeta", x) → ζ − target
+Request = tuple[str, np.ndarray]
+Steps = Generator[Request, Any, Outcome]
+
+
+def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int) -> Generator[Request, Any, Any]:
+    """One line of the search from x₀: (converged, root, iterations, direction, evaluated), or None
+    when ∇ζ = 0; raises FloatingPointError where a step leaves the chart (as the one-start line does)."""
+    norm = float(np.linalg.norm(grad0))
+    if norm == 0:
+        return None
+    direction = -np.sign(zeta0) * grad0 / norm
+    evaluated = {0.0: (x0, zeta0, grad0)}
+    p0 = 0.0
+    for itr in range(maxiter):
+        if p0 not in evaluated:
+            x = x0 + p0 * direction
+            if not z.chart.valid(x):
+                raise FloatingPointError(COLLAPSED)
+            z.count += 1
+            z.gradients += 1
+            zeta, grad = yield ("gradient", x)
+            evaluated[p0] = (x, zeta, grad)
+            z.record(x, zeta)
+        _, fval, grad = evaluated[p0]
+        if fval == 0:
+            return True, p0, itr, direction, evaluated
+        fder = float(grad @ direction)
+        if fder == 0:
+            return False, p0, itr + 1, direction, evaluated
+        p = p0 - fval / fder
+        if abs(p - p0) <= XTOL:  # np.isclose(p, p0, rtol=0, atol=xtol), as scipy tests it
+            return True, p, itr + 1, direction, evaluated
+        p0 = p
+    return False, p0, maxiter, direction, evaluated
+
+
+def _newton(z: Objective, s: SearchSettings) -> Steps:
+    """The one-start ``_newton`` of :mod:`pipeline.stages.search`, as a generator of its evaluations."""
+    x = z.chart.x0.copy()
+    z.count += 1
+    z.gradients += 1
+    zeta, grad = yield ("gradient", x)
+    z.record(x, zeta)
+    if abs(zeta) <= s.tolerance:
+        return Outcome(x, zeta, 0, True, already_message(s))
+    steps, cap = 0, s.iteration_cap
+    while True:
+        try:
+            line = yield from _line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
+        except FloatingPointError as exc:
+            return Outcome(x, zeta, steps, False, str(exc))
+        if line is None:
+            return Outcome(x, zeta, steps, False, FLAT)
+        converged, root, iterations, direction, evaluated = line
+        steps += iterations
+        if converged:
+            x = x + root * direction
+            z.count += 1
+            zeta = yield ("zeta", x)
+            z.record(x, zeta)
+            if abs(zeta) <= s.tolerance:
+                return Outcome(x, zeta, steps, True, converged_message(s, steps))
+            return Outcome(x, zeta, steps, False, stopped_message(s, zeta))
+        best = min(evaluated.values(), key=lambda e: abs(e[1]))
+        if steps >= cap or best is evaluated[0.0]:
+            return Outcome(best[0], best[1], steps, False, unconverged_message(s, steps, best[1]))
+        x, zeta, grad = best
+
+
+def _answer(arm: FreeFloatingArm, requests: list[tuple[Objective, Request]]) -> list[Any]:
+    """The answers to requests of many starts: one connection call for all, one curvature call for
+    those that need ∇ζ."""
+    t = np.arange(LINE_NODES) / LINE_NODES
+    loops = [z.family.loop(z.chart.params(x)) for z, (_, x) in requests]
+    theta = np.stack([loop.points(t) for loop in loops])  # (R, N, n)
+    p, q = loops[0].plane
+    g = arm.connection(theta)[..., [p, q]]
+    wants = [k for k, (_, (kind, _)) in enumerate(requests) if kind == "gradient"]
+    f = arm.curvature_matrix(theta[wants])[..., p, q] if wants else None
+    answers: list[Any] = []
+    for k, ((z, (kind, x)), loop) in enumerate(zip(requests, loops)):
+        tangent = loop.plane_tangent(t)
+        if kind == "zeta":
+            answers.append(line_sum(g[k], tangent) - z.target)
+            continue
+        assert f is not None
+        zg = boundary_flux(z.family, z.chart.params(x), t, tangent, g[k], f[wants.index(k)])
+        answers.append((zg.zeta - z.target, zg.gradient @ z.chart.jacobian(x)))
+    return answers
+
+
+def search_block(
+    arm: FreeFloatingArm, initials: Sequence[PlaneLoop], settings: SearchSettings
+) -> list[LoopSearchResult]:
+    """:func:`~pipeline.stages.search.search_loop` (``newton``, no angular momentum) of every initial
+    loop, all in one plane: the same results, from a few model calls per Newton step for the block."""
+    if settings.method != "newton":
+        raise ValueError("the block search runs the newton method only")
+    objectives = []
+    for initial in initials:
+        family = initial.make_family()
+        objectives.append(
+            Objective(arm, family, family.chart(initial.params, settings.metric), LINE_NODES, settings.target_zeta)
+        )
+    steps = [_newton(z, settings) for z in objectives]
+    pending = {k: next(gen) for k, gen in enumerate(steps)}
+    outcomes: dict[int, Outcome] = {}
+    while pending:
+        order = sorted(pending)
+        answers = _answer(arm, [(objectives[k], pending[k]) for k in order])
+        for k, answer in zip(order, answers):
+            try:
+                pending[k] = steps[k].send(answer)
+            except StopIteration as stop:
+                outcomes[k] = stop.value
+                del pending[k]
+    loops = [last_loop(initial, z, outcomes[k]) for k, (initial, z) in enumerate(zip(initials, objectives))]
+    checks = check_loops(arm, [*initials, *loops])
+    count = len(initials)
+    return [
+        search_result(arm, initial, loop, z, outcomes[k], settings, (checks[k], checks[count + k]))
+        for k, (initial, loop, z) in enumerate(zip(initials, loops, objectives))
+    ]

@@ -1,0 +1,78 @@
+"""A block of an atlas's tasks searched together: the same rows as one by one, for less.
+
+An atlas task runs the loop search alone (``[sweep] stages = ["search"]``): the first root by
+``newton`` and the ζ = target set at the scan's crossings (``search.trace = "scan"``). Tasks
+that differ only in their start (and in nothing the search reads) are searched as one block
+(:func:`~pipeline.stages.search_block.search_block`,
+:func:`~pipeline.stages.curve.trace_scan_block`): every Newton step, regula falsi iteration and
+clearance of the block is one batched model call instead of one per start. Each task's row is then
+made exactly as :func:`~pipeline.sweep.task.task_row` makes it (selection, summary, results), so a
+block's rows equal the one-by-one rows (tested, and compared side by side by the bench).
+
+Any other sweep, or a block whose search raises, runs task by task.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from ..errors import PipelineError
+from ..run.spec import Spec
+
+#: what the block search supports: the first root by Newton, at zero momentum, no comparison
+BLOCK_STAGES = ("search",)
+
+
+def blockable(spec: Spec, stages: Sequence[str]) -> bool:
+    """Whether a task of ``spec`` can be searched in a block: the search stage alone, ``newton``,
+    ``trace = "scan"`` (or the first root alone), no second method, no angular momentum, and an
+    initial ellipse (the traced set is the ellipse family's)."""
+    from ..run.experiment import traces
+    from ..stages.selection import ellipse_of
+
+    s = spec.search
+    if tuple(stages) != BLOCK_STAGES or s.method != "newton" or s.compare or spec.start.momentum:
+        return False
+    if s.select not in ("nearest", "safest", "first"):
+        return False
+    initial = spec.initial_loop()
+    if ellipse_of(initial) is not initial:
+        return False
+    return not traces(s, initial) or s.trace == "scan"
+
+
+def _key(spec: Spec) -> tuple[Any, ...]:
+    """What the tasks of one block share: the arm, the plane, the search settings, the area."""
+    initial = spec.initial_loop()
+    return (spec.urdf, spec.robot.end_effectors, spec.plane, spec.search, round(initial.area, 15))
+
+
+def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
+    """The rows of ``specs`` (tasks of one sweep) searched as one block, or None where they cannot be
+    (:func:`blockable`, one arm, plane, search settings and area)."""
+    from ..run.experiment import traces
+    from ..stages.curve import trace_scan_block
+    from ..stages.search_block import search_block
+    from ..stages.selection import ellipse_of
+    from .task import task_arm, task_row
+
+    try:
+        if not specs or not all(blockable(spec, stages) for spec in specs) or len({_key(s) for s in specs}) != 1:
+            return None
+        arm = task_arm(specs[0])
+    except (PipelineError, OSError):  # a spec the tasks themselves will say is wrong
+        return None
+    initials = [spec.initial_loop() for spec in specs]
+    settings = specs[0].search
+    try:
+        firsts = search_block(arm, initials, settings)
+        ellipses = [ellipse_of(initial) for initial in initials]  # each initial loop is its ellipse (blockable)
+        curves = (
+            trace_scan_block(arm, [e for e in ellipses if e is not None], settings)
+            if traces(settings, initials[0])
+            else [None] * len(specs)
+        )
+    except Exception:
+        return None
+    return [task_row(spec, stages, (first, curve)) for spec, first, curve in zip(specs, firsts, curves)]

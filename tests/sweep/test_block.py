@@ -1,0 +1,114 @@
+"""An atlas block (its starts searched together, :mod:`pipeline.sweep.block`) gives the rows of its
+tasks run one by one (:func:`pipeline.sweep.task.task_row`): every key, every value, the messages
+with the numbers in them."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.run.spec import load_spec
+from pipeline.sweep.block import block_rows, blockable
+from pipeline.sweep.task import run_batch, task_row
+
+ROOT = Path(__file__).resolve().parents[2]
+ATLAS = ROOT / "experiments" / "atlas.toml"
+
+
+def _starts(spec, count, seed, n=2):
+    rng = np.random.default_rng(seed)
+    base = list(spec.theta)
+    out = []
+    for _ in range(count):
+        theta = list(base)
+        for joint in spec.plane:
+            theta[joint] = float(rng.uniform(-np.pi, np.pi))
+        out.append(spec.replace({"start.theta": theta}))
+    return out
+
+
+def test_a_block_gives_the_rows_of_its_tasks_one_by_one():
+    spec = load_spec(ATLAS)
+    specs = [spec, *_starts(spec, 47, seed=11)]
+    one = [task_row(s, ["search"]) for s in specs]
+    assert block_rows(specs, ["search"]) == one
+    outcomes = {row["loop_search.outcome"] for row in one}
+    assert {"safe", "singular", "no_root"} <= outcomes  # the block holds every kind of answer
+    assert any(row["loop_search.first.success"] for row in one) and not all(
+        row["loop_search.first.success"] for row in one
+    )
+
+
+@pytest.mark.parametrize(
+    "changes", [{"search.target_zeta": 0.01}, {"search.select": "safest"}, {"search.select": "first"}]
+)
+def test_other_targets_and_selections(changes):
+    spec = load_spec(ATLAS).replace(changes)
+    specs = _starts(spec, 12, seed=5)
+    assert block_rows(specs, ["search"]) == [task_row(s, ["search"]) for s in specs]
+
+
+def test_a_plane_of_a_tree():
+    """The dual arm's loop plane (one joint of each arm), its other joints held, two end effectors."""
+    spec = load_spec(ROOT / "experiments" / "dual_arm.toml").replace(
+        {"search.trace": "scan", "search.compare": False, "search.max_iterations": 12}
+    )
+    specs = _starts(spec, 6, seed=2)
+    assert all(blockable(s, ["search"]) for s in specs)
+    assert block_rows(specs, ["search"]) == [task_row(s, ["search"]) for s in specs]
+
+
+def test_run_batch_blocks_an_atlas_and_says_the_same():
+    spec = load_spec(ATLAS)
+    toml = ATLAS.read_text().split("[sweep]")[0].replace("../robots/", str(ROOT / "robots") + "/")
+    tasks = [(k, {"start.theta": [float(a), float(b)]}) for k, (a, b) in enumerate(np.linspace([-3, -3], [3, 2.5], 9))]
+    blocked = run_batch(toml, str(ATLAS), tasks, ["search"])
+    alone = run_batch(toml, str(ATLAS), tasks, ["search"], blocks=False)
+    assert blocked.rows == alone.rows
+    assert [row["task"] for row in blocked.rows] == list(range(9))
+    assert json.dumps(blocked.rows) == json.dumps(alone.rows)
+    assert spec.search.trace == "scan"
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"search.compare": True},
+        {"search.method": "steepest-descent"},
+        {"search.trace": "follow"},
+        {"search.select": "optimal"},
+    ],
+)
+def test_what_a_block_cannot_run_runs_task_by_task(changes):
+    spec = load_spec(ATLAS).replace(changes)
+    assert not blockable(spec, ["search"])
+    assert block_rows([spec], ["search"]) is None
+    assert not blockable(load_spec(ATLAS), ["search", "simulation"])
+
+
+def test_the_connection_table_keeps_within_its_bound(paper_arm):
+    """Bilinear on the torus: within its stated bound of the model at points it was not checked at,
+    and the bound is the size of the interpolation error (the rule h²/8 |g''|), not a blanket."""
+    from pipeline.model.connection_table import PlaneConnectionTable
+
+    table = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1), size=128)
+    points = np.random.default_rng(42).uniform(-20, 20, (20000, 2))  # far outside one period too
+    error = np.abs(table(points) - paper_arm.connection(points)).max()
+    assert 0 < error <= table.bound < 20 * error
+    fine = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1), size=256)
+    assert fine.bound == pytest.approx(table.bound / 4, rel=0.3)  # second order in h
+
+
+def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
+    from pipeline.loops.ellipse import EllipseLoop
+    from pipeline.settings import SearchSettings
+    from pipeline.stages.curve import ZetaSet, _scan_by_table, _table
+
+    for start in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0)]:
+        zset = ZetaSet(paper_arm, EllipseLoop(start, (0, 1), 0.4, 0.25, 0.2), SearchSettings())
+        _, _, exact = zset.scan()
+        _, _, tabled = _scan_by_table(zset, _table(paper_arm, (0.0, 0.0), (0, 1)))
+        assert np.array_equal(np.sign(exact), np.sign(tabled))
+        assert (exact.min(), exact.max()) == (tabled.min(), tabled.max())
+        assert np.abs(exact - tabled).max() < 1e-4
