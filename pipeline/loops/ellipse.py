@@ -33,6 +33,8 @@ MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
 #: rad; the smallest semi-axis a spec may give: ζ of a loop scales with its area, and below this
 #: it would sink under the search tolerance without the loop being holonomic
 MIN_SPEC_AXIS = 1e-3
+#: |ln a| beyond this leaves one axis below MIN_AXIS for any area a spec allows (and e^x overflows past 709)
+LOG_AXIS_BOUND = 700.0
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,19 @@ class EllipseLoop(PlaneLoop):
         u, v = self.axes
         return self.center + self.a * np.cos(TWO_PI * t) * u + self.b * np.sin(TWO_PI * t) * v
 
+    @staticmethod
+    def plane_points_many(loops: Sequence[EllipseLoop], t: ArrayLike) -> np.ndarray:
+        """:meth:`plane_points` (R, N, 2) of R ellipses at t (N,), the same numbers in one pass."""
+        a, b, u, v, t = _many(loops, t)
+        center = np.array([loop.start_in_plane for loop in loops])[:, None, :] - a * u
+        return center + a * np.cos(TWO_PI * t) * u + b * np.sin(TWO_PI * t) * v
+
+    @staticmethod
+    def plane_tangent_many(loops: Sequence[EllipseLoop], t: ArrayLike) -> np.ndarray:
+        """:meth:`plane_tangent` (R, N, 2) of R ellipses at t (N,)."""
+        a, b, u, v, t = _many(loops, t)
+        return TWO_PI * (-a * np.sin(TWO_PI * t) * u + b * np.cos(TWO_PI * t) * v)
+
     def plane_tangent(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)[..., None]
         u, v = self.axes
@@ -113,6 +128,26 @@ class EllipseLoop(PlaneLoop):
             TWO_PI * (-a * ux * sn - b * uy * cs),
             TWO_PI * (-a * uy * sn + b * ux * cs),
         )
+
+
+def _many(loops: Sequence[EllipseLoop], t: ArrayLike) -> tuple[np.ndarray, ...]:
+    """a, b (R, 1, 1), u, v (R, 1, 2) and t (1, N, 1) of R ellipses, shaped for (R, N, 2)."""
+    phi = np.array([loop.phi for loop in loops])
+    u = np.stack([np.cos(phi), np.sin(phi)], -1)[:, None, :]
+    v = np.stack([-u[..., 1], u[..., 0]], -1)
+    a = np.array([loop.a for loop in loops])[:, None, None]
+    b = np.array([loop.b for loop in loops])[:, None, None]
+    return a, b, u, v, np.asarray(t, float)[None, :, None]
+
+
+def ellipse_derivatives(a: np.ndarray, b: np.ndarray, phi: np.ndarray, t: np.ndarray) -> np.ndarray:
+    r""":meth:`EllipseFamily.parameter_derivatives` (R, 3, ..., 2) of R ellipses (a, b, φ each (R,)) at t (...)."""
+    shape = (len(a),) + (1,) * t.ndim
+    u = np.stack([np.cos(phi), np.sin(phi)], -1).reshape(shape + (2,))
+    v = np.stack([-u[..., 1], u[..., 0]], -1)
+    a, b = a.reshape(shape + (1,)), b.reshape(shape + (1,))
+    c1, s1 = np.cos(TWO_PI * t[..., None]) - 1.0, np.sin(TWO_PI * t[..., None])
+    return np.stack([c1 * u, s1 * v, a * c1 * v - b * s1 * u], 1)
 
 
 @dataclass(frozen=True)
@@ -133,7 +168,11 @@ class _EllipseChart:
         return np.array([[da, 0.0], [-b / a * da, 0.0], [0.0, 1.0]])
 
     def valid(self, x: np.ndarray) -> bool:
+        """False where the loop collapses: an axis below :data:`MIN_AXIS` (the other one then far
+        beyond any joint range, e^x₀ past floating point included), or a non-finite coordinate."""
         if not np.all(np.isfinite(x)) or (not self.log and x[0] <= 0):
+            return False
+        if self.log and abs(float(x[0])) > LOG_AXIS_BOUND:
             return False
         a, b, _ = self.params(x)
         return bool(np.isfinite(a) and np.isfinite(b) and min(a, b) >= MIN_AXIS)
@@ -159,12 +198,8 @@ class EllipseFamily:
 
     def parameter_derivatives(self, p: np.ndarray, t: ArrayLike) -> np.ndarray:
         r"""∂θ/∂a = (cos 2πt − 1) u, ∂θ/∂b = sin 2πt v, ∂θ/∂φ = a (cos 2πt − 1) v − b sin 2πt u."""
-        a, b, phi = (float(x) for x in p)
-        t = np.asarray(t, float)[..., None]
-        u = np.array([math.cos(phi), math.sin(phi)])
-        v = np.array([-u[1], u[0]])
-        c1, s1 = np.cos(TWO_PI * t) - 1.0, np.sin(TWO_PI * t)
-        return np.stack([c1 * u, s1 * v, a * c1 * v - b * s1 * u])
+        a, b, phi = (np.array([float(x)]) for x in p)
+        return ellipse_derivatives(a, b, phi, np.asarray(t, float))[0]
 
     def chart(self, p: np.ndarray, metric: str = "log") -> _EllipseChart:
         a, b, phi = (float(x) for x in p)

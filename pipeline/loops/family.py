@@ -47,19 +47,6 @@ def _winding_numbers(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.rint(np.sum(np.arctan2(cross, dot), axis=1) / TWO_PI).astype(int)
 
 
-def _inside(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Whether the closed polygon (V, 2) winds around each point (M, 2): for a convex polygon (an
-    ellipse's samples) the points on the inner side of every edge, else a non-zero winding number
-    (the same set, but for points on an edge)."""
-    edge = np.roll(polygon, -1, axis=0) - polygon
-    turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
-    if not (np.all(turn > 0) or np.all(turn < 0)):
-        return _winding_numbers(polygon, points) != 0
-    rel = points[:, None, :] - polygon[None, :, :]
-    side = edge[None, :, 0] * rel[..., 1] - edge[None, :, 1] * rel[..., 0]  # (M, V)
-    return np.all(side > 0, axis=1) if turn[0] > 0 else np.all(side < 0, axis=1)
-
-
 def self_crossings(polygon: np.ndarray) -> int:
     """How many pairs of non-adjacent edges of the closed polygon (V, 2) cross (0: a simple loop).
 
@@ -194,13 +181,64 @@ class PlaneLoop(ABC):
     def interior_points(self, grid: int = 14, boundary_samples: int = 64) -> np.ndarray:
         """Joint angles (M, n) of a grid × grid lattice over the loop's bounding box, kept where
         the loop (as a polygon of ``boundary_samples`` vertices) winds around them, and those
-        boundary samples themselves."""
-        boundary = self.plane_points(np.arange(boundary_samples) / boundary_samples)
-        lo, hi = boundary.min(axis=0), boundary.max(axis=0)
-        axes = [lo[i] + (hi[i] - lo[i]) * (np.arange(grid) + 0.5) / grid for i in range(2)]
-        lattice = np.stack(np.meshgrid(*axes), -1).reshape(-1, 2)
-        inside = lattice[_inside(boundary, lattice)]
-        return self.embed(np.vstack([inside, boundary]))
+        boundary samples themselves (:func:`interior_points_of`)."""
+        return interior_points_of([self], grid, boundary_samples)[0]
+
+
+def plane_points_of(loops: Sequence[PlaneLoop], t: np.ndarray) -> np.ndarray:
+    """The plane points (R, N, 2) of R loops at t (N,): one pass where their family has one
+    (``plane_points_many``), else loop by loop; the same numbers either way."""
+    many = getattr(type(loops[0]), "plane_points_many", None)
+    if many is not None and all(type(loop) is type(loops[0]) for loop in loops):
+        return np.asarray(many(loops, t))
+    return np.stack([loop.plane_points(t) for loop in loops])
+
+
+def plane_tangents_of(loops: Sequence[PlaneLoop], t: np.ndarray) -> np.ndarray:
+    """The plane tangents (R, N, 2) of R loops at t (N,), as :func:`plane_points_of`."""
+    many = getattr(type(loops[0]), "plane_tangent_many", None)
+    if many is not None and all(type(loop) is type(loops[0]) for loop in loops):
+        return np.asarray(many(loops, t))
+    return np.stack([loop.plane_tangent(t) for loop in loops])
+
+
+def points_of(loops: Sequence[PlaneLoop], t: np.ndarray) -> np.ndarray:
+    """Joint angles (R, N, n) of R loops in one plane at t (N,): :meth:`PlaneLoop.points` of each."""
+    return embed_many(loops, plane_points_of(loops, t))
+
+
+def embed_many(loops: Sequence[PlaneLoop], plane_points: np.ndarray) -> np.ndarray:
+    """:meth:`PlaneLoop.embed` of each loop's plane points (R, ..., 2), its own start for the other joints."""
+    starts = np.array([loop.start for loop in loops], float)
+    shape = plane_points.shape[:-1] + (starts.shape[1],)
+    out = np.broadcast_to(starts.reshape((len(loops),) + (1,) * (plane_points.ndim - 2) + (-1,)), shape).copy()
+    p, q = loops[0].plane
+    out[..., p], out[..., q] = plane_points[..., 0], plane_points[..., 1]
+    return out
+
+
+def interior_points_of(loops: Sequence[PlaneLoop], grid: int = 14, boundary_samples: int = 64) -> list[np.ndarray]:
+    """The interior points of R loops in one plane (:meth:`PlaneLoop.interior_points`), the lattices
+    and inside tests of all of them in one pass. Inside: for a convex boundary polygon (an ellipse's
+    samples) the points on the inner side of every edge, else a non-zero winding number (the same
+    set, but for points on an edge)."""
+    boundary = plane_points_of(loops, np.arange(boundary_samples) / boundary_samples)  # (R, V, 2)
+    lo, hi = boundary.min(axis=1), boundary.max(axis=1)
+    axes = [lo[:, i, None] + (hi - lo)[:, i, None] * (np.arange(grid) + 0.5)[None] / grid for i in range(2)]
+    lattice = np.stack(np.broadcast_arrays(axes[0][:, None, :], axes[1][:, :, None]), -1).reshape(len(loops), -1, 2)
+    edge = np.roll(boundary, -1, axis=1) - boundary
+    turn = edge[..., 0] * np.roll(edge[..., 1], -1, axis=1) - edge[..., 1] * np.roll(edge[..., 0], -1, axis=1)
+    rel = lattice[:, :, None, :] - boundary[:, None, :, :]
+    side = edge[:, None, :, 0] * rel[..., 1] - edge[:, None, :, 1] * rel[..., 0]  # (R, M, V)
+    left, right = np.all(turn > 0, axis=1), np.all(turn < 0, axis=1)
+    out = []
+    for k, loop in enumerate(loops):
+        if left[k] or right[k]:
+            inside = np.all(side[k] > 0, axis=1) if left[k] else np.all(side[k] < 0, axis=1)
+        else:
+            inside = _winding_numbers(boundary[k], lattice[k]) != 0
+        out.append(loop.embed(np.vstack([lattice[k][inside], boundary[k]])))
+    return out
 
 
 class AreaChart(Protocol):

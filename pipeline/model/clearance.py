@@ -54,15 +54,17 @@ def clearances(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) 
     count, samples = theta.shape[:2]
     margins = singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
     out = np.zeros(count)
-    clear = np.flatnonzero([not crosses_singularity(m, SINGULAR_THRESHOLD) for m in margins])
+    crosses = (np.min(np.abs(margins), axis=1) < SINGULAR_THRESHOLD) | (
+        np.any(margins > 0, axis=1) & np.any(margins < 0, axis=1)
+    )  # crosses_singularity, path by path
+    clear = np.flatnonzero(~crosses)
     if clear.size:
         stack = np.repeat(theta[clear][None], 4, axis=0)  # θ ± h e_p, θ ± h e_q
         for k, (joint, sign) in enumerate(((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))):
             stack[k, ..., joint] += sign * FD_STEP
         shifted = singularity_margin(arm.generalized_jacobian(stack.reshape(-1, arm.n))).reshape(4, clear.size, samples)
         grad = np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
-        for k, path in enumerate(clear):
-            out[path] = float(np.min(np.abs(margins[path]) / np.maximum(np.linalg.norm(grad[k], axis=1), 1e-300)))
+        out[clear] = np.min(np.abs(margins[clear]) / np.maximum(np.linalg.norm(grad, axis=-1), 1e-300), axis=1)
     return margins, out
 
 

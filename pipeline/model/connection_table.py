@@ -24,7 +24,7 @@ import numpy as np
 
 from .arm import FreeFloatingArm
 
-TABLE_SIZE = 512  #: grid points per angle (a 16 MB table of corners)
+TABLE_SIZE = 512  #: grid points per angle (16 MB of corners)
 CHECK_POINTS = 4096  #: random points where the table is checked against the model
 
 
@@ -38,7 +38,10 @@ class PlaneConnectionTable:
         grid = np.stack(np.meshgrid(axis, axis, indexing="ij"), -1)  # (size, size, 2)
         g = self._exact(arm, grid.reshape(-1, 2)).reshape(size, size, 2)
         right, up = np.roll(g, -1, 0), np.roll(g, -1, 1)
-        self._corners = np.concatenate([g, right, up, np.roll(right, -1, 1)], -1).reshape(size * size, 8)
+        # per component, the values at a cell's four corners as flat arrays: (i, j), (i+1, j), (i, j+1), (i+1, j+1)
+        self._corners = [
+            [np.ascontiguousarray(c[..., k]).ravel() for c in (g, right, up, np.roll(right, -1, 1))] for k in (0, 1)
+        ]
         second = [np.abs(np.roll(g, -1, k) - 2 * g + np.roll(g, 1, k)).max() / self.h**2 for k in (0, 1)]
         rule = self.h**2 / 8 * (second[0] + second[1])
         points = np.random.default_rng(0).uniform(-math.pi, math.pi, (CHECK_POINTS, 2))
@@ -53,12 +56,14 @@ class PlaneConnectionTable:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(g_p, g_q) (..., 2) at plane points (..., 2) [rad], bilinear on the periodic grid."""
-        f = points * (1.0 / self.h)
-        cell = np.floor(f)
-        r = f - cell
-        i = cell.astype(np.int64) % self.size
-        c = self._corners[i[..., 0] * self.size + i[..., 1]]
-        rp, rq = r[..., 0:1], r[..., 1:2]
-        low = c[..., 0:2] + rp * (c[..., 2:4] - c[..., 0:2])
-        high = c[..., 4:6] + rp * (c[..., 6:8] - c[..., 4:6])
-        return low + rq * (high - low)
+        fp, fq = points[..., 0] * (1.0 / self.h), points[..., 1] * (1.0 / self.h)
+        ip, iq = np.floor(fp), np.floor(fq)
+        rp, rq = fp - ip, fq - iq
+        cell = (ip.astype(np.int64) % self.size) * self.size + iq.astype(np.int64) % self.size
+        out = []
+        for g00, g10, g01, g11 in self._corners:
+            low, high = g00[cell], g01[cell]
+            low += rp * (g10[cell] - low)
+            high += rp * (g11[cell] - high)
+            out.append(low + rq * (high - low))
+        return np.stack(out, -1)

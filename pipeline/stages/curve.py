@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..loops.ellipse import EllipseFamily, EllipseLoop
-from ..loops.family import TWO_PI, PlaneLoop
+from ..loops.family import TWO_PI, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
@@ -344,7 +344,7 @@ def curve_points(
         return [[] for _ in sets]
     zset0 = sets[0][0]
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
-    theta = np.stack([loop.points(t) for loop in every])  # (M, S, n)
+    theta = points_of(every, t)  # (M, S, n)
     _, clearance = clearances(zset0.arm, theta, zset0.family.plane)
     out, k = [], 0
     for (zset, xs, branches), group in zip(sets, loops):
@@ -388,24 +388,56 @@ def _shared_table(arm: FreeFloatingArm, sets: Sequence[ZetaSet]) -> PlaneConnect
     return _table(arm, tuple(start), plane)
 
 
-def _scan_by_table(zset: ZetaSet, table: PlaneConnectionTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`ZetaSet.scan` from the table: ζ of every scan loop from the tabulated g, and from the
-    model wherever the table cannot tell the sign of ζ − target (|ζ̃ − target| within the band
-    √2 · bound · mean |θ′| of the nodes) or where the loop may be the scan's lowest or highest. The
-    signs, the extremes and the values there are the model's; elsewhere the values are within the band."""
-    u = np.linspace(*zset.u_range, SCAN[0])
-    phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
-    grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
-    theta, tangent = zset._loops_at(grid, TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES)
-    zeta = np.mean(np.sum(table(theta[..., list(table.plane)]) * tangent, axis=-1), axis=-1)
-    band = math.sqrt(2) * table.bound * np.mean(np.linalg.norm(tangent, axis=-1), axis=-1)
-    exact = (
-        (np.abs(zeta - zset.target) <= band)
-        | (zeta - band <= np.min(zeta + band))
-        | (zeta + band >= np.max(zeta - band))
-    )
-    zeta[exact] = zset.residuals(grid[exact], SCAN_NODES) + zset.target
-    return u, phi, zeta.reshape(len(u), len(phi))
+class _Block:
+    """ζ − target of ellipses of many sets (one plane, one arm), each row of its own set's start."""
+
+    def __init__(self, arm: FreeFloatingArm, sets: Sequence[ZetaSet]):
+        self.arm, self.sets = arm, sets
+        self.starts = np.array([zset.family.start for zset in sets])
+        self.products = np.array([zset.product for zset in sets])
+        self.plane, self.target = sets[0].family.plane, sets[0].target
+
+    def residuals(self, owner: np.ndarray, xs: np.ndarray, nodes: int) -> np.ndarray:
+        """:meth:`ZetaSet.residuals` of chart points xs (M, 2) of the sets ``owner`` (M,): the same numbers."""
+        w = TWO_PI * np.arange(nodes) / nodes
+        theta, tangent = ellipse_nodes(self.starts[owner], self.plane, self.products[owner], xs, w)
+        g = self.arm.connection(theta)[..., list(self.plane)]
+        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - self.target
+
+    def scans(self, table: PlaneConnectionTable | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With a table, ζ of every scan
+        loop comes from the tabulated g, and from the model wherever the table cannot tell the sign of
+        ζ − target (|ζ̃ − target| within the band √2 · bound · mean |θ′| of the nodes) or where the loop
+        may be its scan's lowest or highest. The signs, the extremes and the values there are the
+        model's (one call for the block); elsewhere the values are within the band."""
+        first = self.sets[0]
+        if table is None or len({zset.u_range for zset in self.sets}) != 1:
+            return [zset.scan() for zset in self.sets]
+        u = np.linspace(*first.u_range, SCAN[0])
+        phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
+        grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+        w = TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES
+        theta, tangent = ellipse_nodes(np.zeros(first.arm.n), self.plane, first.product, grid, w)
+        # node-major (nodes, loops, 2): consecutive points of a gather lie in neighbouring cells
+        offset = np.ascontiguousarray(theta[..., list(self.plane)].transpose(1, 0, 2))
+        along = np.ascontiguousarray(tangent.transpose(1, 0, 2))
+        band = math.sqrt(2) * table.bound * np.mean(np.linalg.norm(tangent, axis=-1), axis=-1)
+        values, owners, rows = [], [], []
+        for k, start in enumerate(self.starts):
+            zeta = np.mean(np.sum(table(start[list(self.plane)] + offset) * along, axis=-1), axis=0)
+            exact = np.flatnonzero(
+                (np.abs(zeta - self.target) <= band)
+                | (zeta - band <= np.min(zeta + band))
+                | (zeta + band >= np.max(zeta - band))
+            )
+            values.append(zeta)
+            owners.append(np.full(len(exact), k))
+            rows.append(exact)
+        owner, row = np.concatenate(owners).astype(int), np.concatenate(rows).astype(int)
+        exact_values = self.residuals(owner, grid[row], SCAN_NODES) + self.target
+        for k, zeta in enumerate(values):
+            zeta[row[owner == k]] = exact_values[owner == k]
+        return [(u, phi, zeta.reshape(len(u), len(phi))) for zeta in values]
 
 
 def trace_scan_block(
@@ -415,23 +447,13 @@ def trace_scan_block(
     one plane: each start's scan, then the crossings of all of them refined together (one model call
     per regula falsi iteration) and their clearances from one call. The same curves as one by one."""
     sets = [ZetaSet(arm, initial, settings) for initial in initials]
-    table = _shared_table(arm, sets)
-    scans = [zset.scan() if table is None else _scan_by_table(zset, table) for zset in sets]
+    block = _Block(arm, sets)
+    scans = block.scans(_shared_table(arm, sets))
     brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
     owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)
-    starts = np.array([zset.family.start for zset in sets])
-    products = np.array([zset.product for zset in sets])
-    plane, target = sets[0].family.plane, settings.target_zeta
-    w = TWO_PI * np.arange(REFINE_NODES) / REFINE_NODES
-
-    def residuals(rows: np.ndarray, xs: np.ndarray) -> np.ndarray:
-        theta, tangent = ellipse_nodes(starts[owner[rows]], plane, products[owner[rows]], xs, w)
-        g = arm.connection(theta)[..., list(plane)]
-        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - target
-
     x, r = (
         refine_crossings(
-            residuals,
+            lambda rows, xs: block.residuals(owner[rows], xs, REFINE_NODES),
             np.concatenate([b[0] for b in brackets]),
             np.concatenate([b[1] for b in brackets]),
             settings.tolerance,
@@ -443,6 +465,7 @@ def trace_scan_block(
         [(x[k], float(r[k])) for k in np.flatnonzero((owner == j) & np.isfinite(x[:, 0]))] for j in range(len(sets))
     ]
     points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)])
+    target = settings.target_zeta
     curves = []
     for zset, (u, phi, zeta), group in zip(sets, scans, points):
         curve = ZetaCurve(

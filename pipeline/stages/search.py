@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import root_scalar
 
-from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop
+from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, interior_points_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
@@ -57,9 +57,9 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
 
 def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop]) -> list[LoopCheck]:
     """:func:`check_loop` of loops in one plane, in three model calls for all of them."""
-    interior = [loop.interior_points() for loop in loops]
+    interior = interior_points_of(loops)
     f = np.split(arm.curvature_matrix(np.concatenate(interior)), np.cumsum([len(p) for p in interior])[:-1])
-    theta = np.stack([loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES) for loop in loops])
+    theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
     margins, clearance = clearances(arm, theta, loops[0].plane)
     p, q = loops[0].plane
     return [

@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..loops.family import PlaneLoop
-from ..loops.zeta import LINE_NODES, boundary_flux, line_sum
+from ..loops.ellipse import ellipse_derivatives
+from ..loops.family import PlaneLoop, plane_tangents_of, points_of
+from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
 from ..results.search import LoopSearchResult
 from ..settings import SearchSettings
@@ -116,24 +117,32 @@ def _newton(z: Objective, s: SearchSettings) -> Steps:
 
 
 def _answer(arm: FreeFloatingArm, requests: list[tuple[Objective, Request]]) -> list[Any]:
-    """The answers to requests of many starts: one connection call for all, one curvature call for
-    those that need ∇ζ."""
+    """The answers to requests of many starts: their loops' nodes in one pass, one connection call
+    for all, one curvature call for those that need ∇ζ, and the boundary flux of all of them at once
+    (the numbers of :func:`~pipeline.loops.zeta.zeta_gradient` and ``zeta_line``, loop by loop)."""
     t = np.arange(LINE_NODES) / LINE_NODES
-    loops = [z.family.loop(z.chart.params(x)) for z, (_, x) in requests]
-    theta = np.stack([loop.points(t) for loop in loops])  # (R, N, n)
+    params = [z.chart.params(x) for z, (_, x) in requests]
+    loops = [z.family.loop(p) for (z, _), p in zip(requests, params)]
+    theta, tangent = points_of(loops, t), plane_tangents_of(loops, t)  # (R, N, n), (R, N, 2)
     p, q = loops[0].plane
-    g = arm.connection(theta)[..., [p, q]]
-    wants = [k for k, (_, (kind, _)) in enumerate(requests) if kind == "gradient"]
-    f = arm.curvature_matrix(theta[wants])[..., p, q] if wants else None
+    zeta = np.mean(np.sum(arm.connection(theta)[..., [p, q]] * tangent, axis=-1), axis=-1)
+    wants = np.array([kind == "gradient" for _, (kind, _) in requests])
+    flux = None
+    if wants.any():
+        f = arm.curvature_matrix(theta[wants])[..., p, q][:, None, :]  # (W, 1, N)
+        a, b, phi = np.array(params)[wants].T
+        d = ellipse_derivatives(a, b, phi, t)  # (W, 3, N, 2)
+        w_tangent = tangent[wants][:, None]
+        flux = np.mean(f * (d[..., 0] * w_tangent[..., 1] - d[..., 1] * w_tangent[..., 0]), axis=-1)
     answers: list[Any] = []
-    for k, ((z, (kind, x)), loop) in enumerate(zip(requests, loops)):
-        tangent = loop.plane_tangent(t)
+    row = 0
+    for k, (z, (kind, x)) in enumerate(requests):
         if kind == "zeta":
-            answers.append(line_sum(g[k], tangent) - z.target)
+            answers.append(float(zeta[k]) - z.target)
             continue
-        assert f is not None
-        zg = boundary_flux(z.family, z.chart.params(x), t, tangent, g[k], f[wants.index(k)])
-        answers.append((zg.zeta - z.target, zg.gradient @ z.chart.jacobian(x)))
+        assert flux is not None
+        answers.append((float(zeta[k]) - z.target, flux[row] @ z.chart.jacobian(x)))
+        row += 1
     return answers
 
 

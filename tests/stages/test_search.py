@@ -76,3 +76,14 @@ def test_newton_restarts_when_its_line_holds_no_root(tmp_path):
 def test_search_that_ends_on_a_singularity_fails(paper_arm):
     r = search_loop(paper_arm, ELLIPSE_I, SearchSettings(metric="radians"))
     assert not r.success and "dynamic singularity" in r.message
+
+
+def test_a_newton_line_that_runs_off_to_an_endless_axis_is_a_collapsed_loop(paper_arm):
+    """From this start the first Newton step along ln a is about 10⁴: e^x would overflow. The chart says
+    the loop collapsed (b = ab₀/a far below the smallest axis), and the search says so instead of raising."""
+    start = EllipseLoop((-2.748893571891069, 2.650718801466388), (0, 1), 0.4, 0.25, 0.2)
+    chart = start.make_family().chart(start.params, "log")
+    assert not chart.valid(np.array([710.0, 0.0])) and not chart.valid(np.array([-710.0, 0.0]))
+    assert chart.valid(np.array([np.log(3.0), 0.0]))
+    r = search_loop(paper_arm, start, SearchSettings(max_iterations=12))
+    assert not r.success and r.message == "the loop collapsed (an axis or the area → 0)"
