@@ -26,6 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import SpecError
 from ..schema import ANGLE_BOUND, REQUIRED, key
 from .family import TWO_PI, PlaneLoop
 
@@ -44,6 +45,23 @@ class EllipseTable:
     a: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along u = (cos φ, sin φ) [rad]")
     b: float = key(REQUIRED, ge=MIN_SPEC_AXIS, le=math.pi, doc="semi-axis along v = (−sin φ, cos φ) [rad]")
     phi: float = key(REQUIRED, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="angle of the a-axis from the θ_p axis [rad]")
+    area: float | None = key(
+        None, gt=0, le=math.pi**3, doc="the loop's area πab [rad²]: a and b scaled by one factor to it (b/a kept)"
+    )
+
+    def axes(self) -> tuple[float, float]:
+        """(a, b) [rad]: as given, or scaled by √(area / πab) to the given area."""
+        if self.area is None:
+            return self.a, self.b
+        scale = math.sqrt(self.area / (math.pi * self.a * self.b))
+        a, b = self.a * scale, self.b * scale
+        if max(a, b) > math.pi or min(a, b) < MIN_SPEC_AXIS:
+            raise SpecError(
+                f"loop.area = {self.area:g} rad² makes the semi-axes a = {a:.4g}, b = {b:.4g} rad (b/a = "
+                f"{self.b / self.a:.4g} kept): each must lie in [{MIN_SPEC_AXIS:g}, π]; choose a smaller area or "
+                "a rounder ellipse"
+            )
+        return a, b
 
 
 @dataclass(frozen=True)
@@ -191,7 +209,7 @@ class EllipseFamily:
     def from_table(
         cls, table: EllipseTable, start: Sequence[float], plane: tuple[int, int]
     ) -> tuple[EllipseFamily, np.ndarray]:
-        return cls(start, plane), np.array([table.a, table.b, table.phi])
+        return cls(start, plane), np.array([*table.axes(), table.phi])
 
     def loop(self, p: np.ndarray) -> EllipseLoop:
         return EllipseLoop(self.start, self.plane, float(p[0]), float(p[1]), float(p[2]))

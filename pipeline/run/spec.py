@@ -299,6 +299,9 @@ def parse_spec(data: dict, path: Path) -> Spec:
         own = table_keys(family.Table)
         loop = parse_table(LoopTable, raw_loop, "loop", ignore=own)
         family_table = parse_table(family.Table, {k: v for k, v in raw_loop.items() if k in own}, "loop")
+        check = getattr(family_table, "axes", None)  # the ellipse's axes at a given area (a spec error if they cannot)
+        if callable(check):
+            check()
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
     if loop.plane[0] == loop.plane[1]:

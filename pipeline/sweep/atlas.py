@@ -54,6 +54,17 @@ class Atlas:
     clearance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (Q, P) rad; NaN without a loop
     curvature_zero: list[np.ndarray] = field(default_factory=list)  #: F = 0 polylines (k, 2) in (θ_p, θ_q)
     singular_set: list[np.ndarray] = field(default_factory=list)  #: det J_G = 0 polylines
+    layer: float | None = None  #: rad², the swept ``loop.area`` of this atlas (None: the sweep's one atlas)
+
+    @property
+    def label(self) -> str:
+        """The layer in words (empty for a sweep's one atlas)."""
+        return "" if self.layer is None else f"area {self.layer:.4g} rad²"
+
+    @property
+    def slug(self) -> str:
+        """The layer as an entity-path part: ``area_0.5`` (``""`` for one atlas)."""
+        return "" if self.layer is None else f"area_{self.layer:.4g}"
 
     def __post_init__(self) -> None:
         shape = (len(self.axis_q), len(self.axis_p))
@@ -87,44 +98,66 @@ def classify(row: dict[str, Any], min_clearance: float) -> tuple[int, float]:
     return kind, float(clearance) if kind in (SAFE, BELOW) and clearance is not None else float("nan")
 
 
+#: keys that may vary beside the grid: one atlas (a layer) per value
+LAYER_KEY = "loop.area"
+
+
 def atlas_vary(plan: SweepPlan, plane: tuple[int, int]) -> tuple[int, Vary] | None:
-    """The vary table that makes the sweep an atlas (``start.theta`` on a grid of the plane), or None."""
-    if "search" not in plan.stages or len(plan.varies) != 1:  # one loop per cell: nothing else may vary
+    """The vary table that makes the sweep an atlas (``start.theta`` on a grid of the plane), or None.
+    Beside it only ``loop.area`` may vary (one atlas per area)."""
+    if "search" not in plan.stages:  # one loop per cell: nothing else may vary
         return None
+    grid = None
     for k, vary in enumerate(plan.varies):
-        if vary.keys != ("start.theta",) or vary.axes is None or max(plane) >= len(vary.axes):
-            continue
-        moving = [e for e, axis in enumerate(vary.axes) if len(axis) > 1]
-        if sorted(moving) == sorted(plane):
-            return k, vary
-    return None
+        if vary.keys == ("start.theta",) and vary.axes is not None and max(plane) < len(vary.axes) and grid is None:
+            moving = [e for e, axis in enumerate(vary.axes) if len(axis) > 1]
+            if sorted(moving) == sorted(plane):
+                grid = (k, vary)
+                continue
+        if vary.keys != (LAYER_KEY,):
+            return None
+    return grid if sum(v.keys == (LAYER_KEY,) for v in plan.varies) <= 1 else None
 
 
-def build_atlas(
+def layers(plan: SweepPlan) -> list[float | None]:
+    """The areas of an atlas sweep's layers [rad²] (``loop.area``'s values), or [None] for one atlas."""
+    for vary in plan.varies:
+        if vary.keys == (LAYER_KEY,):
+            return [float(v) for v in vary.values]
+    return [None]
+
+
+def build_atlases(
     plan: SweepPlan, plane: tuple[int, int], rows: Iterable[dict[str, Any]], min_clearance: float
-) -> Atlas | None:
-    """The atlas of the rows so far (None if the sweep is not an atlas)."""
+) -> list[Atlas]:
+    """The atlases of the rows so far, one per layer (none if the sweep is not an atlas)."""
     found = atlas_vary(plan, plane)
     if found is None:
-        return None
+        return []
     _, vary = found
     assert vary.axes is not None
-    atlas = Atlas(plane, np.asarray(vary.axes[plane[0]]), np.asarray(vary.axes[plane[1]]))
+    areas = layers(plan)
+    atlases = [
+        Atlas(plane, np.asarray(vary.axes[plane[0]]), np.asarray(vary.axes[plane[1]]), layer=area) for area in areas
+    ]
     for row in rows:
         theta = tuple(row[f"start.theta.{e}"] for e in range(len(vary.axes)))
-        atlas.add(theta, row, min_clearance)
-    return atlas
+        layer = 0 if areas == [None] else areas.index(float(row[LAYER_KEY]))
+        atlases[layer].add(theta, row, min_clearance)
+    return atlases
 
 
-def atlas_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> Atlas | None:
-    """The atlas of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm."""
+def atlases_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> list[Atlas]:
+    """The atlases of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm (one set:
+    the lines do not depend on the loops' area)."""
     assert spec.sweep is not None
-    atlas = build_atlas(spec.sweep, spec.plane, rows, spec.search.min_clearance)
-    if atlas is None:
-        return None
+    atlases = build_atlases(spec.sweep, spec.plane, rows, spec.search.min_clearance)
+    if not atlases:
+        return []
     from ..model.arm import FreeFloatingArm
     from ..stages.maps import curvature_map
 
     maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effectors), spec.theta, spec.plane, spec.maps)
-    atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
-    return atlas
+    for atlas in atlases:
+        atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
+    return atlases

@@ -49,8 +49,30 @@ def _key(spec: Spec) -> tuple[Any, ...]:
 
 
 def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
-    """The rows of ``specs`` (tasks of one sweep) searched as one block, or None where they cannot be
-    (:func:`blockable`, one arm, plane, search settings and area)."""
+    """The rows of ``specs`` (tasks of one sweep), the tasks that share an arm, plane, search settings
+    and area (:func:`_key`) searched as one block each; None where they cannot be (:func:`blockable`)."""
+    from .task import task_row
+
+    try:
+        if not specs or not all(blockable(spec, stages) for spec in specs):
+            return None
+        groups: dict[tuple[Any, ...], list[int]] = {}
+        for k, spec in enumerate(specs):
+            groups.setdefault(_key(spec), []).append(k)
+    except (PipelineError, OSError):  # a spec the tasks themselves will say is wrong
+        return None
+    rows: list[dict[str, Any]] = [{} for _ in specs]
+    for members in groups.values():
+        block = [specs[k] for k in members]
+        got = _block(block, stages)
+        for k, row in zip(members, got if got is not None else [task_row(spec, stages) for spec in block]):
+            rows[k] = row
+    return rows
+
+
+def _block(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
+    """The rows of tasks of one key searched together; None if the block's search raises (each task
+    then runs on its own and says what it is)."""
     from ..run.experiment import traces
     from ..stages.curve import trace_scan_block
     from ..stages.search_block import search_block
@@ -58,14 +80,9 @@ def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, A
     from .task import task_arm, task_row
 
     try:
-        if not specs or not all(blockable(spec, stages) for spec in specs) or len({_key(s) for s in specs}) != 1:
-            return None
         arm = task_arm(specs[0])
-    except (PipelineError, OSError):  # a spec the tasks themselves will say is wrong
-        return None
-    initials = [spec.initial_loop() for spec in specs]
-    settings = specs[0].search
-    try:
+        initials = [spec.initial_loop() for spec in specs]
+        settings = specs[0].search
         firsts = search_block(arm, initials, settings)
         ellipses = [ellipse_of(initial) for initial in initials]  # each initial loop is its ellipse (blockable)
         curves = (

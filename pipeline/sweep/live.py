@@ -16,33 +16,40 @@ class LiveAtlas:
 
     def __init__(self, spec: Spec, sweep_id: str, mode: str, url: str | None):
         from ..records.sinks import open_stream
-        from .atlas import atlas_with_lines
+        from .atlas import atlases_with_lines
 
         self.spec = spec
-        self.atlas = atlas_with_lines(spec, [])
-        self.rec = open_stream("pipeline", sweep_id, mode, url, None) if self.atlas else None
+        self.atlases = atlases_with_lines(spec, [])
+        self.rec = open_stream("pipeline", sweep_id, mode, url, None) if self.atlases else None
         self.done = 0
-        if self.rec is not None:  # the file's atlas tab, on the timeline of tasks done
+        if self.rec is not None:  # the file's atlas tabs, on the timeline of tasks done
             import rerun.blueprint as rrb
 
             from .records import atlas_view
 
             blueprint = rrb.Blueprint(
-                rrb.Tabs(atlas_view()), rrb.TimePanel(timeline="tasks_done", state="collapsed"), collapse_panels=True
+                rrb.Tabs(*(atlas_view(a) for a in self.atlases)),
+                rrb.TimePanel(timeline="tasks_done", state="collapsed"),
+                collapse_panels=True,
             )
             self.rec.send_blueprint(blueprint)
 
     def add(self, rows: list[dict[str, Any]]) -> None:
-        if self.atlas is None or self.rec is None:
+        if not self.atlases or self.rec is None:
             return
-        from .records import log_atlas
+        from .atlas import LAYER_KEY
+        from .records import log_atlas, top_clearance
 
+        areas = [a.layer for a in self.atlases]
         for row in rows:
             theta = tuple(row[f"start.theta.{e}"] for e in range(len(self.spec.theta)))
-            self.atlas.add(theta, row, self.spec.search.min_clearance)
+            layer = 0 if areas == [None] else areas.index(float(row[LAYER_KEY]))
+            self.atlases[layer].add(theta, row, self.spec.search.min_clearance)
         self.done += len(rows)
         self.rec.set_time("tasks_done", sequence=self.done)
-        log_atlas(self.rec, self.atlas)
+        top = top_clearance(self.atlases)
+        for atlas in self.atlases:
+            log_atlas(self.rec, atlas, top=top)
 
     def close(self) -> None:
         if self.rec is not None:

@@ -1,10 +1,11 @@
 """A finished sweep's records: figures, report.md, sweep.mcap and sweep.rrd, from its table.
 
 Drawing and writing only: every number comes from ``sweep.parquet`` (and, for the atlas, from
-:func:`pipeline.sweep.atlas.atlas_with_lines`, which computes the F = 0 and det J_G = 0 lines).
+:func:`pipeline.sweep.atlas.atlases_with_lines`, which computes the F = 0 and det J_G = 0 lines).
 
 - An atlas sweep (:mod:`pipeline.sweep.atlas`): ``figures/atlas.png``, the grid of starts
-  coloured by the clearance of the loop found there, over F = 0 and det J_G = 0.
+  coloured by the clearance of the loop found there, over F = 0 and det J_G = 0 (a panel per area
+  where ``loop.area`` is swept too, on one colour scale).
 - Any sweep: ``figures/distributions.png``, histograms of the headline numbers, one colour per
   value of the swept keys that are not seeds (a Monte Carlo over ``plant.seed`` at 1 %, 5 %, 10 %).
 - ``sweep.mcap``: every row as a JSON message on ``/sweep/rows`` (log time: the sweep's start plus
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -28,7 +30,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..run.spec import Spec
-from .atlas import BELOW, FAILED, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlas_with_lines
+from .atlas import BELOW, FAILED, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlases_with_lines
 
 #: the numbers a sweep's distributions show, where its rows have them; signed ones as magnitudes
 HEADLINES = (
@@ -50,14 +52,21 @@ def headline_values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
 COLOURS = {NO_LOOP: (0.85, 0.85, 0.85), UNSAFE: (0.55, 0.2, 0.2), FAILED: (0.1, 0.1, 0.1)}
 
 
-def atlas_rgb(atlas: Atlas) -> np.ndarray:
-    """(Q, P, 3) floats in [0, 1]: viridis by clearance where a loop was found, fixed colours elsewhere;
-    row 0 is the lowest θ_q."""
+def top_clearance(atlases: list[Atlas]) -> float:
+    """The largest clearance [rad] of the atlases' loops (the top of their shared colour scale); 0 without loops."""
+    found = [a.clearance[(a.kind == SAFE) | (a.kind == BELOW)] for a in atlases]
+    values = np.concatenate(found) if found else np.zeros(0)
+    return float(np.nanmax(values)) if values.size else 0.0
+
+
+def atlas_rgb(atlas: Atlas, top: float | None = None) -> np.ndarray:
+    """(Q, P, 3) floats in [0, 1]: viridis by clearance (0 to ``top`` rad, default the atlas's largest)
+    where a loop was found, fixed colours elsewhere; row 0 is the lowest θ_q."""
     from matplotlib import colormaps
 
     rgb = np.ones(atlas.kind.shape + (3,))
     found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
-    top = np.nanmax(atlas.clearance) if np.any(found) else 1.0
+    top = (top_clearance([atlas]) or 1.0) if top is None else (top or 1.0)
     if np.any(found):
         rgb[found] = colormaps["viridis"](atlas.clearance[found] / max(top, 1e-12))[:, :3]
     for kind, colour in COLOURS.items():
@@ -65,14 +74,9 @@ def atlas_rgb(atlas: Atlas) -> np.ndarray:
     return rgb
 
 
-def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import Normalize
-    from matplotlib.patches import Patch
-
+def _atlas_panel(ax: Any, atlas: Atlas, top: float) -> None:
+    """One atlas on ``ax``: the image on the shared colour scale, the loops below the margin marked, the lines."""
     p, q = atlas.plane
-    fig, ax = plt.subplots(figsize=(7.6, 6.4))
-    fig.subplots_adjust(left=0.1, right=0.86, bottom=0.2, top=0.92)
     step_p = atlas.axis_p[1] - atlas.axis_p[0] if len(atlas.axis_p) > 1 else 0.1
     step_q = atlas.axis_q[1] - atlas.axis_q[0] if len(atlas.axis_q) > 1 else 0.1
     extent = (
@@ -81,11 +85,12 @@ def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
         atlas.axis_q[0] - step_q / 2,
         atlas.axis_q[-1] + step_q / 2,
     )
-    ax.imshow(atlas_rgb(atlas), origin="lower", extent=extent, interpolation="nearest", aspect="equal")
+    ax.imshow(atlas_rgb(atlas, top), origin="lower", extent=extent, interpolation="nearest", aspect="equal")
     below = atlas.kind == BELOW  # loops that do not keep the margin: marked apart on their colour
     if np.any(below):
         jj, ii = np.nonzero(below)
-        ax.scatter(atlas.axis_p[ii], atlas.axis_q[jj], s=4, c="white", marker=".", linewidths=0, zorder=2)
+        size = 4.0 * min(1.0, 64 / max(len(atlas.axis_p), len(atlas.axis_q))) ** 2  # a dot per cell at any grid
+        ax.scatter(atlas.axis_p[ii], atlas.axis_q[jj], s=size, c="white", marker=".", linewidths=0, zorder=2)
     # the line styles of Fig. 2 (figures/fig2_curvature_map.png)
     for k, line in enumerate(atlas.curvature_zero):
         ax.plot(line[:, 0], line[:, 1], "k-", lw=1.2, label="F = 0" if k == 0 else None)
@@ -95,36 +100,73 @@ def _atlas_figure(spec: Spec, atlas: Atlas, path: Path) -> None:
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel(f"start θ{p + 1} [rad]")
     ax.set_ylabel(f"start θ{q + 1} [rad]")
-    area = f"{atlas.area:.4g} rad²" if atlas.area is not None else "the spec's area"
-    ax.set_title(f"{spec.name}: holonomic loops of area {area}, clearance ≥ {spec.search.min_clearance:g} rad")
-    found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
-    top = float(np.nanmax(atlas.clearance)) if np.any(found) else 1.0
-    mappable = plt.cm.ScalarMappable(Normalize(0, top), "viridis")
-    fig.colorbar(mappable, ax=ax, fraction=0.046, pad=0.03, label="clearance of the selected loop [rad]")
-    counts = atlas.counts()
-    handles = [
-        Patch(color=COLOURS[k], label=f"{LABELS[k]} ({counts[LABELS[k]]})")
-        for k in (NO_LOOP, UNSAFE, FAILED)
-        if k != FAILED or counts[LABELS[k]]
-    ]
-    handles.append(
-        Patch(color=plt.cm.viridis(1.0), label=f"{LABELS[SAFE]} ({counts[LABELS[SAFE]]}; colour: its clearance)")
+
+
+def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
+    """figures/atlas.png: the atlas, or a panel per area on one colour scale."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Patch
+
+    count = len(atlases)
+    columns = min(count, 3)
+    rows = math.ceil(count / columns)
+    fig, axes = plt.subplots(
+        rows,
+        columns,
+        figsize=(7.6 if count == 1 else 4.6 * columns + 1.2, 6.4 if count == 1 else 4.4 * rows + 1.8),
+        squeeze=False,
     )
-    handles.append(
-        Patch(
-            facecolor=plt.cm.viridis(0.3),
-            hatch="..",
-            edgecolor="white",
-            label=f"{LABELS[BELOW]} ({counts[LABELS[BELOW]]}; dotted)",
+    if count == 1:
+        fig.subplots_adjust(left=0.1, right=0.86, bottom=0.2, top=0.92)
+    else:
+        bottom = 0.22 if rows == 1 else 0.14
+        fig.subplots_adjust(left=0.06, right=0.9, bottom=bottom, top=0.88, wspace=0.3, hspace=0.35)
+    top = top_clearance(atlases)
+    for ax, atlas in zip(axes.flat, atlases):
+        _atlas_panel(ax, atlas, top)
+        if count > 1:
+            numbers = atlas.counts()
+            ax.set_title(f"{atlas.label}: {numbers[LABELS[SAFE]]} safe, {numbers[LABELS[BELOW]]} below", fontsize=9)
+    for ax in list(axes.flat)[count:]:
+        ax.set_visible(False)
+    first = atlases[0]
+    if count == 1:
+        area = f"{first.area:.4g} rad²" if first.area is not None else "the spec's area"
+        axes[0, 0].set_title(
+            f"{spec.name}: holonomic loops of area {area}, clearance ≥ {spec.search.min_clearance:g} rad"
         )
+    else:
+        fig.suptitle(
+            f"{spec.name}: holonomic loops of {count} areas, clearance ≥ {spec.search.min_clearance:g} rad "
+            "(one colour scale)"
+        )
+    mappable = plt.cm.ScalarMappable(Normalize(0, top or 1.0), "viridis")
+    fig.colorbar(
+        mappable,
+        ax=list(axes.flat),
+        fraction=0.046 if count == 1 else 0.02,
+        pad=0.03,
+        label="clearance of the selected loop [rad]",
     )
-    lines, labels = ax.get_legend_handles_labels()
-    ax.legend(
+    alone = first.counts() if count == 1 else None
+
+    def said(kind: int, extra: str = "") -> str:
+        number = f"{alone[LABELS[kind]]}; " if alone is not None else ""
+        inside = f"{number}{extra}".rstrip("; ")
+        return f"{LABELS[kind]} ({inside})" if inside else LABELS[kind]
+
+    failed = sum(a.counts()[LABELS[FAILED]] for a in atlases)
+    handles = [Patch(color=COLOURS[k], label=said(k)) for k in (NO_LOOP, UNSAFE, FAILED) if k != FAILED or failed]
+    handles.append(Patch(color=plt.cm.viridis(1.0), label=said(SAFE, "colour: its clearance")))
+    handles.append(Patch(facecolor=plt.cm.viridis(0.3), hatch="..", edgecolor="white", label=said(BELOW, "dotted")))
+    lines, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(
         [*handles, *lines],
         [str(h.get_label()) for h in handles] + labels,
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.11),
-        ncol=2,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=2 if count == 1 else 4,
         fontsize=8,
         frameon=False,
     )
@@ -203,7 +245,7 @@ def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
     return counts
 
 
-def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path], path: Path) -> None:
+def _report(spec: Spec, table: pa.Table, atlases: list[Atlas], figures: list[Path], path: Path) -> None:
     rows = table.to_pylist()
     failed = [r for r in rows if r["status"] == "failed"]
     assert spec.sweep is not None
@@ -226,8 +268,8 @@ def _report(spec: Spec, table: pa.Table, atlas: Atlas | None, figures: list[Path
     if any(outcomes.values()):
         lines += ["", "## What the searches found", "", "| outcome | tasks |", "|---|---|"]
         lines += [f"| {OUTCOME_WORDS[k]} | {n} |" for k, n in outcomes.items()]
-    if atlas is not None:
-        lines += ["", "## Atlas", "", "| cells | count |", "|---|---|"]
+    for atlas in atlases:
+        lines += ["", f"## Atlas{', ' + atlas.label if atlas.label else ''}", "", "| cells | count |", "|---|---|"]
         lines += [f"| {label} | {n} |" for label, n in atlas.counts().items()]
     for label, rs in _groups(spec, rows).items():
         stats = []
@@ -308,14 +350,15 @@ def swept_number(spec: Spec) -> str | None:
     return None
 
 
-def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlas: Atlas | None, path: Path) -> None:
+def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlases: list[Atlas], path: Path) -> None:
     import rerun as rr
     import rerun.blueprint as rrb
 
     rec = rr.RecordingStream("pipeline", recording_id=sweep_id)
     rec.save(str(path))
-    if atlas is not None:
-        log_atlas(rec, atlas, static=True)
+    top = top_clearance(atlases)
+    for atlas in atlases:
+        log_atlas(rec, atlas, static=True, top=top)
     rows = table.to_pylist()
     x_key = swept_number(spec)
     shown = []
@@ -333,9 +376,9 @@ def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlas: Atlas | None, 
                 span = np.ptp(xy, axis=0)
                 radius = 0.004 * float(max(span.max(), 1e-12))
                 rec.log(f"over/{key.replace('.', '/')}", rr.Points2D(xy * [1, -1], radii=radius), static=True)
-    views: list[Any] = [atlas_view()] if atlas is not None else []
+    views: list[Any] = [atlas_view(atlas) for atlas in atlases]
     plots = [rrb.TimeSeriesView(origin=f"/tasks/{k.replace('.', '/')}", name=f"{label} by task") for k, label in shown]
-    if x_key is not None and atlas is None:
+    if x_key is not None and not atlases:
         over = [
             rrb.Spatial2DView(origin=f"/over/{k.replace('.', '/')}", name=f"{label} (y, down) over {x_key} (x)")
             for k, label in shown
@@ -351,30 +394,38 @@ def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlas: Atlas | None, 
     rec.disconnect()
 
 
-def atlas_view() -> Any:
-    """The atlas tab: the image with its lines, and its legend."""
+def atlas_path(atlas: Atlas) -> str:
+    """The atlas's entity path: ``atlas``, or ``atlas/area_0.5`` for a layer of several."""
+    return f"atlas/{atlas.slug}" if atlas.slug else "atlas"
+
+
+def atlas_view(atlas: Atlas) -> Any:
+    """The atlas's tab: the image with its lines, and its legend."""
     import rerun.blueprint as rrb
 
+    root = "/" + atlas_path(atlas)
     return rrb.Horizontal(
-        rrb.Spatial2DView(origin="/atlas", contents=["/atlas/**", "- /atlas/legend"], name="atlas"),
-        rrb.TextDocumentView(origin="/atlas/legend", name="what the colours say"),
+        rrb.Spatial2DView(origin=root, contents=[f"{root}/**", f"- {root}/legend"], name=atlas.label or "atlas"),
+        rrb.TextDocumentView(origin=f"{root}/legend", name="what the colours say"),
         column_shares=[3, 1],
-        name="atlas",
+        name=f"atlas, {atlas.label}" if atlas.label else "atlas",
     )
 
 
-def log_atlas(rec: Any, atlas: Atlas, static: bool = False) -> None:
+def log_atlas(rec: Any, atlas: Atlas, static: bool = False, top: float | None = None) -> None:
     """The atlas as an image (θ_q up) with its F = 0 and det J_G = 0 lines in pixel coordinates, and a legend
-    (``static``: on every timeline, as the file has it; live, it is sent again on ``tasks_done``)."""
+    (``static``: on every timeline, as the file has it; live, it is sent again on ``tasks_done``); colours
+    from 0 to ``top`` rad of clearance (default: the atlas's largest)."""
     import rerun as rr
 
-    rgb = (255 * atlas_rgb(atlas)[::-1]).astype(np.uint8)  # image row 0 at the top: the highest θ_q
-    rec.log("atlas/clearance", rr.Image(rgb), static=static)
-    found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
-    top = float(np.nanmax(atlas.clearance)) if np.any(found) else 0.0
+    root = atlas_path(atlas)
+    top = top_clearance([atlas]) if top is None else top
+    rgb = (255 * atlas_rgb(atlas, top)[::-1]).astype(np.uint8)  # image row 0 at the top: the highest θ_q
+    rec.log(f"{root}/clearance", rr.Image(rgb), static=static)
     p, q = (i + 1 for i in atlas.plane)
     legend = (
-        f"**The loop atlas**: one cell per start (θ{p} from {atlas.axis_p[0]:.3f} to {atlas.axis_p[-1]:.3f} rad, "
+        f"**The loop atlas**{', ' + atlas.label if atlas.label else ''}: one cell per start (θ{p} from "
+        f"{atlas.axis_p[0]:.3f} to {atlas.axis_p[-1]:.3f} rad, "
         f"left to right; θ{q} from {atlas.axis_q[0]:.3f} to {atlas.axis_q[-1]:.3f} rad, bottom to top).\n\n"
         f"- viridis, dark to yellow: the clearance of the loop found there, 0 to {top:.3g} rad\n"
         "- light grey: no loop reaches the target ζ\n"
@@ -382,7 +433,7 @@ def log_atlas(rec: Any, atlas: Atlas, static: bool = False) -> None:
         "- black: the task failed (an error, not an answer)\n"
         "- white lines: F = 0; black lines: det J_G = 0"
     )
-    rec.log("atlas/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log(f"{root}/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
     step_p = (atlas.axis_p[-1] - atlas.axis_p[0]) / max(len(atlas.axis_p) - 1, 1)
     step_q = (atlas.axis_q[-1] - atlas.axis_q[0]) / max(len(atlas.axis_q) - 1, 1)
 
@@ -397,7 +448,7 @@ def log_atlas(rec: Any, atlas: Atlas, static: bool = False) -> None:
     ):
         if lines:
             rec.log(
-                f"atlas/{name}",
+                f"{root}/{name}",
                 rr.LineStrips2D([pixels(x) for x in lines], colors=colour, radii=max(0.08, len(atlas.axis_p) / 250)),
                 static=True,
             )
@@ -406,19 +457,19 @@ def log_atlas(rec: Any, atlas: Atlas, static: bool = False) -> None:
 def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, table: pa.Table, rrd: bool = True) -> list[Path]:
     """Figures, report.md, sweep.mcap and sweep.rrd of a finished sweep; the figures' paths."""
     rows = table.to_pylist()
-    atlas = atlas_with_lines(spec, rows)
+    atlases = atlases_with_lines(spec, rows)
     folder = sweep_dir / "figures"
     folder.mkdir(exist_ok=True)
     figures = []
     atlas_png = None
-    if atlas is not None:
+    if atlases:
         atlas_png = folder / "atlas.png"
-        _atlas_figure(spec, atlas, atlas_png)
+        _atlas_figure(spec, atlases, atlas_png)
         figures.append(atlas_png)
     if _distributions_figure(spec, rows, folder / "distributions.png"):
         figures.append(folder / "distributions.png")
-    _report(spec, table, atlas, figures, sweep_dir / "report.md")
+    _report(spec, table, atlases, figures, sweep_dir / "report.md")
     _write_mcap(spec, sweep_id, table, atlas_png, sweep_dir / "sweep.mcap")
     if rrd:
-        _write_rrd(spec, sweep_id, table, atlas, sweep_dir / "sweep.rrd")
+        _write_rrd(spec, sweep_id, table, atlases, sweep_dir / "sweep.rrd")
     return figures
