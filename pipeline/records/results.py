@@ -49,14 +49,24 @@ def results_dict(
 
 
 def check_finite(node: Any, where: str = "results") -> None:
+    """A ValueError naming the first number of ``node`` (nested dicts and lists) that is not finite."""
+    try:
+        json.dumps(node, allow_nan=False)  # every number finite (the common case, at C speed)
+        return
+    except (ValueError, TypeError):  # a non-finite number, or a value JSON has no form for: look closer
+        pass
+    _locate_non_finite(node, where)
+
+
+def _locate_non_finite(node: Any, where: str) -> None:
     if isinstance(node, float) and not math.isfinite(node):
         raise ValueError(f"{where} is not a finite number ({node})")
     if isinstance(node, dict):
         for k, v in node.items():
-            check_finite(v, f"{where}.{k}")
+            _locate_non_finite(v, f"{where}.{k}")
     elif isinstance(node, list):
         for i, v in enumerate(node):
-            check_finite(v, f"{where}[{i}]")
+            _locate_non_finite(v, f"{where}[{i}]")
 
 
 def write_results(path: Path, document: dict[str, Any]) -> None:

@@ -262,9 +262,9 @@ def run_sweep(
     if status == "complete":
         from .records import write_sweep_records
 
-        table = write_table(sweep_dir, plan.column_names)
-        write_sweep_records(spec, sweep_dir, sweep_id, table, rrd=rerun != "off")
-        progress(f"complete: {sweep_dir} ({table.num_rows} rows, {bar_.failed} failed this session)")
+        count = write_table(sweep_dir, plan.column_names)
+        write_sweep_records(spec, sweep_dir, sweep_id, rrd=rerun != "off")
+        progress(f"complete: {sweep_dir} ({count} rows, {bar_.failed} failed this session)")
     else:
         progress(f"interrupted: {sweep_dir} — the rows written so far are kept; `--resume {sweep_dir}` runs the rest")
     manifest.update(status=status)

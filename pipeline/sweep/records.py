@@ -27,10 +27,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
+import pyarrow.parquet as pq
 
 from ..run.spec import Spec
 from .atlas import BELOW, FAILED, LABELS, NO_LOOP, SAFE, UNSAFE, Atlas, atlases_with_lines
+from .table import TABLE
 
 #: the numbers a sweep's distributions show, where its rows have them; signed ones as magnitudes
 HEADLINES = (
@@ -114,11 +115,11 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
     fig, axes = plt.subplots(
         rows,
         columns,
-        figsize=(7.6 if count == 1 else 4.6 * columns + 1.2, 6.4 if count == 1 else 4.4 * rows + 1.8),
+        figsize=(8.8 if count == 1 else 4.6 * columns + 1.2, 6.8 if count == 1 else 4.4 * rows + 1.8),
         squeeze=False,
     )
     if count == 1:
-        fig.subplots_adjust(left=0.1, right=0.86, bottom=0.2, top=0.92)
+        fig.subplots_adjust(left=0.1, right=0.88, bottom=0.2, top=0.93)
     else:
         bottom = 0.22 if rows == 1 else 0.14
         fig.subplots_adjust(left=0.06, right=0.9, bottom=bottom, top=0.88, wspace=0.3, hspace=0.35)
@@ -165,7 +166,7 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
         [*handles, *lines],
         [str(h.get_label()) for h in handles] + labels,
         loc="lower center",
-        bbox_to_anchor=(0.5, 0.0),
+        bbox_to_anchor=(0.5, 0.01),
         ncol=2 if count == 1 else 4,
         fontsize=8,
         frameon=False,
@@ -245,8 +246,7 @@ def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
     return counts
 
 
-def _report(spec: Spec, table: pa.Table, atlases: list[Atlas], figures: list[Path], path: Path) -> None:
-    rows = table.to_pylist()
+def _report(spec: Spec, rows: list[dict[str, Any]], atlases: list[Atlas], figures: list[Path], path: Path) -> None:
     failed = [r for r in rows if r["status"] == "failed"]
     assert spec.sweep is not None
     lines = [
@@ -291,11 +291,27 @@ def _report(spec: Spec, table: pa.Table, atlases: list[Atlas], figures: list[Pat
     path.write_text("\n".join(lines))
 
 
+ROWS_AT_ONCE = 1024  #: rows of the table turned into Python objects at a time for sweep.mcap
+#: the columns the figures, the report and sweep.rrd read (beside the swept keys): not the traced sets' JSON
+SUMMARY = ("task", "status", "error", "loop_search.outcome", "loop_search.area", "loop_search.converged.clearance")
+
+
+def summary_rows(spec: Spec, table_path: Path) -> list[dict[str, Any]]:
+    """The rows of ``sweep.parquet`` with the columns the records draw from (the swept keys, the outcome,
+    the headline numbers), not the whole table: a 256 × 256 atlas's traced sets are GBs as objects."""
+    assert spec.sweep is not None
+    names = pq.read_schema(table_path).names
+    keys = [k for v in spec.sweep.varies for k in v.keys]
+    swept = {c for k in keys for c in names if c == k or c.startswith(k + ".")}
+    wanted = set(SUMMARY) | {key for key, _ in HEADLINES} | swept
+    return pq.read_table(table_path, columns=[c for c in names if c in wanted]).to_pylist()
+
+
 def _rows_json(rows: list[dict[str, Any]]) -> list[bytes]:
     return [json.dumps(r, allow_nan=False, default=str).encode() for r in rows]
 
 
-def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | None, path: Path) -> None:
+def _write_mcap(spec: Spec, sweep_id: str, table_path: Path, atlas_png: Path | None, path: Path) -> None:
     from mcap.writer import Writer
 
     start = time.time_ns()
@@ -304,8 +320,12 @@ def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | No
         writer.start(profile="", library="pipeline sweep")
         row_schema = writer.register_schema("pipeline.SweepRow", "jsonschema", json.dumps({"type": "object"}).encode())
         rows_channel = writer.register_channel("/sweep/rows", "json", row_schema)
-        for k, data in enumerate(_rows_json(table.to_pylist())):
-            writer.add_message(rows_channel, log_time=start + k * 1_000_000, data=data, publish_time=start)
+        k = 0
+        table = pq.ParquetFile(table_path)
+        for batch in table.iter_batches(batch_size=ROWS_AT_ONCE):  # a few rows at a time: bounded memory
+            for data in _rows_json(batch.to_pylist()):
+                writer.add_message(rows_channel, log_time=start + k * 1_000_000, data=data, publish_time=start)
+                k += 1
         if atlas_png is not None:
             image_schema = writer.register_schema(
                 "foxglove.CompressedImage",
@@ -323,7 +343,7 @@ def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | No
                 ).encode(),
             )
             channel = writer.register_channel("/sweep/atlas", "json", image_schema)
-            end = start + table.num_rows * 1_000_000
+            end = start + table.metadata.num_rows * 1_000_000
             message = {
                 "timestamp": {"sec": end // 1_000_000_000, "nsec": end % 1_000_000_000},
                 "frame_id": "atlas",
@@ -331,7 +351,9 @@ def _write_mcap(spec: Spec, sweep_id: str, table: pa.Table, atlas_png: Path | No
                 "format": "png",
             }
             writer.add_message(channel, log_time=end, data=json.dumps(message).encode(), publish_time=end)
-        writer.add_metadata("sweep", {"sweep_id": sweep_id, "experiment": spec.name, "tasks": str(table.num_rows)})
+        writer.add_metadata(
+            "sweep", {"sweep_id": sweep_id, "experiment": spec.name, "tasks": str(table.metadata.num_rows)}
+        )
         writer.add_attachment(start, start, "spec.toml", "application/toml", spec.as_run().encode())
         writer.finish()
 
@@ -350,7 +372,7 @@ def swept_number(spec: Spec) -> str | None:
     return None
 
 
-def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlases: list[Atlas], path: Path) -> None:
+def _write_rrd(spec: Spec, sweep_id: str, rows: list[dict[str, Any]], atlases: list[Atlas], path: Path) -> None:
     import rerun as rr
     import rerun.blueprint as rrb
 
@@ -359,7 +381,6 @@ def _write_rrd(spec: Spec, sweep_id: str, table: pa.Table, atlases: list[Atlas],
     top = top_clearance(atlases)
     for atlas in atlases:
         log_atlas(rec, atlas, static=True, top=top)
-    rows = table.to_pylist()
     x_key = swept_number(spec)
     shown = []
     for key, label in HEADLINES:
@@ -454,9 +475,11 @@ def log_atlas(rec: Any, atlas: Atlas, static: bool = False, top: float | None = 
             )
 
 
-def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, table: pa.Table, rrd: bool = True) -> list[Path]:
-    """Figures, report.md, sweep.mcap and sweep.rrd of a finished sweep; the figures' paths."""
-    rows = table.to_pylist()
+def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, rrd: bool = True) -> list[Path]:
+    """Figures, report.md, sweep.mcap and sweep.rrd of a finished sweep (from its sweep.parquet); the
+    figures' paths."""
+    table_path = sweep_dir / TABLE
+    rows = summary_rows(spec, table_path)
     atlases = atlases_with_lines(spec, rows)
     folder = sweep_dir / "figures"
     folder.mkdir(exist_ok=True)
@@ -468,8 +491,8 @@ def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, table: pa.Ta
         figures.append(atlas_png)
     if _distributions_figure(spec, rows, folder / "distributions.png"):
         figures.append(folder / "distributions.png")
-    _report(spec, table, atlases, figures, sweep_dir / "report.md")
-    _write_mcap(spec, sweep_id, table, atlas_png, sweep_dir / "sweep.mcap")
+    _report(spec, rows, atlases, figures, sweep_dir / "report.md")
+    _write_mcap(spec, sweep_id, table_path, atlas_png, sweep_dir / "sweep.mcap")
     if rrd:
-        _write_rrd(spec, sweep_id, table, atlases, sweep_dir / "sweep.rrd")
+        _write_rrd(spec, sweep_id, rows, atlases, sweep_dir / "sweep.rrd")
     return figures

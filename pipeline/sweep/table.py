@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -78,38 +79,75 @@ def set_aside_damaged(sweep_dir: Path) -> list[str]:
     return damaged
 
 
-def read_rows(sweep_dir: Path) -> pa.Table | None:
-    """Every row written so far (None if there are none); a task written twice keeps one row."""
-    parts = sorted((sweep_dir / ROWS).glob("part-*.parquet")) if (sweep_dir / ROWS).is_dir() else []
-    if not parts:
-        return None
-    table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="permissive")
-    unique = {row["task"]: row for row in table.to_pylist()}
-    return pa.Table.from_pylist([unique[k] for k in sorted(unique)], schema=table.schema)
+def _parts(sweep_dir: Path) -> list[Path]:
+    folder = sweep_dir / ROWS
+    return sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+
+
+def _kept(parts: Sequence[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(part, row, task) of the row kept for each task, sorted by task: the last one written of a task
+    written twice. Only the parts' task columns are read."""
+    tasks = [pq.read_table(p, columns=["task"]).column("task").to_numpy() for p in parts]
+    task = np.concatenate(tasks) if tasks else np.zeros(0, int)
+    part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tasks)]) if tasks else np.zeros(0, int)
+    row = np.concatenate([np.arange(len(t)) for t in tasks]) if tasks else np.zeros(0, int)
+    order = np.lexsort((np.arange(len(task)), task))  # by task, then as written
+    last = np.append(task[order][1:] != task[order][:-1], True) if len(task) else np.zeros(0, bool)
+    keep = order[last]
+    return part[keep], row[keep], task[keep]
 
 
 def done_tasks(sweep_dir: Path) -> set[int]:
-    table = read_rows(sweep_dir)
-    return set() if table is None else set(table.column("task").to_pylist())
+    """The tasks with a row on disk."""
+    return {int(t) for t in _kept(_parts(sweep_dir))[2]}
 
 
-def ordered(table: pa.Table, swept: Sequence[str]) -> pa.Table:
-    """Columns in the table's fixed order."""
+def ordered(names: Sequence[str], swept: Sequence[str]) -> list[str]:
+    """Column names in the table's fixed order."""
     first = ["task", *swept, "status", "error"]
-    rest = sorted(c for c in table.column_names if c not in first)
-    return table.select([c for c in first if c in table.column_names] + rest)
+    return [c for c in first if c in names] + sorted(c for c in names if c not in first)
 
 
-def write_table(sweep_dir: Path, swept: Sequence[str]) -> pa.Table:
-    """Gather the parts into ``sweep.parquet`` (a new file: refuses to replace one)."""
-    table = read_rows(sweep_dir)
-    assert table is not None
-    table = ordered(table, swept)
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """The table with the schema's columns, in its order and types (null where it has no such column)."""
+    have = dict(zip(table.column_names, table.columns))
+    columns = []
+    for f in schema:
+        column = have.get(f.name)
+        if column is None:
+            columns.append(pa.nulls(len(table), f.type))
+        else:
+            columns.append(column if column.type == f.type else column.cast(f.type))
+    return pa.Table.from_arrays(columns, schema=schema)
+
+
+ROWS_AT_ONCE = 2048  #: rows gathered at a time into sweep.parquet (a 256 × 256 atlas's whole table would be GBs)
+
+
+def write_table(sweep_dir: Path, swept: Sequence[str]) -> int:
+    """Gather the parts into ``sweep.parquet`` (a new file: refuses to replace one), a few thousand rows
+    at a time in task order; returns how many rows it holds."""
+    parts = _parts(sweep_dir)
+    assert parts
+    unified = pa.unify_schemas([pq.read_schema(p) for p in parts], promote_options="permissive")
+    schema = pa.schema([unified.field(name) for name in ordered(unified.names, swept)])
+    part, row, _ = _kept(parts)
     path = sweep_dir / TABLE
     partial = path.with_suffix(".partial")
-    pq.write_table(table, partial)
+    with pq.ParquetWriter(partial, schema) as writer:
+        for start in range(0, len(part), ROWS_AT_ONCE):
+            p, r = part[start : start + ROWS_AT_ONCE], row[start : start + ROWS_AT_ONCE]
+            cuts = np.flatnonzero(np.diff(p)) + 1  # runs of rows from one part, in task order
+            read: dict[int, pa.Table] = {}
+            pieces = []
+            for run_p, run_r in zip(np.split(p, cuts), np.split(r, cuts)):
+                k = int(run_p[0])
+                if k not in read:
+                    read[k] = pq.read_table(parts[k])
+                pieces.append(_conform(read[k].take(run_r), schema))
+            writer.write_table(pa.concat_tables(pieces))
     if path.exists():
         partial.unlink()
         raise FileExistsError(f"{path} exists already")
     os.replace(partial, path)
-    return table
+    return len(part)

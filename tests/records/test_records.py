@@ -182,3 +182,20 @@ def test_the_overview_says_what_ran(short_run):
     assert f"ζ {zeta:.4e}" in lines[2]
     summary = str(RrdReader(run / "run.rrd").store().summary())
     assert "/overview" in summary and "TextDocument" in summary
+
+
+def test_check_finite_names_the_first_number_that_is_not():
+    import math
+
+    import numpy as np
+
+    from pipeline.records.results import check_finite
+
+    check_finite({"a": [1.0, np.float64(2.0), {"b": -0.0}], "c": None, "d": "nan"})  # all finite (a string is text)
+    for bad, where in (
+        ({"a": [1.0, {"b": math.nan}]}, r"results\.a\[1\]\.b"),
+        ({"x": {"y": [0.0, 0.0, -math.inf]}}, r"results\.x\.y\[2\]"),
+        ({"z": np.float64("inf")}, r"results\.z"),
+    ):
+        with pytest.raises(ValueError, match=where + " is not a finite number"):
+            check_finite(bad)
