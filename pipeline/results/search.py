@@ -297,3 +297,13 @@ class SearchStage:
         if self.reference is not None:
             out["reference"] = self.reference.to_json()
         return out
+
+
+@dataclass(frozen=True)
+class Searched:
+    """What a block of starts computed for one start's search stage (:mod:`pipeline.sweep.block`): the
+    first root, the traced set (None where the stage traces none) and the start's clearance [rad]."""
+
+    first: LoopSearchResult
+    curve: ZetaCurve | None
+    start_clearance: float

@@ -25,7 +25,7 @@ from ..records.results import results_dict
 from ..results import StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
-from ..results.search import LoopSearchResult, ReferenceLoop, SearchStage, ZetaCurve
+from ..results.search import ReferenceLoop, Searched, SearchStage
 from ..results.simulation import SimulationStage
 from ..results.tracking import TrackingStage
 from ..settings import SearchSettings
@@ -135,16 +135,17 @@ def stage_search(
     spec: Spec,
     arm: FreeFloatingArm,
     initial_loop: PlaneLoop,
-    searched: tuple[LoopSearchResult, ZetaCurve | None] | None = None,
+    searched: Searched | None = None,
 ) -> StageRun:
     """The first root from ``initial_loop``, the other method for comparison, the traced ζ = target set
     and the selected loop; a search with no loop to run ends the run (``NoLoopFound``) after its record.
 
-    ``searched``: the first root and the traced set, already computed for this spec (a block of an
-    atlas's starts searched together, :mod:`pipeline.sweep.block`); the rest of the stage is the same."""
+    ``searched``: the first root, the traced set and the start's clearance, already computed for this
+    spec (a block of an atlas's starts searched together, :mod:`pipeline.sweep.block`); the rest of the
+    stage is the same."""
     s = spec.search
     turn = net_turn(spec, arm)
-    result = search_loop(arm, initial_loop, s, turn=turn) if searched is None else searched[0]
+    result = search_loop(arm, initial_loop, s, turn=turn) if searched is None else searched.first
     alternative = None
     if s.compare:
         other = "steepest-descent" if s.method == "newton" else "newton"
@@ -159,12 +160,13 @@ def stage_search(
     try:
         ellipse = ellipse_of(initial_loop)
         if searched is not None:
-            stage.curve = searched[1]
+            stage.curve = searched.curve
         elif traces(s, initial_loop):
             assert ellipse is not None
             seeds = [result.loop] if result.success and ellipse is initial_loop else []
             stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
-        selection = stage.selection = select_loop(arm, initial_loop, result, stage.curve, s, turn)
+        start = None if searched is None else searched.start_clearance
+        selection = stage.selection = select_loop(arm, initial_loop, result, stage.curve, s, turn, start)
     except PipelineError as exc:  # the first root is a result even when what follows it fails
         return StageRun(stage, str(exc), exc)
     if not selection.runnable:

@@ -52,8 +52,13 @@ def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
 def start_clearance(arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int]) -> float:
     """The start's own distance [rad] from the singular set, first order (:mod:`pipeline.model.clearance`):
     every loop through the start passes it, so none keeps more."""
-    margin, grad = margin_and_gradient(arm, np.asarray(start, float)[None], plane)
-    return clearance_of(margin, grad)
+    return start_clearances(arm, np.asarray(start, float)[None], plane)[0]
+
+
+def start_clearances(arm: FreeFloatingArm, starts: np.ndarray, plane: tuple[int, int]) -> list[float]:
+    """:func:`start_clearance` of starts (N, n) from one model call."""
+    margin, grad = margin_and_gradient(arm, starts, plane)
+    return [clearance_of(margin[k : k + 1], grad[k : k + 1]) for k in range(len(starts))]
 
 
 def evaluate(
@@ -66,10 +71,11 @@ def evaluate(
     check: LoopCheck | None = None,
     outcome: str | None = None,
     turn: NetTurn | None = None,
+    start: float | None = None,
 ) -> Selection:
     """A :class:`Selection` of ``loop`` with its check (clearance, limits) on :data:`BOUNDARY_SAMPLES` samples
-    (``zeta`` and ``check`` when they are known already, as for the search's own root); the outcome from
-    the check unless given."""
+    (``zeta`` and ``check`` when they are known already, as for the search's own root, and ``start``, the
+    start's clearance); the outcome from the check unless given."""
     zeta = net_zeta(arm, loop, turn) if zeta is None else zeta
     check = check or check_loop(arm, loop)
     return Selection(
@@ -79,7 +85,7 @@ def evaluate(
         loop,
         zeta,
         check,
-        start_clearance(arm, loop.start, loop.plane),
+        start_clearance(arm, loop.start, loop.plane) if start is None else start,
         settings.min_clearance,
         margin_label(arm.n, arm.jacobian_rows),
     )
@@ -125,9 +131,11 @@ def select_loop(
     curve: ZetaCurve | None,
     settings: SearchSettings,
     turn: NetTurn | None = None,
+    start: float | None = None,
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
-    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.stages.net_turn`)."""
+    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.stages.net_turn`).
+    ``start``: the start's clearance [rad], where it is known already."""
     if settings.select == "optimal":
         return select_optimal(arm, initial, first, curve, settings, turn)
     if settings.select == "first" or curve is None:
@@ -141,6 +149,7 @@ def select_loop(
             zeta=first.zeta,
             check=first.check,
             outcome=first_outcome(first, settings),
+            start=start,
         )
     assert isinstance(initial, EllipseLoop)
     points = curve.points
@@ -163,6 +172,7 @@ def select_loop(
             zeta=first.zeta,
             check=first.check,
             outcome="no_root",
+            start=start,
         )
     if not usable:
         top = max((p.clearance for p in points), default=0.0)
@@ -177,6 +187,7 @@ def select_loop(
             zeta=first.zeta,
             check=first.check,
             outcome="singular",
+            start=start,
         )
     x0 = np.array([math.log(initial.a), initial.phi])
     safe = [p for p in usable if _safe(p, settings)]
@@ -184,7 +195,7 @@ def select_loop(
     if settings.select == "safest" or not safe:
         best = max(usable, key=lambda p: p.clearance)
         loop = zset.loop(zset.polish(best.x))
-        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings, turn=turn)
+        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings, turn=turn, start=start)
     nearest = min(safe, key=lambda p: chart_distance(p.x, x0))
     branch = curve.branches[nearest.branch]
     k = branch.index(nearest)
@@ -203,6 +214,7 @@ def select_loop(
         f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
         settings,
         turn=turn,
+        start=start,
     )
     return chosen
 

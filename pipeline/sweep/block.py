@@ -17,6 +17,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from ..errors import PipelineError
 from ..run.spec import Spec
 
@@ -73,10 +75,11 @@ def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, A
 def _block(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
     """The rows of tasks of one key searched together; None if the block's search raises (each task
     then runs on its own and says what it is)."""
+    from ..results.search import Searched
     from ..run.experiment import traces
     from ..stages.curve import trace_scan_block
     from ..stages.search_block import search_block
-    from ..stages.selection import ellipse_of
+    from ..stages.selection import ellipse_of, start_clearances
     from .task import task_arm, task_row
 
     try:
@@ -90,6 +93,10 @@ def _block(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]]
             if traces(settings, initials[0])
             else [None] * len(specs)
         )
-    except Exception:
+        clearances = start_clearances(arm, np.array([spec.theta for spec in specs], float), specs[0].plane)
+    except Exception:  # a start that raises: every task on its own, so that each says what it is
         return None
-    return [task_row(spec, stages, (first, curve)) for spec, first, curve in zip(specs, firsts, curves)]
+    return [
+        task_row(spec, stages, Searched(first, curve, clearance), arm)
+        for spec, first, curve, clearance in zip(specs, firsts, curves, clearances)
+    ]

@@ -55,16 +55,17 @@ def task_arm(spec: Spec) -> Any:
     return _arm(spec.urdf, spec.robot.end_effectors, spec.urdf.read_bytes(), threading.get_ident())
 
 
-def task_row(spec: Spec, stages: Sequence[str], searched: Any = None) -> dict[str, Any]:
+def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any = None) -> dict[str, Any]:
     """The flattened results.json of ``spec`` run through ``stages`` (names of ``[sweep] stages``).
 
-    ``searched``: the search stage's first root and traced set, already computed for this spec
-    (:mod:`pipeline.sweep.block`; ``stages`` is then the search alone)."""
+    ``searched``: what a block computed for this spec's search stage
+    (:class:`~pipeline.results.search.Searched`, :mod:`pipeline.sweep.block`; ``stages`` is then the
+    search alone), with the block's ``arm`` (the spec's)."""
     from ..records.results import check_finite
     from ..run.experiment import build, run_stages, stage_search
 
     try:
-        res = build(spec, task_arm(spec))
+        res = build(spec, arm if arm is not None else task_arm(spec))
     except PipelineError as exc:
         return {"status": "failed", "error": str(exc)}
     except OSError as exc:  # the URDF went away after the sweep started
