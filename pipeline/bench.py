@@ -112,7 +112,7 @@ def refinement_rows(arm: FreeFloatingArm, loop: EllipseLoop, repeat: int) -> dic
     Chandrupatla's method) on the same brackets and residuals, to the same |ζ − target| tolerance."""
     from scipy.optimize.elementwise import find_root
 
-    from .stages.curve import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
+    from .stages.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
 
     tracer = ZetaSet(arm, loop, SearchSettings(trace="scan"))
     brackets = tracer.brackets(*tracer.scan())
@@ -220,7 +220,7 @@ def atlas_block_benchmarks(quick: bool) -> dict:
     the block's peak of traced memory."""
     import tracemalloc
 
-    from .sweep.task import run_batch
+    from .sweep.batch import run_batch
 
     atlas = ROOT / "experiments" / "atlas.toml"
     toml = atlas.read_text().split("[sweep]")[0].replace("../robots/", str(ROOT / "robots") + "/")
@@ -362,7 +362,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     )
 
     first = results["newton"]
-    from .stages.curve import trace_zeta_curve
+    from .stages.ellipse_set import trace_zeta_curve
 
     out["search_curve_ms"] = _best(lambda: trace_zeta_curve(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
     curve = trace_zeta_curve(arm, loop, SearchSettings(), [first.loop])

@@ -124,7 +124,7 @@ class TrackingSettings:
         choices=("pseudoinverse", "repetitive"),
         doc="pseudoinverse: θ̇ = J_G⁺ẋ (the note's); repetitive: plus, in the null space of J_G, the "
         "holonomic loop's own rate, feedback toward it, and a cycle-to-cycle correction from the measured "
-        "base attitude (pipeline.stages.laws)",
+        "base attitude (pipeline.motion.laws)",
     )
     joint_gain: float = key(20.0, ge=0, le=100.0, doc="repetitive law: feedback on θ* − θ in the null space [1/s]")
     correct: bool = key(

@@ -12,7 +12,7 @@ bound kept (:attr:`PlaneConnectionTable.bound`) is the larger of twice that and 
 largest error met at :data:`CHECK_POINTS` points checked against the model.
 
 A sign is all a scan needs, and a value is trusted only outside the band the bound allows
-(:func:`pipeline.stages.curve.trace_scan_block` evaluates the model inside it).
+(:func:`pipeline.stages.ellipse_set.trace_scan_block` evaluates the model inside it).
 """
 
 from __future__ import annotations

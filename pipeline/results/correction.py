@@ -3,7 +3,7 @@ r"""The cycle-to-cycle correction from a measured base attitude: one secant cont
 Only the base attitude is measured, once per cycle (a star tracker), so the one thing known about a
 cycle is its turn Δθ0 [rad]. A scalar parameter x of the next cycle (a step along a line of the
 loop family's chart on the plant, :mod:`pipeline.stages.robustness`; the null-space amplitude of
-the repetitive law, :mod:`pipeline.stages.laws`) moves Δθ0 smoothly, and secant steps
+the repetitive law, :mod:`pipeline.motion.laws`) moves Δθ0 smoothly, and secant steps
 
 .. math:: x_{k+1} = x_k + \frac{\zeta^*_{k+1} - \Delta\theta_{0,k}}{\sigma_k}, \qquad
           \sigma_k = \frac{\Delta\theta_{0,k} - \Delta\theta_{0,k-1}}{x_k - x_{k-1}}

@@ -21,6 +21,8 @@ from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_line, zeta_surface
 from ..model.arm import FreeFloatingArm
 from ..model.plant import perturb_urdf
+from ..motion.net_turn import NetTurn, net_zeta
+from ..motion.paths import Circle, LoopImage
 from ..records.results import results_dict
 from ..results import StageResults
 from ..results.maps import CurvatureMap
@@ -29,10 +31,8 @@ from ..results.search import ReferenceLoop, Searched, SearchStage
 from ..results.simulation import SimulationStage
 from ..results.tracking import TrackingStage
 from ..settings import SearchSettings
-from ..stages.curve import trace_zeta_curve
+from ..stages.ellipse_set import trace_zeta_curve
 from ..stages.maps import curvature_map
-from ..stages.net_turn import NetTurn, net_zeta
-from ..stages.paths import Circle, LoopImage
 from ..stages.robustness import kinematic_plant, robustness
 from ..stages.search import check_loop, search_loop
 from ..stages.selection import ellipse_of, select_loop

@@ -3,7 +3,7 @@ r"""The loop under full dynamics: the arm in MuJoCo, its joints driven by torque
 An independent plant: MuJoCo integrates the floating-base dynamics of the MJCF built from the
 arm's URDF (:mod:`pipeline.model.mjcf`), RK4 at ``simulation.timestep``; nothing here computes
 the base motion. The controller tracks the loop's joint path θ_d(t) (the timing law of
-:class:`~pipeline.stages.simulation.LoopDrive`) through MuJoCo's own mass matrix M and bias
+:class:`~pipeline.motion.drive.LoopDrive`) through MuJoCo's own mass matrix M and bias
 forces c (Coriolis, centrifugal; a plant's joint damping and friction are not compensated, the
 feedback has to hold against them):
 
@@ -29,8 +29,9 @@ from ..errors import StageError
 from ..loops.family import PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.mjcf import mjcf_xml
-from .simulation import CycleSimulationResult, LoopDrive, cycles_of, spin_twist
-from .trajectory import sample_trajectory
+from ..motion.drive import LoopDrive, spin_twist
+from ..motion.trajectory import sample_trajectory
+from .simulation import CycleSimulationResult, cycles_of
 
 ACCELERATION_STEP = 1e-6  #: of a cycle: the central difference of θ̇_d that gives θ̈_d
 

@@ -25,8 +25,8 @@ from scipy.optimize import minimize
 from ..loops.family import LoopFamily, PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import margin_and_gradient
+from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..settings import SearchSettings
-from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 SAMPLES = 64  #: loop samples whose clearance the optimization constrains
 MAX_ITERATIONS = 40

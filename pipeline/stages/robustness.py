@@ -31,13 +31,13 @@ from numpy.typing import ArrayLike
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_gradient
 from ..model.arm import FreeFloatingArm
+from ..motion.paths import LoopImage
+from ..motion.trajectory import Trajectory
 from ..results.correction import SecantCorrection
 from ..results.robustness import RobustnessResult
 from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
-from .paths import LoopImage
 from .simulation import CycleSimulationResult, simulate_cycles
 from .tracking import track
-from .trajectory import Trajectory
 
 
 class PlantCycles(Protocol):

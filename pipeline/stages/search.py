@@ -30,7 +30,7 @@ F = 0) returns ``success = False`` with the reason; it never raises.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,9 +42,9 @@ from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
 from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
+from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
-from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
 
@@ -96,14 +96,22 @@ class Objective:
         self.iterates.add(self.chart.params(x), residual + self.target, self.count)
 
     def zeta(self, x: np.ndarray) -> float:
-        """ζ(x) − target."""
+        """ζ(x) − target (one evaluation counted)."""
         self.count += 1
-        return net_zeta(self.arm, self.family.loop(self.chart.params(x)), self.turn, self.nodes) - self.target
+        return self.zeta_at(x)
 
     def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        """ζ(x) − target and ∇_x ζ."""
+        """ζ(x) − target and ∇_x ζ (one evaluation and one gradient counted)."""
         self.count += 1
         self.gradients += 1
+        return self.gradient_at(x)
+
+    def zeta_at(self, x: np.ndarray) -> float:
+        """ζ(x) − target, not counted (for a caller that counts its requests itself)."""
+        return net_zeta(self.arm, self.family.loop(self.chart.params(x)), self.turn, self.nodes) - self.target
+
+    def gradient_at(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """ζ(x) − target and ∇_x ζ, not counted."""
         zeta, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, self.nodes)
         return zeta - self.target, gradient @ self.chart.jacobian(x)
 
@@ -199,30 +207,41 @@ def _newton_line(
     return sol, direction, evaluated
 
 
-def _newton(z: Objective, s: SearchSettings) -> Outcome:
+#: a request of the Newton search: ("gradient", x) → (ζ − target, ∇_x ζ), or ("zeta", x) → ζ − target
+Request = tuple[str, np.ndarray]
+#: one line of the search from x₀ (z, x₀, ζ₀, ∇ζ₀, maxiter): a generator of requests that returns
+#: (converged, root s, iterations, direction, evaluated) or None where ∇ζ = 0, and raises
+#: FloatingPointError where a step leaves the chart
+Line = Callable[[Objective, np.ndarray, float, np.ndarray, int], Generator[Request, Any, Any]]
+
+
+def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Request, Any, Outcome]:
+    """The ``newton`` search as a generator of its evaluations (counted here, as they are asked for):
+    lines of Newton steps, each restarted from the best point met, to |ζ − target| ≤ tolerance. The
+    one-start search answers each request at once and runs each line with scipy (:func:`_scipy_line`);
+    a block of starts answers the requests of all of them together and replays the lines step by step
+    (:mod:`pipeline.stages.search_block`)."""
     x = z.chart.x0.copy()
-    zeta, grad = z.gradient(x)
+    z.count += 1
+    z.gradients += 1
+    zeta, grad = yield ("gradient", x)
     z.record(x, zeta)
     if abs(zeta) <= s.tolerance:
-        return Outcome(
-            x,
-            zeta,
-            0,
-            True,
-            already_message(s),
-        )
+        return Outcome(x, zeta, 0, True, already_message(s))
     steps, cap = 0, s.iteration_cap
     while True:
         try:
-            sol, direction, evaluated = _newton_line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
+            found = yield from line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
         except FloatingPointError as exc:  # the line left the chart: report where it started
             return Outcome(x, zeta, steps, False, str(exc))
-        if sol is None:
+        if found is None:
             return Outcome(x, zeta, steps, False, FLAT)
-        steps += sol.iterations
-        if sol.converged:
-            x = x + sol.root * direction
-            zeta = z.zeta(x)
+        converged, root, iterations, direction, evaluated = found
+        steps += iterations
+        if converged:
+            x = x + root * direction
+            z.count += 1
+            zeta = yield ("zeta", x)
             z.record(x, zeta)
             if abs(zeta) <= s.tolerance:
                 return Outcome(x, zeta, steps, True, converged_message(s, steps))
@@ -233,6 +252,29 @@ def _newton(z: Objective, s: SearchSettings) -> Outcome:
         if steps >= cap or best is evaluated[0.0]:
             return Outcome(best[0], best[1], steps, False, unconverged_message(s, steps, best[1]))
         x, zeta, grad = best
+
+
+def _scipy_line(
+    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
+) -> Generator[Request, Any, Any]:
+    """A :data:`Line` by scipy's Newton (:func:`_newton_line`), evaluating through ``z`` at once: it asks
+    for nothing."""
+    sol, direction, evaluated = _newton_line(z, x0, zeta0, grad0, maxiter)
+    if sol is None:
+        return None
+    return sol.converged, sol.root, sol.iterations, direction, evaluated
+    yield  # a generator that never yields (the block's lines do)
+
+
+def _newton(z: Objective, s: SearchSettings) -> Outcome:
+    """The one-start ``newton`` search: :func:`newton_steps`, every request answered at once."""
+    steps = newton_steps(z, s, _scipy_line)
+    try:
+        kind, x = next(steps)
+        while True:
+            kind, x = steps.send(z.gradient_at(x) if kind == "gradient" else z.zeta_at(x))
+    except StopIteration as stop:
+        return stop.value
 
 
 def search_loop(
@@ -249,7 +291,7 @@ def search_loop(
         initial: the initial loop (Eq. 14 for the note's ellipse).
         settings: method, tolerance, caps and metric (:class:`~pipeline.settings.SearchSettings`).
         family: the family to search (default: the one ``initial`` belongs to).
-        turn: with angular momentum, the dynamic part of the base's turn (:mod:`pipeline.stages.net_turn`):
+        turn: with angular momentum, the dynamic part of the base's turn (:mod:`pipeline.motion.net_turn`):
             the search then drives the *net* turn per cycle, ζ + L0 ∫ dt/I, to the target, and ``zeta``
             in the result is that net turn.
     """

@@ -3,9 +3,9 @@ for a block of starts (an atlas's), each model call batched over every start sti
 
 Each start runs the same iteration as :func:`~pipeline.stages.search.search_loop` with
 ``method = "newton"``: Newton on ζ(x₀ + s d) = 0 along the descent direction d, restarted from the
-best point met after ``LINE_STEPS`` steps. The line's Newton steps are scipy's scalar
-``newton`` (the iteration ``root_scalar(method="newton")`` runs: s ← s − f/f′ until
-|Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
+best point met after ``LINE_STEPS`` steps (one generator for both,
+:func:`~pipeline.stages.search.newton_steps`). The line's Newton steps are scipy's scalar
+``newton`` (the iteration ``root_scalar(method="newton")`` runs: s ← s − f/f′ until |Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
 that a block of starts advances in lockstep, each step one model call for all of them. scipy's
 vectorized ``newton`` is not used: it steps every element until all have converged, which would
 change each start's iteration count. The model evaluates each configuration alone, whatever the
@@ -29,31 +29,14 @@ from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
 from ..results.search import LoopSearchResult
 from ..settings import SearchSettings
-from .search import (
-    COLLAPSED,
-    FLAT,
-    LINE_STEPS,
-    Objective,
-    Outcome,
-    already_message,
-    check_loops,
-    converged_message,
-    last_loop,
-    search_result,
-    stopped_message,
-    unconverged_message,
-)
+from .search import COLLAPSED, Objective, Outcome, Request, check_loops, last_loop, newton_steps, search_result
 
 XTOL = 1e-12  #: the line's Newton tolerance in s (``root_scalar``'s ``xtol`` in the one-start search)
 
-#: a request: ("gradient", x) → (ζ − target, ∇_x ζ), or ("zeta", x) → ζ − target
-Request = tuple[str, np.ndarray]
-Steps = Generator[Request, Any, Outcome]
-
 
 def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int) -> Generator[Request, Any, Any]:
-    """One line of the search from x₀: (converged, root, iterations, direction, evaluated), or None
-    when ∇ζ = 0; raises FloatingPointError where a step leaves the chart (as the one-start line does)."""
+    """A :data:`~pipeline.stages.search.Line`: scipy's scalar Newton on ζ(x₀ + s d) = 0 replayed one
+    step at a time, each step's evaluation a request (answered with the block's others)."""
     norm = float(np.linalg.norm(grad0))
     if norm == 0:
         return None
@@ -81,39 +64,6 @@ def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter
             return True, p, itr + 1, direction, evaluated
         p0 = p
     return False, p0, maxiter, direction, evaluated
-
-
-def _newton(z: Objective, s: SearchSettings) -> Steps:
-    """The one-start ``_newton`` of :mod:`pipeline.stages.search`, as a generator of its evaluations."""
-    x = z.chart.x0.copy()
-    z.count += 1
-    z.gradients += 1
-    zeta, grad = yield ("gradient", x)
-    z.record(x, zeta)
-    if abs(zeta) <= s.tolerance:
-        return Outcome(x, zeta, 0, True, already_message(s))
-    steps, cap = 0, s.iteration_cap
-    while True:
-        try:
-            line = yield from _line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
-        except FloatingPointError as exc:
-            return Outcome(x, zeta, steps, False, str(exc))
-        if line is None:
-            return Outcome(x, zeta, steps, False, FLAT)
-        converged, root, iterations, direction, evaluated = line
-        steps += iterations
-        if converged:
-            x = x + root * direction
-            z.count += 1
-            zeta = yield ("zeta", x)
-            z.record(x, zeta)
-            if abs(zeta) <= s.tolerance:
-                return Outcome(x, zeta, steps, True, converged_message(s, steps))
-            return Outcome(x, zeta, steps, False, stopped_message(s, zeta))
-        best = min(evaluated.values(), key=lambda e: abs(e[1]))
-        if steps >= cap or best is evaluated[0.0]:
-            return Outcome(best[0], best[1], steps, False, unconverged_message(s, steps, best[1]))
-        x, zeta, grad = best
 
 
 def _answer(arm: FreeFloatingArm, requests: list[tuple[Objective, Request]]) -> list[Any]:
@@ -159,7 +109,7 @@ def search_block(
         objectives.append(
             Objective(arm, family, family.chart(initial.params, settings.metric), LINE_NODES, settings.target_zeta)
         )
-    steps = [_newton(z, settings) for z in objectives]
+    steps = [newton_steps(z, settings, _line) for z in objectives]
     pending = {k: next(gen) for k, gen in enumerate(steps)}
     outcomes: dict[int, Outcome] = {}
     while pending:

@@ -28,10 +28,10 @@ from ..loops.fourier import FourierFamily
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
 from ..model.singularity import margin_label
+from ..motion.net_turn import NetTurn, net_zeta
 from ..results.search import CurvePoint, Selection, ZetaCurve
 from ..settings import SearchSettings
-from .curve import ZetaSet, chart_distance
-from .net_turn import NetTurn, net_zeta
+from .ellipse_set import ZetaSet, chart_distance
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
@@ -134,7 +134,7 @@ def select_loop(
     start: float | None = None,
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
-    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.stages.net_turn`).
+    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.motion.net_turn`).
     ``start``: the start's clearance [rad], where it is known already."""
     if settings.select == "optimal":
         return select_optimal(arm, initial, first, curve, settings, turn)

@@ -11,7 +11,7 @@ G\,\dot\theta` by ``solve_ivp`` (DOP853, rtol = atol = 1e-12). For n = 2 J_G⁺ 
 motion is fixed by Eq. (11) alone: tracking the image C_W of a holonomic loop C_J retraces C_J.
 For n > 2 the pseudoinverse adds n − 2 velocity constraints (no motion in the null space of
 J_G), and the joints need not come back; ``tracking.law = "repetitive"``
-(:mod:`pipeline.stages.laws`) chooses the null-space motion so that they do, with a
+(:mod:`pipeline.motion.laws`) chooses the null-space motion so that they do, with a
 cycle-to-cycle correction from the measured base attitude.
 
 A dynamic singularity on the way (|det J_G| [m²/rad²], or σ_min [m/rad] for n > 2, below
@@ -32,9 +32,8 @@ from scipy.optimize import least_squares
 from ..errors import StageError
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit, singularity_margin
-from ..results.tracking import SingularityStop, TrackingResult
-from ..settings import TrackingSettings
-from .laws import (
+from ..motion.drive import ATOL, RTOL
+from ..motion.laws import (
     SHAPE_NODES,
     Pseudoinverse,
     Repetitive,
@@ -43,9 +42,10 @@ from .laws import (
     pseudoinverse_rhs,
     start_correction,
 )
-from .paths import LoopImage, WorkspacePath
-from .simulation import ATOL, RTOL
-from .trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
+from ..motion.paths import LoopImage, WorkspacePath
+from ..motion.trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
+from ..results.tracking import SingularityStop, TrackingResult
+from ..settings import TrackingSettings
 
 RHS_BUDGET = 200_000  #: right-hand sides one cycle may take before the stage gives up
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m²/rad² (n = 2) or m/rad (n > 2)
@@ -147,7 +147,7 @@ def track(
 ) -> TrackingResult:
     r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
 
-    ``settings.law`` picks the law (:mod:`pipeline.stages.laws`). The repetitive law on a redundant
+    ``settings.law`` picks the law (:mod:`pipeline.motion.laws`). The repetitive law on a redundant
     arm runs the cycle-to-cycle correction: after cycle 0 its null-space shape comes from the loop
     (for a :class:`LoopImage`) or from cycle 0's own motion, and the model's slope from two model
     cycles; after every cycle the measured base turn sets the next cycle's amplitude.

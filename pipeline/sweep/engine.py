@@ -7,7 +7,7 @@ as swept), ``manifest.json`` (status ``running`` until the end; one entry per se
 
 Work. The pending tasks go out in batches (:func:`batch_size`: about eight per worker, so
 scheduling stays a small share and a lost worker costs little), each batch one Dask task of
-:func:`pipeline.sweep.task.run_batch`. Rows are written as batches finish; a worker that dies
+:func:`pipeline.sweep.batch.run_batch`. Rows are written as batches finish; a worker that dies
 has its batches run again elsewhere (Dask's own rescheduling); a batch whose worker died too
 often is a set of failed rows. ``--resume DIR`` runs only the tasks without a row.
 """
@@ -29,8 +29,8 @@ from typing import Any
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
 from ..run.signals import signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
+from .batch import BatchResult, run_batch
 from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, write_table
-from .task import BatchResult, run_batch
 
 MANIFEST = "manifest.json"
 BATCHES_PER_WORKER = 8

@@ -128,7 +128,7 @@ def test_the_monte_carlo_rows_scale_with_the_parameter_error(tmp_path):
     """Each plant's perturbation is the same draw scaled by the error level, so to first order the
     open-loop drift ζ_plant of the model's holonomic loop (ζ_model = 0) is linear in it: 2 % drifts twice 1 %."""
     from pipeline.run.spec import load_spec as load
-    from pipeline.sweep.task import run_batch
+    from pipeline.sweep.batch import run_batch
 
     text = (ROOT / "experiments" / "robust_montecarlo.toml").read_text()
     text = text.replace('"../robots/', f'"{ROOT / "robots"}/').replace("[0.01, 0.05, 0.1]", "[0.01, 0.02]")

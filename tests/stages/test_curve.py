@@ -12,7 +12,7 @@ from pipeline.loops import EllipseLoop
 from pipeline.loops.zeta import zeta_line
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.settings import SearchSettings, SimulationSettings
-from pipeline.stages.curve import trace_zeta_curve, wrap
+from pipeline.stages.ellipse_set import trace_zeta_curve, wrap
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
@@ -236,7 +236,7 @@ def test_the_scan_trace_samples_the_same_set(paper_arm, traced):
     """trace = "scan": every crossing is a holonomic loop of the family (ζ by the independent line
     integral of the loop object), on one of the branches the continuation follows, with the
     clearance the continuation gives there; the main branch of loop-curve.md among them."""
-    from pipeline.stages.curve import ZetaSet
+    from pipeline.stages.ellipse_set import ZetaSet
 
     _, curve = traced
     scan = trace_zeta_curve(paper_arm, ELLIPSE_I, SearchSettings(trace="scan"), [])

@@ -11,9 +11,9 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import SpecError
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.motion.paths import Circle
 from pipeline.run.spec import check_urdfs, load_spec
 from pipeline.settings import TrackingSettings
-from pipeline.stages.paths import Circle
 from pipeline.stages.tracking import track
 
 from specs import ROOT

@@ -6,9 +6,9 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.model.reference import centroidal_by_pinocchio
+from pipeline.motion.laws import amplitude_correction
+from pipeline.motion.paths import Circle, LoopImage
 from pipeline.settings import TrackingSettings
-from pipeline.stages.laws import amplitude_correction
-from pipeline.stages.paths import Circle, LoopImage
 from pipeline.stages.search import search_loop
 from pipeline.stages.tracking import start_on_path, track
 

@@ -14,15 +14,15 @@ from scipy.integrate import quad
 from pipeline.cli import main
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.motion.net_turn import NetTurn
+from pipeline.motion.paths import LoopImage
+from pipeline.motion.trajectory import timing_law
 from pipeline.settings import SearchSettings, SimulationSettings, TrackingSettings
-from pipeline.stages.curve import trace_zeta_curve
-from pipeline.stages.net_turn import NetTurn
-from pipeline.stages.paths import LoopImage
+from pipeline.stages.ellipse_set import trace_zeta_curve
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
 from pipeline.stages.tracking import track
-from pipeline.stages.trajectory import timing_law
 
 from arms import OFFSET, PAPER, THREE, closed_form_locked_inertia, closed_form_zeta, write_urdf
 from specs import ROOT, SHORT, write_spec

@@ -5,10 +5,11 @@ import pytest
 
 from pipeline.loops import EllipseLoop, FourierFamily
 from pipeline.loops.zeta import zeta_line
+from pipeline.motion.drive import LoopDrive
 from pipeline.settings import SimulationSettings
 from pipeline.stages import simulation
 from pipeline.stages.search import search_loop
-from pipeline.stages.simulation import LoopDrive, simulate_cycles
+from pipeline.stages.simulation import simulate_cycles
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 MOMENTUM_TOLERANCE = 1e-5  #: kg·m/s and kg·m²/s; the system's momentum scale along path I is ~10
@@ -109,7 +110,7 @@ def test_loop_drive_follows_the_loop_and_the_timing_law():
 
 @pytest.mark.parametrize("span", [(0.0, 1.0), None])
 def test_differentiation_is_fourth_order_up_to_the_ends(span):
-    from pipeline.stages.trajectory import differentiate
+    from pipeline.motion.trajectory import differentiate
 
     def f(t):
         return np.stack([np.sin(3 * t), np.exp(t)])

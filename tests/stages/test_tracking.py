@@ -5,13 +5,13 @@ import pytest
 
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
+from pipeline.motion.laws import pseudoinverse_rhs, resolved_rates
+from pipeline.motion.paths import Circle, LoopImage
+from pipeline.motion.trajectory import timing_law
 from pipeline.settings import SimulationSettings, TrackingSettings
-from pipeline.stages.laws import pseudoinverse_rhs, resolved_rates
-from pipeline.stages.paths import Circle, LoopImage
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
 from pipeline.stages.tracking import track
-from pipeline.stages.trajectory import timing_law
 
 from arms import THREE, write_urdf
 

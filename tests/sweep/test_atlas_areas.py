@@ -46,7 +46,7 @@ def test_each_area_is_an_atlas_of_the_whole_grid(two_areas):
 
 
 def test_the_records_have_a_layer_per_area(two_areas):
-    _, folder, rows = two_areas
+    _, folder, _ = two_areas
     report = (folder / "report.md").read_text()
     assert "## Atlas, area 0.2 rad²" in report and "## Atlas, area 0.5 rad²" in report
     assert (folder / "figures" / "atlas.png").stat().st_size > 10_000

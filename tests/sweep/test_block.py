@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from pipeline.run.spec import load_spec
+from pipeline.sweep.batch import run_batch
 from pipeline.sweep.block import block_rows, blockable
-from pipeline.sweep.task import run_batch, task_row
+from pipeline.sweep.task import task_row
 
 ROOT = Path(__file__).resolve().parents[2]
 ATLAS = ROOT / "experiments" / "atlas.toml"
@@ -103,7 +104,7 @@ def test_the_connection_table_keeps_within_its_bound(paper_arm):
 def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
     from pipeline.loops.ellipse import EllipseLoop
     from pipeline.settings import SearchSettings
-    from pipeline.stages.curve import ZetaSet, _Block, _table
+    from pipeline.stages.ellipse_set import ZetaSet, _Block, _table
 
     for start in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0)]:
         zset = ZetaSet(paper_arm, EllipseLoop(start, (0, 1), 0.4, 0.25, 0.2), SearchSettings())

@@ -165,7 +165,7 @@ def pseudoinverse_rhs(
 ) -> Callable[[float, np.ndarray], np.ndarray]:
     r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
     \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
-    :class:`~pipeline.stages.laws.Pseudoinverse`, without its arrays), J_G the rows of end effector
+    :class:`~pipeline.motion.laws.Pseudoinverse`, without its arrays), J_G the rows of end effector
     ``end_effector`` (an index)."""
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:

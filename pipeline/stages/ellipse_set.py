@@ -44,9 +44,9 @@ from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
 from ..model.connection_table import PlaneConnectionTable
+from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
-from .net_turn import NetTurn, net_zeta, net_zeta_gradient
 
 SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
 SCAN_NODES = 16  #: trapezoid nodes of the scan's ζ: its sign is all the scan needs (16 nodes: ~1e-10 rad)

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from ..loops.family import TWO_PI, PlaneLoop
 from ..model.arm import FreeFloatingArm
-from .simulation import BaseQuadrature, SpinQuadrature, converged_spectrum
+from .drive import BaseQuadrature, SpinQuadrature, converged_spectrum
 from .trajectory import timing_law, timing_law_at
 
 
@@ -37,7 +37,7 @@ class LoopImage:
     r"""C_W: the closed end-effector path traced by one cycle of a holonomic joint loop C_J.
 
     Along the loop (parameter σ ∈ [0, 1)) the base follows from the quadrature of
-    :class:`~pipeline.stages.simulation.BaseQuadrature` and the fixed CoM, so x_E(σ) is a
+    :class:`~pipeline.motion.drive.BaseQuadrature` and the fixed CoM, so x_E(σ) is a
     1-periodic function, known at N nodes and kept as its Fourier series (N doubled until the
     harmonics from N/4 up are below 1e-15 of the largest; those are dropped). With the timing
     law, :math:`x_d(t) = x_E(s(t/T))` and
@@ -90,7 +90,7 @@ class LoopImage:
 
     def _turn(self, sigma: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """θ0 − θ0(0) [rad] at loop parameter σ reached at time τ = t/T: the geometric part Φ(σ), and
-        with angular momentum the dynamic part L0 T Ψ(τ) (:class:`~pipeline.stages.simulation.SpinQuadrature`)."""
+        with angular momentum the dynamic part L0 T Ψ(τ) (:class:`~pipeline.motion.drive.SpinQuadrature`)."""
         turn = self._quadrature(sigma)
         if self._spin is not None:
             turn = turn + self.momentum * self.period * self._spin(tau)
