@@ -5,7 +5,8 @@ Each start runs the same iteration as :func:`~pipeline.stages.search.search_loop
 ``method = "newton"``: Newton on ζ(x₀ + s d) = 0 along the descent direction d, restarted from the
 best point met after ``LINE_STEPS`` steps (one generator for both,
 :func:`~pipeline.stages.search.newton_steps`). The line's Newton steps are scipy's scalar
-``newton`` (the iteration ``root_scalar(method="newton")`` runs: s ← s − f/f′ until |Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
+``newton`` (the iteration ``root_scalar(method="newton")`` runs: s ← s − f/f′ until
+|Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
 that a block of starts advances in lockstep, each step one model call for all of them. scipy's
 vectorized ``newton`` is not used: it steps every element until all have converged, which would
 change each start's iteration count. The model evaluates each configuration alone, whatever the
