@@ -257,6 +257,57 @@ def atlas_block_benchmarks(quick: bool) -> dict:
     return out
 
 
+def mcap_writers(repeat: int, count: int = 4000) -> dict:
+    """The same ``foxglove.FrameTransforms`` messages (a 4-link tree each) written through the ``mcap``
+    library's writer with foxglove-sdk's ``encode()`` (what run.mcap uses) and through foxglove-sdk's own
+    MCAP writer and typed channel, zstd both; milliseconds, best of ``repeat``."""
+    import foxglove
+    from foxglove import messages as fm
+    from foxglove.channels import FrameTransformsChannel
+    from mcap.writer import CompressionType, Writer
+
+    def frame(k: int, j: int) -> Any:
+        angle = 0.01 * k + j
+        return fm.FrameTransform(
+            timestamp=fm.Timestamp(sec=k // 1000, nsec=(k % 1000) * 1_000_000),
+            parent_frame_id=f"body{j}",
+            child_frame_id=f"body{j + 1}",
+            translation=fm.Vector3(x=math.cos(angle), y=math.sin(angle), z=0.0),
+            rotation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(angle / 2), w=math.cos(angle / 2)),
+        )
+
+    messages = [fm.FrameTransforms(transforms=[frame(k, j) for j in range(4)]) for k in range(count)]
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+
+        def by_mcap() -> None:
+            with open(tmp / f"m{time.perf_counter_ns()}.mcap", "wb") as stream:
+                writer = Writer(stream, compression=CompressionType.ZSTD)
+                writer.start()
+                schema = fm.FrameTransforms.get_schema().data
+                sid = writer.register_schema(name="foxglove.FrameTransforms", encoding="protobuf", data=schema)
+                cid = writer.register_channel(topic="/tf", message_encoding="protobuf", schema_id=sid)
+                for k, message in enumerate(messages):
+                    writer.add_message(cid, log_time=k * 1_000_000, data=message.encode(), publish_time=k * 1_000_000)
+                writer.finish()
+
+        def by_sdk() -> None:
+            context = foxglove.Context()
+            writer = foxglove.open_mcap(str(tmp / f"s{time.perf_counter_ns()}.mcap"), context=context)
+            channel = FrameTransformsChannel("/tf", context=context)
+            for k, message in enumerate(messages):
+                channel.log(message, log_time=k * 1_000_000)
+            writer.close()
+
+        mcap_s, sdk_s = _best(by_mcap, repeat), _best(by_sdk, repeat)
+    out = {"mcap_writer_ms": mcap_s * 1e3, "mcap_sdk_channel_ms": sdk_s * 1e3, "mcap_writer_over_sdk": mcap_s / sdk_s}
+    print(
+        f"MCAP writers, {count} FrameTransforms: mcap's Writer with encode() {out['mcap_writer_ms']:.0f} ms, "
+        f"foxglove-sdk's typed channel {out['mcap_sdk_channel_ms']:.0f} ms ({out['mcap_writer_over_sdk']:.1f}×)"
+    )
+    return out
+
+
 def sweep_benchmarks(quick: bool) -> dict:
     """Sweep throughput on a local cluster with one and with two workers, and the atlas's wall time
     (64 × 64; 8 × 8 with ``quick``). In-task share: seconds inside tasks over workers × wall."""
@@ -425,6 +476,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             f"Rerun {out['rerun_samples_per_s']:.0f} samples/s"
         )
 
+        out.update(mcap_writers(repeat))
         floor = tracking_floor(repeat)
         out["tracking_s"] = {k: v for k, v in floor.items() if k != "rhs_evaluations"}
         print(

@@ -33,6 +33,12 @@ KEYS = (
     "imports_s",
     "cycle_kinematic_s",
     "cycle_mujoco_s",
+    "atlas_tasks_per_s",
+    "atlas_tasks_per_s_per_task",
+    "atlas_block_speedup",
+    "atlas_block_peak_mb",
+    "mcap_writer_ms",
+    "mcap_sdk_channel_ms",
 )
 
 
@@ -52,5 +58,6 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     assert 2 <= out["zeta_nodes"] <= 64
     assert set(out["scaling"]["links"]) == {"2", "3", "5"}
     assert out["atlas_tasks"] == 64
+    assert out["atlas_rows_max_rel_diff"] == 0.0  # a block's rows are its tasks' rows one by one
     assert 0 < out["sweep_in_task_share_2_workers"] <= 1
     assert f"{out['paper_run_s']:.2f} s" in capsys.readouterr().out
