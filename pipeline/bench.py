@@ -308,6 +308,52 @@ def mcap_writers(repeat: int, count: int = 4000) -> dict:
     return out
 
 
+def worker_pipes(repeat: int, count: int = 100) -> dict:
+    """A 640 KB record (arrays of a 20,000-sample motion) sent ``count`` times over an OS pipe to a
+    reading thread: the runner's length-prefixed pickles (:mod:`pipeline.records.transport`) against
+    ``multiprocessing.connection.Connection``; milliseconds per object, best of ``repeat``."""
+    import os
+    import threading
+    from multiprocessing.connection import Connection
+
+    from .records.transport import receive, send
+
+    record = {"t": np.arange(20000.0), "theta": np.linspace(0.0, 1.0, 60000).reshape(20000, 3)}
+
+    def through(write: Callable[[Any], None], read: Callable[[], Any]) -> None:
+        def writes() -> None:
+            for _ in range(count):
+                write(record)
+
+        writer = threading.Thread(target=writes)
+        writer.start()
+        for _ in range(count):
+            read()
+        writer.join()
+
+    def ours() -> None:
+        r, w = os.pipe()
+        with os.fdopen(r, "rb") as rf, os.fdopen(w, "wb") as wf:
+            through(lambda obj: send(wf, obj), lambda: receive(rf))
+
+    def theirs() -> None:
+        r, w = os.pipe()
+        rc, wc = Connection(r, writable=False), Connection(w, readable=False)
+        through(wc.send, rc.recv)
+        rc.close()
+        wc.close()
+
+    out = {
+        "pipe_pickles_ms": _best(ours, repeat) / count * 1e3,
+        "pipe_connection_ms": _best(theirs, repeat) / count * 1e3,
+    }
+    print(
+        f"worker pipes, a 640 KB record: length-prefixed pickles {out['pipe_pickles_ms']:.2f} ms, "
+        f"multiprocessing.connection {out['pipe_connection_ms']:.2f} ms"
+    )
+    return out
+
+
 def sweep_benchmarks(quick: bool) -> dict:
     """Sweep throughput on a local cluster with one and with two workers, and the atlas's wall time
     (64 × 64; 8 × 8 with ``quick``). In-task share: seconds inside tasks over workers × wall."""
@@ -477,6 +523,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         )
 
         out.update(mcap_writers(repeat))
+        out.update(worker_pipes(repeat))
         floor = tracking_floor(repeat)
         out["tracking_s"] = {k: v for k, v in floor.items() if k != "rhs_evaluations"}
         print(

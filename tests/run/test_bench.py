@@ -39,6 +39,8 @@ KEYS = (
     "atlas_block_peak_mb",
     "mcap_writer_ms",
     "mcap_sdk_channel_ms",
+    "pipe_pickles_ms",
+    "pipe_connection_ms",
 )
 
 
