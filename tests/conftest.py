@@ -1,8 +1,14 @@
+import os
 from pathlib import Path
 
 import pytest
 
 from pipeline.model.arm import FreeFloatingArm
+
+# The suite's environment, whoever runs it: no Rerun analytics from the CLIs the tests start, and
+# matplotlib without a display (subprocesses inherit both).
+os.environ.setdefault("RERUN_ANALYTICS", "false")
+os.environ.setdefault("MPLBACKEND", "Agg")
 
 ROOT = Path(__file__).resolve().parent.parent
 

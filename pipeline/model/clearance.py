@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .arm import FreeFloatingArm
-from .singularity import SINGULAR_THRESHOLD, crosses_singularity, singularity_margin
+from .singularity import SINGULAR_THRESHOLD, crosses_singularity, crossings, singularity_margin
 
 FD_STEP = 1e-5  #: rad, central-difference step of ∇m
 
@@ -54,17 +54,14 @@ def clearances(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) 
     count, samples = theta.shape[:2]
     margins = singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
     out = np.zeros(count)
-    crosses = (np.min(np.abs(margins), axis=1) < SINGULAR_THRESHOLD) | (
-        np.any(margins > 0, axis=1) & np.any(margins < 0, axis=1)
-    )  # crosses_singularity, path by path
-    clear = np.flatnonzero(~crosses)
+    clear = np.flatnonzero(~crossings(margins))
     if clear.size:
         stack = np.repeat(theta[clear][None], 4, axis=0)  # θ ± h e_p, θ ± h e_q
         for k, (joint, sign) in enumerate(((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))):
             stack[k, ..., joint] += sign * FD_STEP
         shifted = singularity_margin(arm.generalized_jacobian(stack.reshape(-1, arm.n))).reshape(4, clear.size, samples)
         grad = np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
-        out[clear] = np.min(np.abs(margins[clear]) / np.maximum(np.linalg.norm(grad, axis=-1), 1e-300), axis=1)
+        out[clear] = _nearest(margins[clear], grad)
     return margins, out
 
 
@@ -72,4 +69,9 @@ def clearance_of(margin: np.ndarray, grad: np.ndarray) -> float:
     """The clearance [rad] from a path's margins (N,) and their plane gradients (N, 2)."""
     if crosses_singularity(margin, SINGULAR_THRESHOLD):
         return 0.0
-    return float(np.min(np.abs(margin) / np.maximum(np.linalg.norm(grad, axis=1), 1e-300)))
+    return float(_nearest(margin, grad))
+
+
+def _nearest(margin: np.ndarray, grad: np.ndarray) -> np.ndarray:
+    """min_k |m_k| / |∇m_k| [rad] over the last sample axis of margins (..., S) and gradients (..., S, 2)."""
+    return np.min(np.abs(margin) / np.maximum(np.linalg.norm(grad, axis=-1), 1e-300), axis=-1)

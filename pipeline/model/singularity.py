@@ -45,7 +45,9 @@ def singularity_margin(jacobian: np.ndarray) -> np.ndarray:
 
 def crosses_singularity(margin: np.ndarray, threshold: float = SINGULAR_THRESHOLD) -> bool:
     """Whether margins sampled along a closed path meet or cross a singularity."""
-    margin = np.asarray(margin)
-    if np.min(np.abs(margin)) < threshold:
-        return True
-    return bool(np.any(margin > 0) and np.any(margin < 0))
+    return bool(crossings(np.asarray(margin)[None], threshold)[0])
+
+
+def crossings(margins: np.ndarray, threshold: float = SINGULAR_THRESHOLD) -> np.ndarray:
+    """:func:`crosses_singularity` of M paths at once, from their margins (M, S): (M,) bool."""
+    return (np.min(np.abs(margins), axis=1) < threshold) | (np.any(margins > 0, axis=1) & np.any(margins < 0, axis=1))

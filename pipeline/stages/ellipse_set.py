@@ -85,6 +85,17 @@ def ellipse_nodes(
     return theta, tangent
 
 
+def ellipse_zeta(
+    arm: FreeFloatingArm, start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, nodes: int
+) -> np.ndarray:
+    """ζ (M,) [rad] of the ellipses at chart points xs (M, 2) (:func:`ellipse_nodes`'s starts and
+    products) by the trapezoid rule on ``nodes`` nodes, one batched model call: the numbers of
+    :func:`~pipeline.loops.zeta.zeta_line` for each loop."""
+    theta, tangent = ellipse_nodes(start, plane, product, xs, TWO_PI * np.arange(nodes) / nodes)
+    g = arm.connection(theta)[..., list(plane)]
+    return np.mean(np.sum(g * tangent, axis=-1), axis=-1)
+
+
 def scan_brackets(u: np.ndarray, phi: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ends (K, 2), (K, 2) of the scan grid's edges across which r = ζ − target (len u, len phi)
     changes sign: along the rows (φ, periodic: the last edge ends at φ₀ + 2π) row by row, then along
@@ -204,11 +215,7 @@ class ZetaSet:
         θ(t) = s + a (cos 2πt − 1) u + b sin 2πt v with u = (cos φ, sin φ), v = u⊥ (Eq. 8 through
         the start s), a = e^x₀, b = ab₀/a, φ = x₁: the numbers of :func:`zeta_line` for each loop.
         """
-        w = TWO_PI * np.arange(nodes) / nodes
-        theta, tangent = self._loops_at(xs, w)
-        p, q = self.family.plane
-        g = self.arm.connection(theta)[..., [p, q]]
-        zeta = np.mean(np.sum(g * tangent, axis=-1), axis=-1)
+        zeta = ellipse_zeta(self.arm, np.asarray(self.family.start), self.family.plane, self.product, xs, nodes)
         if self.turn is not None:  # the dynamic part, at the timing law's nodes of each loop
             zeta = zeta + self.turn.dynamic_of(self._loops_at(xs, TWO_PI * self.turn.nodes_sigma)[0])
         return zeta - self.target
@@ -217,10 +224,14 @@ class ZetaSet:
         """Joint angles (M, N, n) and plane tangents (M, N, 2) of the loops at chart points xs (M, 2)."""
         return ellipse_nodes(np.asarray(self.family.start), self.family.plane, self.product, xs, w)
 
-    def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def scan_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scan's ln a (U,) and φ (P,) and its chart points (U·P, 2), row by row."""
         u = np.linspace(*self.u_range, SCAN[0])
         phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
-        grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+        return u, phi, np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+
+    def scan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        u, phi, grid = self.scan_grid()
         zeta = self.residuals(grid, SCAN_NODES).reshape(len(u), len(phi)) + self.target
         return u, phi, zeta
 
@@ -399,10 +410,7 @@ class _Block:
 
     def residuals(self, owner: np.ndarray, xs: np.ndarray, nodes: int) -> np.ndarray:
         """:meth:`ZetaSet.residuals` of chart points xs (M, 2) of the sets ``owner`` (M,): the same numbers."""
-        w = TWO_PI * np.arange(nodes) / nodes
-        theta, tangent = ellipse_nodes(self.starts[owner], self.plane, self.products[owner], xs, w)
-        g = self.arm.connection(theta)[..., list(self.plane)]
-        return np.mean(np.sum(g * tangent, axis=-1), axis=-1) - self.target
+        return ellipse_zeta(self.arm, self.starts[owner], self.plane, self.products[owner], xs, nodes) - self.target
 
     def scans(self, table: PlaneConnectionTable | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With a table, ζ of every scan
@@ -413,9 +421,7 @@ class _Block:
         first = self.sets[0]
         if table is None or len({zset.u_range for zset in self.sets}) != 1:
             return [zset.scan() for zset in self.sets]
-        u = np.linspace(*first.u_range, SCAN[0])
-        phi = -math.pi + 2 * math.pi * np.arange(SCAN[1]) / SCAN[1]
-        grid = np.stack(np.meshgrid(u, phi, indexing="ij"), -1).reshape(-1, 2)
+        u, phi, grid = first.scan_grid()
         w = TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES
         theta, tangent = ellipse_nodes(np.zeros(first.arm.n), self.plane, first.product, grid, w)
         # node-major (nodes, loops, 2): consecutive points of a gather lie in neighbouring cells

@@ -41,7 +41,7 @@ from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, i
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
-from ..model.singularity import SINGULAR_THRESHOLD, crosses_singularity, margin_label, margin_unit
+from ..model.singularity import SINGULAR_THRESHOLD, crossings, margin_label, margin_unit
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
@@ -66,11 +66,11 @@ def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop]) -> list[LoopCh
         LoopCheck(
             bool(np.min(fk[:, p, q]) <= 0.0 <= np.max(fk[:, p, q])),
             float(np.min(np.abs(margin))),
-            crosses_singularity(margin),
+            bool(crosses),
             float(c),
             arm.within_limits(th),
         )
-        for fk, margin, c, th in zip(f, margins, clearance, theta)
+        for fk, margin, crosses, c, th in zip(f, margins, crossings(margins), clearance, theta)
     ]
 
 

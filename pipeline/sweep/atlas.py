@@ -140,11 +140,18 @@ def build_atlases(
     atlases = [
         Atlas(plane, np.asarray(vary.axes[plane[0]]), np.asarray(vary.axes[plane[1]]), layer=area) for area in areas
     ]
+    add_rows(atlases, rows, len(vary.axes), min_clearance)
+    return atlases
+
+
+def add_rows(atlases: list[Atlas], rows: Iterable[dict[str, Any]], joints: int, min_clearance: float) -> None:
+    """Classify rows into their cells, each in the atlas of its ``loop.area`` (the one atlas without
+    layers); ``joints``: the length of ``start.theta``."""
+    areas = [atlas.layer for atlas in atlases]
     for row in rows:
-        theta = tuple(row[f"start.theta.{e}"] for e in range(len(vary.axes)))
+        theta = tuple(row[f"start.theta.{e}"] for e in range(joints))
         layer = 0 if areas == [None] else areas.index(float(row[LAYER_KEY]))
         atlases[layer].add(theta, row, min_clearance)
-    return atlases
 
 
 def atlases_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> list[Atlas]:

@@ -15,21 +15,23 @@ Any other sweep, or a block whose search raises, runs task by task.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from ..errors import PipelineError
+from ..loops.ellipse import EllipseLoop
+from ..loops.family import PlaneLoop
 from ..run.spec import Spec
 
-#: what the block search supports: the first root by Newton, at zero momentum, no comparison
+#: the stages a block runs: the loop search alone
 BLOCK_STAGES = ("search",)
 
 
-def blockable(spec: Spec, stages: Sequence[str]) -> bool:
-    """Whether a task of ``spec`` can be searched in a block: the search stage alone, ``newton``,
-    ``trace = "scan"`` (or the first root alone), no second method, no angular momentum, and an
-    initial ellipse (the traced set is the ellipse family's)."""
+def blockable(spec: Spec, stages: Sequence[str], initial: PlaneLoop | None = None) -> bool:
+    """Whether a task of ``spec`` (its initial loop ``initial``, if made already) can be searched in a
+    block: the search stage alone, ``newton``, ``trace = "scan"`` (or the first root alone), no second
+    method, no angular momentum, and an initial ellipse (the traced set is the ellipse family's)."""
     from ..run.experiment import traces
     from ..stages.selection import ellipse_of
 
@@ -38,15 +40,14 @@ def blockable(spec: Spec, stages: Sequence[str]) -> bool:
         return False
     if s.select not in ("nearest", "safest", "first"):
         return False
-    initial = spec.initial_loop()
-    if ellipse_of(initial) is not initial:
+    loop = initial if initial is not None else spec.initial_loop()
+    if ellipse_of(loop) is not loop:
         return False
-    return not traces(s, initial) or s.trace == "scan"
+    return not traces(s, loop) or s.trace == "scan"
 
 
-def _key(spec: Spec) -> tuple[Any, ...]:
+def _key(spec: Spec, initial: PlaneLoop) -> tuple[Any, ...]:
     """What the tasks of one block share: the arm, the plane, the search settings, the area."""
-    initial = spec.initial_loop()
     return (spec.urdf, spec.robot.end_effectors, spec.plane, spec.search, round(initial.area, 15))
 
 
@@ -56,43 +57,40 @@ def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, A
     from .task import task_row
 
     try:
-        if not specs or not all(blockable(spec, stages) for spec in specs):
+        initials = [spec.initial_loop() for spec in specs]
+        if not specs or not all(blockable(s, stages, i) for s, i in zip(specs, initials)):
             return None
         groups: dict[tuple[Any, ...], list[int]] = {}
-        for k, spec in enumerate(specs):
-            groups.setdefault(_key(spec), []).append(k)
+        for k, (spec, initial) in enumerate(zip(specs, initials)):
+            groups.setdefault(_key(spec, initial), []).append(k)
     except (PipelineError, OSError):  # a spec the tasks themselves will say is wrong
         return None
     rows: list[dict[str, Any]] = [{} for _ in specs]
     for members in groups.values():
         block = [specs[k] for k in members]
-        got = _block(block, stages)
+        got = _block(block, [cast(EllipseLoop, initials[k]) for k in members], stages)
         for k, row in zip(members, got if got is not None else [task_row(spec, stages) for spec in block]):
             rows[k] = row
     return rows
 
 
-def _block(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
-    """The rows of tasks of one key searched together; None if the block's search raises (each task
-    then runs on its own and says what it is)."""
+def _block(
+    specs: Sequence[Spec], initials: Sequence[EllipseLoop], stages: Sequence[str]
+) -> list[dict[str, Any]] | None:
+    """The rows of tasks of one key (their initial ellipses ``initials``) searched together; None if
+    the block's search raises (each task then runs on its own and says what it is)."""
     from ..results.search import Searched
     from ..run.experiment import traces
     from ..stages.ellipse_set import trace_scan_block
     from ..stages.search_block import search_block
-    from ..stages.selection import ellipse_of, start_clearances
+    from ..stages.selection import start_clearances
     from .task import task_arm, task_row
 
     try:
         arm = task_arm(specs[0])
-        initials = [spec.initial_loop() for spec in specs]
         settings = specs[0].search
         firsts = search_block(arm, initials, settings)
-        ellipses = [ellipse_of(initial) for initial in initials]  # each initial loop is its ellipse (blockable)
-        curves = (
-            trace_scan_block(arm, [e for e in ellipses if e is not None], settings)
-            if traces(settings, initials[0])
-            else [None] * len(specs)
-        )
+        curves = trace_scan_block(arm, initials, settings) if traces(settings, initials[0]) else [None] * len(specs)
         clearances = start_clearances(arm, np.array([spec.theta for spec in specs], float), specs[0].plane)
     except Exception:  # a start that raises: every task on its own, so that each says what it is
         return None

@@ -37,14 +37,10 @@ class LiveAtlas:
     def add(self, rows: list[dict[str, Any]]) -> None:
         if not self.atlases or self.rec is None:
             return
-        from .atlas import LAYER_KEY
+        from .atlas import add_rows
         from .records import log_atlas, top_clearance
 
-        areas = [a.layer for a in self.atlases]
-        for row in rows:
-            theta = tuple(row[f"start.theta.{e}"] for e in range(len(self.spec.theta)))
-            layer = 0 if areas == [None] else areas.index(float(row[LAYER_KEY]))
-            self.atlases[layer].add(theta, row, self.spec.search.min_clearance)
+        add_rows(self.atlases, rows, len(self.spec.theta), self.spec.search.min_clearance)
         self.done += len(rows)
         self.rec.set_time("tasks_done", sequence=self.done)
         top = top_clearance(self.atlases)

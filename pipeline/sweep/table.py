@@ -88,12 +88,13 @@ def _kept(parts: Sequence[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(part, row, task) of the row kept for each task, sorted by task: the last one written of a task
     written twice. Only the parts' task columns are read."""
     tasks = [pq.read_table(p, columns=["task"]).column("task").to_numpy() for p in parts]
-    task = np.concatenate(tasks) if tasks else np.zeros(0, int)
-    part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tasks)]) if tasks else np.zeros(0, int)
-    row = np.concatenate([np.arange(len(t)) for t in tasks]) if tasks else np.zeros(0, int)
+    if not tasks:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0, int)
+    task = np.concatenate(tasks)
+    part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tasks)])
+    row = np.concatenate([np.arange(len(t)) for t in tasks])
     order = np.lexsort((np.arange(len(task)), task))  # by task, then as written
-    last = np.append(task[order][1:] != task[order][:-1], True) if len(task) else np.zeros(0, bool)
-    keep = order[last]
+    keep = order[np.append(task[order][1:] != task[order][:-1], True)]  # the last row written of each task
     return part[keep], row[keep], task[keep]
 
 
