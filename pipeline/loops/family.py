@@ -24,6 +24,7 @@ fields), and add the family class to :data:`pipeline.loops.FAMILIES`.
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -36,6 +37,14 @@ from numpy.typing import ArrayLike
 TWO_PI = 2.0 * math.pi
 SURFACE_NODES = (24, 96)  #: (Gauss–Legendre along each strip, trapezoid nodes on the boundary)
 BOUNDARY_SAMPLES = 256  #: samples of the boundary for the interior test and the singularity check
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Legendre nodes and weights on [−1, 1] (numpy's ``leggauss``, computed once per count)."""
+    g, w = np.polynomial.legendre.leggauss(nodes)
+    g.flags.writeable = w.flags.writeable = False
+    return g, w
 
 
 def _winding_numbers(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -169,7 +178,7 @@ class PlaneLoop(ABC):
         t = np.arange(boundary) / boundary
         xy, tangent = self.plane_points(t), self.plane_tangent(t)
         c = float(np.mean(xy[:, 0]))
-        g, w = np.polynomial.legendre.leggauss(along)
+        g, w = _gauss_legendre(along)
         sigma, w = 0.5 * (g + 1.0), 0.5 * w
         span = xy[:, 0] - c
         strip = np.empty((boundary, along, 2))
@@ -220,25 +229,58 @@ def embed_many(loops: Sequence[PlaneLoop], plane_points: np.ndarray) -> np.ndarr
 def interior_points_of(loops: Sequence[PlaneLoop], grid: int = 14, boundary_samples: int = 64) -> list[np.ndarray]:
     """The interior points of R loops in one plane (:meth:`PlaneLoop.interior_points`), the lattices
     and inside tests of all of them in one pass. Inside: for a convex boundary polygon (an ellipse's
-    samples) the points on the inner side of every edge, else a non-zero winding number (the same
-    set, but for points on an edge)."""
+    samples) the points on the inner side of every edge (:func:`_convex_inside`), else a non-zero
+    winding number (the same set, but for points on an edge)."""
     boundary = plane_points_of(loops, np.arange(boundary_samples) / boundary_samples)  # (R, V, 2)
     lo, hi = boundary.min(axis=1), boundary.max(axis=1)
     axes = [lo[:, i, None] + (hi - lo)[:, i, None] * (np.arange(grid) + 0.5)[None] / grid for i in range(2)]
     lattice = np.stack(np.broadcast_arrays(axes[0][:, None, :], axes[1][:, :, None]), -1).reshape(len(loops), -1, 2)
     edge = np.roll(boundary, -1, axis=1) - boundary
     turn = edge[..., 0] * np.roll(edge[..., 1], -1, axis=1) - edge[..., 1] * np.roll(edge[..., 0], -1, axis=1)
-    rel = lattice[:, :, None, :] - boundary[:, None, :, :]
-    side = edge[:, None, :, 0] * rel[..., 1] - edge[:, None, :, 1] * rel[..., 0]  # (R, M, V)
     left, right = np.all(turn > 0, axis=1), np.all(turn < 0, axis=1)
-    out = []
-    for k, loop in enumerate(loops):
-        if left[k] or right[k]:
-            inside = np.all(side[k] > 0, axis=1) if left[k] else np.all(side[k] < 0, axis=1)
-        else:
-            inside = _winding_numbers(boundary[k], lattice[k]) != 0
-        out.append(loop.embed(np.vstack([lattice[k][inside], boundary[k]])))
-    return out
+    convex = np.flatnonzero(left | right)
+    inside = np.zeros(lattice.shape[:2], bool)
+    if len(convex):
+        inside[convex] = _convex_inside(boundary[convex], edge[convex], lattice[convex], axes[1][convex], left[convex])
+    for k in np.flatnonzero(~(left | right)):
+        inside[k] = _winding_numbers(boundary[k], lattice[k]) != 0
+    return [loop.embed(np.vstack([lattice[k][inside[k]], boundary[k]])) for k, loop in enumerate(loops)]
+
+
+def _convex_inside(
+    boundary: np.ndarray, edge: np.ndarray, lattice: np.ndarray, rows: np.ndarray, left: np.ndarray
+) -> np.ndarray:
+    """Which lattice points (R, G·G, 2) (row by row at heights ``rows`` (R, G)) lie strictly on the
+    inner side of every edge of convex polygons (R, V, 2) turning left (or right) (R,).
+
+    A row meets a convex polygon in one interval; points farther than a rounding margin inside or
+    outside it are decided by it, and the few within the margin, or on a row within the margin of a
+    vertex, by the side of every edge
+    (e × (x − b) > 0 turning left, < 0 turning right), as if every point were."""
+    count, grid = rows.shape
+    y0, y1 = boundary[:, None, :, 1], boundary[:, None, :, 1] + edge[:, None, :, 1]  # (R, 1, V)
+    y = rows[:, :, None]  # (R, G, 1)
+    meets = (np.minimum(y0, y1) <= y) & (y <= np.maximum(y0, y1)) & (edge[:, None, :, 1] != 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at = boundary[:, None, :, 0] + (y - y0) / edge[:, None, :, 1] * edge[:, None, :, 0]  # (R, G, V)
+    start = np.where(meets, at, np.inf).min(axis=-1)  # (R, G)
+    end = np.where(meets, at, -np.inf).max(axis=-1)
+    scale = np.abs(boundary).max(axis=(1, 2)) + 1.0  # the coordinates' size [rad]
+    margin = 1e-9 * scale[:, None, None]
+    x = lattice[..., 0].reshape(count, grid, grid)
+    clearly_in = (x > start[..., None] + margin) & (x < end[..., None] - margin)
+    clearly_out = (x < start[..., None] - margin) | (x > end[..., None] + margin)
+    # a row through a vertex (or along an edge) may have points on an edge inside its interval
+    at_vertex = np.any(np.abs(y - y0) <= margin, axis=-1)  # (R, G)
+    clearly_in &= ~at_vertex[..., None]
+    clearly_out &= ~at_vertex[..., None]
+    inside = clearly_in.reshape(count, -1)
+    near_r, near_m = np.nonzero(~(clearly_in | clearly_out).reshape(count, -1))
+    if len(near_r):
+        rel = lattice[near_r, near_m][:, None, :] - boundary[near_r]  # (K, V, 2)
+        side = edge[near_r, :, 0] * rel[..., 1] - edge[near_r, :, 1] * rel[..., 0]
+        inside[near_r, near_m] = np.where(left[near_r], np.all(side > 0, axis=1), np.all(side < 0, axis=1))
+    return inside
 
 
 class AreaChart(Protocol):

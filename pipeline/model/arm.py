@@ -332,8 +332,13 @@ class FreeFloatingArm:
 
     def within_limits(self, theta: ArrayLike) -> bool:
         """Whether every joint angle of configurations (..., n) lies inside its URDF limits."""
+        return bool(self.paths_within_limits(np.asarray(theta, float)[None]).all())
+
+    def paths_within_limits(self, theta: ArrayLike) -> np.ndarray:
+        """:meth:`within_limits` of M paths at once: (M,) for configurations (M, ..., n)."""
         theta = np.asarray(theta, float)
-        return bool(np.all((theta >= self.joint_limits[:, 0]) & (theta <= self.joint_limits[:, 1])))
+        inside = (theta >= self.joint_limits[:, 0]) & (theta <= self.joint_limits[:, 1])
+        return np.asarray(inside.reshape(len(theta), -1).all(axis=1))
 
     # ------------------------------------------------------------------ positions
     def kinematics(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:

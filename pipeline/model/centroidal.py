@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from .straight_line import Rows, straight_line_rows
-from .tree import PlanarTree, placed
+from .tree import PlanarTree
 
 
 @dataclass(frozen=True)
@@ -86,14 +86,17 @@ class PlanarCentroidal:
         return self._rows(theta, theta0)
 
     def _about_the_com(self, theta: np.ndarray) -> tuple[Any, ...]:
-        """Joint poses (:meth:`~pipeline.model.tree.PlanarTree.walk`), the bodies' CoMs p_b (px, py), the
-        system CoM c (cx, cy), ρ_b = p_b − c (rx, ry) and the locked inertia D, for joint angles (N, n)."""
-        poses = self.tree.walk(theta)
-        m, lever, M = self._mass, self._lever, self._total_mass
-        px, py = placed(poses, self._body_pose, lever[:, 0], lever[:, 1])  # (N, B)
-        cx, cy = px @ m / M, py @ m / M
-        rx, ry = px - cx[:, None], py - cy[:, None]
-        d = (rx * rx + ry * ry) @ m + self._izz
+        """Joint poses (:meth:`~pipeline.model.tree.PlanarTree.walk_rows`, pose-major), the bodies' CoMs
+        p_b (px, py), the system CoM c (cx, cy), ρ_b = p_b − c (rx, ry) and the locked inertia D, for
+        joint angles (N, n); bodies along the first axis (B, N), configurations along the last."""
+        poses = self.tree.walk_rows(theta)
+        x, y, _, c, s = poses
+        m, M, pose = self._mass, self._total_mass, self._body_pose
+        lx, ly = self._lever[:, 0:1], self._lever[:, 1:2]
+        px, py = x[pose] + c[pose] * lx - s[pose] * ly, y[pose] + s[pose] * lx + c[pose] * ly  # (B, N)
+        cx, cy = m @ px / M, m @ py / M
+        rx, ry = px - cx, py - cy
+        d = m @ (rx * rx + ry * ry) + self._izz
         return poses, px, py, cx, cy, rx, ry, d
 
     def locked_inertia(self, theta: np.ndarray) -> np.ndarray:
@@ -104,38 +107,46 @@ class PlanarCentroidal:
     def evaluate(
         self, theta: np.ndarray, base: bool = False, jacobian: bool = False, curvature: bool = False
     ) -> CentroidalBatch:
-        """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad."""
+        """g; G's linear rows, J_G(0, θ) and F when asked. ``theta`` is (N, n), rad.
+
+        Computed joint-major ((n, N), (n, B, N): each row a contiguous run over the configurations)
+        and returned configuration-major, C-contiguous (a caller's products see the layout they always
+        had, and so round the same)."""
         poses, px, py, cx, cy, rx, ry, d = self._about_the_com(theta)
-        x, y = poses[0], poses[1]
+        x, y, _, c, s = poses
         m, M = self._mass, self._total_mass
-        ox, oy = x[:, self._column_pose], y[:, self._column_pose]  # joint origins (N, n)
-        ms = self._mass_moves  # (B, n): m_b s_kb
-        # ρ_b × ∂_k p_b = s_kb ρ_b·(p_b − o_k); summed with m_b as products with (B, n) matrices
-        num = (rx * px + ry * py) @ ms - ox * (rx @ ms) - oy * (ry @ ms) + self._izz_moves
-        g = -num / d[:, None]
+        ox, oy = x[self._column_pose], y[self._column_pose]  # joint origins (n, N)
+        ms = self._mass_moves.T  # (n, B): m_b s_kb
+        # ρ_b × ∂_k p_b = s_kb ρ_b·(p_b − o_k); summed with m_b as products with the (n, B) matrix
+        num = ms @ (rx * px + ry * py) - ox * (ms @ rx) - oy * (ms @ ry) + self._izz_moves[:, None]
+        g = -num / d
         base_linear = j_g = f = None
         if not (base or jacobian or curvature):
-            return CentroidalBatch(g, None, None, None)
+            return CentroidalBatch(np.ascontiguousarray(g.T), None, None, None)
         # ∂c/∂θ_k = Σ_b m_b s_kb (p_b − o_k)⊥ / M
-        moved = self._moved_mass  # (n,) Σ_b m_b s_kb
-        dcx, dcy = -(py @ ms - oy * moved) / M, (px @ ms - ox * moved) / M
+        moved = self._moved_mass[:, None]  # (n, 1) Σ_b m_b s_kb
+        dcx, dcy = -(ms @ py - oy * moved) / M, (ms @ px - ox * moved) / M
         if base:
-            base_linear = np.stack([cy[:, None] * g - dcx, -cx[:, None] * g - dcy], 1)
+            base_linear = np.ascontiguousarray(np.stack([cy * g - dcx, -cx * g - dcy]).transpose(2, 0, 1))
         if jacobian:  # two rows per end effector, in their order
             rows = []
             for (ee_pose, (ex_off, ey_off, _)), ee_moves in zip(self.tree.end_effectors, self._ee_moves):
-                ex, ey = placed(poses, ee_pose, ex_off, ey_off)
-                dex, dey = -ee_moves * (ey[:, None] - oy), ee_moves * (ex[:, None] - ox)
-                rows += [-(ey - cy)[:, None] * g + dex - dcx, (ex - cx)[:, None] * g + dey - dcy]
-            j_g = np.stack(rows, 1)
+                ex = x[ee_pose] + c[ee_pose] * ex_off - s[ee_pose] * ey_off
+                ey = y[ee_pose] + s[ee_pose] * ex_off + c[ee_pose] * ey_off
+                moves = ee_moves[:, None]
+                rows += [-(ey - cy) * g - moves * (ey - oy) - dcx, (ex - cx) * g + moves * (ex - ox) - dcy]
+            j_g = np.ascontiguousarray(np.stack(rows).transpose(2, 0, 1))
         if curvature:
-            moves = self._body_moves  # (n, B)
-            dpx = -moves * (py[:, None, :] - oy[:, :, None])  # ∂p_b/∂θ_k (N, n, B)
-            dpy = moves * (px[:, None, :] - ox[:, :, None])
-            drx, dry = dpx - dcx[:, :, None], dpy - dcy[:, :, None]
-            cross = (drx * m) @ dry.transpose(0, 2, 1)
+            moves = self._body_moves[:, :, None]  # (n, B, 1)
+            dpx = -moves * (py[None] - oy[:, None])  # ∂p_b/∂θ_k (n, B, N)
+            dpy = moves * (px[None] - ox[:, None])
+            drx, dry = dpx - dcx[:, None], dpy - dcy[:, None]
+            # the sums over bodies as per-configuration matrix products (N, n, B) @ (N, B, ·), numpy's
+            # (its summation order: the same numbers for every batch)
+            cross = np.matmul((drx * m[:, None]).transpose(2, 0, 1), dry.transpose(2, 1, 0))  # (N, n, n)
             cross = cross - cross.transpose(0, 2, 1)  # Σ m (∂_lρ × ∂_kρ)
-            dd = 2 * (dpx @ (rx * m)[:, :, None] + dpy @ (ry * m)[:, :, None])[..., 0]
-            outer = num[:, None, :] * dd[:, :, None]  # N_k ∂_l D at [l, k]
+            dd = np.matmul(dpx.transpose(2, 0, 1), (rx * m[:, None]).T[:, :, None])
+            dd = 2 * (dd + np.matmul(dpy.transpose(2, 0, 1), (ry * m[:, None]).T[:, :, None]))[..., 0]  # (N, n)
+            outer = num.T[:, None, :] * dd[:, :, None]  # N_k ∂_l D at [l, k]
             f = -2 * cross / d[:, None, None] + (outer - outer.transpose(0, 2, 1)) / (d * d)[:, None, None]
-        return CentroidalBatch(g, base_linear, j_g, f)
+        return CentroidalBatch(np.ascontiguousarray(g.T), base_linear, j_g, f)

@@ -17,6 +17,8 @@ bound there and the sign test does not apply: only the threshold marks a crossin
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .arm import FreeFloatingArm
@@ -24,19 +26,16 @@ from .singularity import SINGULAR_THRESHOLD, crosses_singularity, crossings, sin
 
 FD_STEP = 1e-5  #: rad, central-difference step of ∇m
 
+#: G(points (..., 2)) ≥ |∇_pq m| near each plane point (:class:`~pipeline.model.margin_bound.MarginGradientBound`)
+GradientBound = Callable[[np.ndarray], np.ndarray]
+
 
 def margin_and_gradient(
     arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]
 ) -> tuple[np.ndarray, np.ndarray]:
     """m(θ) (N,) and ∂m/∂(θ_p, θ_q) (N, 2) at joint angles θ (N, n), one batched model call."""
-    theta = np.asarray(theta, float)
-    count = len(theta)
-    stack = np.repeat(theta[None], 5, axis=0)  # θ, θ ± h e_p, θ ± h e_q
-    for k, (joint, sign) in enumerate(((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1)), 1):
-        stack[k, :, joint] += sign * FD_STEP
-    margins = singularity_margin(arm.generalized_jacobian(stack.reshape(-1, arm.n))).reshape(5, count)
-    grad = np.stack([margins[1] - margins[2], margins[3] - margins[4]], -1) / (2 * FD_STEP)
-    return margins[0], grad
+    margins = _shifted_margins(arm, np.asarray(theta, float), plane, centre=True)
+    return margins[0], _difference(margins[1:])
 
 
 def path_clearance(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> float:
@@ -44,25 +43,79 @@ def path_clearance(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, in
     return float(clearances(arm, np.asarray(theta, float)[None], plane)[1][0])
 
 
-def clearances(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+def clearances(
+    arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int], bound: GradientBound | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The margins (M, S) and clearances (M,) [rad] of M closed paths sampled at θ (M, S, n).
 
     The same numbers as :func:`margin_and_gradient` and :func:`clearance_of` path by path, for less:
     a path that meets or crosses the singular set has clearance 0 whatever ∇m is, so the gradient's
-    four shifted evaluations are made only for the paths that do not (two model calls in all)."""
+    four shifted evaluations are made only for the paths that do not. With ``bound`` (G ≥ |∇m| near
+    each point of the paths' plane, :class:`~pipeline.model.margin_bound.MarginGradientBound`), only
+    at the samples that can hold a path's nearest point (:func:`_pruned`)."""
     theta = np.asarray(theta, float)
     count, samples = theta.shape[:2]
     margins = singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
     out = np.zeros(count)
     clear = np.flatnonzero(~crossings(margins))
-    if clear.size:
-        stack = np.repeat(theta[clear][None], 4, axis=0)  # θ ± h e_p, θ ± h e_q
-        for k, (joint, sign) in enumerate(((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))):
-            stack[k, ..., joint] += sign * FD_STEP
-        shifted = singularity_margin(arm.generalized_jacobian(stack.reshape(-1, arm.n))).reshape(4, clear.size, samples)
-        grad = np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
-        out[clear] = _nearest(margins[clear], grad)
+    if clear.size and bound is not None:
+        out[clear] = _pruned(arm, theta[clear], margins[clear], plane, bound)
+    elif clear.size:
+        out[clear] = _nearest(margins[clear], _gradients(arm, theta[clear], plane))
     return margins, out
+
+
+def _shifted_margins(
+    arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int], centre: bool = False
+) -> np.ndarray:
+    """m at θ ± h e_p, θ ± h e_q (4, ...) for joint angles θ (..., n), with m(θ) first (5, ...) when
+    ``centre``: one batched model call."""
+    shifts = ((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))
+    offset = int(centre)
+    stack = np.repeat(theta[None], 4 + offset, axis=0)
+    for k, (joint, sign) in enumerate(shifts, offset):
+        stack[k, ..., joint] += sign * FD_STEP
+    jacobian = arm.generalized_jacobian(stack.reshape(-1, arm.n))
+    return singularity_margin(jacobian).reshape((4 + offset,) + theta.shape[:-1])
+
+
+def _difference(shifted: np.ndarray) -> np.ndarray:
+    """∂m/∂(θ_p, θ_q) (..., 2) from the four shifted margins (4, ...) of :func:`_shifted_margins`."""
+    return np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
+
+
+def _gradients(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
+    """∂m/∂(θ_p, θ_q) (..., 2) at joint angles θ (..., n): central differences, one model call."""
+    return _difference(_shifted_margins(arm, theta, plane))
+
+
+PRUNE_FIRST = 4  #: samples of smallest |m| / G per path whose gradient is taken first
+
+
+def _pruned(
+    arm: FreeFloatingArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], bound: GradientBound
+) -> np.ndarray:
+    r""":func:`_nearest` of paths (C, S, n) with margins (C, S), ∇m taken only where it can matter.
+
+    Every sample has :math:`d_k = |m_k|/|\nabla m_k| \ge |m_k| / G_k` (G = ``bound``). The gradient is
+    taken first at the :data:`PRUNE_FIRST` samples of smallest |m_k| / G_k, whose smallest d_k bounds the
+    clearance from above by U; then at every other sample with |m_k| / G_k ≤ U. The samples left out
+    are farther than U whatever their gradient, so the minimum is the one over all samples."""
+    count, samples = margins.shape
+    size = np.abs(margins)
+    d = np.full((count, samples), np.inf)
+    lower = size / bound(theta[..., list(plane)])  # (C, S): d_k ≥ lower_k
+    first = np.argsort(lower, axis=1, kind="stable")[:, : min(PRUNE_FIRST, samples)]
+
+    def take(rows: np.ndarray, cols: np.ndarray) -> None:
+        d[rows, cols] = _nearest(size[rows, cols, None], _gradients(arm, theta[rows, cols], plane)[:, None])
+
+    take(np.repeat(np.arange(count), first.shape[1]), first.ravel())
+    upper = d.min(axis=1)
+    more = np.nonzero((lower <= upper[:, None]) & np.isinf(d))
+    if len(more[0]):
+        take(*more)
+    return d.min(axis=1)
 
 
 def clearance_of(margin: np.ndarray, grad: np.ndarray) -> float:

@@ -50,17 +50,24 @@ class PlanarTree:
 
     def walk(self, theta: np.ndarray, base: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """Every joint pose of joint angles θ (N, n) [rad] on base poses (N, 3) (the origin when None):
-        x, y [m], yaw [rad] and its cosine and sine, each (N, poses)."""
+        x, y [m], yaw [rad] and its cosine and sine, each (N, poses) (views of :meth:`walk_rows`)."""
+        return tuple(v.T for v in self.walk_rows(theta, base))
+
+    def walk_rows(self, theta: np.ndarray, base: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """:meth:`walk` pose-major: x, y, yaw, cos, sin, each (poses, N), a pose's row contiguous."""
         count, poses = theta.shape[0], len(self.chain) + 1
-        x, y, a = np.zeros((count, poses)), np.zeros((count, poses)), np.zeros((count, poses))
+        x, y, a = np.zeros((poses, count)), np.zeros((poses, count)), np.zeros((poses, count))
+        c, s = np.ones((poses, count)), np.zeros((poses, count))
         if base is not None:
-            x[:, 0], y[:, 0], a[:, 0] = base[:, 0], base[:, 1], base[:, 2]
-        c, s = np.cos(a), np.sin(a)
+            x[0], y[0], a[0] = base[:, 0], base[:, 1], base[:, 2]
+            c[0], s[0] = np.cos(a[0]), np.sin(a[0])
+        angles = theta.T
         for k, (parent, (px, py, pa), column, sign) in enumerate(self.chain):
-            x[:, k + 1] = x[:, parent] + c[:, parent] * px - s[:, parent] * py
-            y[:, k + 1] = y[:, parent] + s[:, parent] * px + c[:, parent] * py
-            a[:, k + 1] = a[:, parent] + pa + sign * theta[:, column]
-            c[:, k + 1], s[:, k + 1] = np.cos(a[:, k + 1]), np.sin(a[:, k + 1])
+            x[k + 1] = x[parent] + c[parent] * px - s[parent] * py
+            y[k + 1] = y[parent] + s[parent] * px + c[parent] * py
+            a[k + 1] = a[parent] + pa + sign * angles[column]
+            np.cos(a[k + 1], out=c[k + 1])
+            np.sin(a[k + 1], out=s[k + 1])
         return x, y, a, c, s
 
 

@@ -30,7 +30,6 @@ over a region of non-zero area makes F take both signs or vanish in D).
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -42,8 +41,9 @@ from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearances
+from ..model.clearance import GradientBound, clearances
 from ..model.connection_table import PlaneConnectionTable
+from ..model.plane_tables import shared_tables
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
@@ -346,9 +346,11 @@ class ZetaSet:
 
 def curve_points(
     sets: Sequence[tuple[ZetaSet, Sequence[tuple[np.ndarray, float]], Sequence[int]]],
+    bound: GradientBound | None = None,
 ) -> list[list[CurvePoint]]:
     """:meth:`ZetaSet.points` of several sets of one arm and plane, the clearances of all their loops
-    from one batched model call."""
+    from one batched model call (``bound``: the plane's margin gradient bound, if the sets share one,
+    :func:`~pipeline.model.clearance.clearances`)."""
     loops = [[zset.loop(x) for x, _ in xs] for zset, xs, _ in sets]
     every = [loop for group in loops for loop in group]
     if not every:
@@ -356,7 +358,8 @@ def curve_points(
     zset0 = sets[0][0]
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
     theta = points_of(every, t)  # (M, S, n)
-    _, clearance = clearances(zset0.arm, theta, zset0.family.plane)
+    _, clearance = clearances(zset0.arm, theta, zset0.family.plane, bound)
+    limits = zset0.arm.paths_within_limits(theta)
     out, k = [], 0
     for (zset, xs, branches), group in zip(sets, loops):
         points = []
@@ -373,30 +376,13 @@ def curve_points(
                 residual + zset.target,
                 float(clearance[k]),
                 encloses,
-                zset.arm.within_limits(theta[k]),
+                bool(limits[k]),
                 branch,
             )
             points.append(point)
             k += 1
         out.append(points)
     return out
-
-
-@functools.lru_cache(maxsize=4)
-def _table(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneConnectionTable:
-    return PlaneConnectionTable(arm, start, plane)
-
-
-def _shared_table(arm: FreeFloatingArm, sets: Sequence[ZetaSet]) -> PlaneConnectionTable | None:
-    """The plane's connection table of sets whose starts differ only in the plane (an atlas's), or None."""
-    plane = sets[0].family.plane
-    held = {tuple(v for k, v in enumerate(zset.family.start) if k not in plane) for zset in sets}
-    if len(held) != 1 or len({zset.family.plane for zset in sets}) != 1:
-        return None
-    start = list(sets[0].family.start)
-    for joint in plane:
-        start[joint] = 0.0
-    return _table(arm, tuple(start), plane)
 
 
 class _Block:
@@ -454,7 +440,8 @@ def trace_scan_block(
     per regula falsi iteration) and their clearances from one call. The same curves as one by one."""
     sets = [ZetaSet(arm, initial, settings) for initial in initials]
     block = _Block(arm, sets)
-    scans = block.scans(_shared_table(arm, sets))
+    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
+    scans = block.scans(None if tables is None else tables.connection)
     brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
     owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)
     x, r = (
@@ -470,7 +457,8 @@ def trace_scan_block(
     crossings = [
         [(x[k], float(r[k])) for k in np.flatnonzero((owner == j) & np.isfinite(x[:, 0]))] for j in range(len(sets))
     ]
-    points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)])
+    bound = None if tables is None else tables.gradient_bound
+    points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)], bound)
     target = settings.target_zeta
     curves = []
     for zset, (u, phi, zeta), group in zip(sets, scans, points):

@@ -40,7 +40,7 @@ from scipy.optimize import root_scalar
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, interior_points_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearances
+from ..model.clearance import GradientBound, clearances
 from ..model.singularity import SINGULAR_THRESHOLD, crossings, margin_label, margin_unit
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
@@ -55,12 +55,15 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
     return check_loops(arm, [loop])[0]
 
 
-def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop]) -> list[LoopCheck]:
-    """:func:`check_loop` of loops in one plane, in three model calls for all of them."""
+def check_loops(
+    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], bound: GradientBound | None = None
+) -> list[LoopCheck]:
+    """:func:`check_loop` of loops in one plane, in a few model calls for all of them (``bound``: the
+    plane's margin gradient bound, if the loops share one, :func:`~pipeline.model.clearance.clearances`)."""
     interior = interior_points_of(loops)
     f = np.split(arm.curvature_matrix(np.concatenate(interior)), np.cumsum([len(p) for p in interior])[:-1])
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    margins, clearance = clearances(arm, theta, loops[0].plane)
+    margins, clearance = clearances(arm, theta, loops[0].plane, bound)
     p, q = loops[0].plane
     return [
         LoopCheck(
@@ -68,9 +71,11 @@ def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop]) -> list[LoopCh
             float(np.min(np.abs(margin))),
             bool(crosses),
             float(c),
-            arm.within_limits(th),
+            bool(limits),
         )
-        for fk, margin, crosses, c, th in zip(f, margins, crossings(margins), clearance, theta)
+        for fk, margin, crosses, c, limits in zip(
+            f, margins, crossings(margins), clearance, arm.paths_within_limits(theta)
+        )
     ]
 
 

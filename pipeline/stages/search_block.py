@@ -28,6 +28,7 @@ from ..loops.ellipse import ellipse_derivatives
 from ..loops.family import PlaneLoop, plane_tangents_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
+from ..model.plane_tables import shared_tables
 from ..results.search import LoopSearchResult
 from ..settings import SearchSettings
 from .search import COLLAPSED, Objective, Outcome, Request, check_loops, last_loop, newton_steps, search_result
@@ -123,7 +124,8 @@ def search_block(
                 outcomes[k] = stop.value
                 del pending[k]
     loops = [last_loop(initial, z, outcomes[k]) for k, (initial, z) in enumerate(zip(initials, objectives))]
-    checks = check_loops(arm, [*initials, *loops])
+    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
+    checks = check_loops(arm, [*initials, *loops], None if tables is None else tables.gradient_bound)
     count = len(initials)
     return [
         search_result(arm, initial, loop, z, outcomes[k], settings, (checks[k], checks[count + k]))

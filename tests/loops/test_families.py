@@ -92,6 +92,48 @@ def test_interior_points_lie_inside_a_non_convex_loop():
     assert PolygonPath(boundary).contains_points(inside).all()
 
 
+def _strictly_inside(polygon, points):
+    """Points strictly inside a convex polygon, by the side of every edge (written here)."""
+    edge = np.roll(polygon, -1, axis=0) - polygon
+    side = np.array([[e[0] * (p[1] - v[1]) - e[1] * (p[0] - v[0]) for e, v in zip(edge, polygon)] for p in points])
+    return np.all(side > 0, axis=1) | np.all(side < 0, axis=1)
+
+
+@pytest.mark.parametrize("orientation", [1, -1], ids=["left", "right"])
+def test_convex_inside_is_the_side_of_every_edge_on_edges_and_vertices(orientation):
+    """The row intervals decide most points; points on an edge, at a vertex or a rounding away from
+    an edge must come out as the side test of every edge says (strictly inside only)."""
+    from pipeline.loops.family import _convex_inside
+
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])[::orientation]
+    rows = np.array([0.0, 0.25, 0.5, 1.0, 1.0 + 1e-15, 0.5 - 1e-16, -1e-16])
+    xs = np.array([-1e-15, 0.0, 1e-15, 0.3, 1.0 - 1e-16, 1.0, 1.0 + 1e-15])
+    lattice = np.stack(np.broadcast_arrays(xs[None, :], rows[:, None]), -1).reshape(-1, 2)
+    edge = np.roll(square, -1, axis=0) - square
+    got = _convex_inside(square[None], edge[None], lattice[None], rows[None], np.array([orientation == 1]))[0]
+    np.testing.assert_array_equal(got, _strictly_inside(square, lattice))
+    assert got.sum() == 3 * 3  # rows 0.25, 0.5, 0.5 − 1e-16; x = 1e-15, 0.3, 1 − 1e-16
+
+
+def test_interior_lattice_of_ellipses_is_the_polygon_test():
+    """The lattice of thin, fat, tiny and large ellipses: inside as matplotlib's polygon test says
+    away from the edges, and as the side test of every edge everywhere."""
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        a, b = np.exp(rng.uniform(-6, 1, 2))
+        loop = EllipseLoop(tuple(rng.uniform(-3, 3, 2)), (0, 1), a, b, rng.uniform(-3, 3))
+        boundary = loop.plane_points(np.arange(64) / 64)
+        lattice = loop.interior_points()[:-64]
+        lo, hi = boundary.min(axis=0), boundary.max(axis=0)
+        grid = np.arange(14) + 0.5
+        x, y = lo[0] + (hi - lo)[0] * grid / 14, lo[1] + (hi - lo)[1] * grid / 14
+        every = np.stack(np.broadcast_arrays(x[None], y[:, None]), -1)
+        every = every.reshape(-1, 2)
+        expected = every[_strictly_inside(boundary, every)]
+        np.testing.assert_array_equal(lattice, expected)
+        assert PolygonPath(boundary).contains_points(lattice).all()
+
+
 @pytest.mark.parametrize(
     "make", [lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), kidney], ids=["ellipse", "fourier"]
 )

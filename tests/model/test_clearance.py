@@ -48,3 +48,65 @@ def test_clearance_is_the_distance_to_the_zero_contour(paper_arm, start, a, b, p
     estimate = path_clearance(paper_arm, samples(loop), (0, 1))
     assert 0 < exact < 0.35
     assert estimate == pytest.approx(exact, rel=0.05, abs=0.003)
+
+
+ARMS = {
+    "paper_2link": ("paper_2link.urdf", None, (0, 1), (0.0, 0.0)),
+    "three_link": ("three_link.urdf", None, (0, 1), (0.0, 0.0, 0.7)),  # σ_min: J_G is 2 × 3
+    "dual_arm": ("dual_arm.urdf", ["right_tool", "left_tool"], (0, 2), (0.0, 0.3, 0.0, -0.5)),
+}
+
+
+def _arm(name):
+    from pipeline.model.arm import FreeFloatingArm
+
+    from specs import ROOT
+
+    urdf, tools, plane, start = ARMS[name]
+    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    return arm, plane, start
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_gradient_bound_holds_over_the_plane(name):
+    """G ≥ |∇m| at random points of the torus, ∇m by central differences of the margin written here."""
+    from pipeline.model.margin_bound import MarginGradientBound
+
+    arm, (p, q), start = _arm(name)
+    bound = MarginGradientBound(arm, start, (p, q))
+    points = np.random.default_rng(5).uniform(-4, 4, (40000, 2))
+    theta = np.tile(np.asarray(start, float), (len(points), 1))
+    theta[:, p], theta[:, q] = points[:, 0], points[:, 1]
+    h = 1e-5
+    grad = []
+    for joint in (p, q):
+        up, down = theta.copy(), theta.copy()
+        up[:, joint] += h
+        down[:, joint] -= h
+        m_up = singularity_margin(arm.generalized_jacobian(up))
+        m_down = singularity_margin(arm.generalized_jacobian(down))
+        grad.append((m_up - m_down) / (2 * h))
+    assert np.all(np.hypot(*grad) <= bound(points))
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_pruned_clearances_are_the_full_ones(name):
+    """The bound only leaves out samples that cannot be nearest: every clearance is the same number."""
+    from pipeline.loops.family import points_of
+    from pipeline.model.clearance import clearances
+    from pipeline.model.margin_bound import MarginGradientBound
+
+    arm, plane, start = _arm(name)
+    rng = np.random.default_rng(6)
+    loops = []
+    for _ in range(150):
+        at = list(start)
+        at[plane[0]], at[plane[1]] = rng.uniform(-np.pi, np.pi, 2)
+        a, b = np.exp(rng.uniform(-3, 0, 2))
+        loops.append(EllipseLoop(tuple(at), plane, a, b, rng.uniform(-np.pi, np.pi)))
+    theta = points_of(loops, np.arange(256) / 256)
+    full_margins, full = clearances(arm, theta, plane)
+    margins, pruned = clearances(arm, theta, plane, MarginGradientBound(arm, start, plane))
+    assert np.count_nonzero(full) > 20  # enough loops off the singular set to prune
+    np.testing.assert_array_equal(margins, full_margins)
+    np.testing.assert_array_equal(pruned, full)

@@ -103,13 +103,15 @@ def test_the_connection_table_keeps_within_its_bound(paper_arm):
 
 def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
     from pipeline.loops.ellipse import EllipseLoop
+    from pipeline.model.connection_table import PlaneConnectionTable
     from pipeline.settings import SearchSettings
-    from pipeline.stages.ellipse_set import ZetaSet, _Block, _table
+    from pipeline.stages.ellipse_set import ZetaSet, _Block
 
+    table = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1))
     for start in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0)]:
         zset = ZetaSet(paper_arm, EllipseLoop(start, (0, 1), 0.4, 0.25, 0.2), SearchSettings())
         _, _, exact = zset.scan()
-        _, _, tabled = _Block(paper_arm, [zset]).scans(_table(paper_arm, (0.0, 0.0), (0, 1)))[0]
+        _, _, tabled = _Block(paper_arm, [zset]).scans(table)[0]
         assert np.array_equal(np.sign(exact), np.sign(tabled))
         assert (exact.min(), exact.max()) == (tabled.min(), tabled.max())
         assert np.abs(exact - tabled).max() < 1e-4

@@ -1,0 +1,44 @@
+"""What a block of starts on one joint plane tabulates once: the plane's connection and the bound on
+the margin's gradient.
+
+An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
+in one plane through the same held joints. The connection table
+(:class:`~pipeline.model.connection_table.PlaneConnectionTable`) gives the scan's signs; the
+gradient bound (:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances'
+gradients. Both are built once per worker and plane (cached), and neither changes a number.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from .arm import FreeFloatingArm
+from .connection_table import PlaneConnectionTable
+from .margin_bound import MarginGradientBound
+
+
+@dataclass(frozen=True)
+class PlaneTables:
+    connection: PlaneConnectionTable  #: (g_p, g_q) on the torus of the plane
+    gradient_bound: MarginGradientBound  #: G ≥ |∇_pq m| cell by cell
+
+
+@functools.lru_cache(maxsize=4)
+def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
+    return PlaneTables(PlaneConnectionTable(arm, start, plane), MarginGradientBound(arm, start, plane))
+
+
+def shared_tables(
+    arm: FreeFloatingArm, starts: Sequence[Sequence[float]], plane: tuple[int, int]
+) -> PlaneTables | None:
+    """The tables of the plane ``plane`` through starts (configurations that differ only in the plane's
+    joints, an atlas's), or None where their other joints differ."""
+    held = {tuple(v for k, v in enumerate(start) if k not in plane) for start in starts}
+    if len(held) != 1:
+        return None
+    start = [float(v) for v in starts[0]]
+    for joint in plane:
+        start[joint] = 0.0
+    return _tables(arm, tuple(start), plane)
