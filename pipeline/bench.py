@@ -448,8 +448,8 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     newton, descent = SearchSettings(method="newton"), SearchSettings(method="steepest-descent")
     out["search_fast_ms"] = _best(lambda: search_loop(arm, loop, newton), repeat) * 1e3
     out["search_paper_ms"] = _best(lambda: search_loop(arm, loop, descent), max(1, repeat // 2)) * 1e3
-    out["search_fast_evals"] = results["newton"].zeta_evaluations
-    out["search_paper_evals"] = results["steepest-descent"].zeta_evaluations
+    out["search_fast_evals"] = results["newton"].nfev
+    out["search_paper_evals"] = results["steepest-descent"].nfev
     out["search_evaluation_ratio"] = out["search_paper_evals"] / out["search_fast_evals"]
     print(
         f"search from ellipse I: newton {out['search_fast_ms']:.1f} ms, {out['search_fast_evals']} evaluations; "
@@ -466,7 +466,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     out["search_curve_points"] = len(curve.points)
     print(
         f"ζ = 0 set of the paper's ellipse family, b/a in [0.1, 10]: {out['search_curve_ms']:.0f} ms, "
-        f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.gradient_evaluations} exact gradients"
+        f"{len(curve.points)} loops on {len(curve.branches)} branches, {curve.njev} exact gradients"
     )
     out.update(refinement_rows(arm, loop, repeat))
     print(
@@ -590,7 +590,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
             scaling["links"][n] = {
                 "zeta_us": z_us,
                 "search_ms": s_ms,
-                "search_evals": r.zeta_evaluations,
+                "search_evals": r.nfev,
                 "search_success": r.success,
             }
         out["scaling"] = scaling

@@ -273,7 +273,7 @@ def figure_search(res: StageResults, path: Path) -> None:
     for r in (res.search.result, res.search.alternative):
         if r is not None:
             z = np.maximum(np.abs(r.iterates.zeta), 1e-18)
-            ax.semilogy(r.iterates.evaluations, z, "o-", ms=3, label=f"{r.method} ({r.zeta_evaluations} evals)")
+            ax.semilogy(r.iterates.evaluations, z, "o-", ms=3, label=f"{r.method} ({r.nfev} evals)")
     ax.axhline(res.spec.search.tolerance, color="k", ls=":", label="tolerance")
     ax.set(xlabel="ζ evaluations", ylabel="|ζ| [rad]", title="Loop search")
     ax.legend(loc="upper right")

@@ -1,7 +1,8 @@
 """results.json: the run's numbers as plain JSON (no NaN), assembled from the stage results.
 
-Each stage result gives its own fragment (``to_json()`` next to its definition) and its key
-(``section``); this module only puts them together.
+Each stage result gives its own fragment (:func:`~pipeline.results.serialize.to_json` of its
+class's ``JSON`` entries, next to its definition) and its key (``section``); this module only puts
+them together.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit
+from ..results.serialize import to_json
 
 
 def robot_json(arm: FreeFloatingArm) -> dict[str, Any]:
@@ -43,7 +45,7 @@ def results_dict(
     if arm is not None:
         out["robot"] = robot_json(arm)
     for result in stage_results or []:
-        out[result.section] = result.to_json()
+        out[result.section] = to_json(result)
     out.update(extra or {})
     return out
 

@@ -21,7 +21,9 @@ model's slope (a secant through noise is not a slope).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import ClassVar
+
+from .serialize import Entry
 
 
 @dataclass(frozen=True)
@@ -118,20 +120,18 @@ class SecantCorrection:
         )
         return f"{text}; last cycle's Δθ0 {last.theta0_change:.1e} rad"
 
-    def to_json(self) -> dict[str, Any]:
-        last = self.cycles[-1] if self.cycles else None
-        return {
-            "tolerance": self.tolerance,
-            "max_turn": self.max_turn,
-            "repeat_cycle": self.repeat_cycle,
-            "reoriented_cycle": self.reoriented_cycle,
-            "model_slope": self.model_slope,
-            "theta0_drift_per_cycle": None if last is None else last.theta0_change,
-            "final_attitude_error": None if last is None else last.attitude_error,
-            "amplitude": [c.parameter for c in self.cycles],
-            "theta0_change": [c.theta0_change for c in self.cycles],
-            "attitude_error": [c.attitude_error for c in self.cycles],
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "tolerance",
+        "max_turn",
+        "repeat_cycle",
+        "reoriented_cycle",
+        "model_slope",
+        ("theta0_drift_per_cycle", lambda c: c.cycles[-1].theta0_change if c.cycles else None),
+        ("final_attitude_error", lambda c: c.cycles[-1].attitude_error if c.cycles else None),
+        ("amplitude", lambda c: [k.parameter for k in c.cycles]),
+        ("theta0_change", lambda c: [k.theta0_change for k in c.cycles]),
+        ("attitude_error", lambda c: [k.attitude_error for k in c.cycles]),
+    )
 
 
 def _cycles(count: int) -> str:

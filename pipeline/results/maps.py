@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
+
+from .serialize import Entry
 
 
 @dataclass
@@ -21,10 +23,9 @@ class CurvatureMap:
 
     section: ClassVar[str] = "maps"  #: its key in results.json
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "grid": len(self.axis),
-            "plane": [i + 1 for i in self.plane],
-            "curvature_zero_lines": len(self.curvature_zero),
-            "singular_lines": len(self.singular_set),
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        ("grid", lambda m: len(m.axis)),
+        ("plane", lambda m: [i + 1 for i in m.plane]),
+        ("curvature_zero_lines", lambda m: len(m.curvature_zero)),
+        ("singular_lines", lambda m: len(m.singular_set)),
+    )

@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 
 from ..loops.family import PlaneLoop
 from .correction import MeasuredCycle, SecantCorrection
+from .serialize import Entry
 from .simulation import CycleSimulationResult
 from .tracking import TrackingResult
 from .trajectory import Trajectory
@@ -52,35 +53,40 @@ class RobustnessResult:
     def success(self) -> bool:
         return self.holonomic_cycles is not None and abs(self.final_attitude_error) <= self.tolerance
 
-    def to_json(self) -> dict[str, Any]:
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "engine",
+        ("open_loop", lambda r: r._open_loop_json()),
+        ("corrected", lambda r: r._corrected_json()),
+    )
+
+    def _open_loop_json(self) -> dict[str, Any]:
         t = self.tracking
         return {
-            "engine": self.engine,
-            "open_loop": {
-                "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
-                "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
-                "joint_drift_per_cycle": (t.joint_drift / t.cycles).tolist() if t.cycles else None,
-                "tracking_cycles": t.cycles,
-                "tracking_message": t.message,
-                "tracking_stop": None if t.stop is None else t.stop.to_json(),
-                "max_tracking_error": t.max_tracking_error,
-            },
-            "corrected": {
-                "success": self.success,
-                "cycles": self.holonomic_cycles,
-                "total_cycles": len(self.cycles),
-                "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
-                "final_attitude_error": self.final_attitude_error,
-                "loops": [
-                    {
-                        "cycle": c.index,
-                        "phase": c.phase,
-                        **loop.describe(),
-                        "target": c.target,
-                        "theta0_change": c.theta0_change,
-                        "attitude_error": c.attitude_error,
-                    }
-                    for c, loop in zip(self.cycles, self.loops)
-                ],
-            },
+            "theta0_drift_per_cycle": self.open_loop.theta0_drift_per_cycle,
+            "ee_drift_per_cycle": self.open_loop.ee_drift_per_cycle,
+            "joint_drift_per_cycle": (t.joint_drift / t.cycles) if t.cycles else None,
+            "tracking_cycles": t.cycles,
+            "tracking_message": t.message,
+            "tracking_stop": t.stop,
+            "max_tracking_error": t.max_tracking_error,
+        }
+
+    def _corrected_json(self) -> dict[str, Any]:
+        return {
+            "success": self.success,
+            "cycles": self.holonomic_cycles,
+            "total_cycles": len(self.cycles),
+            "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
+            "final_attitude_error": self.final_attitude_error,
+            "loops": [
+                {
+                    "cycle": c.index,
+                    "phase": c.phase,
+                    **loop.describe(),
+                    "target": c.target,
+                    "theta0_change": c.theta0_change,
+                    "attitude_error": c.attitude_error,
+                }
+                for c, loop in zip(self.cycles, self.loops)
+            ],
         }

@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..loops.family import PlaneLoop
+from .serialize import OMIT, SPREAD, Entry, present, to_json
 
 
 @dataclass(frozen=True)
@@ -22,14 +23,13 @@ class LoopCheck:
     clearance: float  #: rad, joint-space distance from the singular set (:mod:`pipeline.model.clearance`)
     within_limits: bool  #: every joint inside its URDF limits along the loop
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "encloses_curvature_zero": self.encloses_curvature_zero,
-            "singularity_margin": self.singularity_margin,
-            "crosses_singularity": self.crosses_singularity,
-            "clearance": self.clearance,
-            "within_limits": self.within_limits,
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "encloses_curvature_zero",
+        "singularity_margin",
+        "crosses_singularity",
+        "clearance",
+        "within_limits",
+    )
 
 
 def loop_json(loop: PlaneLoop, zeta: float) -> dict[str, Any]:
@@ -75,9 +75,9 @@ class LoopSearchResult:
     loop: PlaneLoop  #: the last iterate (the holonomic loop when success)
     initial_zeta: float  #: rad
     zeta: float  #: rad, of ``loop``
-    iterations: int
-    zeta_evaluations: int  #: ζ values computed (a ``newton`` evaluation includes its gradient)
-    gradient_evaluations: int  #: exact gradients from the boundary flux (``newton`` only)
+    nit: int  #: iterations
+    nfev: int  #: ζ values computed (a ``newton`` evaluation includes its gradient)
+    njev: int  #: exact gradients from the boundary flux (``newton`` only)
     tolerance: float
     initial_check: LoopCheck
     check: LoopCheck  #: of ``loop``
@@ -89,24 +89,23 @@ class LoopSearchResult:
         """The signed area kept by the search, rad²."""
         return self.initial_loop.area
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "method": self.method,
-            "success": self.success,
-            "message": self.message,
-            "family": self.loop.family,
-            "initial": loop_json(self.initial_loop, self.initial_zeta),
-            # a search that did not converge has no converged loop: its last iterate under its own name
-            "converged": loop_json(self.loop, self.zeta) if self.success else empty_loop_json(self.loop),
-            **({} if self.success else {"last_iterate": loop_json(self.loop, self.zeta)}),
-            "iterations": self.iterations,
-            "zeta_evaluations": self.zeta_evaluations,
-            "gradient_evaluations": self.gradient_evaluations,
-            "tolerance": self.tolerance,
-            "area": self.area,
-            "check": self.check.to_json(),
-            "initial_check": self.initial_check.to_json(),
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "method",
+        "success",
+        "message",
+        ("family", lambda r: r.loop.family),
+        ("initial", lambda r: loop_json(r.initial_loop, r.initial_zeta)),
+        # a search that did not converge has no converged loop: its last iterate under its own name
+        ("converged", lambda r: loop_json(r.loop, r.zeta) if r.success else empty_loop_json(r.loop)),
+        ("last_iterate", lambda r: OMIT if r.success else loop_json(r.loop, r.zeta)),
+        ("iterations", "nit"),
+        ("zeta_evaluations", "nfev"),
+        ("gradient_evaluations", "njev"),
+        "tolerance",
+        "area",
+        "check",
+        "initial_check",
+    )
 
 
 @dataclass(frozen=True)
@@ -127,17 +126,16 @@ class CurvePoint:
         """Chart coordinates (ln a, φ)."""
         return np.array([math.log(self.a), self.phi])
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "a": self.a,
-            "b": self.b,
-            "phi": self.phi,
-            "zeta": self.zeta,
-            "clearance": self.clearance,
-            "encloses_curvature_zero": self.encloses_curvature_zero,
-            "within_limits": self.within_limits,
-            "branch": self.branch,
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "a",
+        "b",
+        "phi",
+        "zeta",
+        "clearance",
+        "encloses_curvature_zero",
+        "within_limits",
+        "branch",
+    )
 
 
 @dataclass
@@ -151,21 +149,20 @@ class ZetaCurve:
     scan_u: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (U,) ln a of the scan rows
     scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
     scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
-    gradient_evaluations: int = 0
+    njev: int = 0  #: gradients of ζ the tracing took
 
     @property
     def points(self) -> list[CurvePoint]:
         return [p for branch in self.branches for p in branch]
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "target": self.target,
-            "aspect": list(self.aspect),
-            "area": math.pi * self.product,
-            "branches": len(self.branches),
-            "gradient_evaluations": self.gradient_evaluations,
-            "points": [p.to_json() for p in self.points],
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "target",
+        "aspect",
+        ("area", lambda c: math.pi * c.product),
+        ("branches", lambda c: len(c.branches)),
+        ("gradient_evaluations", "njev"),
+        "points",
+    )
 
 
 #: what a loop search found, in the order of how much it has to give
@@ -224,16 +221,15 @@ class Selection:
             f"; {start}" if self.outcome == "singular" else ""
         )
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "select": self.mode,
-            "outcome": self.outcome,
-            "summary": self.summary,
-            "success": self.success,
-            "message": self.message,
-            "start_clearance": self.start_clearance,
-            "best_ellipse_clearance": self.best_ellipse_clearance,
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        ("select", "mode"),
+        "outcome",
+        "summary",
+        "success",
+        "message",
+        "start_clearance",
+        "best_ellipse_clearance",
+    )
 
 
 @dataclass(frozen=True)
@@ -245,9 +241,11 @@ class ReferenceLoop:
     check: LoopCheck
     net_turn: float | None = None  #: rad per cycle, ζ + L0 ∫ dt/I with angular momentum (else None)
 
-    def to_json(self) -> dict[str, Any]:
-        extra = {} if self.net_turn is None else {"net_turn": self.net_turn}
-        return {**loop_json(self.loop, self.zeta), **extra, "check": self.check.to_json()}
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        (SPREAD, lambda r: loop_json(r.loop, r.zeta)),
+        ("net_turn", lambda r: OMIT if r.net_turn is None else r.net_turn),
+        "check",
+    )
 
 
 @dataclass
@@ -276,27 +274,35 @@ class SearchStage:
             return self.result.loop if self.result.success else None
         return self.selection.loop if self.selection.runnable else None
 
-    def to_json(self) -> dict[str, Any]:
-        first = self.result.to_json()
-        out = {k: first[k] for k in ("method", "family", "initial", "tolerance", "area")}
-        out["first"] = first
-        if self.selection is not None:
-            sel = self.selection
-            out.update(sel.to_json())
-            if sel.runnable:
-                out["converged"] = {**loop_json(sel.loop, sel.zeta), "clearance": sel.clearance}
-                out["check"] = sel.check.to_json()
-            else:  # no loop to run: no numbers, never the initial or last-tried loop's
-                out["converged"] = {**empty_loop_json(sel.loop), "clearance": None}
-                out["check"] = dict.fromkeys(sel.check.to_json())
-        out["zeta_surface"] = self.zeta_surface
-        if self.curve is not None:
-            out["curve"] = self.curve.to_json()
-        if self.alternative is not None:
-            out["alternative"] = self.alternative.to_json()
-        if self.reference is not None:
-            out["reference"] = self.reference.to_json()
-        return out
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        ("method", lambda st: st.result.method),
+        ("family", lambda st: st.result.loop.family),
+        ("initial", lambda st: loop_json(st.result.initial_loop, st.result.initial_zeta)),
+        ("tolerance", lambda st: st.result.tolerance),
+        ("area", lambda st: st.result.area),
+        ("first", "result"),
+        (SPREAD, present("selection")),
+        ("converged", lambda st: OMIT if st.selection is None else _selected_loop_json(st.selection)),
+        ("check", lambda st: OMIT if st.selection is None else _selected_check_json(st.selection)),
+        "zeta_surface",
+        ("curve", present("curve")),
+        ("alternative", present("alternative")),
+        ("reference", present("reference")),
+    )
+
+
+def _selected_loop_json(selection: Selection) -> dict[str, Any]:
+    """The selected loop with its clearance; where there is no loop to run, its keys with no numbers
+    (never the initial or the last-tried loop's)."""
+    if selection.runnable:
+        return {**loop_json(selection.loop, selection.zeta), "clearance": selection.clearance}
+    return {**empty_loop_json(selection.loop), "clearance": None}
+
+
+def _selected_check_json(selection: Selection) -> dict[str, Any]:
+    """The selected loop's check; its keys with no values where there is no loop to run."""
+    check = to_json(selection.check)
+    return check if selection.runnable else dict.fromkeys(check)
 
 
 @dataclass(frozen=True)

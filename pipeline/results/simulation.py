@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from ..loops.family import PlaneLoop
+from .serialize import OMIT, SPREAD, Entry, present
 from .trajectory import Trajectory
 
 
@@ -22,7 +23,7 @@ class CycleSimulationResult:
     trajectory: Trajectory
     theta0_change_per_cycle: np.ndarray  #: (cycles,) rad
     ee_closure_per_cycle: np.ndarray  #: (cycles,) m
-    rhs_evaluations: int  #: right-hand sides, quadrature nodes, or MuJoCo steps
+    nfev: int  #: right-hand sides, quadrature nodes, or MuJoCo steps
     integrator: str
     geometric_per_cycle: float | None = None  #: rad, ζ of the loop (with angular momentum only)
     dynamic_per_cycle: float | None = None  #: rad, L0 ∫ dt/I over a cycle (with angular momentum only)
@@ -40,26 +41,21 @@ class CycleSimulationResult:
         """Mean end-effector closure error per cycle, m."""
         return float(np.mean(self.ee_closure_per_cycle))
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
-            "ee_drift_per_cycle": self.ee_drift_per_cycle,
-            "max_momentum": self.trajectory.max_momentum,
-            "max_com_drift": self.trajectory.max_com_drift,
-            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
-            "ee_closure_per_cycle": self.ee_closure_per_cycle.tolist(),
-            "integrator": self.integrator,
-            **(
-                {}
-                if self.dynamic_per_cycle is None
-                else {"geometric_per_cycle": self.geometric_per_cycle, "dynamic_per_cycle": self.dynamic_per_cycle}
-            ),
-            **(
-                {}
-                if self.max_joint_error is None
-                else {"max_joint_error": self.max_joint_error, "peak_torque": list(self.peak_torque or ())}
-            ),
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "theta0_drift_per_cycle",
+        "ee_drift_per_cycle",
+        ("max_momentum", lambda r: r.trajectory.max_momentum),
+        ("max_com_drift", lambda r: r.trajectory.max_com_drift),
+        "theta0_change_per_cycle",
+        "ee_closure_per_cycle",
+        "integrator",
+        # with angular momentum only
+        ("geometric_per_cycle", lambda r: OMIT if r.dynamic_per_cycle is None else r.geometric_per_cycle),
+        ("dynamic_per_cycle", present("dynamic_per_cycle")),
+        # a plant driven by torques only
+        ("max_joint_error", present("max_joint_error")),
+        ("peak_torque", lambda r: OMIT if r.max_joint_error is None else list(r.peak_torque or ())),
+    )
 
 
 @dataclass
@@ -73,10 +69,9 @@ class SimulationStage:
     period: float
     engine: str = "kinematic"  #: "kinematic" or "mujoco"
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "cycles": self.cycles,
-            "period": self.period,
-            "engine": self.engine,
-            **{r.name: r.to_json() for r in self.runs},
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "cycles",
+        "period",
+        "engine",
+        (SPREAD, lambda st: {r.name: r for r in st.runs}),
+    )

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from .correction import SecantCorrection
+from .serialize import OMIT, SPREAD, Entry, present
 from .trajectory import Trajectory
 
 
@@ -28,8 +29,7 @@ class SingularityStop:
             f" rad, θ0 = {self.theta0:.4f} rad (|{self.label}| fell to {abs(self.margin):g})"
         )
 
-    def to_json(self) -> dict[str, Any]:
-        return {"t": self.t, "theta0": self.theta0, "theta": list(self.theta), "margin": self.margin}
+    JSON: ClassVar[tuple[Entry, ...]] = ("t", "theta0", "theta", "margin")
 
 
 @dataclass
@@ -49,7 +49,7 @@ class TrackingResult:
     state_per_cycle: np.ndarray  #: (cycles + 1, n + 1) θ0, θ at the start of each cycle
     min_singularity_margin: float  #: smallest |margin| at the samples (m²/rad² or m/rad)
     stop: SingularityStop | None  #: where a dynamic singularity stopped the motion
-    rhs_evaluations: int
+    nfev: int  #: right-hand sides of the motion's ODE
     correction: SecantCorrection | None = None  #: the repetitive law's cycle-to-cycle correction
     end_effector: str | None = None  #: the end effector that tracked the path (None: the arm has one)
     end_effector_index: int = 0  #: its index among the arm's end effectors (the trajectory's end_effectors)
@@ -71,31 +71,29 @@ class TrackingResult:
     def max_tracking_error(self) -> float:
         return float(np.max(self.tracking_error))
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "law": self.law,
-            "success": self.success,
-            "message": self.message,
-            "cycles": self.cycles,
-            "gain": self.gain,
-            "joint_drift": self.joint_drift.tolist(),
-            "max_tracking_error": self.max_tracking_error,
-            "min_singularity_margin": self.min_singularity_margin,
-            "max_momentum": self.trajectory.max_momentum,
-            "state_per_cycle": self.state_per_cycle.tolist(),
-            "stop": None if self.stop is None else self.stop.to_json(),
-            "theta0_change_per_cycle": self.theta0_change_per_cycle.tolist(),
-            "correction": None if self.correction is None else self.correction.to_json(),
-        } | ({} if self.end_effector is None else self._task_json())
-
-    def _task_json(self) -> dict[str, Any]:
-        """Which end effector tracked, which were held, and what min_singularity_margin measures (the task's
-        rows of J_G, not the whole stack)."""
-        return {
-            "end_effector": self.end_effector,
-            "held": list(self.held),
-            "singularity_margin": {"quantity": self.margin_quantity, "unit": self.margin_unit},
-        }
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "law",
+        "success",
+        "message",
+        "cycles",
+        "gain",
+        "joint_drift",
+        "max_tracking_error",
+        "min_singularity_margin",
+        ("max_momentum", lambda t: t.trajectory.max_momentum),
+        "state_per_cycle",
+        "stop",
+        "theta0_change_per_cycle",
+        "correction",
+        # a multi-frame arm: which end effector tracked, which were held, and what
+        # min_singularity_margin measures (the task's rows of J_G, not the whole stack)
+        ("end_effector", present("end_effector")),
+        ("held", lambda t: OMIT if t.end_effector is None else t.held),
+        (
+            "singularity_margin",
+            lambda t: OMIT if t.end_effector is None else {"quantity": t.margin_quantity, "unit": t.margin_unit},
+        ),
+    )
 
 
 @dataclass
@@ -114,11 +112,9 @@ class TrackingStage:
     def runs(self) -> list[TrackingResult]:
         return [t for t in (self.c_w, self.pseudoinverse, self.circle) if t is not None]
 
-    def to_json(self) -> dict[str, Any]:
-        out = self.c_w.to_json()
-        if self.start is not None:
-            out["start"] = list(self.start)
-        for key, run in (("pseudoinverse", self.pseudoinverse), ("circle", self.circle)):
-            if run is not None:
-                out[key] = run.to_json()
-        return out
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        (SPREAD, "c_w"),
+        ("start", present("start")),
+        ("pseudoinverse", present("pseudoinverse")),
+        ("circle", present("circle")),
+    )

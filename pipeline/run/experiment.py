@@ -175,8 +175,8 @@ def stage_search(
     stage.zeta_surface = zeta_surface(arm, selection.loop)
     named = ", ".join(f"{k} = {v:.5f}" for k, v in selection.loop.describe().items() if isinstance(v, float))
     first = (
-        f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.iterations} "
-        f"iterations, {result.zeta_evaluations} ζ evaluations"
+        f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.nit} "
+        f"iterations, {result.nfev} ζ evaluations"
     )
     traced = (
         ""

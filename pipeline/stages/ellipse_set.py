@@ -165,7 +165,7 @@ class ZetaSet:
         lo, hi = settings.aspect
         self.u_range = (0.5 * math.log(self.product / hi), 0.5 * math.log(self.product / lo))
         self.target, self.tol = settings.target_zeta, settings.tolerance
-        self.gradients = 0
+        self.njev = 0  #: gradient evaluations
 
     def loop(self, x: np.ndarray) -> EllipseLoop:
         return self.family.loop(self.chart.params(x))
@@ -175,7 +175,7 @@ class ZetaSet:
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
-        self.gradients += 1
+        self.njev += 1
         _, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, GRADIENT_NODES)
         return gradient @ self.chart.jacobian(x)
 
@@ -517,5 +517,5 @@ def trace_zeta_curve(
         traced += [x for x, _ in xs]
         index = len(curve.branches)
         curve.branches.append(tracer.points(xs, [index] * len(xs)))
-    curve.gradient_evaluations = tracer.gradients
+    curve.njev = tracer.njev
     return curve

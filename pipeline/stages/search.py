@@ -93,22 +93,22 @@ class Objective:
     ):
         self.arm, self.family, self.chart, self.nodes, self.target = arm, family, chart, nodes, target
         self.turn = turn
-        self.count = 0
-        self.gradients = 0
+        self.nfev = 0  #: ζ evaluations
+        self.njev = 0  #: gradient evaluations
         self.iterates = SearchIterates()
 
     def record(self, x: np.ndarray, residual: float) -> None:
-        self.iterates.add(self.chart.params(x), residual + self.target, self.count)
+        self.iterates.add(self.chart.params(x), residual + self.target, self.nfev)
 
     def zeta(self, x: np.ndarray) -> float:
         """ζ(x) − target (one evaluation counted)."""
-        self.count += 1
+        self.nfev += 1
         return self.zeta_at(x)
 
     def gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """ζ(x) − target and ∇_x ζ (one evaluation and one gradient counted)."""
-        self.count += 1
-        self.gradients += 1
+        self.nfev += 1
+        self.njev += 1
         return self.gradient_at(x)
 
     def zeta_at(self, x: np.ndarray) -> float:
@@ -227,8 +227,8 @@ def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Reque
     a block of starts answers the requests of all of them together and replays the lines step by step
     (:mod:`pipeline.stages.search_block`)."""
     x = z.chart.x0.copy()
-    z.count += 1
-    z.gradients += 1
+    z.nfev += 1
+    z.njev += 1
     zeta, grad = yield ("gradient", x)
     z.record(x, zeta)
     if abs(zeta) <= s.tolerance:
@@ -245,7 +245,7 @@ def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Reque
         steps += iterations
         if converged:
             x = x + root * direction
-            z.count += 1
+            z.nfev += 1
             zeta = yield ("zeta", x)
             z.record(x, zeta)
             if abs(zeta) <= s.tolerance:
@@ -347,9 +347,9 @@ def search_result(
         loop=loop,
         initial_zeta=z.iterates.zeta[0],
         zeta=zeta,
-        iterations=int(outcome.iterations),
-        zeta_evaluations=z.count,
-        gradient_evaluations=z.gradients,
+        nit=int(outcome.iterations),
+        nfev=z.nfev,
+        njev=z.njev,
         tolerance=settings.tolerance,
         initial_check=initial_check,
         check=check,

@@ -50,8 +50,8 @@ def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter
             x = x0 + p0 * direction
             if not z.chart.valid(x):
                 raise FloatingPointError(COLLAPSED)
-            z.count += 1
-            z.gradients += 1
+            z.nfev += 1
+            z.njev += 1
             zeta, grad = yield ("gradient", x)
             evaluated[p0] = (x, zeta, grad)
             z.record(x, zeta)

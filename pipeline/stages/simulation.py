@@ -121,7 +121,7 @@ def cycles_of(
         trajectory=trajectory,
         theta0_change_per_cycle=np.diff(trajectory.base[ends, 2]),
         ee_closure_per_cycle=np.linalg.norm(np.diff(trajectory.end_effector[ends], axis=0), axis=1),
-        rhs_evaluations=evaluations,
+        nfev=evaluations,
         integrator=integrator,
         **parts,
     )

@@ -323,7 +323,7 @@ def track(
         state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
         min_singularity_margin=float(np.min(np.abs(margins))),
         stop=stop,
-        rhs_evaluations=int(sum(s.nfev for s in segments)),
+        nfev=int(sum(s.nfev for s in segments)),
         correction=correction,
         end_effector=arm.end_effectors[task.tracked] if len(arm.end_effectors) > 1 else None,
         end_effector_index=task.tracked,

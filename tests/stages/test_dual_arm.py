@@ -12,6 +12,7 @@ from pipeline.cli import main
 from pipeline.errors import SpecError
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.motion.paths import Circle
+from pipeline.results.serialize import to_json
 from pipeline.run.spec import check_urdfs, load_spec
 from pipeline.settings import TrackingSettings
 from pipeline.stages.tracking import track
@@ -61,12 +62,12 @@ def test_a_held_tool_stays_where_it_is(dual):
     tools = held.trajectory.end_effectors
     assert np.max(np.linalg.norm(tools[:, 1] - tools[0, 1], axis=1)) < 1e-9  # the left tool does not move
     assert held.max_tracking_error < 1e-9  # and the right one follows the circle
-    assert held.to_json()["held"] == ["left_tool"]
-    assert held.to_json()["singularity_margin"]["quantity"] == "det J_G"  # 4 rows, 4 joints
+    assert to_json(held)["held"] == ["left_tool"]
+    assert to_json(held)["singularity_margin"]["quantity"] == "det J_G"  # 4 rows, 4 joints
     free = track(dual, _circle(dual), START, np.zeros(3), TrackingSettings(cycles=1, samples_per_cycle=40), "circle")
     moved = np.max(np.linalg.norm(free.trajectory.end_effectors[:, 1] - tools[0, 1], axis=1))
     assert moved > 1e-3  # free, the pseudoinverse moves the left tool too
-    assert free.to_json()["singularity_margin"]["quantity"] == "σ_min(J_G)"
+    assert to_json(free)["singularity_margin"]["quantity"] == "σ_min(J_G)"
 
 
 def test_joint_names_in_the_loop_plane(tmp_path):

@@ -16,6 +16,7 @@ from pipeline.cli import main
 from pipeline.loops import EllipseLoop
 from pipeline.model.arm import FreeFloatingArm
 from pipeline.model.mjcf import mjcf_xml
+from pipeline.results.serialize import to_json
 from pipeline.settings import SimulationSettings
 from pipeline.stages.dynamics import Controller, MujocoArm, simulate_dynamic_cycles
 from pipeline.stages.search import search_loop
@@ -173,4 +174,4 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     assert max(result.open_loop.peak_torque) == 200.0  # the limit holds the torque ...
     assert abs(result.open_loop.theta0_drift_per_cycle - exact) > 1e-5  # ... and with friction changes the turn
     assert result.success and abs(result.theta0_drift_per_cycle) <= 1e-8  # ... and the correction still removes it
-    assert result.to_json()["engine"] == "mujoco"
+    assert to_json(result)["engine"] == "mujoco"

@@ -17,6 +17,7 @@ from pipeline.model.arm import FreeFloatingArm
 from pipeline.motion.net_turn import NetTurn
 from pipeline.motion.paths import LoopImage
 from pipeline.motion.trajectory import timing_law
+from pipeline.results.serialize import to_json
 from pipeline.settings import SearchSettings, SimulationSettings, TrackingSettings
 from pipeline.stages.ellipse_set import trace_zeta_curve
 from pipeline.stages.search import search_loop
@@ -80,7 +81,7 @@ def test_the_dynamic_part_is_linear_in_the_momentum_and_vanishes_with_it(paper):
     still = simulate_cycles(paper, ELLIPSE_I, settings=SimulationSettings(cycles=1))
     tiny = simulate_cycles(paper, ELLIPSE_I, settings=SimulationSettings(cycles=1), momentum=1e-12)
     assert tiny.theta0_change_per_cycle[0] == pytest.approx(still.theta0_change_per_cycle[0], abs=1e-13)
-    assert still.dynamic_per_cycle is None and "dynamic_per_cycle" not in still.to_json()
+    assert still.dynamic_per_cycle is None and "dynamic_per_cycle" not in to_json(still)
 
 
 def test_the_search_finds_a_loop_whose_net_turn_cancels_the_spin(paper):

@@ -28,7 +28,7 @@ def test_search_reaches_a_holonomic_loop(paper_arm, searches, method):
     assert r.loop.a * r.loop.b == pytest.approx(0.1, rel=1e-12)  # the note's constraint a db + b da = 0
     assert r.check.encloses_curvature_zero and r.initial_check.encloses_curvature_zero
     assert not r.check.crosses_singularity and r.check.singularity_margin > 1e-3
-    assert len(r.iterates.zeta) >= 2 and r.iterates.evaluations[-1] <= r.zeta_evaluations
+    assert len(r.iterates.zeta) >= 2 and r.iterates.evaluations[-1] <= r.nfev
     assert r.iterates.zeta[0] == pytest.approx(zeta_line(paper_arm, ELLIPSE_I), abs=1e-16)
 
 
@@ -41,7 +41,7 @@ def test_both_methods_end_on_the_zeta_zero_curve_of_the_note(searches):
 
 
 def test_fast_search_uses_many_times_fewer_evaluations(searches):
-    assert searches["steepest-descent"].zeta_evaluations >= 50 * searches["newton"].zeta_evaluations
+    assert searches["steepest-descent"].nfev >= 50 * searches["newton"].nfev
 
 
 def test_a_fourier_search_keeps_the_area_and_reaches_zeta_zero(paper_arm):
@@ -67,7 +67,7 @@ def test_newton_restarts_when_its_line_holds_no_root(tmp_path):
     loop = EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)
     found = search_loop(arm, loop)
     assert found.success and abs(found.zeta) <= 1e-10
-    assert LINE_STEPS < found.iterations <= 3 * LINE_STEPS  # the first line ran out, a second one converged
+    assert LINE_STEPS < found.nit <= 3 * LINE_STEPS  # the first line ran out, a second one converged
     assert zeta_line(arm, found.loop) == pytest.approx(0.0, abs=1e-10)
     capped = search_loop(arm, loop, SearchSettings(max_iterations=LINE_STEPS))
     assert not capped.success and f"no convergence in {LINE_STEPS} Newton steps" in capped.message

@@ -1,0 +1,74 @@
+"""results.json from result objects: one serializer, :func:`to_json`, for every result.
+
+A result class lists what results.json holds of it in its ``JSON`` class attribute, in order. An
+entry is an attribute's name (a field or a property; the key is the name) or a pair (key, how),
+``how`` an attribute's name or a function of the result. An entry whose value is :data:`OMIT` is
+left out: a key that only some results have (the angular momentum's parts, a multi-frame arm's
+task). The key :data:`SPREAD` writes a dict's (or a result's) keys in its place (a loop's
+parameters, named by its family). :func:`present` writes an optional attribute only where it is not
+None. Values are written one way everywhere (:func:`plain`): a result by its own entries, numpy
+arrays, tuples and lists as lists, dicts key by key, numpy numbers as Python numbers, None as null.
+
+Counts follow scipy's ``OptimizeResult`` in the objects (``nit`` iterations, ``nfev`` evaluations
+of the function, ``njev`` of its gradient) and keep their documented results.json keys
+(``iterations``, ``zeta_evaluations``, ``gradient_evaluations``), mapped in the entries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+
+class _Omit:
+    def __repr__(self) -> str:
+        return "OMIT"
+
+
+OMIT = _Omit()  #: an entry's value that leaves its key out
+SPREAD = "**"  #: an entry's key that writes its value's keys (a dict) in its place
+
+#: an entry of a class's ``JSON``: an attribute's name, or (key, attribute's name or function of the result)
+Entry = str | tuple[str, str | Callable[[Any], Any]]
+
+
+def to_json(result: Any) -> dict[str, Any]:
+    """The results.json fragment of a result: its class's ``JSON`` entries, in order."""
+    out: dict[str, Any] = {}
+    for entry in type(result).JSON:
+        key, how = (entry, entry) if isinstance(entry, str) else entry
+        value = getattr(result, how) if isinstance(how, str) else how(result)
+        if value is OMIT:
+            continue
+        if key == SPREAD:
+            out.update(plain(value))
+        else:
+            out[key] = plain(value)
+    return out
+
+
+def present(name: str) -> Callable[[Any], Any]:
+    """An entry's ``how`` for an optional attribute: its value, or :data:`OMIT` where it is None."""
+
+    def value(result: Any) -> Any:
+        v = getattr(result, name)
+        return OMIT if v is None else v
+
+    return value
+
+
+def plain(value: Any) -> Any:
+    """A value as JSON holds it (see the module doc)."""
+    if hasattr(type(value), "JSON"):
+        return to_json(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
