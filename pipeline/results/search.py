@@ -308,8 +308,12 @@ def _selected_check_json(selection: Selection) -> dict[str, Any]:
 @dataclass(frozen=True)
 class Searched:
     """What a block of starts computed for one start's search stage (:mod:`pipeline.sweep.block`): the
-    first root, the traced set (None where the stage traces none) and the start's clearance [rad]."""
+    first root, the traced set (None where the stage traces none), the start's clearance [rad], and
+    the selection and ζ of the selected loop by the surface integral [rad] where the block made them
+    (None: the stage makes them)."""
 
     first: LoopSearchResult
     curve: ZetaCurve | None
     start_clearance: float
+    selection: Selection | None = None
+    zeta_surface: float | None = None

@@ -16,6 +16,8 @@ of the function, ``njev`` of its gradient) and keep their documented results.jso
 
 from __future__ import annotations
 
+import functools
+import operator
 from collections.abc import Callable
 from typing import Any
 
@@ -37,9 +39,8 @@ Entry = str | tuple[str, str | Callable[[Any], Any]]
 def to_json(result: Any) -> dict[str, Any]:
     """The results.json fragment of a result: its class's ``JSON`` entries, in order."""
     out: dict[str, Any] = {}
-    for entry in type(result).JSON:
-        key, how = (entry, entry) if isinstance(entry, str) else entry
-        value = getattr(result, how) if isinstance(how, str) else how(result)
+    for key, get in _entries(type(result)):  # type: ignore[arg-type]
+        value = get(result)
         if value is OMIT:
             continue
         if key == SPREAD:
@@ -47,6 +48,16 @@ def to_json(result: Any) -> dict[str, Any]:
         else:
             out[key] = plain(value)
     return out
+
+
+@functools.cache
+def _entries(cls: type) -> tuple[tuple[str, Callable[[Any], Any]], ...]:
+    """A class's ``JSON`` entries as (key, getter), read once per class."""
+    out = []
+    for entry in cls.JSON:  # type: ignore[attr-defined]
+        key, how = (entry, entry) if isinstance(entry, str) else entry
+        out.append((key, operator.attrgetter(how) if isinstance(how, str) else how))
+    return tuple(out)
 
 
 def present(name: str) -> Callable[[Any], Any]:
@@ -61,7 +72,12 @@ def present(name: str) -> Callable[[Any], Any]:
 
 def plain(value: Any) -> Any:
     """A value as JSON holds it (see the module doc)."""
-    if hasattr(type(value), "JSON"):
+    kind = type(value)
+    if kind in _AS_THEY_ARE:
+        return value
+    if kind is list or kind is tuple:
+        return [plain(v) for v in value]
+    if hasattr(kind, "JSON"):
         return to_json(value)
     if isinstance(value, np.ndarray):
         return value.tolist()
@@ -72,3 +88,6 @@ def plain(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+_AS_THEY_ARE = frozenset({float, int, str, bool, type(None)})  #: JSON's own types, written as they are

@@ -140,9 +140,9 @@ def stage_search(
     """The first root from ``initial_loop``, the other method for comparison, the traced ζ = target set
     and the selected loop; a search with no loop to run ends the run (``NoLoopFound``) after its record.
 
-    ``searched``: the first root, the traced set and the start's clearance, already computed for this
-    spec (a block of an atlas's starts searched together, :mod:`pipeline.sweep.block`); the rest of the
-    stage is the same."""
+    ``searched``: the first root, the traced set and the start's clearance, and maybe the selection and
+    its ζ by the surface integral, already computed for this spec (a block of an atlas's starts searched
+    together, :mod:`pipeline.sweep.block`); the rest of the stage is the same."""
     s = spec.search
     turn = net_turn(spec, arm)
     result = search_loop(arm, initial_loop, s, turn=turn) if searched is None else searched.first
@@ -166,13 +166,18 @@ def stage_search(
             seeds = [result.loop] if result.success and ellipse is initial_loop else []
             stage.curve = trace_zeta_curve(arm, ellipse, s, seeds, turn)
         start = None if searched is None else searched.start_clearance
-        selection = stage.selection = select_loop(arm, initial_loop, result, stage.curve, s, turn, start)
+        selection = stage.selection = (
+            searched.selection
+            if searched is not None and searched.selection is not None
+            else select_loop(arm, initial_loop, result, stage.curve, s, turn, start)
+        )
     except PipelineError as exc:  # the first root is a result even when what follows it fails
         return StageRun(stage, str(exc), exc)
     if not selection.runnable:
         summary = f"loop search: {selection.summary}"
         return StageRun(stage, summary, NoLoopFound(selection.outcome, summary))
-    stage.zeta_surface = zeta_surface(arm, selection.loop)
+    known = None if searched is None else searched.zeta_surface
+    stage.zeta_surface = zeta_surface(arm, selection.loop) if known is None else known
     named = ", ".join(f"{k} = {v:.5f}" for k, v in selection.loop.describe().items() if isinstance(v, float))
     first = (
         f"{result.method}: ζ {result.initial_zeta:.4e} → {result.zeta:.2e} rad in {result.nit} "

@@ -68,16 +68,30 @@ def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter
     return False, p0, maxiter, direction, evaluated
 
 
-def _answer(arm: FreeFloatingArm, requests: list[tuple[Objective, Request]]) -> list[Any]:
-    """The answers to requests of many starts: their loops' nodes in one pass, one connection call
-    for all, one curvature call for those that need ∇ζ, and the boundary flux of all of them at once
-    (the numbers of :func:`~pipeline.loops.zeta.zeta_gradient` and ``zeta_line``, loop by loop)."""
-    t = np.arange(LINE_NODES) / LINE_NODES
+def loop_zetas(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int = LINE_NODES) -> np.ndarray:
+    """ζ (R,) [rad] of loops in one plane by the trapezoid rule on ``nodes`` nodes, one model call: the
+    numbers of :func:`~pipeline.loops.zeta.zeta_line`, loop by loop."""
+    return _line_sums(arm, loops, nodes)[-1]
+
+
+def _line_sums(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int) -> tuple[np.ndarray, ...]:
+    """t (N,), the loops' nodes θ (R, N, n), tangents (R, N, 2) and ζ (R,)."""
+    t = np.arange(nodes) / nodes
+    theta, tangent = points_of(loops, t), plane_tangents_of(loops, t)
+    zeta = np.mean(np.sum(arm.connection(theta)[..., list(loops[0].plane)] * tangent, axis=-1), axis=-1)
+    return t, theta, tangent, zeta
+
+
+def answers(arm: FreeFloatingArm, requests: Sequence[tuple[Any, Request]], nodes: int = LINE_NODES) -> list[Any]:
+    """The answers to requests of many starts (each an :class:`~pipeline.stages.search.Objective`, or
+    anything with its ``chart``, ``family`` and ``target``): their loops' ``nodes`` nodes in one pass, one
+    connection call for all, one curvature call for those that need ∇ζ, and the boundary flux of all
+    of them at once (the numbers of :func:`~pipeline.loops.zeta.zeta_gradient` and ``zeta_line``, loop
+    by loop)."""
     params = [z.chart.params(x) for z, (_, x) in requests]
     loops = [z.family.loop(p) for (z, _), p in zip(requests, params)]
-    theta, tangent = points_of(loops, t), plane_tangents_of(loops, t)  # (R, N, n), (R, N, 2)
+    t, theta, tangent, zeta = _line_sums(arm, loops, nodes)
     p, q = loops[0].plane
-    zeta = np.mean(np.sum(arm.connection(theta)[..., [p, q]] * tangent, axis=-1), axis=-1)
     wants = np.array([kind == "gradient" for _, (kind, _) in requests])
     flux = None
     if wants.any():
@@ -86,16 +100,16 @@ def _answer(arm: FreeFloatingArm, requests: list[tuple[Objective, Request]]) -> 
         d = ellipse_derivatives(a, b, phi, t)  # (W, 3, N, 2)
         w_tangent = tangent[wants][:, None]
         flux = np.mean(f * (d[..., 0] * w_tangent[..., 1] - d[..., 1] * w_tangent[..., 0]), axis=-1)
-    answers: list[Any] = []
+    out: list[Any] = []
     row = 0
     for k, (z, (kind, x)) in enumerate(requests):
         if kind == "zeta":
-            answers.append(float(zeta[k]) - z.target)
+            out.append(float(zeta[k]) - z.target)
             continue
         assert flux is not None
-        answers.append((float(zeta[k]) - z.target, flux[row] @ z.chart.jacobian(x)))
+        out.append((float(zeta[k]) - z.target, flux[row] @ z.chart.jacobian(x)))
         row += 1
-    return answers
+    return out
 
 
 def search_block(
@@ -116,8 +130,8 @@ def search_block(
     outcomes: dict[int, Outcome] = {}
     while pending:
         order = sorted(pending)
-        answers = _answer(arm, [(objectives[k], pending[k]) for k in order])
-        for k, answer in zip(order, answers):
+        got = answers(arm, [(objectives[k], pending[k]) for k in order])
+        for k, answer in zip(order, got):
             try:
                 pending[k] = steps[k].send(answer)
             except StopIteration as stop:

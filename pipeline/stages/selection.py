@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -124,6 +125,17 @@ def first_outcome(first: LoopSearchResult, settings: SearchSettings) -> str:
     return outcome_of(first.check, settings)
 
 
+@dataclass(frozen=True)
+class Polish:
+    """A selection still to be finished: the traced point x of ``zset`` to polish onto the set, and
+    what the selected loop will say of itself (:func:`finish`)."""
+
+    zset: ZetaSet
+    x: np.ndarray  #: chart coordinates (ln a, φ)
+    mode: str
+    message: str
+
+
 def select_loop(
     arm: FreeFloatingArm,
     initial: PlaneLoop,
@@ -136,6 +148,28 @@ def select_loop(
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
     angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.motion.net_turn`).
     ``start``: the start's clearance [rad], where it is known already."""
+    chosen = choose_loop(arm, initial, first, curve, settings, turn, start)
+    return chosen if isinstance(chosen, Selection) else finish(arm, chosen, settings, start)
+
+
+def finish(arm: FreeFloatingArm, chosen: Polish, settings: SearchSettings, start: float | None = None) -> Selection:
+    """The selection of a chosen traced point: polished onto the set (Newton steps along ∇ζ), then checked."""
+    zset = chosen.zset
+    loop = zset.loop(zset.polish(chosen.x))
+    return evaluate(arm, loop, chosen.mode, chosen.message, settings, turn=zset.turn, start=start)
+
+
+def choose_loop(
+    arm: FreeFloatingArm,
+    initial: PlaneLoop,
+    first: LoopSearchResult,
+    curve: ZetaCurve | None,
+    settings: SearchSettings,
+    turn: NetTurn | None = None,
+    start: float | None = None,
+) -> Selection | Polish:
+    """:func:`select_loop` up to the polish: the selection where it needs none (the first root, no loop,
+    the optimal one), else the traced point to polish (:class:`Polish`)."""
     if settings.select == "optimal":
         return select_optimal(arm, initial, first, curve, settings, turn)
     if settings.select == "first" or curve is None:
@@ -194,8 +228,7 @@ def select_loop(
     zset = ZetaSet(arm, initial, settings, turn)
     if settings.select == "safest" or not safe:
         best = max(usable, key=lambda p: p.clearance)
-        loop = zset.loop(zset.polish(best.x))
-        return evaluate(arm, loop, settings.select, f"the safest of {described}", settings, turn=turn, start=start)
+        return Polish(zset, best.x, settings.select, f"the safest of {described}")
     nearest = min(safe, key=lambda p: chart_distance(p.x, x0))
     branch = curve.branches[nearest.branch]
     k = branch.index(nearest)
@@ -207,16 +240,12 @@ def select_loop(
             and chart_distance(branch[j].x, x0) < chart_distance(nearest.x, x0)
         ):
             x = _bisect_to_safe_edge(zset, nearest, branch[j], settings)
-    chosen = evaluate(
-        arm,
-        zset.loop(zset.polish(x)),
+    return Polish(
+        zset,
+        x,
         "nearest",
         f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
-        settings,
-        turn=turn,
-        start=start,
     )
-    return chosen
 
 
 def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:

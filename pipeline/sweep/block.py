@@ -92,9 +92,47 @@ def _block(
         firsts = search_block(arm, initials, settings)
         curves = trace_scan_block(arm, initials, settings) if traces(settings, initials[0]) else [None] * len(specs)
         clearances = start_clearances(arm, np.array([spec.theta for spec in specs], float), specs[0].plane)
+        selections, surfaces = _selections(arm, initials, firsts, curves, clearances, settings)
     except Exception:  # a start that raises: every task on its own, so that each says what it is
         return None
     return [
-        task_row(spec, stages, Searched(first, curve, clearance), arm)
-        for spec, first, curve, clearance in zip(specs, firsts, curves, clearances)
+        task_row(spec, stages, Searched(first, curve, clearance, selection, surface), arm)
+        for spec, first, curve, clearance, selection, surface in zip(
+            specs, firsts, curves, clearances, selections, surfaces
+        )
     ]
+
+
+def _selections(
+    arm: Any,
+    initials: Sequence[EllipseLoop],
+    firsts: Sequence[Any],
+    curves: Sequence[Any],
+    clearances: Sequence[float],
+    settings: Any,
+) -> tuple[list[Any], list[float | None]]:
+    """Each start's selection (None where choosing raises: the task's own stage then says why) and ζ
+    of its selected loop by the surface integral (None where it has no loop to run), the polishes,
+    checks and surface integrals of the block's starts made together
+    (:mod:`pipeline.stages.selection_block`)."""
+    from ..model.plane_tables import shared_tables
+    from ..stages.selection import Polish, choose_loop
+    from ..stages.selection_block import finish_block, zeta_surfaces
+
+    chosen: list[Any] = []
+    for initial, first, curve, start in zip(initials, firsts, curves, clearances):
+        try:
+            chosen.append(choose_loop(arm, initial, first, curve, settings, None, start))
+        except PipelineError:
+            chosen.append(None)
+    polish = [k for k, c in enumerate(chosen) if isinstance(c, Polish)]
+    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
+    bound = None if tables is None else tables.gradient_bound
+    finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], bound)
+    for k, selection in zip(polish, finished):
+        chosen[k] = selection
+    runnable = [k for k, c in enumerate(chosen) if c is not None and c.runnable]
+    surfaces: list[float | None] = [None] * len(chosen)
+    for k, value in zip(runnable, zeta_surfaces(arm, [chosen[k].loop for k in runnable])):
+        surfaces[k] = value
+    return chosen, surfaces

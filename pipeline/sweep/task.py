@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -58,7 +59,6 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
     ``searched``: what a block computed for this spec's search stage
     (:class:`~pipeline.results.search.Searched`, :mod:`pipeline.sweep.block`; ``stages`` is then the
     search alone), with the block's ``arm`` (the spec's)."""
-    from ..records.results import check_finite
     from ..run.experiment import build, run_stages, stage_search
 
     try:
@@ -84,7 +84,22 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
         status, error = "failed", f"{type(exc).__name__}: {exc}"
     document = res.results(status, error)
     try:
-        check_finite(document)
-        return flatten(document)
+        return finite_row(document)
     except ValueError as exc:  # a non-finite number: not a row to keep as if it were fine
         return {"status": "failed", "error": f"results: {exc}"}
+
+
+def finite_row(document: dict[str, Any]) -> dict[str, Any]:
+    """:func:`flatten` of a results document whose every number is finite; else the ValueError of
+    :func:`~pipeline.records.results.check_finite`, which names the first one that is not. (The
+    lists' JSON text refuses NaN as it is written; the other numbers are looked at in the row.)"""
+    from ..records.results import check_finite
+
+    try:
+        row = flatten(document)
+        if all(math.isfinite(v) for v in row.values() if isinstance(v, float)):
+            return row
+    except ValueError:
+        pass
+    check_finite(document)  # names the number
+    raise ValueError("results: a number that is not finite")

@@ -199,3 +199,23 @@ def test_check_finite_names_the_first_number_that_is_not():
     ):
         with pytest.raises(ValueError, match=where + " is not a finite number"):
             check_finite(bad)
+
+
+def test_a_row_is_flat_and_finite_or_names_the_number():
+    """A sweep row: dotted keys, lists as JSON text; a NaN or an infinity anywhere, at the top, nested or
+    inside a list, is the ValueError that names it, never a row."""
+    import math
+
+    import numpy as np
+
+    from pipeline.sweep.task import finite_row
+
+    row = finite_row({"a": {"b": 1.5, "c": [1.0, 2.0]}, "d": None, "e": np.float64(3.0)})
+    assert row == {"a.b": 1.5, "a.c": "[1.0, 2.0]", "d": None, "e": 3.0}
+    for bad, where in (
+        ({"a": {"b": math.nan}}, r"results\.a\.b"),
+        ({"a": {"c": [1.0, {"d": -math.inf}]}}, r"results\.a\.c\[1\]\.d"),
+        ({"e": np.float64("inf")}, r"results\.e"),
+    ):
+        with pytest.raises(ValueError, match=where + " is not a finite number"):
+            finite_row(bad)

@@ -1,0 +1,86 @@
+r"""The selections of a block of starts finished together: polish, check, ζ by the surface integral.
+
+A start whose selection is a traced point (:class:`~pipeline.stages.selection.Polish`) is finished
+as :func:`~pipeline.stages.selection.finish` does it: Newton steps along ∇ζ while they shrink
+|ζ − target| (:meth:`~pipeline.stages.ellipse_set.ZetaSet.polish`), then ζ and the check of the
+polished loop. Here every step is one model call for all the block's starts still stepping, the
+checks are one call (:func:`~pipeline.stages.search.check_loops`) and so is ζ by the surface
+integral of F (:func:`zeta_surfaces`). The numbers are those of one start at a time (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..loops.family import SURFACE_NODES, PlaneLoop
+from ..model.arm import FreeFloatingArm
+from ..model.clearance import GradientBound
+from ..results.search import Selection
+from ..settings import SearchSettings
+from .ellipse_set import GRADIENT_NODES
+from .search import check_loops
+from .search_block import answers, loop_zetas
+from .selection import Polish, evaluate
+
+POLISH_STEPS = 4  #: at most, as :meth:`~pipeline.stages.ellipse_set.ZetaSet.polish`
+
+
+def polish_block(arm: FreeFloatingArm, chosen: Sequence[Polish], steps: int = POLISH_STEPS) -> list[np.ndarray]:
+    """:meth:`~pipeline.stages.ellipse_set.ZetaSet.polish` of every chosen point, in lockstep:
+    x ← x − (ζ − target) ∇ζ / |∇ζ|² while |ζ − target| shrinks."""
+    xs = [np.asarray(c.x, float) for c in chosen]
+    residual = answers(arm, [(c.zset, ("zeta", x)) for c, x in zip(chosen, xs)])
+    active = list(range(len(chosen)))
+    for _ in range(steps):
+        if not active:
+            break
+        grads = answers(arm, [(chosen[k].zset, ("gradient", xs[k])) for k in active], GRADIENT_NODES)
+        new = [xs[k] - residual[k] * g / float(g @ g) for k, (_, g) in zip(active, grads)]
+        new_residual = answers(arm, [(chosen[k].zset, ("zeta", x)) for k, x in zip(active, new)])
+        still = []
+        for k, x, r in zip(active, new, new_residual):
+            if abs(r) < abs(residual[k]):
+                xs[k], residual[k] = x, r
+                still.append(k)
+        active = still
+    return xs
+
+
+def finish_block(
+    arm: FreeFloatingArm,
+    chosen: Sequence[Polish],
+    settings: SearchSettings,
+    starts: Sequence[float],
+    bound: GradientBound | None = None,
+) -> list[Selection]:
+    """:func:`~pipeline.stages.selection.finish` of chosen points of one plane (no angular momentum),
+    with their starts' clearances [rad] (``bound``: the plane's margin gradient bound, if any)."""
+    if not chosen:
+        return []
+    loops = [c.zset.loop(x) for c, x in zip(chosen, polish_block(arm, chosen))]
+    zetas = loop_zetas(arm, loops)
+    checks = check_loops(arm, loops, bound)
+    return [
+        evaluate(arm, loop, c.mode, c.message, settings, zeta=float(z), check=check, start=start)
+        for c, loop, z, check, start in zip(chosen, loops, zetas, checks, starts)
+    ]
+
+
+def zeta_surfaces(
+    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: tuple[int, int] = SURFACE_NODES
+) -> list[float]:
+    """:func:`~pipeline.loops.zeta.zeta_surface` of loops in one plane: F at every loop's quadrature
+    points from one model call."""
+    if not loops:
+        return []
+    rules = [loop.surface_quadrature(nodes) for loop in loops]
+    p, q = loops[0].plane
+    f = arm.curvature_matrix(np.concatenate([points.reshape(-1, points.shape[-1]) for points, _ in rules]))
+    out, at = [], 0
+    for points, weights in rules:
+        size = int(np.prod(points.shape[:-1]))
+        out.append(float(np.sum(weights * f[at : at + size, p, q].reshape(points.shape[:-1]))))
+        at += size
+    return out
