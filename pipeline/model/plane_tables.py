@@ -1,11 +1,12 @@
-"""What a block of starts on one joint plane tabulates once: the plane's connection and the bound on
-the margin's gradient.
+"""What a block of starts on one joint plane tabulates once: the plane's connection and curvature,
+and the bound on the margin's gradient.
 
 An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
 in one plane through the same held joints. The connection table
-(:class:`~pipeline.model.connection_table.PlaneConnectionTable`) gives the scan's signs; the
-gradient bound (:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances'
-gradients. Both are built once per worker and plane (cached), and neither changes a number.
+(:class:`~pipeline.model.plane_table.PlaneTable`) gives the scan's signs, the curvature table the
+signs of F inside the loops (whether a loop encloses F = 0); the gradient bound
+(:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances' gradients. All
+three are built once per worker and plane (cached), and none changes a number.
 """
 
 from __future__ import annotations
@@ -15,19 +16,24 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .arm import FreeFloatingArm
-from .connection_table import PlaneConnectionTable
 from .margin_bound import MarginGradientBound
+from .plane_table import PlaneTable
 
 
 @dataclass(frozen=True)
 class PlaneTables:
-    connection: PlaneConnectionTable  #: (g_p, g_q) on the torus of the plane
+    connection: PlaneTable  #: (g_p, g_q) on the torus of the plane
+    curvature: PlaneTable  #: F_pq on it
     gradient_bound: MarginGradientBound  #: G ≥ |∇_pq m| cell by cell
 
 
 @functools.lru_cache(maxsize=4)
 def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
-    return PlaneTables(PlaneConnectionTable(arm, start, plane), MarginGradientBound(arm, start, plane))
+    return PlaneTables(
+        PlaneTable(arm, start, plane),
+        PlaneTable(arm, start, plane, quantity="curvature"),
+        MarginGradientBound(arm, start, plane),
+    )
 
 
 def shared_tables(

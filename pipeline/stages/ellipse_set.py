@@ -41,9 +41,9 @@ from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, plane_curvature
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import GradientBound, clearances
-from ..model.connection_table import PlaneConnectionTable
-from ..model.plane_tables import shared_tables
+from ..model.clearance import clearances
+from ..model.plane_table import PlaneTable
+from ..model.plane_tables import PlaneTables, shared_tables
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
@@ -346,11 +346,11 @@ class ZetaSet:
 
 def curve_points(
     sets: Sequence[tuple[ZetaSet, Sequence[tuple[np.ndarray, float]], Sequence[int]]],
-    bound: GradientBound | None = None,
+    tables: PlaneTables | None = None,
 ) -> list[list[CurvePoint]]:
     """:meth:`ZetaSet.points` of several sets of one arm and plane, the clearances of all their loops
-    from one batched model call (``bound``: the plane's margin gradient bound, if the sets share one,
-    :func:`~pipeline.model.clearance.clearances`)."""
+    from one batched model call (``tables``: the plane's, if the sets share one: its margin gradient
+    bound prunes the clearances, :func:`~pipeline.model.clearance.clearances`)."""
     loops = [[zset.loop(x) for x, _ in xs] for zset, xs, _ in sets]
     every = [loop for group in loops for loop in group]
     if not every:
@@ -358,6 +358,7 @@ def curve_points(
     zset0 = sets[0][0]
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
     theta = points_of(every, t)  # (M, S, n)
+    bound = None if tables is None else tables.gradient_bound
     _, clearance = clearances(zset0.arm, theta, zset0.family.plane, bound)
     limits = zset0.arm.paths_within_limits(theta)
     out, k = [], 0
@@ -398,7 +399,7 @@ class _Block:
         """:meth:`ZetaSet.residuals` of chart points xs (M, 2) of the sets ``owner`` (M,): the same numbers."""
         return ellipse_zeta(self.arm, self.starts[owner], self.plane, self.products[owner], xs, nodes) - self.target
 
-    def scans(self, table: PlaneConnectionTable | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    def scans(self, table: PlaneTable | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With a table, ζ of every scan
         loop comes from the tabulated g, and from the model wherever the table cannot tell the sign of
         ζ − target (|ζ̃ − target| within the band √2 · bound · mean |θ′| of the nodes) or where the loop
@@ -457,8 +458,7 @@ def trace_scan_block(
     crossings = [
         [(x[k], float(r[k])) for k in np.flatnonzero((owner == j) & np.isfinite(x[:, 0]))] for j in range(len(sets))
     ]
-    bound = None if tables is None else tables.gradient_bound
-    points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)], bound)
+    points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)], tables)
     target = settings.target_zeta
     curves = []
     for zset, (u, phi, zeta), group in zip(sets, scans, points):

@@ -40,7 +40,8 @@ from scipy.optimize import root_scalar
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, interior_points_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import GradientBound, clearances
+from ..model.clearance import clearances
+from ..model.plane_tables import PlaneTables
 from ..model.singularity import SINGULAR_THRESHOLD, crossings, margin_label, margin_unit
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
@@ -55,28 +56,42 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
     return check_loops(arm, [loop])[0]
 
 
-def check_loops(
-    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], bound: GradientBound | None = None
-) -> list[LoopCheck]:
-    """:func:`check_loop` of loops in one plane, in a few model calls for all of them (``bound``: the
-    plane's margin gradient bound, if the loops share one, :func:`~pipeline.model.clearance.clearances`)."""
-    interior = interior_points_of(loops)
-    f = np.split(arm.curvature_matrix(np.concatenate(interior)), np.cumsum([len(p) for p in interior])[:-1])
+def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None) -> list[LoopCheck]:
+    """:func:`check_loop` of loops in one plane, in a few model calls for all of them. With the
+    plane's ``tables`` (loops that share one, :mod:`pipeline.model.plane_tables`): F's table decides
+    that a loop encloses F = 0 where F is surely negative and surely positive inside it, and the
+    margin's gradient bound prunes the clearances (:func:`~pipeline.model.clearance.clearances`);
+    the checks are the same."""
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    margins, clearance = clearances(arm, theta, loops[0].plane, bound)
-    p, q = loops[0].plane
+    margins, clearance = clearances(arm, theta, loops[0].plane, None if tables is None else tables.gradient_bound)
     return [
-        LoopCheck(
-            bool(np.min(fk[:, p, q]) <= 0.0 <= np.max(fk[:, p, q])),
-            float(np.min(np.abs(margin))),
-            bool(crosses),
-            float(c),
-            bool(limits),
-        )
-        for fk, margin, crosses, c, limits in zip(
-            f, margins, crossings(margins), clearance, arm.paths_within_limits(theta)
+        LoopCheck(inside, float(np.min(np.abs(margin))), bool(crosses), float(c), bool(limits))
+        for inside, margin, crosses, c, limits in zip(
+            _encloses(arm, loops, tables), margins, crossings(margins), clearance, arm.paths_within_limits(theta)
         )
     ]
+
+
+def _encloses(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None) -> list[bool]:
+    """Whether F takes both signs (or vanishes) at each loop's interior points (its lattice and
+    boundary, :func:`~pipeline.loops.family.interior_points_of`): from F's table where it is beyond
+    its bound on both sides, else from the model at every point."""
+    interior = interior_points_of(loops)
+    p, q = loops[0].plane
+    found: list[bool | None] = [None] * len(loops)
+    if tables is not None:
+        f = tables.curvature(np.concatenate(interior)[:, [p, q]])[:, 0]
+        bound = tables.curvature.bound
+        for k, fk in enumerate(np.split(f, np.cumsum([len(i) for i in interior])[:-1])):
+            if fk.min() < -bound and fk.max() > bound:
+                found[k] = True
+    rest = [k for k, v in enumerate(found) if v is None]
+    if rest:
+        points = [interior[k] for k in rest]
+        f = arm.curvature_matrix(np.concatenate(points))[:, p, q]
+        for k, fk in zip(rest, np.split(f, np.cumsum([len(i) for i in points])[:-1])):
+            found[k] = bool(np.min(fk) <= 0.0 <= np.max(fk))
+    return [bool(v) for v in found]
 
 
 class Objective:

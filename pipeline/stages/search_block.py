@@ -139,7 +139,7 @@ def search_block(
                 del pending[k]
     loops = [last_loop(initial, z, outcomes[k]) for k, (initial, z) in enumerate(zip(initials, objectives))]
     tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
-    checks = check_loops(arm, [*initials, *loops], None if tables is None else tables.gradient_bound)
+    checks = check_loops(arm, [*initials, *loops], tables)
     count = len(initials)
     return [
         search_result(arm, initial, loop, z, outcomes[k], settings, (checks[k], checks[count + k]))

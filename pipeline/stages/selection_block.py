@@ -16,7 +16,7 @@ import numpy as np
 
 from ..loops.family import SURFACE_NODES, PlaneLoop
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import GradientBound
+from ..model.plane_tables import PlaneTables
 from ..results.search import Selection
 from ..settings import SearchSettings
 from .ellipse_set import GRADIENT_NODES
@@ -53,15 +53,15 @@ def finish_block(
     chosen: Sequence[Polish],
     settings: SearchSettings,
     starts: Sequence[float],
-    bound: GradientBound | None = None,
+    tables: PlaneTables | None = None,
 ) -> list[Selection]:
     """:func:`~pipeline.stages.selection.finish` of chosen points of one plane (no angular momentum),
-    with their starts' clearances [rad] (``bound``: the plane's margin gradient bound, if any)."""
+    with their starts' clearances [rad] (``tables``: the plane's, if the loops share one)."""
     if not chosen:
         return []
     loops = [c.zset.loop(x) for c, x in zip(chosen, polish_block(arm, chosen))]
     zetas = loop_zetas(arm, loops)
-    checks = check_loops(arm, loops, bound)
+    checks = check_loops(arm, loops, tables)
     return [
         evaluate(arm, loop, c.mode, c.message, settings, zeta=float(z), check=check, start=start)
         for c, loop, z, check, start in zip(chosen, loops, zetas, checks, starts)

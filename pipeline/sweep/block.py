@@ -127,8 +127,7 @@ def _selections(
             chosen.append(None)
     polish = [k for k, c in enumerate(chosen) if isinstance(c, Polish)]
     tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
-    bound = None if tables is None else tables.gradient_bound
-    finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], bound)
+    finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], tables)
     for k, selection in zip(polish, finished):
         chosen[k] = selection
     runnable = [k for k, c in enumerate(chosen) if c is not None and c.runnable]

@@ -88,26 +88,32 @@ def test_what_a_block_cannot_run_runs_task_by_task(changes):
     assert not blockable(load_spec(ATLAS), ["search", "simulation"])
 
 
-def test_the_connection_table_keeps_within_its_bound(paper_arm):
+@pytest.mark.parametrize("quantity", ["connection", "curvature"])
+def test_a_plane_table_keeps_within_its_bound(paper_arm, quantity):
     """Bilinear on the torus: within its stated bound of the model at points it was not checked at,
     and the bound is the size of the interpolation error (the rule h²/8 |g''|), not a blanket."""
-    from pipeline.model.connection_table import PlaneConnectionTable
+    from pipeline.model.plane_table import PlaneTable
 
-    table = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1), size=128)
+    def exact(points):
+        if quantity == "curvature":
+            return paper_arm.curvature_matrix(points)[..., 0, 1, None]
+        return paper_arm.connection(points)
+
+    table = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), size=128, quantity=quantity)
     points = np.random.default_rng(42).uniform(-20, 20, (20000, 2))  # far outside one period too
-    error = np.abs(table(points) - paper_arm.connection(points)).max()
+    error = np.abs(table(points) - exact(points)).max()
     assert 0 < error <= table.bound < 20 * error
-    fine = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1), size=256)
+    fine = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), size=256, quantity=quantity)
     assert fine.bound == pytest.approx(table.bound / 4, rel=0.3)  # second order in h
 
 
 def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
     from pipeline.loops.ellipse import EllipseLoop
-    from pipeline.model.connection_table import PlaneConnectionTable
+    from pipeline.model.plane_table import PlaneTable
     from pipeline.settings import SearchSettings
     from pipeline.stages.ellipse_set import ZetaSet, _Block
 
-    table = PlaneConnectionTable(paper_arm, (0.0, 0.0), (0, 1))
+    table = PlaneTable(paper_arm, (0.0, 0.0), (0, 1))
     for start in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0)]:
         zset = ZetaSet(paper_arm, EllipseLoop(start, (0, 1), 0.4, 0.25, 0.2), SearchSettings())
         _, _, exact = zset.scan()
@@ -115,3 +121,34 @@ def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
         assert np.array_equal(np.sign(exact), np.sign(tabled))
         assert (exact.min(), exact.max()) == (tabled.min(), tabled.max())
         assert np.abs(exact - tabled).max() < 1e-4
+
+
+@pytest.mark.parametrize(
+    "urdf, tools, plane, start",
+    [
+        ("paper_2link.urdf", None, (0, 1), (0.0, 0.0)),
+        ("dual_arm.urdf", ["right_tool", "left_tool"], (0, 2), (0.0, 0.3, 0.0, -0.5)),
+    ],
+)
+def test_the_plane_tables_change_no_check(urdf, tools, plane, start):
+    """check_loops with the plane's tables (F's signs from its table, the pruned clearances) gives the
+    checks of the model alone, on loops that enclose F = 0 and loops that do not."""
+    from pipeline.loops.ellipse import EllipseLoop
+    from pipeline.model.arm import FreeFloatingArm
+    from pipeline.model.plane_tables import shared_tables
+    from pipeline.stages.search import check_loops
+
+    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    rng = np.random.default_rng(8)
+    loops = []
+    for _ in range(120):
+        at = list(start)
+        at[plane[0]], at[plane[1]] = rng.uniform(-np.pi, np.pi, 2)
+        a, b = np.exp(rng.uniform(-3, 0.5, 2))
+        loops.append(EllipseLoop(tuple(at), plane, a, b, rng.uniform(-np.pi, np.pi)))
+    tables = shared_tables(arm, [loop.start for loop in loops], plane)
+    assert tables is not None
+    alone, tabled = check_loops(arm, loops), check_loops(arm, loops, tables)
+    assert tabled == alone
+    encloses = [c.encloses_curvature_zero for c in alone]
+    assert 10 < sum(encloses) < len(encloses) - 10  # both kinds of loop
