@@ -7,7 +7,8 @@ left out: a key that only some results have (the angular momentum's parts, a mul
 task). The key :data:`SPREAD` writes a dict's (or a result's) keys in its place (a loop's
 parameters, named by its family). :func:`present` writes an optional attribute only where it is not
 None. Values are written one way everywhere (:func:`plain`): a result by its own entries, numpy
-arrays, tuples and lists as lists, dicts key by key, numpy numbers as Python numbers, None as null.
+arrays, tuples and lists as lists, dicts key by key, numpy numbers as Python numbers (float64, a
+float subclass, as it is), None as null.
 
 Counts follow scipy's ``OptimizeResult`` in the objects (``nit`` iterations, ``nfev`` evaluations
 of the function, ``njev`` of its gradient) and keep their documented results.json keys
@@ -38,12 +39,21 @@ Entry = str | tuple[str, str | Callable[[Any], Any]]
 
 def to_json(result: Any) -> dict[str, Any]:
     """The results.json fragment of a result: its class's ``JSON`` entries, in order."""
+    keys, fetch, entries = _compiled(type(result))  # type: ignore[arg-type]
+    if fetch is not None:  # attributes only: one fetch, and values that are JSON's own need nothing
+        values = fetch(result)
+        if len(keys) == 1:
+            values = (values,)
+        if _AS_THEY_ARE.issuperset(map(type, values)):
+            return dict(zip(keys, values))
     out: dict[str, Any] = {}
-    for key, get in _entries(type(result)):  # type: ignore[arg-type]
+    for key, get in entries:
         value = get(result)
-        if value is OMIT:
+        if type(value) in _AS_THEY_ARE:
+            out[key] = value
+        elif value is OMIT:
             continue
-        if key == SPREAD:
+        elif key == SPREAD:
             out.update(plain(value))
         else:
             out[key] = plain(value)
@@ -51,13 +61,17 @@ def to_json(result: Any) -> dict[str, Any]:
 
 
 @functools.cache
-def _entries(cls: type) -> tuple[tuple[str, Callable[[Any], Any]], ...]:
-    """A class's ``JSON`` entries as (key, getter), read once per class."""
-    out = []
-    for entry in cls.JSON:  # type: ignore[attr-defined]
-        key, how = (entry, entry) if isinstance(entry, str) else entry
-        out.append((key, operator.attrgetter(how) if isinstance(how, str) else how))
-    return tuple(out)
+def _compiled(
+    cls: type,
+) -> tuple[tuple[str, ...], Callable[[Any], Any] | None, tuple[tuple[str, Callable[[Any], Any]], ...]]:
+    """A class's ``JSON`` entries read once: their keys, one getter of every attribute where every
+    entry names one (else None), and each entry as (key, getter)."""
+    pairs = [(entry, entry) if isinstance(entry, str) else entry for entry in cls.JSON]  # type: ignore[attr-defined]
+    keys = tuple(key for key, _ in pairs)
+    names = [how for _, how in pairs if isinstance(how, str)]
+    fetch = operator.attrgetter(*names) if len(names) == len(pairs) and SPREAD not in keys else None
+    getters = tuple((key, operator.attrgetter(how) if isinstance(how, str) else how) for key, how in pairs)
+    return keys, fetch, getters
 
 
 def present(name: str) -> Callable[[Any], Any]:
@@ -76,7 +90,7 @@ def plain(value: Any) -> Any:
     if kind in _AS_THEY_ARE:
         return value
     if kind is list or kind is tuple:
-        return [plain(v) for v in value]
+        return [v if type(v) in _AS_THEY_ARE else plain(v) for v in value]
     if hasattr(kind, "JSON"):
         return to_json(value)
     if isinstance(value, np.ndarray):
@@ -90,4 +104,5 @@ def plain(value: Any) -> Any:
     return value
 
 
-_AS_THEY_ARE = frozenset({float, int, str, bool, type(None)})  #: JSON's own types, written as they are
+#: written as they are: JSON's own types, and numpy's float64 (a float, and written as one)
+_AS_THEY_ARE = frozenset({float, int, str, bool, type(None), np.float64})

@@ -60,4 +60,4 @@ def test_entries_in_order_with_optional_and_spread_keys():
     assert json.dumps(got) == json.dumps(expected)  # plain Python values only: the same text
     with_extra = to_json(Outer("b", np.array([3.0]), inner, 0.25))
     assert list(with_extra) == ["name", "count", "values", "first", "inner", "extra", "inners"]
-    assert type(with_extra["first"]) is float and type(got["p"]) is int
+    assert isinstance(with_extra["first"], float) and type(got["p"]) is int  # numpy's int64 is no JSON number
