@@ -9,6 +9,7 @@ from pipeline.model.clearance import path_clearance
 from pipeline.model.singularity import singularity_margin
 
 from reference import loop_curve
+from shapes import random_ellipses
 
 #: (a, b, φ, clearance) from loop-curve.md (tests/data): an independent closed-form model, sign changes at 0.005 rad
 LOOP_CURVE = [(r["a"], r["b"], r["phi"], r["clearance"]) for r in loop_curve() if r["clearance"] > 0.002]
@@ -97,13 +98,7 @@ def test_pruned_clearances_are_the_full_ones(name):
     from pipeline.model.margin_bound import MarginGradientBound
 
     arm, plane, start = _arm(name)
-    rng = np.random.default_rng(6)
-    loops = []
-    for _ in range(150):
-        at = list(start)
-        at[plane[0]], at[plane[1]] = rng.uniform(-np.pi, np.pi, 2)
-        a, b = np.exp(rng.uniform(-3, 0, 2))
-        loops.append(EllipseLoop(tuple(at), plane, a, b, rng.uniform(-np.pi, np.pi)))
+    loops = random_ellipses(start, plane, 150, seed=6)
     theta = points_of(loops, np.arange(256) / 256)
     full_margins, full = clearances(arm, theta, plane)
     margins, pruned = clearances(arm, theta, plane, MarginGradientBound(arm, start, plane))

@@ -13,6 +13,8 @@ from pipeline.sweep.batch import run_batch
 from pipeline.sweep.block import block_rows, blockable
 from pipeline.sweep.task import task_row
 
+from shapes import random_ellipses
+
 ROOT = Path(__file__).resolve().parents[2]
 ATLAS = ROOT / "experiments" / "atlas.toml"
 
@@ -133,19 +135,12 @@ def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
 def test_the_plane_tables_change_no_check(urdf, tools, plane, start):
     """check_loops with the plane's tables (F's signs from its table, the pruned clearances) gives the
     checks of the model alone, on loops that enclose F = 0 and loops that do not."""
-    from pipeline.loops.ellipse import EllipseLoop
     from pipeline.model.arm import FreeFloatingArm
     from pipeline.model.plane_tables import shared_tables
     from pipeline.stages.search import check_loops
 
     arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
-    rng = np.random.default_rng(8)
-    loops = []
-    for _ in range(120):
-        at = list(start)
-        at[plane[0]], at[plane[1]] = rng.uniform(-np.pi, np.pi, 2)
-        a, b = np.exp(rng.uniform(-3, 0.5, 2))
-        loops.append(EllipseLoop(tuple(at), plane, a, b, rng.uniform(-np.pi, np.pi)))
+    loops = random_ellipses(start, plane, 120, seed=8, largest_log_axis=0.5)
     tables = shared_tables(arm, [loop.start for loop in loops], plane)
     assert tables is not None
     alone, tabled = check_loops(arm, loops), check_loops(arm, loops, tables)
