@@ -24,12 +24,14 @@ for any family (its ∂θ/∂p from :meth:`~pipeline.loops.family.LoopFamily.par
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..model.arm import FreeFloatingArm
-from .family import SURFACE_NODES, LoopFamily, PlaneLoop
+from ..model.plane_tables import PlaneTables
+from .family import SURFACE_NODES, LoopFamily, PlaneLoop, interior_points_of
 
 LINE_NODES = 64  #: trapezoid nodes of the line integral (machine precision on the note's loops)
 
@@ -59,8 +61,49 @@ def line_sum(g: np.ndarray, tangent: np.ndarray) -> float:
 
 def zeta_surface(arm: FreeFloatingArm, loop: PlaneLoop, nodes: tuple[int, int] = SURFACE_NODES) -> float:
     """ζ by the surface integral of F over the enclosed region, rad."""
-    points, weights = loop.surface_quadrature(nodes)
-    return float(np.sum(weights * plane_curvature(arm, loop, points)))
+    return zeta_surfaces(arm, [loop], nodes)[0]
+
+
+def zeta_surfaces(
+    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: tuple[int, int] = SURFACE_NODES
+) -> list[float]:
+    """:func:`zeta_surface` of loops in one plane, F at every loop's quadrature points from one model call."""
+    if not loops:
+        return []
+    rules = [loop.surface_quadrature(nodes) for loop in loops]
+    p, q = loops[0].plane
+    f = arm.curvature_matrix(np.concatenate([points.reshape(-1, points.shape[-1]) for points, _ in rules]))
+    out, at = [], 0
+    for points, weights in rules:
+        size = int(np.prod(points.shape[:-1]))
+        out.append(float(np.sum(weights * f[at : at + size, p, q].reshape(points.shape[:-1]))))
+        at += size
+    return out
+
+
+def encloses_curvature_zero(
+    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None
+) -> list[bool]:
+    """Whether F takes both signs (or vanishes) at each loop's interior points (its lattice and
+    boundary, :func:`~pipeline.loops.family.interior_points_of`), loops in one plane: from the plane's
+    curvature table (``tables``, :mod:`pipeline.model.plane_tables`) where it is beyond its bound on
+    both sides, else from the model at every point (one call for all those loops)."""
+    interior = interior_points_of(loops)
+    p, q = loops[0].plane
+    found: list[bool | None] = [None] * len(loops)
+    if tables is not None:
+        f = tables.curvature(np.concatenate(interior)[:, [p, q]])[:, 0]
+        bound = tables.curvature.bound
+        for k, fk in enumerate(np.split(f, np.cumsum([len(i) for i in interior])[:-1])):
+            if fk.min() < -bound and fk.max() > bound:
+                found[k] = True
+    rest = [k for k, v in enumerate(found) if v is None]
+    if rest:
+        points = [interior[k] for k in rest]
+        f = arm.curvature_matrix(np.concatenate(points))[:, p, q]
+        for k, fk in zip(rest, np.split(f, np.cumsum([len(i) for i in points])[:-1])):
+            found[k] = bool(np.min(fk) <= 0.0 <= np.max(fk))
+    return [bool(v) for v in found]
 
 
 @dataclass(frozen=True)

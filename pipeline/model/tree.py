@@ -9,8 +9,8 @@ Joint poses. Pose 0 is the root (the base frame); pose k + 1 is the frame of ``c
 arm joint whose parent pose ``chain[k][0]`` comes before it. Planar poses (x, y, yaw) compose as
 :math:`(p, a) \circ (p', a') = (p + R(a)\,p', a + a')`; a revolute joint about ±z adds
 :math:`\pm\theta_k` to its placement's yaw. A tree (several arms on the base, a branch mid-arm)
-is the same list with parents that are not the previous pose: :meth:`PlanarTree.walk` is the one
-walk every batched quantity starts from.
+is the same list with parents that are not the previous pose: :meth:`PlanarTree.walk_rows` is the one
+walk every batched quantity starts from (:meth:`PlanarTree.walk`: the same poses, configuration-major).
 """
 
 from __future__ import annotations

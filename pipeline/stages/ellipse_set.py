@@ -39,11 +39,11 @@ from scipy.optimize import brentq
 
 from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop, points_of
-from ..loops.zeta import LINE_NODES, plane_curvature
+from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
 from ..model.plane_table import PlaneTable
-from ..model.plane_tables import PlaneTables, shared_tables
+from ..model.plane_tables import PlaneTables
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import CurvePoint, ZetaCurve
 from ..settings import SearchSettings
@@ -361,15 +361,16 @@ def curve_points(
     bound = None if tables is None else tables.gradient_bound
     _, clearance = clearances(zset0.arm, theta, zset0.family.plane, bound)
     limits = zset0.arm.paths_within_limits(theta)
+    # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes; any other target is tested
+    tested = [
+        loop for (zset, _, _), group in zip(sets, loops) if zset.target != 0 or zset.turn is not None for loop in group
+    ]
+    found = iter(encloses_curvature_zero(zset0.arm, tested, tables) if tested else [])
     out, k = [], 0
     for (zset, xs, branches), group in zip(sets, loops):
         points = []
         for loop, (_, residual), branch in zip(group, xs, branches):
-            if zset.target == 0 and zset.turn is None:
-                encloses = True  # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes
-            else:
-                f = plane_curvature(zset.arm, loop, loop.interior_points())
-                encloses = bool(np.min(f) <= 0.0 <= np.max(f))
+            encloses = True if zset.target == 0 and zset.turn is None else next(found)
             point = CurvePoint(
                 loop.a,
                 loop.b,
@@ -434,14 +435,13 @@ class _Block:
 
 
 def trace_scan_block(
-    arm: FreeFloatingArm, initials: Sequence[EllipseLoop], settings: SearchSettings
+    arm: FreeFloatingArm, initials: Sequence[EllipseLoop], settings: SearchSettings, tables: PlaneTables | None = None
 ) -> list[ZetaCurve]:
     """:func:`trace_zeta_curve` with ``trace = "scan"`` (no angular momentum) for many initial loops in
     one plane: each start's scan, then the crossings of all of them refined together (one model call
     per regula falsi iteration) and their clearances from one call. The same curves as one by one."""
     sets = [ZetaSet(arm, initial, settings) for initial in initials]
     block = _Block(arm, sets)
-    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
     scans = block.scans(None if tables is None else tables.connection)
     brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
     owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)

@@ -37,8 +37,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import root_scalar
 
-from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, interior_points_of, points_of
-from ..loops.zeta import LINE_NODES
+from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, points_of
+from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
 from ..model.plane_tables import PlaneTables
@@ -67,31 +67,13 @@ def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneT
     return [
         LoopCheck(inside, float(np.min(np.abs(margin))), bool(crosses), float(c), bool(limits))
         for inside, margin, crosses, c, limits in zip(
-            _encloses(arm, loops, tables), margins, crossings(margins), clearance, arm.paths_within_limits(theta)
+            encloses_curvature_zero(arm, loops, tables),
+            margins,
+            crossings(margins),
+            clearance,
+            arm.paths_within_limits(theta),
         )
     ]
-
-
-def _encloses(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None) -> list[bool]:
-    """Whether F takes both signs (or vanishes) at each loop's interior points (its lattice and
-    boundary, :func:`~pipeline.loops.family.interior_points_of`): from F's table where it is beyond
-    its bound on both sides, else from the model at every point."""
-    interior = interior_points_of(loops)
-    p, q = loops[0].plane
-    found: list[bool | None] = [None] * len(loops)
-    if tables is not None:
-        f = tables.curvature(np.concatenate(interior)[:, [p, q]])[:, 0]
-        bound = tables.curvature.bound
-        for k, fk in enumerate(np.split(f, np.cumsum([len(i) for i in interior])[:-1])):
-            if fk.min() < -bound and fk.max() > bound:
-                found[k] = True
-    rest = [k for k, v in enumerate(found) if v is None]
-    if rest:
-        points = [interior[k] for k in rest]
-        f = arm.curvature_matrix(np.concatenate(points))[:, p, q]
-        for k, fk in zip(rest, np.split(f, np.cumsum([len(i) for i in points])[:-1])):
-            found[k] = bool(np.min(fk) <= 0.0 <= np.max(fk))
-    return [bool(v) for v in found]
 
 
 class Objective:

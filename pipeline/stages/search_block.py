@@ -28,7 +28,7 @@ from ..loops.ellipse import ellipse_derivatives
 from ..loops.family import PlaneLoop, plane_tangents_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.arm import FreeFloatingArm
-from ..model.plane_tables import shared_tables
+from ..model.plane_tables import PlaneTables
 from ..results.search import LoopSearchResult
 from ..settings import SearchSettings
 from .search import COLLAPSED, Objective, Outcome, Request, check_loops, last_loop, newton_steps, search_result
@@ -113,10 +113,11 @@ def answers(arm: FreeFloatingArm, requests: Sequence[tuple[Any, Request]], nodes
 
 
 def search_block(
-    arm: FreeFloatingArm, initials: Sequence[PlaneLoop], settings: SearchSettings
+    arm: FreeFloatingArm, initials: Sequence[PlaneLoop], settings: SearchSettings, tables: PlaneTables | None = None
 ) -> list[LoopSearchResult]:
     """:func:`~pipeline.stages.search.search_loop` (``newton``, no angular momentum) of every initial
-    loop, all in one plane: the same results, from a few model calls per Newton step for the block."""
+    loop, all in one plane: the same results, from a few model calls per Newton step for the block
+    (``tables``: the plane's, if the loops share one, for their checks)."""
     if settings.method != "newton":
         raise ValueError("the block search runs the newton method only")
     objectives = []
@@ -138,7 +139,6 @@ def search_block(
                 outcomes[k] = stop.value
                 del pending[k]
     loops = [last_loop(initial, z, outcomes[k]) for k, (initial, z) in enumerate(zip(initials, objectives))]
-    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
     checks = check_loops(arm, [*initials, *loops], tables)
     count = len(initials)
     return [

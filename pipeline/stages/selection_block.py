@@ -5,7 +5,7 @@ as :func:`~pipeline.stages.selection.finish` does it: Newton steps along ∇ζ w
 |ζ − target| (:meth:`~pipeline.stages.ellipse_set.ZetaSet.polish`), then ζ and the check of the
 polished loop. Here every step is one model call for all the block's starts still stepping, the
 checks are one call (:func:`~pipeline.stages.search.check_loops`) and so is ζ by the surface
-integral of F (:func:`zeta_surfaces`). The numbers are those of one start at a time (tested).
+integral of F (:func:`~pipeline.loops.zeta.zeta_surfaces`). The numbers are those of one start at a time (tested).
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..loops.family import SURFACE_NODES, PlaneLoop
 from ..model.arm import FreeFloatingArm
 from ..model.plane_tables import PlaneTables
 from ..results.search import Selection
@@ -66,21 +65,3 @@ def finish_block(
         evaluate(arm, loop, c.mode, c.message, settings, zeta=float(z), check=check, start=start)
         for c, loop, z, check, start in zip(chosen, loops, zetas, checks, starts)
     ]
-
-
-def zeta_surfaces(
-    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: tuple[int, int] = SURFACE_NODES
-) -> list[float]:
-    """:func:`~pipeline.loops.zeta.zeta_surface` of loops in one plane: F at every loop's quadrature
-    points from one model call."""
-    if not loops:
-        return []
-    rules = [loop.surface_quadrature(nodes) for loop in loops]
-    p, q = loops[0].plane
-    f = arm.curvature_matrix(np.concatenate([points.reshape(-1, points.shape[-1]) for points, _ in rules]))
-    out, at = [], 0
-    for points, weights in rules:
-        size = int(np.prod(points.shape[:-1]))
-        out.append(float(np.sum(weights * f[at : at + size, p, q].reshape(points.shape[:-1]))))
-        at += size
-    return out

@@ -79,6 +79,7 @@ def _block(
 ) -> list[dict[str, Any]] | None:
     """The rows of tasks of one key (their initial ellipses ``initials``) searched together; None if
     the block's search raises (each task then runs on its own and says what it is)."""
+    from ..model.plane_tables import shared_tables
     from ..results.search import Searched
     from ..run.experiment import traces
     from ..stages.ellipse_set import trace_scan_block
@@ -89,10 +90,12 @@ def _block(
     try:
         arm = task_arm(specs[0])
         settings = specs[0].search
-        firsts = search_block(arm, initials, settings)
-        curves = trace_scan_block(arm, initials, settings) if traces(settings, initials[0]) else [None] * len(specs)
+        tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
+        firsts = search_block(arm, initials, settings, tables)
+        traced = traces(settings, initials[0])
+        curves = trace_scan_block(arm, initials, settings, tables) if traced else [None] * len(specs)
         clearances = start_clearances(arm, np.array([spec.theta for spec in specs], float), specs[0].plane)
-        selections, surfaces = _selections(arm, initials, firsts, curves, clearances, settings)
+        selections, surfaces = _selections(arm, initials, firsts, curves, clearances, settings, tables)
     except Exception:  # a start that raises: every task on its own, so that each says what it is
         return None
     return [
@@ -110,14 +113,15 @@ def _selections(
     curves: Sequence[Any],
     clearances: Sequence[float],
     settings: Any,
+    tables: Any,
 ) -> tuple[list[Any], list[float | None]]:
     """Each start's selection (None where choosing raises: the task's own stage then says why) and ζ
     of its selected loop by the surface integral (None where it has no loop to run), the polishes,
     checks and surface integrals of the block's starts made together
     (:mod:`pipeline.stages.selection_block`)."""
-    from ..model.plane_tables import shared_tables
+    from ..loops.zeta import zeta_surfaces
     from ..stages.selection import Polish, choose_loop
-    from ..stages.selection_block import finish_block, zeta_surfaces
+    from ..stages.selection_block import finish_block
 
     chosen: list[Any] = []
     for initial, first, curve, start in zip(initials, firsts, curves, clearances):
@@ -126,7 +130,6 @@ def _selections(
         except PipelineError:
             chosen.append(None)
     polish = [k for k, c in enumerate(chosen) if isinstance(c, Polish)]
-    tables = shared_tables(arm, [initial.start for initial in initials], initials[0].plane)
     finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], tables)
     for k, selection in zip(polish, finished):
         chosen[k] = selection
