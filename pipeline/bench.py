@@ -229,15 +229,17 @@ def atlas_block_benchmarks(quick: bool) -> dict:
     tasks = [
         (k, {"start.theta": [float(a), float(b)]}) for k, (a, b) in enumerate(rng.uniform(-np.pi, np.pi, (count, 2)))
     ]
-    run_batch(toml, str(atlas), tasks[:2], ["search"])  # the arm and the imports
-    block, alone = math.inf, math.inf
-    for _ in range(2 if quick else 3):
+    run_batch(toml, str(atlas), tasks[:2], ["search"])  # the arm, the imports and the plane's tables
+    tables = _plane_tables_seconds(toml, str(atlas))
+    blocks, alones = [], []
+    for _ in range(2 if quick else 5):
         start = time.perf_counter()
         blocked = run_batch(toml, str(atlas), tasks, ["search"])
-        block = min(block, time.perf_counter() - start)
+        blocks.append(time.perf_counter() - start)
         start = time.perf_counter()
         single = run_batch(toml, str(atlas), tasks, ["search"], blocks=False)
-        alone = min(alone, time.perf_counter() - start)
+        alones.append(time.perf_counter() - start)
+    block, alone = min(blocks), min(alones)
     tracemalloc.start()
     run_batch(toml, str(atlas), tasks, ["search"])
     peak = tracemalloc.get_traced_memory()[1] / 2**20
@@ -246,15 +248,34 @@ def atlas_block_benchmarks(quick: bool) -> dict:
         "atlas_tasks_per_s": count / block,
         "atlas_tasks_per_s_per_task": count / alone,
         "atlas_block_speedup": alone / block,
+        "atlas_block_speedup_median": float(np.median([a / b for a, b in zip(alones, blocks)])),  # round by round
+        "atlas_plane_tables_s": tables,
         "atlas_rows_max_rel_diff": max(_max_rel_diff(a, b) for a, b in zip(blocked.rows, single.rows)),
         "atlas_block_peak_mb": peak,
     }
     print(
         f"atlas block of {count} starts: {out['atlas_tasks_per_s']:.1f} starts/s, one by one "
-        f"{out['atlas_tasks_per_s_per_task']:.1f} starts/s ({out['atlas_block_speedup']:.2f}×); rows' largest "
-        f"relative difference {out['atlas_rows_max_rel_diff']:.1e}; peak traced memory {peak:.0f} MB"
+        f"{out['atlas_tasks_per_s_per_task']:.1f} starts/s ({out['atlas_block_speedup']:.2f}×, round by round "
+        f"{out['atlas_block_speedup_median']:.2f}×); rows' largest relative difference "
+        f"{out['atlas_rows_max_rel_diff']:.1e}; peak traced memory {peak:.0f} MB; the plane's tables, once per "
+        f"worker: {tables:.2f} s"
     )
     return out
+
+
+def _plane_tables_seconds(spec_toml: str, spec_path: str) -> float:
+    """The time to build a plane's tables (:mod:`pipeline.model.plane_tables`) afresh: a block's fixed cost."""
+    import tomllib
+
+    from .model import plane_tables
+    from .run.spec import parse_spec
+    from .sweep.task import task_arm
+
+    spec = parse_spec(tomllib.loads(spec_toml), Path(spec_path))
+    arm = task_arm(spec)
+    start = time.perf_counter()
+    plane_tables._tables.__wrapped__(arm, tuple(spec.theta), spec.plane)
+    return time.perf_counter() - start
 
 
 def mcap_writers(repeat: int, count: int = 4000) -> dict:

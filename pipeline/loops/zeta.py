@@ -92,7 +92,7 @@ def encloses_curvature_zero(
     p, q = loops[0].plane
     found: list[bool | None] = [None] * len(loops)
     if tables is not None:
-        f = tables.curvature(np.concatenate(interior)[:, [p, q]])[:, 0]
+        f = tables.curvature(np.concatenate(interior)[:, [p, q]])
         bound = tables.curvature.bound
         for k, fk in enumerate(np.split(f, np.cumsum([len(i) for i in interior])[:-1])):
             if fk.min() < -bound and fk.max() > bound:

@@ -1,10 +1,11 @@
-"""What a block of starts on one joint plane tabulates once: the plane's connection and curvature,
-and the bound on the margin's gradient.
+"""What a block of starts on one joint plane computes once: the plane's connection as a trigonometric
+polynomial, its curvature tabulated, and the bound on the margin's gradient.
 
 An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
-in one plane through the same held joints. The connection table
-(:class:`~pipeline.model.plane_table.PlaneTable`) gives the scan's signs, the curvature table the
-signs of F inside the loops (whether a loop encloses F = 0); the gradient bound
+in one plane through the same held joints. The connection's polynomial
+(:class:`~pipeline.model.plane_spectrum.PlaneSpectrum`) gives the scan's signs, the curvature table
+(:class:`~pipeline.model.curvature_table.CurvatureTable`) the signs of F inside the loops (whether a loop
+encloses F = 0); the gradient bound
 (:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances' gradients. All
 three are built once per worker and plane (cached), and none changes a number.
 """
@@ -16,22 +17,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .arm import FreeFloatingArm
+from .curvature_table import CurvatureTable
 from .margin_bound import MarginGradientBound
-from .plane_table import PlaneTable
+from .plane_spectrum import PlaneSpectrum
 
 
 @dataclass(frozen=True)
 class PlaneTables:
-    connection: PlaneTable  #: (g_p, g_q) on the torus of the plane
-    curvature: PlaneTable  #: F_pq on it
+    spectrum: PlaneSpectrum  #: (g_p, g_q) on the torus of the plane, as a trigonometric polynomial
+    curvature: CurvatureTable  #: F_pq on it, bilinear
     gradient_bound: MarginGradientBound  #: G ≥ |∇_pq m| cell by cell
 
 
 @functools.lru_cache(maxsize=4)
 def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
     return PlaneTables(
-        PlaneTable(arm, start, plane),
-        PlaneTable(arm, start, plane, quantity="curvature"),
+        PlaneSpectrum(arm, start, plane),
+        CurvatureTable(arm, start, plane),
         MarginGradientBound(arm, start, plane),
     )
 

@@ -15,7 +15,7 @@ import dataclasses
 import functools
 import math
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -183,7 +183,7 @@ class Spec:
     def name(self) -> str:
         return self.experiment.name
 
-    @property
+    @functools.cached_property
     def urdf(self) -> Path:
         return self.resolve(self.robot.urdf)
 
@@ -229,13 +229,24 @@ class Spec:
 
     def replace(self, values: dict[str, Any]) -> Spec:
         """The spec with keys replaced, ``{"start.theta": [1.8, -0.2], "simulation.cycles": 5}``,
-        validated again as a whole."""
-        data = copy.deepcopy(self.data)
-        data.pop("sweep", None)
+        without its sweep, validated again as a whole: the sections the keys name parsed again, the
+        others' table objects kept (each section's are made from it alone), then every check that
+        relates sections. The same spec as :func:`parse_spec` of the changed document (tested), for a
+        third of the cost: a sweep makes one per task. The values not replaced are shared with this
+        spec's :attr:`data`, which nothing changes."""
+        data = {section: table for section, table in self.data.items() if section != "sweep"}
+        named: list[str] = []
         for dotted, value in values.items():
             section, _, name = dotted.partition(".")
-            data.setdefault(section, {})[name] = list(value) if isinstance(value, tuple) else value
-        return parse_spec(data, self.path)
+            if section not in named:
+                named.append(section)
+                data[section] = dict(data.get(section, {}))
+            data[section][name] = list(value) if isinstance(value, tuple) else value
+        if not all(section in SECTIONS for section in named):
+            return parse_spec(data, self.path)  # which names the unknown section
+        tables = {name: getattr(self, name) for name in _TABLES}
+        tables.update(_parse_tables(data, self.path, named))
+        return _assemble(data, self.path, tables)
 
     def as_run(self) -> str:
         """The spec as a TOML document that runs the same from anywhere (the URDF path absolute)."""
@@ -279,31 +290,55 @@ def parse_spec(data: dict, path: Path) -> Spec:
             raise SpecError(f"{path}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
         if not isinstance(table, dict):
             raise SpecError(f"{path}: {section} must be a table [{section}]")
-        if section == "sweep":
-            continue
     for section in REQUIRED_SECTIONS:
         if section not in data:
             raise SpecError(f"{path}: missing required section [{section}]")
+    spec = _assemble(data, path, _parse_tables(data, path, SECTIONS))
+    if "sweep" not in data:
+        return spec
     try:
-        tables = {}
-        for section, cls in SECTIONS.items():
-            if section == "loop":
-                continue
-            tables[section] = parse_table(cls, data.get(section, {}), section)
-        raw_loop = data["loop"]
-        family_name = raw_loop.get("family", "ellipse")
-        family = FAMILIES.get(family_name) if isinstance(family_name, str) else None
-        if family is None:
-            parse_table(LoopTable, {"family": family_name}, "loop")  # names the known families
-            raise SpecError(f"loop.family must be one of {', '.join(FAMILIES)} (got {family_name!r})")
-        own = table_keys(family.Table)
-        loop = parse_table(LoopTable, raw_loop, "loop", ignore=own)
-        family_table = parse_table(family.Table, {k: v for k, v in raw_loop.items() if k in own}, "loop")
-        check = getattr(family_table, "axes", None)  # the ellipse's axes at a given area (a spec error if they cannot)
-        if callable(check):
-            check()
+        known = numeric_keys(SECTIONS, {name: family.Table for name, family in FAMILIES.items()})
+        spec = dataclasses.replace(spec, sweep=parse_sweep(data["sweep"], known))
+        spec.tasks()  # every task's spec is valid, before any work
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
+    return spec
+
+
+_TABLES = (*SECTIONS, "family_table")  #: the fields of a spec that hold section tables
+
+
+def _parse_tables(data: dict, path: Path, sections: Iterable[str]) -> dict[str, Any]:
+    """The table objects of ``sections`` of ``data`` (``loop``: its ``loop`` and ``family_table``),
+    each validated on its own."""
+    tables: dict[str, Any] = {}
+    try:
+        for section in sections:  # the loop's last, as its checks read no other section
+            if section != "loop":
+                tables[section] = parse_table(SECTIONS[section], data.get(section, {}), section)
+        if "loop" in sections:
+            raw_loop = data["loop"]
+            family_name = raw_loop.get("family", "ellipse")
+            family = FAMILIES.get(family_name) if isinstance(family_name, str) else None
+            if family is None:
+                parse_table(LoopTable, {"family": family_name}, "loop")  # names the known families
+                raise SpecError(f"loop.family must be one of {', '.join(FAMILIES)} (got {family_name!r})")
+            own = table_keys(family.Table)
+            tables["loop"] = parse_table(LoopTable, raw_loop, "loop", ignore=own)
+            family_table = parse_table(family.Table, {k: v for k, v in raw_loop.items() if k in own}, "loop")
+            check = getattr(family_table, "axes", None)  # the ellipse's axes at a given area (a spec error if
+            if callable(check):  # they cannot)
+                check()
+            tables["family_table"] = family_table
+    except SpecError as exc:
+        raise SpecError(f"{path}: {exc}") from None
+    return tables
+
+
+def _assemble(data: dict, path: Path, tables: dict[str, Any]) -> Spec:
+    """The spec of every section's table object (:func:`_parse_tables`), after the checks that relate
+    sections to one another."""
+    loop = tables["loop"]
     if loop.plane[0] == loop.plane[1]:
         raise SpecError(f"{path}: loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
     theta = tables["start"].theta
@@ -360,16 +395,7 @@ def parse_spec(data: dict, path: Path) -> Spec:
     given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
     if given and len(given) != 3:
         raise SpecError(f"{path}: reference.a, reference.b and reference.phi go together")
-    spec = Spec(path=path, data=data, loop=loop, family_table=family_table, **tables)
-    if "sweep" not in data:
-        return spec
-    try:
-        known = numeric_keys(SECTIONS, {name: family.Table for name, family in FAMILIES.items()})
-        spec = dataclasses.replace(spec, sweep=parse_sweep(data["sweep"], known))
-        spec.tasks()  # every task's spec is valid, before any work
-    except SpecError as exc:
-        raise SpecError(f"{path}: {exc}") from None
-    return spec
+    return Spec(path=path, data=data, **tables)
 
 
 MAX_SPEC_BYTES = 1 << 20  #: a spec file's largest size

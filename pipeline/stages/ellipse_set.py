@@ -42,7 +42,7 @@ from ..loops.family import TWO_PI, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
 from ..model.clearance import clearances
-from ..model.plane_table import PlaneTable
+from ..model.plane_spectrum import PlaneSpectrum
 from ..model.plane_tables import PlaneTables
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import CurvePoint, ZetaCurve
@@ -100,26 +100,55 @@ def scan_brackets(u: np.ndarray, phi: np.ndarray, r: np.ndarray) -> tuple[np.nda
     """Ends (K, 2), (K, 2) of the scan grid's edges across which r = ζ − target (len u, len phi)
     changes sign: along the rows (φ, periodic: the last edge ends at φ₀ + 2π) row by row, then along
     the columns (ln a) column by column."""
-    nxt = np.roll(r, -1, axis=1)
-    i, j = np.nonzero(r * nxt < 0)
+    x0, x1, _ = scan_brackets_many(u, phi, r[None])
+    return x0, x1
+
+
+def scan_brackets_many(u: np.ndarray, phi: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`scan_brackets` of many scans of one grid, r (S, len u, len phi), in one pass: the edges'
+    ends (K, 2), (K, 2) and the scan each is of (K,), scan by scan in the order of :func:`scan_brackets`."""
+    nxt = np.roll(r, -1, axis=2)
+    s, i, j = np.nonzero(r * nxt < 0)
     end_phi = np.where(j + 1 < len(phi), phi[(j + 1) % len(phi)], phi[0] + 2 * math.pi)
-    rows = (np.stack([u[i], phi[j]], -1), np.stack([u[i], end_phi], -1))
-    jc, ic = np.nonzero((r[:-1] * r[1:] < 0).T)
-    cols = (np.stack([u[ic], phi[jc]], -1), np.stack([u[ic + 1], phi[jc]], -1))
-    return np.concatenate([rows[0], cols[0]]).reshape(-1, 2), np.concatenate([rows[1], cols[1]]).reshape(-1, 2)
+    sc, jc, ic = np.nonzero((r[:, :-1] * r[:, 1:] < 0).transpose(0, 2, 1))
+    x0 = np.concatenate([np.stack([u[i], phi[j]], -1), np.stack([u[ic], phi[jc]], -1)]).reshape(-1, 2)
+    x1 = np.concatenate([np.stack([u[i], end_phi], -1), np.stack([u[ic + 1], phi[jc]], -1)]).reshape(-1, 2)
+    owner = np.concatenate([s, sc])
+    order = np.argsort(owner, kind="stable")  # each scan's row edges, then its column edges
+    return x0[order], x1[order], owner[order]
+
+
+def _at_ends(
+    residuals: Callable[[np.ndarray, np.ndarray], np.ndarray], x0: np.ndarray, x1: np.ndarray, owner: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The residuals at both ends of every edge, each distinct end (of one scan: ``owner``, bit for bit
+    the same point) evaluated once: neighbouring edges of a scan grid share their ends."""
+    ends = np.concatenate([x0, x1])
+    edge = np.concatenate([np.arange(len(x0))] * 2)
+    scan = np.zeros(len(ends), np.int64) if owner is None else np.concatenate([owner, owner]).astype(np.int64)
+    _, first, again = np.unique(
+        np.column_stack([scan, ends.view(np.int64)]), axis=0, return_index=True, return_inverse=True
+    )
+    values = residuals(edge[first], ends[first])[again.ravel()]
+    return values[: len(x0)], values[len(x0) :]
 
 
 def refine_crossings(
-    residuals: Callable[[np.ndarray, np.ndarray], np.ndarray], x0: np.ndarray, x1: np.ndarray, tol: float
+    residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    x1: np.ndarray,
+    tol: float,
+    owner: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The points (K, 2) and residuals (K,) of the set on grid edges x₀–x₁ (K, 2): the Illinois
     variant of regula falsi on every edge at once, ``residuals(rows, xs)`` evaluating ζ − target at
-    points xs of the edges ``rows`` in one batched model call per iteration. An edge whose ends do
-    not bracket a root at the full node count, or that does not converge, has a NaN point."""
+    points xs of the edges ``rows`` in one batched model call per iteration (the ends, shared by
+    neighbouring edges, once each; ``owner``: the scan of each edge, if there are several). An edge
+    whose ends do not bracket a root at the full node count, or that does not converge, has a NaN
+    point."""
     dx = x1 - x0
-    every = np.arange(len(x0))
     lo, hi = np.zeros(len(x0)), np.ones(len(x0))
-    f_lo, f_hi = residuals(every, x0), residuals(every, x0 + dx)
+    f_lo, f_hi = _at_ends(residuals, x0, x0 + dx, owner)
     live = f_lo * f_hi < 0
     s, f_s = np.full(len(x0), np.nan), np.full(len(x0), np.inf)
     for _ in range(REFINE_ITERATIONS):
@@ -400,38 +429,30 @@ class _Block:
         """:meth:`ZetaSet.residuals` of chart points xs (M, 2) of the sets ``owner`` (M,): the same numbers."""
         return ellipse_zeta(self.arm, self.starts[owner], self.plane, self.products[owner], xs, nodes) - self.target
 
-    def scans(self, table: PlaneTable | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With a table, ζ of every scan
-        loop comes from the tabulated g, and from the model wherever the table cannot tell the sign of
-        ζ − target (|ζ̃ − target| within the band √2 · bound · mean |θ′| of the nodes) or where the loop
-        may be its scan's lowest or highest. The signs, the extremes and the values there are the
-        model's (one call for the block); elsewhere the values are within the band."""
+    def scans(self, spectrum: PlaneSpectrum | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With the plane's spectrum, ζ of
+        every scan loop through every start comes from the connection's trigonometric polynomial (ζ^K,
+        :class:`~pipeline.model.plane_spectrum.LoopSpectrum`: two matrix products for the block), and
+        from the model wherever ζ^K cannot tell the sign of ζ − target (|ζ^K − target| within the
+        loop's bound) or where the loop may be its scan's lowest or highest. The signs, the extremes and
+        the values there are the model's (one call for the block); elsewhere the values are within the
+        bound."""
         first = self.sets[0]
-        if table is None or len({zset.u_range for zset in self.sets}) != 1:
+        if spectrum is None or len({zset.u_range for zset in self.sets}) != 1:
             return [zset.scan() for zset in self.sets]
         u, phi, grid = first.scan_grid()
         w = TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES
         theta, tangent = ellipse_nodes(np.zeros(first.arm.n), self.plane, first.product, grid, w)
-        # node-major (nodes, loops, 2): consecutive points of a gather lie in neighbouring cells
-        offset = np.ascontiguousarray(theta[..., list(self.plane)].transpose(1, 0, 2))
-        along = np.ascontiguousarray(tangent.transpose(1, 0, 2))
-        band = math.sqrt(2) * table.bound * np.mean(np.linalg.norm(tangent, axis=-1), axis=-1)
-        values, owners, rows = [], [], []
-        for k, start in enumerate(self.starts):
-            zeta = np.mean(np.sum(table(start[list(self.plane)] + offset) * along, axis=-1), axis=0)
-            exact = np.flatnonzero(
-                (np.abs(zeta - self.target) <= band)
-                | (zeta - band <= np.min(zeta + band))
-                | (zeta + band >= np.max(zeta - band))
-            )
-            values.append(zeta)
-            owners.append(np.full(len(exact), k))
-            rows.append(exact)
-        owner, row = np.concatenate(owners).astype(int), np.concatenate(rows).astype(int)
-        exact_values = self.residuals(owner, grid[row], SCAN_NODES) + self.target
-        for k, zeta in enumerate(values):
-            zeta[row[owner == k]] = exact_values[owner == k]
-        return [(u, phi, zeta.reshape(len(u), len(phi))) for zeta in values]
+        loops = spectrum.loops(theta[..., list(self.plane)], tangent)
+        zeta = loops(self.starts[:, list(self.plane)])  # (starts, loops)
+        band = loops.bound
+        owner, row = np.nonzero(
+            (np.abs(zeta - self.target) <= band)
+            | (zeta - band <= np.min(zeta + band, axis=1, keepdims=True))
+            | (zeta + band >= np.max(zeta - band, axis=1, keepdims=True))
+        )
+        zeta[owner, row] = self.residuals(owner, grid[row], SCAN_NODES) + self.target
+        return [(u, phi, values.reshape(len(u), len(phi))) for values in zeta]
 
 
 def trace_scan_block(
@@ -442,22 +463,24 @@ def trace_scan_block(
     per regula falsi iteration) and their clearances from one call. The same curves as one by one."""
     sets = [ZetaSet(arm, initial, settings) for initial in initials]
     block = _Block(arm, sets)
-    scans = block.scans(None if tables is None else tables.connection)
-    brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
-    owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)
+    scans = block.scans(None if tables is None else tables.spectrum)
+    u, phi = scans[0][0], scans[0][1]
+    if all(np.array_equal(s[0], u) and np.array_equal(s[1], phi) for s in scans):  # one grid: in one pass
+        x0, x1, owner = scan_brackets_many(u, phi, np.array([s[2] for s in scans]) - settings.target_zeta)
+    else:
+        brackets = [scan_brackets(u, phi, zeta - zset.target) for zset, (u, phi, zeta) in zip(sets, scans)]
+        owner = np.concatenate([np.full(len(b[0]), k) for k, b in enumerate(brackets)]).astype(int)
+        x0, x1 = np.concatenate([b[0] for b in brackets]), np.concatenate([b[1] for b in brackets])
     x, r = (
         refine_crossings(
-            lambda rows, xs: block.residuals(owner[rows], xs, REFINE_NODES),
-            np.concatenate([b[0] for b in brackets]),
-            np.concatenate([b[1] for b in brackets]),
-            settings.tolerance,
+            lambda rows, xs: block.residuals(owner[rows], xs, REFINE_NODES), x0, x1, settings.tolerance, owner
         )
         if len(owner)
         else (np.zeros((0, 2)), np.zeros(0))
     )
-    crossings = [
-        [(x[k], float(r[k])) for k in np.flatnonzero((owner == j) & np.isfinite(x[:, 0]))] for j in range(len(sets))
-    ]
+    crossings: list[list[tuple[np.ndarray, float]]] = [[] for _ in sets]
+    for k in np.flatnonzero(np.isfinite(x[:, 0])):  # each set's refined crossings, in its edges' order
+        crossings[owner[k]].append((x[k], float(r[k])))
     points = curve_points([(zset, xs, range(len(xs))) for zset, xs in zip(sets, crossings)], tables)
     target = settings.target_zeta
     curves = []

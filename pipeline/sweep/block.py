@@ -26,6 +26,9 @@ from ..run.spec import Spec
 
 #: the stages a block runs: the loop search alone
 BLOCK_STAGES = ("search",)
+#: starts searched together at most: a block of 256 takes ~15 % longer per start than four of 64
+#: (its arrays no longer fit the cache); a Dask batch of more tasks runs as several blocks
+BLOCK_SIZE = 64
 
 
 def blockable(spec: Spec, stages: Sequence[str], initial: PlaneLoop | None = None) -> bool:
@@ -53,7 +56,8 @@ def _key(spec: Spec, initial: PlaneLoop) -> tuple[Any, ...]:
 
 def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, Any]] | None:
     """The rows of ``specs`` (tasks of one sweep), the tasks that share an arm, plane, search settings
-    and area (:func:`_key`) searched as one block each; None where they cannot be (:func:`blockable`)."""
+    and area (:func:`_key`) searched in blocks of at most :data:`BLOCK_SIZE`; None where they cannot
+    be (:func:`blockable`)."""
     from .task import task_row
 
     try:
@@ -66,11 +70,13 @@ def block_rows(specs: Sequence[Spec], stages: Sequence[str]) -> list[dict[str, A
     except (PipelineError, OSError):  # a spec the tasks themselves will say is wrong
         return None
     rows: list[dict[str, Any]] = [{} for _ in specs]
-    for members in groups.values():
-        block = [specs[k] for k in members]
-        got = _block(block, [cast(EllipseLoop, initials[k]) for k in members], stages)
-        for k, row in zip(members, got if got is not None else [task_row(spec, stages) for spec in block]):
-            rows[k] = row
+    for group in groups.values():
+        for first in range(0, len(group), BLOCK_SIZE):
+            members = group[first : first + BLOCK_SIZE]
+            block = [specs[k] for k in members]
+            got = _block(block, [cast(EllipseLoop, initials[k]) for k in members], stages)
+            for k, row in zip(members, got if got is not None else [task_row(spec, stages) for spec in block]):
+                rows[k] = row
     return rows
 
 

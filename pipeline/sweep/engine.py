@@ -34,7 +34,9 @@ from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, wri
 
 MANIFEST = "manifest.json"
 BATCHES_PER_WORKER = 8
-MAX_BATCH = 64
+#: an atlas batch of 256 starts (four blocks) takes 1–3 s; its rows are one part on disk, written
+#: in half the time per row of a part of 64 (measured: 0.17 against 0.35 ms)
+MAX_BATCH = 256
 
 
 @dataclass

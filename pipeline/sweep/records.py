@@ -308,7 +308,11 @@ def summary_rows(spec: Spec, table_path: Path) -> list[dict[str, Any]]:
 
 
 def _rows_json(rows: list[dict[str, Any]]) -> list[bytes]:
-    return [json.dumps(r, allow_nan=False, default=str).encode() for r in rows]
+    """Each row as a JSON document: orjson's, in a sixth of json's time (its numbers are finite: a task
+    whose results hold one that is not is a failed row, :func:`pipeline.sweep.task.finite_row`)."""
+    import orjson
+
+    return [orjson.dumps(r, default=str) for r in rows]
 
 
 def _write_mcap(spec: Spec, sweep_id: str, table_path: Path, atlas_png: Path | None, path: Path) -> None:

@@ -36,6 +36,8 @@ KEYS = (
     "atlas_tasks_per_s",
     "atlas_tasks_per_s_per_task",
     "atlas_block_speedup",
+    "atlas_block_speedup_median",
+    "atlas_plane_tables_s",
     "atlas_block_peak_mb",
     "mcap_writer_ms",
     "mcap_sdk_channel_ms",

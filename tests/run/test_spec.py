@@ -1,5 +1,6 @@
 """Specs: every table validated by one walker before any work, errors named as section.key."""
 
+import copy
 import re
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import SpecError
 from pipeline.loops import EllipseLoop, FourierLoop
-from pipeline.run.spec import load_spec
+from pipeline.run.spec import load_spec, parse_spec
 from pipeline.settings import SearchSettings, TrackingSettings
 
 from specs import ROOT, SHORT, write_spec
@@ -100,6 +101,60 @@ def test_replaced_keys_are_validated_again(tmp_path):
     assert moved.theta == (1.8, -0.2) and moved.simulation.cycles == 5 and spec.simulation.cycles == 2
     with pytest.raises(SpecError, match=re.escape("simulation.cycles must be >= 1")):
         spec.replace({"simulation.cycles": 0})
+
+
+def _parsed_whole(spec, values):
+    """The spec of ``values`` written into a copy of the document and parsed from the start."""
+    data = copy.deepcopy(spec.data)
+    data.pop("sweep", None)
+    for dotted, value in values.items():
+        section, _, name = dotted.partition(".")
+        data.setdefault(section, {})[name] = list(value) if isinstance(value, tuple) else value
+    return parse_spec(data, spec.path)
+
+
+REPLACEMENTS = [
+    {"start.theta": (0.3, -0.4)},
+    {"loop.a": 0.3, "loop.b": 0.2},
+    {"loop.a": -1.0},
+    {"loop.family": "circle"},
+    {"loop.plane": [1, 1]},
+    {"loop.plane": [1, 3]},
+    {"simulation.cycles": 5, "simulation.samples_per_cycle": 10**6},
+    {"plant.mass": 0.1},
+    {"plant.mass": 0.1, "plant.urdf": "arm.urdf"},
+    {"plant.joint_damping": 0.2},
+    {"tracking.end_effector": "nowhere"},
+    {"search.aspect": [2.0, 1.0]},
+    {"reference.a": 0.3},
+    {"bogus.key": 1},
+    {"start.theta": (0.1,), "loop.phi": 0.5},
+]
+
+
+@pytest.mark.parametrize("name", ["paper", "atlas", "paper_fourier", "three_link_repetitive", "dual_arm", "robust"])
+def test_a_replaced_spec_is_the_spec_of_the_changed_document(name):
+    """Spec.replace parses again only the sections it changes; the spec, or the message, is that of the
+    changed document parsed whole."""
+    spec = load_spec(ROOT / "experiments" / f"{name}.toml")
+    document = copy.deepcopy(spec.data)
+    cases = list(REPLACEMENTS)  # (a start of two angles is also a wrong one for the larger arms)
+    if spec.sweep is not None:
+        cases += [values for _, values in spec.sweep.tasks()][:20]
+    for values in cases:
+        try:
+            got, message = spec.replace(values), None
+        except SpecError as exc:
+            got, message = None, str(exc)
+        try:
+            want, expected = _parsed_whole(spec, values), None
+        except SpecError as exc:
+            want, expected = None, str(exc)
+        assert message == expected, values
+        assert got == want, values
+        if got is not None:
+            assert got.as_run() == want.as_run() and got.urdf == want.urdf
+    assert spec.data == document  # the document replaced from is as it was
 
 
 def test_the_spec_as_run_loads_to_the_same_spec(tmp_path):

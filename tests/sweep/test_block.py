@@ -90,39 +90,60 @@ def test_what_a_block_cannot_run_runs_task_by_task(changes):
     assert not blockable(load_spec(ATLAS), ["search", "simulation"])
 
 
-@pytest.mark.parametrize("quantity", ["connection", "curvature"])
-def test_a_plane_table_keeps_within_its_bound(paper_arm, quantity):
+def test_the_curvature_table_keeps_within_its_bound(paper_arm):
     """Bilinear on the torus: within its stated bound of the model at points it was not checked at,
-    and the bound is the size of the interpolation error (the rule h²/8 |g''|), not a blanket."""
-    from pipeline.model.plane_table import PlaneTable
+    and the bound is the size of the interpolation error (the rule h²/8 |F''|), not a blanket."""
+    from pipeline.model.curvature_table import CurvatureTable
 
-    def exact(points):
-        if quantity == "curvature":
-            return paper_arm.curvature_matrix(points)[..., 0, 1, None]
-        return paper_arm.connection(points)
-
-    table = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), size=128, quantity=quantity)
+    table = CurvatureTable(paper_arm, (0.0, 0.0), (0, 1), size=128)
     points = np.random.default_rng(42).uniform(-20, 20, (20000, 2))  # far outside one period too
-    error = np.abs(table(points) - exact(points)).max()
+    error = np.abs(table(points) - paper_arm.curvature_matrix(points)[..., 0, 1]).max()
     assert 0 < error <= table.bound < 20 * error
-    fine = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), size=256, quantity=quantity)
+    fine = CurvatureTable(paper_arm, (0.0, 0.0), (0, 1), size=256)
     assert fine.bound == pytest.approx(table.bound / 4, rel=0.3)  # second order in h
 
 
-def test_the_table_scan_has_the_model_scan_signs_and_extremes(paper_arm):
+@pytest.mark.parametrize(
+    "urdf, tools, plane, start",
+    [
+        ("paper_2link.urdf", None, (0, 1), (0.0, 0.0)),
+        ("dual_arm.urdf", ["right_tool", "left_tool"], (0, 2), (0.0, 0.3, 0.0, -0.5)),
+    ],
+)
+def test_the_spectral_scan_has_the_model_scan_signs_and_extremes(urdf, tools, plane, start):
+    """A block's scans from the plane's spectrum: the signs, lowest and highest ζ of each start's scan
+    are those of the model's scan, and the values close to them, for starts of every kind of answer."""
     from pipeline.loops.ellipse import EllipseLoop
-    from pipeline.model.plane_table import PlaneTable
+    from pipeline.model.arm import FreeFloatingArm
+    from pipeline.model.plane_spectrum import PlaneSpectrum
     from pipeline.settings import SearchSettings
     from pipeline.stages.ellipse_set import ZetaSet, _Block
 
-    table = PlaneTable(paper_arm, (0.0, 0.0), (0, 1))
-    for start in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0)]:
-        zset = ZetaSet(paper_arm, EllipseLoop(start, (0, 1), 0.4, 0.25, 0.2), SearchSettings())
+    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    spectrum = PlaneSpectrum(arm, start, plane)
+    rng = np.random.default_rng(5)
+    initials = []
+    for s in [(1.75, -0.15), (0.3, 2.9), (-2.0, -1.0), *rng.uniform(-np.pi, np.pi, (13, 2))]:
+        at = list(start)
+        at[plane[0]], at[plane[1]] = s
+        initials.append(EllipseLoop(tuple(at), plane, 0.4, 0.25, 0.2))
+    sets = [ZetaSet(arm, initial, SearchSettings()) for initial in initials]
+    crossing = 0
+    for zset, (_, _, spectral) in zip(sets, _Block(arm, sets).scans(spectrum)):
         _, _, exact = zset.scan()
-        _, _, tabled = _Block(paper_arm, [zset]).scans(table)[0]
-        assert np.array_equal(np.sign(exact), np.sign(tabled))
-        assert (exact.min(), exact.max()) == (tabled.min(), tabled.max())
-        assert np.abs(exact - tabled).max() < 1e-4
+        assert np.array_equal(np.sign(exact), np.sign(spectral))
+        assert (exact.min(), exact.max()) == (spectral.min(), spectral.max())
+        assert np.abs(exact - spectral).max() < 1e-6
+        crossing += exact.min() < 0 < exact.max()
+    assert 3 <= crossing < len(sets)  # scans that cross ζ = 0 and scans that do not
+    # a target a hair (1e-11 rad, below the spectrum's error) from one scan loop's ζ: its sign is the model's
+    _, _, first = sets[0].scan()
+    for value in first.ravel()[::97]:
+        settings = SearchSettings(target_zeta=float(value) + 1e-11)
+        near = [ZetaSet(arm, initial, settings) for initial in initials[:2]]
+        for zset, (_, _, spectral) in zip(near, _Block(arm, near).scans(spectrum)):
+            _, _, exact = zset.scan()
+            assert np.array_equal(np.sign(exact - zset.target), np.sign(spectral - zset.target))
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,76 @@
+r"""The curvature F_pq of one joint plane tabulated once over the torus of (θ_p, θ_q).
+
+With the other joints held (an atlas's starts share them), the plane's curvature F_pq(θ_p, θ_q)
+[1/rad] is a smooth function on the torus: every joint is revolute, so it is 2π-periodic in each
+angle. The table holds it on a grid of spacing h = 2π/``size`` and interpolates bilinearly. On a
+cell the error of the tensor-product rule is at most
+
+.. math:: |F - \tilde F| \le \frac{h^2}{8}\,\big(\max|\partial_p^2 F| + \max|\partial_q^2 F|\big)
+
+the second derivatives taken from the table's own second differences. The table holds float32
+values (a lookup reads half the memory), whose rounding and that of the weights is at most
+8 ε₃₂ max|F|. The bound kept (:attr:`CurvatureTable.bound`) is the larger of twice the rule's plus
+the rounding and ten times the largest error met at :data:`CHECK_POINTS` points checked against
+the model.
+
+A sign is all an interior test needs (does a loop enclose F = 0?), and a value is trusted only
+outside the band the bound allows (:func:`pipeline.loops.zeta.encloses_curvature_zero` evaluates the
+model inside it). Many scattered points per loop are looked up, so a table (four values a point)
+serves here where the connection's trigonometric polynomial
+(:mod:`pipeline.model.plane_spectrum`) serves the scan's loops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .arm import FreeFloatingArm
+
+TABLE_SIZE = 512  #: grid points per angle, a power of two (4 MB of corners)
+CHECK_POINTS = 4096  #: random points where the table is checked against the model
+
+
+class CurvatureTable:
+    """F_pq of ``arm`` on the plane ``plane`` through ``start`` (its other joints), tabulated."""
+
+    def __init__(self, arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int], size: int = TABLE_SIZE):
+        if size < 2 or size & (size - 1):
+            raise ValueError(f"a curvature table's size is a power of two (got {size})")
+        self.plane, self.size, self.h = plane, size, 2 * math.pi / size
+        self.start = np.asarray(start, float)
+        axis = np.arange(size) * self.h
+        grid = np.stack(np.meshgrid(axis, axis, indexing="ij"), -1)  # (size, size, 2)
+        f = self._exact(arm, grid.reshape(-1, 2)).reshape(size, size)
+        right, up = np.roll(f, -1, 0), np.roll(f, -1, 1)
+        # a cell's four corners (i, j), (i+1, j), (i, j+1), (i+1, j+1) side by side, float32: a lookup
+        # reads 16 contiguous bytes instead of four scattered values
+        corners = np.stack([f, right, up, np.roll(right, -1, 1)], -1)  # (size, size, 4)
+        self._cells = np.ascontiguousarray(corners.reshape(size * size, 4), dtype=np.float32)
+        second = [np.abs(np.roll(f, -1, k) - 2 * f + np.roll(f, 1, k)).max() / self.h**2 for k in (0, 1)]
+        rule = self.h**2 / 8 * (second[0] + second[1])
+        rounding = 8 * float(np.finfo(np.float32).eps) * float(np.abs(f).max())  # float32 values and weights
+        points = np.random.default_rng(0).uniform(-math.pi, math.pi, (CHECK_POINTS, 2))
+        met = float(np.abs(self(points) - self._exact(arm, points)).max())
+        self.bound = max(2 * rule + rounding, 10 * met)  #: [1/rad]
+
+    def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
+        theta = np.broadcast_to(self.start, points.shape[:-1] + self.start.shape).copy()
+        p, q = self.plane
+        theta[..., p], theta[..., q] = points[..., 0], points[..., 1]
+        return arm.curvature_matrix(theta)[..., p, q]
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """F̃ (...) [1/rad] at plane points (..., 2) [rad], bilinear on the periodic grid (float32)."""
+        f = points * (1.0 / self.h)
+        i = np.floor(f)
+        r = (f - i).astype(np.float32)
+        index = i.astype(np.int64)
+        index &= self.size - 1  # the grid index modulo size (a power of two)
+        c = self._cells.take(index[..., 0] * self.size + index[..., 1], axis=0)  # (..., 4)
+        low, high = c[..., 0], c[..., 2]
+        low += r[..., 0] * (c[..., 1] - low)
+        high += r[..., 0] * (c[..., 3] - high)
+        return low + r[..., 1] * (high - low)
