@@ -215,16 +215,17 @@ def _max_rel_diff(a: Any, b: Any) -> float:
 
 
 def atlas_block_benchmarks(quick: bool) -> dict:
-    """The atlas's tasks searched as one block (:mod:`pipeline.sweep.block`) against one by one, on
-    the same starts in one process, best of runs taken in turn; the rows' largest relative difference;
-    the block's peak of traced memory."""
+    """The atlas's tasks searched in blocks (:mod:`pipeline.sweep.block`) against one by one, on the
+    same starts (one Dask batch: :data:`~pipeline.sweep.engine.MAX_BATCH`) in one process, best of runs
+    taken in turn; the rows' largest relative difference; the block's peak of traced memory."""
     import tracemalloc
 
     from .sweep.batch import run_batch
+    from .sweep.engine import MAX_BATCH
 
     atlas = ROOT / "experiments" / "atlas.toml"
     toml = atlas.read_text().split("[sweep]")[0].replace("../robots/", str(ROOT / "robots") + "/")
-    count = 16 if quick else 64
+    count = 16 if quick else MAX_BATCH  # a Dask batch of the engine's (four blocks); 64 starts vary too much
     rng = np.random.default_rng(0)
     tasks = [
         (k, {"start.theta": [float(a), float(b)]}) for k, (a, b) in enumerate(rng.uniform(-np.pi, np.pi, (count, 2)))
@@ -232,7 +233,7 @@ def atlas_block_benchmarks(quick: bool) -> dict:
     run_batch(toml, str(atlas), tasks[:2], ["search"])  # the arm, the imports and the plane's tables
     tables = _plane_tables_seconds(toml, str(atlas))
     blocks, alones = [], []
-    for _ in range(2 if quick else 5):
+    for _ in range(2 if quick else 3):
         start = time.perf_counter()
         blocked = run_batch(toml, str(atlas), tasks, ["search"])
         blocks.append(time.perf_counter() - start)

@@ -87,7 +87,8 @@ def encloses_curvature_zero(
     """Whether F takes both signs (or vanishes) at each loop's interior points (its lattice and
     boundary, :func:`~pipeline.loops.family.interior_points_of`), loops in one plane: from the plane's
     curvature table (``tables``, :mod:`pipeline.model.plane_tables`) where it is beyond its bound on
-    both sides, else from the model at every point (one call for all those loops)."""
+    both sides (yes) or on one side at every point (no), else from the model at every point (one
+    call for all those loops)."""
     interior = interior_points_of(loops)
     p, q = loops[0].plane
     found: list[bool | None] = [None] * len(loops)
@@ -95,8 +96,11 @@ def encloses_curvature_zero(
         f = tables.curvature(np.concatenate(interior)[:, [p, q]])
         bound = tables.curvature.bound
         for k, fk in enumerate(np.split(f, np.cumsum([len(i) for i in interior])[:-1])):
-            if fk.min() < -bound and fk.max() > bound:
+            low, high = fk.min(), fk.max()
+            if low < -bound and high > bound:
                 found[k] = True
+            elif low > bound or high < -bound:  # F surely of one sign at every point
+                found[k] = False
     rest = [k for k, v in enumerate(found) if v is None]
     if rest:
         points = [interior[k] for k in rest]

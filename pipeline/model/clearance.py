@@ -18,6 +18,8 @@ bound there and the sign test does not apply: only the threshold marks a crossin
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -101,14 +103,26 @@ def _pruned(
     taken first at the :data:`PRUNE_FIRST` samples of smallest |m_k| / G_k, whose smallest d_k bounds the
     clearance from above by U; then at every other sample with |m_k| / G_k ≤ U. The samples left out
     are farther than U whatever their gradient, so the minimum is the one over all samples."""
-    count, samples = margins.shape
-    size = np.abs(margins)
+    return _nearest_within(arm, theta, np.abs(margins) / bound(theta[..., list(plane)]), plane, margins)
+
+
+def _nearest_within(
+    arm: FreeFloatingArm,
+    theta: np.ndarray,
+    lower: np.ndarray,
+    plane: tuple[int, int],
+    margins: np.ndarray | None = None,
+) -> np.ndarray:
+    """min_k |m_k| / |∇m_k| of paths (C, S, n) from lower bounds (C, S) ≤ |m_k| / |∇m_k|: ∇m (and m, unless
+    the ``margins`` (C, S) are known) taken first at the :data:`PRUNE_FIRST` samples of smallest bound,
+    then wherever the bound does not exceed the smallest distance found."""
+    count, samples = lower.shape
     d = np.full((count, samples), np.inf)
-    lower = size / bound(theta[..., list(plane)])  # (C, S): d_k ≥ lower_k
     first = np.argsort(lower, axis=1, kind="stable")[:, : min(PRUNE_FIRST, samples)]
 
     def take(rows: np.ndarray, cols: np.ndarray) -> None:
-        d[rows, cols] = _nearest(size[rows, cols, None], _gradients(arm, theta[rows, cols], plane)[:, None])
+        m = _margins_at(arm, theta[rows, cols]) if margins is None else margins[rows, cols]
+        d[rows, cols] = _nearest(np.abs(m)[:, None], _gradients(arm, theta[rows, cols], plane)[:, None])
 
     take(np.repeat(np.arange(count), first.shape[1]), first.ravel())
     upper = d.min(axis=1)
@@ -116,6 +130,83 @@ def _pruned(
     if len(more[0]):
         take(*more)
     return d.min(axis=1)
+
+
+#: m̃(points (..., 2)) and its bound β: |m − m̃| ≤ β on the paths' plane (:class:`~pipeline.model.plane_table.PlaneTable`)
+MarginTable = Any
+
+
+@dataclass(frozen=True)
+class PathMargins:
+    """What :func:`tabled_margins` gives for M closed paths."""
+
+    clearance: np.ndarray  #: (M,) [rad], those of :func:`clearances`
+    crosses: np.ndarray  #: (M,) bool: :func:`~pipeline.model.singularity.crossings` of the paths' margins
+    least: np.ndarray | None  #: (M,) min_k |m_k| (the singularity margin of each path), when asked for
+
+
+def tabled_margins(
+    arm: FreeFloatingArm,
+    theta: np.ndarray,
+    plane: tuple[int, int],
+    margin: MarginTable,
+    bound: GradientBound,
+    least: bool = False,
+) -> PathMargins:
+    r"""The clearances, crossings and (``least``) smallest |m| of M closed paths sampled at θ (M, S, n),
+    the model asked only where the plane's margin table (m̃ within β of m, a signed det J_G) cannot
+    decide:
+
+    - a path with samples where m̃ > β and where m̃ < −β, or where |m̃| + β is below the threshold,
+      surely meets or crosses the singular set: clearance 0;
+    - a path with |m̃| − β at or above the threshold and one sign of m̃ ∓ β at every sample surely
+      crosses nothing: m and ∇m are taken first at the :data:`PRUNE_FIRST` samples of smallest
+      lower bound (|m̃_k| − β) / G_k ≤ d_k, then at every other sample whose lower bound is at most
+      the smallest d_k found; the others are farther;
+    - either way the smallest |m| is the model's at the samples with |m̃_k| − β ≤ min_j |m̃_j| + β,
+      among which the smallest lies;
+    - any other path gets :func:`clearances` with the gradient bound.
+
+    The same numbers as :func:`clearances` and its margins."""
+    theta = np.asarray(theta, float)
+    plane_points = theta[..., list(plane)]
+    tabled, beta = margin(plane_points), margin.bound  # (M, S)
+    size = np.abs(tabled)
+    crossed = (np.any(tabled > beta, axis=1) & np.any(tabled < -beta, axis=1)) | (
+        np.min(size, axis=1) + beta < SINGULAR_THRESHOLD
+    )
+    clear = (np.min(size, axis=1) - beta >= SINGULAR_THRESHOLD) & (
+        np.all(tabled > beta, axis=1) | np.all(tabled < -beta, axis=1)
+    )
+    out, crosses = np.zeros(len(theta)), crossed.copy()
+    smallest = np.zeros(len(theta)) if least else None
+    unsure = np.flatnonzero(~crossed & ~clear)
+    if unsure.size:
+        margins, out[unsure] = clearances(arm, theta[unsure], plane, bound)
+        crosses[unsure] = crossings(margins)
+        if smallest is not None:
+            smallest[unsure] = np.min(np.abs(margins), axis=1)
+    rows = np.flatnonzero(clear)
+    if rows.size:
+        out[rows] = _nearest_within(arm, theta[rows], (size[rows] - beta) / bound(plane_points[rows]), plane)
+    decided = np.flatnonzero(crossed | clear)
+    if smallest is not None and decided.size:
+        near = size[decided] - beta <= np.min(size[decided], axis=1, keepdims=True) + beta
+        at, sample = np.nonzero(near)
+        exact = np.full(near.shape, np.inf)
+        exact[at, sample] = np.abs(_margins_at(arm, theta[decided][at, sample]))
+        smallest[decided] = exact.min(axis=1)
+    return PathMargins(out, crosses, smallest)
+
+
+def _margins_at(arm: FreeFloatingArm, theta: np.ndarray) -> np.ndarray:
+    """m at configurations (K, n), evaluated in a batch of a multiple of four (the last one repeated):
+    the model's products take configurations four at a time, and a remainder, or a batch of one, goes
+    through other kernels that round differently in the last bit; the paths' own batches (64 or 256
+    samples a path) are multiples of four, so these are their numbers exactly."""
+    pad = (-len(theta)) % 4
+    padded = np.concatenate([theta, np.repeat(theta[-1:], pad, axis=0)]) if pad else theta
+    return singularity_margin(arm.generalized_jacobian(padded))[: len(theta)]
 
 
 def clearance_of(margin: np.ndarray, grad: np.ndarray) -> float:

@@ -33,8 +33,10 @@ import numpy as np
 
 from .arm import FreeFloatingArm
 
-GRID = 128  #: samples per angle of the plane's connection (modes up to ±63)
-MODES = (4, 6, 8, 10, 12, 16, 20, 24, 32, 48)  #: the mode counts K tried, the least that meets TAIL kept
+GRID = 128  #: samples per angle of the plane's connection (its discrete coefficients reach ±63)
+MODES = (4, 6, 8, 10, 12, 16, 20, 24)  #: the mode counts K tried, the least that meets TAIL kept (at most 24:
+#: a scan family's coefficients are then 768 × 49 × 49 complex numbers, 30 MB; an arm whose tail is
+#: larger there gets a wider bound, so more of its scan from the model)
 TAIL = 1e-7  #: the largest tail of the coefficients left out, relative to max|g_c|
 CHECK_POINTS = 4096  #: random points where the polynomial is checked against the model
 LOOP_SHAPES = 4  #: scans of so many loop families are kept (:meth:`PlaneSpectrum.loops`)

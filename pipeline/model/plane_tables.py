@@ -1,13 +1,14 @@
 """What a block of starts on one joint plane computes once: the plane's connection as a trigonometric
-polynomial, its curvature tabulated, and the bound on the margin's gradient.
+polynomial, its curvature and singularity margin tabulated, and a bound on the margin's gradient.
 
 An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
 in one plane through the same held joints. The connection's polynomial
-(:class:`~pipeline.model.plane_spectrum.PlaneSpectrum`) gives the scan's signs, the curvature table
-(:class:`~pipeline.model.curvature_table.CurvatureTable`) the signs of F inside the loops (whether a loop
-encloses F = 0); the gradient bound
-(:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances' gradients. All
-three are built once per worker and plane (cached), and none changes a number.
+(:class:`~pipeline.model.plane_spectrum.PlaneSpectrum`) gives the scan's signs; the curvature table
+(:class:`~pipeline.model.plane_table.PlaneTable`) the signs of F inside the loops (whether a loop
+encloses F = 0); the margin table (det J_G, for an arm whose J_G is square) which traced loops surely
+cross the singular set or surely keep clear of it and where their nearest sample can be; the
+gradient bound (:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances'
+gradients. All are built once per worker and plane (cached), and none changes a number.
 """
 
 from __future__ import annotations
@@ -17,24 +18,26 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .arm import FreeFloatingArm
-from .curvature_table import CurvatureTable
 from .margin_bound import MarginGradientBound
 from .plane_spectrum import PlaneSpectrum
+from .plane_table import PlaneTable
 
 
 @dataclass(frozen=True)
 class PlaneTables:
     spectrum: PlaneSpectrum  #: (g_p, g_q) on the torus of the plane, as a trigonometric polynomial
-    curvature: CurvatureTable  #: F_pq on it, bilinear
+    curvature: PlaneTable  #: F_pq on it, bilinear
     gradient_bound: MarginGradientBound  #: G ≥ |∇_pq m| cell by cell
+    margin: PlaneTable | None  #: det J_G on it, bilinear; None where J_G is not square (σ_min is not smooth)
 
 
 @functools.lru_cache(maxsize=4)
 def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
     return PlaneTables(
         PlaneSpectrum(arm, start, plane),
-        CurvatureTable(arm, start, plane),
+        PlaneTable(arm, start, plane, "curvature"),
         MarginGradientBound(arm, start, plane),
+        PlaneTable(arm, start, plane, "margin") if arm.jacobian_rows == arm.n else None,
     )
 
 

@@ -40,7 +40,7 @@ from scipy.optimize import root_scalar
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearances
+from ..model.clearance import clearances, tabled_margins
 from ..model.plane_tables import PlaneTables
 from ..model.singularity import SINGULAR_THRESHOLD, crossings, margin_label, margin_unit
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
@@ -63,15 +63,18 @@ def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneT
     margin's gradient bound prunes the clearances (:func:`~pipeline.model.clearance.clearances`);
     the checks are the same."""
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    margins, clearance = clearances(arm, theta, loops[0].plane, None if tables is None else tables.gradient_bound)
+    plane = loops[0].plane
+    if tables is not None and tables.margin is not None:  # the model only where the margin's table cannot tell
+        got = tabled_margins(arm, theta, plane, tables.margin, tables.gradient_bound, least=True)
+        assert got.least is not None
+        clearance, crosses, least = got.clearance, got.crosses, got.least
+    else:
+        margins, clearance = clearances(arm, theta, plane, None if tables is None else tables.gradient_bound)
+        crosses, least = crossings(margins), np.min(np.abs(margins), axis=1)
     return [
-        LoopCheck(inside, float(np.min(np.abs(margin))), bool(crosses), float(c), bool(limits))
-        for inside, margin, crosses, c, limits in zip(
-            encloses_curvature_zero(arm, loops, tables),
-            margins,
-            crossings(margins),
-            clearance,
-            arm.paths_within_limits(theta),
+        LoopCheck(inside, float(m), bool(c), float(d), bool(limits))
+        for inside, m, c, d, limits in zip(
+            encloses_curvature_zero(arm, loops, tables), least, crosses, clearance, arm.paths_within_limits(theta)
         )
     ]
 

@@ -26,7 +26,7 @@ from ..run.spec import Spec
 
 #: the stages a block runs: the loop search alone
 BLOCK_STAGES = ("search",)
-#: starts searched together at most: a block of 256 takes ~15 % longer per start than four of 64
+#: starts searched together at most: a block of 256 takes 6–15 % longer per start than four of 64
 #: (its arrays no longer fit the cache); a Dask batch of more tasks runs as several blocks
 BLOCK_SIZE = 64
 

@@ -105,3 +105,66 @@ def test_pruned_clearances_are_the_full_ones(name):
     assert np.count_nonzero(full) > 20  # enough loops off the singular set to prune
     np.testing.assert_array_equal(margins, full_margins)
     np.testing.assert_array_equal(pruned, full)
+
+
+@pytest.mark.parametrize("size", [32, 512])
+@pytest.mark.parametrize("name", ["paper_2link", "dual_arm"])
+def test_clearances_from_the_margin_table_are_the_full_ones(name, size):
+    """The margin's table (det J_G within its bound) decides the loops that surely cross the singular set
+    and the samples that cannot be nearest; the model the rest: every clearance is the same number, on
+    loops of both kinds the table decides; with a coarse table (32², a wide band), on many loops
+    the table cannot decide too."""
+    from pipeline.loops.family import points_of
+    from pipeline.model.clearance import clearances, tabled_margins
+    from pipeline.model.margin_bound import MarginGradientBound
+    from pipeline.model.plane_table import PlaneTable
+    from pipeline.model.singularity import SINGULAR_THRESHOLD, crossings
+
+    arm, plane, start = _arm(name)
+    if name == "dual_arm":
+        plane = (0, 1)  # the right arm's two joints: its elbow's singular set crosses this plane
+    table = PlaneTable(arm, start, plane, "margin", size=size)
+    loops = random_ellipses(start, plane, 200, seed=12)
+    theta = points_of(loops, np.arange(64) / 64)
+    bound = MarginGradientBound(arm, start, plane)
+
+    def same(theta):
+        margins, full = clearances(arm, theta, plane)
+        got = tabled_margins(arm, theta, plane, table, bound, least=True)
+        np.testing.assert_array_equal(got.clearance, full)
+        np.testing.assert_array_equal(got.crosses, crossings(margins))
+        np.testing.assert_array_equal(got.least, np.abs(margins).min(axis=1))
+        np.testing.assert_array_equal(tabled_margins(arm, theta, plane, table, bound).clearance, full)
+        return full
+
+    full = same(theta)
+    m = table(theta[..., list(plane)])
+    surely_crossing = (np.any(m > table.bound, 1) & np.any(m < -table.bound, 1)) | (
+        np.abs(m).min(1) + table.bound < SINGULAR_THRESHOLD
+    )
+    surely_clear = (np.abs(m).min(1) - table.bound >= SINGULAR_THRESHOLD) & (
+        np.all(m > table.bound, 1) | np.all(m < -table.bound, 1)
+    )
+    assert surely_crossing.sum() > 20 and surely_clear.sum() > 20
+    assert size == 512 or (~surely_crossing & ~surely_clear).sum() > 10
+    # loops that graze the singular set: crossing ellipses shrunk about their start (bisection on the
+    # scale of both axes) until they just touch it, then just inside and just outside that scale
+    from pipeline.loops import EllipseLoop
+
+    def shrunk(loop, scale):
+        return EllipseLoop(loop.start, loop.plane, loop.a * scale, loop.b * scale, loop.phi)
+
+    def crosses(loop):
+        return crossings(clearances(arm, points_of([loop], np.arange(64) / 64), plane)[0])[0]
+
+    grazing = []
+    for loop in [loop for loop, c in zip(loops, full) if c == 0][:25]:
+        low, high = 0.0, 1.0
+        if crosses(shrunk(loop, 1e-3)):
+            continue  # a start on the singular set
+        for _ in range(30):
+            mid = 0.5 * (low + high)
+            low, high = (low, mid) if crosses(shrunk(loop, mid)) else (mid, high)
+        grazing += [shrunk(loop, low * (1 - 1e-6)), shrunk(loop, high * (1 + 1e-6))]
+    assert len(grazing) > 20
+    same(points_of(grazing, np.arange(64) / 64))

@@ -89,3 +89,24 @@ def test_zeta_of_a_scan_through_any_start_is_within_its_bound(urdf, tools, plane
         assert np.all(error <= loops.bound)
         worst = max(worst, float((error / loops.bound).max()))
     assert worst > 1e-3  # not a blanket: the nodes' errors cancel in part, yet reach a share of the bound
+
+
+def test_a_light_base_needs_more_modes_and_keeps_its_bound(tmp_path, paper_arm):
+    """A base lighter than its links (0.5 kg under 6 and 4 kg): g's coefficients fall more slowly, so K
+    grows (to 16, from the note's arm's 10), and g^K is still within its bound of the model."""
+    from arms import PlanarArm, write_urdf
+
+    light = PlanarArm(
+        masses=[0.5, 6.0, 4.0],
+        izz=[0.05, 0.5, 0.3],
+        coms=[(0.0, 0.0), (0.5, 0.0), (0.4, 0.0)],
+        joints=[(0.3, 0.0), (1.0, 0.0)],
+        tip=(0.8, 0.0),
+    )
+    write_urdf(light, tmp_path / "light.urdf")
+    arm = FreeFloatingArm(tmp_path / "light.urdf")
+    spectrum = PlaneSpectrum(arm, (0.0, 0.0), (0, 1))
+    assert spectrum.modes > PlaneSpectrum(paper_arm, (0.0, 0.0), (0, 1)).modes
+    points = np.random.default_rng(9).uniform(-20, 20, (20000, 2))
+    error = np.abs(spectrum(points) - arm.connection(points)).max(axis=0)
+    assert np.all(error <= spectrum.bound) and spectrum.bound.max() < 1e-6

@@ -90,16 +90,23 @@ def test_what_a_block_cannot_run_runs_task_by_task(changes):
     assert not blockable(load_spec(ATLAS), ["search", "simulation"])
 
 
-def test_the_curvature_table_keeps_within_its_bound(paper_arm):
+@pytest.mark.parametrize("quantity", ["curvature", "margin"])
+def test_a_plane_table_keeps_within_its_bound(paper_arm, quantity):
     """Bilinear on the torus: within its stated bound of the model at points it was not checked at,
-    and the bound is the size of the interpolation error (the rule h²/8 |F''|), not a blanket."""
-    from pipeline.model.curvature_table import CurvatureTable
+    and the bound is the size of the interpolation error (the rule h²/8 |f''|), not a blanket."""
+    from pipeline.model.plane_table import PlaneTable
+    from pipeline.model.singularity import singularity_margin
 
-    table = CurvatureTable(paper_arm, (0.0, 0.0), (0, 1), size=128)
+    def exact(points):
+        if quantity == "margin":
+            return singularity_margin(paper_arm.generalized_jacobian(points))
+        return paper_arm.curvature_matrix(points)[..., 0, 1]
+
+    table = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), quantity, size=128)
     points = np.random.default_rng(42).uniform(-20, 20, (20000, 2))  # far outside one period too
-    error = np.abs(table(points) - paper_arm.curvature_matrix(points)[..., 0, 1]).max()
+    error = np.abs(table(points) - exact(points)).max()
     assert 0 < error <= table.bound < 20 * error
-    fine = CurvatureTable(paper_arm, (0.0, 0.0), (0, 1), size=256)
+    fine = PlaneTable(paper_arm, (0.0, 0.0), (0, 1), quantity, size=256)
     assert fine.bound == pytest.approx(table.bound / 4, rel=0.3)  # second order in h
 
 
@@ -168,3 +175,35 @@ def test_the_plane_tables_change_no_check(urdf, tools, plane, start):
     assert tabled == alone
     encloses = [c.encloses_curvature_zero for c in alone]
     assert 10 < sum(encloses) < len(encloses) - 10  # both kinds of loop
+
+
+def test_loops_that_just_enclose_f_zero_or_just_miss_it_get_the_models_answer(paper_arm):
+    """Loops shrunk about their start (bisection on the scale of both axes) until their interior just
+    stops meeting F = 0, then just inside and just outside that scale: the tabled test, which decides
+    yes and no where F's table is beyond its bound, gives the model's answer on every one."""
+    from pipeline.loops import EllipseLoop
+    from pipeline.loops.zeta import encloses_curvature_zero
+    from pipeline.model.plane_tables import shared_tables
+
+    loops = random_ellipses((0.0, 0.0), (0, 1), 120, seed=21, largest_log_axis=0.5)
+    tables = shared_tables(paper_arm, [loop.start for loop in loops], (0, 1))
+
+    def shrunk(loop, scale):
+        return EllipseLoop(loop.start, loop.plane, loop.a * scale, loop.b * scale, loop.phi)
+
+    def encloses(loop):
+        return encloses_curvature_zero(paper_arm, [loop])[0]
+
+    edge = []
+    for loop in [loop for loop, yes in zip(loops, encloses_curvature_zero(paper_arm, loops)) if yes][:20]:
+        low, high = 0.0, 1.0
+        if encloses(shrunk(loop, 1e-3)):
+            continue  # a start where F = 0
+        for _ in range(30):
+            mid = 0.5 * (low + high)
+            low, high = (low, mid) if encloses(shrunk(loop, mid)) else (mid, high)
+        edge += [shrunk(loop, low), shrunk(loop, high)]
+    assert len(edge) >= 20
+    alone = encloses_curvature_zero(paper_arm, edge)
+    assert 5 < sum(alone) < len(edge) - 5
+    assert encloses_curvature_zero(paper_arm, edge, tables) == alone

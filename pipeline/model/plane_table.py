@@ -1,23 +1,27 @@
-r"""The curvature F_pq of one joint plane tabulated once over the torus of (θ_p, θ_q).
+r"""A scalar of one joint plane tabulated once over the torus of (θ_p, θ_q): the curvature F_pq or
+the singularity margin m.
 
 With the other joints held (an atlas's starts share them), the plane's curvature F_pq(θ_p, θ_q)
-[1/rad] is a smooth function on the torus: every joint is revolute, so it is 2π-periodic in each
-angle. The table holds it on a grid of spacing h = 2π/``size`` and interpolates bilinearly. On a
-cell the error of the tensor-product rule is at most
+[1/rad] and margin m(θ_p, θ_q) (det J_G [m²/rad²] or σ_min(J_G) [m/rad],
+:mod:`pipeline.model.singularity`) are 2π-periodic in each angle: every joint is revolute. The
+table holds one on a grid of spacing h = 2π/``size`` and interpolates bilinearly. On a cell the
+error of the tensor-product rule is at most
 
-.. math:: |F - \tilde F| \le \frac{h^2}{8}\,\big(\max|\partial_p^2 F| + \max|\partial_q^2 F|\big)
+.. math:: |f - \tilde f| \le \frac{h^2}{8}\,\big(\max|\partial_p^2 f| + \max|\partial_q^2 f|\big)
 
 the second derivatives taken from the table's own second differences. The table holds float32
 values (a lookup reads half the memory), whose rounding and that of the weights is at most
-8 ε₃₂ max|F|. The bound kept (:attr:`CurvatureTable.bound`) is the larger of twice the rule's plus
+8 ε₃₂ max|f|. The bound kept (:attr:`PlaneTable.bound`) is the larger of twice the rule's plus
 the rounding and ten times the largest error met at :data:`CHECK_POINTS` points checked against
 the model.
 
-A sign is all an interior test needs (does a loop enclose F = 0?), and a value is trusted only
-outside the band the bound allows (:func:`pipeline.loops.zeta.encloses_curvature_zero` evaluates the
-model inside it). Many scattered points per loop are looked up, so a table (four values a point)
-serves here where the connection's trigonometric polynomial
-(:mod:`pipeline.model.plane_spectrum`) serves the scan's loops.
+A sign or a lower bound is all the table is asked for, and a value is trusted only outside the
+band the bound allows: whether a loop encloses F = 0
+(:func:`pipeline.loops.zeta.encloses_curvature_zero`), whether a loop surely crosses the singular
+set or surely keeps clear of it, and which of its samples can be nearest to it
+(:func:`pipeline.model.clearance.path_clearances`); the model decides inside the band. A loop's
+interior and samples are many scattered points, four table values each, so a table serves here where
+the connection's trigonometric polynomial (:mod:`pipeline.model.plane_spectrum`) serves the scan.
 """
 
 from __future__ import annotations
@@ -28,18 +32,32 @@ from collections.abc import Sequence
 import numpy as np
 
 from .arm import FreeFloatingArm
+from .singularity import singularity_margin
 
 TABLE_SIZE = 512  #: grid points per angle, a power of two (4 MB of corners)
 CHECK_POINTS = 4096  #: random points where the table is checked against the model
 
 
-class CurvatureTable:
-    """F_pq of ``arm`` on the plane ``plane`` through ``start`` (its other joints), tabulated."""
+QUANTITIES = ("curvature", "margin")  #: F_pq [1/rad], or the singularity margin m
 
-    def __init__(self, arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int], size: int = TABLE_SIZE):
+
+class PlaneTable:
+    """``quantity`` (:data:`QUANTITIES`) of ``arm`` on the plane ``plane`` through ``start`` (its other
+    joints), tabulated."""
+
+    def __init__(
+        self,
+        arm: FreeFloatingArm,
+        start: Sequence[float],
+        plane: tuple[int, int],
+        quantity: str = "curvature",
+        size: int = TABLE_SIZE,
+    ):
+        if quantity not in QUANTITIES:
+            raise ValueError(f"a plane table holds one of {QUANTITIES}, not {quantity!r}")
         if size < 2 or size & (size - 1):
-            raise ValueError(f"a curvature table's size is a power of two (got {size})")
-        self.plane, self.size, self.h = plane, size, 2 * math.pi / size
+            raise ValueError(f"a plane table's size is a power of two (got {size})")
+        self.plane, self.size, self.h, self.quantity = plane, size, 2 * math.pi / size, quantity
         self.start = np.asarray(start, float)
         axis = np.arange(size) * self.h
         grid = np.stack(np.meshgrid(axis, axis, indexing="ij"), -1)  # (size, size, 2)
@@ -54,16 +72,18 @@ class CurvatureTable:
         rounding = 8 * float(np.finfo(np.float32).eps) * float(np.abs(f).max())  # float32 values and weights
         points = np.random.default_rng(0).uniform(-math.pi, math.pi, (CHECK_POINTS, 2))
         met = float(np.abs(self(points) - self._exact(arm, points)).max())
-        self.bound = max(2 * rule + rounding, 10 * met)  #: [1/rad]
+        self.bound = max(2 * rule + rounding, 10 * met)  #: in the quantity's unit
 
     def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
         theta = np.broadcast_to(self.start, points.shape[:-1] + self.start.shape).copy()
         p, q = self.plane
         theta[..., p], theta[..., q] = points[..., 0], points[..., 1]
+        if self.quantity == "margin":
+            return singularity_margin(arm.generalized_jacobian(theta))
         return arm.curvature_matrix(theta)[..., p, q]
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
-        """F̃ (...) [1/rad] at plane points (..., 2) [rad], bilinear on the periodic grid (float32)."""
+        """The quantity (...) at plane points (..., 2) [rad], bilinear on the periodic grid (float32)."""
         f = points * (1.0 / self.h)
         i = np.floor(f)
         r = (f - i).astype(np.float32)
