@@ -9,9 +9,10 @@ best point met after ``LINE_STEPS`` steps (one generator for both,
 |Δs| ≤ ``xtol``, an exact zero or a zero derivative ending it), replayed here one step at a time so
 that a block of starts advances in lockstep, each step one model call for all of them. scipy's
 vectorized ``newton`` is not used: it steps every element until all have converged, which would
-change each start's iteration count. The model evaluates each configuration alone, whatever the
-batch it is in, so a start's iterates, counts and messages are those of the one-start search
-(tested).
+change each start's iteration count. The model gives a configuration the same numbers in any batch
+whose size is a multiple of four (its products take four configurations at a time; a remainder
+rounds differently in the last bit), and every batch here is one (``LINE_NODES`` nodes a loop), so a
+start's iterates, counts and messages are those of the one-start search (tested).
 
 A step's requests are of two kinds: ζ and ∇ζ at a point (the line's steps: g and F at the
 :data:`~pipeline.loops.zeta.LINE_NODES` boundary nodes) and ζ alone (the converged point).
