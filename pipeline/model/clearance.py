@@ -19,12 +19,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .arm import FreeFloatingArm
 from .singularity import SINGULAR_THRESHOLD, crosses_singularity, crossings, singularity_margin
+
+if TYPE_CHECKING:
+    from .plane_table import PlaneTable
 
 FD_STEP = 1e-5  #: rad, central-difference step of ∇m
 
@@ -132,30 +135,27 @@ def _nearest_within(
     return d.min(axis=1)
 
 
-#: m̃(points (..., 2)) and its bound β: |m − m̃| ≤ β on the paths' plane (:class:`~pipeline.model.plane_table.PlaneTable`)
-MarginTable = Any
-
-
 @dataclass(frozen=True)
 class PathMargins:
-    """What :func:`tabled_margins` gives for M closed paths."""
+    """What :func:`path_margins` gives for M closed paths."""
 
     clearance: np.ndarray  #: (M,) [rad], those of :func:`clearances`
     crosses: np.ndarray  #: (M,) bool: :func:`~pipeline.model.singularity.crossings` of the paths' margins
     least: np.ndarray | None  #: (M,) min_k |m_k| (the singularity margin of each path), when asked for
 
 
-def tabled_margins(
+def path_margins(
     arm: FreeFloatingArm,
     theta: np.ndarray,
     plane: tuple[int, int],
-    margin: MarginTable,
-    bound: GradientBound,
+    margin: PlaneTable | None = None,
+    bound: GradientBound | None = None,
     least: bool = False,
 ) -> PathMargins:
-    r"""The clearances, crossings and (``least``) smallest |m| of M closed paths sampled at θ (M, S, n),
-    the model asked only where the plane's margin table (m̃ within β of m, a signed det J_G) cannot
-    decide:
+    r"""The clearances, crossings and (``least``) smallest |m| of M closed paths sampled at θ (M, S, n):
+    from :func:`clearances` (``bound``: G ≥ |∇m| on the paths' plane) without the plane's margin table
+    ``margin``; with it (m̃ within β of m, a signed det J_G; ``bound`` then given), the model asked
+    only where the table cannot decide:
 
     - a path with samples where m̃ > β and where m̃ < −β, or where |m̃| + β is below the threshold,
       surely meets or crosses the singular set: clearance 0;
@@ -169,6 +169,10 @@ def tabled_margins(
 
     The same numbers as :func:`clearances` and its margins."""
     theta = np.asarray(theta, float)
+    if margin is None:
+        margins, out = clearances(arm, theta, plane, bound)
+        return PathMargins(out, crossings(margins), np.min(np.abs(margins), axis=1) if least else None)
+    assert bound is not None
     plane_points = theta[..., list(plane)]
     tabled, beta = margin(plane_points), margin.bound  # (M, S)
     size = np.abs(tabled)

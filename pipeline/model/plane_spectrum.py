@@ -32,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .arm import FreeFloatingArm
+from .plane_table import plane_configurations
 
 GRID = 128  #: samples per angle of the plane's connection (its discrete coefficients reach ±63)
 MODES = (4, 6, 8, 10, 12, 16, 20, 24)  #: the mode counts K tried, the least that meets TAIL kept (at most 24:
@@ -54,7 +55,7 @@ class PlaneSpectrum:
         g = self._exact(arm, points).reshape(grid, grid, 2)
         spectrum = np.fft.fft2(g, axes=(0, 1)) / grid**2  # ĝ_c(m) at m = fftfreq · grid
         m = np.rint(np.fft.fftfreq(grid, 1 / grid)).astype(int)
-        order = np.abs(np.maximum.outer(np.abs(m), np.abs(m)))  # |m|∞ of each coefficient
+        order = np.maximum.outer(np.abs(m), np.abs(m))  # |m|∞ of each coefficient
         size = np.abs(spectrum)
         scale = np.abs(g).max(axis=(0, 1))
         usable = [k for k in MODES if k < grid // 2]
@@ -74,10 +75,7 @@ class PlaneSpectrum:
         self._loops: dict[bytes, LoopSpectrum] = {}
 
     def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
-        theta = np.broadcast_to(self.start, points.shape[:-1] + self.start.shape).copy()
-        p, q = self.plane
-        theta[..., p], theta[..., q] = points[..., 0], points[..., 1]
-        return arm.connection(theta)[..., [p, q]]
+        return arm.connection(plane_configurations(self.start, self.plane, points))[..., list(self.plane)]
 
     def _waves(self, angles: np.ndarray) -> np.ndarray:
         """e^{i m θ} (..., 2K+1) of angles (...)."""
@@ -106,19 +104,19 @@ class PlaneSpectrum:
         coefficients = np.einsum("lcab,cab->lab", weights, self.coefficients)
         spread = np.abs(tangents).mean(axis=1)  # (1/N) Σ_j |θ′_jc|, (L, 2)
         rounding = 8 * coefficients[0].size * EPS * np.abs(coefficients).sum(axis=(1, 2))
-        return LoopSpectrum(self, coefficients, spread @ self.bound + rounding)
+        # ζ is real, so Ẑ(−m) is the conjugate of Ẑ(m): the modes m_q < 0 are those m_q > 0 counted twice
+        k = self.modes
+        half = coefficients[:, :, : k + 1] * np.where(self.m[: k + 1] > 0, 2.0, 1.0)
+        return LoopSpectrum(self, np.ascontiguousarray(half), spread @ self.bound + rounding)
 
 
 class LoopSpectrum:
     """ζ^K of loops of one shape through any start (:meth:`PlaneSpectrum.loops`)."""
 
-    def __init__(self, plane: PlaneSpectrum, coefficients: np.ndarray, bound: np.ndarray):
+    def __init__(self, plane: PlaneSpectrum, half: np.ndarray, bound: np.ndarray):
         self._plane = plane
-        self.coefficients = coefficients  #: Ẑ(m) = Σ_c ĝ_c(m) M_c(m) of each loop, (L, 2K+1, 2K+1)
+        self._half = half  #: Ẑ(m) = Σ_c ĝ_c(m) M_c(m) at m_q ≥ 0, those above 0 doubled, (L, 2K+1, K+1)
         self.bound = bound  #: (L,) [rad]: |ζ − ζ^K| at most, for every start
-        # ζ is real, so Ẑ(−m) is the conjugate of Ẑ(m): the modes m_q < 0 are those m_q > 0 counted twice
-        k = plane.modes
-        self._half = np.ascontiguousarray(coefficients[:, :, : k + 1] * np.where(plane.m[: k + 1] > 0, 2.0, 1.0))
 
     def __call__(self, starts: np.ndarray) -> np.ndarray:
         """ζ^K (S, L) [rad] of the loops through plane starts (S, 2) [rad]: Re Σ_m Ẑ(m) e^{i m_p s_p} e^{i m_q s_q},

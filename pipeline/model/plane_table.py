@@ -41,6 +41,13 @@ CHECK_POINTS = 4096  #: random points where the table is checked against the mod
 QUANTITIES = ("curvature", "margin")  #: F_pq [1/rad], or the singularity margin m
 
 
+def plane_configurations(start: np.ndarray, plane: tuple[int, int], points: np.ndarray) -> np.ndarray:
+    """Joint angles (..., n) [rad]: ``start`` (n,) with its joints ``plane`` at plane points (..., 2)."""
+    theta = np.broadcast_to(start, points.shape[:-1] + start.shape).copy()
+    theta[..., plane[0]], theta[..., plane[1]] = points[..., 0], points[..., 1]
+    return theta
+
+
 class PlaneTable:
     """``quantity`` (:data:`QUANTITIES`) of ``arm`` on the plane ``plane`` through ``start`` (its other
     joints), tabulated."""
@@ -75,12 +82,10 @@ class PlaneTable:
         self.bound = max(2 * rule + rounding, 10 * met)  #: in the quantity's unit
 
     def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
-        theta = np.broadcast_to(self.start, points.shape[:-1] + self.start.shape).copy()
-        p, q = self.plane
-        theta[..., p], theta[..., q] = points[..., 0], points[..., 1]
+        theta = plane_configurations(self.start, self.plane, points)
         if self.quantity == "margin":
             return singularity_margin(arm.generalized_jacobian(theta))
-        return arm.curvature_matrix(theta)[..., p, q]
+        return arm.curvature_matrix(theta)[..., self.plane[0], self.plane[1]]
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """The quantity (...) at plane points (..., 2) [rad], bilinear on the periodic grid (float32)."""

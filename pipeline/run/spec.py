@@ -232,7 +232,7 @@ class Spec:
         without its sweep, validated again as a whole: the sections the keys name parsed again, the
         others' table objects kept (each section's are made from it alone), then every check that
         relates sections. The same spec as :func:`parse_spec` of the changed document (tested), for a
-        third of the cost: a sweep makes one per task. The values not replaced are shared with this
+        quarter of the cost: a sweep makes one per task. The values not replaced are shared with this
         spec's :attr:`data`, which nothing changes."""
         data = {section: table for section, table in self.data.items() if section != "sweep"}
         named: list[str] = []

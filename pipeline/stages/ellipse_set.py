@@ -41,7 +41,7 @@ from ..loops.ellipse import EllipseFamily, EllipseLoop
 from ..loops.family import TWO_PI, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearances, tabled_margins
+from ..model.clearance import path_margins
 from ..model.plane_spectrum import PlaneSpectrum
 from ..model.plane_tables import PlaneTables
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
@@ -378,8 +378,9 @@ def curve_points(
     tables: PlaneTables | None = None,
 ) -> list[list[CurvePoint]]:
     """:meth:`ZetaSet.points` of several sets of one arm and plane, the clearances of all their loops
-    from one batched model call (``tables``: the plane's, if the sets share one: its margin gradient
-    bound prunes the clearances, :func:`~pipeline.model.clearance.clearances`)."""
+    from one batched model call (``tables``: the plane's, if the sets share one: its margin table and
+    gradient bound leave the model only the samples that decide them,
+    :func:`~pipeline.model.clearance.path_margins`)."""
     loops = [[zset.loop(x) for x, _ in xs] for zset, xs, _ in sets]
     every = [loop for group in loops for loop in group]
     if not every:
@@ -387,11 +388,8 @@ def curve_points(
     zset0 = sets[0][0]
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
     theta = points_of(every, t)  # (M, S, n)
-    arm, plane = zset0.arm, zset0.family.plane
-    if tables is not None and tables.margin is not None:  # the model only where the margin's table cannot tell
-        clearance = tabled_margins(arm, theta, plane, tables.margin, tables.gradient_bound).clearance
-    else:
-        _, clearance = clearances(arm, theta, plane, None if tables is None else tables.gradient_bound)
+    margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
+    clearance = path_margins(zset0.arm, theta, zset0.family.plane, margin, bound).clearance
     limits = zset0.arm.paths_within_limits(theta)
     # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes; any other target is tested
     tested = [

@@ -40,9 +40,9 @@ from scipy.optimize import root_scalar
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, points_of
 from ..loops.zeta import LINE_NODES, encloses_curvature_zero
 from ..model.arm import FreeFloatingArm
-from ..model.clearance import clearances, tabled_margins
+from ..model.clearance import path_margins
 from ..model.plane_tables import PlaneTables
-from ..model.singularity import SINGULAR_THRESHOLD, crossings, margin_label, margin_unit
+from ..model.singularity import SINGULAR_THRESHOLD, margin_label, margin_unit
 from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
@@ -59,22 +59,22 @@ def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
 def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None) -> list[LoopCheck]:
     """:func:`check_loop` of loops in one plane, in a few model calls for all of them. With the
     plane's ``tables`` (loops that share one, :mod:`pipeline.model.plane_tables`): F's table decides
-    that a loop encloses F = 0 where F is surely negative and surely positive inside it, and the
-    margin's gradient bound prunes the clearances (:func:`~pipeline.model.clearance.clearances`);
-    the checks are the same."""
+    whether a loop encloses F = 0 where F is surely of both signs, or surely of one, inside it
+    (:func:`~pipeline.loops.zeta.encloses_curvature_zero`); the margin's table and gradient bound
+    leave the model only the samples that decide a crossing, the clearance and the smallest |m|
+    (:func:`~pipeline.model.clearance.path_margins`); the checks are the same."""
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    plane = loops[0].plane
-    if tables is not None and tables.margin is not None:  # the model only where the margin's table cannot tell
-        got = tabled_margins(arm, theta, plane, tables.margin, tables.gradient_bound, least=True)
-        assert got.least is not None
-        clearance, crosses, least = got.clearance, got.crosses, got.least
-    else:
-        margins, clearance = clearances(arm, theta, plane, None if tables is None else tables.gradient_bound)
-        crosses, least = crossings(margins), np.min(np.abs(margins), axis=1)
+    margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
+    got = path_margins(arm, theta, loops[0].plane, margin, bound, least=True)
+    assert got.least is not None
     return [
         LoopCheck(inside, float(m), bool(c), float(d), bool(limits))
         for inside, m, c, d, limits in zip(
-            encloses_curvature_zero(arm, loops, tables), least, crosses, clearance, arm.paths_within_limits(theta)
+            encloses_curvature_zero(arm, loops, tables),
+            got.least,
+            got.crosses,
+            got.clearance,
+            arm.paths_within_limits(theta),
         )
     ]
 

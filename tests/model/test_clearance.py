@@ -115,7 +115,7 @@ def test_clearances_from_the_margin_table_are_the_full_ones(name, size):
     loops of both kinds the table decides; with a coarse table (32², a wide band), on many loops
     the table cannot decide too."""
     from pipeline.loops.family import points_of
-    from pipeline.model.clearance import clearances, tabled_margins
+    from pipeline.model.clearance import clearances, path_margins
     from pipeline.model.margin_bound import MarginGradientBound
     from pipeline.model.plane_table import PlaneTable
     from pipeline.model.singularity import SINGULAR_THRESHOLD, crossings
@@ -130,11 +130,11 @@ def test_clearances_from_the_margin_table_are_the_full_ones(name, size):
 
     def same(theta):
         margins, full = clearances(arm, theta, plane)
-        got = tabled_margins(arm, theta, plane, table, bound, least=True)
+        got = path_margins(arm, theta, plane, table, bound, least=True)
         np.testing.assert_array_equal(got.clearance, full)
         np.testing.assert_array_equal(got.crosses, crossings(margins))
         np.testing.assert_array_equal(got.least, np.abs(margins).min(axis=1))
-        np.testing.assert_array_equal(tabled_margins(arm, theta, plane, table, bound).clearance, full)
+        np.testing.assert_array_equal(path_margins(arm, theta, plane, table, bound).clearance, full)
         return full
 
     full = same(theta)
