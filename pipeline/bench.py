@@ -107,7 +107,7 @@ def _event(fn: Callable[[float, np.ndarray], float], like: Any) -> Any:
 
 
 def refinement_rows(arm: FreeFloatingArm, loop: EllipseLoop, repeat: int) -> dict:
-    """The traced set's batched refinement of the scan's crossings (Illinois regula falsi, one batched model
+    """The traced set's batched refinement of the scan's crossings (Anderson–Björck regula falsi, one batched model
     call per step) against scipy's elementwise root finder (``scipy.optimize.elementwise.find_root``,
     Chandrupatla's method) on the same brackets and residuals, to the same |ζ − target| tolerance."""
     from scipy.optimize.elementwise import find_root
@@ -139,7 +139,7 @@ def refinement_rows(arm: FreeFloatingArm, loop: EllipseLoop, repeat: int) -> dic
     theirs[:, 1] = [wrap(float(phi)) for phi in theirs[:, 1]]
     return {
         "refine_brackets": len(brackets),
-        "refine_illinois_ms": _best(lambda: tracer.refine_all(brackets), repeat) * 1e3,
+        "refine_regula_falsi_ms": _best(lambda: tracer.refine_all(brackets), repeat) * 1e3,
         "refine_scipy_ms": _best(by_scipy, repeat) * 1e3,
         "refine_max_dx": float(np.max(np.abs(ours - theirs))) if len(ours) == len(theirs) else float("nan"),
     }
@@ -492,9 +492,9 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     )
     out.update(refinement_rows(arm, loop, repeat))
     print(
-        f"refining the scan's {out['refine_brackets']} crossings: Illinois {out['refine_illinois_ms']:.1f} ms, "
+        f"refining the scan's {out['refine_brackets']} crossings: regula falsi {out['refine_regula_falsi_ms']:.1f} ms, "
         f"scipy's elementwise find_root {out['refine_scipy_ms']:.1f} ms "
-        f"({out['refine_scipy_ms'] / out['refine_illinois_ms']:.1f}×; "
+        f"({out['refine_scipy_ms'] / out['refine_regula_falsi_ms']:.1f}×; "
         f"roots within {out['refine_max_dx']:.1e} in the chart)"
     )
 

@@ -120,15 +120,19 @@ class EllipseLoop(PlaneLoop):
     @staticmethod
     def plane_points_many(loops: Sequence[EllipseLoop], t: ArrayLike) -> np.ndarray:
         """:meth:`plane_points` (R, N, 2) of R ellipses at t (N,), the same numbers in one pass."""
-        a, b, u, v, t = _many(loops, t)
-        center = np.array([loop.start_in_plane for loop in loops])[:, None, :] - a * u
-        return center + a * np.cos(TWO_PI * t) * u + b * np.sin(TWO_PI * t) * v
+        a, b, ux, uy, cos, sin = _many(loops, t)
+        start = np.array([(loop.start[loop.plane[0]], loop.start[loop.plane[1]]) for loop in loops])
+        cx, cy = start[:, 0:1] - a * ux, start[:, 1:2] - a * uy  # the centre c = s − a u
+        # c + a cos(2πt) u + b sin(2πt) v, v = (−u_y, u_x): plane_points's products, a component at a time
+        ac, bs = a * cos, b * sin
+        return np.stack([cx + ac * ux + bs * -uy, cy + ac * uy + bs * ux], -1)
 
     @staticmethod
     def plane_tangent_many(loops: Sequence[EllipseLoop], t: ArrayLike) -> np.ndarray:
-        """:meth:`plane_tangent` (R, N, 2) of R ellipses at t (N,)."""
-        a, b, u, v, t = _many(loops, t)
-        return TWO_PI * (-a * np.sin(TWO_PI * t) * u + b * np.cos(TWO_PI * t) * v)
+        """:meth:`plane_tangent` (R, N, 2) of R ellipses at t (N,), the same numbers in one pass."""
+        a, b, ux, uy, cos, sin = _many(loops, t)
+        a_s, bc = -a * sin, b * cos
+        return np.stack([TWO_PI * (a_s * ux + bc * -uy), TWO_PI * (a_s * uy + bc * ux)], -1)
 
     def plane_tangent(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)[..., None]
@@ -149,23 +153,25 @@ class EllipseLoop(PlaneLoop):
 
 
 def _many(loops: Sequence[EllipseLoop], t: ArrayLike) -> tuple[np.ndarray, ...]:
-    """a, b (R, 1, 1), u, v (R, 1, 2) and t (1, N, 1) of R ellipses, shaped for (R, N, 2)."""
-    phi = np.array([loop.phi for loop in loops])
-    u = np.stack([np.cos(phi), np.sin(phi)], -1)[:, None, :]
-    v = np.stack([-u[..., 1], u[..., 0]], -1)
-    a = np.array([loop.a for loop in loops])[:, None, None]
-    b = np.array([loop.b for loop in loops])[:, None, None]
-    return a, b, u, v, np.asarray(t, float)[None, :, None]
+    """a, b, u = (cos φ, sin φ) by component, each (R, 1), and cos 2πt, sin 2πt (1, N) of R ellipses:
+    (R, N) products, one per component (an (R, N, 2) broadcast would run numpy's inner loop two
+    numbers at a time)."""
+    a, b, phi = (np.array([getattr(loop, name) for loop in loops])[:, None] for name in ("a", "b", "phi"))
+    w = TWO_PI * np.asarray(t, float)[None, :]
+    return a, b, np.cos(phi), np.sin(phi), np.cos(w), np.sin(w)
 
 
 def ellipse_derivatives(a: np.ndarray, b: np.ndarray, phi: np.ndarray, t: np.ndarray) -> np.ndarray:
     r""":meth:`EllipseFamily.parameter_derivatives` (R, 3, ..., 2) of R ellipses (a, b, φ each (R,)) at t (...)."""
     shape = (len(a),) + (1,) * t.ndim
-    u = np.stack([np.cos(phi), np.sin(phi)], -1).reshape(shape + (2,))
-    v = np.stack([-u[..., 1], u[..., 0]], -1)
-    a, b = a.reshape(shape + (1,)), b.reshape(shape + (1,))
-    c1, s1 = np.cos(TWO_PI * t[..., None]) - 1.0, np.sin(TWO_PI * t[..., None])
-    return np.stack([c1 * u, s1 * v, a * c1 * v - b * s1 * u], 1)
+    ux, uy = np.cos(phi).reshape(shape), np.sin(phi).reshape(shape)  # u; v = (−u_y, u_x)
+    a, b = a.reshape(shape), b.reshape(shape)
+    c1, s1 = np.cos(TWO_PI * t) - 1.0, np.sin(TWO_PI * t)
+    ac, bs = a * c1, b * s1  # the products a component at a time, each over (R, ...)
+    by_a = np.stack([c1 * ux, c1 * uy], -1)
+    by_b = np.stack([s1 * -uy, s1 * ux], -1)
+    by_phi = np.stack([ac * -uy - bs * ux, ac * ux - bs * uy], -1)
+    return np.stack([by_a, by_b, by_phi], 1)
 
 
 @dataclass(frozen=True)
@@ -188,12 +194,14 @@ class _EllipseChart:
     def valid(self, x: np.ndarray) -> bool:
         """False where the loop collapses: an axis below :data:`MIN_AXIS` (the other one then far
         beyond any joint range, e^x₀ past floating point included), or a non-finite coordinate."""
-        if not np.all(np.isfinite(x)) or (not self.log and x[0] <= 0):
+        x0, x1 = float(x[0]), float(x[1])  # on Python floats: a search asks this at every step
+        if not (math.isfinite(x0) and math.isfinite(x1)) or (not self.log and x0 <= 0):
             return False
-        if self.log and abs(float(x[0])) > LOG_AXIS_BOUND:
+        if self.log and abs(x0) > LOG_AXIS_BOUND:
             return False
-        a, b, _ = self.params(x)
-        return bool(np.isfinite(a) and np.isfinite(b) and min(a, b) >= MIN_AXIS)
+        a = math.exp(x0) if self.log else x0
+        b = self.product / a
+        return math.isfinite(a) and math.isfinite(b) and min(a, b) >= MIN_AXIS
 
 
 class EllipseFamily:

@@ -107,7 +107,7 @@ class PlaneSpectrum:
         # ζ is real, so Ẑ(−m) is the conjugate of Ẑ(m): the modes m_q < 0 are those m_q > 0 counted twice
         k = self.modes
         half = coefficients[:, :, : k + 1] * np.where(self.m[: k + 1] > 0, 2.0, 1.0)
-        return LoopSpectrum(self, np.ascontiguousarray(half), spread @ self.bound + rounding)
+        return LoopSpectrum(self, half, spread @ self.bound + rounding)
 
 
 class LoopSpectrum:
@@ -115,7 +115,10 @@ class LoopSpectrum:
 
     def __init__(self, plane: PlaneSpectrum, half: np.ndarray, bound: np.ndarray):
         self._plane = plane
-        self._half = half  #: Ẑ(m) = Σ_c ĝ_c(m) M_c(m) at m_q ≥ 0, those above 0 doubled, (L, 2K+1, K+1)
+        loops, a, b = half.shape
+        #: Ẑ(m) = Σ_c ĝ_c(m) M_c(m) at m_q ≥ 0, those above 0 doubled, (L, 2K+1, K+1) as (K+1, L (2K+1))
+        self._half = np.ascontiguousarray(half.reshape(loops * a, b).T)
+        self._shape = (loops, a)
         self.bound = bound  #: (L,) [rad]: |ζ − ζ^K| at most, for every start
 
     def __call__(self, starts: np.ndarray) -> np.ndarray:
@@ -123,6 +126,5 @@ class LoopSpectrum:
         over m_q ≥ 0."""
         k = self._plane.modes
         ep, eq = self._plane._waves(starts[:, 0]), self._plane._waves(starts[:, 1])[:, : k + 1]  # (S, A), (S, K+1)
-        loops, a, b = self._half.shape
-        along_q = (self._half.reshape(loops * a, b) @ eq.T).reshape(loops, a, -1)  # (L, A, S)
-        return np.einsum("las,sa->sl", along_q, ep).real
+        along_q = (eq @ self._half).reshape(len(starts), *self._shape)  # (S, L, A)
+        return np.matmul(along_q, ep[:, :, None])[..., 0].real  # a matrix-vector product per start

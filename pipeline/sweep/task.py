@@ -2,7 +2,7 @@
 
 A task runs the same stage functions as ``python -m pipeline run`` on its spec and flattens the
 same results.json document (:meth:`pipeline.run.experiment.ExperimentResult.results`) into one row:
-nested keys joined with dots (``loop_search.converged.clearance``), lists as JSON text. A task
+nested keys joined with dots (``loop_search.converged.clearance``), lists as compact JSON text. A task
 whose search finds no loop to run (``loop_search.outcome`` ``no_root`` or ``singular``) is an
 answer: a ``complete`` row with that outcome and null loop values. A task that fails (an exception,
 a bad value) is a row with ``status = "failed"`` and its whole ``error``, and what its stages produced.
@@ -19,22 +19,41 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import orjson
+
 from ..errors import NoLoopFound, PipelineError
 from ..run.spec import Spec
 
 
 def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested dicts as dotted keys; lists as JSON text (a column holds one type)."""
+    """Nested dicts as dotted keys; lists as JSON text (:func:`list_text`: a column holds one type)."""
     out: dict[str, Any] = {}
     for k, v in document.items():
         name = f"{prefix}{k}"
         if isinstance(v, dict):
             out.update(flatten(v, name + "."))
         elif isinstance(v, list):
-            out[name] = json.dumps(v, allow_nan=False)
+            out[name] = list_text(v)
         else:
             out[name] = v
     return out
+
+
+def list_text(value: list[Any]) -> str:
+    """A list as compact JSON text (``[1.0,{"a":null}]``, UTF-8 as it is), or a ValueError where a number
+    in it is not finite. orjson writes it (a twentieth of ``json.dumps``'s time on a traced set's points)
+    and writes NaN and ±inf as null, so a list whose text holds a null is looked at number by number;
+    what orjson has no form for (a key that is not a string, an integer past 64 bits) is written by the
+    standard library in the same compact form."""
+    from ..records.results import check_finite
+
+    try:
+        text = orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY)
+    except TypeError:
+        return json.dumps(value, allow_nan=False, separators=(",", ":"), ensure_ascii=False)
+    if b"null" in text:
+        check_finite(value)
+    return text.decode()
 
 
 @functools.lru_cache(maxsize=8)
@@ -92,7 +111,8 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
 def finite_row(document: dict[str, Any]) -> dict[str, Any]:
     """:func:`flatten` of a results document whose every number is finite; else the ValueError of
     :func:`~pipeline.records.results.check_finite`, which names the first one that is not. (The
-    lists' JSON text refuses NaN as it is written; the other numbers are looked at in the row.)"""
+    lists' JSON text refuses NaN as it is written, :func:`list_text`; the other numbers are looked at
+    in the row.)"""
     from ..records.results import check_finite
 
     try:

@@ -134,6 +134,32 @@ def test_interior_lattice_of_ellipses_is_the_polygon_test():
         assert PolygonPath(boundary).contains_points(lattice).all()
 
 
+def test_many_ellipses_at_once_are_each_ellipse_alone():
+    """The batched forms (points, tangents and parameter derivatives of R ellipses; the scan's nodes
+    through R starts) give each ellipse's own numbers bit for bit, and Eq. (8) to rounding."""
+    from pipeline.loops.ellipse import ellipse_derivatives
+    from pipeline.stages.ellipse_set import ellipse_nodes
+
+    rng = np.random.default_rng(5)
+    starts = rng.uniform(-3, 3, (33, 3))
+    a, b, phi = rng.uniform(0.05, 1.0, 33), rng.uniform(0.05, 1.0, 33), rng.uniform(-3, 3, 33)
+    loops = [EllipseLoop(tuple(s), (2, 0), *p) for s, p in zip(starts, zip(a, b, phi))]
+    points, tangents = EllipseLoop.plane_points_many(loops, T), EllipseLoop.plane_tangent_many(loops, T)
+    derivatives = ellipse_derivatives(a, b, phi, T)
+    for k, loop in enumerate(loops):
+        assert np.array_equal(points[k], loop.plane_points(T)) and np.array_equal(tangents[k], loop.plane_tangent(T))
+        assert np.array_equal(derivatives[k], loop.make_family().parameter_derivatives(loop.params, T))
+        np.testing.assert_allclose(points[k], eq8(T, a[k], b[k], phi[k], starts[k, [2, 0]]), rtol=0, atol=1e-14)
+    w = 2 * np.pi * T
+    theta, tangent = ellipse_nodes(starts, (2, 0), a * b, np.column_stack([np.log(a), phi]), w)
+    for k in range(len(loops)):
+        alone, along = ellipse_nodes(starts[k], (2, 0), a[k] * b[k], np.array([[np.log(a[k]), phi[k]]]), w)
+        assert np.array_equal(theta[k], alone[0]) and np.array_equal(tangent[k], along[0])
+        np.testing.assert_allclose(theta[k][:, [2, 0]], eq8(T, a[k], b[k], phi[k], starts[k, [2, 0]]), atol=1e-14)
+        np.testing.assert_allclose(theta[k][:, 1], starts[k, 1], rtol=0, atol=0)
+        np.testing.assert_allclose(tangent[k], tangents[k], rtol=0, atol=1e-14)
+
+
 @pytest.mark.parametrize(
     "make", [lambda: (EllipseFamily(START, (0, 1)), np.array([0.4, 0.25, 0.2])), kidney], ids=["ellipse", "fourier"]
 )

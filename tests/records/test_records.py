@@ -211,10 +211,17 @@ def test_a_row_is_flat_and_finite_or_names_the_number():
     from pipeline.sweep.task import finite_row
 
     row = finite_row({"a": {"b": 1.5, "c": [1.0, 2.0]}, "d": None, "e": np.float64(3.0)})
-    assert row == {"a.b": 1.5, "a.c": "[1.0, 2.0]", "d": None, "e": 3.0}
+    assert row == {"a.b": 1.5, "a.c": "[1.0,2.0]", "d": None, "e": 3.0}
+    # a list's text reads back as the list: numpy's numbers, nulls, text, nested dicts, and what the
+    # standard library writes in orjson's place (a key that is not a string, an integer past 64 bits)
+    listed = [np.float64(0.1), None, "ä", {"x": [1e-7, -0.0, 1e300]}, True, 3]
+    assert json.loads(finite_row({"l": listed})["l"]) == [0.1, None, "ä", {"x": [1e-7, -0.0, 1e300]}, True, 3]
+    assert finite_row({"l": [{1: 2.5}, 2**70]})["l"] == '[{"1":2.5},1180591620717411303424]'
     for bad, where in (
         ({"a": {"b": math.nan}}, r"results\.a\.b"),
         ({"a": {"c": [1.0, {"d": -math.inf}]}}, r"results\.a\.c\[1\]\.d"),
+        ({"a": {"c": [None, np.float64("nan")]}}, r"results\.a\.c\[1\]"),
+        ({"a": [{1: math.inf}]}, r"results\.a\[0\]\.1"),
         ({"e": np.float64("inf")}, r"results\.e"),
     ):
         with pytest.raises(ValueError, match=where + " is not a finite number"):

@@ -22,7 +22,7 @@ KEYS = (
     "mcap_samples_per_s",
     "rerun_samples_per_s",
     "search_curve_ms",
-    "refine_illinois_ms",
+    "refine_regula_falsi_ms",
     "refine_scipy_ms",
     "model_pinocchio_us_per_config",
     "model_closed_form_us_per_config",

@@ -302,3 +302,60 @@ def test_safest_reaches_the_edge_of_the_aspect_box(paper_arm):
     assert chosen.loop.phi == pytest.approx(scan[-1].phi, abs=1e-6)
     assert chosen.clearance == pytest.approx(chosen_distance, abs=0.003)
     assert chosen.clearance >= max(distances) - 0.003
+
+
+def test_the_batched_refinement_finds_each_edges_root():
+    """refine_crossings on f(x) = x₀² + x₁ − c (its zero set the parabola x₁ = c − x₀²): edges through
+    chosen points of it end there to within the tolerance of f, an edge with no sign change is NaN,
+    shared ends are evaluated once, and the Anderson–Björck steps take fewer evaluations than
+    Illinois's on the same edges (the Illinois iteration written out here)."""
+    from pipeline.stages.ellipse_set import refine_crossings
+
+    rng = np.random.default_rng(11)
+    count, tol, c = 300, 1e-10, 0.7
+    root = np.column_stack([rng.uniform(-1, 1, count), np.zeros(count)])
+    root[:, 1] = c - root[:, 0] ** 2
+    turn = rng.uniform(-0.3, 0.3, count)  # within 0.3 rad of ∂/∂x₁: f is monotone along the edge
+    step = rng.uniform(0.02, 0.1, count)[:, None] * np.column_stack([np.sin(turn), np.cos(turn)])
+    at = rng.uniform(0.1, 0.9, count)
+    x0, x1 = root - at[:, None] * step, root + (1 - at[:, None]) * step
+    x0[-20:, 1] += 5.0  # no sign change: f > 0 at both ends
+    x1[-20:, 1] += 5.0
+    x0[1], x0[2] = x0[0], x0[0]  # an end shared by neighbouring edges (no longer through their roots)
+
+    def f(xs):
+        return xs[:, 0] ** 2 + xs[:, 1] - c
+
+    calls = []
+
+    def residuals(rows, xs):
+        calls.append(len(rows))
+        return f(xs)
+
+    x, r = refine_crossings(residuals, x0, x1, tol)
+    lo, hi = f(x0), f(x1)
+    bracket = lo * hi < 0
+    assert calls[0] == 2 * count - 2  # the shared ends once each
+    assert np.all(np.isnan(x[~bracket])) and not bracket[-20:].any() and bracket[3:-20].all()
+    assert np.all(np.abs(r[bracket]) <= tol)
+    k = np.arange(3, count - 20)  # through a chosen root: the point is that root, to tol / |∂f/∂s|
+    slope = np.abs(np.sum(np.column_stack([2 * root[k, 0], np.ones(len(k))]) * step[k], axis=1))
+    assert np.all(np.hypot(*(x[k] - root[k]).T) / np.hypot(*step[k].T) <= 2 * tol / slope)
+
+    def illinois():  # the same bracketing, l's value halved where the side of h is kept
+        a, b, fa, fb = np.zeros(count), np.ones(count), lo.copy(), hi.copy()
+        live, evaluations, dx = bracket.copy(), 0, x1 - x0
+        for _ in range(40):
+            i = np.flatnonzero(live)
+            if not i.size:
+                return evaluations
+            new = b[i] - fb[i] * (b[i] - a[i]) / (fb[i] - fa[i])
+            fn = f(x0[i] + new[:, None] * dx[i])
+            evaluations += i.size
+            crossed = fn * fb[i] < 0
+            a[i], fa[i] = np.where(crossed, b[i], a[i]), np.where(crossed, fb[i], 0.5 * fa[i])
+            b[i], fb[i] = new, fn
+            live[i] = np.abs(fn) > tol
+        return evaluations
+
+    assert sum(calls[1:]) < illinois()
