@@ -13,6 +13,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..model.arm import FreeFloatingArm
 from ..model.singularity import margin_label, margin_unit
 from ..results.serialize import to_json
@@ -61,6 +63,8 @@ def check_finite(node: Any, where: str = "results") -> None:
 
 
 def _locate_non_finite(node: Any, where: str) -> None:
+    if isinstance(node, np.ndarray | np.generic):  # numpy's, as the lists and numbers they hold
+        node = node.tolist()
     if isinstance(node, float) and not math.isfinite(node):
         raise ValueError(f"{where} is not a finite number ({node})")
     if isinstance(node, dict):

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import orjson
 
 from ..errors import NoLoopFound, PipelineError
@@ -42,18 +43,24 @@ def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def list_text(value: list[Any]) -> str:
     """A list as compact JSON text (``[1.0,{"a":null}]``, UTF-8 as it is), or a ValueError where a number
     in it is not finite. orjson writes it (a twentieth of ``json.dumps``'s time on a traced set's points)
-    and writes NaN and ±inf as null, so a list whose text holds a null is looked at number by number;
-    what orjson has no form for (a key that is not a string, an integer past 64 bits) is written by the
-    standard library in the same compact form."""
-    from ..records.results import check_finite
-
+    and writes NaN and ±inf as null, so a list whose text holds a null is written again by the standard
+    library, which refuses them; what orjson has no form for (a key that is not a string, an integer
+    past 64 bits) is written by the standard library in the same compact form. numpy's arrays and
+    numbers are written as lists and numbers either way."""
     try:
         text = orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY)
     except TypeError:
-        return json.dumps(value, allow_nan=False, separators=(",", ":"), ensure_ascii=False)
+        return json.dumps(value, allow_nan=False, separators=(",", ":"), ensure_ascii=False, default=_numbers)
     if b"null" in text:
-        check_finite(value)
+        json.dumps(value, allow_nan=False, default=_numbers)  # the ValueError of a NaN or an infinity
     return text.decode()
+
+
+def _numbers(value: Any) -> Any:
+    """numpy's arrays and numbers as Python's lists and numbers (``json.dumps``'s ``default``)."""
+    if isinstance(value, np.ndarray | np.generic):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} has no JSON form")
 
 
 @functools.lru_cache(maxsize=8)

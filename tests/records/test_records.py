@@ -216,12 +216,14 @@ def test_a_row_is_flat_and_finite_or_names_the_number():
     # standard library writes in orjson's place (a key that is not a string, an integer past 64 bits)
     listed = [np.float64(0.1), None, "ä", {"x": [1e-7, -0.0, 1e300]}, True, 3]
     assert json.loads(finite_row({"l": listed})["l"]) == [0.1, None, "ä", {"x": [1e-7, -0.0, 1e300]}, True, 3]
-    assert finite_row({"l": [{1: 2.5}, 2**70]})["l"] == '[{"1":2.5},1180591620717411303424]'
+    assert finite_row({"l": [{1: 2.5}, 2**70, np.array([0.5])]})["l"] == '[{"1":2.5},1180591620717411303424,[0.5]]'
     for bad, where in (
         ({"a": {"b": math.nan}}, r"results\.a\.b"),
         ({"a": {"c": [1.0, {"d": -math.inf}]}}, r"results\.a\.c\[1\]\.d"),
         ({"a": {"c": [None, np.float64("nan")]}}, r"results\.a\.c\[1\]"),
         ({"a": [{1: math.inf}]}, r"results\.a\[0\]\.1"),
+        ({"a": [None, np.array([1.0, np.nan])]}, r"results\.a\[1\]\[1\]"),
+        ({"a": [np.float32("-inf"), "x"]}, r"results\.a\[0\]"),
         ({"e": np.float64("inf")}, r"results\.e"),
     ):
         with pytest.raises(ValueError, match=where + " is not a finite number"):
