@@ -34,6 +34,8 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..model.plane_table import plane_configurations
+
 TWO_PI = 2.0 * math.pi
 SURFACE_NODES = (24, 96)  #: (Gauss–Legendre along each strip, trapezoid nodes on the boundary)
 BOUNDARY_SAMPLES = 256  #: samples of the boundary for the interior test and the singularity check
@@ -138,11 +140,7 @@ class PlaneLoop(ABC):
 
     def embed(self, plane_points: np.ndarray) -> np.ndarray:
         """Joint angles (..., n): the start configuration with the plane's two joints replaced."""
-        plane_points = np.asarray(plane_points, float)
-        out = np.broadcast_to(np.asarray(self.start, float), plane_points.shape[:-1] + (len(self.start),)).copy()
-        p, q = self.plane
-        out[..., p], out[..., q] = plane_points[..., 0], plane_points[..., 1]
-        return out
+        return plane_configurations(np.asarray(self.start, float), self.plane, np.asarray(plane_points, float))
 
     def points(self, t: ArrayLike) -> np.ndarray:
         """Joint angles θ(t) (..., n)."""
@@ -219,11 +217,8 @@ def points_of(loops: Sequence[PlaneLoop], t: np.ndarray) -> np.ndarray:
 def embed_many(loops: Sequence[PlaneLoop], plane_points: np.ndarray) -> np.ndarray:
     """:meth:`PlaneLoop.embed` of each loop's plane points (R, ..., 2), its own start for the other joints."""
     starts = np.array([loop.start for loop in loops], float)
-    shape = plane_points.shape[:-1] + (starts.shape[1],)
-    out = np.broadcast_to(starts.reshape((len(loops),) + (1,) * (plane_points.ndim - 2) + (-1,)), shape).copy()
-    p, q = loops[0].plane
-    out[..., p], out[..., q] = plane_points[..., 0], plane_points[..., 1]
-    return out
+    starts = starts.reshape((len(loops),) + (1,) * (plane_points.ndim - 2) + (-1,))  # against (R, ..., 2)
+    return plane_configurations(starts, loops[0].plane, plane_points)
 
 
 def interior_points_of(loops: Sequence[PlaneLoop], grid: int = 14, boundary_samples: int = 64) -> list[np.ndarray]:

@@ -19,7 +19,7 @@ A sign or a lower bound is all the table is asked for, and a value is trusted on
 band the bound allows: whether a loop encloses F = 0
 (:func:`pipeline.loops.zeta.encloses_curvature_zero`), whether a loop surely crosses the singular
 set or surely keeps clear of it, and which of its samples can be nearest to it
-(:func:`pipeline.model.clearance.path_clearances`); the model decides inside the band. A loop's
+(:func:`pipeline.model.clearance.path_margins`); the model decides inside the band. A loop's
 interior and samples are many scattered points, four table values each, so a table serves here where
 the connection's trigonometric polynomial (:mod:`pipeline.model.plane_spectrum`) serves the scan.
 """
@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .arm import FreeFloatingArm
 from .singularity import singularity_margin
+
+if TYPE_CHECKING:  # the arm is only passed in: the loops' plane_configurations imports no Pinocchio
+    from .arm import FreeFloatingArm
 
 TABLE_SIZE = 512  #: grid points per angle, a power of two (4 MB of corners)
 CHECK_POINTS = 4096  #: random points where the table is checked against the model
@@ -42,8 +45,9 @@ QUANTITIES = ("curvature", "margin")  #: F_pq [1/rad], or the singularity margin
 
 
 def plane_configurations(start: np.ndarray, plane: tuple[int, int], points: np.ndarray) -> np.ndarray:
-    """Joint angles (..., n) [rad]: ``start`` (n,) with its joints ``plane`` at plane points (..., 2)."""
-    theta = np.broadcast_to(start, points.shape[:-1] + start.shape).copy()
+    """Joint angles (..., n) [rad]: ``start`` (n,), or starts broadcasting against the points, with its
+    joints ``plane`` at plane points (..., 2)."""
+    theta = np.broadcast_to(start, points.shape[:-1] + start.shape[-1:]).copy()
     theta[..., plane[0]], theta[..., plane[1]] = points[..., 0], points[..., 1]
     return theta
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 import pyarrow.parquet as pq
 
 from ..run.spec import Spec
@@ -310,8 +311,6 @@ def summary_rows(spec: Spec, table_path: Path) -> list[dict[str, Any]]:
 def _rows_json(rows: list[dict[str, Any]]) -> list[bytes]:
     """Each row as a JSON document: orjson's, in a sixth of json's time (its numbers are finite: a task
     whose results hold one that is not is a failed row, :func:`pipeline.sweep.task.finite_row`)."""
-    import orjson
-
     return [orjson.dumps(r, default=str) for r in rows]
 
 
