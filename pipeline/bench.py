@@ -24,7 +24,7 @@ import numpy as np
 
 from .loops.ellipse import EllipseLoop
 from .loops.zeta import zeta_line, zeta_surface
-from .model.arm import FreeFloatingArm
+from .model.planar import PlanarArm
 from .model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 from .records.base import MotionRecord
 from .settings import SearchSettings, SimulationSettings
@@ -49,7 +49,7 @@ def _best(fn: Callable[[], object], repeat: int) -> float:
     return min(times)
 
 
-def _zeta_nodes(arm: FreeFloatingArm, loop: EllipseLoop) -> int:
+def _zeta_nodes(arm: PlanarArm, loop: EllipseLoop) -> int:
     surface = zeta_surface(arm, loop, (48, 256))
     for n in (8, 12, 16, 24, 32, 48, 64, 96, 128, 256):
         if abs(zeta_line(arm, loop, n) - surface) <= 1e-12:
@@ -106,13 +106,13 @@ def _event(fn: Callable[[float, np.ndarray], float], like: Any) -> Any:
     return fn
 
 
-def refinement_rows(arm: FreeFloatingArm, loop: EllipseLoop, repeat: int) -> dict:
+def refinement_rows(arm: PlanarArm, loop: EllipseLoop, repeat: int) -> dict:
     """The traced set's batched refinement of the scan's crossings (Anderson–Björck regula falsi, one batched model
     call per step) against scipy's elementwise root finder (``scipy.optimize.elementwise.find_root``,
     Chandrupatla's method) on the same brackets and residuals, to the same |ζ − target| tolerance."""
     from scipy.optimize.elementwise import find_root
 
-    from .stages.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
+    from .loops.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
 
     tracer = ZetaSet(arm, loop, SearchSettings(trace="scan"))
     brackets = tracer.brackets(*tracer.scan())
@@ -265,10 +265,10 @@ def atlas_block_benchmarks(quick: bool) -> dict:
 
 
 def _plane_tables_seconds(spec_toml: str, spec_path: str) -> float:
-    """The time to build a plane's tables (:mod:`pipeline.model.plane_tables`) afresh: a block's fixed cost."""
+    """The time to build a plane's tables (:mod:`pipeline.plane_tables`) afresh: a block's fixed cost."""
     import tomllib
 
-    from .model import plane_tables
+    from . import plane_tables
     from .run.spec import parse_spec
     from .sweep.task import task_arm
 
@@ -416,7 +416,7 @@ def sweep_benchmarks(quick: bool) -> dict:
 def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     repeat = 2 if quick else 5
     out: dict = {}
-    arm = FreeFloatingArm(ROOT / "robots" / "paper_2link.urdf")
+    arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
     thetas = np.random.default_rng(0).uniform(-np.pi, np.pi, (1000 if quick else 10000, 2))
     count = len(thetas)
     batched = _best(lambda: arm.connection_and_jacobian(thetas), repeat)
@@ -481,7 +481,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     )
 
     first = results["newton"]
-    from .stages.ellipse_set import trace_zeta_curve
+    from .loops.ellipse_set import trace_zeta_curve
 
     out["search_curve_ms"] = _best(lambda: trace_zeta_curve(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
     curve = trace_zeta_curve(arm, loop, SearchSettings(), [first.loop])
@@ -604,7 +604,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         for n in (16, 32, 64, 128, 256):
             scaling["zeta_nodes"][n] = _best(partial(zeta_line, arm, loop, n), 10) * 1e6
         for n in (2, 3, 5):
-            chain = FreeFloatingArm(_chain_urdf(n, tmp))
+            chain = PlanarArm(_chain_urdf(n, tmp))
             chain_loop = EllipseLoop(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
             z_us = _best(partial(zeta_line, chain, chain_loop), 10) * 1e6
             r = search_loop(chain, chain_loop)

@@ -32,10 +32,10 @@ def _end_effectors(args: argparse.Namespace) -> list[str]:
 
 
 def _robot(args: argparse.Namespace) -> int:
-    from .model.arm import FreeFloatingArm
+    from .model.planar import PlanarArm
     from .model.singularity import margin_label, margin_unit, singularity_margin
 
-    arm = FreeFloatingArm(args.urdf, _end_effectors(args))
+    arm = PlanarArm(args.urdf, _end_effectors(args))
     for warning in arm.description.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
@@ -95,7 +95,7 @@ def _robot(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from .records.figure_worker import FigureWorker
     from .records.sinks import check_destination
-    from .run.paths import check_out_free
+    from .run.out_paths import check_out_free
     from .run.signals import signals_end_the_run
     from .run.spec import check_urdfs, load_spec
 
@@ -163,7 +163,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     json_path = Path(args.json) if args.json else None
     if json_path is not None:
-        from .run.paths import writable_new_file
+        from .run.out_paths import writable_new_file
 
         writable_new_file(json_path, "--json")  # before the benchmark, not after it
     run_benchmarks(json_path, quick=args.quick)
@@ -171,13 +171,13 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _mjcf(args: argparse.Namespace) -> int:
-    from .model.arm import FreeFloatingArm
     from .model.mjcf import mjcf_xml
-    from .run.paths import writable_new_file
+    from .model.planar import PlanarArm
+    from .run.out_paths import writable_new_file
 
     if not 1e-5 <= args.timestep <= 0.1:  # (NaN fails too)
         raise PipelineError(f"--timestep must be between 1e-05 and 0.1 s (got {args.timestep})")
-    arm = FreeFloatingArm(args.urdf, _end_effectors(args))
+    arm = PlanarArm(args.urdf, _end_effectors(args))
     text = mjcf_xml(arm, args.timestep)
     if args.out is None:
         sys.stdout.write(text)

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 
 @dataclass
-class PlanarArm:
+class ArmParameters:
     masses: list  # base, link 1, ..., link n  [kg]
     izz: list  # about each CoM [kg m^2]
     coms: list  # CoM of each body in its own frame (x, y) [m]
@@ -34,7 +34,7 @@ class PlanarArm:
         return len(self.joints)
 
 
-def write_urdf(arm: PlanarArm, path, *, joint_axis="0 0 1", joint_rpy="0 0 0", break_mass=None, break_izz=None):
+def write_urdf(arm: ArmParameters, path, *, joint_axis="0 0 1", joint_rpy="0 0 0", break_mass=None, break_izz=None):
     links, joints = [], []
     names = ["base"] + [f"link{i}" for i in range(1, arm.n + 1)]
     for k, name in enumerate(names):
@@ -84,7 +84,7 @@ def _zcross(v):
     return np.array([-v[1], v[0]])
 
 
-def closed_form(arm: PlanarArm, theta):
+def closed_form(arm: ArmParameters, theta):
     """(g, J_G at θ0 = 0) of the arm at joint angles θ (real or complex)."""
     theta = np.asarray(theta)
     n = arm.n
@@ -120,7 +120,7 @@ def closed_form(arm: PlanarArm, theta):
     return g, j_g
 
 
-def closed_form_locked_inertia(arm: PlanarArm, theta) -> float:
+def closed_form_locked_inertia(arm: ArmParameters, theta) -> float:
     """Σ_i I_i + m_i |ρ_i|² [kg·m²]: the system's inertia about its CoM with the joints locked (the denominator
     of g in the closed form)."""
     theta = np.asarray(theta, float)
@@ -134,7 +134,7 @@ def closed_form_locked_inertia(arm: PlanarArm, theta) -> float:
     return float(sum(arm.izz[k] + m[k] * (r[k] - c) @ (r[k] - c) for k in range(arm.n + 1)))
 
 
-def closed_form_curvature(arm: PlanarArm, theta, h=1e-20):
+def closed_form_curvature(arm: ArmParameters, theta, h=1e-20):
     """F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j by complex-step differentiation of the closed-form g."""
     n = arm.n
     dg = np.empty((n, n))  # dg[i, j] = ∂g_j/∂θ_i
@@ -145,13 +145,13 @@ def closed_form_curvature(arm: PlanarArm, theta, h=1e-20):
     return dg - dg.T
 
 
-def closed_form_zeta(params: PlanarArm, loop, nodes: int = 128) -> float:
+def closed_form_zeta(params: ArmParameters, loop, nodes: int = 128) -> float:
     """ζ of a loop by the trapezoid rule on the closed-form g (the line integral of Eq. 9)."""
     t = np.arange(nodes) / nodes
     return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(loop.points(t), loop.tangent(t))]))
 
 
-def plant_params(path, like: PlanarArm | None = None) -> PlanarArm:
+def plant_params(path, like: ArmParameters | None = None) -> ArmParameters:
     """Read a plant URDF written by the test arms' writer (perturbed masses, izz, CoMs) back into closed-form
     parameters; its joints and tip are those of ``like`` (default: the paper's arm)."""
     import xml.etree.ElementTree as ET
@@ -167,10 +167,10 @@ def plant_params(path, like: PlanarArm | None = None) -> PlanarArm:
         izz.append(float(inertial.find("inertia").get("izz")))
         x, y, _ = (float(v) for v in inertial.find("origin").get("xyz").split())
         coms.append((x, y))
-    return PlanarArm(masses=masses, izz=izz, coms=coms, joints=like.joints, tip=like.tip, name="plant")
+    return ArmParameters(masses=masses, izz=izz, coms=coms, joints=like.joints, tip=like.tip, name="plant")
 
 
-PAPER = PlanarArm(
+PAPER = ArmParameters(
     masses=[173.43281, 20.0, 10.0],
     izz=[47.026535, 1.6666666667, 0.8333333333],
     coms=[(0.0, 0.0), (0.5, 0.0), (0.5, 0.0)],
@@ -178,7 +178,7 @@ PAPER = PlanarArm(
     tip=(1.0, 0.0),
     name="paper_2link",
 )
-OFFSET = PlanarArm(
+OFFSET = ArmParameters(
     masses=[120.0, 15.0, 25.0],
     izz=[30.0, 1.2, 2.5],
     coms=[(0.05, -0.08), (0.55, 0.07), (0.35, -0.06)],
@@ -186,7 +186,7 @@ OFFSET = PlanarArm(
     tip=(0.9, 0.05),
     name="offset_2link",
 )
-THREE = PlanarArm(
+THREE = ArmParameters(
     masses=[150.0, 12.0, 8.0, 4.0],
     izz=[40.0, 1.0, 0.6, 0.2],
     coms=[(0.0, 0.0), (0.4, 0.0), (0.35, 0.0), (0.25, 0.0)],
@@ -202,7 +202,7 @@ def planar_arms(max_links: int = 3):
     off = st.floats(-0.3, 0.3)
     link = st.tuples(st.floats(0.5, 40.0), st.floats(0.02, 5.0), st.tuples(pos, off), st.tuples(pos, off))
     return st.builds(
-        lambda base_m, base_i, links, tip: PlanarArm(
+        lambda base_m, base_i, links, tip: ArmParameters(
             masses=[base_m] + [k[0] for k in links],
             izz=[base_i] + [k[1] for k in links],
             coms=[(0.0, 0.0)] + [k[2] for k in links],

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 
 # The suite's environment, whoever runs it: no Rerun analytics from the CLIs the tests start, and
 # matplotlib without a display (subprocesses inherit both).
@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="session")
 def paper_arm():
-    return FreeFloatingArm(ROOT / "robots" / "paper_2link.urdf")
+    return PlanarArm(ROOT / "robots" / "paper_2link.urdf")
 
 
 @pytest.fixture(scope="session")

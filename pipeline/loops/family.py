@@ -34,7 +34,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..model.plane_table import plane_configurations
+from ..model.configurations import plane_configurations
 
 TWO_PI = 2.0 * math.pi
 SURFACE_NODES = (24, 96)  #: (Gauss–Legendre along each strip, trapezoid nodes on the boundary)

@@ -29,25 +29,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.arm import FreeFloatingArm
-from ..model.plane_tables import PlaneTables
+from ..model.planar import PlanarArm
+from ..plane_tables import PlaneTables
 from .family import SURFACE_NODES, LoopFamily, PlaneLoop, interior_points_of
 
 LINE_NODES = 64  #: trapezoid nodes of the line integral (machine precision on the note's loops)
 
 
-def plane_connection(arm: FreeFloatingArm, loop: PlaneLoop, theta: np.ndarray) -> np.ndarray:
+def plane_connection(arm: PlanarArm, loop: PlaneLoop, theta: np.ndarray) -> np.ndarray:
     """(g_p, g_q) at joint angles (..., n): the connection restricted to the loop plane."""
     return arm.connection(theta)[..., list(loop.plane)]
 
 
-def plane_curvature(arm: FreeFloatingArm, loop: PlaneLoop, theta: np.ndarray) -> np.ndarray:
+def plane_curvature(arm: PlanarArm, loop: PlaneLoop, theta: np.ndarray) -> np.ndarray:
     """F_pq = ∂g_q/∂θ_p − ∂g_p/∂θ_q at joint angles (...) [1/rad]; F of Eq. (6) for n = 2."""
     p, q = loop.plane
     return arm.curvature_matrix(theta)[..., p, q]
 
 
-def zeta_line(arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = LINE_NODES) -> float:
+def zeta_line(arm: PlanarArm, loop: PlaneLoop, nodes: int = LINE_NODES) -> float:
     """ζ by the trapezoid rule on the line integral of g, rad."""
     t = np.arange(nodes) / nodes
     return line_sum(plane_connection(arm, loop, loop.points(t)), loop.plane_tangent(t))
@@ -59,14 +59,12 @@ def line_sum(g: np.ndarray, tangent: np.ndarray) -> float:
     return float(np.mean(np.sum(g * tangent, axis=-1)))
 
 
-def zeta_surface(arm: FreeFloatingArm, loop: PlaneLoop, nodes: tuple[int, int] = SURFACE_NODES) -> float:
+def zeta_surface(arm: PlanarArm, loop: PlaneLoop, nodes: tuple[int, int] = SURFACE_NODES) -> float:
     """ζ by the surface integral of F over the enclosed region, rad."""
     return zeta_surfaces(arm, [loop], nodes)[0]
 
 
-def zeta_surfaces(
-    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: tuple[int, int] = SURFACE_NODES
-) -> list[float]:
+def zeta_surfaces(arm: PlanarArm, loops: Sequence[PlaneLoop], nodes: tuple[int, int] = SURFACE_NODES) -> list[float]:
     """:func:`zeta_surface` of loops in one plane, F at every loop's quadrature points from one model call."""
     if not loops:
         return []
@@ -82,11 +80,11 @@ def zeta_surfaces(
 
 
 def encloses_curvature_zero(
-    arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None
+    arm: PlanarArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None
 ) -> list[bool]:
     """Whether F takes both signs (or vanishes) at each loop's interior points (its lattice and
     boundary, :func:`~pipeline.loops.family.interior_points_of`), loops in one plane: from the plane's
-    curvature table (``tables``, :mod:`pipeline.model.plane_tables`) where it is beyond its bound on
+    curvature table (``tables``, :mod:`pipeline.plane_tables`) where it is beyond its bound on
     both sides (yes) or on one side at every point (no), else from the model at every point (one
     call for all those loops)."""
     interior = interior_points_of(loops)
@@ -118,7 +116,7 @@ class ZetaGradient:
     gradient: np.ndarray  #: (k,)
 
 
-def zeta_gradient(arm: FreeFloatingArm, family: LoopFamily, p: np.ndarray, nodes: int = LINE_NODES) -> ZetaGradient:
+def zeta_gradient(arm: PlanarArm, family: LoopFamily, p: np.ndarray, nodes: int = LINE_NODES) -> ZetaGradient:
     """ζ (line integral) and every ∂ζ/∂p_i by the boundary-flux formula of the module doc."""
     loop = family.loop(p)
     t = np.arange(nodes) / nodes

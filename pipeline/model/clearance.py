@@ -19,44 +19,51 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-from .arm import FreeFloatingArm
+from .planar import PlanarArm
 from .singularity import SINGULAR_THRESHOLD, crosses_singularity, crossings, singularity_margin
-
-if TYPE_CHECKING:
-    from .plane_table import PlaneTable
 
 FD_STEP = 1e-5  #: rad, central-difference step of ∇m
 
-#: G(points (..., 2)) ≥ |∇_pq m| near each plane point (:class:`~pipeline.model.margin_bound.MarginGradientBound`)
+#: G(points (..., 2)) ≥ |∇_pq m| near each plane point
+#: (:class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`)
 GradientBound = Callable[[np.ndarray], np.ndarray]
 
 
-def margin_and_gradient(
-    arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]
-) -> tuple[np.ndarray, np.ndarray]:
+class MarginTable(Protocol):
+    """The margin m̃ of a joint plane, tabulated (:class:`~pipeline.plane_tables.table.PlaneTable`): within
+    ``bound`` of m at any plane point."""
+
+    bound: float
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """m̃ (...) at plane points (..., 2) [rad]."""
+        ...
+
+
+def margin_and_gradient(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """m(θ) (N,) and ∂m/∂(θ_p, θ_q) (N, 2) at joint angles θ (N, n), one batched model call."""
     margins = _shifted_margins(arm, np.asarray(theta, float), plane, centre=True)
     return margins[0], _difference(margins[1:])
 
 
-def path_clearance(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> float:
+def path_clearance(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int]) -> float:
     """The clearance [rad] of a closed path sampled at θ (N, n): min_k |m_k| / |∇m_k|, or 0."""
     return float(clearances(arm, np.asarray(theta, float)[None], plane)[1][0])
 
 
 def clearances(
-    arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int], bound: GradientBound | None = None
+    arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int], bound: GradientBound | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """The margins (M, S) and clearances (M,) [rad] of M closed paths sampled at θ (M, S, n).
 
     The same numbers as :func:`margin_and_gradient` and :func:`clearance_of` path by path, for less:
     a path that meets or crosses the singular set has clearance 0 whatever ∇m is, so the gradient's
     four shifted evaluations are made only for the paths that do not. With ``bound`` (G ≥ |∇m| near
-    each point of the paths' plane, :class:`~pipeline.model.margin_bound.MarginGradientBound`), only
+    each point of the paths' plane, :class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`), only
     at the samples that can hold a path's nearest point (:func:`_pruned`)."""
     theta = np.asarray(theta, float)
     count, samples = theta.shape[:2]
@@ -70,9 +77,7 @@ def clearances(
     return margins, out
 
 
-def _shifted_margins(
-    arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int], centre: bool = False
-) -> np.ndarray:
+def _shifted_margins(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int], centre: bool = False) -> np.ndarray:
     """m at θ ± h e_p, θ ± h e_q (4, ...) for joint angles θ (..., n), with m(θ) first (5, ...) when
     ``centre``: one batched model call."""
     shifts = ((plane[0], 1), (plane[0], -1), (plane[1], 1), (plane[1], -1))
@@ -89,7 +94,7 @@ def _difference(shifted: np.ndarray) -> np.ndarray:
     return np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
 
 
-def _gradients(arm: FreeFloatingArm, theta: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
+def _gradients(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     """∂m/∂(θ_p, θ_q) (..., 2) at joint angles θ (..., n): central differences, one model call."""
     return _difference(_shifted_margins(arm, theta, plane))
 
@@ -98,7 +103,7 @@ PRUNE_FIRST = 4  #: samples of smallest |m| / G per path whose gradient is taken
 
 
 def _pruned(
-    arm: FreeFloatingArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], bound: GradientBound
+    arm: PlanarArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], bound: GradientBound
 ) -> np.ndarray:
     r""":func:`_nearest` of paths (C, S, n) with margins (C, S), ∇m taken only where it can matter.
 
@@ -110,7 +115,7 @@ def _pruned(
 
 
 def _nearest_within(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     theta: np.ndarray,
     lower: np.ndarray,
     plane: tuple[int, int],
@@ -145,10 +150,10 @@ class PathMargins:
 
 
 def path_margins(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     theta: np.ndarray,
     plane: tuple[int, int],
-    margin: PlaneTable | None = None,
+    margin: MarginTable | None = None,
     bound: GradientBound | None = None,
     least: bool = False,
 ) -> PathMargins:
@@ -203,7 +208,7 @@ def path_margins(
     return PathMargins(out, crosses, smallest)
 
 
-def _margins_at(arm: FreeFloatingArm, theta: np.ndarray) -> np.ndarray:
+def _margins_at(arm: PlanarArm, theta: np.ndarray) -> np.ndarray:
     """m at configurations (K, n), evaluated in a batch of a multiple of four (the last one repeated):
     the model's products take configurations four at a time, and a remainder, or a batch of one, goes
     through other kernels that round differently in the last bit; the paths' own batches (64 or 256

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from xml.sax.saxutils import quoteattr
 
-from .arm import FreeFloatingArm
+from .planar import PlanarArm
 
 TINY_MASS, TINY_INERTIA = 1e-9, 1e-12  #: kg, kg·m²: a massless moving body in MuJoCo's terms
 
@@ -28,7 +28,7 @@ def _f(x: float) -> str:
 
 
 def mjcf_xml(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     timestep: float = 1e-3,
     joint_damping: float = 0.0,
     friction: float = 0.0,

@@ -1,4 +1,4 @@
-r"""Pinocchio's own path to the numbers of :mod:`pipeline.model.arm`, one configuration at a time: the
+r"""Pinocchio's own path to the numbers of :mod:`pipeline.model.planar`, one configuration at a time: the
 reference that the batched model is tested and benchmarked against (no stage uses it).
 
 - :func:`centroidal_by_pinocchio`: ``computeCentroidalMap`` solved for the base rates (g, G's linear
@@ -10,7 +10,7 @@ reference that the batched model is tested and benchmarked against (no stage use
   frames.
 
 Joint columns are the arm's (depth-first); Pinocchio's own velocity order may differ in a tree and
-is mapped through :attr:`~pipeline.model.arm.FreeFloatingArm.velocity_columns`.
+is mapped through :attr:`~pipeline.model.planar.PlanarArm.velocity_columns`.
 """
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .arm import FreeFloatingArm, Kinematics
 from .centroidal import CentroidalBatch
+from .planar import Kinematics, PlanarArm
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def centroidal_by_pinocchio(arm: FreeFloatingArm, theta: ArrayLike) -> CentroidalBatch:
+def centroidal_by_pinocchio(arm: PlanarArm, theta: ArrayLike) -> CentroidalBatch:
     r"""g, G's linear rows, J_G(0, θ) (every end effector's rows) and F of joint angles (N, n) from
     Pinocchio, one configuration at a time: ``computeCentroidalMap`` solved for the base rates, and F from
     ``computeCentroidalDynamicsDerivatives`` (module doc). The reference of the batched path."""
@@ -64,7 +64,7 @@ def centroidal_by_pinocchio(arm: FreeFloatingArm, theta: ArrayLike) -> Centroida
     return CentroidalBatch(g_local[:, 2], g_local[:, :2], j_g, dg.transpose(0, 2, 1) - dg)
 
 
-def kinematics_by_pinocchio(arm: FreeFloatingArm, theta: ArrayLike, base: ArrayLike) -> Kinematics:
+def kinematics_by_pinocchio(arm: PlanarArm, theta: ArrayLike, base: ArrayLike) -> Kinematics:
     """:meth:`kinematics` by Pinocchio's forward kinematics, one configuration at a time: the
     reference the batched path is tested and benchmarked against."""
     flat, lead = arm._flatten(theta)

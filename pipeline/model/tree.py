@@ -3,7 +3,7 @@ r"""The arm as a planar tree: joint poses, placements, bodies and end effectors,
 One description of the arm's geometry and inertia in the plane, shared by the closed-form
 centroidal rows (:mod:`pipeline.model.centroidal`), their straight-line code
 (:mod:`pipeline.model.straight_line`), the batched positions
-(:meth:`pipeline.model.arm.FreeFloatingArm.kinematics`) and the MJCF (:mod:`pipeline.model.mjcf`).
+(:meth:`pipeline.model.planar.PlanarArm.kinematics`) and the MJCF (:mod:`pipeline.model.mjcf`).
 
 Joint poses. Pose 0 is the root (the base frame); pose k + 1 is the frame of ``chain[k]``, the
 arm joint whose parent pose ``chain[k][0]`` comes before it. Planar poses (x, y, yaw) compose as

@@ -1,7 +1,7 @@
 r"""The base's motion along a joint loop: the drive, its right-hand side, and periodic quadratures.
 
 A :class:`LoopDrive` moves the joints around a loop with the timing law of
-:func:`pipeline.motion.trajectory.timing_law`, one cycle per ``period`` seconds. The base obeys the
+:func:`pipeline.loops.timing.timing_law`, one cycle per ``period`` seconds. The base obeys the
 conservation of momentum, :math:`(\dot x_0, \dot y_0, \dot\theta_0) = G(\theta_0, \theta)\,\dot\theta`
 (:func:`base_rhs`, for scipy's ``solve_ivp``), plus with angular momentum L0 the spin's twist
 (:func:`spin_twist`). The turn of the base per cycle is a periodic integral over the loop
@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..loops.family import PlaneLoop
-from ..model.arm import FreeFloatingArm
-from .trajectory import timing_law, timing_law_at
+from ..loops.timing import timing_law, timing_law_at
+from ..model.planar import PlanarArm
 
 RTOL = 1e-12
 ATOL = 1e-12
@@ -49,7 +49,7 @@ class LoopDrive:
 
 
 def base_rhs(
-    arm: FreeFloatingArm, drive: LoopDrive, momentum: float = 0.0, com: ArrayLike = (0.0, 0.0)
+    arm: PlanarArm, drive: LoopDrive, momentum: float = 0.0, com: ArrayLike = (0.0, 0.0)
 ) -> Callable[[float, np.ndarray], np.ndarray]:
     """Right-hand side f(t, y) of the base equations, y = (x0, y0, θ0), with the joints on the loop.
 
@@ -65,7 +65,7 @@ def base_rhs(
     return rhs
 
 
-def spin_twist(arm: FreeFloatingArm, theta: ArrayLike, base: ArrayLike, com: ArrayLike, momentum: float) -> np.ndarray:
+def spin_twist(arm: PlanarArm, theta: ArrayLike, base: ArrayLike, com: ArrayLike, momentum: float) -> np.ndarray:
     """(ẋ0, ẏ0, θ̇0) [m/s, m/s, rad/s] the angular momentum L0 = ``momentum`` [kg·m²/s] adds to the base:
     the whole system turning about its CoM ``com`` [m] at L0/I(θ), so the base origin p0 = ``base[:2]``
     moves by (L0/I) ẑ × (p0 − c)."""
@@ -128,7 +128,7 @@ class BaseQuadrature(PeriodicIntegral):
     """θ0 along a loop: :math:`\theta_0(\\sigma) = \theta_0(0) + \\Phi(\\sigma)`, the
     :class:`PeriodicIntegral` of the loop's integrand h(σ) = g(θ(σ))·θ′(σ); its mean is ζ."""
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+    def __init__(self, arm: PlanarArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
         super().__init__(lambda sigma: np.sum(arm.connection(loop.points(sigma)) * loop.tangent(sigma), axis=-1), nodes)
         self.zeta = self.mean  #: ζ of the loop, rad
 
@@ -139,5 +139,5 @@ class SpinQuadrature(PeriodicIntegral):
     :class:`PeriodicIntegral` of 1/I(θ_loop(s(τ))) [1/(kg·m²)] (periodic in τ: the timing law s
     advances by one cycle per cycle); per cycle it turns the base by L0·T·mean."""
 
-    def __init__(self, arm: FreeFloatingArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
+    def __init__(self, arm: PlanarArm, loop: PlaneLoop, nodes: int = QUADRATURE_NODES):
         super().__init__(lambda tau: 1.0 / arm.locked_inertia(loop.points(timing_law(tau)[0])), nodes)

@@ -48,9 +48,9 @@ from typing import Protocol
 
 import numpy as np
 
-from ..model.arm import FreeFloatingArm
+from ..model.planar import PlanarArm
 from ..results.correction import SecantCorrection
-from .paths import WorkspacePath
+from .workspace_paths import WorkspacePath
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]  #: t ↦ θ_r(t), θ̇_r(t) [rad, rad/s]
 
@@ -113,9 +113,7 @@ TWO_PI = 2.0 * math.pi
 SHAPE_NODES = 64  #: samples of a cycle for the null-space shape
 
 
-def null_shape(
-    arm: FreeFloatingArm, theta: np.ndarray, rate: np.ndarray, rows: list[int] | None = None
-) -> NullShape | None:
+def null_shape(arm: PlanarArm, theta: np.ndarray, rate: np.ndarray, rows: list[int] | None = None) -> NullShape | None:
     r"""The shape :math:`w(\tau) \propto (1 - \cos 2\pi\tau)\,N F \dot\theta` along one cycle's motion.
 
     ``theta`` and ``rate`` (M, n) are θ and θ̇ at τ_i = i/M. Normalised to max ‖w‖ = 1 rad; None
@@ -161,7 +159,7 @@ class Repetitive:
 
 
 def pseudoinverse_rhs(
-    arm: FreeFloatingArm, path: WorkspacePath, end_effector: int = 0
+    arm: PlanarArm, path: WorkspacePath, end_effector: int = 0
 ) -> Callable[[float, np.ndarray], np.ndarray]:
     r"""d/dt (θ0, θ) under Eq. (12) on the model, on Python floats: :math:`\dot\theta = J_G^T (J_G J_G^T)^{-1}
     \dot x_d`, :math:`\dot\theta_0 = g\cdot\dot\theta` (the same numbers as the general right-hand side with
@@ -198,7 +196,7 @@ def amplitude_correction(tolerance: float, max_turn: float) -> SecantCorrection:
 
 
 def start_correction(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     law: Repetitive,
     theta: np.ndarray,
     rate: np.ndarray,

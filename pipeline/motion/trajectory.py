@@ -1,4 +1,4 @@
-r"""A sampled motion of the whole system, the timing law that drives loops, and rates by differentiation.
+r"""A sampled motion of the whole system, and rates by differentiation.
 
 Both stages that move the arm (cycle simulation and workspace tracking) return their motion
 as a :class:`Trajectory`: every sample carries the joint angles, the base pose, their rates,
@@ -13,32 +13,15 @@ integrated motion would not conserve momentum and the check would say so.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..loops.family import TWO_PI
-from ..model.arm import FreeFloatingArm
+from ..model.arm import Arm
 from ..results.trajectory import Trajectory
 
 DIFFERENTIATION_STEP = 1e-3  #: step of :func:`differentiate` as a fraction of a cycle
-
-
-def timing_law(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Loop parameter s(τ) = τ − sin(2πτ)/(2π) and ds/dτ = 1 − cos(2πτ), τ in cycles.
-
-    s advances by exactly 1 per cycle and its rate vanishes at whole cycles, so the joints
-    start and stop each cycle at rest and the motion is C^∞ across cycles.
-    """
-    tau = np.asarray(tau, float)
-    return tau - np.sin(TWO_PI * tau) / TWO_PI, 1.0 - np.cos(TWO_PI * tau)
-
-
-def timing_law_at(tau: float) -> tuple[float, float]:
-    """:func:`timing_law` at one τ, on Python floats."""
-    return tau - math.sin(TWO_PI * tau) / TWO_PI, 1.0 - math.cos(TWO_PI * tau)
 
 
 def differentiate(
@@ -93,30 +76,35 @@ def converged_rates(
 
 
 def sample_trajectory(
-    arm: FreeFloatingArm,
+    arm: Arm,
     t: ArrayLike,
     theta: ArrayLike,
     theta_rate: ArrayLike,
     base: ArrayLike,
     base_rate: ArrayLike,
-    angular_momentum: float = 0.0,
+    angular_momentum: ArrayLike = 0.0,
 ) -> Trajectory:
-    """Fill in the kinematics and the momentum of sampled states and their rates (``angular_momentum``:
-    the L0 [kg·m²/s] the motion keeps)."""
+    """Fill in the poses and the momentum of sampled states and their rates: joint angles and rates (T, n),
+    the base's poses and rates in the model's terms (:meth:`~pipeline.model.arm.Arm.poses`,
+    :meth:`~pipeline.model.arm.Arm.base_twist`); ``angular_momentum``: the L0 [kg·m²/s] about the CoM the
+    motion keeps (a number: about z; or a 3-vector)."""
     theta, base = np.asarray(theta, float), np.asarray(base, float)
     theta_rate, base_rate = np.asarray(theta_rate, float), np.asarray(base_rate, float)
-    kin = arm.kinematics(theta, base)
-    momentum = arm.momentum(theta, base, base_rate, theta_rate)
+    poses = arm.poses(theta, base)
+    kept = np.zeros(6)
+    spin = np.asarray(angular_momentum, float)
+    kept[3:] = spin if spin.ndim else (0.0, 0.0, float(spin))
     return Trajectory(
-        np.asarray(t, float),
-        theta,
-        theta_rate,
-        base,
-        base_rate,
-        kin.end_effector,
-        kin.center_of_mass,
-        kin.link_poses,
-        momentum,
-        float(angular_momentum),
-        kin.end_effectors if kin.end_effectors.shape[-2] > 1 else None,
+        t=np.asarray(t, float),
+        theta=theta,
+        theta_rate=theta_rate,
+        base_position=poses.base_position,
+        base_attitude=poses.base_attitude,
+        base_velocity=arm.base_twist(base, base_rate),
+        end_effectors=poses.end_effectors,
+        center_of_mass=poses.center_of_mass,
+        frames=poses.frames,
+        momentum=arm.momentum(theta, base, base_rate, theta_rate),
+        kept_momentum=kept,
+        base_angle=base[:, 2].copy() if arm.kind == "planar" else None,
     )

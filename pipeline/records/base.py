@@ -27,11 +27,13 @@ class MotionRecord:
 
     name: str  #: "simulation/initial", "tracking/C_W", ...
     trajectory: Trajectory
-    reference: np.ndarray | None = None  #: (T, 2) the tracked path x_d, m
+    reference: np.ndarray | None = None  #: (T, 3) the tracked path x_d, m
     error: np.ndarray | None = None  #: (T,) ‖x_E − x_d‖, m
     stop: SingularityStop | None = None  #: where a dynamic singularity ended it
     period: float | None = None  #: s per cycle
-    theta0_change_per_cycle: np.ndarray | None = None  #: (cycles,) Δθ0 of each whole cycle, rad
+    #: the base's turn over each whole cycle [rad]: (cycles,) Δθ0 of a planar base, (cycles, 3) the
+    #: rotation vector of a spatial one
+    turn_per_cycle: np.ndarray | None = None
     torques: np.ndarray | None = None  #: (T, n) joint torques [N·m] of a plant driven by torques (MuJoCo)
 
 

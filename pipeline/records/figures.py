@@ -250,7 +250,7 @@ def _figure_tracking(track: TrackingResult, title: str, path: Path) -> None:
     axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=8, frameon=False)
     work = axes[2]
     work.plot(track.reference[:, 0], track.reference[:, 1], color="0.6", lw=4, label=f"{track.name}: x_d, the path")
-    every = traj.every_end_effector  # (T, k, 2)
+    every = traj.end_effectors  # (T, k, 3)
     tracked = every[:, track.end_effector_index]
     name = "x_E" if track.end_effector is None else track.end_effector
     work.plot(tracked[:, 0], tracked[:, 1], color="tab:blue", lw=1, label=f"{name}, as tracked")

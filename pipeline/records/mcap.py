@@ -46,7 +46,7 @@ import json
 from collections.abc import Sequence
 from functools import singledispatchmethod
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, cast
+from typing import IO, TYPE_CHECKING, Any, cast
 
 import numpy as np
 from foxglove import messages as fm
@@ -74,30 +74,86 @@ GRID_TYPES = {
 }
 
 
-def _relative(parent: np.ndarray, child: np.ndarray) -> np.ndarray:
-    """The planar poses (..., 3) (x, y, yaw) of ``child`` in the frames of ``parent`` (both world poses, (..., 3))."""
-    c, s = np.cos(parent[..., 2]), np.sin(parent[..., 2])
-    dx, dy = child[..., 0] - parent[..., 0], child[..., 1] - parent[..., 1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, child[..., 2] - parent[..., 2]], axis=-1)
-
-
 def _yaw(angle: float) -> fm.Quaternion:
     return fm.Quaternion(x=0.0, y=0.0, z=float(np.sin(angle / 2)), w=float(np.cos(angle / 2)))
 
 
-def body_lengths(
-    link_poses: np.ndarray, end_effectors: np.ndarray, parents: Sequence[int], carriers: Sequence[int]
-) -> np.ndarray:
-    """Drawing length of each body (poses (B, 3)): from its frame origin to its first child body's, or to the
-    first end effector it carries (``end_effectors`` (k, 2) on bodies ``carriers``); 0 for neither."""
-    lengths = np.zeros(len(link_poses))
-    for b in range(len(link_poses)):
-        children = [c for c, parent in enumerate(parents) if parent == b]
-        carried = [e for e, body in enumerate(carriers) if body == b]
-        end = link_poses[children[0], :2] if children else end_effectors[carried[0]] if carried else None
-        if end is not None:
-            lengths[b] = float(np.linalg.norm(end - link_poses[b, :2]))
-    return lengths
+def child_offsets(frames: np.ndarray, parents: Sequence[int], carriers: Sequence[int]) -> list[list[np.ndarray]]:
+    """Per body, the positions [m] in its own frame of the frames it carries: its child bodies', then its end
+    effectors' (``frames`` (B + k, 7) of one sample, each in its parent's frame)."""
+    bodies = len(parents)
+    out: list[list[np.ndarray]] = [[] for _ in range(bodies)]
+    for c, parent in enumerate(parents):
+        if parent >= 0:
+            out[parent].append(frames[c, :3])
+    for e, body in enumerate(carriers):
+        out[body].append(frames[bodies + e, :3])
+    return out
+
+
+def _columns(item: MotionRecord) -> dict[str, list]:
+    """A motion's samples as Python lists, once (a message per sample reads them by index)."""
+    traj = item.trajectory
+    columns = {
+        "frames": traj.frames.tolist(),
+        "theta": traj.theta.tolist(),
+        "theta_rate": traj.theta_rate.tolist(),
+        "position": traj.base_position.tolist(),
+        "attitude": traj.base_attitude.tolist(),
+        "velocity": traj.base_velocity.tolist(),
+        "ends": traj.end_effectors.reshape(len(traj.t), -1).tolist(),
+        "com": traj.center_of_mass.tolist(),
+        "momentum": traj.momentum.tolist(),
+        "angle": traj.base_angle.tolist() if traj.base_angle is not None else None,
+        "torques": item.torques.tolist() if item.torques is not None else None,
+    }
+    if item.reference is not None and item.error is not None:
+        columns["reference"], columns["error"] = item.reference.tolist(), item.error.tolist()
+    return columns
+
+
+def arm_state(columns: dict[str, list], k: int, t: float) -> ArmState:
+    """Sample k of a motion's columns (:func:`_columns`) as ``pipeline.ArmState``."""
+    (x0, y0, z0), (qx, qy, qz, qw) = columns["position"][k], columns["attitude"][k]
+    (vx, vy, vz, wx, wy, wz), ends = columns["velocity"][k], columns["ends"][k]
+    (px, py, pz, lx, ly, lz), (cx, cy, cz) = columns["momentum"][k], columns["com"][k]
+    msg = ArmState(
+        t=t,
+        theta=columns["theta"][k],
+        theta_rate=columns["theta_rate"][k],
+        x0=x0,
+        y0=y0,
+        z0=z0,
+        qx=qx,
+        qy=qy,
+        qz=qz,
+        qw=qw,
+        ee_x=ends[0],
+        ee_y=ends[1],
+        ee_z=ends[2],
+        com_x=cx,
+        com_y=cy,
+        com_z=cz,
+        momentum_x=px,
+        momentum_y=py,
+        momentum_z=pz,
+        angular_momentum_x=lx,
+        angular_momentum_y=ly,
+        angular_momentum_z=lz,
+        x0_rate=vx,
+        y0_rate=vy,
+        z0_rate=vz,
+        omega_x=wx,
+        omega_y=wy,
+        omega_z=wz,
+        end_effectors=ends,
+    )
+    if columns["angle"] is not None:
+        msg.theta0 = columns["angle"][k]
+    if "reference" in columns:
+        (msg.reference_x, msg.reference_y, msg.reference_z) = columns["reference"][k]
+        msg.tracking_error = columns["error"][k]
+    return msg
 
 
 class _NamedFile:
@@ -334,128 +390,106 @@ class McapRecorder:
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
-        stage, traj, reference, error = item.name, item.trajectory, item.reference, item.error
-        self._motions.append((stage, reference is not None and error is not None))
-        ends = traj.every_end_effector  # (T, k, 2)
-        lengths = body_lengths(traj.link_poses[0], ends[0], self.body_parents, self.end_effector_bodies)
-        entities = []
-        for b, (name, length) in enumerate(zip(self.body_names, lengths)):
-            cubes, cylinders, spheres = self._primitives(b, name, length)
-            entities.append(
-                fm.SceneEntity(
-                    timestamp=self._stamp(t0),
-                    frame_id=f"{stage}/{name}",
-                    id=name,
-                    frame_locked=True,
-                    cubes=cubes,
-                    cylinders=cylinders,
-                    spheres=spheres,
-                )
-            )
-        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(entities=entities).encode(), t0)
-        tracked = reference is not None and error is not None
-        state_meta = {"t0": repr(t0), "tracked": "true" if tracked else "false"}
-        bodies = [f"{stage}/{name}" for name in self.body_names]
-        tips = [f"{stage}/end_effector"] + [f"{stage}/end_effector_{e + 1}" for e in range(1, ends.shape[1])]
-        carriers = self.end_effector_bodies[: ends.shape[1]]
-        links = [("world" if p < 0 else bodies[p], bodies[b]) for b, p in enumerate(self.body_parents)]
-        links += [(bodies[body], tip) for body, tip in zip(carriers, tips)]
-        poses = traj.link_poses  # (T, B, 3)
-        tip_poses = np.concatenate([ends, poses[:, carriers, 2:3]], axis=2)  # each tip yawed as its body
-        world = np.zeros_like(poses[:, :1])
-        parent_poses = np.concatenate([world if p < 0 else poses[:, p : p + 1] for p in self.body_parents], axis=1)
-        # (T, B + k, 3): each body in its parent's frame, then each tip in its body's
-        relative = np.concatenate([_relative(parent_poses, poses), _relative(poses[:, carriers], tip_poses)], axis=1)
-        half = relative[..., 2] / 2
-        columns = {
-            "xy": relative[..., :2].tolist(),
-            "qz": np.sin(half).tolist(),
-            "qw": np.cos(half).tolist(),
-            "theta": traj.theta.tolist(),
-            "theta_rate": traj.theta_rate.tolist(),
-            "base": traj.base.tolist(),
-            "base_rate": traj.base_rate.tolist(),
-            "ee": traj.end_effector.tolist(),
-            "com": traj.center_of_mass.tolist(),
-            "momentum": traj.momentum.tolist(),
-        }
-        if reference is not None and error is not None:
-            columns["reference"], columns["error"] = reference.tolist(), error.tolist()
-        efforts = item.torques.tolist() if item.torques is not None else None
+        stage, traj = item.name, item.trajectory
+        tracked = item.reference is not None and item.error is not None
+        self._motions.append((stage, tracked))
+        self._log(f"/{stage}/arm", "foxglove.SceneUpdate", self._arm_scene(stage, traj.frames[0], t0).encode(), t0)
+        links = self._frame_tree(stage, traj.end_effectors.shape[1])
+        meta = {"t0": repr(t0), "tracked": "true" if tracked else "false"}
+        columns = _columns(item)
         for k, t in enumerate(traj.t.tolist()):
-            when = t0 + t
-            stamp = self._stamp(when)
-            transforms = [
-                fm.FrameTransform(
-                    timestamp=stamp,
-                    parent_frame_id=parent,
-                    child_frame_id=child,
-                    translation=fm.Vector3(x=x, y=y, z=0.0),
-                    rotation=fm.Quaternion(x=0.0, y=0.0, z=qz, w=qw),
-                )
-                for (parent, child), (x, y), qz, qw in zip(links, columns["xy"][k], columns["qz"][k], columns["qw"][k])
-            ]
-            self._log(
-                f"/{stage}/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=transforms).encode(), when
-            )
-            theta, theta_rate = columns["theta"][k], columns["theta_rate"][k]
-            if self.joint_names:
-                joints = fm.JointStates(
-                    timestamp=stamp,
-                    joints=[
-                        fm.JointState(name=name, position=q, velocity=v)
-                        if efforts is None
-                        else fm.JointState(name=name, position=q, velocity=v, effort=e)
-                        for name, q, v, e in zip(self.joint_names, theta, theta_rate, efforts[k] if efforts else theta)
-                    ],
-                )
-                self._log(f"/{stage}/joint_states", "foxglove.JointStates", joints.encode(), when)
-            (x0, y0, theta0), (ee_x, ee_y), (com_x, com_y) = columns["base"][k], columns["ee"][k], columns["com"][k]
-            (px, py, lz), (x0_rate, y0_rate, theta0_rate) = columns["momentum"][k], columns["base_rate"][k]
-            msg = ArmState(
-                t=t,
-                theta=theta,
-                theta_rate=theta_rate,
-                x0=x0,
-                y0=y0,
-                theta0=theta0,
-                ee_x=ee_x,
-                ee_y=ee_y,
-                com_x=com_x,
-                com_y=com_y,
-                momentum_x=px,
-                momentum_y=py,
-                angular_momentum_z=lz,
-                x0_rate=x0_rate,
-                y0_rate=y0_rate,
-                theta0_rate=theta0_rate,
-            )
-            if tracked:
-                (msg.reference_x, msg.reference_y), msg.tracking_error = columns["reference"][k], columns["error"][k]
-            self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, state_meta)
+            self._sample(stage, links, columns, k, t, t0, meta)
+        self._turns(stage, item, t0)
         end = t0 + float(traj.t[-1])
-        changes = item.theta0_change_per_cycle
-        if changes is not None and item.period is not None:
-            for k, change in enumerate(changes):
-                msg = CycleChange(cycle=k, theta0_change=float(change))
-                when = t0 + item.period * (k + 1)
-                self._log(
-                    f"/{stage}/per_cycle",
-                    "pipeline.CycleChange",
-                    msg.SerializeToString(),
-                    when,
-                    {"period": repr(item.period)},
-                )
         deletions = [
             fm.SceneEntityDeletion(timestamp=self._stamp(end), type=fm.SceneEntityDeletionType.MatchingId, id=name)
             for name in self.body_names
         ]
         self._log(f"/{stage}/arm", "foxglove.SceneUpdate", fm.SceneUpdate(deletions=deletions).encode(), end)
 
-    def _primitives(self, b: int, name: str, length: float) -> tuple[list, list, list]:
-        """The body's URDF visuals as Foxglove primitives; a box along the body when it has none."""
+    def _frame_tree(self, stage: str, ends: int) -> list[tuple[str, str]]:
+        """(parent, child) of each frame of ``/S/tf``, in the order of a trajectory's frames: every body under
+        the body it hangs from (the base under ``world``), then each end effector under its body."""
+        bodies = [f"{stage}/{name}" for name in self.body_names]
+        tips = [f"{stage}/end_effector"] + [f"{stage}/end_effector_{e + 1}" for e in range(1, ends)]
+        links = [("world" if p < 0 else bodies[p], bodies[b]) for b, p in enumerate(self.body_parents)]
+        return links + [(bodies[body], tip) for body, tip in zip(self.end_effector_bodies[:ends], tips)]
+
+    def _sample(
+        self,
+        stage: str,
+        links: list[tuple[str, str]],
+        columns: dict[str, list],
+        k: int,
+        t: float,
+        t0: float,
+        meta: dict,
+    ) -> None:
+        """Sample k of a motion: its frame tree, its joint states and its state, at t0 + t on the timeline."""
+        when = t0 + t
+        stamp = self._stamp(when)
+        transforms = [
+            fm.FrameTransform(
+                timestamp=stamp,
+                parent_frame_id=parent,
+                child_frame_id=child,
+                translation=fm.Vector3(x=x, y=y, z=z),
+                rotation=fm.Quaternion(x=qx, y=qy, z=qz, w=qw),
+            )
+            for (parent, child), (x, y, z, qx, qy, qz, qw) in zip(links, columns["frames"][k])
+        ]
+        self._log(f"/{stage}/tf", "foxglove.FrameTransforms", fm.FrameTransforms(transforms=transforms).encode(), when)
+        if self.joint_names:
+            angles, rates = columns["theta"][k], columns["theta_rate"][k]
+            if columns["torques"] is None:
+                joints = [
+                    fm.JointState(name=n, position=q, velocity=v) for n, q, v in zip(self.joint_names, angles, rates)
+                ]
+            else:
+                efforts = columns["torques"][k]
+                joints = [
+                    fm.JointState(name=n, position=q, velocity=v, effort=e)
+                    for n, q, v, e in zip(self.joint_names, angles, rates, efforts)
+                ]
+            states = fm.JointStates(timestamp=stamp, joints=joints)
+            self._log(f"/{stage}/joint_states", "foxglove.JointStates", states.encode(), when)
+        msg = arm_state(columns, k, t)
+        self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, meta)
+
+    def _turns(self, stage: str, item: MotionRecord, t0: float) -> None:
+        """``/S/per_cycle``: the base's turn over each whole cycle, at the cycle's end."""
+        turns = item.turn_per_cycle
+        if turns is None or item.period is None:
+            return
+        for k, turn in enumerate(turns.tolist()):
+            if isinstance(turn, list):  # a spatial base: the rotation vector and its angle
+                x, y, z = turn
+                msg = CycleChange(cycle=k, rotation_x=x, rotation_y=y, rotation_z=z, angle=float(np.linalg.norm(turn)))
+            else:
+                msg = CycleChange(cycle=k, theta0_change=turn)
+            when = t0 + item.period * (k + 1)
+            meta = {"period": repr(item.period)}
+            self._log(f"/{stage}/per_cycle", "pipeline.CycleChange", msg.SerializeToString(), when, meta)
+
+    def _arm_scene(self, stage: str, frames: np.ndarray, t0: float) -> fm.SceneUpdate:
+        """``/S/arm``: each body's URDF visuals, locked to its frame; a body without any is drawn as a plate (the
+        base) or as lines to the frames it carries (``frames``: the first sample's, :func:`child_offsets`)."""
+        offsets = child_offsets(frames, self.body_parents, self.end_effector_bodies)
+        entities = []
+        for b, name in enumerate(self.body_names):
+            shapes = self._primitives(b, name, offsets[b])
+            entities.append(
+                fm.SceneEntity(
+                    timestamp=self._stamp(t0), frame_id=f"{stage}/{name}", id=name, frame_locked=True, **shapes
+                )
+            )
+        return fm.SceneUpdate(entities=entities)
+
+    def _primitives(self, b: int, name: str, offsets: list[np.ndarray]) -> dict[str, Any]:
+        """The body's URDF visuals as Foxglove primitives; without any, a plate (the base, as wide as its
+        reach to its first child) or lines from its origin to each frame it carries."""
         fallback = _COLORS[b % len(_COLORS)]
-        shapes: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
+        shapes: dict[str, Any] = {"cubes": [], "cylinders": [], "spheres": [], "lines": []}
         for v in self.visuals.get(name, []):
             r, g, bl, a = v.rgba if v.rgba is not None else (*fallback, 1.0)
             pose = fm.Pose(
@@ -472,17 +506,29 @@ class McapRecorder:
                 )
             else:
                 shapes["spheres"].append(fm.SpherePrimitive(pose=pose, size=size, color=color))
-        if not any(shapes.values()):
-            size3 = (2 * length, 2 * length, 0.1) if b == 0 else (length, 0.06, 0.06)
-            center = 0.0 if b == 0 else length / 2
-            shapes["cubes"].append(
-                fm.CubePrimitive(
-                    pose=fm.Pose(position=fm.Vector3(x=center, y=0.0, z=0.0), orientation=_yaw(0.0)),
-                    size=fm.Vector3(x=size3[0], y=size3[1], z=size3[2]),
-                    color=fm.Color(r=fallback[0], g=fallback[1], b=fallback[2], a=1.0),
+        if any(shapes.values()):
+            return shapes
+        color = fm.Color(r=fallback[0], g=fallback[1], b=fallback[2], a=1.0)
+        origin = fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=_yaw(0.0))
+        if b == 0:
+            reach = float(np.linalg.norm(offsets[0])) if offsets else 0.5
+            size = fm.Vector3(x=2 * reach, y=2 * reach, z=0.1)
+            shapes["cubes"].append(fm.CubePrimitive(pose=origin, size=size, color=color))
+            return shapes
+        for end in offsets:
+            x, y, z = (float(v) for v in end)
+            points = [fm.Point3(x=0.0, y=0.0, z=0.0), fm.Point3(x=x, y=y, z=z)]
+            shapes["lines"].append(
+                fm.LinePrimitive(
+                    type=fm.LinePrimitiveLineType.LineStrip,
+                    pose=origin,
+                    thickness=0.06,
+                    scale_invariant=False,
+                    points=points,
+                    color=color,
                 )
             )
-        return shapes["cubes"], shapes["cylinders"], shapes["spheres"]
+        return shapes
 
     @record.register
     def _(self, item: SummaryRecord, t0: float) -> None:

@@ -59,47 +59,63 @@ class _Motion:
     t0: float = 0.0
     tracked: bool = False
     states: list[Any] = field(default_factory=list)
-    poses: list[np.ndarray] = field(default_factory=list)
-    changes: list[float] = field(default_factory=list)
+    frames: list[list[list[float]]] = field(default_factory=list)  #: per sample, each frame in its parent's
+    turns: list[Any] = field(default_factory=list)  #: per cycle, Δθ0 (planar) or the rotation vector (spatial)
     period: float | None = None
     torques: list[list[float]] = field(default_factory=list)  #: the joints' efforts, where a plant had torques
 
 
-def _chain_poses(transforms: list[Any], stage: str) -> np.ndarray:
-    """World poses (x, y, yaw) of every body frame from one message of the stage's transform chain."""
-    world: dict[str, np.ndarray] = {"world": np.zeros(3)}
-    bodies = []
-    for tf in transforms:
-        parent = world[tf.parent_frame_id]
-        q = tf.rotation
-        yaw = 2 * np.arctan2(q.z, q.w)
-        c, s = np.cos(parent[2]), np.sin(parent[2])
-        x, y = tf.translation.x, tf.translation.y
-        world[tf.child_frame_id] = np.array([parent[0] + c * x - s * y, parent[1] + s * x + c * y, parent[2] + yaw])
-        if tf.child_frame_id != f"{stage}/end_effector":
-            bodies.append(world[tf.child_frame_id])
-    return np.array(bodies)
+def _frames(transforms: list[Any]) -> list[list[float]]:
+    """Each frame of one message of a stage's frame tree in its parent's: position and quaternion (x, y, z, w)."""
+    return [
+        [
+            tf.translation.x,
+            tf.translation.y,
+            tf.translation.z,
+            tf.rotation.x,
+            tf.rotation.y,
+            tf.rotation.z,
+            tf.rotation.w,
+        ]
+        for tf in transforms
+    ]
 
 
 def _motion(stage: str, m: _Motion) -> MotionRecord:
     st = m.states
-    base = np.array([[s.x0, s.y0, s.theta0] for s in st])
+    ends = np.array([list(s.end_effectors) for s in st])
+    planar = all(s.HasField("theta0") for s in st)
     traj = Trajectory(
         t=np.array([s.t for s in st]),
         theta=np.array([list(s.theta) for s in st]),
         theta_rate=np.array([list(s.theta_rate) for s in st]),
-        base=base,
-        base_rate=np.array([[s.x0_rate, s.y0_rate, s.theta0_rate] for s in st]),
-        end_effector=np.array([[s.ee_x, s.ee_y] for s in st]),
-        center_of_mass=np.array([[s.com_x, s.com_y] for s in st]),
-        link_poses=np.array(m.poses),
-        momentum=np.array([[s.momentum_x, s.momentum_y, s.angular_momentum_z] for s in st]),
+        base_position=np.array([[s.x0, s.y0, s.z0] for s in st]),
+        base_attitude=np.array([[s.qx, s.qy, s.qz, s.qw] for s in st]),
+        base_velocity=np.array([[s.x0_rate, s.y0_rate, s.z0_rate, s.omega_x, s.omega_y, s.omega_z] for s in st]),
+        end_effectors=ends.reshape(len(st), -1, 3),
+        center_of_mass=np.array([[s.com_x, s.com_y, s.com_z] for s in st]),
+        frames=np.array(m.frames),
+        momentum=np.array(
+            [
+                [
+                    s.momentum_x,
+                    s.momentum_y,
+                    s.momentum_z,
+                    s.angular_momentum_x,
+                    s.angular_momentum_y,
+                    s.angular_momentum_z,
+                ]
+                for s in st
+            ]
+        ),
+        kept_momentum=np.zeros(6),
+        base_angle=np.array([s.theta0 for s in st]) if planar else None,
     )
-    reference = np.array([[s.reference_x, s.reference_y] for s in st]) if m.tracked else None
+    reference = np.array([[s.reference_x, s.reference_y, s.reference_z] for s in st]) if m.tracked else None
     error = np.array([s.tracking_error for s in st]) if m.tracked else None
-    changes = np.array(m.changes) if m.period is not None else None
+    turns = np.array(m.turns) if m.period is not None else None
     torques = np.array(m.torques) if m.torques else None
-    return MotionRecord(stage, traj, reference, error, None, m.period, changes, torques)
+    return MotionRecord(stage, traj, reference, error, None, m.period, turns, torques)
 
 
 def _lines(entity: Any) -> list[np.ndarray]:
@@ -180,10 +196,12 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
                     m.t0, m.tracked = float(channel.metadata["t0"]), channel.metadata.get("tracked") == "true"
                     m.states.append(decoded)
                 elif kind == "tf":
-                    m.poses.append(_chain_poses(list(decoded.transforms), stage))
+                    m.frames.append(_frames(list(decoded.transforms)))
                 elif kind == "per_cycle":
                     m.period = float(channel.metadata["period"])
-                    m.changes.append(decoded.theta0_change)
+                    spatial = decoded.HasField("angle")
+                    rotation = [decoded.rotation_x, decoded.rotation_y, decoded.rotation_z]
+                    m.turns.append(rotation if spatial else decoded.theta0_change)
                 elif kind == "joint_states":
                     if not joint_names:
                         joint_names = [j.name for j in decoded.joints]

@@ -1,7 +1,13 @@
 """Protobuf messages of the pipeline's numeric series (built at import, no protoc needed).
 
-``pipeline.ArmState``: one sample of a motion (plottable fields: ``theta[0]``, ``theta0``, ...).
-``pipeline.CycleChange``: Δθ0 of one whole cycle of a motion, at the cycle's end.
+``pipeline.ArmState``: one sample of a motion (plottable fields: ``theta[0]``, ``theta0``, ``ee_z``, ...):
+the joints, the base's position (``x0``, ``y0``, ``z0``) and attitude (the quaternion ``qx`` … ``qw``; a
+planar base's angle ``theta0`` as integrated, absent for a spatial base), the first end effector, the
+CoM, the momentum, the base's velocity (linear ``x0_rate`` …, angular ``omega_x`` … [rad/s]), the tracked
+path and its error, and every end effector's position (``end_effectors``: x, y, z of each, in order).
+``pipeline.CycleChange``: the base's turn over one whole cycle of a motion, at the cycle's end: Δθ0 of a
+planar base (``theta0_change``), the rotation vector [rad] of a spatial one (``rotation_x`` … and its
+``angle``).
 ``pipeline.SearchIterate``: one iterate of a loop search (the family's parameters in the order
 its channel's ``parameters`` metadata names them, ζ, |ζ|, evaluations so far).
 The schema written to MCAP is the FileDescriptorSet of this file, so any protobuf reader
@@ -21,24 +27,43 @@ _MESSAGES = {
         ("theta_rate", _F.TYPE_DOUBLE, True),
         ("x0", _F.TYPE_DOUBLE, False),
         ("y0", _F.TYPE_DOUBLE, False),
+        ("z0", _F.TYPE_DOUBLE, False),
+        ("qx", _F.TYPE_DOUBLE, False),
+        ("qy", _F.TYPE_DOUBLE, False),
+        ("qz", _F.TYPE_DOUBLE, False),
+        ("qw", _F.TYPE_DOUBLE, False),
         ("theta0", _F.TYPE_DOUBLE, False),
         ("ee_x", _F.TYPE_DOUBLE, False),
         ("ee_y", _F.TYPE_DOUBLE, False),
+        ("ee_z", _F.TYPE_DOUBLE, False),
         ("com_x", _F.TYPE_DOUBLE, False),
         ("com_y", _F.TYPE_DOUBLE, False),
+        ("com_z", _F.TYPE_DOUBLE, False),
         ("momentum_x", _F.TYPE_DOUBLE, False),
         ("momentum_y", _F.TYPE_DOUBLE, False),
+        ("momentum_z", _F.TYPE_DOUBLE, False),
+        ("angular_momentum_x", _F.TYPE_DOUBLE, False),
+        ("angular_momentum_y", _F.TYPE_DOUBLE, False),
         ("angular_momentum_z", _F.TYPE_DOUBLE, False),
         ("reference_x", _F.TYPE_DOUBLE, False),
         ("reference_y", _F.TYPE_DOUBLE, False),
+        ("reference_z", _F.TYPE_DOUBLE, False),
         ("tracking_error", _F.TYPE_DOUBLE, False),
         ("x0_rate", _F.TYPE_DOUBLE, False),
         ("y0_rate", _F.TYPE_DOUBLE, False),
-        ("theta0_rate", _F.TYPE_DOUBLE, False),
+        ("z0_rate", _F.TYPE_DOUBLE, False),
+        ("omega_x", _F.TYPE_DOUBLE, False),
+        ("omega_y", _F.TYPE_DOUBLE, False),
+        ("omega_z", _F.TYPE_DOUBLE, False),
+        ("end_effectors", _F.TYPE_DOUBLE, True),
     ],
     "CycleChange": [
         ("cycle", _F.TYPE_INT64, False),
         ("theta0_change", _F.TYPE_DOUBLE, False),
+        ("rotation_x", _F.TYPE_DOUBLE, False),
+        ("rotation_y", _F.TYPE_DOUBLE, False),
+        ("rotation_z", _F.TYPE_DOUBLE, False),
+        ("angle", _F.TYPE_DOUBLE, False),
     ],
     "SearchIterate": [
         ("iteration", _F.TYPE_INT64, False),
@@ -55,8 +80,19 @@ def _file() -> descriptor_pb2.FileDescriptorProto:
     for name, fields in _MESSAGES.items():
         msg = proto.message_type.add(name=name)
         for number, (field, ftype, repeated) in enumerate(fields, 1):
+            if repeated:
+                msg.field.add(name=field, number=number, type=ftype, label=_F.LABEL_REPEATED)
+                continue
+            # a scalar with explicit presence (proto3 ``optional``): a reader tells a field not written
+            # (a spatial base's theta0) from a zero
+            msg.oneof_decl.add(name=f"_{field}")
             msg.field.add(
-                name=field, number=number, type=ftype, label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL
+                name=field,
+                number=number,
+                type=ftype,
+                label=_F.LABEL_OPTIONAL,
+                proto3_optional=True,
+                oneof_index=len(msg.oneof_decl) - 1,
             )
     return proto
 

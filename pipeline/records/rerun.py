@@ -39,15 +39,10 @@ import rerun.blueprint as rrb
 import rerun.urdf as rru
 
 from ..errors import PipelineError
+from ..results.trajectory import Trajectory
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
 from .colormap import curvature_limit, curvature_rgb8
 from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
-
-
-def _yaw_quaternions(angle: np.ndarray) -> np.ndarray:
-    z = np.zeros_like(angle)
-    return np.stack([z, z, np.sin(angle / 2), np.cos(angle / 2)], axis=1)
-
 
 TRACE_SNAPSHOTS = 100  #: how many times a stage's end-effector trace is drawn again as it grows
 MAX_PLOTS = 3  #: time-series plots per stage tab (each readable at 1600 × 1000)
@@ -118,10 +113,10 @@ def inside_runs(strip: np.ndarray, size: float) -> list[np.ndarray]:
     return runs
 
 
-def _eye_above(points: np.ndarray, end_effector: np.ndarray) -> tuple[Point, Point]:
-    """An eye on the +z axis over the motion's extent (body frames (T, B, 2) and the end effector (T, 2)
-    [m]), far enough up for all of it to fill the view, and the point below it that it looks at."""
-    xy = np.concatenate([points.reshape(-1, 2), end_effector.reshape(-1, 2)])
+def _eye_above(points: np.ndarray) -> tuple[Point, Point]:
+    """An eye on the +z axis over the motion's extent (points (..., 3) [m]: the base and the end effectors
+    over time), far enough up for all of it to fill the view, and the point below it that it looks at."""
+    xy = points.reshape(-1, 3)[:, :2]
     low, high = xy.min(axis=0), xy.max(axis=0)
     center = (low + high) / 2
     reach = float(np.max(high - low)) + 1.0  # m, with a margin for the bodies' own size (a base plate)
@@ -388,25 +383,25 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
-        traj, error = item.trajectory, item.error
+        traj = item.trajectory
         entity = item.name.replace("/", "_")
         self.stages.append(entity)
-        self.eyes[entity] = _eye_above(traj.link_poses[..., :2], traj.end_effector)
+        self.eyes[entity] = _eye_above(np.concatenate([traj.base_position[:, None], traj.end_effectors], axis=1))
         self.spans[entity] = (t0, t0 + float(traj.t[-1]))
-        extra = self.extra_plots.setdefault(entity, [])
-        changes = item.theta0_change_per_cycle if item.period is not None else None
-        has_changes = changes is not None and changes.size > 0
-        change_scale, change_unit = engineering(changes) if changes is not None and has_changes else (1.0, "")
-        error_scale, error_unit = engineering(error) if error is not None else (1.0, "")
-        if has_changes:
-            extra.append(("per_cycle", f"Δθ0 per cycle [{change_unit}rad]"))
-            assert changes is not None
-            low, high = min(0.0, float(changes.min())) * change_scale, max(0.0, float(changes.max())) * change_scale
-            self.extents[(entity, "per_cycle")] = (low, high, 1)  # with 0: a drift reads against no drift
-        if error is not None:
-            extra.append(("tracking_error", f"tracking error [{error_unit}m]"))
-        if item.torques is not None:
-            extra.append(("torques", "joint torques [N·m]"))
+        self._arm(entity, traj, t0)
+        self._series(entity, item, t0)
+        self._traces(entity, item, t0)
+        self.rec.send_blueprint(self._blueprint(self.stages))
+        if self.rrd_path is not None:
+            try:  # a file sink that failed (a full disk), a server gone: the run ends here
+                flush_stream(self.rec, self.rrd_path, self.flush_timeout)
+            except PipelineError:
+                self.stuck = True
+                raise
+
+    def _arm(self, entity: str, traj: Trajectory, t0: float) -> None:
+        """The URDF's geometry under ``entity``, moved by the base's pose and the joint angles over time (and
+        at t = 0 in its start pose, so that a stage not yet started shows where it starts)."""
         tree = rru.UrdfTree.from_file_path(
             self.urdf,
             entity_path_prefix=entity,
@@ -414,17 +409,16 @@ class RerunRecorder:
             static_transform_entity_path=f"/{entity}/tf_static",
         )
         tree.log_urdf_to_recording(self.rec)
-        times = np.concatenate([[0.0], t0 + traj.t])  # the start pose from t = 0: no stage without a pose
+        times = np.concatenate([[0.0], t0 + traj.t])
         first = np.concatenate([[0], np.arange(len(traj.t))])
         index = [rr.TimeColumn("time", duration=times)]
         count = len(times)
-        base = traj.base[first]
         self.rec.send_columns(
             f"{entity}/tf/base",
             indexes=index,
             columns=rr.Transform3D.columns(
-                translation=np.column_stack([base[:, :2], np.zeros(count)]),
-                quaternion=_yaw_quaternions(base[:, 2]),
+                translation=traj.base_position[first],
+                quaternion=traj.base_attitude[first],
                 parent_frame=[f"tf#/{entity}"] * count,
                 child_frame=[f"{entity}/{tree.root_link().name}"] * count,
             ),
@@ -437,57 +431,80 @@ class RerunRecorder:
                 indexes=index,
                 columns=joint.compute_transform_columns(traj.theta[first, j].tolist(), clamp=False),
             )
+
+    def _series(self, entity: str, item: MotionRecord, t0: float) -> None:
+        """The plots of a motion: its angles, end effector and momentum, and what it has of the tracking
+        error, the torques and the turn per cycle (each plot named in :attr:`extra_plots`)."""
+        traj, error = item.trajectory, item.error
         series, times = f"series/{entity}", t0 + traj.t
-        self._scalars(f"{series}/angles/theta0", times, traj.base[:, 2], "θ0 (base)", TAB10[0])
+        if traj.base_angle is not None:
+            self._scalars(f"{series}/angles/theta0", times, traj.base_angle, "θ0 (base)", TAB10[0])
         for j in range(traj.theta.shape[1]):
             color = TAB10[(j + 1) % len(TAB10)]
             self._scalars(f"{series}/angles/theta{j + 1}", times, traj.theta[:, j], f"θ{j + 1}", color)
-        self._scalars(f"{series}/end_effector/x", times, traj.end_effector[:, 0], "x_E")
-        self._scalars(f"{series}/end_effector/y", times, traj.end_effector[:, 1], "y_E")
-        linear = np.linalg.norm(traj.momentum[:, :2], axis=1)
+        axes = 2 if traj.base_angle is not None else 3  # a planar arm's end effector moves in the plane
+        for axis, name in list(enumerate("xyz"))[:axes]:
+            path = f"{series}/end_effector/{name}"
+            self._scalars(path, times, traj.end_effector[:, axis], f"{name}_E", TAB10[axis])
+        linear = np.linalg.norm(traj.momentum[:, :3], axis=1)
         scale, unit = engineering(linear)
-        self._scalars(f"{series}/momentum/linear", times, scale * linear, f"|p| [{unit}kg·m/s]")
-        scale, unit = engineering(traj.momentum[:, 2])
-        self._scalars(f"{series}/momentum/angular", times, scale * traj.momentum[:, 2], f"L [{unit}kg·m²/s]")
+        self._scalars(f"{series}/momentum/linear", times, scale * linear, f"|p| [{unit}kg·m/s]", TAB10[0])
+        angular = traj.momentum[:, 5] if traj.base_angle is not None else np.linalg.norm(traj.momentum[:, 3:], axis=1)
+        scale, unit = engineering(angular)
+        label = "L" if traj.base_angle is not None else "|L|"
+        self._scalars(f"{series}/momentum/angular", times, scale * angular, f"{label} [{unit}kg·m²/s]", TAB10[1])
+        extra = self.extra_plots.setdefault(entity, [])
         if error is not None:
+            error_scale, error_unit = engineering(error)
+            extra.append(("tracking_error", f"tracking error [{error_unit}m]"))
             self._scalars(f"{series}/tracking_error/norm", times, error_scale * error, f"‖x_E − x_d‖ [{error_unit}m]")
         if item.torques is not None:
+            extra.append(("torques", "joint torques [N·m]"))
             for j in range(item.torques.shape[1]):
-                self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]")
-        if has_changes:
-            assert changes is not None and item.period is not None
-            ends = item.period * np.arange(1, changes.size + 1)
-            path = f"{series}/per_cycle/theta0_change"
-            self.rec.log(path, rr.SeriesPoints(names="Δθ0 of the cycle", marker_sizes=5.0), static=True)
-            self.rec.send_columns(
-                path,
-                indexes=[rr.TimeColumn("time", duration=t0 + ends)],
-                columns=rr.Scalars.columns(scalars=change_scale * changes),
-            )
-        points = np.column_stack([traj.end_effector, np.zeros(len(traj.t))])
+                color = TAB10[(j + 1) % len(TAB10)]
+                self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]", color)
+        self._turn_series(entity, item, t0)
+
+    def _turn_series(self, entity: str, item: MotionRecord, t0: float) -> None:
+        """The base's turn over each cycle, at the cycle's end, as points: Δθ0 (planar) or the rotation vector's
+        angle (spatial), in the unit that brings it to a few units, with 0 in range."""
+        turns = item.turn_per_cycle
+        if turns is None or item.period is None or not turns.size:
+            return
+        values = turns if turns.ndim == 1 else np.linalg.norm(turns, axis=1)
+        scale, unit = engineering(values)
+        word = "Δθ0" if turns.ndim == 1 else "rotation angle"
+        self.extra_plots[entity].insert(0, ("per_cycle", f"{word} per cycle [{unit}rad]"))
+        low, high = min(0.0, float(values.min())) * scale, max(0.0, float(values.max())) * scale
+        self.extents[(entity, "per_cycle")] = (low, high, 1)  # with 0: a drift reads against no drift
+        ends = item.period * np.arange(1, values.size + 1)
+        path = f"series/{entity}/per_cycle/theta0_change"
+        self.rec.log(path, rr.SeriesPoints(names=f"{word} of the cycle", marker_sizes=5.0), static=True)
+        self.rec.send_columns(
+            path,
+            indexes=[rr.TimeColumn("time", duration=t0 + ends)],
+            columns=rr.Scalars.columns(scalars=scale * values),
+        )
+
+    def _traces(self, entity: str, item: MotionRecord, t0: float) -> None:
+        """The tracked path (wide, grey) and the end effectors' traces growing with time (the first red, the
+        others thinner)."""
+        traj = item.trajectory
+        times = t0 + traj.t
         if item.reference is not None:
             self.rec.set_time("time", duration=t0)
-            reference = np.column_stack([item.reference, np.zeros(len(item.reference))])
-            tracked = rr.LineStrips3D([reference], radii=0.008, colors=[170, 170, 175])  # wide and grey, under it
+            tracked = rr.LineStrips3D([item.reference], radii=0.008, colors=[170, 170, 175])
             self.rec.log(f"{entity}/tracked_path", tracked)
-        ends = traj.every_end_effector
-        others = [np.column_stack([ends[:, e], np.zeros(len(traj.t))]) for e in range(1, ends.shape[1])]
+        ends = traj.end_effectors
         for k in np.unique(np.linspace(1, len(traj.t) - 1, min(TRACE_SNAPSHOTS, len(traj.t) - 1)).astype(int)):
             self.rec.set_time("time", duration=float(times[k]))
-            trace = rr.LineStrips3D([points[: k + 1]], radii=0.004, colors=[TAB10[3]])  # red on the grey path
+            trace = rr.LineStrips3D([ends[: k + 1, 0]], radii=0.004, colors=[TAB10[3]])  # red on the grey path
             self.rec.log(f"{entity}/end_effector_path", trace)
-            for e, other in enumerate(others, 2):  # the further end effectors' paths, thinner
+            for e in range(1, ends.shape[1]):  # the further end effectors' paths, thinner
                 self.rec.log(
-                    f"{entity}/end_effector_{e}_path",
-                    rr.LineStrips3D([other[: k + 1]], radii=0.003, colors=[230, 140, 40]),
+                    f"{entity}/end_effector_{e + 1}_path",
+                    rr.LineStrips3D([ends[: k + 1, e]], radii=0.003, colors=[230, 140, 40]),
                 )
-        self.rec.send_blueprint(self._blueprint(self.stages))
-        if self.rrd_path is not None:
-            try:  # a file sink that failed (a full disk), a server gone: the run ends here
-                flush_stream(self.rec, self.rrd_path, self.flush_timeout)
-            except PipelineError:
-                self.stuck = True
-                raise
 
     def close(self) -> None:
         try:

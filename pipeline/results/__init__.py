@@ -4,7 +4,7 @@ These modules import numpy and the loop families only (never scipy, Pinocchio or
 record worker reads the stages' own result objects, methods and properties included, as they were
 pickled: the figures (:mod:`pipeline.records.figures`) and the recorders take them as they are.
 Each result has its ``section`` (its key in results.json) and its ``JSON`` entries, which the one
-serializer (:mod:`pipeline.results.serialize`) writes.
+serializer (:mod:`pipeline.serialize`) writes.
 :class:`StageResults` is what a run's figures read: every stage's result as it stands.
 """
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from .serialize import Entry
+from ..serialize import Entry
 
 
 @dataclass(frozen=True)

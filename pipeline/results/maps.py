@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .serialize import Entry
+from ..serialize import Entry
 
 
 @dataclass

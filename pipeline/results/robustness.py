@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ..loops.family import PlaneLoop
+from ..serialize import Entry
 from .correction import MeasuredCycle, SecantCorrection
-from .serialize import Entry
 from .simulation import CycleSimulationResult
 from .tracking import TrackingResult
 from .trajectory import Trajectory

@@ -9,8 +9,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..loops.ellipse import ZetaCurve
 from ..loops.family import PlaneLoop
-from .serialize import OMIT, SPREAD, Entry, present, to_json
+from ..serialize import OMIT, SPREAD, Entry, present, to_json
 
 
 @dataclass(frozen=True)
@@ -105,63 +106,6 @@ class LoopSearchResult:
         "area",
         "check",
         "initial_check",
-    )
-
-
-@dataclass(frozen=True)
-class CurvePoint:
-    """One traced loop: an ellipse through the start with the family's area and ζ = target."""
-
-    a: float  #: rad
-    b: float  #: rad
-    phi: float  #: rad, in (−π, π]
-    zeta: float  #: rad
-    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it)
-    encloses_curvature_zero: bool
-    within_limits: bool  #: every joint stays inside its URDF limits along the loop
-    branch: int
-
-    @property
-    def x(self) -> np.ndarray:
-        """Chart coordinates (ln a, φ)."""
-        return np.array([math.log(self.a), self.phi])
-
-    JSON: ClassVar[tuple[Entry, ...]] = (
-        "a",
-        "b",
-        "phi",
-        "zeta",
-        "clearance",
-        "encloses_curvature_zero",
-        "within_limits",
-        "branch",
-    )
-
-
-@dataclass
-class ZetaCurve:
-    """The traced set ζ = target of one constant-area ellipse family."""
-
-    target: float  #: rad
-    product: float  #: a·b of every traced ellipse, rad² (area π a b)
-    aspect: tuple[float, float]  #: bounds on b/a
-    branches: list[list[CurvePoint]] = field(default_factory=list)
-    scan_u: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (U,) ln a of the scan rows
-    scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
-    scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
-    njev: int = 0  #: gradients of ζ the tracing took
-
-    @property
-    def points(self) -> list[CurvePoint]:
-        return [p for branch in self.branches for p in branch]
-
-    JSON: ClassVar[tuple[Entry, ...]] = (
-        "target",
-        "aspect",
-        ("area", lambda c: math.pi * c.product),
-        ("branches", lambda c: len(c.branches)),
-        ("gradient_evaluations", "njev"),
-        "points",
     )
 
 

@@ -8,7 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..loops.family import PlaneLoop
-from .serialize import OMIT, SPREAD, Entry, present
+from ..serialize import OMIT, SPREAD, Entry, present
 from .trajectory import Trajectory
 
 

@@ -7,8 +7,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..serialize import OMIT, SPREAD, Entry, present
 from .correction import SecantCorrection
-from .serialize import OMIT, SPREAD, Entry, present
 from .trajectory import Trajectory
 
 

@@ -17,13 +17,14 @@ import numpy as np
 
 from ..errors import NoLoopFound, PipelineError, SpecError, StageError
 from ..loops.ellipse import EllipseLoop
+from ..loops.ellipse_set import trace_zeta_curve
 from ..loops.family import PlaneLoop
+from ..loops.turn import NetTurn, net_zeta
 from ..loops.zeta import zeta_line, zeta_surface
-from ..model.arm import FreeFloatingArm
+from ..model.planar import PlanarArm
 from ..model.plant import perturb_urdf
-from ..motion.net_turn import NetTurn, net_zeta
-from ..motion.paths import Circle, LoopImage
-from ..records.results import results_dict
+from ..motion.workspace_paths import Circle, LoopImage
+from ..records.results_json import results_dict
 from ..results import StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
@@ -31,7 +32,6 @@ from ..results.search import ReferenceLoop, Searched, SearchStage
 from ..results.simulation import SimulationStage
 from ..results.tracking import TrackingStage
 from ..settings import SearchSettings
-from ..stages.ellipse_set import trace_zeta_curve
 from ..stages.maps import curvature_map
 from ..stages.robustness import kinematic_plant, robustness
 from ..stages.search import check_loop, search_loop
@@ -46,14 +46,14 @@ class ExperimentResult:
     """Everything the stages produced; fields are filled as stages complete."""
 
     spec: Spec
-    arm: FreeFloatingArm
+    arm: PlanarArm
     initial_loop: PlaneLoop
     maps: CurvatureMap | None = None
     search: SearchStage | None = None
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
     robustness: RobustnessResult | None = None
-    plant: FreeFloatingArm | None = None  #: the arm as it really is (``[plant]``), or None
+    plant: PlanarArm | None = None  #: the arm as it really is (``[plant]``), or None
     durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
 
     def results(self, status: str, error: str | None) -> dict[str, Any]:
@@ -74,21 +74,21 @@ class ExperimentResult:
         return [r for r in (self.maps, self.search, self.simulation, self.tracking, self.robustness) if r is not None]
 
 
-def build(spec: Spec, arm: FreeFloatingArm | None = None) -> ExperimentResult:
+def build(spec: Spec, arm: PlanarArm | None = None) -> ExperimentResult:
     """Load the arm (and the plant, if the spec has one) and check the spec against them (no stage
     has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy.
 
     ``arm``: the spec's arm, already loaded from ``spec.urdf`` with ``spec.robot.end_effector`` (a
     sweep's tasks share one)."""
-    arm = arm if arm is not None else FreeFloatingArm(spec.urdf, spec.robot.end_effectors)
+    arm = arm if arm is not None else PlanarArm(spec.urdf, spec.robot.end_effectors)
     check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
     plant = None
     if spec.plant_urdf is not None:
-        plant = FreeFloatingArm(spec.plant_urdf, spec.robot.end_effectors)
+        plant = PlanarArm(spec.plant_urdf, spec.robot.end_effectors)
     elif spec.plant.perturbed:
         p = spec.plant
         folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
-        plant = FreeFloatingArm(
+        plant = PlanarArm(
             perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effectors
         )
     elif spec.plant.engine == "mujoco":
@@ -108,7 +108,7 @@ class StageRun:
     failure: PipelineError | None = None
 
 
-def stage_maps(spec: Spec, arm: FreeFloatingArm) -> StageRun:
+def stage_maps(spec: Spec, arm: PlanarArm) -> StageRun:
     """F and the singularity margin over the loop's joint plane."""
     maps = curvature_map(arm, spec.theta, spec.plane, spec.maps)
     grid = spec.maps.grid
@@ -119,7 +119,7 @@ def stage_maps(spec: Spec, arm: FreeFloatingArm) -> StageRun:
     )
 
 
-def net_turn(spec: Spec, arm: FreeFloatingArm) -> NetTurn | None:
+def net_turn(spec: Spec, arm: PlanarArm) -> NetTurn | None:
     """The dynamic part of the base's turn with the spec's angular momentum (None at zero momentum)."""
     return NetTurn(arm, spec.start.momentum, spec.simulation.period) if spec.start.momentum else None
 
@@ -133,7 +133,7 @@ def traces(s: SearchSettings, initial_loop: PlaneLoop) -> bool:
 
 def stage_search(
     spec: Spec,
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial_loop: PlaneLoop,
     searched: Searched | None = None,
 ) -> StageRun:
@@ -196,7 +196,7 @@ def stage_search(
     return StageRun(stage, text)
 
 
-def stage_simulation(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop, loop: PlaneLoop) -> StageRun:
+def stage_simulation(spec: Spec, arm: PlanarArm, initial_loop: PlaneLoop, loop: PlaneLoop) -> StageRun:
     """Cycles of the initial loop and of the selected ``loop``, by the spec's engine."""
     s = spec.simulation
     loops = (("initial", initial_loop), ("converged", loop))
@@ -233,7 +233,7 @@ def stage_simulation(spec: Spec, arm: FreeFloatingArm, initial_loop: PlaneLoop, 
     )
 
 
-def stage_tracking(spec: Spec, arm: FreeFloatingArm, loop: PlaneLoop) -> StageRun:
+def stage_tracking(spec: Spec, arm: PlanarArm, loop: PlaneLoop) -> StageRun:
     """C_W, the image of the selected ``loop``, tracked (and the pseudoinverse beside another law, and the
     circle); a C_W that could not be tracked ends the run after its record."""
     if spec.search.target_zeta != 0:
@@ -292,7 +292,7 @@ def stage_tracking(spec: Spec, arm: FreeFloatingArm, loop: PlaneLoop) -> StageRu
     return StageRun(stage, text)
 
 
-def stage_robustness(spec: Spec, arm: FreeFloatingArm, plant: FreeFloatingArm | None, loop: PlaneLoop) -> StageRun:
+def stage_robustness(spec: Spec, arm: PlanarArm, plant: PlanarArm | None, loop: PlaneLoop) -> StageRun:
     """The model ``arm``'s ``loop`` on the ``plant``: open loop, C_W tracked, and the correction; a correction
     that does not make the loop holonomic on the plant ends the run after its record."""
     if plant is None:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..errors import PipelineError
 from ..records.sinks import check_destination
-from .paths import writable_new_file
+from .out_paths import writable_new_file
 
 URDF_NAME = "robot.urdf"  #: the name the replay gives the attached URDF in its scratch folder
 

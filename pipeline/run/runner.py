@@ -28,9 +28,9 @@ from ..records import sinks
 from ..records.base import Recorder
 from ..records.figure_worker import FigureWorker
 from ..records.remote import RemoteRecorder
-from ..records.results import check_finite, results_dict, write_results
+from ..records.results_json import check_finite, results_dict, write_results
 from .experiment import ExperimentResult, build, run_stages
-from .paths import out_taken
+from .out_paths import out_taken
 from .signals import signals_deferred, signals_end_the_run
 from .spec import Spec
 from .timeline import Timeline

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import PipelineError
-from .paths import writable_new_file
+from .out_paths import writable_new_file
 
 LOAD_TIMEOUT = 240.0  #: s for the viewer to load and draw in software WebGL (1–4 min seen on 2 cores)
 SETTLE = 15.0  #: s at least after loading, for the recording to stream in and draw

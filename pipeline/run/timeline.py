@@ -90,7 +90,7 @@ def _(result: SimulationStage) -> list[Record]:
             f"simulation/{r.name}",
             r.trajectory,
             period=r.period,
-            theta0_change_per_cycle=r.theta0_change_per_cycle,
+            turn_per_cycle=r.theta0_change_per_cycle,
             torques=r.torques,
         )
         for r in result.runs

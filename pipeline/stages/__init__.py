@@ -2,6 +2,6 @@
 
 Each stage takes the model, a loop or a path, and its settings (:mod:`pipeline.settings`), and
 returns a plain result object whose results.json fragment is
-:func:`~pipeline.results.serialize.to_json` of it. Stages never
+:func:`~pipeline.serialize.to_json` of it. Stages never
 record anything.
 """

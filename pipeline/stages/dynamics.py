@@ -27,8 +27,8 @@ from numpy.typing import ArrayLike
 
 from ..errors import StageError
 from ..loops.family import PlaneLoop
-from ..model.arm import FreeFloatingArm
 from ..model.mjcf import mjcf_xml
+from ..model.planar import PlanarArm
 from ..motion.drive import LoopDrive, spin_twist
 from ..motion.trajectory import sample_trajectory
 from .simulation import CycleSimulationResult, cycles_of
@@ -51,7 +51,7 @@ class MujocoArm:
 
     def __init__(
         self,
-        arm: FreeFloatingArm,
+        arm: PlanarArm,
         timestep: float = 1e-3,
         controller: Controller = Controller(),
         joint_damping: float = 0.0,
@@ -181,7 +181,7 @@ def drive_cycles(
 
 
 def simulate_dynamic_cycles(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     loop: PlaneLoop,
     base0: ArrayLike,
     cycles: int,
@@ -190,7 +190,7 @@ def simulate_dynamic_cycles(
     timestep: float,
     controller: Controller = Controller(),
     name: str = "loop",
-    plant_arm: FreeFloatingArm | None = None,
+    plant_arm: PlanarArm | None = None,
     joint_damping: float = 0.0,
     friction: float = 0.0,
     momentum: float = 0.0,

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import contourpy
 import numpy as np
 
-from ..model.arm import FreeFloatingArm
+from ..model.planar import PlanarArm
 from ..model.singularity import singularity_margin
 from ..results.maps import CurvatureMap
 from ..settings import MapSettings
@@ -36,14 +36,14 @@ def periodic_derivative(values: np.ndarray, axis: int) -> np.ndarray:
 
 
 def curvature_map(
-    arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int] = (0, 1), settings: MapSettings = MapSettings()
+    arm: PlanarArm, start: Sequence[float], plane: tuple[int, int] = (0, 1), settings: MapSettings = MapSettings()
 ) -> CurvatureMap:
     r"""F and the singularity margin on a grid × grid sampling of [−π, π)² (batched).
 
     g and J_G come from one pass over the grid; g is 2π-periodic in every joint, so
     :math:`F_{pq} = \partial g_q/\partial\theta_p - \partial g_p/\partial\theta_q` follows by spectral
     differentiation on the grid (:func:`periodic_derivative`), which agrees with the analytic F of
-    :meth:`~pipeline.model.arm.FreeFloatingArm.curvature_matrix` to rounding at the default grid (tested).
+    :meth:`~pipeline.model.planar.PlanarArm.curvature_matrix` to rounding at the default grid (tested).
     Only the plane's F_pq is formed, for any n.
     """
     grid = settings.grid

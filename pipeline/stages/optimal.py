@@ -23,9 +23,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..loops.family import LoopFamily, PlaneLoop
-from ..model.arm import FreeFloatingArm
+from ..loops.turn import NetTurn, net_zeta, net_zeta_gradient
 from ..model.clearance import margin_and_gradient
-from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
+from ..model.planar import PlanarArm
 from ..settings import SearchSettings
 
 SAMPLES = 64  #: loop samples whose clearance the optimization constrains
@@ -34,7 +34,7 @@ STEP_BOUND = 0.6  #: the optimization keeps each chart coordinate within this of
 
 
 def optimal_loop(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     start: PlaneLoop,
     settings: SearchSettings,
     family: LoopFamily | None = None,

@@ -23,16 +23,16 @@ loop may change between cycles.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..loops.family import PlaneLoop
 from ..loops.zeta import zeta_gradient
-from ..model.arm import FreeFloatingArm
-from ..motion.paths import LoopImage
+from ..model.planar import PlanarArm
 from ..motion.trajectory import Trajectory
+from ..motion.workspace_paths import LoopImage
 from ..results.correction import SecantCorrection
 from ..results.robustness import RobustnessResult
 from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
@@ -46,9 +46,7 @@ class PlantCycles(Protocol):
     def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult: ...
 
 
-def kinematic_plant(
-    plant: FreeFloatingArm, period: float, samples_per_cycle: int, momentum: float = 0.0
-) -> PlantCycles:
+def kinematic_plant(plant: PlanarArm, period: float, samples_per_cycle: int, momentum: float = 0.0) -> PlantCycles:
     """The plant whose joints follow the loop exactly; the base by the plant's own connection (and, with
     angular momentum [kg·m²/s], its own locked inertia)."""
 
@@ -60,8 +58,8 @@ def kinematic_plant(
 
 
 def correct_cycles(
-    model: FreeFloatingArm,
-    plant: FreeFloatingArm,
+    model: PlanarArm,
+    plant: PlanarArm,
     loop: PlaneLoop,
     base0: ArrayLike,
     settings: RobustnessSettings,
@@ -93,46 +91,12 @@ def correct_cycles(
         s = correction.update(s, change, attitude)  # the secant step onto ζ_plant(s) = the next target
         if correction.done:
             break
-    return correction, loops, _joined(motions, period)
-
-
-def _joined(motions: list[Trajectory], period: float) -> Trajectory | None:
-    """Cycles end to end on one clock (each cycle's first sample is the previous one's last)."""
-    if not motions:
-        return None
-    parts = [motions[0]] + [_tail(m) for m in motions[1:]]
-    offsets = [k * period for k in range(len(motions))]
-    fields: dict[str, Any] = {
-        name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
-        for name in _SAMPLED
-    }
-    t = np.concatenate([p.t + off for p, off in zip(parts, offsets)])
-    return Trajectory(t=t, **fields, angular_momentum=motions[0].angular_momentum)
-
-
-#: the sampled fields of a Trajectory besides t
-_SAMPLED = (
-    "theta",
-    "theta_rate",
-    "base",
-    "base_rate",
-    "end_effector",
-    "center_of_mass",
-    "link_poses",
-    "momentum",
-    "end_effectors",
-)
-
-
-def _tail(m: Trajectory) -> Trajectory:
-    fields = {name: getattr(m, name) for name in _SAMPLED}
-    tails: dict[str, Any] = {name: None if value is None else value[1:] for name, value in fields.items()}
-    return Trajectory(m.t[1:], **tails, angular_momentum=m.angular_momentum)
+    return correction, loops, Trajectory.joined(motions, period) if motions else None
 
 
 def robustness(
-    model: FreeFloatingArm,
-    plant: FreeFloatingArm,
+    model: PlanarArm,
+    plant: PlanarArm,
     loop: PlaneLoop,
     theta_start: ArrayLike,
     base0: ArrayLike,

@@ -38,27 +38,27 @@ import numpy as np
 from scipy.optimize import root_scalar
 
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, points_of
+from ..loops.turn import NetTurn, net_zeta, net_zeta_gradient
 from ..loops.zeta import LINE_NODES, encloses_curvature_zero
-from ..model.arm import FreeFloatingArm
 from ..model.clearance import path_margins
-from ..model.plane_tables import PlaneTables
+from ..model.planar import PlanarArm
 from ..model.singularity import SINGULAR_THRESHOLD, margin_label, margin_unit
-from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
+from ..plane_tables import PlaneTables
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
 from ..settings import SearchSettings
 
 LINE_STEPS = 8  #: Newton steps along one direction before the search restarts from its best point
 
 
-def check_loop(arm: FreeFloatingArm, loop: PlaneLoop) -> LoopCheck:
+def check_loop(arm: PlanarArm, loop: PlaneLoop) -> LoopCheck:
     """Does the loop enclose F = 0, how close does it come to a dynamic singularity, does it keep
     inside the joint limits? (:data:`BOUNDARY_SAMPLES` samples of the boundary.)"""
     return check_loops(arm, [loop])[0]
 
 
-def check_loops(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None) -> list[LoopCheck]:
+def check_loops(arm: PlanarArm, loops: Sequence[PlaneLoop], tables: PlaneTables | None = None) -> list[LoopCheck]:
     """:func:`check_loop` of loops in one plane, in a few model calls for all of them. With the
-    plane's ``tables`` (loops that share one, :mod:`pipeline.model.plane_tables`): F's table decides
+    plane's ``tables`` (loops that share one, :mod:`pipeline.plane_tables`): F's table decides
     whether a loop encloses F = 0 where F is surely of both signs, or surely of one, inside it
     (:func:`~pipeline.loops.zeta.encloses_curvature_zero`); the margin's table and gradient bound
     leave the model only the samples that decide a crossing, the clearance and the smallest |m|
@@ -84,7 +84,7 @@ class Objective:
 
     def __init__(
         self,
-        arm: FreeFloatingArm,
+        arm: PlanarArm,
         family: LoopFamily,
         chart: AreaChart,
         nodes: int,
@@ -283,7 +283,7 @@ def _newton(z: Objective, s: SearchSettings) -> Outcome:
 
 
 def search_loop(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: PlaneLoop,
     settings: SearchSettings = SearchSettings(),
     family: LoopFamily | None = None,
@@ -296,7 +296,7 @@ def search_loop(
         initial: the initial loop (Eq. 14 for the note's ellipse).
         settings: method, tolerance, caps and metric (:class:`~pipeline.settings.SearchSettings`).
         family: the family to search (default: the one ``initial`` belongs to).
-        turn: with angular momentum, the dynamic part of the base's turn (:mod:`pipeline.motion.net_turn`):
+        turn: with angular momentum, the dynamic part of the base's turn (:mod:`pipeline.loops.turn`):
             the search then drives the *net* turn per cycle, ζ + L0 ∫ dt/I, to the target, and ``zeta``
             in the result is that net turn.
     """
@@ -314,7 +314,7 @@ def last_loop(initial: PlaneLoop, z: Objective, outcome: Outcome) -> PlaneLoop:
 
 
 def search_result(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: PlaneLoop,
     loop: PlaneLoop,
     z: Objective,

@@ -28,8 +28,8 @@ import numpy as np
 from ..loops.ellipse import ellipse_derivatives
 from ..loops.family import PlaneLoop, plane_tangents_of, points_of
 from ..loops.zeta import LINE_NODES
-from ..model.arm import FreeFloatingArm
-from ..model.plane_tables import PlaneTables
+from ..model.planar import PlanarArm
+from ..plane_tables import PlaneTables
 from ..results.search import LoopSearchResult
 from ..settings import SearchSettings
 from .search import COLLAPSED, Objective, Outcome, Request, check_loops, last_loop, newton_steps, search_result
@@ -69,13 +69,13 @@ def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter
     return False, p0, maxiter, direction, evaluated
 
 
-def loop_zetas(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int = LINE_NODES) -> np.ndarray:
+def loop_zetas(arm: PlanarArm, loops: Sequence[PlaneLoop], nodes: int = LINE_NODES) -> np.ndarray:
     """ζ (R,) [rad] of loops in one plane by the trapezoid rule on ``nodes`` nodes, one model call: the
     numbers of :func:`~pipeline.loops.zeta.zeta_line`, loop by loop."""
     return _line_sums(arm, loops, nodes)[-1]
 
 
-def _line_sums(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int) -> tuple[np.ndarray, ...]:
+def _line_sums(arm: PlanarArm, loops: Sequence[PlaneLoop], nodes: int) -> tuple[np.ndarray, ...]:
     """t (N,), the loops' nodes θ (R, N, n), tangents (R, N, 2) and ζ (R,)."""
     t = np.arange(nodes) / nodes
     theta, tangent = points_of(loops, t), plane_tangents_of(loops, t)
@@ -83,7 +83,7 @@ def _line_sums(arm: FreeFloatingArm, loops: Sequence[PlaneLoop], nodes: int) -> 
     return t, theta, tangent, zeta
 
 
-def answers(arm: FreeFloatingArm, requests: Sequence[tuple[Any, Request]], nodes: int = LINE_NODES) -> list[Any]:
+def answers(arm: PlanarArm, requests: Sequence[tuple[Any, Request]], nodes: int = LINE_NODES) -> list[Any]:
     """The answers to requests of many starts (each an :class:`~pipeline.stages.search.Objective`, or
     anything with its ``chart``, ``family`` and ``target``): their loops' ``nodes`` nodes in one pass, one
     connection call for all, one curvature call for those that need ∇ζ, and the boundary flux of all
@@ -114,7 +114,7 @@ def answers(arm: FreeFloatingArm, requests: Sequence[tuple[Any, Request]], nodes
 
 
 def search_block(
-    arm: FreeFloatingArm, initials: Sequence[PlaneLoop], settings: SearchSettings, tables: PlaneTables | None = None
+    arm: PlanarArm, initials: Sequence[PlaneLoop], settings: SearchSettings, tables: PlaneTables | None = None
 ) -> list[LoopSearchResult]:
     """:func:`~pipeline.stages.search.search_loop` (``newton``, no angular momentum) of every initial
     loop, all in one plane: the same results, from a few model calls per Newton step for the block

@@ -23,16 +23,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..loops.ellipse import EllipseLoop
+from ..loops.ellipse import CurvePoint, EllipseLoop, ZetaCurve
+from ..loops.ellipse_set import ZetaSet, chart_distance
 from ..loops.family import BOUNDARY_SAMPLES, PlaneLoop
 from ..loops.fourier import FourierFamily
-from ..model.arm import FreeFloatingArm
+from ..loops.turn import NetTurn, net_zeta
 from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
+from ..model.planar import PlanarArm
 from ..model.singularity import margin_label
-from ..motion.net_turn import NetTurn, net_zeta
-from ..results.search import CurvePoint, Selection, ZetaCurve
+from ..results.search import Selection
 from ..settings import SearchSettings
-from .ellipse_set import ZetaSet, chart_distance
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
@@ -50,20 +50,20 @@ def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
     return "safe" if check.clearance >= settings.min_clearance else "below_margin"
 
 
-def start_clearance(arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int]) -> float:
+def start_clearance(arm: PlanarArm, start: Sequence[float], plane: tuple[int, int]) -> float:
     """The start's own distance [rad] from the singular set, first order (:mod:`pipeline.model.clearance`):
     every loop through the start passes it, so none keeps more."""
     return start_clearances(arm, np.asarray(start, float)[None], plane)[0]
 
 
-def start_clearances(arm: FreeFloatingArm, starts: np.ndarray, plane: tuple[int, int]) -> list[float]:
+def start_clearances(arm: PlanarArm, starts: np.ndarray, plane: tuple[int, int]) -> list[float]:
     """:func:`start_clearance` of starts (N, n) from one model call."""
     margin, grad = margin_and_gradient(arm, starts, plane)
     return [clearance_of(margin[k : k + 1], grad[k : k + 1]) for k in range(len(starts))]
 
 
 def evaluate(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     loop: PlaneLoop,
     mode: str,
     message: str,
@@ -137,7 +137,7 @@ class Polish:
 
 
 def select_loop(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,
@@ -146,13 +146,13 @@ def select_loop(
     start: float | None = None,
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
-    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.motion.net_turn`).
+    angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.loops.turn`).
     ``start``: the start's clearance [rad], where it is known already."""
     chosen = choose_loop(arm, initial, first, curve, settings, turn, start)
     return chosen if isinstance(chosen, Selection) else finish(arm, chosen, settings, start)
 
 
-def finish(arm: FreeFloatingArm, chosen: Polish, settings: SearchSettings, start: float | None = None) -> Selection:
+def finish(arm: PlanarArm, chosen: Polish, settings: SearchSettings, start: float | None = None) -> Selection:
     """The selection of a chosen traced point: polished onto the set (Newton steps along ∇ζ), then checked."""
     zset = chosen.zset
     loop = zset.loop(zset.polish(chosen.x))
@@ -160,7 +160,7 @@ def finish(arm: FreeFloatingArm, chosen: Polish, settings: SearchSettings, start
 
 
 def choose_loop(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,
@@ -260,7 +260,7 @@ def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:
 
 
 def select_optimal(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,

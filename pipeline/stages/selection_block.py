@@ -2,7 +2,7 @@ r"""The selections of a block of starts finished together: polish, check, ζ by 
 
 A start whose selection is a traced point (:class:`~pipeline.stages.selection.Polish`) is finished
 as :func:`~pipeline.stages.selection.finish` does it: Newton steps along ∇ζ while they shrink
-|ζ − target| (:meth:`~pipeline.stages.ellipse_set.ZetaSet.polish`), then ζ and the check of the
+|ζ − target| (:meth:`~pipeline.loops.ellipse_set.ZetaSet.polish`), then ζ and the check of the
 polished loop. Here every step is one model call for all the block's starts still stepping, the
 checks are one call (:func:`~pipeline.stages.search.check_loops`) and so is ζ by the surface
 integral of F (:func:`~pipeline.loops.zeta.zeta_surfaces`). The numbers are those of one start at a time (tested).
@@ -14,20 +14,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..model.arm import FreeFloatingArm
-from ..model.plane_tables import PlaneTables
+from ..loops.ellipse_set import GRADIENT_NODES
+from ..model.planar import PlanarArm
+from ..plane_tables import PlaneTables
 from ..results.search import Selection
 from ..settings import SearchSettings
-from .ellipse_set import GRADIENT_NODES
 from .search import check_loops
 from .search_block import answers, loop_zetas
 from .selection import Polish, evaluate
 
-POLISH_STEPS = 4  #: at most, as :meth:`~pipeline.stages.ellipse_set.ZetaSet.polish`
+POLISH_STEPS = 4  #: at most, as :meth:`~pipeline.loops.ellipse_set.ZetaSet.polish`
 
 
-def polish_block(arm: FreeFloatingArm, chosen: Sequence[Polish], steps: int = POLISH_STEPS) -> list[np.ndarray]:
-    """:meth:`~pipeline.stages.ellipse_set.ZetaSet.polish` of every chosen point, in lockstep:
+def polish_block(arm: PlanarArm, chosen: Sequence[Polish], steps: int = POLISH_STEPS) -> list[np.ndarray]:
+    """:meth:`~pipeline.loops.ellipse_set.ZetaSet.polish` of every chosen point, in lockstep:
     x ← x − (ζ − target) ∇ζ / |∇ζ|² while |ζ − target| shrinks."""
     xs = [np.asarray(c.x, float) for c in chosen]
     residual = answers(arm, [(c.zset, ("zeta", x)) for c, x in zip(chosen, xs)])
@@ -48,7 +48,7 @@ def polish_block(arm: FreeFloatingArm, chosen: Sequence[Polish], steps: int = PO
 
 
 def finish_block(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     chosen: Sequence[Polish],
     settings: SearchSettings,
     starts: Sequence[float],

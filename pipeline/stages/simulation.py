@@ -1,6 +1,6 @@
 r"""Cycle simulation (Sec. V): drive the joints around a loop and integrate the base.
 
-The joints follow the loop with the timing law of :func:`pipeline.motion.trajectory.timing_law`,
+The joints follow the loop with the timing law of :func:`pipeline.loops.timing.timing_law`,
 one cycle per ``period`` seconds: :math:`\theta(t) = \theta_{loop}(s(t/T))`. The base obeys
 conservation of linear and angular momentum (zero initially),
 
@@ -22,21 +22,16 @@ from scipy.integrate import solve_ivp
 
 from ..errors import StageError
 from ..loops.family import PlaneLoop
-from ..model.arm import FreeFloatingArm
+from ..loops.timing import timing_law
+from ..model.planar import PlanarArm
 from ..motion.drive import ATOL, RTOL, BaseQuadrature, LoopDrive, SpinQuadrature, base_rhs
-from ..motion.trajectory import (
-    DIFFERENTIATION_STEP,
-    Trajectory,
-    differentiate,
-    sample_trajectory,
-    timing_law,
-)
+from ..motion.trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory
 from ..results.simulation import CycleSimulationResult
 from ..settings import SimulationSettings
 
 
 def simulate_cycles(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     loop: PlaneLoop,
     base0: ArrayLike = (0.0, 0.0, 0.0),
     settings: SimulationSettings = SimulationSettings(),

@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 from ..errors import StageError
-from ..model.arm import FreeFloatingArm
+from ..model.planar import PlanarArm, in_space
 from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..motion.drive import ATOL, RTOL
 from ..motion.laws import (
@@ -42,8 +42,8 @@ from ..motion.laws import (
     pseudoinverse_rhs,
     start_correction,
 )
-from ..motion.paths import LoopImage, WorkspacePath
 from ..motion.trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
+from ..motion.workspace_paths import LoopImage, WorkspacePath
 from ..results.tracking import SingularityStop, TrackingResult
 from ..settings import TrackingSettings
 
@@ -61,7 +61,7 @@ class TrackedEndEffectors:
     held: tuple[int, ...] = ()
 
     @classmethod
-    def of(cls, arm: FreeFloatingArm, settings: TrackingSettings) -> TrackedEndEffectors:
+    def of(cls, arm: PlanarArm, settings: TrackingSettings) -> TrackedEndEffectors:
         names = arm.end_effectors
         return cls(names.index(settings.end_effector or names[0]), tuple(names.index(h) for h in settings.hold or ()))
 
@@ -76,7 +76,7 @@ class TrackedEndEffectors:
 
 
 def start_on_path(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     path: WorkspacePath,
     theta: ArrayLike,
     base0: ArrayLike,
@@ -110,7 +110,7 @@ def start_on_path(
 
 
 def tracking_law(
-    arm: FreeFloatingArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings
+    arm: PlanarArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings
 ) -> Pseudoinverse | Repetitive:
     """The law ``settings.law`` names, for ``path`` from ``theta_start``: the repetitive law's reference is
     the loop when ``path`` is a :class:`LoopImage`, else ``theta_start`` held still."""
@@ -133,7 +133,7 @@ def tracking_law(
 
 
 def track(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     path: WorkspacePath,
     theta_start: ArrayLike,
     base0: ArrayLike,
@@ -142,7 +142,7 @@ def track(
     singular_threshold: float = TRACKING_SINGULAR_THRESHOLD,
     rtol: float = RTOL,
     atol: float = ATOL,
-    plant: FreeFloatingArm | None = None,
+    plant: PlanarArm | None = None,
     momentum: float = 0.0,
 ) -> TrackingResult:
     r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
@@ -154,7 +154,7 @@ def track(
 
     The integrated state is (θ0, θ), one ``solve_ivp`` per cycle: zero linear momentum keeps the system
     CoM where it started, which fixes the base position
-    (:meth:`~pipeline.model.arm.FreeFloatingArm.base_for_center_of_mass`).
+    (:meth:`~pipeline.model.planar.PlanarArm.base_for_center_of_mass`).
 
     With a ``plant`` (the arm as it really is), the controller still uses the model ``arm``'s J_G
     at the measured (θ0, θ), but the base turns by the plant's connection, θ̇0 = g_plant(θ)·θ̇, and
@@ -178,7 +178,7 @@ def track(
         else None
     )
 
-    def rhs_of(law: TrackingLaw, system: FreeFloatingArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
+    def rhs_of(law: TrackingLaw, system: PlanarArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
         if isinstance(law, Pseudoinverse) and not gain and system is None and not momentum and not task.held:
             return pseudoinverse_rhs(arm, path, task.tracked)
 
@@ -209,7 +209,7 @@ def track(
     singular.terminal = True  # type: ignore[attr-defined]
     singular.direction = -1  # type: ignore[attr-defined]
 
-    def cycle(law: TrackingLaw, y: np.ndarray, k: int, system: FreeFloatingArm | None) -> Any:
+    def cycle(law: TrackingLaw, y: np.ndarray, k: int, system: PlanarArm | None) -> Any:
         fun, calls = rhs_of(law, system), [0]
 
         def budgeted(t: float, y: np.ndarray) -> np.ndarray:
@@ -306,7 +306,7 @@ def track(
         states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
     rates = converged_rates(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
     traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], momentum)
-    reference = path.position(times)
+    reference = in_space(path.position(times))  # the plane's points in space, z = 0
     done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
     margins = singularity_margin(arm.generalized_jacobian(traj.theta)[:, rows])
     return TrackingResult(

@@ -161,10 +161,10 @@ def atlases_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> list[Atlas]:
     atlases = build_atlases(spec.sweep, spec.plane, rows, spec.search.min_clearance)
     if not atlases:
         return []
-    from ..model.arm import FreeFloatingArm
+    from ..model.planar import PlanarArm
     from ..stages.maps import curvature_map
 
-    maps = curvature_map(FreeFloatingArm(spec.urdf, spec.robot.end_effectors), spec.theta, spec.plane, spec.maps)
+    maps = curvature_map(PlanarArm(spec.urdf, spec.robot.end_effectors), spec.theta, spec.plane, spec.maps)
     for atlas in atlases:
         atlas.curvature_zero, atlas.singular_set = maps.curvature_zero, maps.singular_set
     return atlases

@@ -4,7 +4,7 @@ An atlas task runs the loop search alone (``[sweep] stages = ["search"]``): the 
 ``newton`` and the ζ = target set at the scan's crossings (``search.trace = "scan"``). Tasks
 that differ only in their start (and in nothing the search reads) are searched as one block
 (:func:`~pipeline.stages.search_block.search_block`,
-:func:`~pipeline.stages.ellipse_set.trace_scan_block`): every Newton step, regula falsi iteration and
+:func:`~pipeline.loops.ellipse_set.trace_scan_block`): every Newton step, regula falsi iteration and
 clearance of the block is one batched model call instead of one per start. Each task's row is then
 made exactly as :func:`~pipeline.sweep.task.task_row` makes it (selection, summary, results), so a
 block's rows equal the one-by-one rows (tested, and compared side by side by the bench).
@@ -85,10 +85,10 @@ def _block(
 ) -> list[dict[str, Any]] | None:
     """The rows of tasks of one key (their initial ellipses ``initials``) searched together; None if
     the block's search raises (each task then runs on its own and says what it is)."""
-    from ..model.plane_tables import shared_tables
+    from ..loops.ellipse_set import trace_scan_block
+    from ..plane_tables import shared_tables
     from ..results.search import Searched
     from ..run.experiment import traces
-    from ..stages.ellipse_set import trace_scan_block
     from ..stages.search_block import search_block
     from ..stages.selection import start_clearances
     from .task import task_arm, task_row

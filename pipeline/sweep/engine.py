@@ -91,14 +91,14 @@ class Progress:
 
 def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
     """Every task, checked against its arm (joint count, limits), each distinct URDF loaded once."""
-    from ..model.arm import FreeFloatingArm
+    from ..model.planar import PlanarArm
 
     tasks = spec.tasks()
     arms: dict[tuple[Path, tuple[str, ...]], Any] = {}
     for index, task in tasks:
         key = (task.urdf, task.robot.end_effectors)
         if key not in arms:
-            arms[key] = FreeFloatingArm(*key)
+            arms[key] = PlanarArm(*key)
         arm = arms[key]
         try:
             check_against_arm(task, arm.joint_names, arm.joint_limits.tolist())
@@ -262,7 +262,7 @@ def run_sweep(
     if live is not None:
         live.close()
     if status == "complete":
-        from .records import write_sweep_records
+        from .outputs import write_sweep_records
 
         count = write_table(sweep_dir, plan.column_names)
         write_sweep_records(spec, sweep_dir, sweep_id, rrd=rerun != "off")

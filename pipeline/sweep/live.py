@@ -25,7 +25,7 @@ class LiveAtlas:
         if self.rec is not None:  # the file's atlas tabs, on the timeline of tasks done
             import rerun.blueprint as rrb
 
-            from .records import atlas_view
+            from .outputs import atlas_view
 
             blueprint = rrb.Blueprint(
                 rrb.Tabs(*(atlas_view(a) for a in self.atlases)),
@@ -38,7 +38,7 @@ class LiveAtlas:
         if not self.atlases or self.rec is None:
             return
         from .atlas import add_rows
-        from .records import log_atlas, top_clearance
+        from .outputs import log_atlas, top_clearance
 
         add_rows(self.atlases, rows, len(self.spec.theta), self.spec.search.min_clearance)
         self.done += len(rows)

@@ -69,9 +69,9 @@ def _arm(urdf: Path, end_effector: tuple[str, ...], content: bytes, thread: int)
     again), loaded once per worker thread rather than once per task (a tenth of an atlas task). One
     per thread: a worker with several threads runs tasks side by side, and an arm's Pinocchio data is
     scratch space."""
-    from ..model.arm import FreeFloatingArm
+    from ..model.planar import PlanarArm
 
-    return FreeFloatingArm(urdf, end_effector)
+    return PlanarArm(urdf, end_effector)
 
 
 def task_arm(spec: Spec) -> Any:
@@ -117,10 +117,10 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
 
 def finite_row(document: dict[str, Any]) -> dict[str, Any]:
     """:func:`flatten` of a results document whose every number is finite; else the ValueError of
-    :func:`~pipeline.records.results.check_finite`, which names the first one that is not. (The
+    :func:`~pipeline.records.results_json.check_finite`, which names the first one that is not. (The
     lists' JSON text refuses NaN as it is written, :func:`list_text`; the other numbers are looked at
     in the row.)"""
-    from ..records.results import check_finite
+    from ..records.results_json import check_finite
 
     try:
         row = flatten(document)

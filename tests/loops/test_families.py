@@ -138,7 +138,7 @@ def test_many_ellipses_at_once_are_each_ellipse_alone():
     """The batched forms (points, tangents and parameter derivatives of R ellipses; the scan's nodes
     through R starts) give each ellipse's own numbers bit for bit, and Eq. (8) to rounding."""
     from pipeline.loops.ellipse import ellipse_derivatives
-    from pipeline.stages.ellipse_set import ellipse_nodes
+    from pipeline.loops.ellipse_set import ellipse_nodes
 
     rng = np.random.default_rng(5)
     starts = rng.uniform(-3, 3, (33, 3))

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 
 from arms import OFFSET, PAPER, THREE, closed_form, closed_form_curvature, planar_arms, write_urdf
@@ -16,7 +16,7 @@ RNG = np.random.default_rng(7)
 
 @pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
 def test_model_matches_closed_form(tmp_path, params):
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf"))
     thetas = RNG.uniform(-np.pi, np.pi, (25, params.n))
     g = arm.connection(thetas)
     j_g = arm.generalized_jacobian(thetas)
@@ -31,7 +31,7 @@ def test_model_matches_closed_form(tmp_path, params):
 
 @pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
 def test_single_configuration_path_matches_the_closed_form(tmp_path, params):
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf"))
     for theta, theta0 in zip(RNG.uniform(-np.pi, np.pi, (10, params.n)), RNG.uniform(-np.pi, np.pi, 10)):
         g, j_g = arm.base_velocity_map_and_jacobian_at(theta, theta0)
         g_ref, j_ref = closed_form(params, theta)
@@ -77,8 +77,8 @@ def test_batches_keep_their_shape(paper_arm):
 def test_continuous_joints_give_the_same_model(tmp_path):
     params = PAPER
     params_c = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["continuous", "continuous"]})
-    a = FreeFloatingArm(write_urdf(params, tmp_path / "a.urdf"))
-    b = FreeFloatingArm(write_urdf(params_c, tmp_path / "b.urdf"))
+    a = PlanarArm(write_urdf(params, tmp_path / "a.urdf"))
+    b = PlanarArm(write_urdf(params_c, tmp_path / "b.urdf"))
     theta = np.array([0.3, -1.2])
     np.testing.assert_allclose(a.connection(theta), b.connection(theta), atol=1e-14)
     np.testing.assert_allclose(a.curvature(theta), b.curvature(theta), atol=1e-12)
@@ -88,7 +88,7 @@ def test_continuous_joints_give_the_same_model(tmp_path):
 @given(params=planar_arms(), seed=st.integers(0, 2**31))
 def test_random_arms_match_the_closed_form(tmp_path, params, seed):
     """Any planar arm the strategy draws: Pinocchio's g, J_G and F against the barycentric closed form."""
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "random.urdf"))
     theta = np.random.default_rng(seed).uniform(-np.pi, np.pi, params.n)
     g_ref, j_ref = closed_form(params, theta)
     np.testing.assert_allclose(arm.connection(theta), g_ref, rtol=0, atol=1e-10)
@@ -107,9 +107,7 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
         if not edit.get("continuous")
         else type(OFFSET)(**{**OFFSET.__dict__, "joint_types": ["continuous", "continuous"]})
     )
-    arm = FreeFloatingArm(
-        write_urdf(params, tmp_path / "arm.urdf", **{k: v for k, v in edit.items() if k != "continuous"})
-    )
+    arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf", **{k: v for k, v in edit.items() if k != "continuous"}))
     thetas = RNG.uniform(-np.pi, np.pi, (20, 2))
     bases = RNG.uniform(-2, 2, (20, 3))
     kin, ref = arm.kinematics(thetas, bases), kinematics_by_pinocchio(arm, thetas, bases)
@@ -121,7 +119,7 @@ def test_batched_kinematics_is_pinocchios_forward_kinematics(tmp_path, edit):
 @pytest.mark.parametrize("edit", [{"joint_axis": "0 0 -1"}, {"joint_rpy": "0 0 0.3"}], ids=["minus-z", "yawed-origin"])
 def test_both_closed_forms_are_pinocchios_centroidal_map_on_edited_joints(tmp_path, edit):
     """Batches and single configurations against computeCentroidalMap, with −z axes and yawed joint origins."""
-    arm = FreeFloatingArm(write_urdf(OFFSET, tmp_path / "arm.urdf", **edit))
+    arm = PlanarArm(write_urdf(OFFSET, tmp_path / "arm.urdf", **edit))
     thetas = RNG.uniform(-np.pi, np.pi, (6, 2))
     ref = centroidal_by_pinocchio(arm, thetas)
     np.testing.assert_allclose(arm.generalized_jacobian(thetas), ref.jacobian, rtol=0, atol=1e-12)
@@ -135,7 +133,7 @@ def test_both_closed_forms_are_pinocchios_centroidal_map_on_edited_joints(tmp_pa
 @given(params=planar_arms(), seed=st.integers(0, 2**31))
 def test_batched_closed_form_is_pinocchios_centroidal_map(tmp_path, params, seed):
     """The batch's closed form against Pinocchio's computeCentroidalMap and its derivatives, per configuration."""
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "random.urdf"))
     theta = np.random.default_rng(seed).uniform(-np.pi, np.pi, (7, params.n))
     ref = centroidal_by_pinocchio(arm, theta)
     np.testing.assert_allclose(arm.connection(theta), ref.connection, rtol=0, atol=1e-12)

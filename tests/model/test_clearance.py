@@ -59,19 +59,19 @@ ARMS = {
 
 
 def _arm(name):
-    from pipeline.model.arm import FreeFloatingArm
+    from pipeline.model.planar import PlanarArm
 
     from specs import ROOT
 
     urdf, tools, plane, start = ARMS[name]
-    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    arm = PlanarArm(ROOT / "robots" / urdf) if tools is None else PlanarArm(ROOT / "robots" / urdf, tools)
     return arm, plane, start
 
 
 @pytest.mark.parametrize("name", ARMS)
 def test_the_gradient_bound_holds_over_the_plane(name):
     """G ≥ |∇m| at random points of the torus, ∇m by central differences of the margin written here."""
-    from pipeline.model.margin_bound import MarginGradientBound
+    from pipeline.plane_tables.gradient_bound import MarginGradientBound
 
     arm, (p, q), start = _arm(name)
     bound = MarginGradientBound(arm, start, (p, q))
@@ -95,7 +95,7 @@ def test_pruned_clearances_are_the_full_ones(name):
     """The bound only leaves out samples that cannot be nearest: every clearance is the same number."""
     from pipeline.loops.family import points_of
     from pipeline.model.clearance import clearances
-    from pipeline.model.margin_bound import MarginGradientBound
+    from pipeline.plane_tables.gradient_bound import MarginGradientBound
 
     arm, plane, start = _arm(name)
     loops = random_ellipses(start, plane, 150, seed=6)
@@ -116,9 +116,9 @@ def test_clearances_from_the_margin_table_are_the_full_ones(name, size):
     the table cannot decide too."""
     from pipeline.loops.family import points_of
     from pipeline.model.clearance import clearances, path_margins
-    from pipeline.model.margin_bound import MarginGradientBound
-    from pipeline.model.plane_table import PlaneTable
     from pipeline.model.singularity import SINGULAR_THRESHOLD, crossings
+    from pipeline.plane_tables.gradient_bound import MarginGradientBound
+    from pipeline.plane_tables.table import PlaneTable
 
     arm, plane, start = _arm(name)
     if name == "dual_arm":

@@ -1,4 +1,4 @@
-"""The connection of a joint plane as a trigonometric polynomial (pipeline.model.plane_spectrum):
+"""The connection of a joint plane as a trigonometric polynomial (pipeline.plane_tables.spectrum):
 within its stated bound of the model, the bound the size of the error, and ζ of scan loops through
 any start within theirs, against the trapezoid rule on the model's g."""
 
@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.model.arm import FreeFloatingArm
-from pipeline.model.plane_spectrum import MODES, TAIL, PlaneSpectrum
+from pipeline.model.planar import PlanarArm
+from pipeline.plane_tables.spectrum import MODES, TAIL, PlaneSpectrum
 
 ROOT = Path(__file__).resolve().parents[2]
 ARMS = [
@@ -20,7 +20,7 @@ ARMS = [
 
 
 def _arm(urdf, tools):
-    return FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    return PlanarArm(ROOT / "robots" / urdf) if tools is None else PlanarArm(ROOT / "robots" / urdf, tools)
 
 
 def _in_plane(start, plane, points):
@@ -66,8 +66,8 @@ def test_zeta_of_a_scan_through_any_start_is_within_its_bound(urdf, tools, plane
     """ζ^K of the scan's loops (one family's 768 ellipses, 16 nodes) through 40 random starts against
     the trapezoid rule on the model's g at the same nodes."""
     from pipeline.loops.ellipse import EllipseLoop
+    from pipeline.loops.ellipse_set import SCAN_NODES, TWO_PI, ZetaSet, ellipse_nodes, ellipse_zeta
     from pipeline.settings import SearchSettings
-    from pipeline.stages.ellipse_set import SCAN_NODES, TWO_PI, ZetaSet, ellipse_nodes, ellipse_zeta
 
     arm = _arm(urdf, tools)
     spectrum = PlaneSpectrum(arm, start, plane)
@@ -94,9 +94,9 @@ def test_zeta_of_a_scan_through_any_start_is_within_its_bound(urdf, tools, plane
 def test_a_light_base_needs_more_modes_and_keeps_its_bound(tmp_path, paper_arm):
     """A base lighter than its links (0.5 kg under 6 and 4 kg): g's coefficients fall more slowly, so K
     grows (to 16, from the note's arm's 10), and g^K is still within its bound of the model."""
-    from arms import PlanarArm, write_urdf
+    from arms import ArmParameters, write_urdf
 
-    light = PlanarArm(
+    light = ArmParameters(
         masses=[0.5, 6.0, 4.0],
         izz=[0.05, 0.5, 0.3],
         coms=[(0.0, 0.0), (0.5, 0.0), (0.4, 0.0)],
@@ -104,7 +104,7 @@ def test_a_light_base_needs_more_modes_and_keeps_its_bound(tmp_path, paper_arm):
         tip=(0.8, 0.0),
     )
     write_urdf(light, tmp_path / "light.urdf")
-    arm = FreeFloatingArm(tmp_path / "light.urdf")
+    arm = PlanarArm(tmp_path / "light.urdf")
     spectrum = PlaneSpectrum(arm, (0.0, 0.0), (0, 1))
     assert spectrum.modes > PlaneSpectrum(paper_arm, (0.0, 0.0), (0, 1)).modes
     points = np.random.default_rng(9).uniform(-20, 20, (20000, 2))

@@ -12,11 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.cli import main
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 from pipeline.model.singularity import margin_label, singularity_margin
 
-from arms import PlanarArm, closed_form, write_urdf
+from arms import ArmParameters, closed_form, write_urdf
 from specs import ROOT
 from trees import PlanarTreeArm, TreeBody, depth_first, random_tree, tree_curvature, tree_model, write_tree_urdf
 
@@ -25,7 +25,7 @@ DUAL = ROOT / "robots" / "dual_arm.urdf"
 
 def _tree_arm(tmp_path, tree, **kwargs):
     path = write_tree_urdf(tree, tmp_path / "tree.urdf", **kwargs)
-    return FreeFloatingArm(path, [f"tool{e}" for e in range(1, len(tree.tools) + 1)])
+    return PlanarArm(path, [f"tool{e}" for e in range(1, len(tree.tools) + 1)])
 
 
 @settings(max_examples=25, deadline=None)
@@ -96,7 +96,7 @@ def test_the_other_arm_fixed_reduces_to_a_serial_arm(tmp_path):
         text = text[:start] + block + text[end:]
     fixed = tmp_path / "dual_fixed.urdf"
     fixed.write_text(text)
-    dual = FreeFloatingArm(fixed, "right_tool")
+    dual = PlanarArm(fixed, "right_tool")
     assert dual.joint_names == ("right_shoulder", "right_elbow")
     # the base with the left arm welded on, by hand: base plate, left upper and fore links
     side, half = 1.2, 0.6
@@ -111,7 +111,7 @@ def test_the_other_arm_fixed_reduces_to_a_serial_arm(tmp_path):
     mass = sum(m for m, _, _ in parts)
     com = sum(m * p for m, p, _ in parts) / mass
     izz = sum(i + m * float((p - com) @ (p - com)) for m, p, i in parts)
-    serial = PlanarArm(
+    serial = ArmParameters(
         masses=[mass, 12.0, 8.0],
         izz=[izz, 1.0, 0.426667],
         coms=[tuple(com), (0.5, 0.0), (0.4, 0.0)],
@@ -124,7 +124,7 @@ def test_the_other_arm_fixed_reduces_to_a_serial_arm(tmp_path):
     assert np.allclose(dual.connection(theta), g_ref, rtol=0, atol=1e-12)
     assert np.allclose(dual.generalized_jacobian(theta), j_ref, rtol=0, atol=1e-12)
     path = write_urdf(serial, tmp_path / "serial.urdf")
-    as_serial = FreeFloatingArm(path)
+    as_serial = PlanarArm(path)
     assert np.allclose(as_serial.connection(theta - [0.3, 0.0]), dual.connection(theta), rtol=0, atol=1e-12)
 
 
@@ -136,8 +136,8 @@ def test_several_end_effectors_stack_their_rows_and_the_margin_is_the_stacks(cap
     assert doc["joints"] == ["right_shoulder", "right_elbow", "left_shoulder", "left_elbow"]
     assert doc["end_effectors"] == ["right_tool", "left_tool"]
     assert set(doc["J_G"]) == {"right_tool", "left_tool"}
-    right = FreeFloatingArm(DUAL, "right_tool").generalized_jacobian(theta)
-    left = FreeFloatingArm(DUAL, "left_tool").generalized_jacobian(theta)
+    right = PlanarArm(DUAL, "right_tool").generalized_jacobian(theta)
+    left = PlanarArm(DUAL, "left_tool").generalized_jacobian(theta)
     assert np.allclose(doc["J_G"]["right_tool"], right, atol=1e-14)
     assert np.allclose(doc["J_G"]["left_tool"], left, atol=1e-14)
     stacked = np.vstack([right, left])  # 4 × 4: the margin is its determinant
@@ -159,7 +159,7 @@ def test_placeholder_inertia_is_a_warning_naming_the_link(capsys, tmp_path):
     assert main(["robot", str(path), "--end-effector", "tool1"]) == 0
     err = capsys.readouterr().err
     assert "warning:" in err and "link 'body0'" in err and "triangle inequality" in err
-    placeholder = FreeFloatingArm(path, ["tool1", "tool2"])
+    placeholder = PlanarArm(path, ["tool1", "tool2"])
     theta = np.array([0.2, -0.4, 0.9])
     assert np.allclose(placeholder.connection(theta), flat.connection(theta), rtol=0, atol=1e-15)
     assert len(placeholder.description.warnings) == 4  # the base and the three bodies

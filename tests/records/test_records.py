@@ -189,7 +189,7 @@ def test_check_finite_names_the_first_number_that_is_not():
 
     import numpy as np
 
-    from pipeline.records.results import check_finite
+    from pipeline.records.results_json import check_finite
 
     check_finite({"a": [1.0, np.float64(2.0), {"b": -0.0}], "c": None, "d": "nan"})  # all finite (a string is text)
     for bad, where in (

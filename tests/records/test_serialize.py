@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from pipeline.results.serialize import OMIT, SPREAD, present, to_json
+from pipeline.serialize import OMIT, SPREAD, present, to_json
 
 
 @dataclass

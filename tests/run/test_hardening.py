@@ -273,7 +273,7 @@ def test_a_late_failure_still_ends_the_run_failed_with_its_message(tmp_path, cap
 
 def test_results_that_cannot_be_written_whole_leave_the_status_and_the_error(tmp_path, monkeypatch):
     """A disk that fills as the last record is written: results.json holds the status and the error, not `running`."""
-    from pipeline.records import results as results_module
+    from pipeline.records import results_json as results_module
     from pipeline.run import runner
 
     real = results_module.write_results

@@ -9,15 +9,15 @@ from hypothesis import strategies as st
 
 from pipeline.errors import UrdfError
 from pipeline.loops import EllipseLoop
+from pipeline.loops.ellipse_set import trace_zeta_curve, wrap
 from pipeline.loops.zeta import zeta_line
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.settings import SearchSettings, SimulationSettings
-from pipeline.stages.ellipse_set import trace_zeta_curve, wrap
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
 
-from arms import PAPER, PlanarArm, closed_form, planar_arms, write_urdf
+from arms import PAPER, ArmParameters, closed_form, planar_arms, write_urdf
 from reference import main_branch
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
@@ -103,7 +103,7 @@ def test_traced_loops_that_leave_the_joint_limits_are_no_candidates(tmp_path):
     path.write_text(
         text[:first_joint_end].replace('lower="-0.5" upper="0.3"', 'lower="-10" upper="10"') + text[first_joint_end:]
     )  # joint 1 free, joint 2 in [−0.5, 0.3]
-    arm = FreeFloatingArm(path)
+    arm = PlanarArm(path)
     assert arm.joint_limits.tolist() == [[-10.0, 10.0], [-0.5, 0.3]]
     first = search_loop(arm, ELLIPSE_I)
     curve = trace_zeta_curve(arm, ELLIPSE_I, SearchSettings(), [first.loop])
@@ -136,16 +136,16 @@ def test_bad_joint_limits_are_urdf_errors(tmp_path, limit, message):
     )
     path.write_text(text)
     with pytest.raises(UrdfError, match=message):
-        FreeFloatingArm(path)
+        PlanarArm(path)
 
 
-def _closed_form_zeta(params: PlanarArm, loop: EllipseLoop, nodes: int = 48) -> float:
+def _closed_form_zeta(params: ArmParameters, loop: EllipseLoop, nodes: int = 48) -> float:
     t = np.arange(nodes) / nodes
     theta, tangent = loop.points(t), loop.plane_tangent(t)
     return float(np.mean([closed_form(params, th)[0] @ tan for th, tan in zip(theta, tangent)]))
 
 
-def _closed_form_safe(params: PlanarArm, loop: EllipseLoop, samples: int = 128) -> bool:
+def _closed_form_safe(params: ArmParameters, loop: EllipseLoop, samples: int = 128) -> bool:
     det = [np.linalg.det(closed_form(params, th)[1]) for th in loop.points(np.arange(samples) / samples)]
     return bool(min(np.abs(det)) > 1e-4 and (max(det) < 0 or min(det) > 0))
 
@@ -182,7 +182,7 @@ def test_random_arms_get_a_safe_loop_whenever_the_closed_form_finds_one(tmp_path
             break
     if not safe_exists:
         return
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "random.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "random.urdf"))
     first = search_loop(arm, initial)
     curve = trace_zeta_curve(arm, initial, SearchSettings(), [first.loop] if first.success else [])
     chosen = select_loop(arm, initial, first, curve, SearchSettings())
@@ -236,7 +236,7 @@ def test_the_scan_trace_samples_the_same_set(paper_arm, traced):
     """trace = "scan": every crossing is a holonomic loop of the family (ζ by the independent line
     integral of the loop object), on one of the branches the continuation follows, with the
     clearance the continuation gives there; the main branch of loop-curve.md among them."""
-    from pipeline.stages.ellipse_set import ZetaSet
+    from pipeline.loops.ellipse_set import ZetaSet
 
     _, curve = traced
     scan = trace_zeta_curve(paper_arm, ELLIPSE_I, SearchSettings(trace="scan"), [])
@@ -261,7 +261,7 @@ def test_the_scan_trace_samples_the_same_set(paper_arm, traced):
     np.testing.assert_allclose(zset.residuals(xs), direct, rtol=0, atol=1e-16)
 
 
-def _contour_distance(params: PlanarArm, rings: list[np.ndarray], step: float = 0.004) -> list[float]:
+def _contour_distance(params: ArmParameters, rings: list[np.ndarray], step: float = 0.004) -> list[float]:
     """The distance [rad] from each ring (S, 2) to det J_G = 0 of the closed-form model, traced by contourpy
     on one grid around all the rings."""
     import contourpy
@@ -309,7 +309,7 @@ def test_the_batched_refinement_finds_each_edges_root():
     chosen points of it end there to within the tolerance of f, an edge with no sign change is NaN,
     shared ends are evaluated once, and the Anderson–Björck steps take fewer evaluations than
     Illinois's on the same edges (the Illinois iteration written out here)."""
-    from pipeline.stages.ellipse_set import refine_crossings
+    from pipeline.loops.ellipse_set import refine_crossings
 
     rng = np.random.default_rng(11)
     count, tol, c = 300, 1e-10, 0.7

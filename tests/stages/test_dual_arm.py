@@ -10,10 +10,10 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.errors import SpecError
-from pipeline.model.arm import FreeFloatingArm
-from pipeline.motion.paths import Circle
-from pipeline.results.serialize import to_json
+from pipeline.model.planar import PlanarArm
+from pipeline.motion.workspace_paths import Circle
 from pipeline.run.spec import check_urdfs, load_spec
+from pipeline.serialize import to_json
 from pipeline.settings import TrackingSettings
 from pipeline.stages.tracking import track
 
@@ -41,7 +41,7 @@ DUAL_TREE = PlanarTreeArm(
 
 @pytest.fixture(scope="module")
 def dual():
-    return FreeFloatingArm(DUAL, ["right_tool", "left_tool"])
+    return PlanarArm(DUAL, ["right_tool", "left_tool"])
 
 
 def test_the_urdf_is_the_tree_the_model_reads(dual):

@@ -14,9 +14,9 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.loops import EllipseLoop
-from pipeline.model.arm import FreeFloatingArm
 from pipeline.model.mjcf import mjcf_xml
-from pipeline.results.serialize import to_json
+from pipeline.model.planar import PlanarArm
+from pipeline.serialize import to_json
 from pipeline.settings import SimulationSettings
 from pipeline.stages.dynamics import Controller, MujocoArm, simulate_dynamic_cycles
 from pipeline.stages.search import search_loop
@@ -36,12 +36,12 @@ def test_the_mjcf_has_pinocchios_mass_matrix(tmp_path, params):
     import mujoco
 
     if params == "dual_arm":
-        arm = FreeFloatingArm(ROOT / "robots" / "dual_arm.urdf", ["right_tool", "left_tool"])
+        arm = PlanarArm(ROOT / "robots" / "dual_arm.urdf", ["right_tool", "left_tool"])
     elif params == "tree":
         tree = random_tree(np.random.default_rng(11), 5)
-        arm = FreeFloatingArm(write_tree_urdf(tree, tmp_path / "tree.urdf"), ["tool1", "tool2"])
+        arm = PlanarArm(write_tree_urdf(tree, tmp_path / "tree.urdf"), ["tool1", "tool2"])
     else:
-        arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+        arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf"))
     plant = MujocoArm(arm)
     rng = np.random.default_rng(7)
     for _ in range(5):
@@ -64,7 +64,7 @@ def test_the_mjcf_has_pinocchios_mass_matrix(tmp_path, params):
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory):
-    arm = FreeFloatingArm(write_urdf(PAPER, tmp_path_factory.mktemp("arm") / "paper.urdf"))
+    arm = PlanarArm(write_urdf(PAPER, tmp_path_factory.mktemp("arm") / "paper.urdf"))
     return arm, search_loop(arm, ELLIPSE_I).loop
 
 
@@ -131,7 +131,7 @@ def test_mjcf_command_writes_a_model_mujoco_loads(tmp_path):
     assert model.nv == 5 and abs(model.body_mass.sum() - sum(PAPER.masses)) < 1e-9
     np.testing.assert_allclose(model.body_inertia[1:, 2], PAPER.izz, rtol=1e-12)  # izz as the URDF gives it
     assert main(["mjcf", str(urdf), "--out", str(out)]) == 2  # never overwritten
-    assert mjcf_xml(FreeFloatingArm(write_urdf(PAPER, tmp_path / "b.urdf"))).count("<body") == 3
+    assert mjcf_xml(PlanarArm(write_urdf(PAPER, tmp_path / "b.urdf"))).count("<body") == 3
 
 
 def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_path):
@@ -143,10 +143,10 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     from pipeline.stages.robustness import robustness
 
     model_path = write_urdf(PAPER, tmp_path / "paper.urdf")
-    model = FreeFloatingArm(model_path)
+    model = PlanarArm(model_path)
     loop = search_loop(model, ELLIPSE_I).loop
     plant_path = perturb_urdf(model_path, tmp_path / "plant.urdf", 0.05, 0.05, 0.05, 1)
-    plant = FreeFloatingArm(plant_path)
+    plant = PlanarArm(plant_path)
     exact = closed_form_zeta(plant_params(plant_path), loop, 256)
 
     def clean(loop, base0, cycles, name):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from pipeline.loops import EllipseLoop
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.model.reference import centroidal_by_pinocchio
 from pipeline.motion.laws import amplitude_correction
-from pipeline.motion.paths import Circle, LoopImage
+from pipeline.motion.workspace_paths import Circle, LoopImage
 from pipeline.settings import TrackingSettings
 from pipeline.stages.search import search_loop
 from pipeline.stages.tracking import start_on_path, track
@@ -19,7 +19,7 @@ PER = 40  #: samples per cycle
 
 @pytest.fixture(scope="module")
 def three(tmp_path_factory):
-    arm = FreeFloatingArm(write_urdf(THREE, tmp_path_factory.mktemp("three") / "three.urdf"))
+    arm = PlanarArm(write_urdf(THREE, tmp_path_factory.mktemp("three") / "three.urdf"))
     loop = search_loop(arm, EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)).loop
     return arm, loop, LoopImage(arm, loop, np.zeros(3))
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.settings import MapSettings
 from pipeline.stages.maps import curvature_map, periodic_derivative
 
@@ -17,7 +17,7 @@ from arms import OFFSET, PAPER, THREE, write_urdf
 )
 @pytest.mark.parametrize("grid", [60, 121])
 def test_spectral_curvature_is_the_analytic_curvature(tmp_path, params, start, grid):
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf"))
     m = curvature_map(arm, start, (0, 1), MapSettings(grid=grid))
     theta = np.broadcast_to(np.asarray(start, float), (grid, grid, arm.n)).copy()
     theta[..., 0], theta[..., 1] = np.meshgrid(m.axis, m.axis)

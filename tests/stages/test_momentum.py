@@ -13,13 +13,13 @@ from scipy.integrate import quad
 
 from pipeline.cli import main
 from pipeline.loops import EllipseLoop
-from pipeline.model.arm import FreeFloatingArm
-from pipeline.motion.net_turn import NetTurn
-from pipeline.motion.paths import LoopImage
-from pipeline.motion.trajectory import timing_law
-from pipeline.results.serialize import to_json
+from pipeline.loops.ellipse_set import trace_zeta_curve
+from pipeline.loops.timing import timing_law
+from pipeline.loops.turn import NetTurn
+from pipeline.model.planar import PlanarArm
+from pipeline.motion.workspace_paths import LoopImage
+from pipeline.serialize import to_json
 from pipeline.settings import SearchSettings, SimulationSettings, TrackingSettings
-from pipeline.stages.ellipse_set import trace_zeta_curve
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
@@ -47,7 +47,7 @@ def dynamic_by_quad(params, loop, momentum, period):
 
 @pytest.mark.parametrize("params", [PAPER, OFFSET, THREE], ids=lambda p: p.name)
 def test_the_locked_inertia_is_the_closed_forms_and_pinocchios(tmp_path, params):
-    arm = FreeFloatingArm(write_urdf(params, tmp_path / "arm.urdf"))
+    arm = PlanarArm(write_urdf(params, tmp_path / "arm.urdf"))
     theta = np.random.default_rng(3).uniform(-2.5, 2.5, (6, arm.n))
     inertia = arm.locked_inertia(theta)
     for th, value in zip(theta, inertia):
@@ -58,7 +58,7 @@ def test_the_locked_inertia_is_the_closed_forms_and_pinocchios(tmp_path, params)
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory):
-    return FreeFloatingArm(write_urdf(PAPER, tmp_path_factory.mktemp("arm") / "paper.urdf"))
+    return PlanarArm(write_urdf(PAPER, tmp_path_factory.mktemp("arm") / "paper.urdf"))
 
 
 @pytest.mark.parametrize("integrator", ["quadrature", "ode"])
@@ -71,7 +71,7 @@ def test_each_cycle_turns_by_zeta_plus_the_spin(paper, integrator):
     assert run.dynamic_per_cycle == pytest.approx(dynamic, rel=1e-11)
     np.testing.assert_allclose(run.theta0_change_per_cycle, geometric + dynamic, rtol=0, atol=1e-11)
     traj = run.trajectory
-    assert np.max(np.abs(traj.momentum[:, 2] - L0)) < 1e-6 and np.max(np.abs(traj.momentum[:, :2])) < 1e-6
+    assert np.max(np.abs(traj.momentum[:, 5] - L0)) < 1e-6 and np.max(np.abs(traj.momentum[:, :5])) < 1e-6
     assert run.trajectory.max_momentum < 1e-6 and traj.max_com_drift < 1e-11  # ... and L stays L0, the CoM put
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline.loops import EllipseLoop
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.model.plant import perturb_urdf
 from pipeline.settings import RobustnessSettings
 from pipeline.stages.robustness import correct_cycles, robustness
@@ -18,7 +18,7 @@ ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
 @pytest.fixture(scope="module")
 def model_and_loop(tmp_path_factory):
     folder = tmp_path_factory.mktemp("model")
-    model = FreeFloatingArm(write_urdf(PAPER, folder / "paper.urdf"))
+    model = PlanarArm(write_urdf(PAPER, folder / "paper.urdf"))
     return folder, model, search_loop(model, ELLIPSE_I).loop
 
 
@@ -38,7 +38,7 @@ def test_perturbation_is_seeded_and_relative(model_and_loop, tmp_path):
 def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model_and_loop, tmp_path, seed):
     folder, model, loop = model_and_loop
     path = perturb_urdf(folder / "paper.urdf", tmp_path / "plant.urdf", 0.05, 0.05, 0.05, seed)
-    plant, params = FreeFloatingArm(path), plant_params(path)
+    plant, params = PlanarArm(path), plant_params(path)
     result = robustness(model, plant, loop, loop.start, (0.0, 0.0, 0.0), RobustnessSettings(cycles=3))
     zeta_plant = closed_form_zeta(params, loop)  # the independent closed form, on the plant's parameters
     assert abs(zeta_plant) > 1e-7  # the model's holonomic loop does drift on the plant ...
@@ -53,7 +53,7 @@ def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model
 def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path, monkeypatch):
     """The plant's ζ gradient is never asked for: the slope comes from the model, then from measurements."""
     folder, model, loop = model_and_loop
-    plant = FreeFloatingArm(perturb_urdf(folder / "paper.urdf", tmp_path / "p.urdf", 0.05, 0.05, 0.05, 1))
+    plant = PlanarArm(perturb_urdf(folder / "paper.urdf", tmp_path / "p.urdf", 0.05, 0.05, 0.05, 1))
     from pipeline.stages import robustness as module
 
     real = module.zeta_gradient

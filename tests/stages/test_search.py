@@ -5,7 +5,7 @@ import pytest
 
 from pipeline.loops import EllipseLoop, FourierFamily
 from pipeline.loops.zeta import zeta_line
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.model.planar import PlanarArm
 from pipeline.settings import SearchSettings
 from pipeline.stages.search import LINE_STEPS, search_loop
 
@@ -63,7 +63,7 @@ def test_failed_search_is_a_result_not_an_exception(paper_arm):
 
 
 def test_newton_restarts_when_its_line_holds_no_root(tmp_path):
-    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    arm = PlanarArm(write_urdf(THREE, tmp_path / "three.urdf"))
     loop = EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)
     found = search_loop(arm, loop)
     assert found.success and abs(found.zeta) <= 1e-10

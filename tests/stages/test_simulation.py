@@ -38,7 +38,7 @@ def test_momentum_stays_zero_along_a_simulated_motion(paper_arm):
     sim = simulate_cycles(paper_arm, ELLIPSE_I, settings=SimulationSettings(cycles=2, samples_per_cycle=50))
     assert sim.trajectory.max_momentum <= MOMENTUM_TOLERANCE
     assert sim.trajectory.max_com_drift <= 1e-10  # zero linear momentum: the system CoM stays put
-    assert np.max(np.abs(sim.trajectory.base_rate)) > 1e-2  # the base really moved
+    assert np.max(np.abs(sim.trajectory.base_velocity)) > 1e-2  # the base really moved
 
 
 @pytest.mark.parametrize("integrator", ["quadrature", "ode"])
@@ -76,7 +76,7 @@ def test_generalized_jacobian_matches_finite_differences_of_the_motion(paper_arm
     sim = simulate_cycles(paper_arm, ELLIPSE_I, settings=SimulationSettings(cycles=1, samples_per_cycle=4000))
     traj = sim.trajectory
     h = traj.t[1] - traj.t[0]
-    fd = (traj.end_effector[2:] - traj.end_effector[:-2]) / (2 * h)
+    fd = (traj.end_effector[2:, :2] - traj.end_effector[:-2, :2]) / (2 * h)
     j_g = paper_arm.generalized_jacobian(traj.theta[1:-1], traj.base[1:-1, 2])
     predicted = np.einsum("kij,kj->ki", j_g, traj.theta_rate[1:-1])
     assert np.max(np.abs(fd - predicted)) <= 1e-5 * np.max(np.abs(predicted))
@@ -87,7 +87,7 @@ def test_base_pose_that_keeps_the_com_matches_the_integrated_base(paper_arm):
     traj = simulate_cycles(
         paper_arm, ELLIPSE_I, base0=(0.3, -0.2, 0.1), settings=SimulationSettings(cycles=1, samples_per_cycle=40)
     ).trajectory
-    base = paper_arm.base_for_center_of_mass(traj.theta, traj.base[:, 2], traj.center_of_mass[0])
+    base = paper_arm.base_for_center_of_mass(traj.theta, traj.base[:, 2], traj.center_of_mass[0, :2])
     np.testing.assert_allclose(base, traj.base, atol=1e-10)
     assert np.max(np.abs(traj.base[:, :2] - traj.base[0, :2])) > 1e-3  # the base did move
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from pipeline.loops import EllipseLoop
-from pipeline.model.arm import FreeFloatingArm
+from pipeline.loops.timing import timing_law
+from pipeline.model.planar import PlanarArm
 from pipeline.motion.laws import pseudoinverse_rhs, resolved_rates
-from pipeline.motion.paths import Circle, LoopImage
-from pipeline.motion.trajectory import timing_law
+from pipeline.motion.workspace_paths import Circle, LoopImage
 from pipeline.settings import SimulationSettings, TrackingSettings
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
@@ -77,7 +77,7 @@ def test_tracking_stops_at_a_dynamic_singularity(paper_arm):
 
 
 def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):
-    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    arm = PlanarArm(write_urdf(THREE, tmp_path / "three.urdf"))
     loop = EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)
     found = search_loop(arm, loop)
     assert found.success, found.message
@@ -99,7 +99,7 @@ def test_the_loop_image_is_the_end_effector_of_an_integrated_cycle(paper_arm, ho
         SimulationSettings(cycles=1, period=1.5, samples_per_cycle=200, integrator="ode"),
     )
     traj = sim.trajectory
-    np.testing.assert_allclose(image.position(traj.t), traj.end_effector, rtol=0, atol=2e-11)
+    np.testing.assert_allclose(image.position(traj.t), traj.end_effector[:, :2], rtol=0, atol=2e-11)
     h = 1e-5
     for t in traj.t[1:-1:17]:
         fd = (image.position(t + h) - image.position(t - h)) / (2 * h)
@@ -108,7 +108,7 @@ def test_the_loop_image_is_the_end_effector_of_an_integrated_cycle(paper_arm, ho
 
 def test_the_repetitive_law_retraces_the_three_link_loop(tmp_path):
     """Pseudoinverse tracking of C_W drifts every cycle on a redundant arm; the repetitive law does not."""
-    arm = FreeFloatingArm(write_urdf(THREE, tmp_path / "three.urdf"))
+    arm = PlanarArm(write_urdf(THREE, tmp_path / "three.urdf"))
     loop = search_loop(arm, EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)).loop
     image = LoopImage(arm, loop, np.zeros(3))
     drift = {}

@@ -94,8 +94,8 @@ def test_what_a_block_cannot_run_runs_task_by_task(changes):
 def test_a_plane_table_keeps_within_its_bound(paper_arm, quantity):
     """Bilinear on the torus: within its stated bound of the model at points it was not checked at,
     and the bound is the size of the interpolation error (the rule h²/8 |f''|), not a blanket."""
-    from pipeline.model.plane_table import PlaneTable
     from pipeline.model.singularity import singularity_margin
+    from pipeline.plane_tables.table import PlaneTable
 
     def exact(points):
         if quantity == "margin":
@@ -121,12 +121,12 @@ def test_the_spectral_scan_has_the_model_scan_signs_and_extremes(urdf, tools, pl
     """A block's scans from the plane's spectrum: the signs, lowest and highest ζ of each start's scan
     are those of the model's scan, and the values close to them, for starts of every kind of answer."""
     from pipeline.loops.ellipse import EllipseLoop
-    from pipeline.model.arm import FreeFloatingArm
-    from pipeline.model.plane_spectrum import PlaneSpectrum
+    from pipeline.loops.ellipse_set import ZetaSet, _Block
+    from pipeline.model.planar import PlanarArm
+    from pipeline.plane_tables.spectrum import PlaneSpectrum
     from pipeline.settings import SearchSettings
-    from pipeline.stages.ellipse_set import ZetaSet, _Block
 
-    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    arm = PlanarArm(ROOT / "robots" / urdf) if tools is None else PlanarArm(ROOT / "robots" / urdf, tools)
     spectrum = PlaneSpectrum(arm, start, plane)
     rng = np.random.default_rng(5)
     initials = []
@@ -163,11 +163,11 @@ def test_the_spectral_scan_has_the_model_scan_signs_and_extremes(urdf, tools, pl
 def test_the_plane_tables_change_no_check(urdf, tools, plane, start):
     """check_loops with the plane's tables (F's signs from its table, the pruned clearances) gives the
     checks of the model alone, on loops that enclose F = 0 and loops that do not."""
-    from pipeline.model.arm import FreeFloatingArm
-    from pipeline.model.plane_tables import shared_tables
+    from pipeline.model.planar import PlanarArm
+    from pipeline.plane_tables import shared_tables
     from pipeline.stages.search import check_loops
 
-    arm = FreeFloatingArm(ROOT / "robots" / urdf) if tools is None else FreeFloatingArm(ROOT / "robots" / urdf, tools)
+    arm = PlanarArm(ROOT / "robots" / urdf) if tools is None else PlanarArm(ROOT / "robots" / urdf, tools)
     loops = random_ellipses(start, plane, 120, seed=8, largest_log_axis=0.5)
     tables = shared_tables(arm, [loop.start for loop in loops], plane)
     assert tables is not None
@@ -183,7 +183,7 @@ def test_loops_that_just_enclose_f_zero_or_just_miss_it_get_the_models_answer(pa
     yes and no where F's table is beyond its bound, gives the model's answer on every one."""
     from pipeline.loops import EllipseLoop
     from pipeline.loops.zeta import encloses_curvature_zero
-    from pipeline.model.plane_tables import shared_tables
+    from pipeline.plane_tables import shared_tables
 
     loops = random_ellipses((0.0, 0.0), (0, 1), 120, seed=21, largest_log_axis=0.5)
     tables = shared_tables(paper_arm, [loop.start for loop in loops], (0, 1))

@@ -108,7 +108,7 @@ def test_the_atlas_records_hold_the_table(local_sweep):
     report = (folder / "report.md").read_text()
     complete = sum(r["status"] == "complete" for r in rows)
     assert f"{complete} complete, {20 - complete} failed" in report
-    from pipeline.sweep.records import OUTCOME_WORDS
+    from pipeline.sweep.outputs import OUTCOME_WORDS
 
     for outcome, words in OUTCOME_WORDS.items():  # the report counts what the searches found, not "failures"
         assert f"| {words} | {sum(r['loop_search.outcome'] == outcome for r in rows)} |" in report

@@ -3,11 +3,11 @@ polynomial, its curvature and singularity margin tabulated, and a bound on the m
 
 An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
 in one plane through the same held joints. The connection's polynomial
-(:class:`~pipeline.model.plane_spectrum.PlaneSpectrum`) gives the scan's signs; the curvature table
-(:class:`~pipeline.model.plane_table.PlaneTable`) the signs of F inside the loops (whether a loop
+(:class:`~pipeline.plane_tables.spectrum.PlaneSpectrum`) gives the scan's signs; the curvature table
+(:class:`~pipeline.plane_tables.table.PlaneTable`) the signs of F inside the loops (whether a loop
 encloses F = 0); the margin table (det J_G, for an arm whose J_G is square) which traced loops surely
 cross the singular set or surely keep clear of it and where their nearest sample can be; the
-gradient bound (:class:`~pipeline.model.margin_bound.MarginGradientBound`) prunes the clearances'
+gradient bound (:class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`) prunes the clearances'
 gradients. All are built once per worker and plane (cached), and none changes a number.
 """
 
@@ -17,10 +17,10 @@ import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .arm import FreeFloatingArm
-from .margin_bound import MarginGradientBound
-from .plane_spectrum import PlaneSpectrum
-from .plane_table import PlaneTable
+from ..model.planar import PlanarArm
+from .gradient_bound import MarginGradientBound
+from .spectrum import PlaneSpectrum
+from .table import PlaneTable
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,7 @@ class PlaneTables:
 
 
 @functools.lru_cache(maxsize=4)
-def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
+def _tables(arm: PlanarArm, start: tuple[float, ...], plane: tuple[int, int]) -> PlaneTables:
     return PlaneTables(
         PlaneSpectrum(arm, start, plane),
         PlaneTable(arm, start, plane, "curvature"),
@@ -41,9 +41,7 @@ def _tables(arm: FreeFloatingArm, start: tuple[float, ...], plane: tuple[int, in
     )
 
 
-def shared_tables(
-    arm: FreeFloatingArm, starts: Sequence[Sequence[float]], plane: tuple[int, int]
-) -> PlaneTables | None:
+def shared_tables(arm: PlanarArm, starts: Sequence[Sequence[float]], plane: tuple[int, int]) -> PlaneTables | None:
     """The tables of the plane ``plane`` through starts (configurations that differ only in the plane's
     joints, an atlas's), or None where their other joints differ."""
     held = {tuple(v for k, v in enumerate(start) if k not in plane) for start in starts}

@@ -2,7 +2,7 @@ r"""The base's net turn per cycle with angular momentum: the geometric phase plu
 
 With angular momentum L0 [kg·m²/s] about the system CoM (the linear momentum zero), the base turns
 by θ̇0 = g(θ)·θ̇ + L0 / I(θ), with I(θ) the locked inertia about the CoM
-(:meth:`~pipeline.model.arm.FreeFloatingArm.locked_inertia`). Over one cycle of a loop driven by
+(:meth:`~pipeline.model.planar.PlanarArm.locked_inertia`). Over one cycle of a loop driven by
 the timing law s(τ) (period T, τ = t/T) the base turns by
 
 .. math:: \Delta\theta_0 = \zeta + L_0 \int_0^T \frac{dt}{I(\theta(t))}
@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..loops.family import LoopFamily, PlaneLoop
-from ..loops.zeta import LINE_NODES, zeta_gradient, zeta_line
-from ..model.arm import FreeFloatingArm
-from .trajectory import timing_law
+from ..model.planar import PlanarArm
+from .family import LoopFamily, PlaneLoop
+from .timing import timing_law
+from .zeta import LINE_NODES, zeta_gradient, zeta_line
 
 NODES = 64  #: trapezoid nodes in τ of the dynamic part
 FD_STEP = 1e-6  #: rad, central-difference step of ∇I
@@ -34,7 +34,7 @@ FD_STEP = 1e-6  #: rad, central-difference step of ∇I
 class NetTurn:
     """The dynamic part L0 ∫ dt / I of a cycle's turn, for loops run with ``period`` [s]."""
 
-    arm: FreeFloatingArm
+    arm: PlanarArm
     momentum: float  #: L0, kg·m²/s
     period: float  #: T, s
 
@@ -73,7 +73,7 @@ class NetTurn:
         return value, -scale * np.mean(np.einsum("tj,ktj->kt", grad_i, dtheta) / inertia**2, axis=-1)
 
 
-def net_zeta(arm: FreeFloatingArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int = LINE_NODES) -> float:
+def net_zeta(arm: PlanarArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int = LINE_NODES) -> float:
     """The base's turn per cycle [rad]: ζ by the line integral (``nodes`` nodes), plus with angular
     momentum (``turn``) its dynamic part; ζ alone without."""
     zeta = zeta_line(arm, loop, nodes)
@@ -81,7 +81,7 @@ def net_zeta(arm: FreeFloatingArm, loop: PlaneLoop, turn: NetTurn | None, nodes:
 
 
 def net_zeta_gradient(
-    arm: FreeFloatingArm, family: LoopFamily, p: np.ndarray, turn: NetTurn | None, nodes: int = LINE_NODES
+    arm: PlanarArm, family: LoopFamily, p: np.ndarray, turn: NetTurn | None, nodes: int = LINE_NODES
 ) -> tuple[float, np.ndarray]:
     """:func:`net_zeta` of ``family.loop(p)`` and its gradient in p (k,): ζ's exact boundary-flux
     gradient (:func:`~pipeline.loops.zeta.zeta_gradient`), plus the dynamic part's."""

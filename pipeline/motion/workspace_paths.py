@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..loops.family import TWO_PI, PlaneLoop
-from ..model.arm import FreeFloatingArm
+from ..loops.timing import timing_law, timing_law_at
+from ..model.planar import PlanarArm
 from .drive import BaseQuadrature, SpinQuadrature, converged_spectrum
-from .trajectory import timing_law, timing_law_at
 
 
 class WorkspacePath(Protocol):
@@ -49,7 +49,7 @@ class LoopImage:
 
     def __init__(
         self,
-        arm: FreeFloatingArm,
+        arm: PlanarArm,
         loop: PlaneLoop,
         base0: ArrayLike,
         period: float = 1.0,

@@ -1,6 +1,6 @@
 """results.json: the run's numbers as plain JSON (no NaN), assembled from the stage results.
 
-Each stage result gives its own fragment (:func:`~pipeline.results.serialize.to_json` of its
+Each stage result gives its own fragment (:func:`~pipeline.serialize.to_json` of its
 class's ``JSON`` entries, next to its definition) and its key (``section``); this module only puts
 them together.
 """
@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from ..model.arm import FreeFloatingArm
+from ..model.planar import PlanarArm
 from ..model.singularity import margin_label, margin_unit
-from ..results.serialize import to_json
+from ..serialize import to_json
 
 
-def robot_json(arm: FreeFloatingArm) -> dict[str, Any]:
+def robot_json(arm: PlanarArm) -> dict[str, Any]:
     return {
         "urdf": str(arm.urdf_path),
         "end_effector": arm.end_effector if len(arm.end_effectors) == 1 else list(arm.end_effectors),
@@ -38,7 +38,7 @@ def results_dict(
     status: str,
     error: str | None,
     experiment: str,
-    arm: FreeFloatingArm | None = None,
+    arm: PlanarArm | None = None,
     stage_results: list[Any] | None = None,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

@@ -37,16 +37,15 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..loops.ellipse import EllipseFamily, EllipseLoop
-from ..loops.family import TWO_PI, PlaneLoop, points_of
-from ..loops.zeta import LINE_NODES, encloses_curvature_zero
-from ..model.arm import FreeFloatingArm
 from ..model.clearance import path_margins
-from ..model.plane_spectrum import PlaneSpectrum
-from ..model.plane_tables import PlaneTables
-from ..motion.net_turn import NetTurn, net_zeta, net_zeta_gradient
-from ..results.search import CurvePoint, ZetaCurve
+from ..model.planar import PlanarArm
+from ..plane_tables import PlaneTables
+from ..plane_tables.spectrum import PlaneSpectrum
 from ..settings import SearchSettings
+from .ellipse import CurvePoint, EllipseFamily, EllipseLoop, ZetaCurve
+from .family import TWO_PI, PlaneLoop, points_of
+from .turn import NetTurn, net_zeta, net_zeta_gradient
+from .zeta import LINE_NODES, encloses_curvature_zero
 
 SCAN = (16, 48)  #: grid of the scan: (ln a rows, φ columns)
 SCAN_NODES = 16  #: trapezoid nodes of the scan's ζ: its sign is all the scan needs (16 nodes: ~1e-10 rad)
@@ -86,7 +85,7 @@ def ellipse_nodes(
 
 
 def ellipse_zeta(
-    arm: FreeFloatingArm, start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, nodes: int
+    arm: PlanarArm, start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, nodes: int
 ) -> np.ndarray:
     """ζ (M,) [rad] of the ellipses at chart points xs (M, 2) (:func:`ellipse_nodes`'s starts and
     products) by the trapezoid rule on ``nodes`` nodes, one batched model call: the numbers of
@@ -188,9 +187,7 @@ def chart_distance(x: np.ndarray, y: np.ndarray) -> float:
 class ZetaSet:
     """The set ζ = target of one constant-area ellipse family, as a scan, a corrector and points."""
 
-    def __init__(
-        self, arm: FreeFloatingArm, initial: EllipseLoop, settings: SearchSettings, turn: NetTurn | None = None
-    ):
+    def __init__(self, arm: PlanarArm, initial: EllipseLoop, settings: SearchSettings, turn: NetTurn | None = None):
         self.arm, self.settings, self.turn = arm, settings, turn
         self.family = EllipseFamily(initial.start, initial.plane)
         self.start = initial.start_in_plane
@@ -425,7 +422,7 @@ def curve_points(
 class _Block:
     """ζ − target of ellipses of many sets (one plane, one arm), each row of its own set's start."""
 
-    def __init__(self, arm: FreeFloatingArm, sets: Sequence[ZetaSet]):
+    def __init__(self, arm: PlanarArm, sets: Sequence[ZetaSet]):
         self.arm, self.sets = arm, sets
         self.starts = np.array([zset.family.start for zset in sets])
         self.products = np.array([zset.product for zset in sets])
@@ -438,7 +435,7 @@ class _Block:
     def scans(self, spectrum: PlaneSpectrum | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With the plane's spectrum, ζ of
         every scan loop through every start comes from the connection's trigonometric polynomial (ζ^K,
-        :class:`~pipeline.model.plane_spectrum.LoopSpectrum`: two matrix products for the block), and
+        :class:`~pipeline.plane_tables.spectrum.LoopSpectrum`: two matrix products for the block), and
         from the model wherever ζ^K cannot tell the sign of ζ − target (|ζ^K − target| within the
         loop's bound) or where the loop may be its scan's lowest or highest. The signs, the extremes and
         the values there are the model's (one call for the block); elsewhere the values are within the
@@ -462,7 +459,7 @@ class _Block:
 
 
 def trace_scan_block(
-    arm: FreeFloatingArm, initials: Sequence[EllipseLoop], settings: SearchSettings, tables: PlaneTables | None = None
+    arm: PlanarArm, initials: Sequence[EllipseLoop], settings: SearchSettings, tables: PlaneTables | None = None
 ) -> list[ZetaCurve]:
     """:func:`trace_zeta_curve` with ``trace = "scan"`` (no angular momentum) for many initial loops in
     one plane: each start's scan, then the crossings of all of them refined together (one model call
@@ -500,7 +497,7 @@ def trace_scan_block(
 
 
 def trace_zeta_curve(
-    arm: FreeFloatingArm,
+    arm: PlanarArm,
     initial: EllipseLoop,
     settings: SearchSettings = SearchSettings(),
     seeds: Sequence[PlaneLoop] = (),

@@ -14,7 +14,7 @@ K is the least of :data:`MODES` whose tail is at most :data:`TAIL` · max|g_c|. 
 met at :data:`CHECK_POINTS` random points against the model (which also sees the aliasing).
 
 ζ of a loop through the start s, its nodes s + o_j and plane tangents t_j (j < N, the trapezoid rule
-of :func:`~pipeline.stages.ellipse_set.ellipse_zeta`), is then a trigonometric polynomial in s:
+of :func:`~pipeline.loops.ellipse_set.ellipse_zeta`), is then a trigonometric polynomial in s:
 
 .. math:: ζ^K(s) = \frac1N \sum_j g^K(s + o_j)·t_j = \sum_m e^{i m·s} \sum_c \hat g_c(m) M_c(m),
           \qquad M_c(m) = \frac1N \sum_j t_{jc}\, e^{i m·o_j}
@@ -31,8 +31,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .arm import FreeFloatingArm
-from .plane_table import plane_configurations
+from ..model.configurations import plane_configurations
+from ..model.planar import PlanarArm
 
 GRID = 128  #: samples per angle of the plane's connection (its discrete coefficients reach ±63)
 MODES = (4, 6, 8, 10, 12, 16, 20, 24)  #: the mode counts K tried, the least that meets TAIL kept (at most 24:
@@ -48,7 +48,7 @@ class PlaneSpectrum:
     """The connection (g_p, g_q) of ``arm`` on the plane ``plane`` through ``start`` (its other joints) as
     a trigonometric polynomial of K modes per angle and sign (:attr:`modes`), within :attr:`bound`."""
 
-    def __init__(self, arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int], grid: int = GRID):
+    def __init__(self, arm: PlanarArm, start: Sequence[float], plane: tuple[int, int], grid: int = GRID):
         self.plane, self.start = plane, np.asarray(start, float)
         axis = 2 * math.pi * np.arange(grid) / grid
         points = np.stack(np.meshgrid(axis, axis, indexing="ij"), -1).reshape(-1, 2)
@@ -74,7 +74,7 @@ class PlaneSpectrum:
         self.bound = np.maximum(tail + rounding, 10 * met)  #: (2,) [rad/rad], |g_c − g^K_c| at most
         self._loops: dict[bytes, LoopSpectrum] = {}
 
-    def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
+    def _exact(self, arm: PlanarArm, points: np.ndarray) -> np.ndarray:
         return arm.connection(plane_configurations(self.start, self.plane, points))[..., list(self.plane)]
 
     def _waves(self, angles: np.ndarray) -> np.ndarray:

@@ -21,8 +21,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .arm import FreeFloatingArm
-from .clearance import margin_and_gradient
+from ..model.clearance import margin_and_gradient
+from ..model.planar import PlanarArm
 
 BOUND_GRID = 256  #: grid points per angle
 SAFETY = 1.25  #: factor on the grid's bound (the closest ratio met at 400,000 random points is 1.002 without it)
@@ -31,7 +31,7 @@ SAFETY = 1.25  #: factor on the grid's bound (the closest ratio met at 400,000 r
 class MarginGradientBound:
     """G(θ_p, θ_q) ≥ |∇_pq m| on the plane ``plane`` through ``start`` (its other joints)."""
 
-    def __init__(self, arm: FreeFloatingArm, start: Sequence[float], plane: tuple[int, int], size: int = BOUND_GRID):
+    def __init__(self, arm: PlanarArm, start: Sequence[float], plane: tuple[int, int], size: int = BOUND_GRID):
         self.plane, self.size, self.h = plane, size, 2 * math.pi / size
         axis = np.arange(size) * self.h
         theta = np.broadcast_to(np.asarray(start, float), (size, size, arm.n)).copy()

@@ -21,7 +21,7 @@ band the bound allows: whether a loop encloses F = 0
 set or surely keeps clear of it, and which of its samples can be nearest to it
 (:func:`pipeline.model.clearance.path_margins`); the model decides inside the band. A loop's
 interior and samples are many scattered points, four table values each, so a table serves here where
-the connection's trigonometric polynomial (:mod:`pipeline.model.plane_spectrum`) serves the scan.
+the connection's trigonometric polynomial (:mod:`pipeline.plane_tables.spectrum`) serves the scan.
 """
 
 from __future__ import annotations
@@ -32,10 +32,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .singularity import singularity_margin
+from ..model.configurations import plane_configurations
+from ..model.singularity import singularity_margin
 
-if TYPE_CHECKING:  # the arm is only passed in: the loops' plane_configurations imports no Pinocchio
-    from .arm import FreeFloatingArm
+if TYPE_CHECKING:
+    from ..model.planar import PlanarArm
 
 TABLE_SIZE = 512  #: grid points per angle, a power of two (4 MB of corners)
 CHECK_POINTS = 4096  #: random points where the table is checked against the model
@@ -44,21 +45,13 @@ CHECK_POINTS = 4096  #: random points where the table is checked against the mod
 QUANTITIES = ("curvature", "margin")  #: F_pq [1/rad], or the singularity margin m
 
 
-def plane_configurations(start: np.ndarray, plane: tuple[int, int], points: np.ndarray) -> np.ndarray:
-    """Joint angles (..., n) [rad]: ``start`` (n,), or starts broadcasting against the points, with its
-    joints ``plane`` at plane points (..., 2)."""
-    theta = np.broadcast_to(start, points.shape[:-1] + start.shape[-1:]).copy()
-    theta[..., plane[0]], theta[..., plane[1]] = points[..., 0], points[..., 1]
-    return theta
-
-
 class PlaneTable:
     """``quantity`` (:data:`QUANTITIES`) of ``arm`` on the plane ``plane`` through ``start`` (its other
     joints), tabulated."""
 
     def __init__(
         self,
-        arm: FreeFloatingArm,
+        arm: PlanarArm,
         start: Sequence[float],
         plane: tuple[int, int],
         quantity: str = "curvature",
@@ -85,7 +78,7 @@ class PlaneTable:
         met = float(np.abs(self(points) - self._exact(arm, points)).max())
         self.bound = max(2 * rule + rounding, 10 * met)  #: in the quantity's unit
 
-    def _exact(self, arm: FreeFloatingArm, points: np.ndarray) -> np.ndarray:
+    def _exact(self, arm: PlanarArm, points: np.ndarray) -> np.ndarray:
         theta = plane_configurations(self.start, self.plane, points)
         if self.quantity == "margin":
             return singularity_margin(arm.generalized_jacobian(theta))
