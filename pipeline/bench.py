@@ -22,14 +22,29 @@ from typing import Any
 
 import numpy as np
 
-from .loops.ellipse import EllipseLoop
+from . import plane_tables
+from .loops import FAMILIES, TRACED_SETS
+from .loops.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
+from .loops.family import PlaneLoop
 from .loops.zeta import zeta_line, zeta_surface
 from .model.planar import PlanarArm
 from .model.reference import centroidal_by_pinocchio, kinematics_by_pinocchio
 from .records.base import MotionRecord
-from .settings import SearchSettings, SimulationSettings
+from .records.mcap import McapRecorder
+from .records.rerun import RerunRecorder
+from .records.transport import receive, send
+from .results.search import LoopSearchResult
+from .run.experiment import build, run_stages
+from .run.spec import load_spec, parse_spec
+from .run.stage_runs import stage_tracking
+from .settings import Conditions, SearchSettings, SimulationSettings
+from .stages import tracking as tracking_module
+from .stages.dynamics import MujocoEngine
 from .stages.search import search_loop
 from .stages.simulation import simulate_cycles
+from .sweep.batch import run_batch
+from .sweep.engine import MAX_BATCH, run_sweep
+from .sweep.task import task_arm
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -49,7 +64,7 @@ def _best(fn: Callable[[], object], repeat: int) -> float:
     return min(times)
 
 
-def _zeta_nodes(arm: PlanarArm, loop: EllipseLoop) -> int:
+def _zeta_nodes(arm: PlanarArm, loop: PlaneLoop) -> int:
     surface = zeta_surface(arm, loop, (48, 256))
     for n in (8, 12, 16, 24, 32, 48, 64, 96, 128, 256):
         if abs(zeta_line(arm, loop, n) - surface) <= 1e-12:
@@ -106,15 +121,13 @@ def _event(fn: Callable[[float, np.ndarray], float], like: Any) -> Any:
     return fn
 
 
-def refinement_rows(arm: PlanarArm, loop: EllipseLoop, repeat: int) -> dict:
+def refinement_rows(arm: PlanarArm, loop: PlaneLoop, repeat: int) -> dict:
     """The traced set's batched refinement of the scan's crossings (Anderson–Björck regula falsi, one batched model
     call per step) against scipy's elementwise root finder (``scipy.optimize.elementwise.find_root``,
     Chandrupatla's method) on the same brackets and residuals, to the same |ζ − target| tolerance."""
     from scipy.optimize.elementwise import find_root
 
-    from .loops.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
-
-    tracer = ZetaSet(arm, loop, SearchSettings(trace="scan"))
+    tracer = ZetaSet(arm, TRACED_SETS["ellipse"].member(loop), SearchSettings(trace="scan"))
     brackets = tracer.brackets(*tracer.scan())
     x0 = np.array([e[0] for e in brackets])
     dx = np.array([e[1] for e in brackets]) - x0
@@ -150,9 +163,6 @@ def tracking_floor(repeat: int) -> dict:
     it, and those calls replayed with every right-hand side and event value looked up from a first pass
     (the same values, so scipy takes the same steps, evaluates the same dense output and finds the same
     event: what remains is the integrator's floor)."""
-    from .run.experiment import build, run_stages, stage_tracking
-    from .run.spec import load_spec
-    from .stages import tracking as tracking_module
 
     res = run_stages(build(load_spec(ROOT / "experiments" / "paper.toml")), None, lambda _: None, ("maps", "search"))
     real = tracking_module.solve_ivp
@@ -220,9 +230,6 @@ def atlas_block_benchmarks(quick: bool) -> dict:
     taken in turn; the rows' largest relative difference; the block's peak of traced memory."""
     import tracemalloc
 
-    from .sweep.batch import run_batch
-    from .sweep.engine import MAX_BATCH
-
     atlas = ROOT / "experiments" / "atlas.toml"
     toml = atlas.read_text().split("[sweep]")[0].replace("../robots/", str(ROOT / "robots") + "/")
     count = 16 if quick else MAX_BATCH  # a Dask batch of the engine's (four blocks); 64 starts vary too much
@@ -267,10 +274,6 @@ def atlas_block_benchmarks(quick: bool) -> dict:
 def _plane_tables_seconds(spec_toml: str, spec_path: str) -> float:
     """The time to build a plane's tables (:mod:`pipeline.plane_tables`) afresh: a block's fixed cost."""
     import tomllib
-
-    from . import plane_tables
-    from .run.spec import parse_spec
-    from .sweep.task import task_arm
 
     spec = parse_spec(tomllib.loads(spec_toml), Path(spec_path))
     arm = task_arm(spec)
@@ -338,8 +341,6 @@ def worker_pipes(repeat: int, count: int = 100) -> dict:
     import threading
     from multiprocessing.connection import Connection
 
-    from .records.transport import receive, send
-
     record = {"t": np.arange(20000.0), "theta": np.linspace(0.0, 1.0, 60000).reshape(20000, 3)}
 
     def through(write: Callable[[Any], None], read: Callable[[], Any]) -> None:
@@ -379,8 +380,6 @@ def worker_pipes(repeat: int, count: int = 100) -> dict:
 def sweep_benchmarks(quick: bool) -> dict:
     """Sweep throughput on a local cluster with one and with two workers, and the atlas's wall time
     (64 × 64; 8 × 8 with ``quick``). In-task share: seconds inside tasks over workers × wall."""
-    from .run.spec import load_spec
-    from .sweep.engine import run_sweep
 
     out: dict = {}
     grid = 6 if quick else 16
@@ -413,11 +412,15 @@ def sweep_benchmarks(quick: bool) -> dict:
     return out
 
 
-def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
-    repeat = 2 if quick else 5
+def _ellipse(start: tuple[float, ...], plane: tuple[int, int], a: float, b: float, phi: float) -> PlaneLoop:
+    """The Eq. (8) ellipse of (a, b, φ) [rad] through ``start`` in ``plane``."""
+    return FAMILIES["ellipse"](start, plane).loop(np.array([a, b, phi]))
+
+
+def model_benchmarks(arm: PlanarArm, thetas: np.ndarray, repeat: int) -> dict:
+    """g and J_G batched against one configuration at a time and against the ODE's single path; g, J_G and F
+    against Pinocchio per configuration; the batched kinematics against Pinocchio's."""
     out: dict = {}
-    arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
-    thetas = np.random.default_rng(0).uniform(-np.pi, np.pi, (1000 if quick else 10000, 2))
     count = len(thetas)
     batched = _best(lambda: arm.connection_and_jacobian(thetas), repeat)
     one = thetas[: count // 10]
@@ -433,7 +436,6 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"the ODE right-hand sides' single-configuration path {out['model_single_path_us_per_config']:.2f} µs/config "
         f"({out['model_single_path_us_per_config'] / out['model_batched_us_per_config']:.1f}×)"
     )
-
     few = thetas[:200]
     by_pinocchio = _best(lambda: centroidal_by_pinocchio(arm, few), max(1, repeat // 2)) / len(few) * 1e6
     closed = _best(lambda: (arm.connection_and_jacobian(thetas), arm.curvature_matrix(thetas)), repeat) / count * 1e6
@@ -443,7 +445,6 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"model: g, J_G and F: Pinocchio per configuration (computeCentroidalMap and its derivatives) "
         f"{by_pinocchio:.2f} µs/config, the batched closed form {closed:.2f} µs/config ({by_pinocchio / closed:.0f}×)"
     )
-
     bases = np.random.default_rng(1).uniform(-1, 1, (count, 3))
     kin_batched = _best(lambda: arm.kinematics(thetas, bases), repeat) / count * 1e6
     kin_single = (
@@ -455,23 +456,25 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"kinematics (end effector, CoM, body poses): batched SE(2) {kin_batched:.2f} µs/sample, Pinocchio one "
         f"at a time {kin_single:.2f} µs/sample ({kin_single / kin_batched:.0f}×)"
     )
+    return out
 
-    loop = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
-    out["zeta_us_per_eval"] = _best(lambda: zeta_line(arm, loop), 20) * 1e6
-    out["zeta_nodes"] = _zeta_nodes(arm, loop)
+
+def search_benchmarks(arm: PlanarArm, loop: PlaneLoop, repeat: int) -> tuple[dict, LoopSearchResult]:
+    """ζ's cost and node count; both searches from ellipse I; the traced ζ = 0 set and its refinement. Also
+    returns Newton's root (the holonomic loop the cycle and recorder figures run)."""
+    out: dict = {
+        "zeta_us_per_eval": _best(lambda: zeta_line(arm, loop), 20) * 1e6,
+        "zeta_nodes": _zeta_nodes(arm, loop),
+    }
     print(
         f"ζ: {out['zeta_us_per_eval']:.0f} µs per evaluation (64 nodes); line and surface agree to 1e-12 "
         f"from {out['zeta_nodes']} nodes"
     )
-
-    results = {}
-    for method in ("newton", "steepest-descent"):
-        results[method] = search_loop(arm, loop, SearchSettings(method=method))
     newton, descent = SearchSettings(method="newton"), SearchSettings(method="steepest-descent")
+    first, slow = search_loop(arm, loop, newton), search_loop(arm, loop, descent)
     out["search_fast_ms"] = _best(lambda: search_loop(arm, loop, newton), repeat) * 1e3
     out["search_paper_ms"] = _best(lambda: search_loop(arm, loop, descent), max(1, repeat // 2)) * 1e3
-    out["search_fast_evals"] = results["newton"].nfev
-    out["search_paper_evals"] = results["steepest-descent"].nfev
+    out["search_fast_evals"], out["search_paper_evals"] = first.nfev, slow.nfev
     out["search_evaluation_ratio"] = out["search_paper_evals"] / out["search_fast_evals"]
     print(
         f"search from ellipse I: newton {out['search_fast_ms']:.1f} ms, {out['search_fast_evals']} evaluations; "
@@ -479,12 +482,9 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"({out['search_evaluation_ratio']:.0f}× the evaluations, "
         f"{out['search_paper_ms'] / out['search_fast_ms']:.1f}× the time)"
     )
-
-    first = results["newton"]
-    from .loops.ellipse_set import trace_zeta_curve
-
-    out["search_curve_ms"] = _best(lambda: trace_zeta_curve(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
-    curve = trace_zeta_curve(arm, loop, SearchSettings(), [first.loop])
+    tracer = TRACED_SETS["ellipse"]
+    out["search_curve_ms"] = _best(lambda: tracer.trace(arm, loop, SearchSettings(), [first.loop]), repeat) * 1e3
+    curve = tracer.trace(arm, loop, SearchSettings(), [first.loop])
     out["search_curve_points"] = len(curve.points)
     print(
         f"ζ = 0 set of the paper's ellipse family, b/a in [0.1, 10]: {out['search_curve_ms']:.0f} ms, "
@@ -497,134 +497,161 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         f"({out['refine_scipy_ms'] / out['refine_regula_falsi_ms']:.1f}×; "
         f"roots within {out['refine_max_dx']:.1e} in the chart)"
     )
+    return out, first
 
-    from .stages.dynamics import simulate_dynamic_cycles
 
-    holonomic = results["newton"].loop
-    kinematic = _best(lambda: simulate_cycles(arm, holonomic, settings=SimulationSettings(cycles=1)), repeat)
-    dynamic = _best(lambda: simulate_dynamic_cycles(arm, holonomic, (0.0, 0.0, 0.0), 1, 1.0, 100, 1e-3), 1)
-    out["cycle_kinematic_s"], out["cycle_mujoco_s"] = kinematic, dynamic
-    out["cycle_mujoco_over_kinematic"] = dynamic / kinematic
+def cycle_benchmarks(arm: PlanarArm, holonomic: PlaneLoop, repeat: int) -> dict:
+    """One 1 s cycle of the holonomic loop, kinematically and in MuJoCo under computed torque."""
+    settings = SimulationSettings(cycles=1, period=1.0, samples_per_cycle=100, timestep=1e-3)
+    kinematic = _best(lambda: simulate_cycles(arm, holonomic, settings), repeat)
+    engine = MujocoEngine.build(arm, simulation=settings, conditions=Conditions())
+    dynamic = _best(lambda: engine(holonomic, (0.0, 0.0, 0.0), 1, "bench"), 1)
+    out = {
+        "cycle_kinematic_s": kinematic,
+        "cycle_mujoco_s": dynamic,
+        "cycle_mujoco_over_kinematic": dynamic / kinematic,
+    }
     print(
         f"one 1 s cycle of the holonomic loop, 100 samples: kinematic (quadrature) {kinematic * 1e3:.1f} ms, "
         f"MuJoCo under computed torque (RK4, 1,000 steps of 1 ms) {dynamic * 1e3:.0f} ms "
         f"({out['cycle_mujoco_over_kinematic']:.0f}×)"
     )
+    return out
 
+
+def recorder_benchmarks(arm: PlanarArm, holonomic: PlaneLoop, repeat: int, tmp: Path) -> dict:
+    """Samples a second through the MCAP and the Rerun recorders (two cycles of the holonomic loop)."""
+    sim = simulate_cycles(arm, holonomic, SimulationSettings(cycles=2))
+    samples = len(sim.trajectory.t)
+
+    def mcap() -> None:
+        rec = McapRecorder(tmp / f"b{time.perf_counter_ns()}.mcap", arm.body_names)
+        rec.record(MotionRecord("bench", sim.trajectory), 0.0)
+        rec.close()
+
+    def rerun() -> None:
+        name = f"bench{time.perf_counter_ns()}"
+        rec = RerunRecorder(name, "save", tmp / f"{name}.rrd", None, urdf=arm.urdf_path, joint_names=arm.joint_names)
+        rec.record(MotionRecord("bench", sim.trajectory), 0.0)
+        rec.close()
+
+    out = {"mcap_samples_per_s": samples / _best(mcap, repeat), "rerun_samples_per_s": samples / _best(rerun, repeat)}
+    print(
+        f"recorders: MCAP {out['mcap_samples_per_s']:.0f} samples/s, Rerun {out['rerun_samples_per_s']:.0f} samples/s"
+    )
+    return out
+
+
+def tracking_benchmarks(repeat: int) -> dict:
+    """The paper's tracking stage against its integrator's floor (:func:`tracking_floor`)."""
+    floor = tracking_floor(repeat)
+    print(
+        f"tracking, the paper's C_W and circle: the stage {floor['stage']:.2f} s, its solve_ivp calls "
+        f"{floor['integration']:.2f} s ({floor['rhs_evaluations']} right-hand sides), the same calls replayed "
+        f"from a table: {floor['integrator_floor']:.2f} s (scipy's DOP853 stepping, dense output and event: "
+        f"the floor of this integrator; the stage is {floor['stage'] / floor['integrator_floor']:.1f}× it)"
+    )
+    return {"tracking_s": {k: v for k, v in floor.items() if k != "rhs_evaluations"}}
+
+
+#: the run's stage names (manifest.json) and their keys here
+_STAGE_KEYS = {
+    "maps": "maps",
+    "loop search": "loop_search",
+    "cycle simulation": "simulation",
+    "workspace tracking": "tracking",
+    "records": "records",
+}
+
+
+def paper_run_benchmarks(quick: bool, tmp: Path) -> dict:
+    """The paper's whole run as a separate process (the median of three): wall, CPU by process, peak memory,
+    each stage's seconds; and the run's imports alone."""
+    runs, cpu, stage_runs, codes, parts = [], [], [], [], []
+    for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
+        start, used = time.perf_counter(), _children_cpu()
+        cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
+        proc = subprocess.run([*cmd, "--out", str(tmp / f"paper{k}")], capture_output=True, text=True)
+        runs.append(time.perf_counter() - start)
+        cpu.append(_children_cpu() - used)  # the run's process and every worker it waited for
+        codes.append(proc.returncode)
+        manifest = json.loads((tmp / f"paper{k}" / "manifest.json").read_text())
+        stage_seconds = manifest.get("stage_seconds", {})
+        stage_runs.append({_STAGE_KEYS[key]: v for key, v in stage_seconds.items() if key in _STAGE_KEYS})
+        processes = manifest.get("cpu_seconds", {})
+        parts.append({**processes, "imports": cpu[-1] - sum(processes.values())})  # and the interpreter's start
+    failed = [c for c in codes if c != 0]
+    out: dict = {"paper_run_status": f"exit {failed[0]}" if failed else "complete"}  # complete only if every run was
+    out["paper_run_s"] = float(np.median(runs))
+    out["paper_run_s_range"] = [min(runs), max(runs)]
+    out["paper_run_cpu_s"] = float(np.median(cpu))
+    out["paper_run_cpu_parts_s"] = {key: float(np.median([p.get(key, 0.0) for p in parts])) for key in parts[0]}
+    out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import pipeline.run.runner"])
+    out["imports_s"] = time.perf_counter() - start  # the run's own imports (the recorders' are in their processes)
+    print(
+        f"paper run (separate process, median of {len(runs)}): {out['paper_run_s']:.2f} s "
+        f"({min(runs):.2f}–{max(runs):.2f}), CPU {out['paper_run_cpu_s']:.2f} s in all its processes, "
+        f"peak {out['paper_run_peak_mb']:.0f} MB ({out['paper_run_status']}); stages "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in out["stage_s"].items())
+        + f"; its imports alone, in a fresh process: {out['imports_s']:.2f} s"
+    )
+    print(
+        "paper run, CPU by process (median): "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in out["paper_run_cpu_parts_s"].items())
+        + f" (run: the run's own process from its start; imports: its imports and start before that). On "
+        f"2 cores no schedule ends before half the sum: {out['paper_run_cpu_s'] / 2:.2f} s"
+    )
+    return out
+
+
+def scaling_benchmarks(arm: PlanarArm, loop: PlaneLoop, tmp: Path) -> dict:
+    """ζ's cost by node count, and ζ and the search by the number of links of a chain."""
+    scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}
+    for n in (16, 32, 64, 128, 256):
+        scaling["zeta_nodes"][n] = _best(partial(zeta_line, arm, loop, n), 10) * 1e6
+    for n in (2, 3, 5):
+        chain = PlanarArm(_chain_urdf(n, tmp))
+        chain_loop = _ellipse(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
+        r = search_loop(chain, chain_loop)
+        scaling["links"][n] = {
+            "zeta_us": _best(partial(zeta_line, chain, chain_loop), 10) * 1e6,
+            "search_ms": _best(partial(search_loop, chain, chain_loop), 2) * 1e3,
+            "search_evals": r.nfev,
+            "search_success": r.success,
+        }
+    print("scaling, ζ µs by node count: " + ", ".join(f"{n}: {v:.0f}" for n, v in scaling["zeta_nodes"].items()))
+    print(
+        "scaling by links: "
+        + "; ".join(
+            f"{n} links: ζ {v['zeta_us']:.0f} µs, search {v['search_ms']:.1f} ms ({v['search_evals']} evals, "
+            f"{'ok' if v['search_success'] else 'failed'})"
+            for n, v in scaling["links"].items()
+        )
+    )
+    return {"scaling": scaling}
+
+
+def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
+    """Every figure of the module doc, printed as measured; written to ``json_path`` too, if given."""
+    repeat = 2 if quick else 5
+    arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
+    thetas = np.random.default_rng(0).uniform(-np.pi, np.pi, (1000 if quick else 10000, 2))
+    loop = _ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)  # ellipse I
+    out = model_benchmarks(arm, thetas, repeat)
+    searched, first = search_benchmarks(arm, loop, repeat)
+    out.update(searched)
+    out.update(cycle_benchmarks(arm, first.loop, repeat))
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        sim = simulate_cycles(arm, results["newton"].loop, settings=SimulationSettings(cycles=2))
-        from .records.mcap import McapRecorder
-        from .records.rerun import RerunRecorder
-
-        samples = len(sim.trajectory.t)
-
-        def mcap() -> None:
-            path = tmp / f"b{time.perf_counter_ns()}.mcap"
-            rec = McapRecorder(path, arm.body_names)
-            rec.record(MotionRecord("bench", sim.trajectory), 0.0)
-            rec.close()
-
-        def rerun() -> None:
-            rec = RerunRecorder(
-                f"bench{time.perf_counter_ns()}",
-                "save",
-                tmp / f"b{time.perf_counter_ns()}.rrd",
-                None,
-                arm.urdf_path,
-                arm.joint_names,
-            )
-            rec.record(MotionRecord("bench", sim.trajectory), 0.0)
-            rec.close()
-
-        out["mcap_samples_per_s"] = samples / _best(mcap, repeat)
-        out["rerun_samples_per_s"] = samples / _best(rerun, repeat)
-        print(
-            f"recorders: MCAP {out['mcap_samples_per_s']:.0f} samples/s, "
-            f"Rerun {out['rerun_samples_per_s']:.0f} samples/s"
-        )
-
+        out.update(recorder_benchmarks(arm, first.loop, repeat, tmp))
         out.update(mcap_writers(repeat))
         out.update(worker_pipes(repeat))
-        floor = tracking_floor(repeat)
-        out["tracking_s"] = {k: v for k, v in floor.items() if k != "rhs_evaluations"}
-        print(
-            f"tracking, the paper's C_W and circle: the stage {floor['stage']:.2f} s, its solve_ivp calls "
-            f"{floor['integration']:.2f} s ({floor['rhs_evaluations']} right-hand sides), the same calls replayed "
-            f"from a table: {floor['integrator_floor']:.2f} s (scipy's DOP853 stepping, dense output and event: "
-            f"the floor of this integrator; the stage is {floor['stage'] / floor['integrator_floor']:.1f}× it)"
-        )
-
-        names = {
-            "maps": "maps",
-            "loop search": "loop_search",
-            "cycle simulation": "simulation",
-            "workspace tracking": "tracking",
-            "records": "records",
-        }
-        runs, cpu, stage_runs, codes, parts = [], [], [], [], []
-        for k in range(1 if quick else 3):  # the median of three: this machine's speed wanders
-            start, used = time.perf_counter(), _children_cpu()
-            cmd = [sys.executable, "-m", "pipeline", "run", str(ROOT / "experiments" / "paper.toml")]
-            proc = subprocess.run([*cmd, "--out", str(tmp / f"paper{k}")], capture_output=True, text=True)
-            runs.append(time.perf_counter() - start)
-            cpu.append(_children_cpu() - used)  # the run's process and every worker it waited for
-            codes.append(proc.returncode)
-            manifest = json.loads((tmp / f"paper{k}" / "manifest.json").read_text())
-            stage_runs.append({names[key]: v for key, v in manifest.get("stage_seconds", {}).items() if key in names})
-            processes = manifest.get("cpu_seconds", {})
-            parts.append({**processes, "imports": cpu[-1] - sum(processes.values())})  # and the interpreter's start
-        failed = [c for c in codes if c != 0]
-        out["paper_run_status"] = f"exit {failed[0]}" if failed else "complete"  # complete only if every run was
-        out["paper_run_s"] = float(np.median(runs))
-        out["paper_run_s_range"] = [min(runs), max(runs)]
-        out["paper_run_cpu_s"] = float(np.median(cpu))
-        out["paper_run_cpu_parts_s"] = {key: float(np.median([p.get(key, 0.0) for p in parts])) for key in parts[0]}
-        out["paper_run_peak_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        out["stage_s"] = {key: float(np.median([r[key] for r in stage_runs])) for key in stage_runs[0]}
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import pipeline.run.runner"])
-        out["imports_s"] = time.perf_counter() - start  # the run's own imports (the recorders' are in their processes)
-        print(
-            f"paper run (separate process, median of {len(runs)}): {out['paper_run_s']:.2f} s "
-            f"({min(runs):.2f}–{max(runs):.2f}), CPU {out['paper_run_cpu_s']:.2f} s in all its processes, "
-            f"peak {out['paper_run_peak_mb']:.0f} MB "
-            f"({out['paper_run_status']}); stages "
-            + ", ".join(f"{k} {v:.2f} s" for k, v in out["stage_s"].items())
-            + f"; its imports alone, in a fresh process: {out['imports_s']:.2f} s"
-        )
-        print(
-            "paper run, CPU by process (median): "
-            + ", ".join(f"{k} {v:.2f} s" for k, v in out["paper_run_cpu_parts_s"].items())
-            + f" (run: the run's own process from its start; imports: its imports and start before that). On "
-            f"2 cores no schedule ends before half the sum: {out['paper_run_cpu_s'] / 2:.2f} s"
-        )
-
-        scaling: dict[str, dict] = {"zeta_nodes": {}, "links": {}}
-        for n in (16, 32, 64, 128, 256):
-            scaling["zeta_nodes"][n] = _best(partial(zeta_line, arm, loop, n), 10) * 1e6
-        for n in (2, 3, 5):
-            chain = PlanarArm(_chain_urdf(n, tmp))
-            chain_loop = EllipseLoop(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
-            z_us = _best(partial(zeta_line, chain, chain_loop), 10) * 1e6
-            r = search_loop(chain, chain_loop)
-            s_ms = _best(partial(search_loop, chain, chain_loop), 2) * 1e3
-            scaling["links"][n] = {
-                "zeta_us": z_us,
-                "search_ms": s_ms,
-                "search_evals": r.nfev,
-                "search_success": r.success,
-            }
-        out["scaling"] = scaling
-        print("scaling, ζ µs by node count: " + ", ".join(f"{n}: {v:.0f}" for n, v in scaling["zeta_nodes"].items()))
-        print(
-            "scaling by links: "
-            + "; ".join(
-                f"{n} links: ζ {v['zeta_us']:.0f} µs, search {v['search_ms']:.1f} ms ({v['search_evals']} evals, "
-                f"{'ok' if v['search_success'] else 'failed'})"
-                for n, v in scaling["links"].items()
-            )
-        )
+        out.update(tracking_benchmarks(repeat))
+        out.update(paper_run_benchmarks(quick, tmp))
+        out.update(scaling_benchmarks(arm, loop, tmp))
     out.update(atlas_block_benchmarks(quick))
     out.update(sweep_benchmarks(quick))
     if json_path is not None:

@@ -112,7 +112,7 @@ def _run(args: argparse.Namespace) -> int:
             from .run.runner import run_spec
 
             out = Path(args.out) if args.out else None
-            return run_spec(spec, out, args.rerun, args.rerun_url, figures=figures).exit_code
+            return run_spec(spec, out, rerun=args.rerun, rerun_url=args.rerun_url, figures=figures).exit_code
         finally:
             figures.close()
 

@@ -11,7 +11,8 @@ walks a parsed TOML table against it and returns the instance, or raises
   (a list of lists), and any of these ``| None``; a union of a scalar and a list
   (``str | tuple[str, ...]``, elements ``int | str``) takes the alternative the value's shape picks;
 - every number finite; bounds ``gt``, ``ge``, ``le``, ``lt`` (element by element for lists);
-- ``choices`` for strings, ``pattern`` (a full-match regular expression) for names.
+- ``choices`` for strings (a tuple, or a live registry of names: :mod:`pipeline.registry`), ``pattern``
+  (a full-match regular expression) for names.
 
 This module imports nothing of the pipeline's numerics, so validating a spec is cheap.
 """
@@ -24,6 +25,7 @@ import math
 import re
 import types
 import typing
+from collections.abc import Collection
 from typing import Any
 
 from .errors import SpecError
@@ -49,7 +51,7 @@ def key(
     ge: float | None = None,
     lt: float | None = None,
     le: float | None = None,
-    choices: tuple[str, ...] | None = None,
+    choices: Collection[str] | None = None,
     length: int | None = None,
     pattern: str | None = None,
     doc: str = "",

@@ -10,7 +10,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .registry import ENGINES, LAWS
 from .schema import key
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """What every motion of a run starts from and keeps: the base's pose, the angular momentum, and the
+    period the loop's cycles take (built once from a spec's ``[start]`` and ``simulation.period``,
+    :attr:`pipeline.run.spec.Spec.conditions`)."""
+
+    base: tuple[float, ...] = (0.0, 0.0, 0.0)  #: x0 [m], y0 [m], θ0 [rad] of the base at t = 0
+    momentum: float = 0.0  #: L0, the angular momentum about the system CoM [kg·m²/s] (linear momentum zero)
+    period: float = 1.0  #: s per cycle of the loop: with angular momentum, the timing its base turn is for
+
 
 SEARCH_METHODS = ("newton", "steepest-descent")
 SEARCH_METRICS = ("log", "radians")
@@ -87,9 +100,10 @@ class SimulationSettings:
     )
     engine: str = key(
         "kinematic",
-        choices=("kinematic", "mujoco"),
+        choices=ENGINES,
         doc="kinematic: the joints follow the loop exactly, the base from momentum conservation (integrator); "
-        "mujoco: the arm in MuJoCo under full dynamics, its joints driven by torques (pipeline.stages.dynamics)",
+        "mujoco: the arm in MuJoCo under full dynamics, its joints driven by torques (pipeline.stages.dynamics); "
+        "any engine of pipeline.registry.ENGINES",
     )
     timestep: float = key(
         1e-3, ge=1e-5, le=0.1, doc="mujoco: the RK4 step [s] (shortened so that samples fall on steps)"
@@ -121,20 +135,10 @@ class TrackingSettings:
     gain: float = key(0.0, ge=0, le=100.0, doc="proportional feedback on the end-effector error [1/s] (0: the note's)")
     law: str = key(
         "pseudoinverse",
-        choices=("pseudoinverse", "repetitive"),
+        choices=LAWS,
         doc="pseudoinverse: θ̇ = J_G⁺ẋ (the note's); repetitive: plus, in the null space of J_G, the "
         "holonomic loop's own rate, feedback toward it, and a cycle-to-cycle correction from the measured "
-        "base attitude (pipeline.motion.laws)",
-    )
-    joint_gain: float = key(20.0, ge=0, le=100.0, doc="repetitive law: feedback on θ* − θ in the null space [1/s]")
-    correct: bool = key(
-        True, doc="repetitive law: correct cycle to cycle from the measured base attitude (false: the feedback alone)"
-    )
-    correction_tolerance: float = key(
-        1e-10, gt=0, le=1e-3, doc="repetitive law: |Δθ0| per cycle, then the attitude error, to reach [rad]"
-    )
-    max_turn: float = key(
-        5e-4, gt=0, le=0.05, doc="repetitive law: the largest base turn a correcting cycle aims at [rad]"
+        "base attitude (pipeline.motion.repetitive; its keys follow); any law of pipeline.registry.LAWS",
     )
     start_offset: tuple[float, ...] | None = key(
         None,
@@ -168,3 +172,29 @@ class RobustnessSettings:
     correction_cycles: int = key(40, ge=2, le=500, doc="the most cycles the correction may take")
     tolerance: float = key(1e-10, gt=0, le=1e-4, doc="|Δθ0| per cycle, and the final attitude error, to reach [rad]")
     max_turn: float = key(0.01, gt=0, le=0.5, doc="the largest base turn a reorientation cycle may aim at [rad]")
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """``[plant]``: the arm as it really is, for the robustness stage (:mod:`pipeline.stages.robustness`); loops
+    and J_G still come from ``[robot]`` (the model)."""
+
+    urdf: str | None = key(None, doc="the true arm's URDF, relative to the spec file (or perturb the model:)")
+    mass: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's mass")
+    izz: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's izz")
+    com: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each CoM coordinate")
+    seed: int = key(0, ge=0, le=2**32 - 1, doc="seed of the perturbation draws")
+    engine: str = key(
+        "kinematic",
+        choices=ENGINES,
+        doc="kinematic: the plant's joints follow the loop exactly; mujoco: the plant in MuJoCo, its joints "
+        "driven by torques (the [simulation] timestep, controller and gains); any engine of "
+        "pipeline.registry.ENGINES",
+    )
+    joint_damping: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's viscous damping [N·m·s/rad]")
+    friction: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's Coulomb friction [N·m]")
+    torque_limit: float | None = key(None, gt=0, le=1e6, doc="mujoco: the largest torque of each joint [N·m]")
+
+    @property
+    def perturbed(self) -> bool:
+        return self.mass > 0 or self.izz > 0 or self.com > 0

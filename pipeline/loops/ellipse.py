@@ -233,6 +233,20 @@ class EllipseFamily:
         log = metric == "log"
         return _EllipseChart(np.array([math.log(a) if log else a, phi]), a * b, log)
 
+    def holds(self, loop: PlaneLoop) -> np.ndarray | None:
+        """The parameters (a, b, φ) of ``loop`` (of this start and plane) as a member of the family, or None
+        where it is none (a loop of another shape)."""
+        if loop.family != self.name:
+            return None
+        d = loop.describe()
+        return np.array([d["a"], d["b"], d["phi"]])
+
+    @staticmethod
+    def parameter_derivatives_many(params: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """:meth:`parameter_derivatives` (R, 3, ..., 2) of R ellipses' parameters (R, 3) at t (...), in one pass."""
+        a, b, phi = np.asarray(params, float).T
+        return ellipse_derivatives(a, b, phi, np.asarray(t, float))
+
 
 @dataclass(frozen=True)
 class CurvePoint:
@@ -266,7 +280,7 @@ class CurvePoint:
 
 @dataclass
 class ZetaCurve:
-    """The traced set ζ = target of one constant-area ellipse family."""
+    """The traced set ζ = target of one constant-area ellipse family (:mod:`pipeline.loops.ellipse_set`)."""
 
     target: float  #: rad
     product: float  #: a·b of every traced ellipse, rad² (area π a b)
@@ -276,10 +290,44 @@ class ZetaCurve:
     scan_phi: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: (P,) φ of the scan columns
     scan_zeta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  #: (U, P) ζ on the scan grid
     njev: int = 0  #: gradients of ζ the tracing took
+    start: tuple[float, ...] = ()  #: the configuration every traced loop passes through, rad
+    plane: tuple[int, int] = (0, 1)  #: the joints they move
+
+    family: ClassVar[str] = "ellipse"  #: the family whose set this is
 
     @property
     def points(self) -> list[CurvePoint]:
         return [p for branch in self.branches for p in branch]
+
+    def loop_of(self, point: CurvePoint) -> EllipseLoop:
+        """The loop of a traced point."""
+        return EllipseLoop(self.start, self.plane, point.a, point.b, point.phi)
+
+    def chart_point(self, loop: PlaneLoop) -> tuple[float, float] | None:
+        """(a, φ) [rad] of a loop of the family (φ in (−π, π]), where the curve's map can mark it; None for a
+        loop of another family."""
+        if not isinstance(loop, EllipseLoop):
+            return None
+        return loop.a, math.pi - (math.pi - loop.phi) % (2 * math.pi)
+
+    @property
+    def described(self) -> str:
+        """What was traced, in words."""
+        return (
+            f"traced b/a ∈ [{self.aspect[0]:g}, {self.aspect[1]:g}] and all φ at area "
+            f"{math.pi * self.product:.5g} rad²: {len(self.branches)} branches, {len(self.points)} loops"
+        )
+
+    @property
+    def unreached(self) -> str:
+        """Why no loop was traced: the family's ζ at this area does not reach the target."""
+        lo, hi = float(self.scan_zeta.min()), float(self.scan_zeta.max())
+        return (
+            f"no loop of the ellipse family reaches ζ = {self.target:g} "
+            f"rad: at area {math.pi * self.product:.5g} rad² its loops give ζ from {lo:.3g} to {hi:.3g} rad "
+            f"(b/a in [{self.aspect[0]:g}, {self.aspect[1]:g}]); choose a search.target_zeta in that "
+            "range or a larger loop"
+        )
 
     JSON: ClassVar[tuple[Entry, ...]] = (
         "target",

@@ -37,13 +37,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..model.clearance import path_margins
+from ..model.clearance import path_clearance, path_margins
 from ..model.planar import PlanarArm
 from ..plane_tables import PlaneTables
 from ..plane_tables.spectrum import PlaneSpectrum
 from ..settings import SearchSettings
 from .ellipse import CurvePoint, EllipseFamily, EllipseLoop, ZetaCurve
-from .family import TWO_PI, PlaneLoop, points_of
+from .family import BOUNDARY_SAMPLES, TWO_PI, PlaneLoop, points_of
 from .turn import NetTurn, net_zeta, net_zeta_gradient
 from .zeta import LINE_NODES, encloses_curvature_zero
 
@@ -489,7 +489,14 @@ def trace_scan_block(
     curves = []
     for zset, (u, phi, zeta), group in zip(sets, scans, points):
         curve = ZetaCurve(
-            target, zset.product, (settings.aspect[0], settings.aspect[1]), scan_u=u, scan_phi=phi, scan_zeta=zeta
+            target,
+            zset.product,
+            (settings.aspect[0], settings.aspect[1]),
+            scan_u=u,
+            scan_phi=phi,
+            scan_zeta=zeta,
+            start=zset.family.start,
+            plane=zset.family.plane,
         )
         curve.branches = [[p] for p in group]
         curves.append(curve)
@@ -515,6 +522,8 @@ def trace_zeta_curve(
         scan_u=u,
         scan_phi=phi,
         scan_zeta=zeta,
+        start=tracer.family.start,
+        plane=tracer.family.plane,
     )
     if settings.trace == "scan":
         crossings = tracer.refine_all(tracer.brackets(u, phi, zeta))
@@ -545,3 +554,85 @@ def trace_zeta_curve(
         curve.branches.append(tracer.points(xs, [index] * len(xs)))
     curve.njev = tracer.njev
     return curve
+
+
+EDGE_SLACK = 1e-6  #: the safe end keeps this much more than the margin, relative (so the polished loop keeps it)
+BISECTIONS = 12  #: halvings of the chord between the nearest safe traced loop and its unsafe neighbour
+
+
+def member(loop: PlaneLoop) -> EllipseLoop | None:
+    """The Eq. (8) ellipse family's member with ``loop``'s start, plane and signed area (a circle), or
+    None for a clockwise loop (Eq. 8's ellipses run counter-clockwise)."""
+    if isinstance(loop, EllipseLoop):
+        return loop
+    if loop.area <= 0:
+        return None
+    radius = math.sqrt(loop.area / math.pi)
+    return EllipseLoop(loop.start, loop.plane, radius, radius, 0.0)
+
+
+def safe(p: CurvePoint, settings: SearchSettings) -> bool:
+    """A traced loop that keeps the margin, inside the joint limits, around F = 0."""
+    return p.within_limits and p.encloses_curvature_zero and p.clearance >= settings.min_clearance
+
+
+def usable(p: CurvePoint) -> bool:
+    """A traced loop the later stages can run: inside the limits, around F = 0, clear of the singular set."""
+    return p.within_limits and p.encloses_curvature_zero and p.clearance > 0
+
+
+def bisect_to_safe_edge(zset: ZetaSet, good: np.ndarray, bad: np.ndarray, settings: SearchSettings) -> np.ndarray:
+    """The point (chart coordinates) of the set between a safe traced loop ``good`` and an unsafe neighbour
+    ``bad`` where the clearance crosses the minimum (:data:`BISECTIONS` halvings)."""
+    bad[1] = good[1] + math.remainder(bad[1] - good[1], 2 * math.pi)
+    for _ in range(BISECTIONS):
+        mid = zset.correct(0.5 * (good + bad))
+        if mid is None:
+            break
+        loop = zset.loop(mid[0])
+        theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)  # as the selection measures
+        keeps = path_clearance(zset.arm, theta, loop.plane) >= settings.min_clearance * (1 + EDGE_SLACK)
+        ok = zset.arm.within_limits(theta) and keeps
+        good, bad = (mid[0], bad) if ok else (good, mid[0])
+    return good
+
+
+class EllipseSet:
+    """The ellipse family's traced set as a capability the generic stages ask for
+    (:data:`pipeline.loops.TRACED_SETS`): its member for a loop, the trace, a block of traces, and the
+    nearest and safest choices on it."""
+
+    member = staticmethod(member)
+    usable = staticmethod(usable)
+    trace = staticmethod(trace_zeta_curve)
+    trace_block = staticmethod(trace_scan_block)
+
+    @staticmethod
+    def choose(
+        arm: PlanarArm, initial: EllipseLoop, curve: ZetaCurve, settings: SearchSettings, turn: NetTurn | None = None
+    ) -> tuple[ZetaSet, np.ndarray, str, str]:
+        """``settings.select``'s traced point, to polish onto the set: (the set, its chart point, the mode and
+        the message). ``nearest``: the safe traced loop nearest the initial one in (ln a, φ), moved along its
+        branch to the safe edge where an unsafe neighbour lies nearer; ``safest`` (or no safe loop): the
+        clearest usable one. The curve has usable points (the caller checks)."""
+        described = curve.described
+        points = [p for p in curve.points if usable(p)]
+        x0 = np.array([math.log(initial.a), initial.phi])
+        good = [p for p in points if safe(p, settings)]
+        zset = ZetaSet(arm, initial, settings, turn)
+        if settings.select == "safest" or not good:
+            best = max(points, key=lambda p: p.clearance)
+            return zset, best.x, settings.select, f"the safest of {described}"
+        nearest = min(good, key=lambda p: chart_distance(p.x, x0))
+        branch = curve.branches[nearest.branch]
+        k = branch.index(nearest)
+        x = nearest.x
+        for j in (k - 1, k + 1):  # an unsafe neighbour nearer the initial loop: the safe edge lies between
+            if (
+                0 <= j < len(branch)
+                and not safe(branch[j], settings)
+                and chart_distance(branch[j].x, x0) < chart_distance(nearest.x, x0)
+            ):
+                x = bisect_to_safe_edge(zset, nearest.x, branch[j].x, settings)
+        message = f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}"
+        return zset, x, "nearest", message

@@ -186,6 +186,19 @@ class FourierFamily:
         sin[:, 0] = -b * math.sin(phi), b * math.cos(phi)
         return cls(start, plane, harmonics), np.concatenate([cos.ravel(), sin.ravel()])
 
+    def holds(self, loop: PlaneLoop) -> np.ndarray | None:
+        """The parameters of ``loop`` (of this start and plane) as a member of the family, or None: a Fourier
+        loop of at most K harmonics (the others zero), or an Eq. (8) ellipse (its first harmonic)."""
+        d = loop.describe()
+        if loop.family == "ellipse":
+            return self.from_ellipse(loop.start, loop.plane, d["a"], d["b"], d["phi"], self.harmonics)[1]
+        if loop.family != self.name or len(d["cos"][0]) > self.harmonics:
+            return None
+        cos, sin = np.zeros((2, self.harmonics)), np.zeros((2, self.harmonics))
+        given = len(d["cos"][0])
+        cos[:, :given], sin[:, :given] = d["cos"], d["sin"]
+        return np.concatenate([cos.ravel(), sin.ravel()])
+
     def loop(self, p: np.ndarray) -> FourierLoop:
         half = 2 * self.harmonics
         cos, sin = np.asarray(p[:half], float).reshape(2, -1), np.asarray(p[half:], float).reshape(2, -1)

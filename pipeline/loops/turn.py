@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.planar import PlanarArm
+from ..settings import Conditions
 from .family import LoopFamily, PlaneLoop
 from .timing import timing_law
 from .zeta import LINE_NODES, zeta_gradient, zeta_line
@@ -37,6 +38,11 @@ class NetTurn:
     arm: PlanarArm
     momentum: float  #: L0, kg·m²/s
     period: float  #: T, s
+
+    @classmethod
+    def of(cls, arm: PlanarArm, conditions: Conditions) -> NetTurn | None:
+        """The dynamic part of the turn of loops run in ``conditions`` (None at zero angular momentum)."""
+        return cls(arm, conditions.momentum, conditions.period) if conditions.momentum else None
 
     @property
     def nodes_sigma(self) -> np.ndarray:

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 from ..loops.family import TWO_PI, PlaneLoop
 from ..loops.timing import timing_law, timing_law_at
 from ..model.planar import PlanarArm
+from ..settings import Conditions
 from .drive import BaseQuadrature, SpinQuadrature, converged_spectrum
 
 
@@ -41,9 +42,10 @@ class LoopImage:
     1-periodic function, known at N nodes and kept as its Fourier series (N doubled until the
     harmonics from N/4 up are below 1e-15 of the largest; those are dropped). With the timing
     law, :math:`x_d(t) = x_E(s(t/T))` and
-    :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time. With angular momentum
-    L0 (``momentum``, kg·m²/s) the base's turn also holds L0 ∫ dt/I, which depends on the time: the
-    series is then of x_E(t/T) in the time itself, and closes only where the loop's net turn is zero.
+    :math:`\dot x_d = x_E'(s)\,\dot s / T`: no model call at tracking time; the base starts at the pose
+    of ``conditions``. With angular momentum L0 (``conditions.momentum``, kg·m²/s) the base's turn also
+    holds L0 ∫ dt/I, which depends on the time: the series is then of x_E(t/T) in the time itself, and
+    closes only where the loop's net turn is zero.
     ``end_effector`` is the index of the end effector whose image this is (of the arm's several).
     """
 
@@ -51,14 +53,14 @@ class LoopImage:
         self,
         arm: PlanarArm,
         loop: PlaneLoop,
-        base0: ArrayLike,
         period: float = 1.0,
+        *,
+        conditions: Conditions = Conditions(),
         nodes: int = 64,
-        momentum: float = 0.0,
         end_effector: int = 0,
     ):
         self.period = float(period)
-        base0 = np.asarray(base0, float)
+        base0, momentum = np.asarray(conditions.base, float), conditions.momentum
         quadrature = BaseQuadrature(arm, loop)
         self.loop, self._quadrature, self._theta0 = loop, quadrature, float(base0[2])
         self.momentum = float(momentum)

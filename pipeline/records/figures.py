@@ -19,7 +19,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-from ..loops.ellipse import EllipseLoop
 from .colormap import curvature_limit
 from .figure_kinds import FIGURES
 
@@ -95,7 +94,7 @@ def _draw_loops(ax: Axes, res: StageResults) -> None:
     if search.curve is not None:
         for k, branch in enumerate(search.curve.branches):
             for p in branch[::4]:
-                ring = EllipseLoop(res.initial_loop.start, res.initial_loop.plane, p.a, p.b, p.phi)
+                ring = search.curve.loop_of(p)
                 _loop_line(
                     ax,
                     ring,
@@ -320,11 +319,10 @@ def figure_curve(res: StageResults, path: Path) -> None:
     if search.selected is not None:
         marks.append((search.selected, "*", f"selected ({mode})"))
     for loop, marker, label in marks:
-        if isinstance(loop, EllipseLoop):
-            phi = np.pi - (np.pi - loop.phi) % (2 * np.pi)
+        where = curve.chart_point(loop)
+        if where is not None:
             ax.plot(
-                loop.a,
-                phi,
+                *where,
                 marker,
                 ms=12 if marker == "*" else 8,
                 mfc="none" if marker != "*" else "tab:red",

@@ -52,7 +52,17 @@ import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
-from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
+from .base import (
+    EventRecord,
+    LoopCurves,
+    MapRecord,
+    MotionRecord,
+    Record,
+    RecordingContext,
+    ResultsRecord,
+    SearchRecord,
+    SummaryRecord,
+)
 from .colormap import curvature_rgb8
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
@@ -192,6 +202,7 @@ class McapRecorder:
         self,
         path: Path,
         body_names: Sequence[str],
+        *,
         joint_names: Sequence[str] = (),
         start_ns: int = 0,
         metadata: dict[str, str] | None = None,
@@ -224,6 +235,21 @@ class McapRecorder:
             self.writer.add_metadata("run", run)
         for name, media_type, data in attachments:
             self.attach(name, media_type, data)
+
+    @classmethod
+    def from_context(cls, context: RecordingContext) -> McapRecorder:
+        """run.mcap of a run (:class:`~pipeline.records.base.RecordingContext`)."""
+        return cls(
+            context.folder / "run.mcap",
+            context.body_names,
+            joint_names=context.joint_names,
+            start_ns=context.start_ns,
+            metadata=context.metadata,
+            attachments=context.attachments,
+            visuals=context.visuals,
+            body_parents=context.body_parents,
+            end_effector_bodies=context.end_effector_bodies,
+        )
 
     def attach(self, name: str, media_type: str, data: bytes) -> None:
         """An attachment in the file's summary (a spec, a URDF, results.json), dated at the run's start."""
@@ -529,6 +555,10 @@ class McapRecorder:
                 )
             )
         return shapes
+
+    @record.register
+    def _(self, item: ResultsRecord, t0: float) -> None:
+        self.attach("results.json", "application/json", item.document)  # the results as they stand: this run's status
 
     @record.register
     def _(self, item: SummaryRecord, t0: float) -> None:

@@ -20,6 +20,7 @@ process be gone), so that no recorder outlives its run.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import os
 import pickle
@@ -39,7 +40,8 @@ CLOSE_TIMEOUT = 180.0  #: seconds a recorder process may take to finish its file
 
 class RemoteRecorder:
     """A :class:`~pipeline.records.base.Recorder` built as ``factory(*args, **kwargs)`` in a child
-    process; ``factory`` names a recorder class as ``"module:Class"``. ``name`` (the file it writes)
+    process; ``factory`` names what builds it as ``"module:attribute"`` (a class, or ``Class.from_context``).
+    ``name`` (the file it writes)
     is what a message about a child that died names."""
 
     def __init__(self, name: str, factory: str, *args: Any, **kwargs: Any):
@@ -167,7 +169,8 @@ def serve(calls: IO[bytes], replies: IO[bytes]) -> Any:
             if message[0] == "build":
                 _, factory, args, kwargs = message
                 module, name = factory.split(":")
-                recorder = getattr(importlib.import_module(module), name)(*args, **kwargs)
+                build: Any = functools.reduce(getattr, name.split("."), importlib.import_module(module))
+                recorder = build(*args, **kwargs)
             else:
                 _, method, args = message
                 getattr(recorder, method)(*args)

@@ -40,7 +40,17 @@ import rerun.urdf as rru
 
 from ..errors import PipelineError
 from ..results.trajectory import Trajectory
-from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
+from .base import (
+    EventRecord,
+    LoopCurves,
+    MapRecord,
+    MotionRecord,
+    Record,
+    RecordingContext,
+    ResultsRecord,
+    SearchRecord,
+    SummaryRecord,
+)
 from .colormap import curvature_limit, curvature_rgb8
 from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
 
@@ -132,6 +142,7 @@ class RerunRecorder:
         mode: str,
         rrd_path: Path | None,
         url: str | None,
+        *,
         urdf: Path,
         joint_names: Sequence[str],
         flush_timeout: float = FLUSH_TIMEOUT,
@@ -153,6 +164,19 @@ class RerunRecorder:
         #: (stage, plot) → the lowest and highest values of its series, and how many series it has
         self.extents: dict[tuple[str, str], tuple[float, float, int]] = {}
         self.rec.send_blueprint(self._blueprint([]))
+
+    @classmethod
+    def from_context(cls, context: RecordingContext) -> RerunRecorder:
+        """run.rrd of a run, and its stream (:class:`~pipeline.records.base.RecordingContext`)."""
+        return cls(
+            context.run_id,
+            context.rerun,
+            context.folder / "run.rrd",
+            context.rerun_url,
+            urdf=context.urdf,
+            joint_names=context.joint_names,
+            flush_timeout=context.flush_timeout,
+        )
 
     def _blueprint(self, stages: list[str]) -> rrb.Blueprint:
         """One tab per task: the overview (what ran, its headline numbers, the events), the loop search
@@ -358,6 +382,10 @@ class RerunRecorder:
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
         self._event(t0 + item.at, item.text, item.level)
+
+    @record.register
+    def _(self, item: ResultsRecord, t0: float) -> None:
+        pass  # results.json is a file of the run directory; the viewer shows the overview
 
     @record.register
     def _(self, item: SummaryRecord, t0: float) -> None:

@@ -46,9 +46,8 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         # a name of our own: the attachment's name is the file's to say, and may be a path anywhere
         urdf_path = Path(folder) / URDF_NAME
         urdf_path.write_bytes(urdf)
-        recorder = RerunRecorder(
-            run.metadata.get("run_id", Path(run_dir).name), mode, rrd, url, urdf_path, run.joint_names
-        )
+        run_id = run.metadata.get("run_id", Path(run_dir).name)
+        recorder = RerunRecorder(run_id, mode, rrd, url, urdf=urdf_path, joint_names=run.joint_names)
         done = False
         try:
             for t0, item in run.items:

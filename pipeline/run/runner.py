@@ -18,17 +18,20 @@ import subprocess
 import sys
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted
 from ..records import sinks
-from ..records.base import Recorder
+from ..records.base import Recorder, RecordingContext, ResultsRecord
 from ..records.figure_worker import FigureWorker
 from ..records.remote import RemoteRecorder
+from ..records.report import write_report
 from ..records.results_json import check_finite, results_dict, write_results
+from ..records.visuals import urdf_visuals
+from ..registry import RECORDERS
 from .experiment import ExperimentResult, build, run_stages
 from .out_paths import out_taken
 from .signals import signals_deferred, signals_end_the_run
@@ -108,192 +111,270 @@ def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
+#: the recorders a run has by default (:data:`~pipeline.registry.RECORDERS`); ``rerun`` only where a Rerun mode is on
+DEFAULT_RECORDERS = ("mcap", "rerun")
+
+#: a recorder of a run: a name of :data:`~pipeline.registry.RECORDERS` (built in a process of its own), or a
+#: factory ``context -> Recorder`` called in the run's process
+RecorderChoice = str | Callable[[RecordingContext], Recorder]
+
+
 def run_spec(
     spec: Spec,
     out: Path | None = None,
+    *,
     rerun: str = "save",
     rerun_url: str | None = None,
     progress: Callable[[str], None] = print,
     logs: Path = Path("logs"),
     figures: FigureWorker | None = None,
+    recorders: Sequence[RecorderChoice] = DEFAULT_RECORDERS,
 ) -> RunOutcome:
     """Run every stage of ``spec`` and record it. Never raises for a failed stage: see ``status``.
 
     ``figures``: the worker that draws the figures (one is started here if not given; it is closed
-    before this returns)."""
+    before this returns). ``recorders``: names of :data:`~pipeline.registry.RECORDERS` (each in a process of
+    its own; ``rerun`` is left out with ``rerun = "off"``) and factories of recorders in this process, each
+    given the run's :class:`~pipeline.records.base.RecordingContext`."""
     if rerun not in RERUN_MODES:
         raise PipelineError(f"--rerun must be one of {', '.join(RERUN_MODES)} (got '{rerun}')")
+    unknown = [r for r in recorders if isinstance(r, str) and r not in RECORDERS]
+    if unknown:
+        raise PipelineError(f"no recorder named {unknown[0]!r} (known: {', '.join(RECORDERS)})")
     sinks.check_destination(rerun, rerun_url)  # an unreachable server is bad input, like a bad spec
     check_room(Path(out) if out is not None else logs)  # a file-size limit or a disk that cannot hold any records
     res = build(spec)  # bad URDF or spec-vs-arm mismatch: before any directory is made
-    start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
-    cpu_start = time.process_time()
-    status, error, code = "failed", None, EXIT_FAILED_RUN
-    recorders: list[Recorder] = []
-    timeline: Timeline | None = None
-    overview: list[str] = []  #: what ran and its headline numbers, line by line (the records' overview)
-    mcap: RemoteRecorder | None = None
-    rerun_recorder: RemoteRecorder | None = None
-    run_dir: Path | None = None
-    manifest: dict = {}
-    received: list[int] = []
-    own_figures: FigureWorker | None = None  #: a worker this call started (and so closes)
+    run = _Run(spec, res, progress)
     with signals_end_the_run():
+        run.execute(out, logs, rerun, rerun_url, figures, recorders)
+    run.finish()
+    if run.received:
+        progress(f"({', '.join(signal.Signals(s).name for s in run.received)} arrived while the records were finished)")
+    assert run.run_dir is not None
+    progress(f"{run.status}: {run.run_dir}" + (f" — {run.error}" if run.error else ""))
+    return RunOutcome(run.run_dir, run.status, run.error, res, run.doc, run.code)
+
+
+class _Run:
+    """One run of a spec: its directory, its recorders and figures, its stages, and how it ends."""
+
+    def __init__(self, spec: Spec, res: ExperimentResult, progress: Callable[[str], None]):
+        self.spec, self.res, self.progress = spec, res, progress
+        self.start_ns = time.time_ns()  #: where the recorded timeline's t = 0 lies
+        self.cpu_start = time.process_time()
+        self.status, self.code = "failed", EXIT_FAILED_RUN
+        self.error: str | None = None
+        self.recorders: list[Recorder] = []
+        self.remote: dict[str, RemoteRecorder] = {}  #: the recorders in processes of their own, by name
+        self.timeline: Timeline | None = None
+        self.overview: list[str] = []  #: what ran and its headline numbers, line by line (the records' overview)
+        self.run_dir: Path | None = None
+        self.manifest: dict = {}
+        self.received: list[int] = []
+        self.figures: FigureWorker | None = None
+        self.own_figures: FigureWorker | None = None  #: a worker this run started (and so closes)
+        self.doc: dict = {}
+
+    def execute(
+        self,
+        out: Path | None,
+        logs: Path,
+        rerun: str,
+        rerun_url: str | None,
+        figures: FigureWorker | None,
+        recorders: Sequence[RecorderChoice],
+    ) -> None:
+        """Make the run directory, start the recorders and the figures, run the stages; how it ends is in
+        :attr:`status`, :attr:`error` and :attr:`code` (never raised once the directory exists)."""
         try:
-            with signals_deferred(received):  # the directory and its first files, or nothing
-                run_dir, run_id = new_run_dir(spec, out, logs)
-                progress(f"run {run_id}: {spec.name} → {run_dir}")
-                (run_dir / "spec.toml").write_text(spec.as_run())
-                manifest = _manifest(spec, run_id, _now())
-                (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-                write_results(run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
-            if received:  # a signal while the run directory was made: the run ends here, its records say so
-                raise RunInterrupted(received.pop(0))
-            if res.plant is not None and spec.plant.perturbed:
-                shutil.copyfile(res.plant.urdf_path, run_dir / "plant.urdf")  # the plant the run was judged on
+            self.open(out, logs)
             if figures is None:
-                figures = own_figures = FigureWorker()
-            figures.folder = run_dir / "figures"
-            from ..records.visuals import urdf_visuals
-
-            attachments = [
-                ("spec.toml", "application/toml", (run_dir / "spec.toml").read_bytes()),
-                (spec.urdf.name, "application/xml", spec.urdf.read_bytes()),
-            ]
-            if res.plant is not None:
-                attachments.append(("plant.urdf", "application/xml", res.plant.urdf_path.read_bytes()))
-            mcap = RemoteRecorder(  # each recorder in a process of its own, fed as the stages end
-                "run.mcap",
-                "pipeline.records.mcap:McapRecorder",
-                run_dir / "run.mcap",
-                res.arm.body_names,
-                res.arm.joint_names,
-                start_ns,
-                {
-                    "run_id": run_id,
-                    "experiment": spec.name,
-                    "started": manifest["started"],
-                    "git_commit": manifest["git_commit"] or "",
-                    "python": manifest["python"],
-                    **{f"package.{k}": v or "" for k, v in manifest["packages"].items()},
-                },
-                attachments,
-                urdf_visuals(spec.urdf, res.arm.body_names),
-                res.arm.body_parents,
-                res.arm.end_effector_bodies,
-            )
-            recorders.append(mcap)
-            if rerun != "off":
-                rerun_recorder = RemoteRecorder(
-                    "run.rrd" if rerun == "save" else "run.rrd and the Rerun stream",
-                    "pipeline.records.rerun:RerunRecorder",
-                    run_id,
-                    rerun,
-                    run_dir / "run.rrd",
-                    rerun_url,
-                    spec.urdf,
-                    res.arm.joint_names,
-                    sinks.FLUSH_TIMEOUT,
-                )
-                recorders.append(rerun_recorder)
-            timeline = Timeline(recorders)
-            worker = figures
-            overview.append(_headline(res))
-            timeline.summary(overview)
-
-            def after_stage(result: object) -> None:
-                worker.update(res.snapshot())  # every figure whose stages are final, drawn while the stage is recorded
-                timeline(result)
-
-            def stage_line(line: str) -> None:
-                progress(line)
-                overview.append(line.split("] ", 1)[-1])  # "[k/n] stage: …" without its counter
-                timeline.summary(overview)
-
-            run_stages(res, after_stage, stage_line)
-            status, code = "complete", EXIT_COMPLETE
+                figures = self.own_figures = FigureWorker()
+            self.figures = figures
+            figures.folder = self.folder / "figures"
+            self.start_recorders(self.context(rerun, rerun_url), recorders, rerun)
+            self.stages()
+            self.status, self.code = "complete", EXIT_COMPLETE
         except RunInterrupted as exc:
-            if run_dir is None:
+            if self.run_dir is None:
                 raise
-            status, error, code = "interrupted", _interrupted(exc.signum), exc.exit_code
+            self.status, self.error, self.code = "interrupted", _interrupted(exc.signum), exc.exit_code
         except KeyboardInterrupt:
-            if run_dir is None:
+            if self.run_dir is None:
                 raise
-            status, error, code = "interrupted", _interrupted(signal.SIGINT), EXIT_INTERRUPTED
+            self.status, self.error, self.code = "interrupted", _interrupted(signal.SIGINT), EXIT_INTERRUPTED
         except PipelineError as exc:
-            if run_dir is None:
+            if self.run_dir is None:
                 raise  # a taken --out: bad input, and no run
-            error = str(exc)  # inside a run every error fails the run (exit 1)
+            self.error = str(exc)  # inside a run every error fails the run (exit 1)
         except OSError as exc:
-            if run_dir is None:
+            if self.run_dir is None:
                 raise PipelineError(f"the run directory could not be made: {write_error(exc)}") from None
-            error = write_error(exc)
+            self.error = write_error(exc)
         except Exception as exc:  # an unexpected failure must still leave a failed, finished run
-            if run_dir is None:
+            if self.run_dir is None:
                 raise
-            error = f"{type(exc).__name__}: {exc}"
-    assert run_dir is not None
-    finishing = time.perf_counter()
+            self.error = f"{type(exc).__name__}: {exc}"
 
-    def failed(message: str) -> None:
-        nonlocal status, code, error
-        error = error or message
-        status, code = ("failed", EXIT_FAILED_RUN) if status == "complete" else (status, code)
+    @property
+    def folder(self) -> Path:
+        assert self.run_dir is not None
+        return self.run_dir
 
-    with signals_deferred(received):  # the records are finished whatever arrives now
-        if timeline is not None and (status != "complete" or error):
+    def open(self, out: Path | None, logs: Path) -> None:
+        """The run directory and its first files (spec.toml, manifest.json, results.json ``running``), or
+        nothing: a signal meanwhile ends the run once they are there."""
+        spec, res = self.spec, self.res
+        with signals_deferred(self.received):
+            self.run_dir, run_id = new_run_dir(spec, out, logs)
+            self.progress(f"run {run_id}: {spec.name} → {self.run_dir}")
+            (self.run_dir / "spec.toml").write_text(spec.as_run())
+            self.manifest = _manifest(spec, run_id, _now())
+            (self.run_dir / "manifest.json").write_text(json.dumps(self.manifest, indent=2) + "\n")
+            write_results(self.run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
+        if self.received:  # a signal while the run directory was made: the run ends here, its records say so
+            raise RunInterrupted(self.received.pop(0))
+        if res.plant is not None and spec.plant.perturbed:
+            shutil.copyfile(res.plant.urdf_path, self.run_dir / "plant.urdf")  # the plant the run was judged on
+
+    def context(self, rerun: str, rerun_url: str | None) -> RecordingContext:
+        """What the run's recorders are built from."""
+        spec, arm, manifest = self.spec, self.res.arm, self.manifest
+        attachments = [
+            ("spec.toml", "application/toml", (self.folder / "spec.toml").read_bytes()),
+            (spec.urdf.name, "application/xml", spec.urdf.read_bytes()),
+        ]
+        if self.res.plant is not None:
+            attachments.append(("plant.urdf", "application/xml", self.res.plant.urdf_path.read_bytes()))
+        metadata = {
+            "run_id": manifest["run_id"],
+            "experiment": spec.name,
+            "started": manifest["started"],
+            "git_commit": manifest["git_commit"] or "",
+            "python": manifest["python"],
+            **{f"package.{k}": v or "" for k, v in manifest["packages"].items()},
+        }
+        return RecordingContext(
+            folder=self.folder,
+            run_id=manifest["run_id"],
+            start_ns=self.start_ns,
+            urdf=spec.urdf,
+            body_names=arm.body_names,
+            joint_names=arm.joint_names,
+            body_parents=arm.body_parents,
+            end_effector_bodies=arm.end_effector_bodies,
+            visuals=urdf_visuals(spec.urdf, arm.body_names),
+            metadata=metadata,
+            attachments=tuple(attachments),
+            rerun=rerun,
+            rerun_url=rerun_url,
+            flush_timeout=sinks.FLUSH_TIMEOUT,
+        )
+
+    def start_recorders(self, context: RecordingContext, chosen: Sequence[RecorderChoice], rerun: str) -> None:
+        """Each recorder: a registry's in a process of its own, fed as the stages end; a factory's here."""
+        for choice in chosen:
+            if isinstance(choice, str):
+                if choice == "rerun" and rerun == "off":
+                    continue
+                path = RECORDERS.path(choice)  # an object registered at run time: imported by its module's name
+                factory = path or f"{RECORDERS[choice].__module__}:{RECORDERS[choice].__qualname__}"
+                label = RECORDERS.about(choice) or f"the records of recorder {choice!r}"
+                recorder = RemoteRecorder(label, f"{factory}.from_context", context)
+                self.remote[choice] = recorder
+                self.recorders.append(recorder)
+            else:
+                self.recorders.append(choice(context))
+        self.timeline = Timeline(self.recorders)
+        self.overview.append(_headline(self.res))
+        self.timeline.summary(self.overview)
+
+    def stages(self) -> None:
+        """Every stage in order, each result recorded and its figures drawn as it ends."""
+        res, timeline, worker = self.res, self.timeline, self.figures
+        assert timeline is not None and worker is not None
+
+        def after_stage(result: object) -> None:
+            worker.update(res.snapshot())  # every figure whose stages are final, drawn while the stage is recorded
+            timeline(result)
+
+        def stage_line(line: str) -> None:
+            self.progress(line)
+            self.overview.append(line.split("] ", 1)[-1])  # "[k/n] stage: …" without its counter
+            timeline.summary(self.overview)
+
+        run_stages(res, after_stage, stage_line)
+
+    def failed(self, message: str) -> None:
+        """A failure while the records are finished: the run fails (unless it ended otherwise already)."""
+        self.error = self.error or message
+        if self.status == "complete":
+            self.status, self.code = "failed", EXIT_FAILED_RUN
+
+    def finish(self) -> None:
+        """Finish every record whatever arrives now: the recorders, the figures, results.json, report.md and
+        manifest.json, each failure said in the run's error."""
+        finishing = time.perf_counter()
+        with signals_deferred(self.received):
+            self.close_recorders()
+            drawn = self.close_figures()
+            self.res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
+            self.write_documents(drawn)
+
+    def close_recorders(self) -> None:
+        if self.timeline is not None and (self.status != "complete" or self.error):
             with contextlib.suppress(Exception):  # the overview says how the run ended, if it can
-                timeline.summary([*overview, f"{'failed' if status == 'failed' else status}: {error}"])
-        for r in recorders:
+                word = "failed" if self.status == "failed" else self.status
+                self.timeline.summary([*self.overview, f"{word}: {self.error}"])
+        for r in self.recorders:
             try:
-                try:
-                    if r is mcap:  # the results as they stand, inside the file: its status is this run's
-                        results = json.dumps(res.results(status, error)).encode()
-                        mcap.call("attach", "results.json", "application/json", results)
+                try:  # the results as they stand, inside the files that keep them: its status is this run's
+                    r.record(ResultsRecord(json.dumps(self.res.results(self.status, self.error)).encode()), 0.0)
                 finally:
                     r.close()
             except Exception as exc:
-                failed(write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}")
-        from ..records.report import write_report
+                self.failed(write_error(exc) if isinstance(exc, OSError) else f"closing {type(r).__name__}: {exc}")
 
-        drawn: list[Path] = []
-        if figures is not None:
-            try:
-                drawn = figures.finish(res.snapshot())
-            except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
-                failed(f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}")
-        res.durations["records"] = time.perf_counter() - finishing  # closing the files, figures, report
+    def close_figures(self) -> list[Path]:
+        if self.figures is None:
+            return []
+        try:
+            return self.figures.finish(self.res.snapshot())
+        except Exception as exc:  # a full disk, an unwritable folder: the run's numbers still get written
+            self.failed(f"figures: {write_error(exc) if isinstance(exc, OSError) else exc}")
+            return []
+
+    def write_documents(self, drawn: list[Path]) -> None:
+        """results.json, report.md and manifest.json, the CPU of every process that ended."""
+        res, run_dir = self.res, self.folder
         processes = {
-            "run": time.process_time() - cpu_start,  # this process, from the run's start
-            "figures": figures.cpu_s if figures is not None else None,
-            "mcap": mcap.cpu_s if mcap else None,
-            "rerun": rerun_recorder.cpu_s if rerun_recorder else None,
+            "run": time.process_time() - self.cpu_start,  # this process, from the run's start
+            "figures": self.figures.cpu_s if self.figures is not None else None,
+            **{name: recorder.cpu_s for name, recorder in self.remote.items()},
         }
         cpu = {k: v for k, v in processes.items() if v is not None}  # the workers that ended
         try:
-            doc = res.results(status, error)
+            doc = res.results(self.status, self.error)
             check_finite(doc)
         except Exception as exc:  # numbers that cannot be written are a failed run, said as such
-            failed(f"results: {exc}")
-            doc = results_dict(status, error, spec.name)
+            self.failed(f"results: {exc}")
+            doc = results_dict(self.status, self.error, self.spec.name)
         for name, write in (
             ("report.md", lambda: write_report(run_dir / "report.md", doc, drawn)),
-            ("manifest.json", lambda: _write_manifest(run_dir, manifest, status, res.durations, cpu)),
+            ("manifest.json", lambda: _write_manifest(run_dir, self.manifest, self.status, res.durations, cpu)),
         ):
             try:
                 write()
             except Exception as exc:
-                failed(f"{name}: {write_error(exc) if isinstance(exc, OSError) else f'{type(exc).__name__}: {exc}'}")
-                doc.update(status=status, error=error)
-        if own_figures is not None:
-            own_figures.close()
-        doc = _finish_results(run_dir / "results.json", doc, spec.name)
-        status, error = doc["status"], doc["error"]
-        code = code if status != "failed" or code != EXIT_COMPLETE else EXIT_FAILED_RUN
-    if received:
-        progress(f"({', '.join(signal.Signals(s).name for s in received)} arrived while the records were finished)")
-    progress(f"{status}: {run_dir}" + (f" — {error}" if error else ""))
-    return RunOutcome(run_dir, status, error, res, doc, code)
+                self.failed(
+                    f"{name}: {write_error(exc) if isinstance(exc, OSError) else f'{type(exc).__name__}: {exc}'}"
+                )
+                doc.update(status=self.status, error=self.error)
+        if self.own_figures is not None:
+            self.own_figures.close()
+        self.doc = _finish_results(run_dir / "results.json", doc, self.spec.name)
+        self.status, self.error = self.doc["status"], self.doc["error"]
+        self.code = self.code if self.status != "failed" or self.code != EXIT_COMPLETE else EXIT_FAILED_RUN
 
 
 def _write_manifest(run_dir: Path, manifest: dict, status: str, durations: dict, cpu: dict) -> None:

@@ -23,6 +23,7 @@ from typing import Any
 from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
+from ..registry import LAWS
 from ..schema import (
     ANGLE_BOUND,
     MOMENTUM_BOUND,
@@ -34,7 +35,15 @@ from ..schema import (
     parse_table,
     table_keys,
 )
-from ..settings import MapSettings, RobustnessSettings, SearchSettings, SimulationSettings, TrackingSettings
+from ..settings import (
+    Conditions,
+    MapSettings,
+    PlantSettings,
+    RobustnessSettings,
+    SearchSettings,
+    SimulationSettings,
+    TrackingSettings,
+)
 from .sweep_plan import SweepPlan, numeric_keys, parse_sweep
 
 
@@ -90,7 +99,7 @@ class StartTable:
 class LoopTable:
     """``[loop]``: the initial loop; the family's own keys sit in the same table."""
 
-    family: str = key("ellipse", choices=tuple(FAMILIES), doc="the loop family (its keys follow)")
+    family: str = key("ellipse", choices=FAMILIES, doc="the loop family (its keys follow)")
     plane: tuple[int | str, ...] = key(
         (1, 2), length=2, ge=1, le=1000, doc="the two joints the loop moves: 1-based indices or joint names"
     )
@@ -114,30 +123,6 @@ class ReferenceTable:
         return (self.a, self.b, self.phi)
 
 
-@dataclass(frozen=True)
-class PlantTable:
-    """``[plant]``: the arm as it really is; loops and J_G still come from ``[robot]`` (the model)."""
-
-    urdf: str | None = key(None, doc="the true arm's URDF, relative to the spec file (or perturb the model:)")
-    mass: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's mass")
-    izz: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's izz")
-    com: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each CoM coordinate")
-    seed: int = key(0, ge=0, le=2**32 - 1, doc="seed of the perturbation draws")
-    engine: str = key(
-        "kinematic",
-        choices=("kinematic", "mujoco"),
-        doc="kinematic: the plant's joints follow the loop exactly; mujoco: the plant in MuJoCo, its joints "
-        "driven by torques (the [simulation] timestep, controller and gains)",
-    )
-    joint_damping: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's viscous damping [N·m·s/rad]")
-    friction: float = key(0.0, ge=0, le=1e4, doc="mujoco: each joint's Coulomb friction [N·m]")
-    torque_limit: float | None = key(None, gt=0, le=1e6, doc="mujoco: the largest torque of each joint [N·m]")
-
-    @property
-    def perturbed(self) -> bool:
-        return self.mass > 0 or self.izz > 0 or self.com > 0
-
-
 #: every section a spec may have, and the dataclass of its table
 SECTIONS: dict[str, type] = {
     "experiment": ExperimentTable,
@@ -149,7 +134,7 @@ SECTIONS: dict[str, type] = {
     "simulation": SimulationSettings,
     "tracking": TrackingSettings,
     "reference": ReferenceTable,
-    "plant": PlantTable,
+    "plant": PlantSettings,
     "robustness": RobustnessSettings,
 }
 REQUIRED_SECTIONS = ("experiment", "robot", "start", "loop")
@@ -174,8 +159,9 @@ class Spec:
     maps: MapSettings
     simulation: SimulationSettings
     tracking: TrackingSettings
+    law_table: Any  #: the tracking law's own table (None for a law without keys)
     reference: ReferenceTable
-    plant: PlantTable
+    plant: PlantSettings
     robustness: RobustnessSettings
     sweep: SweepPlan | None = None  #: ``[sweep]``: for ``python -m pipeline sweep``; ``run`` runs the base spec
 
@@ -195,6 +181,11 @@ class Spec:
     @property
     def theta(self) -> tuple[float, ...]:
         return self.start.theta
+
+    @functools.cached_property
+    def conditions(self) -> Conditions:
+        """What every motion starts from and keeps: ``start.base``, ``start.momentum``, ``simulation.period``."""
+        return Conditions(self.start.base, self.start.momentum, self.simulation.period)
 
     @property
     def base(self) -> tuple[float, ...]:
@@ -297,7 +288,7 @@ def parse_spec(data: dict, path: Path) -> Spec:
     if "sweep" not in data:
         return spec
     try:
-        known = numeric_keys(SECTIONS, {name: family.Table for name, family in FAMILIES.items()})
+        known = numeric_keys(SECTIONS, own_tables())
         spec = dataclasses.replace(spec, sweep=parse_sweep(data["sweep"], known))
         spec.tasks()  # every task's spec is valid, before any work
     except SpecError as exc:
@@ -305,7 +296,7 @@ def parse_spec(data: dict, path: Path) -> Spec:
     return spec
 
 
-_TABLES = (*SECTIONS, "family_table")  #: the fields of a spec that hold section tables
+_TABLES = (*SECTIONS, "family_table", "law_table")  #: the fields of a spec that hold section tables
 
 
 def _parse_tables(data: dict, path: Path, sections: Iterable[str]) -> dict[str, Any]:
@@ -314,7 +305,9 @@ def _parse_tables(data: dict, path: Path, sections: Iterable[str]) -> dict[str, 
     tables: dict[str, Any] = {}
     try:
         for section in sections:  # the loop's last, as its checks read no other section
-            if section != "loop":
+            if section == "tracking":
+                tables["tracking"], tables["law_table"] = _tracking_tables(data.get("tracking", {}))
+            elif section != "loop":
                 tables[section] = parse_table(SECTIONS[section], data.get(section, {}), section)
         if "loop" in sections:
             raw_loop = data["loop"]
@@ -333,6 +326,26 @@ def _parse_tables(data: dict, path: Path, sections: Iterable[str]) -> dict[str, 
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
     return tables
+
+
+def own_tables() -> list[tuple[str, type]]:
+    """The tables of their own that sit in a section: each loop family's in ``[loop]``, each tracking law's
+    in ``[tracking]``."""
+    laws = [getattr(LAWS[name], "Table", None) for name in LAWS]
+    return [("loop", family.Table) for family in FAMILIES.values()] + [("tracking", t) for t in laws if t is not None]
+
+
+def _tracking_tables(raw: Any) -> tuple[TrackingSettings, Any]:
+    """``[tracking]``: its keys, and the tracking law's own (:data:`~pipeline.registry.LAWS`; the law's
+    ``Table``, None for a law without keys), each checked on its own."""
+    name = raw.get("law", "pseudoinverse") if isinstance(raw, dict) else None
+    law = LAWS[name] if isinstance(name, str) and name in LAWS else None
+    table = getattr(law, "Table", None)
+    own = table_keys(table) if table is not None else ()
+    settings = parse_table(TrackingSettings, raw, "tracking", ignore=own)  # names an unknown law
+    if table is None:
+        return settings, None
+    return settings, parse_table(table, {k: v for k, v in raw.items() if k in own}, "tracking")
 
 
 def _assemble(data: dict, path: Path, tables: dict[str, Any]) -> Spec:
@@ -491,4 +504,9 @@ def describe_keys() -> str:
         if section == "loop":
             for name, family in FAMILIES.items():
                 lines += [f'  # family = "{name}":'] + ["  " + line for line in describe_table(family.Table, "loop")]
+        if section == "tracking":
+            for name in LAWS:
+                table = getattr(LAWS[name], "Table", None)
+                if table is not None:
+                    lines += [f'  # law = "{name}":'] + ["  " + line for line in describe_table(table, "tracking")]
     return "\n".join(lines)

@@ -96,10 +96,12 @@ class SweepPlan:
         return list(self.columns(0))
 
 
-def numeric_keys(sections: dict[str, type], family_tables: dict[str, type]) -> dict[str, Any]:
-    """Every spec key a sweep may vary, with its type: numbers and vectors of numbers."""
+def numeric_keys(sections: dict[str, type], own_tables: list[tuple[str, type]]) -> dict[str, Any]:
+    """Every spec key a sweep may vary, with its type: numbers and vectors of numbers, of the sections'
+    tables and of the tables of their own that sit in a section ((section, table): a loop family's, a
+    tracking law's)."""
     out: dict[str, Any] = {}
-    tables = [(s, cls) for s, cls in sections.items()] + [("loop", cls) for cls in family_tables.values()]
+    tables = [(s, cls) for s, cls in sections.items()] + list(own_tables)
     for section, cls in tables:
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):

@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from ..loops.ellipse import EllipseLoop
 from ..records.base import (
     EventRecord,
     LoopCurves,
@@ -63,7 +62,7 @@ def _(result: SearchStage) -> list[Record]:
     if result.curve is not None:  # every fifth traced loop, to show the set without hiding the map
         for branch in result.curve.branches:
             for p in branch[::5]:
-                points = EllipseLoop(result.loop.start, result.loop.plane, p.a, p.b, p.phi).plane_points(RING)
+                points = result.curve.loop_of(p).plane_points(RING)
                 traced.append((points, p.clearance))
     events = [
         EventRecord(f"loop search ({r.method}): {r.message}", "Info" if r.success else "Warning")

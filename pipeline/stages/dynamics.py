@@ -31,6 +31,7 @@ from ..model.mjcf import mjcf_xml
 from ..model.planar import PlanarArm
 from ..motion.drive import LoopDrive, spin_twist
 from ..motion.trajectory import sample_trajectory
+from ..settings import Conditions, PlantSettings, SimulationSettings
 from .simulation import CycleSimulationResult, cycles_of
 
 ACCELERATION_STEP = 1e-6  #: of a cycle: the central difference of θ̇_d that gives θ̈_d
@@ -180,42 +181,64 @@ def drive_cycles(
     return DynamicCycles(t, out["theta"], out["rate"], base, base_rate, out["tau"], worst, (count - 1) * per_sample)
 
 
-def simulate_dynamic_cycles(
-    arm: PlanarArm,
-    loop: PlaneLoop,
-    base0: ArrayLike,
-    cycles: int,
-    period: float,
-    samples_per_cycle: int,
-    timestep: float,
-    controller: Controller = Controller(),
-    name: str = "loop",
-    plant_arm: PlanarArm | None = None,
-    joint_damping: float = 0.0,
-    friction: float = 0.0,
-    momentum: float = 0.0,
-) -> CycleSimulationResult:
-    """Cycles of ``loop`` on MuJoCo's arm (``plant_arm``'s, default ``arm``'s), as a result of the
-    kinematic engine's shape: Δθ0 and the end effector's closure per cycle, the trajectory (its
-    kinematics and momentum by Pinocchio from MuJoCo's states), the joint error and the torques."""
-    real = plant_arm if plant_arm is not None else arm
-    plant = MujocoArm(real, timestep, controller, joint_damping, friction)
-    run = drive_cycles(plant, LoopDrive(loop, period), base0, cycles, samples_per_cycle, timestep, momentum)
-    traj = sample_trajectory(real, run.t, run.theta, run.theta_rate, run.base, run.base_rate, momentum)
-    integrator = (
-        f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
-        f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"
-    )
-    return cycles_of(
-        name,
-        loop,
-        cycles,
-        period,
-        samples_per_cycle,
-        traj,
-        run.steps,
-        integrator,
-        max_joint_error=run.max_joint_error,
-        peak_torque=tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
-        torques=run.torques,
-    )
+@dataclass(frozen=True)
+class MujocoEngine:
+    """Cycles of a loop on ``arm`` in MuJoCo (an engine of :mod:`pipeline.stages.plants`), as a result of the
+    kinematic engine's shape: Δθ0 and the end effector's closure per cycle, the trajectory (its kinematics and
+    momentum by Pinocchio from MuJoCo's states), the joint error and the torques."""
+
+    arm: PlanarArm
+    controller: Controller
+    timestep: float  #: s, the RK4 step (shortened so that samples fall on steps)
+    period: float  #: s per cycle
+    samples_per_cycle: int
+    joint_damping: float = 0.0  #: N·m·s/rad, each joint's
+    friction: float = 0.0  #: N·m, each joint's Coulomb friction
+    momentum: float = 0.0  #: L0 about the CoM, kg·m²/s
+
+    @classmethod
+    def build(
+        cls,
+        arm: PlanarArm,
+        *,
+        simulation: SimulationSettings,
+        conditions: Conditions,
+        plant: PlantSettings | None = None,
+    ) -> MujocoEngine:
+        """The arm in MuJoCo with ``simulation``'s timestep, controller and gains, and ``plant``'s damping,
+        friction and torque limit (None: none of them)."""
+        limit = plant.torque_limit if plant is not None else None
+        return cls(
+            arm,
+            Controller(simulation.controller, simulation.kp, simulation.kd, limit),
+            simulation.timestep,
+            simulation.period,
+            simulation.samples_per_cycle,
+            plant.joint_damping if plant is not None else 0.0,
+            plant.friction if plant is not None else 0.0,
+            conditions.momentum,
+        )
+
+    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
+        arm, controller = self.arm, self.controller
+        plant = MujocoArm(arm, self.timestep, controller, self.joint_damping, self.friction)
+        drive = LoopDrive(loop, self.period)
+        run = drive_cycles(plant, drive, base0, cycles, self.samples_per_cycle, self.timestep, self.momentum)
+        traj = sample_trajectory(arm, run.t, run.theta, run.theta_rate, run.base, run.base_rate, self.momentum)
+        integrator = (
+            f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
+            f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"
+        )
+        return cycles_of(
+            name,
+            loop,
+            cycles,
+            self.period,
+            self.samples_per_cycle,
+            traj,
+            run.steps,
+            integrator,
+            max_joint_error=run.max_joint_error,
+            peak_torque=tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
+            torques=run.torques,
+        )

@@ -23,8 +23,6 @@ loop may change between cycles.
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -35,42 +33,17 @@ from ..motion.trajectory import Trajectory
 from ..motion.workspace_paths import LoopImage
 from ..results.correction import SecantCorrection
 from ..results.robustness import RobustnessResult
-from ..settings import RobustnessSettings, SimulationSettings, TrackingSettings
-from .simulation import CycleSimulationResult, simulate_cycles
+from ..settings import Conditions, RobustnessSettings, TrackingSettings
+from .plants import Plant
 from .tracking import track
 
 
-class PlantCycles(Protocol):
-    """Cycles of a loop on the plant: the measured motion, as a :class:`CycleSimulationResult`."""
-
-    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult: ...
-
-
-def kinematic_plant(plant: PlanarArm, period: float, samples_per_cycle: int, momentum: float = 0.0) -> PlantCycles:
-    """The plant whose joints follow the loop exactly; the base by the plant's own connection (and, with
-    angular momentum [kg·m²/s], its own locked inertia)."""
-
-    def run(loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
-        settings = SimulationSettings(cycles=cycles, period=period, samples_per_cycle=samples_per_cycle)
-        return simulate_cycles(plant, loop, base0, settings, name, momentum=momentum)
-
-    return run
-
-
 def correct_cycles(
-    model: PlanarArm,
-    plant: PlanarArm,
-    loop: PlaneLoop,
-    base0: ArrayLike,
-    settings: RobustnessSettings,
-    period: float = 1.0,
-    samples_per_cycle: int = 40,
-    plant_cycles: PlantCycles | None = None,
+    model: PlanarArm, loop: PlaneLoop, settings: RobustnessSettings, *, plant: Plant, base0: ArrayLike
 ) -> tuple[SecantCorrection, list[PlaneLoop], Trajectory | None]:
-    """The cycle-to-cycle correction of the module doc: the correction (each cycle as measured, and
-    when the loop became holonomic on the plant), the loop of each cycle, and the plant's motion over
-    all of them. ``plant_cycles`` runs the plant (default: :func:`kinematic_plant`)."""
-    run = plant_cycles or kinematic_plant(plant, period, samples_per_cycle)
+    """The cycle-to-cycle correction of the module doc on ``plant`` (:mod:`pipeline.stages.plants`) from the base
+    pose ``base0``: the correction (each cycle as measured, and when the loop became holonomic on the plant),
+    the loop of each cycle, and the plant's motion over all of them."""
     family = loop.make_family()
     chart = family.chart(loop.params, "log")
     grad = zeta_gradient(model, family, loop.params).gradient @ chart.jacobian(chart.x0)
@@ -82,7 +55,7 @@ def correct_cycles(
     loops, motions = [], []
     for k in range(1, settings.correction_cycles + 1):
         current = family.loop(chart.params(chart.x0 + s * direction))
-        sim = run(current, base, 1, f"correction_{k}")
+        sim = plant(current, base, 1, f"correction_{k}")
         change = float(sim.theta0_change_per_cycle[0])  # the star tracker's reading, once per cycle
         attitude += change
         base = sim.trajectory.base[-1]
@@ -91,37 +64,36 @@ def correct_cycles(
         s = correction.update(s, change, attitude)  # the secant step onto ζ_plant(s) = the next target
         if correction.done:
             break
-    return correction, loops, Trajectory.joined(motions, period) if motions else None
+    return correction, loops, Trajectory.joined(motions, sim.period) if motions else None
 
 
 def robustness(
     model: PlanarArm,
-    plant: PlanarArm,
+    plant_arm: PlanarArm,
     loop: PlaneLoop,
     theta_start: ArrayLike,
-    base0: ArrayLike,
     settings: RobustnessSettings = RobustnessSettings(),
-    period: float = 1.0,
+    *,
+    plant: Plant,
+    conditions: Conditions = Conditions(),
     samples_per_cycle: int = 40,
-    plant_cycles: PlantCycles | None = None,
     engine: str = "kinematic",
 ) -> RobustnessResult:
-    """The model's ``loop`` on the ``plant``: open loop for ``settings.cycles``, C_W tracked with the
-    model's J_G⁺, then the cycle-to-cycle correction. ``plant_cycles`` runs the plant's cycles (default:
-    :func:`kinematic_plant`; ``engine`` names it); the tracking of C_W stays kinematic, with the plant's
-    connection."""
-    run = plant_cycles or kinematic_plant(plant, period, samples_per_cycle)
-    open_loop = run(loop, base0, settings.cycles, "open_loop")
+    """The model's ``loop`` on the plant: open loop for ``settings.cycles`` (run by ``plant``, the engine
+    ``engine`` on ``plant_arm``), C_W tracked with the model's J_G⁺ (kinematically, with the plant's
+    connection), then the cycle-to-cycle correction; cycles of ``conditions.period`` from its base pose."""
+    base0, period = conditions.base, conditions.period
+    open_loop = plant(loop, base0, settings.cycles, "open_loop")
     tracked = track(
         model,
-        LoopImage(model, loop, base0, period),
+        LoopImage(model, loop, period, conditions=Conditions(base=base0)),
         theta_start,
-        base0,
         TrackingSettings(cycles=settings.cycles, period=period, samples_per_cycle=samples_per_cycle),
-        "C_W_on_plant",
-        plant=plant,
+        conditions=Conditions(base=base0),
+        name="C_W_on_plant",
+        plant=plant_arm,
     )
-    correction, loops, motion = correct_cycles(model, plant, loop, base0, settings, period, samples_per_cycle, run)
+    correction, loops, motion = correct_cycles(model, loop, settings, plant=plant, base0=base0)
     return RobustnessResult(open_loop, tracked, correction, loops, motion, engine)
 
 

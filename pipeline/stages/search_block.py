@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from ..loops.ellipse import ellipse_derivatives
 from ..loops.family import PlaneLoop, plane_tangents_of, points_of
 from ..loops.zeta import LINE_NODES
 from ..model.planar import PlanarArm
@@ -85,9 +84,10 @@ def _line_sums(arm: PlanarArm, loops: Sequence[PlaneLoop], nodes: int) -> tuple[
 
 def answers(arm: PlanarArm, requests: Sequence[tuple[Any, Request]], nodes: int = LINE_NODES) -> list[Any]:
     """The answers to requests of many starts (each an :class:`~pipeline.stages.search.Objective`, or
-    anything with its ``chart``, ``family`` and ``target``): their loops' ``nodes`` nodes in one pass, one
-    connection call for all, one curvature call for those that need ∇ζ, and the boundary flux of all
-    of them at once (the numbers of :func:`~pipeline.loops.zeta.zeta_gradient` and ``zeta_line``, loop
+    anything with its ``chart``, ``family`` and ``target``; loops of one family, which gives its parameters'
+    derivatives for many loops at once, ``parameter_derivatives_many``): their loops' ``nodes`` nodes in one
+    pass, one connection call for all, one curvature call for those that need ∇ζ, and the boundary flux of
+    all of them at once (the numbers of :func:`~pipeline.loops.zeta.zeta_gradient` and ``zeta_line``, loop
     by loop)."""
     params = [z.chart.params(x) for z, (_, x) in requests]
     loops = [z.family.loop(p) for (z, _), p in zip(requests, params)]
@@ -97,8 +97,8 @@ def answers(arm: PlanarArm, requests: Sequence[tuple[Any, Request]], nodes: int 
     flux = None
     if wants.any():
         f = arm.curvature_matrix(theta[wants])[..., p, q][:, None, :]  # (W, 1, N)
-        a, b, phi = np.array(params)[wants].T
-        d = ellipse_derivatives(a, b, phi, t)  # (W, 3, N, 2)
+        family = requests[0][0].family
+        d = family.parameter_derivatives_many(np.array(params)[wants], t)  # (W, k, N, 2)
         w_tangent = tangent[wants][:, None]
         flux = np.mean(f * (d[..., 0] * w_tangent[..., 1] - d[..., 1] * w_tangent[..., 0]), axis=-1)
     out: list[Any] = []

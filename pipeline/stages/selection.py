@@ -1,13 +1,16 @@
 r"""Which holonomic loop to run: the selection on the traced ζ = target set (``search.select``).
 
-- ``"nearest"`` (default): the traced loop nearest the initial one in (ln a, φ) whose
-  clearance is at least ``min_clearance`` [rad] and that stays inside the joint limits; the
-  boundary of that safe part is found by bisection along the branch, so the selected loop keeps
-  exactly the clearance asked for when the nearest safe loop lies there. If no traced loop keeps
-  ``min_clearance``, the loop with the largest clearance that crosses no singularity (outcome
+- ``"nearest"`` (default): the traced loop nearest the initial one whose clearance is at least
+  ``min_clearance`` [rad] and that stays inside the joint limits (the ellipse family's: nearest in
+  (ln a, φ), the boundary of that safe part found by bisection along the branch, so the selected loop
+  keeps exactly the clearance asked for when the nearest safe loop lies there). If no traced loop
+  keeps ``min_clearance``, the loop with the largest clearance that crosses no singularity (outcome
   ``below_margin``).
-- ``"safest"``: the traced loop with the largest clearance (branches end on the edges of the
-  aspect box, so a loop on the edge is among them).
+- ``"safest"``: the traced loop with the largest clearance.
+
+``nearest`` and ``safest`` choose on the initial family's traced ζ = target set, a capability of the
+family (:data:`pipeline.loops.TRACED_SETS`); for a family without one the first root is selected, and
+the selection says so.
 - ``"first"``: the first root the search method reaches (the note's behaviour).
 - ``"optimal"``: the clearest simple loop of the family (:mod:`pipeline.stages.optimal`).
 
@@ -17,18 +20,17 @@ Every selection says what it found (:data:`OUTCOMES`); only ``safe`` is a succes
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..loops.ellipse import CurvePoint, EllipseLoop, ZetaCurve
-from ..loops.ellipse_set import ZetaSet, chart_distance
-from ..loops.family import BOUNDARY_SAMPLES, PlaneLoop
-from ..loops.fourier import FourierFamily
+from ..loops import TRACED_SETS
+from ..loops.ellipse import ZetaCurve
+from ..loops.family import PlaneLoop
 from ..loops.turn import NetTurn, net_zeta
-from ..model.clearance import clearance_of, margin_and_gradient, path_clearance
+from ..model.clearance import clearance_of, margin_and_gradient
 from ..model.planar import PlanarArm
 from ..model.singularity import margin_label
 from ..results.search import Selection
@@ -38,8 +40,6 @@ from .search import LoopCheck, LoopSearchResult, check_loop
 
 #: the optimizer's trust regions, tried in turn until its optimum is a simple loop
 OPTIMAL_STEP_BOUNDS = (STEP_BOUND, STEP_BOUND / 2, STEP_BOUND / 4)
-EDGE_SLACK = 1e-6  #: the safe end keeps this much more than the margin, relative (so the polished loop keeps it)
-BISECTIONS = 12  #: halvings of the chord between the nearest safe traced loop and its unsafe neighbour
 
 
 def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
@@ -65,9 +65,10 @@ def start_clearances(arm: PlanarArm, starts: np.ndarray, plane: tuple[int, int])
 def evaluate(
     arm: PlanarArm,
     loop: PlaneLoop,
+    settings: SearchSettings,
+    *,
     mode: str,
     message: str,
-    settings: SearchSettings,
     zeta: float | None = None,
     check: LoopCheck | None = None,
     outcome: str | None = None,
@@ -92,30 +93,6 @@ def evaluate(
     )
 
 
-def _safe(p: CurvePoint, settings: SearchSettings) -> bool:
-    return p.within_limits and p.encloses_curvature_zero and p.clearance >= settings.min_clearance
-
-
-def _usable(p: CurvePoint) -> bool:
-    return p.within_limits and p.encloses_curvature_zero and p.clearance > 0
-
-
-def _bisect_to_safe_edge(zset: ZetaSet, safe: CurvePoint, unsafe: CurvePoint, settings: SearchSettings) -> np.ndarray:
-    """The loop on the set between a safe and an unsafe neighbour where the clearance crosses the minimum."""
-    good, bad = safe.x, unsafe.x
-    bad[1] = good[1] + math.remainder(bad[1] - good[1], 2 * math.pi)
-    for _ in range(BISECTIONS):
-        mid = zset.correct(0.5 * (good + bad))
-        if mid is None:
-            break
-        loop = zset.loop(mid[0])
-        theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)  # as the selection measures
-        keeps = path_clearance(zset.arm, theta, loop.plane) >= settings.min_clearance * (1 + EDGE_SLACK)
-        ok = zset.arm.within_limits(theta) and keeps
-        good, bad = (mid[0], bad) if ok else (good, mid[0])
-    return good
-
-
 def first_outcome(first: LoopSearchResult, settings: SearchSettings) -> str:
     """The outcome of the search method's own root: ``no_root`` where it did not reach the target,
     ``singular`` where its root meets the singular set or leaves the limits, else by its clearance."""
@@ -127,11 +104,11 @@ def first_outcome(first: LoopSearchResult, settings: SearchSettings) -> str:
 
 @dataclass(frozen=True)
 class Polish:
-    """A selection still to be finished: the traced point x of ``zset`` to polish onto the set, and
-    what the selected loop will say of itself (:func:`finish`)."""
+    """A selection still to be finished: the traced point x of ``zset`` (the traced set's corrector) to
+    polish onto the set, and what the selected loop will say of itself (:func:`finish`)."""
 
-    zset: ZetaSet
-    x: np.ndarray  #: chart coordinates (ln a, φ)
+    zset: Any
+    x: np.ndarray  #: chart coordinates
     mode: str
     message: str
 
@@ -142,13 +119,14 @@ def select_loop(
     first: LoopSearchResult,
     curve: ZetaCurve | None,
     settings: SearchSettings,
+    *,
     turn: NetTurn | None = None,
     start: float | None = None,
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
     angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.loops.turn`).
     ``start``: the start's clearance [rad], where it is known already."""
-    chosen = choose_loop(arm, initial, first, curve, settings, turn, start)
+    chosen = choose_loop(arm, initial, first, curve, settings, turn=turn, start=start)
     return chosen if isinstance(chosen, Selection) else finish(arm, chosen, settings, start)
 
 
@@ -156,7 +134,32 @@ def finish(arm: PlanarArm, chosen: Polish, settings: SearchSettings, start: floa
     """The selection of a chosen traced point: polished onto the set (Newton steps along ∇ζ), then checked."""
     zset = chosen.zset
     loop = zset.loop(zset.polish(chosen.x))
-    return evaluate(arm, loop, chosen.mode, chosen.message, settings, turn=zset.turn, start=start)
+    return evaluate(arm, loop, settings, mode=chosen.mode, message=chosen.message, turn=zset.turn, start=start)
+
+
+def _first(
+    arm: PlanarArm,
+    first: LoopSearchResult,
+    settings: SearchSettings,
+    *,
+    mode: str,
+    message: str,
+    outcome: str,
+    start: float | None = None,
+) -> Selection:
+    """A selection of the search's own root, as it is (its ζ and check known)."""
+    check = first.check
+    return evaluate(
+        arm,
+        first.loop,
+        settings,
+        mode=mode,
+        message=message,
+        zeta=first.zeta,
+        check=check,
+        outcome=outcome,
+        start=start,
+    )
 
 
 def choose_loop(
@@ -165,98 +168,33 @@ def choose_loop(
     first: LoopSearchResult,
     curve: ZetaCurve | None,
     settings: SearchSettings,
+    *,
     turn: NetTurn | None = None,
     start: float | None = None,
 ) -> Selection | Polish:
     """:func:`select_loop` up to the polish: the selection where it needs none (the first root, no loop,
     the optimal one), else the traced point to polish (:class:`Polish`)."""
     if settings.select == "optimal":
-        return select_optimal(arm, initial, first, curve, settings, turn)
+        return select_optimal(arm, initial, first, curve, settings, turn=turn)
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
-        return evaluate(
-            arm,
-            first.loop,
-            "first",
-            first.message + note,
-            settings,
-            zeta=first.zeta,
-            check=first.check,
-            outcome=first_outcome(first, settings),
-            start=start,
-        )
-    assert isinstance(initial, EllipseLoop)
+        outcome = first_outcome(first, settings)
+        return _first(arm, first, settings, mode="first", message=first.message + note, outcome=outcome, start=start)
     points = curve.points
-    described = (
-        f"traced b/a ∈ [{curve.aspect[0]:g}, {curve.aspect[1]:g}] and all φ at area "
-        f"{math.pi * curve.product:.5g} rad²: {len(curve.branches)} branches, {len(points)} loops"
-    )
-    usable = [p for p in points if _usable(p)]
     if not points:
-        lo, hi = float(curve.scan_zeta.min()), float(curve.scan_zeta.max())
-        return evaluate(
-            arm,
-            first.loop,
-            settings.select,
-            f"no loop of the ellipse family reaches ζ = {curve.target:g} "
-            f"rad: at area {math.pi * curve.product:.5g} rad² its loops give ζ from {lo:.3g} to {hi:.3g} rad "
-            f"(b/a in [{curve.aspect[0]:g}, {curve.aspect[1]:g}]); choose a search.target_zeta in that "
-            "range or a larger loop",
-            settings,
-            zeta=first.zeta,
-            check=first.check,
-            outcome="no_root",
-            start=start,
+        return _first(
+            arm, first, settings, mode=settings.select, message=curve.unreached, outcome="no_root", start=start
         )
-    if not usable:
+    tracer = TRACED_SETS[curve.family]
+    if not any(tracer.usable(p) for p in points):
         top = max((p.clearance for p in points), default=0.0)
-        return evaluate(
-            arm,
-            first.loop,
-            settings.select,
-            f"no loop of the ellipse family with ζ = {curve.target:g} rad "
-            f"is clear of dynamic singularities and joint limits ({described}; best clearance "
-            f"{top:.3g} rad)",
-            settings,
-            zeta=first.zeta,
-            check=first.check,
-            outcome="singular",
-            start=start,
+        message = (
+            f"no loop of the {curve.family} family with ζ = {curve.target:g} rad is clear of dynamic singularities "
+            f"and joint limits ({curve.described}; best clearance {top:.3g} rad)"
         )
-    x0 = np.array([math.log(initial.a), initial.phi])
-    safe = [p for p in usable if _safe(p, settings)]
-    zset = ZetaSet(arm, initial, settings, turn)
-    if settings.select == "safest" or not safe:
-        best = max(usable, key=lambda p: p.clearance)
-        return Polish(zset, best.x, settings.select, f"the safest of {described}")
-    nearest = min(safe, key=lambda p: chart_distance(p.x, x0))
-    branch = curve.branches[nearest.branch]
-    k = branch.index(nearest)
-    x = nearest.x
-    for j in (k - 1, k + 1):  # an unsafe neighbour nearer the initial loop: the safe edge lies between
-        if (
-            0 <= j < len(branch)
-            and not _safe(branch[j], settings)
-            and chart_distance(branch[j].x, x0) < chart_distance(nearest.x, x0)
-        ):
-            x = _bisect_to_safe_edge(zset, nearest, branch[j], settings)
-    return Polish(
-        zset,
-        x,
-        "nearest",
-        f"the loop nearest the initial one with clearance ≥ {settings.min_clearance:g} rad, of {described}",
-    )
-
-
-def ellipse_of(loop: PlaneLoop) -> EllipseLoop | None:
-    """The Eq. (8) ellipse family's member with ``loop``'s start, plane and signed area (a circle), or
-    None for a clockwise loop (Eq. 8's ellipses run counter-clockwise)."""
-    if isinstance(loop, EllipseLoop):
-        return loop
-    if loop.area <= 0:
-        return None
-    radius = math.sqrt(loop.area / math.pi)
-    return EllipseLoop(loop.start, loop.plane, radius, radius, 0.0)
+        return _first(arm, first, settings, mode=settings.select, message=message, outcome="singular", start=start)
+    zset, x, mode, message = tracer.choose(arm, initial, curve, settings, turn)
+    return Polish(zset, x, mode, message)
 
 
 def select_optimal(
@@ -265,45 +203,59 @@ def select_optimal(
     first: LoopSearchResult,
     curve: ZetaCurve | None,
     settings: SearchSettings,
+    *,
     turn: NetTurn | None = None,
 ) -> Selection:
     """``"optimal"``: the family's clearest loop with ζ = target (:mod:`pipeline.stages.optimal`), started
-    from the clearer of the method's root and the safest traced ellipse of the same area."""
+    from the clearer of the method's root and the safest traced loop of the same area, as a member of
+    ``initial``'s family (its ``holds``: the Fourier family holds Eq. (8)'s ellipses)."""
     family = initial.make_family()
     starts: list[PlaneLoop] = []
     if first.success and not first.check.crosses_singularity:
         starts.append(first.loop)
-    best_ellipse = None
-    usable = [p for p in (curve.points if curve is not None else []) if _usable(p)]
-    if usable:
-        best_ellipse = max(usable, key=lambda p: p.clearance)
-        if isinstance(initial, EllipseLoop):
-            starts.append(EllipseLoop(initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi))
-        elif isinstance(family, FourierFamily):  # the Fourier family holds Eq. (8)'s ellipses
-            _, p = family.from_ellipse(
-                initial.start, initial.plane, best_ellipse.a, best_ellipse.b, best_ellipse.phi, family.harmonics
-            )
-            starts.append(family.loop(p))
+    best = None
+    if curve is not None:
+        usable = [p for p in curve.points if TRACED_SETS[curve.family].usable(p)]
+        best = max(usable, key=lambda p: p.clearance) if usable else None
+    if best is not None:
+        assert curve is not None
+        held = getattr(family, "holds", lambda _: None)(curve.loop_of(best))
+        if held is not None:
+            starts.append(family.loop(held))
     if not starts:
-        return evaluate(
-            arm,
-            first.loop,
-            "optimal",
-            "no loop with ζ = target clear of the singular set to start "
-            "the optimization from (the method's root crosses it, and no traced ellipse is clear)",
-            settings,
-            zeta=first.zeta,
-            check=first.check,
-            outcome="singular" if first.success or (curve is not None and curve.points) else "no_root",
+        outcome = "singular" if first.success or (curve is not None and curve.points) else "no_root"
+        message = (
+            "no loop with ζ = target clear of the singular set to start the optimization from (the method's "
+            "root crosses it, and no traced ellipse is clear)"
         )
-    baseline = max(
-        (evaluate(arm, loop, "optimal", "", settings, turn=turn) for loop in starts), key=lambda s: s.clearance
+        return _first(arm, first, settings, mode="optimal", message=message, outcome=outcome)
+    chosen, iterations, retries = _optimized(arm, starts, settings, family, turn)
+    chosen.best_ellipse_clearance = best.clearance if best is not None else None
+    gain = "" if best is None else f"; the safest Eq. (8) ellipse of this area keeps {best.clearance:.3f} rad"
+    crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
+    chosen.message = (
+        f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
+        f"{iterations} iterations{crossing}: clearance {chosen.clearance:.3f} rad{gain}"
     )
+    return chosen
+
+
+def _optimized(
+    arm: PlanarArm, starts: list[PlaneLoop], settings: SearchSettings, family: Any, turn: NetTurn | None
+) -> tuple[Selection, int, int]:
+    """The optimum from the clearer of ``starts``: each trust region of :data:`OPTIMAL_STEP_BOUNDS` in turn
+    until the optimum is a simple loop, kept where it is clearer than its start and still at the target;
+    and the SLSQP iterations and the optima set aside for crossing themselves."""
+
+    def selection(loop: PlaneLoop) -> Selection:
+        return evaluate(arm, loop, settings, mode="optimal", message="", turn=turn)
+
+    baseline = max((selection(loop) for loop in starts), key=lambda s: s.clearance)
     chosen, iterations, retries = baseline, 0, 0
     for bound in OPTIMAL_STEP_BOUNDS:  # a loop that crosses itself is not kept: try again closer to the start
-        loop, its = optimal_loop(arm, baseline.loop, settings, family, bound, turn)
+        loop, its = optimal_loop(arm, baseline.loop, settings, family=family, step_bound=bound, turn=turn)
         iterations += its
-        candidate = evaluate(arm, loop, "optimal", "", settings, turn=turn)
+        candidate = selection(loop)
         if not loop.simple:
             retries += 1
             continue
@@ -315,15 +267,4 @@ def select_optimal(
         ):
             chosen = candidate  # else the optimization did not improve on its start
         break
-    chosen.best_ellipse_clearance = best_ellipse.clearance if best_ellipse is not None else None
-    gain = (
-        ""
-        if best_ellipse is None
-        else f"; the safest Eq. (8) ellipse of this area keeps {best_ellipse.clearance:.3f} rad"
-    )
-    crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
-    chosen.message = (
-        f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
-        f"{iterations} iterations{crossing}: clearance {chosen.clearance:.3f} rad{gain}"
-    )
-    return chosen
+    return chosen, iterations, retries

@@ -62,6 +62,6 @@ def finish_block(
     zetas = loop_zetas(arm, loops)
     checks = check_loops(arm, loops, tables)
     return [
-        evaluate(arm, loop, c.mode, c.message, settings, zeta=float(z), check=check, start=start)
+        evaluate(arm, loop, settings, mode=c.mode, message=c.message, zeta=float(z), check=check, start=start)
         for c, loop, z, check, start in zip(chosen, loops, zetas, checks, starts)
     ]

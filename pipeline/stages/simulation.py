@@ -14,10 +14,10 @@ the change of θ0 (ζ of the loop; zero for a holonomic loop) and the end-effect
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ..errors import StageError
@@ -27,48 +27,41 @@ from ..model.planar import PlanarArm
 from ..motion.drive import ATOL, RTOL, BaseQuadrature, LoopDrive, SpinQuadrature, base_rhs
 from ..motion.trajectory import DIFFERENTIATION_STEP, Trajectory, differentiate, sample_trajectory
 from ..results.simulation import CycleSimulationResult
-from ..settings import SimulationSettings
+from ..settings import Conditions, SimulationSettings
 
 
 def simulate_cycles(
     arm: PlanarArm,
     loop: PlaneLoop,
-    base0: ArrayLike = (0.0, 0.0, 0.0),
     settings: SimulationSettings = SimulationSettings(),
+    *,
+    conditions: Conditions = Conditions(),
     name: str = "loop",
     rtol: float = RTOL,
     atol: float = ATOL,
-    momentum: float = 0.0,
 ) -> CycleSimulationResult:
-    """Drive the joints around ``loop`` for ``settings.cycles`` cycles from base pose ``base0``.
+    """Drive the joints around ``loop`` for ``settings.cycles`` cycles of ``settings.period`` from the base pose
+    of ``conditions``.
 
     ``settings.integrator``: ``"quadrature"`` (default) integrates θ0 by :class:`BaseQuadrature` and
     puts the base where the system CoM stays put (zero linear momentum); ``"ode"`` integrates the
     momentum equations with ``solve_ivp`` (DOP853, ``rtol``, ``atol``). Either way the base rates
-    of the momentum check are derivatives of the computed motion, not G θ̇. ``momentum``: the angular
-    momentum L0 [kg·m²/s] about the CoM (:class:`SpinQuadrature`, :func:`base_rhs`); each cycle's turn
-    is then ζ (geometric) plus L0 ∫ dt/I (dynamic), and the momentum check checks L = L0.
+    of the momentum check are derivatives of the computed motion, not G θ̇. With the angular momentum
+    L0 of ``conditions`` [kg·m²/s] about the CoM (:class:`SpinQuadrature`, :func:`base_rhs`) each cycle's
+    turn is ζ (geometric) plus L0 ∫ dt/I (dynamic), and the momentum check checks L = L0.
     """
     period, cycles, per = settings.period, settings.cycles, settings.samples_per_cycle
     drive = LoopDrive(loop, period)
     t_end = cycles * period
     t = np.linspace(0.0, t_end, cycles * per + 1)
     theta, rate = drive(t)
-    base0 = np.asarray(base0, float)
+    base0, momentum = np.asarray(conditions.base, float), conditions.momentum
     com = arm.kinematics(loop.start, base0).center_of_mass
     spin = SpinQuadrature(arm, loop) if momentum else None
     quadrature = BaseQuadrature(arm, loop) if settings.integrator == "quadrature" or spin is not None else None
     if settings.integrator == "quadrature":
         assert quadrature is not None
-
-        def pose(times: np.ndarray) -> np.ndarray:
-            s, _ = timing_law(times / period)
-            angles = base0[2] + quadrature(s)
-            if spin is not None:
-                angles = angles + momentum * period * spin(times / period)
-            return arm.base_for_center_of_mass(loop.points(s), angles, com).T
-
-        base = pose(t).T
+        pose = _quadrature_pose(arm, loop, quadrature, spin, period, base0, momentum, com)
         evaluations, integrator = quadrature.nodes, f"Fourier quadrature of g·θ′, {quadrature.nodes} nodes per cycle"
     else:
         sol = solve_ivp(
@@ -83,14 +76,37 @@ def simulate_cycles(
         if not sol.success:
             raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
         pose = sol.sol
-        base = sol.sol(t).T
         evaluations, integrator = int(sol.nfev), f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}"
+    base = pose(t).T
     base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
     traj = sample_trajectory(arm, t, theta, rate, base, base_rate, momentum)
     parts = {}
     if spin is not None and quadrature is not None:
         parts = {"geometric_per_cycle": quadrature.zeta, "dynamic_per_cycle": momentum * period * spin.mean}
     return cycles_of(name, loop, cycles, period, per, traj, evaluations, integrator, **parts)
+
+
+def _quadrature_pose(
+    arm: PlanarArm,
+    loop: PlaneLoop,
+    quadrature: BaseQuadrature,
+    spin: SpinQuadrature | None,
+    period: float,
+    base0: np.ndarray,
+    momentum: float,
+    com: np.ndarray,
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The base pose (3, T) at times (T,) [s] from the quadratures: θ0 = θ0(0) + Φ(s) (+ L0 T Ψ(τ)), and the
+    base where the system CoM ``com`` stays."""
+
+    def pose(times: np.ndarray) -> np.ndarray:
+        s, _ = timing_law(times / period)
+        angles = base0[2] + quadrature(s)
+        if spin is not None:
+            angles = angles + momentum * period * spin(times / period)
+        return arm.base_for_center_of_mass(loop.points(s), angles, com).T
+
+    return pose
 
 
 def cycles_of(

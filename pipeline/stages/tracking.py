@@ -11,8 +11,9 @@ G\,\dot\theta` by ``solve_ivp`` (DOP853, rtol = atol = 1e-12). For n = 2 J_G⁺ 
 motion is fixed by Eq. (11) alone: tracking the image C_W of a holonomic loop C_J retraces C_J.
 For n > 2 the pseudoinverse adds n − 2 velocity constraints (no motion in the null space of
 J_G), and the joints need not come back; ``tracking.law = "repetitive"``
-(:mod:`pipeline.motion.laws`) chooses the null-space motion so that they do, with a
-cycle-to-cycle correction from the measured base attitude.
+(:mod:`pipeline.motion.repetitive`) chooses the null-space motion so that they do, with a
+cycle-to-cycle correction from the measured base attitude. Any law of
+:data:`pipeline.registry.LAWS` tracks (:mod:`pipeline.motion.laws`).
 
 A dynamic singularity on the way (|det J_G| [m²/rad²], or σ_min [m/rad] for n > 2, below
 ``singular_threshold``) stops the integration; the result's ``stop`` says where.
@@ -33,19 +34,12 @@ from ..errors import StageError
 from ..model.planar import PlanarArm, in_space
 from ..model.singularity import margin_label, margin_unit, singularity_margin
 from ..motion.drive import ATOL, RTOL
-from ..motion.laws import (
-    SHAPE_NODES,
-    Pseudoinverse,
-    Repetitive,
-    TrackingLaw,
-    amplitude_correction,
-    pseudoinverse_rhs,
-    start_correction,
-)
+from ..motion.laws import CycleEnd, TrackingLaw
 from ..motion.trajectory import DIFFERENTIATION_STEP, converged_rates, sample_trajectory
-from ..motion.workspace_paths import LoopImage, WorkspacePath
+from ..motion.workspace_paths import WorkspacePath
+from ..registry import LAWS
 from ..results.tracking import SingularityStop, TrackingResult
-from ..settings import TrackingSettings
+from ..settings import Conditions, TrackingSettings
 
 RHS_BUDGET = 200_000  #: right-hand sides one cycle may take before the stage gives up
 TRACKING_SINGULAR_THRESHOLD = 1e-3  #: m²/rad² (n = 2) or m/rad (n > 2)
@@ -80,6 +74,7 @@ def start_on_path(
     path: WorkspacePath,
     theta: ArrayLike,
     base0: ArrayLike,
+    *,
     held: ArrayLike = (),
     end_effector: int = 0,
 ) -> np.ndarray:
@@ -110,47 +105,34 @@ def start_on_path(
 
 
 def tracking_law(
-    arm: PlanarArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings
-) -> Pseudoinverse | Repetitive:
-    """The law ``settings.law`` names, for ``path`` from ``theta_start``: the repetitive law's reference is
-    the loop when ``path`` is a :class:`LoopImage`, else ``theta_start`` held still."""
-    if settings.law == "pseudoinverse":
-        return Pseudoinverse()
-    if isinstance(path, LoopImage):
-        image = path
-
-        def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
-            theta, rate, _ = image.joints(t)
-            return theta, rate
-
-    else:
-        still = np.array(theta_start, float), np.zeros(arm.n)
-
-        def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
-            return still
-
-    return Repetitive(reference, settings.joint_gain, path.period)
+    arm: PlanarArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings, table: Any = None
+) -> TrackingLaw:
+    """The law ``settings.law`` names (:data:`~pipeline.registry.LAWS`), built for ``path`` from
+    ``theta_start`` with its own keys ``table`` (None: their defaults)."""
+    return LAWS[settings.law].build(arm, path, np.asarray(theta_start, float), table)
 
 
 def track(
     arm: PlanarArm,
     path: WorkspacePath,
     theta_start: ArrayLike,
-    base0: ArrayLike,
     settings: TrackingSettings = TrackingSettings(),
+    *,
+    conditions: Conditions = Conditions(),
     name: str = "C_W",
+    law: TrackingLaw | None = None,
+    law_table: Any = None,
+    plant: PlanarArm | None = None,
     singular_threshold: float = TRACKING_SINGULAR_THRESHOLD,
     rtol: float = RTOL,
     atol: float = ATOL,
-    plant: PlanarArm | None = None,
-    momentum: float = 0.0,
 ) -> TrackingResult:
-    r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from (θ, base0).
+    r"""Track the closed ``path`` for ``settings.cycles`` cycles of ``path.period`` from joints θ [rad] and
+    the base pose of ``conditions``.
 
-    ``settings.law`` picks the law (:mod:`pipeline.motion.laws`). The repetitive law on a redundant
-    arm runs the cycle-to-cycle correction: after cycle 0 its null-space shape comes from the loop
-    (for a :class:`LoopImage`) or from cycle 0's own motion, and the model's slope from two model
-    cycles; after every cycle the measured base turn sets the next cycle's amplitude.
+    ``law``: the tracking law (:mod:`pipeline.motion.laws`); by default the one ``settings.law`` names,
+    with its keys ``law_table``. A law corrected cycle to cycle (the repetitive law on a redundant arm)
+    is asked after every cycle for the next cycle's law (``next_cycle``).
 
     The integrated state is (θ0, θ), one ``solve_ivp`` per cycle: zero linear momentum keeps the system
     CoM where it started, which fixes the base position
@@ -160,32 +142,52 @@ def track(
     at the measured (θ0, θ), but the base turns by the plant's connection, θ̇0 = g_plant(θ)·θ̇, and
     positions and momentum are the plant's.
 
-    With angular momentum L0 = ``momentum`` [kg·m²/s] about the CoM c the base also turns at L0/I(θ),
-    which moves the end effector by (L0/I) ẑ × (x_E − c) whatever the joints do: the law is given
+    With angular momentum L0 (``conditions.momentum``) [kg·m²/s] about the CoM c the base also turns at
+    L0/I(θ), which moves the end effector by (L0/I) ẑ × (x_E − c) whatever the joints do: the law is given
     ẋ_d less that drift, θ̇0 = g·θ̇ + L0/I, and the momentum check checks L = L0.
     """
-    gain, per = settings.gain, settings.samples_per_cycle
-    period = path.period
-    base0 = np.asarray(base0, float)
-    real = plant if plant is not None else arm
-    com = real.kinematics(np.asarray(theta_start, float), base0).center_of_mass
-    law = tracking_law(arm, path, theta_start, settings)
-    task = TrackedEndEffectors.of(arm, settings)
-    rows = task.rows
-    correction = (
-        amplitude_correction(settings.correction_tolerance, settings.max_turn)
-        if isinstance(law, Repetitive) and settings.correct and arm.n > 2
-        else None
-    )
+    run = _Tracking(arm, path, np.asarray(theta_start, float), settings, conditions, plant, singular_threshold)
+    run.name, run.rtol, run.atol = name, rtol, atol
+    law = law if law is not None else tracking_law(arm, path, theta_start, settings, law_table)
+    segments, law = run.cycles(law)
+    return run.result(law, segments)
 
-    def rhs_of(law: TrackingLaw, system: PlanarArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
-        if isinstance(law, Pseudoinverse) and not gain and system is None and not momentum and not task.held:
-            return pseudoinverse_rhs(arm, path, task.tracked)
+
+class _Tracking:
+    """One tracking of a path: its right-hand sides, its singularity event, its cycles and its result."""
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        path: WorkspacePath,
+        theta_start: np.ndarray,
+        settings: TrackingSettings,
+        conditions: Conditions,
+        plant: PlanarArm | None,
+        threshold: float,
+    ):
+        self.arm, self.path, self.settings, self.plant, self.threshold = arm, path, settings, plant, threshold
+        self.real = plant if plant is not None else arm
+        self.base0 = np.asarray(conditions.base, float)
+        self.momentum = conditions.momentum
+        self.com = self.real.kinematics(theta_start, self.base0).center_of_mass
+        self.task = TrackedEndEffectors.of(arm, settings)
+        self.rows = self.task.rows
+        self.period = path.period
+        self.y0 = np.concatenate([[self.base0[2]], theta_start])
+        self.name, self.rtol, self.atol = "C_W", RTOL, ATOL
+
+    def rhs(self, law: TrackingLaw, system: PlanarArm | None) -> Callable[[float, np.ndarray], np.ndarray]:
+        """d/dt (θ0, θ) under ``law``, the base turned by ``system``'s connection (None: the model's)."""
+        arm, path, task, gain, momentum = self.arm, self.path, self.task, self.settings.gain, self.momentum
+        fast = getattr(law, "fast_rhs", None)
+        if fast is not None and not gain and system is None and not momentum and not task.held:
+            return fast(arm, path, task.tracked)
+        real, com, rows = self.real, self.com, self.rows
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             theta0, theta = y[0], y[1:]
             g, j_all = arm.base_velocity_map_and_jacobian_at(theta, theta0)
-            j_g = j_all[rows]
             xdot = np.array(path.velocity(t))
             spin = 0.0
             if gain or momentum:
@@ -196,27 +198,33 @@ def track(
                 if momentum:  # the drift the spin gives the end effector, taken out of what the joints must do
                     spin = momentum / float(real.locked_inertia(theta))
                     xdot = xdot - spin * np.array([-(x_e[1] - com[1]), x_e[0] - com[0]])
-            rate = law.rates(t, theta, j_g, task.velocity(xdot))
+            rate = law.rates(t, theta, j_all[rows], task.velocity(xdot))
             g0 = g[2] if system is None else system.base_velocity_map_and_jacobian_at(theta, theta0)[0][2]
             return np.concatenate([[g0 @ rate + spin], rate])
 
         return rhs
 
-    def singular(t: float, y: np.ndarray) -> float:
-        _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
-        return abs(float(singularity_margin(j_g[rows]))) - singular_threshold
+    def singular(self) -> Callable[[float, np.ndarray], float]:
+        """The event where |margin| of the task's rows falls to the threshold (terminal)."""
+        arm, rows, threshold = self.arm, self.rows, self.threshold
 
-    singular.terminal = True  # type: ignore[attr-defined]
-    singular.direction = -1  # type: ignore[attr-defined]
+        def event(t: float, y: np.ndarray) -> float:
+            _, j_g = arm.base_velocity_map_and_jacobian_at(y[1:], y[0])
+            return abs(float(singularity_margin(j_g[rows]))) - threshold
 
-    def cycle(law: TrackingLaw, y: np.ndarray, k: int, system: PlanarArm | None) -> Any:
-        fun, calls = rhs_of(law, system), [0]
+        event.terminal = True  # type: ignore[attr-defined]
+        event.direction = -1  # type: ignore[attr-defined]
+        return event
+
+    def cycle(self, law: TrackingLaw, y: np.ndarray, k: int, system: PlanarArm | None) -> Any:
+        """Cycle k of ``law`` from state y, by ``solve_ivp`` (DOP853), within :data:`RHS_BUDGET` right-hand sides."""
+        fun, calls, period = self.rhs(law, system), [0], self.period
 
         def budgeted(t: float, y: np.ndarray) -> np.ndarray:
             calls[0] += 1
             if calls[0] > RHS_BUDGET:
                 raise StageError(
-                    f"tracking {name}: cycle {k + 1} needed more than {RHS_BUDGET} right-hand sides (about "
+                    f"tracking {self.name}: cycle {k + 1} needed more than {RHS_BUDGET} right-hand sides (about "
                     f"2,000 is usual) at t = {t:.6g} s: the path asks for rates the arm cannot follow "
                     "(out of reach, or too fast for tracking.period)"
                 )
@@ -227,110 +235,120 @@ def track(
             (k * period, (k + 1) * period),
             y,
             method="DOP853",
-            events=singular,
+            events=self.singular(),
             dense_output=True,
-            rtol=rtol,
-            atol=atol,
+            rtol=self.rtol,
+            atol=self.atol,
         )
 
-    y0 = np.concatenate([[base0[2]], np.asarray(theta_start, float)])
-    segments: list[Any] = []
-    y = y0
-    for k in range(settings.cycles):
-        sol = cycle(law, y, k, plant)
-        segments.append(sol)
-        if sol.status != 0:
-            break
-        y_next = sol.y[:, -1]
-        if correction is not None:
-            assert isinstance(law, Repetitive)
-            predicted = None
-            if k == 0 and k + 1 < settings.cycles:  # a next cycle to correct: the shape and the model's slope
-                tau = np.arange(SHAPE_NODES) / SHAPE_NODES
-                if isinstance(path, LoopImage):
-                    samples = [path.joints(t)[:2] for t in tau * period]
-                    theta_s, rate_s = (np.array(x) for x in zip(*samples))
-                else:
-                    ys = sol.sol(tau * period)
-                    theta_s = ys[1:].T
-                    rate_s = np.array([rhs_of(law, None)(t, yk)[1:] for t, yk in zip(tau * period, ys.T)])
+    def cycles(self, law: TrackingLaw) -> tuple[list[Any], TrackingLaw]:
+        """Every cycle of ``law`` (each one's law asked of the last, where it corrects itself), until one
+        stops at a singularity or the integrator fails; the cycles' solutions and the last law."""
+        segments: list[Any] = []
+        y = self.y0
+        for k in range(self.settings.cycles):
+            sol = self.cycle(law, y, k, self.plant)
+            segments.append(sol)
+            if sol.status != 0:
+                break
+            y_next = sol.y[:, -1]
+            next_cycle = getattr(law, "next_cycle", None)
+            if next_cycle is not None:
+                law = next_cycle(self.cycle_end(law, sol, k, y, y_next))
+            y = y_next
+        return segments, law
 
-                def model_turn(shaped: Repetitive, start: np.ndarray = y_next) -> float:
-                    return float(cycle(shaped, start, 1, None).y[0, -1] - start[0])
+    def cycle_end(self, law: TrackingLaw, sol: Any, k: int, start: np.ndarray, end: np.ndarray) -> CycleEnd:
+        """What a self-correcting law learns of cycle k: its states, its motion (the loop's own where the
+        path is a loop's image) and the model's turn over one cycle of a law from a state."""
+        period, joints = self.period, getattr(self.path, "joints", None)
 
-                started = start_correction(arm, law, theta_s, rate_s, rows, model_turn)
-                if started is None:
-                    correction = None
-                else:
-                    law, slope, predicted = started
-                    correction.start(slope)
-            if correction is not None:
-                law = law.with_amplitude(
-                    correction.update(law.amplitude, y_next[0] - y[0], y_next[0] - y0[0], predicted)
-                )
-        y = y_next
+        def motion(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            if joints is not None:
+                samples = [joints(t)[:2] for t in tau * period]
+                theta, rate = (np.array(x) for x in zip(*samples))
+                return theta, rate
+            ys = sol.sol(tau * period)
+            model = self.rhs(law, None)
+            return ys[1:].T, np.array([model(t, yk)[1:] for t, yk in zip(tau * period, ys.T)])
 
-    last = segments[-1]
-    t_end = float(last.t[-1])
-    times = np.linspace(0.0, settings.cycles * period, settings.cycles * per + 1)
-    stop = None
-    success, message = True, f"tracked {settings.cycles} cycles"
-    if last.status == 1:  # the singularity event: the motion ends there, and so do the samples
-        t_hit, y_hit = float(last.t_events[0][0]), last.y_events[0][0]
-        times = np.append(times[times < t_hit], t_hit)
-        _, j_hit = arm.base_velocity_map_and_jacobian_at(y_hit[1:], y_hit[0])
-        stop = SingularityStop(
-            t_hit,
-            float(y_hit[0]),
-            tuple(float(x) for x in y_hit[1:]),
-            float(singularity_margin(j_hit[rows])),
-            margin_label(arm.n, len(rows)),
-        )
-        success, message = False, stop.message
-    elif last.status != 0:
-        success, message = False, f"tracking: the integrator failed ({last.message})"
-        times = times[times <= t_end]
+        def model_turn(shaped: TrackingLaw, state: np.ndarray) -> float:
+            return float(self.cycle(shaped, state, 1, None).y[0, -1] - state[0])
 
-    def motion(t: np.ndarray) -> np.ndarray:
+        return CycleEnd(k, self.settings.cycles, self.y0, start, end, self.rows, motion, model_turn)
+
+    def motion(self, segments: list[Any], t: np.ndarray) -> np.ndarray:
         """(x0, y0, θ0, θ) at times t, (3 + n, T): the integrated (θ0, θ) and the base from the CoM."""
-        k = np.clip((t // period).astype(int), 0, len(segments) - 1)
-        y = np.empty((arm.n + 1, len(t)))
+        k = np.clip((t // self.period).astype(int), 0, len(segments) - 1)
+        y = np.empty((self.arm.n + 1, len(t)))
         for j in np.unique(k):
             y[:, k == j] = segments[j].sol(t[k == j])
-        base = real.base_for_center_of_mass(y[1:].T, y[0], com)
+        base = self.real.base_for_center_of_mass(y[1:].T, y[0], self.com)
         return np.vstack([base.T[:2], y])
 
-    states = motion(times).T
-    if stop is not None:
-        y_hit = last.y_events[0][0]
-        states[-1] = np.concatenate([real.base_for_center_of_mass(y_hit[1:], y_hit[0], com)[:2], y_hit])
-    rates = converged_rates(motion, times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1])))
-    traj = sample_trajectory(real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], momentum)
-    reference = in_space(path.position(times))  # the plane's points in space, z = 0
-    done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
-    margins = singularity_margin(arm.generalized_jacobian(traj.theta)[:, rows])
-    return TrackingResult(
-        name=name,
-        law=law.name,
-        success=success,
-        message=message,
-        cycles=int(done),
-        period=period,
-        gain=gain,
-        trajectory=traj,
-        reference=reference,
-        tracking_error=np.linalg.norm(traj.end_effector_path(task.tracked) - reference, axis=1),
-        state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
-        min_singularity_margin=float(np.min(np.abs(margins))),
-        stop=stop,
-        nfev=int(sum(s.nfev for s in segments)),
-        correction=correction,
-        end_effector=arm.end_effectors[task.tracked] if len(arm.end_effectors) > 1 else None,
-        end_effector_index=task.tracked,
-        held=tuple(arm.end_effectors[h] for h in task.held),
-        margin_quantity=margin_label(arm.n, len(rows)),
-        margin_unit=margin_unit(arm.n, len(rows)),
-    )
+    def stop(self, last: Any) -> tuple[SingularityStop | None, str | None]:
+        """Where the last cycle stopped at a singularity, or why its integrator failed (None, None: neither)."""
+        if last.status == 1:  # the singularity event: the motion ends there, and so do the samples
+            t_hit, y_hit = float(last.t_events[0][0]), last.y_events[0][0]
+            _, j_hit = self.arm.base_velocity_map_and_jacobian_at(y_hit[1:], y_hit[0])
+            stop = SingularityStop(
+                t_hit,
+                float(y_hit[0]),
+                tuple(float(x) for x in y_hit[1:]),
+                float(singularity_margin(j_hit[self.rows])),
+                margin_label(self.arm.n, len(self.rows)),
+            )
+            return stop, stop.message
+        if last.status != 0:
+            return None, f"tracking: the integrator failed ({last.message})"
+        return None, None
+
+    def result(self, law: TrackingLaw, segments: list[Any]) -> TrackingResult:
+        """The samples of the cycles run, and what they say."""
+        arm, settings, per, period = self.arm, self.settings, self.settings.samples_per_cycle, self.period
+        last = segments[-1]
+        times = np.linspace(0.0, settings.cycles * period, settings.cycles * per + 1)
+        stop, failure = self.stop(last)
+        if stop is not None:
+            times = np.append(times[times < stop.t], stop.t)
+        elif failure is not None:
+            times = times[times <= float(last.t[-1])]
+        states = self.motion(segments, times).T
+        if stop is not None:
+            y_hit = last.y_events[0][0]
+            states[-1] = np.concatenate([self.real.base_for_center_of_mass(y_hit[1:], y_hit[0], self.com)[:2], y_hit])
+        rates = converged_rates(
+            lambda t: self.motion(segments, t), times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1]))
+        )
+        traj = sample_trajectory(
+            self.real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], self.momentum
+        )
+        reference = in_space(self.path.position(times))  # the plane's points in space, z = 0
+        done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples
+        margins = singularity_margin(arm.generalized_jacobian(traj.theta)[:, self.rows])
+        task = self.task
+        return TrackingResult(
+            name=self.name,
+            law=law.name,
+            success=failure is None,
+            message=failure or f"tracked {settings.cycles} cycles",
+            cycles=int(done),
+            period=period,
+            gain=settings.gain,
+            trajectory=traj,
+            reference=reference,
+            tracking_error=np.linalg.norm(traj.end_effector_path(task.tracked) - reference, axis=1),
+            state_per_cycle=states[np.arange(done + 1) * per][:, 2:],
+            min_singularity_margin=float(np.min(np.abs(margins))),
+            stop=stop,
+            nfev=int(sum(s.nfev for s in segments)),
+            correction=getattr(law, "correction", None),
+            end_effector=arm.end_effectors[task.tracked] if len(arm.end_effectors) > 1 else None,
+            end_effector_index=task.tracked,
+            held=tuple(arm.end_effectors[h] for h in task.held),
+            margin_quantity=margin_label(arm.n, len(self.rows)),
+            margin_unit=margin_unit(arm.n, len(self.rows)),
+        )
 
 
 __all__ = [

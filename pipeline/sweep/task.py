@@ -85,7 +85,8 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
     ``searched``: what a block computed for this spec's search stage
     (:class:`~pipeline.results.search.Searched`, :mod:`pipeline.sweep.block`; ``stages`` is then the
     search alone), with the block's ``arm`` (the spec's)."""
-    from ..run.experiment import build, run_stages, stage_search
+    from ..run.experiment import build, run_stages
+    from ..run.stage_runs import stage_search
 
     try:
         res = build(spec, arm if arm is not None else task_arm(spec))

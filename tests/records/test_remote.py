@@ -43,7 +43,14 @@ def record_all(res, recorder):
 
 def test_the_child_writes_the_file_this_process_writes(tmp_path, short_run):
     names, joints = short_run.arm.body_names, short_run.arm.joint_names
-    here = McapRecorder(tmp_path / "here.mcap", names, joints, 1_000, {"run_id": "x"}, [("a.txt", "text/plain", b"a")])
+    here = McapRecorder(
+        tmp_path / "here.mcap",
+        names,
+        joint_names=joints,
+        start_ns=1_000,
+        metadata={"run_id": "x"},
+        attachments=[("a.txt", "text/plain", b"a")],
+    )
     record_all(short_run, here)
     here.attach("results.json", "application/json", b"{}")
     here.close()
@@ -52,10 +59,10 @@ def test_the_child_writes_the_file_this_process_writes(tmp_path, short_run):
         MCAP,
         tmp_path / "there.mcap",
         names,
-        joints,
-        1_000,
-        {"run_id": "x"},
-        [("a.txt", "text/plain", b"a")],
+        joint_names=joints,
+        start_ns=1_000,
+        metadata={"run_id": "x"},
+        attachments=[("a.txt", "text/plain", b"a")],
     )
     record_all(short_run, there)
     there.call("attach", "results.json", "application/json", b"{}")
@@ -73,8 +80,8 @@ def test_the_rerun_child_writes_a_valid_recording(tmp_path, short_run):
         "save",
         tmp_path / "run.rrd",
         None,
-        ROOT / "robots" / "paper_2link.urdf",
-        short_run.arm.joint_names,
+        urdf=ROOT / "robots" / "paper_2link.urdf",
+        joint_names=short_run.arm.joint_names,
     )
     record_all(short_run, rec)
     rec.close()

@@ -93,15 +93,15 @@ def test_a_bad_url_is_refused(tmp_path, capsys, url):
 
 def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
     from pipeline.records import sinks as rerun_sinks
-    from pipeline.run import experiment
+    from pipeline.stages import plants
 
-    real = experiment.simulate_cycles
+    real = plants.simulate_cycles
 
     def server_dies(*args, **kw):
         server.stop()
         return real(*args, **kw)
 
-    monkeypatch.setattr(experiment, "simulate_cycles", server_dies)
+    monkeypatch.setattr(plants, "simulate_cycles", server_dies)
     monkeypatch.setattr(rerun_sinks, "FLUSH_TIMEOUT", 3.0)
     out = tmp_path / "run"
     assert (

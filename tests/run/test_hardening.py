@@ -257,12 +257,12 @@ def test_a_reader_that_goes_away_ends_the_command_quietly():
 def test_a_late_failure_still_ends_the_run_failed_with_its_message(tmp_path, capsys, monkeypatch):
     """What goes wrong after the stages (here the report: an OverflowError) fails the run; results.json
     says so and names it, never left at `running`."""
-    from pipeline.records import report
+    from pipeline.run import runner
 
     def overflow(*args, **kwargs):
         raise OverflowError("(34, 'Numerical result out of range')")
 
-    monkeypatch.setattr(report, "write_report", overflow)
+    monkeypatch.setattr(runner, "write_report", overflow)
     out = tmp_path / "run"
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 1
     res = json.loads((out / "results.json").read_text())

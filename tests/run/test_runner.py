@@ -117,9 +117,9 @@ def test_default_run_directories_never_collide(tmp_path):
 
 
 def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatch):
-    from pipeline.run import experiment
+    from pipeline.stages import plants
 
-    real = experiment.simulate_cycles
+    real = plants.simulate_cycles
     calls = []
 
     def interrupt(*args, **kw):
@@ -128,7 +128,7 @@ def test_interrupted_run_leaves_a_finished_mcap_and_says_so(tmp_path, monkeypatc
             raise KeyboardInterrupt
         return real(*args, **kw)
 
-    monkeypatch.setattr(experiment, "simulate_cycles", interrupt)
+    monkeypatch.setattr(plants, "simulate_cycles", interrupt)
     out = tmp_path / "run"
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 130
     res = json.loads((out / "results.json").read_text())

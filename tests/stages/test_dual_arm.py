@@ -57,14 +57,14 @@ def _circle(dual):
 
 def test_a_held_tool_stays_where_it_is(dual):
     settings = TrackingSettings(cycles=1, samples_per_cycle=40, end_effector="right_tool", hold=("left_tool",))
-    held = track(dual, _circle(dual), START, np.zeros(3), settings, "circle")
+    held = track(dual, _circle(dual), START, settings, name="circle")
     assert held.success, held.message
     tools = held.trajectory.end_effectors
     assert np.max(np.linalg.norm(tools[:, 1] - tools[0, 1], axis=1)) < 1e-9  # the left tool does not move
     assert held.max_tracking_error < 1e-9  # and the right one follows the circle
     assert to_json(held)["held"] == ["left_tool"]
     assert to_json(held)["singularity_margin"]["quantity"] == "det J_G"  # 4 rows, 4 joints
-    free = track(dual, _circle(dual), START, np.zeros(3), TrackingSettings(cycles=1, samples_per_cycle=40), "circle")
+    free = track(dual, _circle(dual), START, TrackingSettings(cycles=1, samples_per_cycle=40), name="circle")
     moved = np.max(np.linalg.norm(free.trajectory.end_effectors[:, 1] - tools[0, 1], axis=1))
     assert moved > 1e-3  # free, the pseudoinverse moves the left tool too
     assert to_json(free)["singularity_margin"]["quantity"] == "σ_min(J_G)"

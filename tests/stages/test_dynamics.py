@@ -18,7 +18,7 @@ from pipeline.model.mjcf import mjcf_xml
 from pipeline.model.planar import PlanarArm
 from pipeline.serialize import to_json
 from pipeline.settings import SimulationSettings
-from pipeline.stages.dynamics import Controller, MujocoArm, simulate_dynamic_cycles
+from pipeline.stages.dynamics import Controller, MujocoArm, MujocoEngine
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
 
@@ -68,11 +68,17 @@ def paper(tmp_path_factory):
     return arm, search_loop(arm, ELLIPSE_I).loop
 
 
+def mujoco_cycles(arm, loop, cycles, *, period=10.0, samples=50, controller=Controller(), damping=0.0, friction=0.0):
+    """``cycles`` cycles of ``loop`` on ``arm`` in MuJoCo (RK4 at 1 ms) from the base at the origin."""
+    engine = MujocoEngine(arm, controller, 1e-3, period, samples, damping, friction)
+    return engine(loop, (0.0, 0.0, 0.0), cycles, "loop")
+
+
 def test_ellipse_i_turns_the_base_by_zeta_under_full_dynamics(paper):
     """10 s cycles, RK4 at 1 ms, computed torque: Δθ0 per cycle is ζ_I (the closed form, and the kinematic
     engine) to 1e-7; the joints follow the loop to 2e-6 rad; the momentum stays zero."""
     arm, _ = paper
-    run = simulate_dynamic_cycles(arm, ELLIPSE_I, (0.0, 0.0, 0.0), 2, 10.0, 50, 1e-3)
+    run = mujoco_cycles(arm, ELLIPSE_I, 2)
     zeta = closed_form_zeta(PAPER, ELLIPSE_I, 256)
     np.testing.assert_allclose(run.theta0_change_per_cycle, zeta, atol=1e-7)
     kinematic = simulate_cycles(arm, ELLIPSE_I, settings=SimulationSettings(cycles=2, period=10.0))
@@ -83,7 +89,7 @@ def test_ellipse_i_turns_the_base_by_zeta_under_full_dynamics(paper):
 
 def test_the_holonomic_loop_comes_back_under_full_dynamics(paper):
     arm, loop = paper
-    run = simulate_dynamic_cycles(arm, loop, (0.0, 0.0, 0.0), 2, 10.0, 50, 1e-3)
+    run = mujoco_cycles(arm, loop, 2)
     assert abs(closed_form_zeta(PAPER, loop, 256)) < 1e-12
     assert np.max(np.abs(run.theta0_change_per_cycle)) <= 1e-7
     assert np.max(run.ee_closure_per_cycle) <= 1e-6
@@ -92,7 +98,7 @@ def test_the_holonomic_loop_comes_back_under_full_dynamics(paper):
 def test_without_feed_forward_the_loop_drifts(paper):
     """The PD controller (no dynamics model) follows the loop far less well, and the base no longer comes back."""
     arm, loop = paper
-    pd = simulate_dynamic_cycles(arm, loop, (0.0, 0.0, 0.0), 1, 10.0, 50, 1e-3, Controller("pd", 400.0, 40.0))
+    pd = mujoco_cycles(arm, loop, 1, controller=Controller("pd", 400.0, 40.0))
     assert pd.max_joint_error > 1e-4 and abs(pd.theta0_change_per_cycle[0]) > 1e-6
 
 
@@ -139,7 +145,7 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     plant's ζ (the closed form, on the plant's parameters); with friction, damping and torque limits the
     cycle-to-cycle correction from the measured attitude still makes it holonomic, to 1e-8 rad per cycle."""
     from pipeline.model.plant import perturb_urdf
-    from pipeline.settings import RobustnessSettings
+    from pipeline.settings import Conditions, RobustnessSettings
     from pipeline.stages.robustness import robustness
 
     model_path = write_urdf(PAPER, tmp_path / "paper.urdf")
@@ -149,26 +155,20 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     plant = PlanarArm(plant_path)
     exact = closed_form_zeta(plant_params(plant_path), loop, 256)
 
-    def clean(loop, base0, cycles, name):
-        return simulate_dynamic_cycles(plant, loop, base0, cycles, 10.0, 40, 1e-3, Controller(), name)
-
-    open_loop = clean(loop, (0.0, 0.0, 0.0), 1, "open_loop")
+    open_loop = mujoco_cycles(plant, loop, 1, samples=40)
     assert abs(exact) > 1e-6 and open_loop.theta0_change_per_cycle[0] == pytest.approx(exact, abs=1e-7)
 
     rough = Controller(torque_limit=200.0)  # the ellipse asks up to 226 N·m of joint 1 at 2 s per cycle
 
-    def rough_plant(loop, base0, cycles, name):
-        return simulate_dynamic_cycles(plant, loop, base0, cycles, 2.0, 40, 1e-3, rough, name, None, 0.5, 0.2)
-
+    rough_plant = MujocoEngine(plant, rough, 1e-3, 2.0, 40, 0.5, 0.2)
     result = robustness(
         model,
         plant,
         loop,
         loop.start,
-        (0.0, 0.0, 0.0),
         RobustnessSettings(cycles=1, correction_cycles=12),
-        2.0,
-        plant_cycles=rough_plant,
+        plant=rough_plant,
+        conditions=Conditions(period=2.0),
         engine="mujoco",
     )
     assert max(result.open_loop.peak_torque) == 200.0  # the limit holds the torque ...

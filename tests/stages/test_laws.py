@@ -6,7 +6,7 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.planar import PlanarArm
 from pipeline.model.reference import centroidal_by_pinocchio
-from pipeline.motion.laws import amplitude_correction
+from pipeline.motion.repetitive import RepetitiveTable, amplitude_correction
 from pipeline.motion.workspace_paths import Circle, LoopImage
 from pipeline.settings import TrackingSettings
 from pipeline.stages.search import search_loop
@@ -21,7 +21,7 @@ PER = 40  #: samples per cycle
 def three(tmp_path_factory):
     arm = PlanarArm(write_urdf(THREE, tmp_path_factory.mktemp("three") / "three.urdf"))
     loop = search_loop(arm, EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)).loop
-    return arm, loop, LoopImage(arm, loop, np.zeros(3))
+    return arm, loop, LoopImage(arm, loop)
 
 
 def turn_by_quadrature(arm, run, first_cycle):
@@ -50,8 +50,8 @@ def test_the_correction_makes_a_perturbed_start_repeat_and_turns_the_base_back(t
     arm, loop, image = three
     start = start_on_path(arm, image, np.add(loop.start, [0.0, 0.0, 0.05]), np.zeros(3), held=[2])
     settings = TrackingSettings(cycles=36, samples_per_cycle=PER, law="repetitive")
-    rep = track(arm, image, start, np.zeros(3), settings)
-    pinv = track(arm, image, start, np.zeros(3), TrackingSettings(cycles=30, samples_per_cycle=PER))
+    rep = track(arm, image, start, settings)
+    pinv = track(arm, image, start, TrackingSettings(cycles=30, samples_per_cycle=PER))
     assert rep.success and pinv.success and rep.max_tracking_error <= 1e-8 and pinv.max_tracking_error <= 1e-8
     c = rep.correction
     assert c is not None and c.repeat_cycle is not None and c.repeat_cycle <= 6  # measured: 5
@@ -67,8 +67,8 @@ def test_the_correction_makes_a_perturbed_start_repeat_and_turns_the_base_back(t
 
 
 def test_without_the_correction_the_offset_start_keeps_drifting(three):
-    """The joint feedback alone (tracking.correct = false) leaves a base offset and with it a drift of about
-    1e-4 rad per cycle: the correction is what removes it."""
+    """The joint feedback alone (the repetitive law's ``correct = false``) leaves a base offset and with it a
+    drift of about 1e-4 rad per cycle: the correction is what removes it."""
     arm, loop, image = three
     start = start_on_path(arm, image, np.add(loop.start, [0.0, 0.0, 0.05]), np.zeros(3), held=[2])
     runs = {
@@ -76,8 +76,8 @@ def test_without_the_correction_the_offset_start_keeps_drifting(three):
             arm,
             image,
             start,
-            np.zeros(3),
-            TrackingSettings(cycles=8, samples_per_cycle=PER, law="repetitive", correct=correct),
+            TrackingSettings(cycles=8, samples_per_cycle=PER, law="repetitive"),
+            law_table=RepetitiveTable(correct=correct),
         )
         for correct in (True, False)
     }
@@ -93,10 +93,8 @@ def test_the_correction_alone_makes_a_circle_repeat(three):
     arm, loop, image = three
     first = image.position(0.0)
     circle = Circle(first, first + [0.0, -0.05])
-    pinv = track(arm, circle, loop.start, np.zeros(3), TrackingSettings(cycles=20, samples_per_cycle=PER))
-    rep = track(
-        arm, circle, loop.start, np.zeros(3), TrackingSettings(cycles=20, samples_per_cycle=PER, law="repetitive")
-    )
+    pinv = track(arm, circle, loop.start, TrackingSettings(cycles=20, samples_per_cycle=PER))
+    rep = track(arm, circle, loop.start, TrackingSettings(cycles=20, samples_per_cycle=PER, law="repetitive"))
     assert pinv.success and rep.success and rep.max_tracking_error <= 1e-8
     assert np.max(np.abs(np.diff(pinv.state_per_cycle[-2:], axis=0))) >= 1e-4
     assert rep.correction is not None and rep.correction.reoriented_cycle is not None

@@ -19,7 +19,7 @@ from pipeline.loops.turn import NetTurn
 from pipeline.model.planar import PlanarArm
 from pipeline.motion.workspace_paths import LoopImage
 from pipeline.serialize import to_json
-from pipeline.settings import SearchSettings, SimulationSettings, TrackingSettings
+from pipeline.settings import Conditions, SearchSettings, SimulationSettings, TrackingSettings
 from pipeline.stages.search import search_loop
 from pipeline.stages.selection import select_loop
 from pipeline.stages.simulation import simulate_cycles
@@ -63,7 +63,9 @@ def paper(tmp_path_factory):
 
 @pytest.mark.parametrize("integrator", ["quadrature", "ode"])
 def test_each_cycle_turns_by_zeta_plus_the_spin(paper, integrator):
-    run = simulate_cycles(paper, ELLIPSE_II, settings=SimulationSettings(cycles=3, integrator=integrator), momentum=L0)
+    run = simulate_cycles(
+        paper, ELLIPSE_II, SimulationSettings(cycles=3, integrator=integrator), conditions=Conditions(momentum=L0)
+    )
     geometric = closed_form_zeta(PAPER, ELLIPSE_II, 256)
     dynamic = dynamic_by_quad(PAPER, ELLIPSE_II, L0, 1.0)
     assert dynamic > 5e-4  # the note's holonomic loop now drifts ...
@@ -76,10 +78,13 @@ def test_each_cycle_turns_by_zeta_plus_the_spin(paper, integrator):
 
 
 def test_the_dynamic_part_is_linear_in_the_momentum_and_vanishes_with_it(paper):
-    runs = [simulate_cycles(paper, ELLIPSE_I, settings=SimulationSettings(cycles=1), momentum=m) for m in (L0, 2 * L0)]
+    runs = [
+        simulate_cycles(paper, ELLIPSE_I, SimulationSettings(cycles=1), conditions=Conditions(momentum=m))
+        for m in (L0, 2 * L0)
+    ]
     assert runs[1].dynamic_per_cycle == pytest.approx(2 * runs[0].dynamic_per_cycle, rel=1e-12)
     still = simulate_cycles(paper, ELLIPSE_I, settings=SimulationSettings(cycles=1))
-    tiny = simulate_cycles(paper, ELLIPSE_I, settings=SimulationSettings(cycles=1), momentum=1e-12)
+    tiny = simulate_cycles(paper, ELLIPSE_I, SimulationSettings(cycles=1), conditions=Conditions(momentum=1e-12))
     assert tiny.theta0_change_per_cycle[0] == pytest.approx(still.theta0_change_per_cycle[0], abs=1e-13)
     assert still.dynamic_per_cycle is None and "dynamic_per_cycle" not in to_json(still)
 
@@ -92,15 +97,15 @@ def test_the_search_finds_a_loop_whose_net_turn_cancels_the_spin(paper):
     net = closed_form_zeta(PAPER, first.loop, 256) + dynamic_by_quad(PAPER, first.loop, L0, 1.0)
     assert abs(net) < 1e-9  # by the independent model and another quadrature
     curve = trace_zeta_curve(paper, ELLIPSE_I, s, [first.loop], turn)
-    chosen = select_loop(paper, ELLIPSE_I, first, curve, s, turn)
+    chosen = select_loop(paper, ELLIPSE_I, first, curve, s, turn=turn)
     assert chosen.outcome == "safe"
     net = closed_form_zeta(PAPER, chosen.loop, 256) + dynamic_by_quad(PAPER, chosen.loop, L0, 1.0)
     assert abs(net) < 1e-9 and abs(closed_form_zeta(PAPER, chosen.loop, 256)) > 4e-4  # not holonomic: it cancels
-    run = simulate_cycles(paper, chosen.loop, settings=SimulationSettings(cycles=5), momentum=L0)
+    run = simulate_cycles(paper, chosen.loop, SimulationSettings(cycles=5), conditions=Conditions(momentum=L0))
     assert np.max(np.abs(run.theta0_change_per_cycle)) < 1e-9
     # tracking its end-effector image with the spin: the arm retraces the loop
-    image = LoopImage(paper, chosen.loop, (0.0, 0.0, 0.0), momentum=L0)
-    tracked = track(paper, image, chosen.loop.start, (0.0, 0.0, 0.0), TrackingSettings(cycles=2), momentum=L0)
+    image = LoopImage(paper, chosen.loop, conditions=Conditions(momentum=L0))
+    tracked = track(paper, image, chosen.loop.start, TrackingSettings(cycles=2), conditions=Conditions(momentum=L0))
     assert tracked.success and tracked.max_tracking_error < 1e-9 and np.max(np.abs(tracked.joint_drift)) < 1e-8
     assert tracked.trajectory.max_momentum < 1e-5
 

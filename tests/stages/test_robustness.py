@@ -6,13 +6,19 @@ import pytest
 from pipeline.loops import EllipseLoop
 from pipeline.model.planar import PlanarArm
 from pipeline.model.plant import perturb_urdf
-from pipeline.settings import RobustnessSettings
+from pipeline.settings import Conditions, RobustnessSettings, SimulationSettings
+from pipeline.stages.plants import KinematicEngine
 from pipeline.stages.robustness import correct_cycles, robustness
 from pipeline.stages.search import search_loop
 
 from arms import PAPER, closed_form_zeta, plant_params, write_urdf
 
 ELLIPSE_I = EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)
+
+
+def kinematic(plant):
+    """The plant whose joints follow the loop exactly, 1 s cycles of 40 samples."""
+    return KinematicEngine(plant, SimulationSettings(samples_per_cycle=40), Conditions())
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +45,7 @@ def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model
     folder, model, loop = model_and_loop
     path = perturb_urdf(folder / "paper.urdf", tmp_path / "plant.urdf", 0.05, 0.05, 0.05, seed)
     plant, params = PlanarArm(path), plant_params(path)
-    result = robustness(model, plant, loop, loop.start, (0.0, 0.0, 0.0), RobustnessSettings(cycles=3))
+    result = robustness(model, plant, loop, loop.start, RobustnessSettings(cycles=3), plant=kinematic(plant))
     zeta_plant = closed_form_zeta(params, loop)  # the independent closed form, on the plant's parameters
     assert abs(zeta_plant) > 1e-7  # the model's holonomic loop does drift on the plant ...
     np.testing.assert_allclose(result.open_loop.theta0_change_per_cycle, zeta_plant, rtol=1e-8, atol=1e-13)
@@ -64,7 +70,7 @@ def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path
         return real(arm, *args, **kw)
 
     monkeypatch.setattr(module, "zeta_gradient", watched)
-    correction, _, _ = correct_cycles(model, plant, loop, (0.0, 0.0, 0.0), RobustnessSettings())
+    correction, _, _ = correct_cycles(model, loop, RobustnessSettings(), plant=kinematic(plant), base0=(0.0, 0.0, 0.0))
     assert correction.repeat_cycle is not None and all(arm is model for arm in calls)
 
 

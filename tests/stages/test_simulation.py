@@ -6,7 +6,7 @@ import pytest
 from pipeline.loops import EllipseLoop, FourierFamily
 from pipeline.loops.zeta import zeta_line
 from pipeline.motion.drive import LoopDrive
-from pipeline.settings import SimulationSettings
+from pipeline.settings import Conditions, SimulationSettings
 from pipeline.stages import simulation
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
@@ -63,7 +63,12 @@ def test_the_momentum_check_sees_a_base_rate_wrong_by_a_tenth_of_a_percent(paper
 def test_the_quadrature_is_the_ode_solution(paper_arm):
     """The default Fourier quadrature against solve_ivp on the momentum equations, sample by sample."""
     runs = {
-        i: simulate_cycles(paper_arm, ELLIPSE_I, (0.3, -0.2, 0.1), SimulationSettings(cycles=5, integrator=i))
+        i: simulate_cycles(
+            paper_arm,
+            ELLIPSE_I,
+            SimulationSettings(cycles=5, integrator=i),
+            conditions=Conditions(base=(0.3, -0.2, 0.1)),
+        )
         for i in ("quadrature", "ode")
     }
     q, o = runs["quadrature"].trajectory, runs["ode"].trajectory
@@ -85,7 +90,10 @@ def test_generalized_jacobian_matches_finite_differences_of_the_motion(paper_arm
 def test_base_pose_that_keeps_the_com_matches_the_integrated_base(paper_arm):
     """Algebra (CoM fixed) against integration (momentum equations) along one cycle of path I."""
     traj = simulate_cycles(
-        paper_arm, ELLIPSE_I, base0=(0.3, -0.2, 0.1), settings=SimulationSettings(cycles=1, samples_per_cycle=40)
+        paper_arm,
+        ELLIPSE_I,
+        SimulationSettings(cycles=1, samples_per_cycle=40),
+        conditions=Conditions(base=(0.3, -0.2, 0.1)),
     ).trajectory
     base = paper_arm.base_for_center_of_mass(traj.theta, traj.base[:, 2], traj.center_of_mass[0, :2])
     np.testing.assert_allclose(base, traj.base, atol=1e-10)

@@ -8,7 +8,7 @@ from pipeline.loops.timing import timing_law
 from pipeline.model.planar import PlanarArm
 from pipeline.motion.laws import pseudoinverse_rhs, resolved_rates
 from pipeline.motion.workspace_paths import Circle, LoopImage
-from pipeline.settings import SimulationSettings, TrackingSettings
+from pipeline.settings import Conditions, SimulationSettings, TrackingSettings
 from pipeline.stages.search import search_loop
 from pipeline.stages.simulation import simulate_cycles
 from pipeline.stages.tracking import track
@@ -26,9 +26,8 @@ def holonomic(paper_arm):
 def test_tracking_c_w_retraces_the_loop(paper_arm, holonomic):
     result = track(
         paper_arm,
-        LoopImage(paper_arm, holonomic, np.zeros(3)),
+        LoopImage(paper_arm, holonomic),
         holonomic.start,
-        np.zeros(3),
         TrackingSettings(cycles=10),
     )
     assert result.success and result.cycles == 10 and result.stop is None
@@ -39,9 +38,7 @@ def test_tracking_c_w_retraces_the_loop(paper_arm, holonomic):
 
 def test_tracking_a_circle_drifts(paper_arm, holonomic):
     start = paper_arm.end_effector_position(np.array(holonomic.start), np.zeros(3))
-    result = track(
-        paper_arm, Circle(start, start + [0.0, -0.05]), holonomic.start, np.zeros(3), TrackingSettings(cycles=3)
-    )
+    result = track(paper_arm, Circle(start, start + [0.0, -0.05]), holonomic.start, TrackingSettings(cycles=3))
     assert result.success and result.max_tracking_error <= 1e-6
     assert np.max(np.abs(result.joint_drift)) > 1e-4
 
@@ -56,7 +53,7 @@ def test_resolved_rates_are_the_pseudoinverse(n):
 
 def test_tracking_stops_at_a_dynamic_singularity(paper_arm):
     start = paper_arm.end_effector_position(np.array([1.75, -0.15]), np.zeros(3))
-    result = track(paper_arm, Circle(start, start + [0.1, 0.0]), (1.75, -0.15), np.zeros(3), TrackingSettings(cycles=2))
+    result = track(paper_arm, Circle(start, start + [0.1, 0.0]), (1.75, -0.15), TrackingSettings(cycles=2))
     stop = result.stop
     assert not result.success and stop is not None
     assert "dynamic singularity reached at t = " in result.message
@@ -83,7 +80,7 @@ def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):
     assert found.success, found.message
     closed = simulate_cycles(arm, found.loop, settings=SimulationSettings(cycles=2))
     assert abs(closed.theta0_drift_per_cycle) <= 1e-9  # a holonomic loop of the 3-link arm ...
-    result = track(arm, LoopImage(arm, found.loop, np.zeros(3)), loop.start, np.zeros(3), TrackingSettings(cycles=3))
+    result = track(arm, LoopImage(arm, found.loop), loop.start, TrackingSettings(cycles=3))
     assert result.success and result.max_tracking_error <= 1e-6
     per_cycle = np.abs(np.diff(result.state_per_cycle, axis=0))
     assert np.all(per_cycle.max(axis=1) > 1e-5)  # ... but J_G⁺ does not retrace it: drift every cycle
@@ -91,12 +88,12 @@ def test_three_link_joints_drift_under_the_pseudoinverse(tmp_path):
 
 def test_the_loop_image_is_the_end_effector_of_an_integrated_cycle(paper_arm, holonomic):
     """C_W as a Fourier series against x_E along one cycle integrated by solve_ivp (the momentum equations)."""
-    image = LoopImage(paper_arm, holonomic, (0.3, -0.2, 0.1), period=1.5)
+    image = LoopImage(paper_arm, holonomic, 1.5, conditions=Conditions(base=(0.3, -0.2, 0.1)))
     sim = simulate_cycles(
         paper_arm,
         holonomic,
-        (0.3, -0.2, 0.1),
         SimulationSettings(cycles=1, period=1.5, samples_per_cycle=200, integrator="ode"),
+        conditions=Conditions(base=(0.3, -0.2, 0.1)),
     )
     traj = sim.trajectory
     np.testing.assert_allclose(image.position(traj.t), traj.end_effector[:, :2], rtol=0, atol=2e-11)
@@ -110,16 +107,16 @@ def test_the_repetitive_law_retraces_the_three_link_loop(tmp_path):
     """Pseudoinverse tracking of C_W drifts every cycle on a redundant arm; the repetitive law does not."""
     arm = PlanarArm(write_urdf(THREE, tmp_path / "three.urdf"))
     loop = search_loop(arm, EllipseLoop((2.0, -0.5, 0.6), (0, 1), 0.3, 0.2, 0.3)).loop
-    image = LoopImage(arm, loop, np.zeros(3))
+    image = LoopImage(arm, loop)
     drift = {}
     for law in ("pseudoinverse", "repetitive"):
-        r = track(arm, image, loop.start, np.zeros(3), TrackingSettings(cycles=10, samples_per_cycle=40, law=law))
+        r = track(arm, image, loop.start, TrackingSettings(cycles=10, samples_per_cycle=40, law=law))
         assert r.success and r.cycles == 10 and r.max_tracking_error <= 1e-8  # both track the end-effector path
         drift[law] = np.abs(np.diff(r.state_per_cycle, axis=0)).max(axis=1)  # (θ0, θ) change per cycle
     assert np.all(drift["pseudoinverse"] > 1e-3)
     assert np.all(drift["repetitive"] <= 1e-8)  # every cycle, from the first
     np.testing.assert_allclose(  # and the joints are back on the loop at each cycle's start
-        track(arm, image, loop.start, np.zeros(3), TrackingSettings(cycles=3, law="repetitive")).state_per_cycle[:, 1:],
+        track(arm, image, loop.start, TrackingSettings(cycles=3, law="repetitive")).state_per_cycle[:, 1:],
         [loop.start] * 4,
         atol=1e-9,
     )
@@ -128,7 +125,7 @@ def test_the_repetitive_law_retraces_the_three_link_loop(tmp_path):
 def test_the_float_right_hand_side_is_eq_12(paper_arm, holonomic):
     """The pseudoinverse's right-hand side on Python floats against numpy's pseudoinverse of J_G, and the
     loop image's velocity by repeated products against its Fourier series evaluated by numpy."""
-    image = LoopImage(paper_arm, holonomic, np.zeros(3))
+    image = LoopImage(paper_arm, holonomic)
     rhs = pseudoinverse_rhs(paper_arm, image)
     rng = np.random.default_rng(3)
     for t in rng.uniform(0.0, 3.0, 12):
