@@ -83,7 +83,17 @@ def simulate_cycles(
     parts = {}
     if spin is not None and quadrature is not None:
         parts = {"geometric_per_cycle": quadrature.zeta, "dynamic_per_cycle": momentum * period * spin.mean}
-    return cycles_of(name, loop, cycles, period, per, traj, evaluations, integrator, **parts)
+    return cycles_of(
+        name,
+        loop,
+        traj,
+        cycles=cycles,
+        period=period,
+        samples_per_cycle=per,
+        evaluations=evaluations,
+        integrator=integrator,
+        **parts,
+    )
 
 
 def _quadrature_pose(
@@ -112,10 +122,11 @@ def _quadrature_pose(
 def cycles_of(
     name: str,
     loop: PlaneLoop,
+    trajectory: Trajectory,
+    *,
     cycles: int,
     period: float,
     samples_per_cycle: int,
-    trajectory: Trajectory,
     evaluations: int,
     integrator: str,
     **parts: Any,
