@@ -1,12 +1,28 @@
-"""report.md: the note's numbers beside this run's, stage by stage, with the figures.
+"""report.md: the run's numbers, stage by stage, with the figures; the note's beside them where a spec's
+``[reference]`` asks for them.
 
-Writing only: every number comes from the results document.
+Writing only: every number comes from the stages' typed results (:class:`~pipeline.results.StageResults`)
+and the arm's summary they carry (:class:`~pipeline.results.ArmSummary`). The sections speak of what this run did; the
+note's own words (its sections, ellipse II, what it says of each figure) are in the one section
+``[reference]`` adds, "Against the note".
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+
+import numpy as np
+
+from ..loops.family import PlaneLoop
+from ..results import StageResults
+from ..results.robustness import RobustnessResult
+from ..results.search import SearchStage
+from ..results.simulation import SimulationStage
+from ..results.tracking import TrackingResult, TrackingStage
+
+#: how a loop parameter's name is written
+_SYMBOLS = {"phi": "φ"}
 
 
 def _f(x: float | None, fmt: str = ".4e") -> str:
@@ -18,246 +34,311 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def _area(d: dict[str, Any]) -> str:
+def _area(loop: PlaneLoop) -> str:
     """A loop's area in words: the enclosed area of a simple loop, the winding-weighted one of a crossing loop."""
-    if d.get("area") is not None:
-        return f"area {d['area']:.6f} rad²"
-    return f"crosses itself, winding-weighted area {d['winding_area']:.6f} rad²"
+    if loop.simple:
+        return f"area {loop.area:.6f} rad²"
+    return f"crosses itself, winding-weighted area {loop.area:.6f} rad²"
 
 
-def _loop(d: dict[str, Any]) -> str:
-    """A loop's parameters in words: a, b, φ for an ellipse; the harmonics and area otherwise."""
-    if d["family"] == "ellipse":
-        return f"a = {d['a']:.5f}, b = {d['b']:.5f}, φ = {d['phi']:.5f}"
-    if d["family"] == "fourier":
-        return f"Fourier, K = {len(d['cos'][0])}, {_area(d)}"
-    return f"{d['family']}, {_area(d)}"
+def loop_words(loop: PlaneLoop) -> str:
+    """A loop in words: its parameters by name where each is a number (a, b, φ of an ellipse), else its family,
+    harmonics and area."""
+    described = loop.describe()
+    if all(isinstance(v, float) for v in described.values()):
+        return ", ".join(f"{_SYMBOLS.get(k, k)} = {v:.5f}" for k, v in described.items())
+    harmonics = getattr(loop, "harmonics", None)
+    name = "Fourier" if loop.family == "fourier" else loop.family
+    return f"{name}, K = {harmonics}, {_area(loop)}" if harmonics is not None else f"{name}, {_area(loop)}"
 
 
-def _loop_search(ls: dict[str, Any], zeta_note: float | None, margin: str) -> list[str]:
-    ref, init, first = ls.get("reference"), ls["initial"], ls["first"]
+def write_report(
+    path: Path,
+    results: StageResults,
+    *,
+    status: str,
+    error: str | None,
+    figures: Sequence[Path] = (),
+) -> None:
+    """Write the report of a run that ended with ``status`` (and ``error``) from its stages' results."""
+    spec, arm = results.spec, results.arm
+    lines = [f"# Run report: {spec.name}", "", f"Status: **{status}**"]
+    if error:
+        lines += ["", f"Error: {error}"]
+    margin = "\\|det J_G\\| [m²/rad²]"
+    if arm is not None:
+        margin = f"\\|{arm.margin_quantity}\\| [{arm.margin_unit}]"
+        lines += [
+            "",
+            f"Arm: `{arm.urdf}` — joints {', '.join(arm.joints)}, total mass {arm.total_mass:.5f} kg. "
+            f"Singularity margin: {arm.margin_quantity} [{arm.margin_unit}].",
+        ]
+    if results.search is not None:
+        lines += _search(results.search, margin)
+    if results.simulation is not None:
+        lines += _simulation(results.simulation)
+    if results.tracking is not None:
+        lines += _tracking(results.tracking, margin)
+    if results.robustness is not None:
+        lines += _robustness(results.robustness)
+    if spec.reference.zeta_initial is not None or spec.reference.loop is not None:
+        lines += _against_the_note(results)
+    if figures:
+        lines += ["", "## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figures]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _search(search: SearchStage, margin: str) -> list[str]:
+    first = search.result
     lines = [
         "",
-        "## Loop search (Sec. III, Eq. 8–10)",
+        "## Loop search",
         "",
-        "| quantity | the note | this run |",
-        "|---|---|---|",
-        f"| ζ of the initial loop [rad] | {_f(zeta_note)} | {_f(init['zeta'])} |",
+        "| quantity | this run |",
+        "|---|---|",
+        f"| ζ of the initial loop ({loop_words(first.initial_loop)}) [rad] | {_f(first.initial_zeta)} |",
     ]
-    if ref:
-        rc = ref["check"]
-        lines.append(f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(ref['zeta'])} |")
+    for r in [first] + ([search.alternative] if search.alternative is not None else []):
+        state = "" if r.success else " (did not converge: its last iterate)"
         lines.append(
-            f"| ellipse II encloses F = 0 / min {margin} / clearance | yes / no singularity | "
-            f"{'yes' if rc['encloses_curvature_zero'] else 'no'} / {rc['singularity_margin']:.4f} / "
-            f"{rc['clearance']:.3f} rad |"
+            f"| first root, {r.method}{state} | {loop_words(r.loop)}, ζ = {r.zeta:.1e} ({r.nit} iterations, "
+            f"{r.nfev} ζ evaluations), clearance {r.check.clearance:.3f} rad |"
         )
-    for r in [first] + ([ls["alternative"]] if "alternative" in ls else []):
-        c = r["converged"] if r["success"] else r["last_iterate"]
-        state = "" if r["success"] else " (did not converge: its last iterate)"
+    selection = search.selection
+    runnable = selection is not None and selection.runnable
+    if runnable:
+        assert selection is not None
         lines.append(
-            f"| first root, {r['method']}{state} | {_loop(ref) if ref else '—'} | {_loop(c)}, ζ = {c['zeta']:.1e} "
-            f"({r['iterations']} iterations, {r['zeta_evaluations']} ζ evaluations), clearance "
-            f"{r['check']['clearance']:.3f} rad |"
+            f"| selected loop ({selection.mode}) | {loop_words(selection.loop)}, ζ = {selection.zeta:.1e}, "
+            f"clearance {selection.clearance:.3f} rad |"
         )
-    if ls.get("converged", {}).get("zeta") is not None:
-        conv = ls["converged"]
-        lines.append(
-            f"| selected loop ({ls['select']}) | — | {_loop(conv)}, ζ = {conv['zeta']:.1e}, clearance "
-            f"{conv['clearance']:.3f} rad |"
-        )
-    curve = ls.get("curve")
-    if curve:
-        points = curve["points"]
-        best = max(points, key=lambda p: p["clearance"]) if points else None
+    lines += _traced(search)
+    if selection is not None:
+        if selection.best_ellipse_clearance is not None and runnable:
+            best, chosen = selection.best_ellipse_clearance, selection.clearance
+            lines += [
+                "",
+                f"Optimal loop: clearance {chosen:.3f} rad against {best:.3f} rad for the safest Eq. (8) "
+                f"ellipse of the same area" + (f" ({chosen / best:.2f}×)." if best > 0 else "."),
+            ]
+        lines += ["", f"Outcome: **{selection.outcome}** — {selection.summary}."]
+    if runnable:
+        assert selection is not None
+        check = selection.check
         lines += [
             "",
-            f"Traced set ζ = {curve['target']:g} rad at area {curve['area']:.5f} rad², b/a in "
-            f"[{curve['aspect'][0]:g}, {curve['aspect'][1]:g}], all φ: {curve['branches']} branches, "
-            f"{len(points)} loops"
-            + (
-                f"; the largest clearance {best['clearance']:.3f} rad at a = {best['a']:.4f}, φ = {best['phi']:.4f}."
-                if best
-                else "."
-            ),
-        ]
-        if ref and points:
-            near = min(points, key=lambda p: ((p["a"] - ref["a"]) / ref["a"]) ** 2 + (p["phi"] - ref["phi"]) ** 2)
-            lines.append(
-                f"The note's ellipse II (a = {ref['a']:.5f}, φ = {ref['phi']:.5f}) lies on the traced set: "
-                f"the nearest traced loop has a = {near['a']:.5f}, φ = {near['phi']:.5f} "
-                f"(clearance {near['clearance']:.3f} rad; ellipse II's own {ref['check']['clearance']:.3f} rad)."
-            )
-    if ls.get("best_ellipse_clearance") is not None and ls.get("converged", {}).get("clearance") is not None:
-        best, chosen = ls["best_ellipse_clearance"], ls["converged"]["clearance"]
-        lines += [
-            "",
-            f"Optimal loop: clearance {chosen:.3f} rad against {best:.3f} rad for the safest Eq. (8) "
-            f"ellipse of the same area" + (f" ({chosen / best:.2f}×)." if best > 0 else "."),
-        ]
-    if ls.get("outcome"):
-        lines += ["", f"Outcome: **{ls['outcome']}** — {ls['summary']}."]
-    if ls.get("check", {}).get("clearance") is not None:
-        check, conv = ls["check"], ls["converged"]
-        lines += [
-            "",
-            f"Selected loop (family {ls['family']}): encloses F = 0: {check['encloses_curvature_zero']}; "
-            f"min {margin} on it {check['singularity_margin']:.4f}; clearance {conv['clearance']:.3f} rad; "
-            f"{_area(conv)} (initial {_area(init)}); ζ by the surface "
-            f"integral {_f(ls.get('zeta_surface'), '.2e')} rad.",
+            f"Selected loop (family {selection.loop.family}): encloses F = 0: {check.encloses_curvature_zero}; "
+            f"min {margin} on it {check.singularity_margin:.4f}; clearance {selection.clearance:.3f} rad; "
+            f"{_area(selection.loop)} (initial {_area(first.initial_loop)}); ζ by the surface "
+            f"integral {_f(search.zeta_surface, '.2e')} rad.",
         ]
     return lines
 
 
-def write_report(path: Path, doc: dict[str, Any], figures: list[Path]) -> None:
-    """Write the report from the results document (the numbers) and the figure files."""
-    lines = [f"# Run report: {doc['experiment']}", "", f"Status: **{doc['status']}**"]
-    if doc.get("error"):
-        lines += ["", f"Error: {doc['error']}"]
-    robot = doc.get("robot")
-    margin = "\\|det J_G\\| [m²/rad²]"
-    if robot:
-        m = robot["singularity_margin"]
-        margin = f"\\|{m['quantity']}\\| [{m['unit']}]"
-        lines += [
-            "",
-            f"Arm: `{robot['urdf']}` — joints {', '.join(robot['joints'])}, "
-            f"total mass {robot['total_mass']:.5f} kg. Singularity margin: {m['quantity']} [{m['unit']}].",
-        ]
-    ls = doc.get("loop_search")
-    if ls:
-        lines += _loop_search(ls, doc.get("reference_zeta_initial"), margin)
-    sim = doc.get("simulation")
-    if sim and "initial" in sim:
-        lines += [
-            "",
-            f"## Cycle simulation (Sec. V, Fig. 3), {sim['cycles']} cycles",
-            "",
-            "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| [kg·m/s, kg·m²/s] | "
-            "max CoM drift [m] |",
-            "|---|---|---|---|---|",
-        ]
-        for name in ("initial", "converged"):
-            if name in sim:
-                s = sim[name]
-                lines.append(
-                    f"| {name} | {s['theta0_drift_per_cycle']:.4e} | {s['ee_drift_per_cycle']:.3e} | "
-                    f"{s['max_momentum']:.1e} | {s['max_com_drift']:.1e} |"
-                )
-        lines += [
-            "",
-            "The note: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. The momentum is "
-            "recomputed from the rates of the integrated motion, not from the equations integrated.",
-        ]
-        if sim["initial"].get("dynamic_per_cycle") is not None:
-            lines += [
-                "",
-                "With angular momentum each cycle's turn is the geometric phase ζ plus the spin's L0 ∫ dt/I: "
-                + "; ".join(
-                    f"{n}: {sim[n]['geometric_per_cycle']:.4e} + {sim[n]['dynamic_per_cycle']:.4e} rad"
-                    for n in ("initial", "converged")
-                    if n in sim
-                )
-                + ".",
-            ]
-        if sim.get("engine") == "mujoco":
-            lines += [
-                "",
-                f"Under full dynamics in MuJoCo ({sim['initial']['integrator']}): the joints follow their path to "
-                + ", ".join(
-                    f"{sim[n]['max_joint_error']:.1e} rad ({n}, peak torques "
-                    + ", ".join(f"{t:.3g}" for t in sim[n]["peak_torque"])
-                    + " N·m)"
-                    for n in ("initial", "converged")
-                    if n in sim
-                )
-                + ".",
-            ]
-    trk = doc.get("tracking")
-    if trk:
-        lines += [
-            "",
-            f"## Workspace tracking (Sec. IV, Fig. 4), {trk['cycles']} cycles, law: {trk['law']}",
-            "",
-        ]
-        if trk.get("start"):
-            lines += [
-                "Tracking starts at θ = ("
-                + ", ".join(f"{x:.4f}" for x in trk["start"])
-                + ") rad, moved from start.theta by tracking.start_offset.",
-                "",
-            ]
-        lines += [
-            f"| path | law | Δθ0 in the last cycle [rad] | Δθ0, Δθ1, … after the last cycle [rad] | "
-            f"max tracking error [m] | min {margin} |",
-            "|---|---|---|---|---|---|",
-        ]
-        runs = (
-            ("C_W (image of the converged loop)", trk),
-            ("C_W, for comparison", trk.get("pseudoinverse")),
-            ("circle", trk.get("circle")),
+def _traced(search: SearchStage) -> list[str]:
+    """The traced ζ = target set, in a sentence."""
+    curve = search.curve
+    if curve is None:
+        return []
+    points = curve.points
+    best = max(points, key=lambda p: p.clearance) if points else None
+    where = (
+        f"; the largest clearance {best.clearance:.3f} rad at a = {best.a:.4f}, φ = {best.phi:.4f}."
+        if best is not None
+        else "."
+    )
+    return ["", f"Traced set ζ = {curve.target:g} rad: {curve.described}{where}"]
+
+
+def _simulation(sim: SimulationStage) -> list[str]:
+    lines = [
+        "",
+        f"## Cycle simulation, {sim.cycles} cycles",
+        "",
+        "| loop | Δθ0 per cycle [rad] | x_E closure per cycle [m] | max \\|momentum\\| [kg·m/s, kg·m²/s] | "
+        "max CoM drift [m] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in sim.runs:
+        traj = r.trajectory
+        lines.append(
+            f"| {r.name} | {r.theta0_drift_per_cycle:.4e} | {r.ee_drift_per_cycle:.3e} | "
+            f"{traj.max_momentum:.1e} | {traj.max_com_drift:.1e} |"
         )
-        for name, t in runs:
-            if t:
-                drift = ", ".join(f"{x:.2e}" for x in t["joint_drift"])
-                last = t["theta0_change_per_cycle"]
-                lines.append(
-                    f"| {name} | {t['law']} | {f'{last[-1]:.2e}' if last else '—'} | {drift} | "
-                    f"{t['max_tracking_error']:.2e} | {t['min_singularity_margin']:.4f} |"
-                )
-                if not t["success"]:
-                    lines.append(f"| | | | {_cell(t['message'])} | | |")
-        correction = trk.get("correction")
-        if correction:
-            last = correction["theta0_drift_per_cycle"]
-            pinv = (trk.get("pseudoinverse") or {}).get("theta0_change_per_cycle") or []
-            ratio = f", {abs(pinv[-1]) / max(abs(last), 1e-300):.1e}× less" if pinv else ""
-            repeated = (
-                f"repeats (|Δθ0| ≤ {correction['tolerance']:g} rad per cycle) after {correction['repeat_cycle']} cycles"
-                if correction["repeat_cycle"]
-                else f"does not repeat within {trk['cycles']} cycles"
+    lines += [
+        "",
+        "The momentum is recomputed from the rates of the integrated motion, not from the equations integrated.",
+    ]
+    parts = [r for r in sim.runs if r.dynamic_per_cycle is not None]
+    if parts:
+        lines += [
+            "",
+            "With angular momentum each cycle's turn is the geometric phase ζ plus the spin's L0 ∫ dt/I: "
+            + "; ".join(f"{r.name}: {r.geometric_per_cycle:.4e} + {r.dynamic_per_cycle:.4e} rad" for r in parts)
+            + ".",
+        ]
+    driven = [r for r in sim.runs if r.max_joint_error is not None]
+    if driven:
+        lines += [
+            "",
+            f"Under full dynamics ({driven[0].integrator}): the joints follow their path to "
+            + ", ".join(
+                f"{r.max_joint_error:.1e} rad ({r.name}, peak torques "
+                + ", ".join(f"{t:.3g}" for t in r.peak_torque or ())
+                + " N·m)"
+                for r in driven
             )
-            back = (
-                f"the base is back at its start attitude after {correction['reoriented_cycle']} cycles"
-                if correction["reoriented_cycle"]
-                else f"the base is still {correction['final_attitude_error']:.1e} rad from its start attitude"
-            )
-            lines += [
-                "",
-                f"The repetitive law's correction (from the measured base attitude, once per cycle): the motion "
-                f"{repeated}; {back}. In the last cycle the base turned {last:.1e} rad"
-                + (f" against the pseudoinverse's {pinv[-1]:.1e} rad{ratio}." if pinv else "."),
-            ]
-        elif trk["law"] == "pseudoinverse":
-            worst = max(abs(x) for x in trk["joint_drift"])
-            verdict = "negligible, as the note says" if worst < 1e-6 else "not negligible"
-            lines += [
-                "",
-                f"The note: the drift of the configuration variables is negligible along C_W. "
-                f"Here the largest is {worst:.2e} rad: {verdict}.",
-            ]
-    rob = doc.get("robustness")
-    if rob:
-        o, c = rob["open_loop"], rob["corrected"]
-        drift = o["joint_drift_per_cycle"]
-        tracked = (
-            f"joint drift per cycle {', '.join(f'{x:.2e}' for x in drift)} rad over {o['tracking_cycles']} cycles"
-            if drift is not None
-            else _cell(o["tracking_message"])
+            + ".",
+        ]
+    return lines
+
+
+def _tracking(trk: TrackingStage, margin: str) -> list[str]:
+    c_w = trk.c_w
+    lines = ["", f"## Workspace tracking, {c_w.cycles} cycles, law: {c_w.law}", ""]
+    if trk.start is not None:
+        lines += [
+            "Tracking starts at θ = ("
+            + ", ".join(f"{x:.4f}" for x in trk.start)
+            + ") rad, moved from start.theta by tracking.start_offset.",
+            "",
+        ]
+    lines += [
+        f"| path | law | Δθ0 in the last cycle [rad] | Δθ0, Δθ1, … after the last cycle [rad] | "
+        f"max tracking error [m] | min {margin} |",
+        "|---|---|---|---|---|---|",
+    ]
+    runs = (
+        ("C_W (image of the selected loop)", c_w),
+        ("C_W, for comparison", trk.pseudoinverse),
+        ("circle", trk.circle),
+    )
+    for name, t in runs:
+        if t is not None:
+            lines += _tracking_row(name, t)
+    correction = c_w.correction
+    if correction is not None and correction.cycles:
+        last = correction.cycles[-1]
+        pinv = trk.pseudoinverse.theta0_change_per_cycle if trk.pseudoinverse is not None else np.zeros(0)
+        ratio = f", {abs(pinv[-1]) / max(abs(last.theta0_change), 1e-300):.1e}× less" if len(pinv) else ""
+        repeated = (
+            f"repeats (|Δθ0| ≤ {correction.tolerance:g} rad per cycle) after {correction.repeat_cycle} cycles"
+            if correction.repeat_cycle
+            else f"does not repeat within {c_w.cycles} cycles"
+        )
+        back = (
+            f"the base is back at its start attitude after {correction.reoriented_cycle} cycles"
+            if correction.reoriented_cycle
+            else f"the base is still {last.attitude_error:.1e} rad from its start attitude"
         )
         lines += [
             "",
-            "## Repeatable motion on the plant (the note's future work)",
-            "",
-            "| | Δθ0 per cycle [rad] | notes |",
-            "|---|---|---|",
-            f"| the model's loop, open loop on the plant | {o['theta0_drift_per_cycle']:.3e} | x_E drifts "
-            f"{o['ee_drift_per_cycle']:.2e} m per cycle |",
-            f"| the model's C_W tracked on the plant with the model's J_G⁺ | — | {tracked} |",
-            f"| corrected from the measured attitude, after {c['cycles']} cycles | "
-            f"{c['theta0_drift_per_cycle']:.1e} | attitude error {c['final_attitude_error']:.1e} rad after "
-            f"{c['total_cycles']} cycles |",
+            f"The {c_w.law} law's correction (from the measured base attitude, once per cycle): the motion "
+            f"{repeated}; {back}. In the last cycle the base turned {last.theta0_change:.1e} rad"
+            + (f" against the pseudoinverse's {pinv[-1]:.1e} rad{ratio}." if len(pinv) else "."),
         ]
-    if figures:
-        lines += ["", "## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figures]
-    path.write_text("\n".join(lines) + "\n")
+    return lines
+
+
+def _tracking_row(name: str, t: TrackingResult) -> list[str]:
+    drift = ", ".join(f"{x:.2e}" for x in t.joint_drift)
+    last = t.theta0_change_per_cycle
+    row = (
+        f"| {name} | {t.law} | {f'{last[-1]:.2e}' if len(last) else '—'} | {drift} | "
+        f"{t.max_tracking_error:.2e} | {t.min_singularity_margin:.4f} |"
+    )
+    return [row] if t.success else [row, f"| | | | {_cell(t.message)} | | |"]
+
+
+def _robustness(rob: RobustnessResult) -> list[str]:
+    o, t = rob.open_loop, rob.tracking
+    tracked = (
+        f"joint drift per cycle {', '.join(f'{x:.2e}' for x in t.joint_drift / t.cycles)} rad over {t.cycles} cycles"
+        if t.cycles
+        else _cell(t.message)
+    )
+    return [
+        "",
+        "## Repeatable motion on the plant",
+        "",
+        "| | Δθ0 per cycle [rad] | notes |",
+        "|---|---|---|",
+        f"| the model's loop, open loop on the plant | {o.theta0_drift_per_cycle:.3e} | x_E drifts "
+        f"{o.ee_drift_per_cycle:.2e} m per cycle |",
+        f"| the model's C_W tracked on the plant with the model's J_G⁺ | — | {tracked} |",
+        f"| corrected from the measured attitude, after {rob.holonomic_cycles} cycles | "
+        f"{rob.theta0_drift_per_cycle:.1e} | attitude error {rob.final_attitude_error:.1e} rad after "
+        f"{len(rob.cycles)} cycles |",
+    ]
+
+
+def _against_the_note(results: StageResults) -> list[str]:
+    """The note's published numbers beside this run's (the spec's ``[reference]``), and what the note says of
+    each of its figures against what this run shows."""
+    ref, search = results.spec.reference, results.search
+    lines = [
+        "",
+        "## Against the note",
+        "",
+        "| quantity | the note | this run |",
+        "|---|---|---|",
+    ]
+    if search is not None:
+        zeta = search.result.initial_zeta
+        lines.append(f"| ζ of the initial loop (Sec. V, Eq. 14) [rad] | {_f(ref.zeta_initial)} | {_f(zeta)} |")
+        reference = search.reference
+        if reference is not None:
+            rc = reference.check
+            lines += [
+                f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(reference.zeta)} |",
+                f"| ellipse II encloses F = 0 / min margin / clearance | yes / no singularity | "
+                f"{'yes' if rc.encloses_curvature_zero else 'no'} / {rc.singularity_margin:.4f} / "
+                f"{rc.clearance:.3f} rad |",
+                f"| the holonomic loop (Sec. III, Eq. 15) | {loop_words(reference.loop)} | "
+                + (loop_words(search.selection.loop) if search.selection is not None else "—")
+                + " |",
+            ]
+            lines += _nearest_traced(search)
+    lines += _note_says(results)
+    return lines
+
+
+def _nearest_traced(search: SearchStage) -> list[str]:
+    """Where the note's ellipse II lies on the traced set."""
+    curve, reference = search.curve, search.reference
+    if curve is None or reference is None or not curve.points:
+        return []
+    where = curve.chart_point(reference.loop)
+    if where is None:
+        return []
+    a, phi = where
+    near = min(curve.points, key=lambda p: ((p.a - a) / a) ** 2 + (p.phi - phi) ** 2)
+    return [
+        "",
+        f"The note's ellipse II (a = {a:.5f}, φ = {phi:.5f}) lies on the traced set: the nearest traced loop "
+        f"has a = {near.a:.5f}, φ = {near.phi:.5f} (clearance {near.clearance:.3f} rad; ellipse II's own "
+        f"{reference.check.clearance:.3f} rad).",
+    ]
+
+
+def _note_says(results: StageResults) -> list[str]:
+    """The note's claims on its Figs. 3 and 4, beside this run's numbers."""
+    lines = []
+    if results.simulation is not None and len(results.simulation.runs) == 2:
+        initial, selected = results.simulation.runs
+        lines += [
+            "",
+            f"Fig. 3: path I drifts (Δθ0 per cycle = ζ_I), path II repeats. Here the initial loop turns the base by "
+            f"{initial.theta0_drift_per_cycle:.4e} rad per cycle and the selected loop by "
+            f"{selected.theta0_drift_per_cycle:.1e} rad.",
+        ]
+    trk = results.tracking
+    if trk is not None and trk.c_w.law == "pseudoinverse" and trk.c_w.correction is None:
+        worst = float(max(abs(x) for x in trk.c_w.joint_drift))
+        verdict = "negligible, as the note says" if worst < 1e-6 else "not negligible"
+        lines += [
+            "",
+            "Fig. 4: the drift of the configuration variables is negligible along C_W. "
+            f"Here the largest is {worst:.2e} rad: {verdict}.",
+        ]
+    return lines

@@ -15,30 +15,21 @@ from typing import Any
 
 import numpy as np
 
-from ..model.planar import PlanarArm
-from ..model.singularity import margin_label, margin_unit
+from ..model.arm import Arm
+from ..results import ArmSummary
 from ..serialize import to_json
 
 
-def robot_json(arm: PlanarArm) -> dict[str, Any]:
-    return {
-        "urdf": str(arm.urdf_path),
-        "end_effector": arm.end_effector if len(arm.end_effectors) == 1 else list(arm.end_effectors),
-        "joints": list(arm.joint_names),
-        "bodies": [{"name": b.name, "mass": b.mass, "izz": b.izz} for b in arm.bodies],
-        "total_mass": arm.total_mass,
-        "singularity_margin": {
-            "quantity": margin_label(arm.n, arm.jacobian_rows),
-            "unit": margin_unit(arm.n, arm.jacobian_rows),
-        },
-    }
+def robot_json(arm: Arm) -> dict[str, Any]:
+    """results.json's ``robot``: the arm's summary (:class:`~pipeline.results.ArmSummary`)."""
+    return to_json(ArmSummary.of(arm))
 
 
 def results_dict(
     status: str,
     error: str | None,
     experiment: str,
-    arm: PlanarArm | None = None,
+    arm: Arm | None = None,
     stage_results: list[Any] | None = None,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

@@ -5,20 +5,60 @@ record worker reads the stages' own result objects, methods and properties inclu
 pickled: the figures (:mod:`pipeline.records.figures`) and the recorders take them as they are.
 Each result has its ``section`` (its key in results.json) and its ``JSON`` entries, which the one
 serializer (:mod:`pipeline.serialize`) writes.
-:class:`StageResults` is what a run's figures read: every stage's result as it stands.
+:class:`StageResults` is what a run's figures and report read: every stage's result as it stands, and
+the arm's summary (:class:`ArmSummary`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from ..loops.family import PlaneLoop
+from ..model.arm import Arm
+from ..model.singularity import margin_label, margin_unit
+from ..serialize import Entry
 from .maps import CurvatureMap
 from .robustness import RobustnessResult
 from .search import SearchStage
 from .simulation import SimulationStage
 from .tracking import TrackingStage
+
+
+@dataclass(frozen=True)
+class ArmSummary:
+    """What a run's records say of its arm: plain data, without the model (results.json's ``robot``)."""
+
+    urdf: str
+    end_effectors: tuple[str, ...]
+    joints: tuple[str, ...]
+    bodies: tuple[tuple[str, float, float], ...]  #: (name, mass [kg], izz [kg·m²]) of each body
+    total_mass: float  #: kg
+    margin_quantity: str  #: what the singularity margin is ("det J_G", "σ_min(J_G)")
+    margin_unit: str
+
+    @classmethod
+    def of(cls, arm: Arm) -> ArmSummary:
+        bodies = tuple((b.name, b.mass, b.izz) for b in getattr(arm, "bodies", ()))
+        rows = arm.jacobian_rows
+        return cls(
+            str(arm.urdf_path),
+            arm.end_effectors,
+            arm.joint_names,
+            bodies,
+            arm.total_mass,
+            margin_label(arm.n, rows),
+            margin_unit(arm.n, rows),
+        )
+
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "urdf",
+        ("end_effector", lambda a: a.end_effectors[0] if len(a.end_effectors) == 1 else list(a.end_effectors)),
+        ("joints", lambda a: list(a.joints)),
+        ("bodies", lambda a: [{"name": n, "mass": m, "izz": i} for n, m, i in a.bodies]),
+        "total_mass",
+        ("singularity_margin", lambda a: {"quantity": a.margin_quantity, "unit": a.margin_unit}),
+    )
 
 
 @dataclass
@@ -32,6 +72,7 @@ class StageResults:
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
     robustness: RobustnessResult | None = None
+    arm: ArmSummary | None = None  #: the arm the stages ran on
 
 
-__all__ = ["StageResults"]
+__all__ = ["ArmSummary", "StageResults"]

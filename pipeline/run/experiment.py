@@ -19,7 +19,7 @@ from ..loops.family import PlaneLoop
 from ..model.planar import PlanarArm
 from ..model.plant import perturb_urdf
 from ..records.results_json import results_dict
-from ..results import StageResults
+from ..results import ArmSummary, StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
 from ..results.search import SearchStage
@@ -53,7 +53,14 @@ class ExperimentResult:
     def snapshot(self) -> StageResults:
         """Every stage's result as it stands, without the arm's model: what the figures read."""
         return StageResults(
-            self.spec, self.initial_loop, self.maps, self.search, self.simulation, self.tracking, self.robustness
+            self.spec,
+            self.initial_loop,
+            self.maps,
+            self.search,
+            self.simulation,
+            self.tracking,
+            self.robustness,
+            ArmSummary.of(self.arm),
         )
 
     @property

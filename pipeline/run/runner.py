@@ -359,16 +359,20 @@ class _Run:
         except Exception as exc:  # numbers that cannot be written are a failed run, said as such
             self.failed(f"results: {exc}")
             doc = results_dict(self.status, self.error, self.spec.name)
-        for name, write in (
-            ("report.md", lambda: write_report(run_dir / "report.md", doc, drawn)),
-            ("manifest.json", lambda: _write_manifest(run_dir, self.manifest, self.status, res.durations, cpu)),
-        ):
+        snapshot = res.snapshot()
+
+        def report() -> None:
+            write_report(run_dir / "report.md", snapshot, status=self.status, error=self.error, figures=drawn)
+
+        def manifest() -> None:
+            _write_manifest(run_dir, self.manifest, status=self.status, durations=res.durations, cpu=cpu)
+
+        for name, write in (("report.md", report), ("manifest.json", manifest)):
             try:
                 write()
             except Exception as exc:
-                self.failed(
-                    f"{name}: {write_error(exc) if isinstance(exc, OSError) else f'{type(exc).__name__}: {exc}'}"
-                )
+                reason = write_error(exc) if isinstance(exc, OSError) else f"{type(exc).__name__}: {exc}"
+                self.failed(f"{name}: {reason}")
                 doc.update(status=self.status, error=self.error)
         if self.own_figures is not None:
             self.own_figures.close()
@@ -377,7 +381,7 @@ class _Run:
         self.code = self.code if self.status != "failed" or self.code != EXIT_COMPLETE else EXIT_FAILED_RUN
 
 
-def _write_manifest(run_dir: Path, manifest: dict, status: str, durations: dict, cpu: dict) -> None:
+def _write_manifest(run_dir: Path, manifest: dict, *, status: str, durations: dict, cpu: dict) -> None:
     manifest.update(ended=_now(), status=status, stage_seconds=durations, cpu_seconds=cpu)
     (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
 
