@@ -132,7 +132,8 @@ def refinement_rows(arm: PlanarArm, loop: PlaneLoop, repeat: int) -> dict:
     x0 = np.array([e[0] for e in brackets])
     dx = np.array([e[1] for e in brackets]) - x0
 
-    def residual(t: np.ndarray, u0: np.ndarray, p0: np.ndarray, du: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    def residual(t: np.ndarray, *edges: np.ndarray) -> np.ndarray:  # find_root passes the edges' (u0, φ0, du, dφ)
+        u0, p0, du, dp = edges
         flat = np.stack([u0 + t * du, p0 + t * dp], -1).reshape(-1, 2)
         return tracer.residuals(flat, REFINE_NODES).reshape(t.shape)
 
@@ -412,9 +413,9 @@ def sweep_benchmarks(quick: bool) -> dict:
     return out
 
 
-def _ellipse(start: tuple[float, ...], plane: tuple[int, int], a: float, b: float, phi: float) -> PlaneLoop:
+def _ellipse(start: tuple[float, ...], plane: tuple[int, int], params: tuple[float, float, float]) -> PlaneLoop:
     """The Eq. (8) ellipse of (a, b, φ) [rad] through ``start`` in ``plane``."""
-    return FAMILIES["ellipse"](start, plane).loop(np.array([a, b, phi]))
+    return FAMILIES["ellipse"](start, plane).loop(np.array(params))
 
 
 def model_benchmarks(arm: PlanarArm, thetas: np.ndarray, repeat: int) -> dict:
@@ -614,7 +615,7 @@ def scaling_benchmarks(arm: PlanarArm, loop: PlaneLoop, tmp: Path) -> dict:
         scaling["zeta_nodes"][n] = _best(partial(zeta_line, arm, loop, n), 10) * 1e6
     for n in (2, 3, 5):
         chain = PlanarArm(_chain_urdf(n, tmp))
-        chain_loop = _ellipse(tuple([0.8] + [0.5] * (n - 1)), (0, 1), 0.3, 0.2, 0.3)
+        chain_loop = _ellipse(tuple([0.8] + [0.5] * (n - 1)), (0, 1), (0.3, 0.2, 0.3))
         r = search_loop(chain, chain_loop)
         scaling["links"][n] = {
             "zeta_us": _best(partial(zeta_line, chain, chain_loop), 10) * 1e6,
@@ -639,7 +640,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     repeat = 2 if quick else 5
     arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
     thetas = np.random.default_rng(0).uniform(-np.pi, np.pi, (1000 if quick else 10000, 2))
-    loop = _ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2)  # ellipse I
+    loop = _ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2))  # ellipse I
     out = model_benchmarks(arm, thetas, repeat)
     searched, first = search_benchmarks(arm, loop, repeat)
     out.update(searched)

@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -129,11 +130,11 @@ def _sweep(args: argparse.Namespace) -> int:
     outcome = run_sweep(
         spec,
         Path(args.out) if args.out else None,
-        args.workers,
-        args.scheduler,
-        Path(args.resume) if args.resume else None,
-        args.rerun,
-        args.rerun_url,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=Path(args.resume) if args.resume else None,
+        rerun=args.rerun,
+        rerun_url=args.rerun_url,
     )
     return outcome.exit_code
 
@@ -196,14 +197,8 @@ def _keys(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m pipeline",
-        description="Holonomic loops of free-floating planar space robots (Pinocchio model, loop search, "
-        "cycle simulation, workspace tracking; records to MCAP and Rerun).",
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _robot_command(sub: Any) -> None:
+    """The ``robot`` command's arguments."""
     p = sub.add_parser(
         "robot",
         help="print an arm and g, F, J_G at a configuration",
@@ -221,6 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_robot)
 
+
+def _run_command(sub: Any) -> None:
+    """The ``run`` command's arguments."""
     p = sub.add_parser(
         "run",
         help="run an experiment spec end to end",
@@ -245,6 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_run)
 
+
+def _sweep_command(sub: Any) -> None:
+    """The ``sweep`` command's arguments."""
     p = sub.add_parser(
         "sweep",
         help="run a spec's [sweep]: many tasks on Dask, one table row each",
@@ -269,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun-url", help="gRPC URL of a viewer (default rerun+http://127.0.0.1:9876/proxy)")
     p.set_defaults(func=_sweep)
 
+
+def _replay_command(sub: Any) -> None:
+    """The ``replay`` command's arguments."""
     p = sub.add_parser(
         "replay",
         help="stream a recorded run's MCAP file into Rerun",
@@ -285,6 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd", help="with save: the .rrd file to write (default RUN_DIR/replay.rrd)")
     p.set_defaults(func=_replay)
 
+
+def _screenshot_command(sub: Any) -> None:
+    """The ``screenshot`` command's arguments."""
     p = sub.add_parser(
         "screenshot",
         help="open a run's .rrd in Rerun's web viewer in headless Chromium and save a PNG",
@@ -301,6 +308,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_screenshot)
 
+
+def _bench_command(sub: Any) -> None:
+    """The ``bench`` command's arguments."""
     p = sub.add_parser(
         "bench",
         help="measure speed and memory side by side",
@@ -311,6 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke test)")
     p.set_defaults(func=_bench)
 
+
+def _mjcf_command(sub: Any) -> None:
+    """The ``mjcf`` command's arguments."""
     p = sub.add_parser(
         "mjcf",
         help="write the arm as a MuJoCo model (MJCF)",
@@ -324,6 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="the .xml file to write (must not exist; default: standard output)")
     p.set_defaults(func=_mjcf)
 
+
+def _keys_command(sub: Any) -> None:
+    """The ``keys`` command's arguments."""
     p = sub.add_parser(
         "keys",
         help="list every spec key with its default, bounds and unit",
@@ -331,6 +347,30 @@ def build_parser() -> argparse.ArgumentParser:
         "bounds and units, including each loop family's own keys.",
     )
     p.set_defaults(func=_keys)
+
+
+#: every command, in the order ``--help`` lists them
+COMMANDS = (
+    _robot_command,
+    _run_command,
+    _sweep_command,
+    _replay_command,
+    _screenshot_command,
+    _bench_command,
+    _mjcf_command,
+    _keys_command,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m pipeline",
+        description="Holonomic loops of free-floating planar space robots (Pinocchio model, loop search, "
+        "cycle simulation, workspace tracking; records to MCAP and Rerun).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command(sub)
     return parser
 
 

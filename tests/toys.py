@@ -188,7 +188,7 @@ class Stepper:
         theta, rate = drive(t)
         base = pose(t).T
         base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * self.period, (0.0, float(t[-1])))
-        trajectory = sample_trajectory(self.arm, t, theta, rate, base, base_rate)
+        trajectory = sample_trajectory(self.arm, t, theta, rate, base=base, base_rate=base_rate)
         return cycles_of(
             name,
             loop,

@@ -62,7 +62,7 @@ REFINE_NODES = 32  #: trapezoid nodes of the batched refinement (32 reach roundi
 
 
 def ellipse_nodes(
-    start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, w: np.ndarray
+    start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, *, w: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (M, N, n) and plane tangents (M, N, 2) of the ellipses at chart points xs (M, 2)
     through the starts (n,) or (M, n) with a·b = ``product`` (a number or (M,)), at angles w = 2πt
@@ -85,12 +85,12 @@ def ellipse_nodes(
 
 
 def ellipse_zeta(
-    arm: PlanarArm, start: np.ndarray, plane: tuple[int, int], product: Any, xs: np.ndarray, nodes: int
+    arm: PlanarArm, start: np.ndarray, plane: tuple[int, int], product: Any, *, xs: np.ndarray, nodes: int
 ) -> np.ndarray:
     """ζ (M,) [rad] of the ellipses at chart points xs (M, 2) (:func:`ellipse_nodes`'s starts and
     products) by the trapezoid rule on ``nodes`` nodes, one batched model call: the numbers of
     :func:`~pipeline.loops.zeta.zeta_line` for each loop."""
-    theta, tangent = ellipse_nodes(start, plane, product, xs, TWO_PI * np.arange(nodes) / nodes)
+    theta, tangent = ellipse_nodes(start, plane, product, xs, w=TWO_PI * np.arange(nodes) / nodes)
     g = arm.connection(theta)[..., list(plane)]
     return np.mean(np.sum(g * tangent, axis=-1), axis=-1)
 
@@ -137,6 +137,7 @@ def refine_crossings(
     x0: np.ndarray,
     x1: np.ndarray,
     tol: float,
+    *,
     owner: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The points (K, 2) and residuals (K,) of the set on grid edges x₀–x₁ (K, 2): regula falsi on
@@ -207,7 +208,7 @@ class ZetaSet:
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
         self.njev += 1
-        _, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, GRADIENT_NODES)
+        _, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, nodes=GRADIENT_NODES)
         return gradient @ self.chart.jacobian(x)
 
     def correct(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, int] | None:
@@ -246,14 +247,16 @@ class ZetaSet:
         θ(t) = s + a (cos 2πt − 1) u + b sin 2πt v with u = (cos φ, sin φ), v = u⊥ (Eq. 8 through
         the start s), a = e^x₀, b = ab₀/a, φ = x₁: the numbers of :func:`zeta_line` for each loop.
         """
-        zeta = ellipse_zeta(self.arm, np.asarray(self.family.start), self.family.plane, self.product, xs, nodes)
+        zeta = ellipse_zeta(
+            self.arm, np.asarray(self.family.start), self.family.plane, self.product, xs=xs, nodes=nodes
+        )
         if self.turn is not None:  # the dynamic part, at the timing law's nodes of each loop
             zeta = zeta + self.turn.dynamic_of(self._loops_at(xs, TWO_PI * self.turn.nodes_sigma)[0])
         return zeta - self.target
 
     def _loops_at(self, xs: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (M, N, n) and plane tangents (M, N, 2) of the loops at chart points xs (M, 2)."""
-        return ellipse_nodes(np.asarray(self.family.start), self.family.plane, self.product, xs, w)
+        return ellipse_nodes(np.asarray(self.family.start), self.family.plane, self.product, xs, w=w)
 
     def scan_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The scan's ln a (U,) and φ (P,) and its chart points (U·P, 2), row by row."""
@@ -391,7 +394,7 @@ def curve_points(
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
     theta = points_of(every, t)  # (M, S, n)
     margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
-    clearance = path_margins(zset0.arm, theta, zset0.family.plane, margin, bound).clearance
+    clearance = path_margins(zset0.arm, theta, zset0.family.plane, margin, bound=bound).clearance
     limits = zset0.arm.paths_within_limits(theta)
     # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes; any other target is tested
     tested = [
@@ -430,7 +433,10 @@ class _Block:
 
     def residuals(self, owner: np.ndarray, xs: np.ndarray, nodes: int) -> np.ndarray:
         """:meth:`ZetaSet.residuals` of chart points xs (M, 2) of the sets ``owner`` (M,): the same numbers."""
-        return ellipse_zeta(self.arm, self.starts[owner], self.plane, self.products[owner], xs, nodes) - self.target
+        return (
+            ellipse_zeta(self.arm, self.starts[owner], self.plane, self.products[owner], xs=xs, nodes=nodes)
+            - self.target
+        )
 
     def scans(self, spectrum: PlaneSpectrum | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """:meth:`ZetaSet.scan` of every set (sets of one area: one grid). With the plane's spectrum, ζ of
@@ -445,7 +451,7 @@ class _Block:
             return [zset.scan() for zset in self.sets]
         u, phi, grid = first.scan_grid()
         w = TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES
-        theta, tangent = ellipse_nodes(np.zeros(first.arm.n), self.plane, first.product, grid, w)
+        theta, tangent = ellipse_nodes(np.zeros(first.arm.n), self.plane, first.product, grid, w=w)
         loops = spectrum.loops(theta[..., list(self.plane)], tangent)
         zeta = loops(self.starts[:, list(self.plane)])  # (starts, loops)
         band = loops.bound
@@ -476,7 +482,7 @@ def trace_scan_block(
         x0, x1 = np.concatenate([b[0] for b in brackets]), np.concatenate([b[1] for b in brackets])
     x, r = (
         refine_crossings(
-            lambda rows, xs: block.residuals(owner[rows], xs, REFINE_NODES), x0, x1, settings.tolerance, owner
+            lambda rows, xs: block.residuals(owner[rows], xs, REFINE_NODES), x0, x1, settings.tolerance, owner=owner
         )
         if len(owner)
         else (np.zeros((0, 2)), np.zeros(0))
@@ -508,6 +514,7 @@ def trace_zeta_curve(
     initial: EllipseLoop,
     settings: SearchSettings = SearchSettings(),
     seeds: Sequence[PlaneLoop] = (),
+    *,
     turn: NetTurn | None = None,
 ) -> ZetaCurve:
     """Every branch of ζ = ``settings.target_zeta`` in the ellipse family of ``initial``'s area,
@@ -609,7 +616,7 @@ class EllipseSet:
 
     @staticmethod
     def choose(
-        arm: PlanarArm, initial: EllipseLoop, curve: ZetaCurve, settings: SearchSettings, turn: NetTurn | None = None
+        arm: PlanarArm, initial: EllipseLoop, curve: ZetaCurve, settings: SearchSettings, *, turn: NetTurn | None = None
     ) -> tuple[ZetaSet, np.ndarray, str, str]:
         """``settings.select``'s traced point, to polish onto the set: (the set, its chart point, the mode and
         the message). ``nearest``: the safe traced loop nearest the initial one in (ln a, φ), moved along its

@@ -236,14 +236,16 @@ def interior_points_of(loops: Sequence[PlaneLoop], grid: int = 14, boundary_samp
     convex = np.flatnonzero(left | right)
     inside = np.zeros(lattice.shape[:2], bool)
     if len(convex):
-        inside[convex] = _convex_inside(boundary[convex], edge[convex], lattice[convex], axes[1][convex], left[convex])
+        inside[convex] = _convex_inside(
+            boundary[convex], edge[convex], lattice[convex], rows=axes[1][convex], left=left[convex]
+        )
     for k in np.flatnonzero(~(left | right)):
         inside[k] = _winding_numbers(boundary[k], lattice[k]) != 0
     return [loop.embed(np.vstack([lattice[k][inside[k]], boundary[k]])) for k, loop in enumerate(loops)]
 
 
 def _convex_inside(
-    boundary: np.ndarray, edge: np.ndarray, lattice: np.ndarray, rows: np.ndarray, left: np.ndarray
+    boundary: np.ndarray, edge: np.ndarray, lattice: np.ndarray, rows: np.ndarray, *, left: np.ndarray
 ) -> np.ndarray:
     """Which lattice points (R, G·G, 2) (row by row at heights ``rows`` (R, G)) lie strictly on the
     inner side of every edge of convex polygons (R, V, 2) turning left (or right) (R,).

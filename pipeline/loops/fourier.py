@@ -178,9 +178,10 @@ class FourierFamily:
 
     @classmethod
     def from_ellipse(
-        cls, start: Sequence[float], plane: tuple[int, int], a: float, b: float, phi: float, harmonics: int = 1
+        cls, start: Sequence[float], plane: tuple[int, int], ellipse: Sequence[float], harmonics: int = 1
     ) -> tuple[FourierFamily, np.ndarray]:
-        """The family and the parameters of Eq. (8)'s ellipse, higher harmonics zero."""
+        """The family and the parameters of Eq. (8)'s ellipse (a, b, φ) [rad], higher harmonics zero."""
+        a, b, phi = ellipse
         cos, sin = np.zeros((2, harmonics)), np.zeros((2, harmonics))
         cos[:, 0] = a * math.cos(phi), a * math.sin(phi)
         sin[:, 0] = -b * math.sin(phi), b * math.cos(phi)
@@ -191,7 +192,7 @@ class FourierFamily:
         loop of at most K harmonics (the others zero), or an Eq. (8) ellipse (its first harmonic)."""
         d = loop.describe()
         if loop.family == "ellipse":
-            return self.from_ellipse(loop.start, loop.plane, d["a"], d["b"], d["phi"], self.harmonics)[1]
+            return self.from_ellipse(loop.start, loop.plane, (d["a"], d["b"], d["phi"]), self.harmonics)[1]
         if loop.family != self.name or len(d["cos"][0]) > self.harmonics:
             return None
         cos, sin = np.zeros((2, self.harmonics)), np.zeros((2, self.harmonics))

@@ -87,7 +87,7 @@ def net_zeta(arm: PlanarArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int =
 
 
 def net_zeta_gradient(
-    arm: PlanarArm, family: LoopFamily, p: np.ndarray, turn: NetTurn | None, nodes: int = LINE_NODES
+    arm: PlanarArm, family: LoopFamily, p: np.ndarray, turn: NetTurn | None, *, nodes: int = LINE_NODES
 ) -> tuple[float, np.ndarray]:
     """:func:`net_zeta` of ``family.loop(p)`` and its gradient in p (k,): ζ's exact boundary-flux
     gradient (:func:`~pipeline.loops.zeta.zeta_gradient`), plus the dynamic part's."""

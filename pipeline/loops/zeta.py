@@ -122,12 +122,12 @@ def zeta_gradient(arm: PlanarArm, family: LoopFamily, p: np.ndarray, nodes: int 
     t = np.arange(nodes) / nodes
     theta = loop.points(t)
     return boundary_flux(
-        family, p, t, loop.plane_tangent(t), plane_connection(arm, loop, theta), plane_curvature(arm, loop, theta)
+        family, p, t, loop.plane_tangent(t), g=plane_connection(arm, loop, theta), f=plane_curvature(arm, loop, theta)
     )
 
 
 def boundary_flux(
-    family: LoopFamily, p: np.ndarray, t: np.ndarray, tangent: np.ndarray, g: np.ndarray, f: np.ndarray
+    family: LoopFamily, p: np.ndarray, t: np.ndarray, tangent: np.ndarray, *, g: np.ndarray, f: np.ndarray
 ) -> ZetaGradient:
     """ζ and ∂ζ/∂p of ``family.loop(p)`` from its nodes t (N,), tangents (N, 2), plane connection
     (N, 2) and curvature F_pq (N,) there (the model's part, evaluated by the caller)."""

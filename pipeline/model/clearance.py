@@ -71,7 +71,7 @@ def clearances(
     out = np.zeros(count)
     clear = np.flatnonzero(~crossings(margins))
     if clear.size and bound is not None:
-        out[clear] = _pruned(arm, theta[clear], margins[clear], plane, bound)
+        out[clear] = _pruned(arm, theta[clear], margins[clear], plane, bound=bound)
     elif clear.size:
         out[clear] = _nearest(margins[clear], _gradients(arm, theta[clear], plane))
     return margins, out
@@ -103,7 +103,7 @@ PRUNE_FIRST = 4  #: samples of smallest |m| / G per path whose gradient is taken
 
 
 def _pruned(
-    arm: PlanarArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], bound: GradientBound
+    arm: PlanarArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], *, bound: GradientBound
 ) -> np.ndarray:
     r""":func:`_nearest` of paths (C, S, n) with margins (C, S), ∇m taken only where it can matter.
 
@@ -111,7 +111,7 @@ def _pruned(
     taken first at the :data:`PRUNE_FIRST` samples of smallest |m_k| / G_k, whose smallest d_k bounds the
     clearance from above by U; then at every other sample with |m_k| / G_k ≤ U. The samples left out
     are farther than U whatever their gradient, so the minimum is the one over all samples."""
-    return _nearest_within(arm, theta, np.abs(margins) / bound(theta[..., list(plane)]), plane, margins)
+    return _nearest_within(arm, theta, np.abs(margins) / bound(theta[..., list(plane)]), plane, margins=margins)
 
 
 def _nearest_within(
@@ -119,6 +119,7 @@ def _nearest_within(
     theta: np.ndarray,
     lower: np.ndarray,
     plane: tuple[int, int],
+    *,
     margins: np.ndarray | None = None,
 ) -> np.ndarray:
     """min_k |m_k| / |∇m_k| of paths (C, S, n) from lower bounds (C, S) ≤ |m_k| / |∇m_k|: ∇m (and m, unless
@@ -154,6 +155,7 @@ def path_margins(
     theta: np.ndarray,
     plane: tuple[int, int],
     margin: MarginTable | None = None,
+    *,
     bound: GradientBound | None = None,
     least: bool = False,
 ) -> PathMargins:

@@ -27,66 +27,70 @@ def _f(x: float) -> str:
     return repr(float(x))
 
 
-def mjcf_xml(
-    arm: PlanarArm,
-    timestep: float = 1e-3,
-    joint_damping: float = 0.0,
-    friction: float = 0.0,
-) -> str:
+def mjcf_xml(arm: PlanarArm, timestep: float = 1e-3, *, joint_damping: float = 0.0, friction: float = 0.0) -> str:
     """The MJCF document of ``arm``: ``timestep`` [s] of the RK4 integrator, and each arm joint's
     viscous ``joint_damping`` [N·m·s/rad] and Coulomb ``friction`` (MuJoCo's frictionloss) [N·m]."""
-    tree = arm.tree
-    names = arm.body_names
-    children: dict[int, list[int]] = {}
-    for k, (parent, _, _, _) in enumerate(tree.chain):
-        children.setdefault(parent, []).append(k + 1)
-    bodies = {pose: (mass, cx, cy, izz) for pose, mass, cx, cy, izz in tree.bodies}
+    return _PlanarMjcf(arm, joint_damping, friction).document(timestep)
 
-    def inertial(pose: int, indent: str) -> str:
-        mass, cx, cy, izz = bodies.get(pose, (0.0, 0.0, 0.0, 0.0))
+
+class _PlanarMjcf:
+    """The MJCF of a planar arm, body by body from its planar tree."""
+
+    def __init__(self, arm: PlanarArm, joint_damping: float, friction: float):
+        self.arm, self.tree, self.damping, self.friction = arm, arm.tree, joint_damping, friction
+        self.children: dict[int, list[int]] = {}
+        for k, (parent, _, _, _) in enumerate(self.tree.chain):
+            self.children.setdefault(parent, []).append(k + 1)
+        self.bodies = {pose: (mass, cx, cy, izz) for pose, mass, cx, cy, izz in self.tree.bodies}
+
+    def inertial(self, pose: int, indent: str) -> str:
+        mass, cx, cy, izz = self.bodies.get(pose, (0.0, 0.0, 0.0, 0.0))
         mass, izz = max(mass, TINY_MASS), max(izz, TINY_INERTIA)
         return (
             f'{indent}<inertial pos="{_f(cx)} {_f(cy)} 0" mass="{_f(mass)}" '
             f'diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>\n'
         )
 
-    def site(pose: int, indent: str) -> str:
+    def site(self, pose: int, indent: str) -> str:
         return "".join(
             f'{indent}<site name={quoteattr(name)} pos="{_f(ex)} {_f(ey)} 0" size="0.01"/>\n'
-            for name, (at, (ex, ey, _)) in zip(arm.end_effectors, tree.end_effectors)
+            for name, (at, (ex, ey, _)) in zip(self.arm.end_effectors, self.tree.end_effectors)
             if at == pose
         )
 
-    def body(pose: int, depth: int) -> str:
-        indent = "  " * (depth + 2)
-        _, (x, y, yaw), column, sign = tree.chain[pose - 1]
+    def body(self, pose: int, depth: int) -> str:
+        """The body of joint pose ``pose`` (its hinge, inertial and sites) and, nested, those below it."""
+        arm, indent = self.arm, "  " * (depth + 2)
+        _, (x, y, yaw), column, sign = self.tree.chain[pose - 1]
         lo, hi = arm.joint_limits[column]
         limit = f' range="{_f(lo)} {_f(hi)}"' if math.isfinite(lo) and math.isfinite(hi) else ""
         out = (
-            f'{indent}<body name={quoteattr(names[1 + column])} pos="{_f(x)} {_f(y)} 0" euler="0 0 {_f(yaw)}">\n'
+            f'{indent}<body name={quoteattr(arm.body_names[1 + column])} pos="{_f(x)} {_f(y)} 0" '
+            f'euler="0 0 {_f(yaw)}">\n'
             f'{indent}  <joint name={quoteattr(arm.joint_names[column])} type="hinge" axis="0 0 {int(sign)}"'
-            f'{limit} damping="{_f(joint_damping)}" frictionloss="{_f(friction)}"/>\n'
+            f'{limit} damping="{_f(self.damping)}" frictionloss="{_f(self.friction)}"/>\n'
         )
-        out += inertial(pose, indent + "  ") + site(pose, indent + "  ")
-        for child in children.get(pose, []):
-            out += body(child, depth + 1)
+        out += self.inertial(pose, indent + "  ") + self.site(pose, indent + "  ")
+        for child in self.children.get(pose, []):
+            out += self.body(child, depth + 1)
         return out + f"{indent}</body>\n"
 
-    base = (
-        f'    <body name={quoteattr(names[0])} pos="0 0 0">\n'
-        '      <joint name="base_x" type="slide" axis="1 0 0"/>\n'
-        '      <joint name="base_y" type="slide" axis="0 1 0"/>\n'
-        '      <joint name="base_yaw" type="hinge" axis="0 0 1"/>\n'
-        + inertial(0, "      ")
-        + site(0, "      ")
-        + "".join(body(child, 1) for child in children.get(0, []))
-        + "    </body>\n"
-    )
-    return (
-        f"<mujoco model={quoteattr(arm.description.robot_name)}>\n"
-        "  <!-- generated from the URDF by pipeline.model.mjcf: a planar free-floating base (slide x, slide y,\n"
-        "       hinge z), zero gravity; ixx = iyy = izz on every body (planar motion sees izz only) -->\n"
-        '  <compiler angle="radian" autolimits="true"/>\n'
-        f'  <option gravity="0 0 0" timestep="{_f(timestep)}" integrator="RK4"/>\n'
-        "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
-    )
+    def document(self, timestep: float) -> str:
+        base = (
+            f'    <body name={quoteattr(self.arm.body_names[0])} pos="0 0 0">\n'
+            '      <joint name="base_x" type="slide" axis="1 0 0"/>\n'
+            '      <joint name="base_y" type="slide" axis="0 1 0"/>\n'
+            '      <joint name="base_yaw" type="hinge" axis="0 0 1"/>\n'
+            + self.inertial(0, "      ")
+            + self.site(0, "      ")
+            + "".join(self.body(child, 1) for child in self.children.get(0, []))
+            + "    </body>\n"
+        )
+        return (
+            f"<mujoco model={quoteattr(self.arm.description.robot_name)}>\n"
+            "  <!-- generated from the URDF by pipeline.model.mjcf: a planar free-floating base (slide x, slide y,\n"
+            "       hinge z), zero gravity; ixx = iyy = izz on every body (planar motion sees izz only) -->\n"
+            '  <compiler angle="radian" autolimits="true"/>\n'
+            f'  <option gravity="0 0 0" timestep="{_f(timestep)}" integrator="RK4"/>\n'
+            "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
+        )

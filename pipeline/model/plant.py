@@ -21,7 +21,7 @@ from ..errors import UrdfError
 MIN_FACTOR = 0.1  #: the smallest factor a perturbation may apply
 
 
-def perturb_urdf(source: Path, out: Path, mass: float, izz: float, com: float, seed: int) -> Path:
+def perturb_urdf(source: Path, out: Path, mass: float, izz: float, *, com: float, seed: int) -> Path:
     """Write to ``out`` the URDF ``source`` with perturbed inertial parameters; returns ``out``."""
     try:
         tree = ET.parse(source)

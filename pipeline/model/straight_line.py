@@ -27,6 +27,8 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     from .tree import PlanarTree
 
@@ -39,7 +41,7 @@ def _sum(terms: list[str]) -> str:
     return " + ".join(terms) if terms else "0.0"
 
 
-def _placed(x: str, y: str, c: str, s: str, px: float, py: float) -> tuple[str, str]:
+def _placed(x: str, y: str, c: str, s: str, *, px: float, py: float) -> tuple[str, str]:
     """The expressions of (x, y) + R(c, s)(px, py), without the terms of a zero offset."""
     ex, ey = [x], [y]
     if px != 0.0:
@@ -54,9 +56,27 @@ def _placed(x: str, y: str, c: str, s: str, px: float, py: float) -> tuple[str, 
 def rows_source(tree: PlanarTree) -> str:
     """The source of ``rows_at(theta, theta0) -> Rows`` for ``tree`` (theta: n floats [rad], theta0 [rad])."""
     n = tree.n
+    bodies = [(int(p), float(m), float(lx), float(ly)) for p, m, lx, ly, _ in tree.bodies]
+    total = sum(m for _, m, _, _ in bodies)
+    code = _walk_lines(tree) + _com_lines(tree, bodies, total)
+    moves = tree.moves()
+    pose_of = {column: k for k, (_, _, column, _) in enumerate(tree.chain, 1)}
+    for k in range(n):
+        code += _column_lines(tree, k, pose_of[k], moves, bodies=bodies)
+
+    def row(name: str) -> str:
+        return "[" + ", ".join(f"{name}{k}" for k in range(n)) + "]"
+
+    jacobian = ", ".join(row(f"j{axis}{e}_") for e in range(len(tree.end_effectors)) for axis in "xy")
+    code.append(f"    return {row('g')}, {row('gx')}, {row('gy')}, [{jacobian}]")
+    return "\n".join(code) + "\n"
+
+
+def _walk_lines(tree: PlanarTree) -> list[str]:
+    """The function's head and the walk of the joint poses: x_k, y_k, a_k and its cosine and sine."""
     code = [
         "def rows_at(theta, theta0):",
-        f"    {', '.join(f'q{k}' for k in range(n))} = theta",  # n ≥ 2
+        f"    {', '.join(f'q{k}' for k in range(tree.n))} = theta",  # n ≥ 2
         "    x0 = 0.0",
         "    y0 = 0.0",
         "    a0 = theta0",
@@ -64,7 +84,7 @@ def rows_source(tree: PlanarTree) -> str:
         "    s0 = sin(a0)",
     ]
     for k, (parent, (px, py, pa), column, sign) in enumerate(tree.chain, 1):
-        x, y = _placed(f"x{parent}", f"y{parent}", f"c{parent}", f"s{parent}", float(px), float(py))
+        x, y = _placed(f"x{parent}", f"y{parent}", f"c{parent}", f"s{parent}", px=float(px), py=float(py))
         turn = f" + {float(pa)!r}" if pa != 0.0 else ""
         code += [
             f"    x{k} = {x}",
@@ -73,11 +93,15 @@ def rows_source(tree: PlanarTree) -> str:
             f"    c{k} = cos(a{k})",
             f"    s{k} = sin(a{k})",
         ]
-    bodies = [(int(p), float(m), float(lx), float(ly)) for p, m, lx, ly, _ in tree.bodies]
+    return code
+
+
+def _com_lines(tree: PlanarTree, bodies: list[tuple[int, float, float, float]], total: float) -> list[str]:
+    """The bodies' CoMs, the system's CoM c, ρ_b = p_b − c, the locked inertia D and the end effectors."""
+    code = []
     for b, (pose, _, lx, ly) in enumerate(bodies):
-        x, y = _placed(f"x{pose}", f"y{pose}", f"c{pose}", f"s{pose}", lx, ly)
+        x, y = _placed(f"x{pose}", f"y{pose}", f"c{pose}", f"s{pose}", px=lx, py=ly)
         code += [f"    bx{b} = {x}", f"    by{b} = {y}"]
-    total = sum(m for _, m, _, _ in bodies)
     izz = float(sum(float(b[4]) for b in tree.bodies))
     code += [
         f"    cx = ({_sum([f'{m!r} * bx{b}' for b, (_, m, _, _) in enumerate(bodies)])}) / {total!r}",
@@ -88,44 +112,42 @@ def rows_source(tree: PlanarTree) -> str:
     inertia = [f"{m!r} * (rx{b} * rx{b} + ry{b} * ry{b})" for b, (_, m, _, _) in enumerate(bodies)]
     code.append(f"    d = {_sum([repr(izz), *inertia])}")
     for e, (ee_pose, (ex_off, ey_off, _)) in enumerate(tree.end_effectors):
-        x, y = _placed(f"x{ee_pose}", f"y{ee_pose}", f"c{ee_pose}", f"s{ee_pose}", float(ex_off), float(ey_off))
+        x, y = _placed(f"x{ee_pose}", f"y{ee_pose}", f"c{ee_pose}", f"s{ee_pose}", px=float(ex_off), py=float(ey_off))
         code += [f"    ex{e} = {x}", f"    ey{e} = {y}", f"    erx{e} = ex{e} - cx", f"    ery{e} = ey{e} - cy"]
-    moves = tree.moves()
-    pose_of = {column: k for k, (_, _, column, _) in enumerate(tree.chain, 1)}
-    for k in range(n):
-        pose = pose_of[k]
-        moved = [(b, m * float(moves[k, p])) for b, (p, m, _, _) in enumerate(bodies) if moves[k, p] != 0.0]
-        izz_k = float(sum(float(moves[k, int(b[0])]) * float(b[4]) for b in tree.bodies))
-        num, sx, sy = [repr(izz_k)], [], []
-        for b, ms in moved:
-            code += [f"    ux = bx{b} - x{pose}", f"    uy = by{b} - y{pose}"]
-            code += [f"    n{k}_{b} = {ms!r} * (rx{b} * ux + ry{b} * uy)", f"    sx{k}_{b} = {ms!r} * ux"]
-            code.append(f"    sy{k}_{b} = {ms!r} * uy")
-            num.append(f"n{k}_{b}")
-            sx.append(f"sx{k}_{b}")
-            sy.append(f"sy{k}_{b}")
+    return code
+
+
+def _column_lines(
+    tree: PlanarTree, k: int, pose: int, moves: np.ndarray, *, bodies: list[tuple[int, float, float, float]]
+) -> list[str]:
+    """Joint column k (its pose ``pose``): g_k, the base's linear rows and every end effector's J_G rows."""
+    total = sum(m for _, m, _, _ in bodies)
+    moved = [(b, m * float(moves[k, p])) for b, (p, m, _, _) in enumerate(bodies) if moves[k, p] != 0.0]
+    izz_k = float(sum(float(moves[k, int(b[0])]) * float(b[4]) for b in tree.bodies))
+    code, num, sx, sy = [], [repr(izz_k)], [], []
+    for b, ms in moved:
+        code += [f"    ux = bx{b} - x{pose}", f"    uy = by{b} - y{pose}"]
+        code += [f"    n{k}_{b} = {ms!r} * (rx{b} * ux + ry{b} * uy)", f"    sx{k}_{b} = {ms!r} * ux"]
+        code.append(f"    sy{k}_{b} = {ms!r} * uy")
+        num.append(f"n{k}_{b}")
+        sx.append(f"sx{k}_{b}")
+        sy.append(f"sy{k}_{b}")
+    code += [
+        f"    g{k} = -({_sum(num)}) / d",
+        f"    dcx{k} = -({_sum(sy)}) / {total!r}",
+        f"    dcy{k} = ({_sum(sx)}) / {total!r}",
+        f"    gx{k} = cy * g{k} - dcx{k}",
+        f"    gy{k} = -cx * g{k} - dcy{k}",
+    ]
+    for e, (ee_pose, _) in enumerate(tree.end_effectors):
+        ee_sign = float(moves[k, ee_pose])
+        own_x = f" {'-' if ee_sign > 0 else '+'} (ey{e} - y{pose})" if ee_sign else ""
+        own_y = f" {'+' if ee_sign > 0 else '-'} (ex{e} - x{pose})" if ee_sign else ""
         code += [
-            f"    g{k} = -({_sum(num)}) / d",
-            f"    dcx{k} = -({_sum(sy)}) / {total!r}",
-            f"    dcy{k} = ({_sum(sx)}) / {total!r}",
-            f"    gx{k} = cy * g{k} - dcx{k}",
-            f"    gy{k} = -cx * g{k} - dcy{k}",
+            f"    jx{e}_{k} = -ery{e} * g{k}{own_x} - dcx{k}",
+            f"    jy{e}_{k} = erx{e} * g{k}{own_y} - dcy{k}",
         ]
-        for e, (ee_pose, _) in enumerate(tree.end_effectors):
-            ee_sign = float(moves[k, ee_pose])
-            own_x = f" {'-' if ee_sign > 0 else '+'} (ey{e} - y{pose})" if ee_sign else ""
-            own_y = f" {'+' if ee_sign > 0 else '-'} (ex{e} - x{pose})" if ee_sign else ""
-            code += [
-                f"    jx{e}_{k} = -ery{e} * g{k}{own_x} - dcx{k}",
-                f"    jy{e}_{k} = erx{e} * g{k}{own_y} - dcy{k}",
-            ]
-
-    def row(name: str) -> str:
-        return "[" + ", ".join(f"{name}{k}" for k in range(n)) + "]"
-
-    jacobian = ", ".join(row(f"j{axis}{e}_") for e in range(len(tree.end_effectors)) for axis in "xy")
-    code.append(f"    return {row('g')}, {row('gx')}, {row('gy')}, [{jacobian}]")
-    return "\n".join(code) + "\n"
+    return code
 
 
 def straight_line_rows(tree: PlanarTree) -> Callable[[Sequence[float], float], Rows]:

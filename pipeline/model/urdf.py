@@ -261,6 +261,21 @@ def _check_joint(joint: ET.Element, where: str) -> TreeJoint:
 def describe_urdf(path: str | Path) -> ArmDescription:
     """Parse and validate ``path``; return its base link and joint tree, or raise UrdfError."""
     path = Path(path)
+    root = _robot_element(path)
+    links, warnings = _links(root, path)
+    joints = _joints(root, path)
+    base, tree = _tree(path, links, joints)
+    _check_bodies(path, links, base, tree)
+    description = ArmDescription(path, root.get("name", path.stem), base, tuple(tree), tuple(warnings))
+    if len(description.revolute_joints) < 2:
+        raise UrdfError(
+            f"{path}: found {len(description.revolute_joints)} revolute joint(s); a planar arm needs at least 2"
+        )
+    return description
+
+
+def _robot_element(path: Path) -> ET.Element:
+    """The file's ``<robot>`` element: a file of bounded size, without a DTD, of well-formed XML."""
     if not path.is_file():
         raise UrdfError(f"URDF file not found: {path}")
     size = path.stat().st_size
@@ -279,7 +294,11 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         raise UrdfError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, not <robot>")
+    return root
 
+
+def _links(root: ET.Element, path: Path) -> tuple[dict[str, ET.Element], list[str]]:
+    """Every link by name, each checked (:func:`_check_link`), and the warnings of those loaded as they are."""
     links, warnings = {}, []
     for link_el in root.findall("link"):
         lname = link_el.get("name")
@@ -293,7 +312,11 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         links[lname] = link_el
     if not links:
         raise UrdfError(f"{path}: no <link> elements")
+    return links, warnings
 
+
+def _joints(root: ET.Element, path: Path) -> list[TreeJoint]:
+    """Every joint, in file order, each checked (:func:`_check_joint`)."""
     joints: list[TreeJoint] = []
     for k, joint_el in enumerate(root.findall("joint"), 1):
         jname = joint_el.get("name")
@@ -302,6 +325,11 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         if any(j.name == jname for j in joints):
             raise UrdfError(f"{path}: joint '{jname}' is declared twice")
         joints.append(_check_joint(joint_el, f"{path}: joint '{jname}'"))
+    return joints
+
+
+def _tree(path: Path, links: dict[str, ET.Element], joints: list[TreeJoint]) -> tuple[str, list[TreeJoint]]:
+    """The one root link (the base) and the joints depth-first from it, a link's children in file order."""
     children_of: dict[str, list[TreeJoint]] = {}
     child_links = set()
     for j in joints:
@@ -312,15 +340,13 @@ def describe_urdf(path: str | Path) -> ArmDescription:
             raise UrdfError(f"{path}: link '{j.child}' has more than one parent joint")
         child_links.add(j.child)
         children_of.setdefault(j.parent, []).append(j)
-
     roots = [name for name in links if name not in child_links]
     if len(roots) != 1:
         raise UrdfError(f"{path}: expected one root link (the base), found {roots}")
     base = roots[0]
     if links[base].find("inertial") is None:
         raise UrdfError(f"{path}: the base link '{base}' has no <inertial>; the base needs a mass")
-
-    tree: list[TreeJoint] = []  # depth-first from the base, a link's children in file order
+    tree: list[TreeJoint] = []
     below = list(reversed(children_of.get(base, [])))
     while below:
         joint = below.pop()
@@ -328,7 +354,12 @@ def describe_urdf(path: str | Path) -> ArmDescription:
         below += reversed(children_of.get(joint.child, []))
     if len(tree) != len(joints):
         raise UrdfError(f"{path}: some joints are not connected to the base '{base}'")
-    body_of: dict[str, str | None] = {base: None}  # link → the revolute joint moving it (None: the base's body)
+    return base, tree
+
+
+def _check_bodies(path: Path, links: dict[str, ET.Element], base: str, tree: list[TreeJoint]) -> None:
+    """Every body a revolute joint moves (its link and what fixed joints carry with it) has a mass."""
+    body_of: dict[str, str | None] = {base: None}  # link → the revolute joint moving it (None: the base's)
     bodies: dict[str, list[str]] = {}  # revolute joint → the links of the rigid body it moves
     for j in tree:
         if j.type in _REVOLUTE:
@@ -345,9 +376,3 @@ def describe_urdf(path: str | Path) -> ArmDescription:
                 f"{path}: link {names} moves with joint '{mover}' but has no <inertial>: a moving body needs a "
                 "mass (as an explicit zero mass is refused, so is a missing one); give it an <inertial>"
             )
-    description = ArmDescription(path, root.get("name", path.stem), base, tuple(tree), tuple(warnings))
-    if len(description.revolute_joints) < 2:
-        raise UrdfError(
-            f"{path}: found {len(description.revolute_joints)} revolute joint(s); a planar arm needs at least 2"
-        )
-    return description

@@ -60,12 +60,12 @@ def base_rhs(
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         theta, rate = drive.at(t)
         v = arm.base_velocity_map_and_jacobian_at(theta, y[2])[0] @ rate
-        return v + spin_twist(arm, theta, y, com, momentum) if momentum else v
+        return v + spin_twist(arm, theta, y, com, momentum=momentum) if momentum else v
 
     return rhs
 
 
-def spin_twist(arm: PlanarArm, theta: ArrayLike, base: ArrayLike, com: ArrayLike, momentum: float) -> np.ndarray:
+def spin_twist(arm: PlanarArm, theta: ArrayLike, base: ArrayLike, com: ArrayLike, *, momentum: float) -> np.ndarray:
     """(ẋ0, ẏ0, θ̇0) [m/s, m/s, rad/s] the angular momentum L0 = ``momentum`` [kg·m²/s] adds to the base:
     the whole system turning about its CoM ``com`` [m] at L0/I(θ), so the base origin p0 = ``base[:2]``
     moves by (L0/I) ẑ × (p0 − c)."""

@@ -179,7 +179,12 @@ class Repetitive:
         if cycle.index == 0 and cycle.index + 1 < cycle.cycles:  # a next cycle to correct
             theta, rate = cycle.motion(np.arange(SHAPE_NODES) / SHAPE_NODES)
             started = start_correction(
-                law.arm, law, theta, rate, cycle.rows, lambda shaped: cycle.model_turn(shaped, cycle.end)
+                law.arm,
+                law,
+                theta,
+                rate,
+                rows=cycle.rows,
+                model_turn=lambda shaped: cycle.model_turn(shaped, cycle.end),
             )
             if started is None:
                 return replace(law, correction=None)
@@ -205,6 +210,7 @@ def start_correction(
     law: Repetitive,
     theta: np.ndarray,
     rate: np.ndarray,
+    *,
     rows: list[int],
     model_turn: Callable[[Repetitive], float],
 ) -> tuple[Repetitive, float, float] | None:

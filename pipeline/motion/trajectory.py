@@ -80,6 +80,7 @@ def sample_trajectory(
     t: ArrayLike,
     theta: ArrayLike,
     theta_rate: ArrayLike,
+    *,
     base: ArrayLike,
     base_rate: ArrayLike,
     angular_momentum: ArrayLike = 0.0,

@@ -55,6 +55,7 @@ class PlaneTable:
         start: Sequence[float],
         plane: tuple[int, int],
         quantity: str = "curvature",
+        *,
         size: int = TABLE_SIZE,
     ):
         if quantity not in QUANTITIES:

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from ..loops.ellipse import ZetaCurve
     from ..loops.family import PlaneLoop
     from ..results.tracking import TrackingResult
 
@@ -309,28 +310,7 @@ def figure_curve(res: StageResults, path: Path) -> None:
     limits = [p for p in points if not p.within_limits]
     if limits:
         ax.scatter([p.a for p in limits], [p.phi for p in limits], marker="x", c="k", s=18, label="leaves joint limits")
-    init = res.initial_loop
-    marks: list[tuple[PlaneLoop, str, str]] = [(init, "o", "initial loop")]
-    if search.result.success:
-        marks.append((search.result.loop, "s", f"first root ({search.result.method})"))
-    if search.reference is not None:
-        marks.append((search.reference.loop, "D", "the note's ellipse II"))
-    mode = search.selection.mode if search.selection is not None else "first"
-    if search.selected is not None:
-        marks.append((search.selected, "*", f"selected ({mode})"))
-    for loop, marker, label in marks:
-        where = curve.chart_point(loop)
-        if where is not None:
-            ax.plot(
-                *where,
-                marker,
-                ms=12 if marker == "*" else 8,
-                mfc="none" if marker != "*" else "tab:red",
-                mec="tab:red" if marker == "*" else "k",
-                mew=1.5,
-                label=label,
-                zorder=4,
-            )
+    _mark_loops(ax, res, curve)
     ax.set_xscale("log")
     ax.set(
         xlabel="a [rad] (b = ab₀/a)",
@@ -342,6 +322,35 @@ def figure_curve(res: StageResults, path: Path) -> None:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     _save(fig, path)
+
+
+def _mark_loops(ax: Axes, res: StageResults, curve: ZetaCurve) -> None:
+    """The key loops on the traced set's map, where they are of its family: the initial loop, the first root,
+    the note's ellipse II and the selected loop."""
+    search = res.search
+    assert search is not None
+    marks: list[tuple[PlaneLoop, str, str]] = [(res.initial_loop, "o", "initial loop")]
+    if search.result.success:
+        marks.append((search.result.loop, "s", f"first root ({search.result.method})"))
+    if search.reference is not None:
+        marks.append((search.reference.loop, "D", "the note's ellipse II"))
+    mode = search.selection.mode if search.selection is not None else "first"
+    if search.selected is not None:
+        marks.append((search.selected, "*", f"selected ({mode})"))
+    for loop, marker, label in marks:
+        where = curve.chart_point(loop)
+        if where is not None:
+            selected = marker == "*"
+            ax.plot(
+                *where,
+                marker,
+                ms=12 if selected else 8,
+                mfc="tab:red" if selected else "none",
+                mec="tab:red" if selected else "k",
+                mew=1.5,
+                label=label,
+                zorder=4,
+            )
 
 
 def figure_robustness(res: StageResults, path: Path) -> None:

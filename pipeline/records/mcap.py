@@ -286,7 +286,9 @@ class McapRecorder:
             self._schemas[name] = self.writer.register_schema(name=name, encoding="protobuf", data=data)
         return self._schemas[name]
 
-    def _log(self, topic: str, schema: str, payload: bytes, t: float, metadata: dict[str, str] | None = None) -> None:
+    def _log(
+        self, topic: str, schema: str, payload: bytes, t: float, *, metadata: dict[str, str] | None = None
+    ) -> None:
         if topic not in self._channels:
             self._channels[topic] = self.writer.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=self._schema(schema), metadata=metadata or {}
@@ -317,7 +319,9 @@ class McapRecorder:
             self._curves.append(self._lines_entity(f"loop_{name}", [pts], _COLORS[(k + 1) % len(_COLORS)], t0))
         for k, (pts, clearance) in enumerate(item.traced):  # thin grey, the clearance [rad] in the metadata
             clear = [fm.KeyValuePair(key="clearance", value=repr(float(clearance)))]
-            self._curves.append(self._lines_entity(f"traced_{k}", [pts], (0.55, 0.55, 0.6), t0, 1.0, clear))
+            self._curves.append(
+                self._lines_entity(f"traced_{k}", [pts], (0.55, 0.55, 0.6), t0, thickness=1.0, metadata=clear)
+            )
         self._plane(t0)
 
     def _grid(self, maps: CurvatureMap, t0: float) -> None:
@@ -353,7 +357,7 @@ class McapRecorder:
             "axis": json.dumps(axis.tolist()),
             "start": json.dumps(maps.start),
         }
-        self._log("/maps/grid", "foxglove.Grid", grid.encode(), t0, meta)
+        self._log("/maps/grid", "foxglove.Grid", grid.encode(), t0, metadata=meta)
 
     def _plane(self, t0: float) -> None:
         plane = fm.FrameTransform(  # a scene of its own: a root frame apart from the arm's world
@@ -372,6 +376,7 @@ class McapRecorder:
         lines: list[np.ndarray],
         color: tuple[float, float, float],
         t0: float,
+        *,
         thickness: float = 2.0,
         metadata: list[fm.KeyValuePair] | None = None,
     ) -> fm.SceneEntity:
@@ -408,7 +413,7 @@ class McapRecorder:
                 abs_zeta=abs(it.zeta[k]),
                 evaluations=it.evaluations[k],
             )
-            self._log(topic, "pipeline.SearchIterate", msg.SerializeToString(), t0 + k * item.step, meta)
+            self._log(topic, "pipeline.SearchIterate", msg.SerializeToString(), t0 + k * item.step, metadata=meta)
 
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
@@ -424,7 +429,7 @@ class McapRecorder:
         meta = {"t0": repr(t0), "tracked": "true" if tracked else "false"}
         columns = _columns(item)
         for k, t in enumerate(traj.t.tolist()):
-            self._sample(stage, links, columns, k, t, t0, meta)
+            self._sample(stage, links, columns, k, t=t, t0=t0, meta=meta)
         self._turns(stage, item, t0)
         end = t0 + float(traj.t[-1])
         deletions = [
@@ -447,6 +452,7 @@ class McapRecorder:
         links: list[tuple[str, str]],
         columns: dict[str, list],
         k: int,
+        *,
         t: float,
         t0: float,
         meta: dict,
@@ -480,7 +486,7 @@ class McapRecorder:
             states = fm.JointStates(timestamp=stamp, joints=joints)
             self._log(f"/{stage}/joint_states", "foxglove.JointStates", states.encode(), when)
         msg = arm_state(columns, k, t)
-        self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, meta)
+        self._log(f"/{stage}/state", "pipeline.ArmState", msg.SerializeToString(), when, metadata=meta)
 
     def _turns(self, stage: str, item: MotionRecord, t0: float) -> None:
         """``/S/per_cycle``: the base's turn over each whole cycle, at the cycle's end."""
@@ -495,7 +501,7 @@ class McapRecorder:
                 msg = CycleChange(cycle=k, theta0_change=turn)
             when = t0 + item.period * (k + 1)
             meta = {"period": repr(item.period)}
-            self._log(f"/{stage}/per_cycle", "pipeline.CycleChange", msg.SerializeToString(), when, meta)
+            self._log(f"/{stage}/per_cycle", "pipeline.CycleChange", msg.SerializeToString(), when, metadata=meta)
 
     def _arm_scene(self, stage: str, frames: np.ndarray, t0: float) -> fm.SceneUpdate:
         """``/S/arm``: each body's URDF visuals, locked to its frame; a body without any is drawn as a plate (the

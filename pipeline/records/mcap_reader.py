@@ -31,6 +31,7 @@ from ..results.maps import CurvatureMap
 from ..results.search import SearchIterates
 from ..results.trajectory import Trajectory
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
+from .mcap import GRID_CELL
 
 _LEVELS = {2: "Info", 3: "Warning", 4: "Error", 5: "Error"}
 _RANK = {MapRecord: 0, SearchRecord: 1, LoopCurves: 2, EventRecord: 3, MotionRecord: 4}
@@ -164,57 +165,90 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
                 keys = sorted(k for k in record.metadata if not k.endswith(".t"))
                 overview = [(record.metadata[k], float(record.metadata.get(f"{k}.t", "0"))) for k in keys]
         attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
-        start_ns = int(metadata.get("start_ns", "0"))
-        items: list[tuple[float, Record]] = []
-        motions: dict[str, _Motion] = {}
-        searches: dict[str, tuple[dict[str, str], SearchIterates]] = {}
-        grid: tuple[float, Any, dict[str, str]] | None = None
-        contours: list[tuple[float, Any]] = []
-        joint_names: list[str] = []
+        reading = _Reading(int(metadata.get("start_ns", "0")))
         for schema, channel, message in reader.iter_messages():
-            topic = channel.topic
-            at(topic)
+            at(channel.topic)
             if channel.id not in decoders:
                 decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
             if decoders[channel.id] is None:
-                raise UnreadableRecord(f"channel {topic}: no decoder for encoding {channel.message_encoding!r}")
-            decoded = decoders[channel.id](message.data)
-            when = (message.log_time - start_ns) / 1e9
-            if topic == "/events":
-                items.append((when, EventRecord(decoded.message, _LEVELS.get(int(decoded.level), "Info"))))
-            elif topic == "/maps/grid":
-                grid = when, decoded, dict(channel.metadata)
-            elif topic == "/maps/contours":
-                contours.append((when, decoded))
-            elif topic.startswith("/loop_search/"):
-                meta, iterates = searches.setdefault(topic, (dict(channel.metadata), SearchIterates()))
-                iterates.add(np.array(list(decoded.params)), decoded.zeta, decoded.evaluations)
-            elif topic.count("/") >= 3:
-                stage, kind = topic[1:].rsplit("/", 1)
-                m = motions.setdefault(stage, _Motion())
-                if kind == "state":
-                    m.t0, m.tracked = float(channel.metadata["t0"]), channel.metadata.get("tracked") == "true"
-                    m.states.append(decoded)
-                elif kind == "tf":
-                    m.frames.append(_frames(list(decoded.transforms)))
-                elif kind == "per_cycle":
-                    m.period = float(channel.metadata["period"])
-                    spatial = decoded.HasField("angle")
-                    rotation = [decoded.rotation_x, decoded.rotation_y, decoded.rotation_z]
-                    m.turns.append(rotation if spatial else decoded.theta0_change)
-                elif kind == "joint_states":
-                    if not joint_names:
-                        joint_names = [j.name for j in decoded.joints]
-                    if decoded.joints and decoded.joints[0].HasField("effort"):
-                        m.torques.append([j.effort for j in decoded.joints])
-    if grid is not None and contours:
-        at("/maps/grid")
-        grid_when, g, meta = grid
-        axis = np.array(json.loads(meta["axis"]))
-        from .mcap import GRID_CELL  # the cell layout the writer used
+                raise UnreadableRecord(f"channel {channel.topic}: no decoder for encoding {channel.message_encoding!r}")
+            reading.take(channel, message.log_time, decoders[channel.id](message.data))
+    items = reading.items(at)
+    # the overview as the run sent it: a line at a time (its last state is the file's metadata)
+    said = tuple(line for line, _ in overview)
+    items += [(t, SummaryRecord(said[: k + 1])) for k, (_, t) in enumerate(overview)]
+    return RecordedRun(metadata, attachments, reading.joint_names, items)
 
+
+class _Reading:
+    """The messages of a run.mcap as they are read, channel by channel, and the record items they make."""
+
+    def __init__(self, start_ns: int):
+        self.start_ns = start_ns
+        self.events: list[tuple[float, Record]] = []
+        self.motions: dict[str, _Motion] = {}
+        self.searches: dict[str, tuple[dict[str, str], SearchIterates]] = {}
+        self.grid: tuple[float, Any, dict[str, str]] | None = None
+        self.contours: list[tuple[float, Any]] = []
+        self.joint_names: list[str] = []
+
+    def take(self, channel: Any, log_time: int, decoded: Any) -> None:
+        """One decoded message of ``channel``, logged at ``log_time`` [ns since the epoch]."""
+        topic, when = channel.topic, (log_time - self.start_ns) / 1e9
+        if topic == "/events":
+            self.events.append((when, EventRecord(decoded.message, _LEVELS.get(int(decoded.level), "Info"))))
+        elif topic == "/maps/grid":
+            self.grid = when, decoded, dict(channel.metadata)
+        elif topic == "/maps/contours":
+            self.contours.append((when, decoded))
+        elif topic.startswith("/loop_search/"):
+            _, iterates = self.searches.setdefault(topic, (dict(channel.metadata), SearchIterates()))
+            iterates.add(np.array(list(decoded.params)), decoded.zeta, decoded.evaluations)
+        elif topic.count("/") >= 3:
+            stage, kind = topic[1:].rsplit("/", 1)
+            self._motion(self.motions.setdefault(stage, _Motion()), kind, channel, decoded)
+
+    def _motion(self, m: _Motion, kind: str, channel: Any, decoded: Any) -> None:
+        if kind == "state":
+            m.t0, m.tracked = float(channel.metadata["t0"]), channel.metadata.get("tracked") == "true"
+            m.states.append(decoded)
+        elif kind == "tf":
+            m.frames.append(_frames(list(decoded.transforms)))
+        elif kind == "per_cycle":
+            m.period = float(channel.metadata["period"])
+            spatial = decoded.HasField("angle")
+            rotation = [decoded.rotation_x, decoded.rotation_y, decoded.rotation_z]
+            m.turns.append(rotation if spatial else decoded.theta0_change)
+        elif kind == "joint_states":
+            if not self.joint_names:
+                self.joint_names = [j.name for j in decoded.joints]
+            if decoded.joints and decoded.joints[0].HasField("effort"):
+                m.torques.append([j.effort for j in decoded.joints])
+
+    def items(self, at: _Cursor) -> list[tuple[float, Record]]:
+        """Every item read, in the order the run recorded them (by start time, then kind)."""
+        items = list(self.events) + self._maps(at)
+        for topic, (meta, iterates) in self.searches.items():
+            at(topic)
+            names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
+            search = SearchRecord(topic.removeprefix("/loop_search/"), iterates, names, float(meta["step"]))
+            items.append((float(meta["t0"]), search))
+        for stage, m in self.motions.items():
+            at(f"/{stage}/state")
+            if m.states:
+                items.append((m.t0, _motion(stage, m)))
+        items.sort(key=lambda item: (item[0], _RANK[type(item[1])]))
+        return items
+
+    def _maps(self, at: _Cursor) -> list[tuple[float, Record]]:
+        """The map (the grid and the first contours) and the loops over it (the last contours)."""
+        if self.grid is None or not self.contours:
+            return []
+        at("/maps/grid")
+        grid_when, g, meta = self.grid
+        axis = np.array(json.loads(meta["axis"]))
         cells = np.frombuffer(g.data, dtype=GRID_CELL).reshape(-1, len(axis))
-        lines = {e.id: _lines(e) for e in contours[0][1].entities}
+        lines = {e.id: _lines(e) for e in self.contours[0][1].entities}
         maps = CurvatureMap(
             plane=tuple(json.loads(meta["plane"])),
             axis=axis,
@@ -224,8 +258,8 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
             singular_set=lines.get("singular_set", []),
             start=tuple(json.loads(meta["start"])),
         )
-        items.append((grid_when, MapRecord(maps)))
-        when, last = contours[-1]
+        out: list[tuple[float, Record]] = [(grid_when, MapRecord(maps))]
+        when, last = self.contours[-1]
         loops = {e.id.removeprefix("loop_"): _lines(e)[0] for e in last.entities if e.id.startswith("loop_")}
         traced = tuple(
             (_lines(e)[0], float(next((m.value for m in e.metadata if m.key == "clearance"), "nan")))
@@ -233,21 +267,8 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
             if e.id.startswith("traced_")
         )
         if loops or traced:
-            items.append((when, LoopCurves(loops, traced)))
-    for topic, (meta, iterates) in searches.items():
-        at(topic)
-        names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
-        search = SearchRecord(topic.removeprefix("/loop_search/"), iterates, names, float(meta["step"]))
-        items.append((float(meta["t0"]), search))
-    for stage, m in motions.items():
-        at(f"/{stage}/state")
-        if m.states:
-            items.append((m.t0, _motion(stage, m)))
-    items.sort(key=lambda item: (item[0], _RANK[type(item[1])]))
-    # the overview as the run sent it: a line at a time (its last state is the file's metadata)
-    said = tuple(line for line, _ in overview)
-    items += [(t, SummaryRecord(said[: k + 1])) for k, (_, t) in enumerate(overview)]
-    return RecordedRun(metadata, attachments, joint_names, items)
+            out.append((when, LoopCurves(loops, traced)))
+        return out
 
 
 __all__ = ["RecordedRun", "UnreadableRecord", "read_run"]

@@ -149,7 +149,7 @@ class RerunRecorder:
     ) -> None:
         """``flush_timeout``: the seconds a flush may wait for the stream to drain, once per recording
         (a stream that did not drain once is not waited for again)."""
-        self.rec = open_stream("pipeline", run_id, mode, url, rrd_path)
+        self.rec = open_stream("pipeline", run_id, mode, url, rrd=rrd_path)
         self.urdf, self.rrd_path = urdf, rrd_path
         self.flush_timeout = flush_timeout
         self.stuck = False  #: a flush timed out: the stream is closed without waiting again
@@ -252,7 +252,7 @@ class RerunRecorder:
         self.extents[(stage, kind)] = (min(low, float(finite.min())), max(high, float(finite.max())), series + 1)
 
     def _scalars(
-        self, path: str, times: np.ndarray, values: np.ndarray, name: str, color: tuple[int, int, int] | None = None
+        self, path: str, times: np.ndarray, values: np.ndarray, name: str, *, color: tuple[int, int, int] | None = None
     ) -> None:
         self._extent(path, values)
         self.rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
@@ -466,21 +466,21 @@ class RerunRecorder:
         traj, error = item.trajectory, item.error
         series, times = f"series/{entity}", t0 + traj.t
         if traj.base_angle is not None:
-            self._scalars(f"{series}/angles/theta0", times, traj.base_angle, "θ0 (base)", TAB10[0])
+            self._scalars(f"{series}/angles/theta0", times, traj.base_angle, "θ0 (base)", color=TAB10[0])
         for j in range(traj.theta.shape[1]):
             color = TAB10[(j + 1) % len(TAB10)]
-            self._scalars(f"{series}/angles/theta{j + 1}", times, traj.theta[:, j], f"θ{j + 1}", color)
+            self._scalars(f"{series}/angles/theta{j + 1}", times, traj.theta[:, j], f"θ{j + 1}", color=color)
         axes = 2 if traj.base_angle is not None else 3  # a planar arm's end effector moves in the plane
         for axis, name in list(enumerate("xyz"))[:axes]:
             path = f"{series}/end_effector/{name}"
-            self._scalars(path, times, traj.end_effector[:, axis], f"{name}_E", TAB10[axis])
+            self._scalars(path, times, traj.end_effector[:, axis], f"{name}_E", color=TAB10[axis])
         linear = np.linalg.norm(traj.momentum[:, :3], axis=1)
         scale, unit = engineering(linear)
-        self._scalars(f"{series}/momentum/linear", times, scale * linear, f"|p| [{unit}kg·m/s]", TAB10[0])
+        self._scalars(f"{series}/momentum/linear", times, scale * linear, f"|p| [{unit}kg·m/s]", color=TAB10[0])
         angular = traj.momentum[:, 5] if traj.base_angle is not None else np.linalg.norm(traj.momentum[:, 3:], axis=1)
         scale, unit = engineering(angular)
         label = "L" if traj.base_angle is not None else "|L|"
-        self._scalars(f"{series}/momentum/angular", times, scale * angular, f"{label} [{unit}kg·m²/s]", TAB10[1])
+        self._scalars(f"{series}/momentum/angular", times, scale * angular, f"{label} [{unit}kg·m²/s]", color=TAB10[1])
         extra = self.extra_plots.setdefault(entity, [])
         if error is not None:
             error_scale, error_unit = engineering(error)
@@ -490,7 +490,7 @@ class RerunRecorder:
             extra.append(("torques", "joint torques [N·m]"))
             for j in range(item.torques.shape[1]):
                 color = TAB10[(j + 1) % len(TAB10)]
-                self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]", color)
+                self._scalars(f"{series}/torques/tau{j + 1}", times, item.torques[:, j], f"τ{j + 1} [N·m]", color=color)
         self._turn_series(entity, item, t0)
 
     def _turn_series(self, entity: str, item: MotionRecord, t0: float) -> None:

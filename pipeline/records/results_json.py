@@ -30,6 +30,7 @@ def results_dict(
     error: str | None,
     experiment: str,
     arm: Arm | None = None,
+    *,
     stage_results: list[Any] | None = None,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

@@ -64,7 +64,7 @@ def check_destination(mode: str, url: str | None) -> None:
         wait_for_server(url or DEFAULT_URL, CONNECT_TIMEOUT)
 
 
-def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, rrd: Path | None) -> rr.RecordingStream:
+def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, *, rrd: Path | None) -> rr.RecordingStream:
     """A recording stream with the sinks of ``mode`` (``save``, ``connect`` or ``spawn``).
 
     ``connect`` streams to ``url`` (default :data:`DEFAULT_URL`; call :func:`check_destination`

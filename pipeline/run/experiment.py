@@ -48,7 +48,7 @@ class ExperimentResult:
         """results.json of a run (or of a sweep task): the stages that ran, and the reference."""
         spec = self.spec
         extra = {} if spec.reference.zeta_initial is None else {"reference_zeta_initial": spec.reference.zeta_initial}
-        return results_dict(status, error, spec.name, self.arm, self.stage_results, extra)
+        return results_dict(status, error, spec.name, self.arm, stage_results=self.stage_results, extra=extra)
 
     def snapshot(self) -> StageResults:
         """Every stage's result as it stands, without the arm's model: what the figures read."""
@@ -84,7 +84,8 @@ def build(spec: Spec, arm: PlanarArm | None = None) -> ExperimentResult:
         p = spec.plant
         folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
         plant = PlanarArm(
-            perturb_urdf(spec.urdf, folder / "plant.urdf", p.mass, p.izz, p.com, p.seed), spec.robot.end_effectors
+            perturb_urdf(spec.urdf, folder / "plant.urdf", mass=p.mass, izz=p.izz, com=p.com, seed=p.seed),
+            spec.robot.end_effectors,
         )
     elif spec.plant.engine == "mujoco":
         plant = arm  # the model's own arm, under full dynamics

@@ -146,7 +146,7 @@ def run_spec(
     res = build(spec)  # bad URDF or spec-vs-arm mismatch: before any directory is made
     run = _Run(spec, res, progress)
     with signals_end_the_run():
-        run.execute(out, logs, rerun, rerun_url, figures, recorders)
+        run.execute(out, logs, rerun, rerun_url, figures=figures, recorders=recorders)
     run.finish()
     if run.received:
         progress(f"({', '.join(signal.Signals(s).name for s in run.received)} arrived while the records were finished)")
@@ -181,6 +181,7 @@ class _Run:
         logs: Path,
         rerun: str,
         rerun_url: str | None,
+        *,
         figures: FigureWorker | None,
         recorders: Sequence[RecorderChoice],
     ) -> None:

@@ -186,6 +186,7 @@ def screenshot(
     rrd: Path,
     out: Path,
     chromium: str | None = None,
+    *,
     timeout: float = LOAD_TIMEOUT,
     settle: float = SETTLE,
     tabs: bool = False,
@@ -199,27 +200,8 @@ def screenshot(
     if browser is None:
         raise PipelineError("no Chromium found (install Debian's `chromium`, or pass --chromium PATH)")
     writable_new_file(out, "--out")
-    rerun = Path(sys.executable).parent / "rerun"
     grpc, web, debug = _free_port(), _free_port(), _free_port()
-    env = dict(os.environ, RERUN_ANALYTICS="false")
-    quiet = subprocess.DEVNULL
-    server = subprocess.Popen(
-        [
-            str(rerun),
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--port",
-            str(grpc),
-            "--web-viewer-port",
-            str(web),
-            str(rrd),
-        ],
-        env=env,
-        stdout=quiet,
-        stderr=quiet,
-        start_new_session=True,
-    )
+    server = _serve(rrd, grpc, web)
     browser_proc = None
     try:
         _wait_port(web, 60, "rerun --serve-web")
@@ -227,32 +209,44 @@ def screenshot(
         source = urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
         with tempfile.TemporaryDirectory() as profile:
             start = time.monotonic()
-            browser_proc = subprocess.Popen(
-                [
-                    browser,
-                    *CHROMIUM_FLAGS,
-                    f"--remote-debugging-port={debug}",
-                    f"--user-data-dir={profile}",
-                    f"http://127.0.0.1:{web}/?url={source}",
-                ],
-                stdout=quiet,
-                stderr=quiet,
-                start_new_session=True,
-            )
+            browser_proc = _browse(browser, f"http://127.0.0.1:{web}/?url={source}", debug, profile)
             _wait_port(debug, 60, "Chromium's DevTools endpoint")
             png, loaded, pictures = asyncio.run(_capture(debug, timeout, settle, tabs))
             seconds = time.monotonic() - start
             _stop(browser_proc)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(png)
-        written = []
-        for k, picture in enumerate(pictures, 1):
-            path = out.with_name(f"{out.stem}_{k}{out.suffix}")
-            writable_new_file(path, "--out")
-            path.write_bytes(picture)
-            written.append(path)
+        written = _save(out, png, pictures)
     finally:
         if browser_proc is not None:
             _stop(browser_proc)
         _stop(server)
     return Screenshot(out, loaded, seconds, tuple(written))
+
+
+def _serve(rrd: Path, grpc: int, web: int) -> subprocess.Popen:
+    """``rerun --serve-web`` of ``rrd`` on loopback (gRPC port ``grpc``, the viewer on ``web``), in a session
+    of its own."""
+    rerun = Path(sys.executable).parent / "rerun"
+    command = [str(rerun), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc), "--web-viewer-port", str(web)]
+    env = dict(os.environ, RERUN_ANALYTICS="false")
+    quiet = subprocess.DEVNULL
+    return subprocess.Popen([*command, str(rrd)], env=env, stdout=quiet, stderr=quiet, start_new_session=True)
+
+
+def _browse(browser: str, url: str, debug: int, profile: str) -> subprocess.Popen:
+    """Headless Chromium at ``url``, its DevTools on port ``debug``, its profile in ``profile``."""
+    flags = [*CHROMIUM_FLAGS, f"--remote-debugging-port={debug}", f"--user-data-dir={profile}"]
+    quiet = subprocess.DEVNULL
+    return subprocess.Popen([browser, *flags, url], stdout=quiet, stderr=quiet, start_new_session=True)
+
+
+def _save(out: Path, png: bytes, pictures: list[bytes]) -> list[Path]:
+    """The screenshot to ``out`` and each tab's to ``<out stem>_<k>.png``; the tabs' files."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_bytes(png)
+    written = []
+    for k, picture in enumerate(pictures, 1):
+        path = out.with_name(f"{out.stem}_{k}{out.suffix}")
+        writable_new_file(path, "--out")
+        path.write_bytes(picture)
+        written.append(path)
+    return written

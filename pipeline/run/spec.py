@@ -350,65 +350,90 @@ def _tracking_tables(raw: Any) -> tuple[TrackingSettings, Any]:
 
 def _assemble(data: dict, path: Path, tables: dict[str, Any]) -> Spec:
     """The spec of every section's table object (:func:`_parse_tables`), after the checks that relate
-    sections to one another."""
+    sections to one another (each raises a :class:`SpecError` naming the file)."""
+    try:
+        for check in (_check_plane, _check_work, _check_end_effectors, _check_tracking, _check_plant):
+            check(tables)
+        if "plant" in data:
+            _check_plant_given(tables)
+    except SpecError as exc:
+        raise SpecError(f"{path}: {exc}") from None
+    return Spec(path=path, data=data, **tables)
+
+
+def _check_plane(tables: dict[str, Any]) -> None:
     loop = tables["loop"]
     if loop.plane[0] == loop.plane[1]:
-        raise SpecError(f"{path}: loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
+        raise SpecError(f"loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
     theta = tables["start"].theta
     numbers = [j for j in loop.plane if isinstance(j, int)]
     if numbers and max(numbers) > len(theta):
-        raise SpecError(f"{path}: loop.plane joint {max(numbers)} is beyond start.theta's {len(theta)} joints")
+        raise SpecError(f"loop.plane joint {max(numbers)} is beyond start.theta's {len(theta)} joints")
+    lo, hi = tables["search"].aspect
+    if not lo < hi:
+        raise SpecError(f"search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")
+    reference = tables["reference"]
+    given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
+    if given and len(given) != 3:
+        raise SpecError("reference.a, reference.b and reference.phi go together")
+
+
+def _check_work(tables: dict[str, Any]) -> None:
+    """The samples of a motion, and a MuJoCo simulation's steps, within what a run can hold and finish."""
     for section in ("simulation", "tracking"):
         table = tables[section]
         if table.cycles * table.samples_per_cycle > MAX_SAMPLES:
             raise SpecError(
-                f"{path}: {section}.cycles × {section}.samples_per_cycle = "
-                f"{table.cycles * table.samples_per_cycle} samples; at most {MAX_SAMPLES} fit a run "
-                f"(lower either)"
+                f"{section}.cycles × {section}.samples_per_cycle = {table.cycles * table.samples_per_cycle} "
+                f"samples; at most {MAX_SAMPLES} fit a run (lower either)"
             )
     sim = tables["simulation"]
     if sim.engine == "mujoco" and sim.steps > MAX_MUJOCO_STEPS:
         raise SpecError(
-            f"{path}: simulation.cycles × simulation.period / simulation.timestep = {sim.steps} MuJoCo steps per "
+            f"simulation.cycles × simulation.period / simulation.timestep = {sim.steps} MuJoCo steps per "
             f"loop; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 10,000): lower the "
             "cycles or the period, or raise the timestep"
         )
+
+
+def _check_end_effectors(tables: dict[str, Any]) -> None:
     ends, tracking = tables["robot"].end_effectors, tables["tracking"]
     if len(set(ends)) != len(ends):
-        raise SpecError(f"{path}: robot.end_effector names a frame twice ({list(ends)})")
+        raise SpecError(f"robot.end_effector names a frame twice ({list(ends)})")
     for name in ([tracking.end_effector] if tracking.end_effector else []) + list(tracking.hold or ()):
         if name not in ends:
             raise SpecError(
-                f"{path}: tracking names end effector '{name}', which is not in robot.end_effector ({', '.join(ends)})"
+                f"tracking names end effector '{name}', which is not in robot.end_effector ({', '.join(ends)})"
             )
     if tracking.hold and (tracking.end_effector or ends[0]) in tracking.hold:
-        raise SpecError(f"{path}: tracking.hold holds the end effector that tracks the path; hold the others")
+        raise SpecError("tracking.hold holds the end effector that tracks the path; hold the others")
+
+
+def _check_tracking(tables: dict[str, Any]) -> None:
     center = tables["tracking"].circle_center
     if center is not None and math.hypot(*center) < 1e-6:
         raise SpecError(
-            f"{path}: tracking.circle_center must be an offset of at least 1e-6 m (got {list(center)}): "
+            f"tracking.circle_center must be an offset of at least 1e-6 m (got {list(center)}): "
             "a circle of radius 0 is not a path"
         )
-    lo, hi = tables["search"].aspect
-    if not lo < hi:
-        raise SpecError(f"{path}: search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")
+
+
+def _check_plant(tables: dict[str, Any]) -> None:
     plant = tables["plant"]
     if plant.urdf is not None and plant.perturbed:
-        raise SpecError(f"{path}: [plant] takes either urdf or the perturbation (mass, izz, com), not both")
-    if "plant" in data and plant.urdf is None and not plant.perturbed and plant.engine == "kinematic":
-        raise SpecError(
-            f"{path}: [plant] needs urdf, or a standard deviation mass, izz or com above 0, or engine = "
-            '"mujoco" (the model\'s own arm under full dynamics)'
-        )
+        raise SpecError("[plant] takes either urdf or the perturbation (mass, izz, com), not both")
     if plant.engine == "kinematic" and (plant.joint_damping or plant.friction or plant.torque_limit is not None):
+        raise SpecError('plant.joint_damping, plant.friction and plant.torque_limit need plant.engine = "mujoco"')
+
+
+def _check_plant_given(tables: dict[str, Any]) -> None:
+    """A ``[plant]`` section that says what the plant is."""
+    plant = tables["plant"]
+    if plant.urdf is None and not plant.perturbed and plant.engine == "kinematic":
         raise SpecError(
-            f'{path}: plant.joint_damping, plant.friction and plant.torque_limit need plant.engine = "mujoco"'
+            '[plant] needs urdf, or a standard deviation mass, izz or com above 0, or engine = "mujoco" '
+            "(the model's own arm under full dynamics)"
         )
-    reference = tables["reference"]
-    given = [k for k in ("a", "b", "phi") if getattr(reference, k) is not None]
-    if given and len(given) != 3:
-        raise SpecError(f"{path}: reference.a, reference.b and reference.phi go together")
-    return Spec(path=path, data=data, **tables)
 
 
 MAX_SPEC_BYTES = 1 << 20  #: a spec file's largest size

@@ -114,7 +114,7 @@ def stage_search(spec: Spec, arm: PlanarArm, initial_loop: PlaneLoop, searched: 
         alternative = search_loop(arm, initial_loop, replace(s, method=other, max_iterations=None), turn=turn)
     stage = SearchStage(result, alternative, reference_loop(spec, arm, turn), None)
     try:
-        stage.curve, stage.selection = _selection(spec, arm, initial_loop, result, searched, turn)
+        stage.curve, stage.selection = _selection(spec, arm, initial_loop, result, searched=searched, turn=turn)
     except PipelineError as exc:  # the first root is a result even when what follows it fails
         return StageRun(stage, str(exc), exc)
     selection = stage.selection
@@ -131,6 +131,7 @@ def _selection(
     arm: PlanarArm,
     initial: PlaneLoop,
     result: LoopSearchResult,
+    *,
     searched: Searched | None,
     turn: NetTurn | None,
 ) -> tuple[Any, Selection]:
@@ -146,9 +147,9 @@ def _selection(
         if traced is not None:
             tracer, member = traced
             seeds = [result.loop] if result.success and member is initial else []
-            curve = tracer.trace(arm, member, s, seeds, turn)
+            curve = tracer.trace(arm, member, s, seeds, turn=turn)
     start = None if searched is None else searched.start_clearance
-    return curve, select_loop(arm, initial, result, curve, s, turn=turn, start=start)
+    return curve, select_loop(arm, initial, result, curve, settings=s, turn=turn, start=start)
 
 
 def _search_line(stage: SearchStage, result: LoopSearchResult, selection: Selection, s: SearchSettings) -> str:
@@ -272,7 +273,7 @@ def stage_robustness(spec: Spec, arm: PlanarArm, plant: PlanarArm | None, loop: 
         plant,
         loop,
         spec.theta,
-        spec.robustness,
+        settings=spec.robustness,
         plant=plant_of(spec, plant, robustness=True),
         conditions=spec.conditions,
         samples_per_cycle=ROBUSTNESS_SAMPLES,

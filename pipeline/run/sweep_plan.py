@@ -150,6 +150,29 @@ def _range(triple: Any, endpoint: bool, where: str) -> np.ndarray:
 
 
 def _vary(table: Any, where: str, keys_known: dict[str, Any]) -> Vary:
+    """One ``[[sweep.vary]]`` table: its keys, of one kind, and their values (given, a range or samples)."""
+    raw_keys, kind = _vary_keys(table, where, keys_known)
+    given = [g for g in ("values", "range", "samples") if g in table]
+    if len(given) != 1:
+        raise SpecError(f"{where} needs exactly one of values, range or samples (got {', '.join(given) or 'none'})")
+    how = given[0]
+    endpoint = table.get("endpoint", True)
+    if not isinstance(endpoint, bool):
+        raise SpecError(f"{where}.endpoint must be true or false (got {endpoint!r})")
+    if "endpoint" in table and how != "range":
+        raise SpecError(f"{where}.endpoint applies to range only")
+    if how == "values":
+        return Vary(tuple(raw_keys), tuple(_given_values(table["values"], kind, raw_keys[0], where)), None)
+    if kind is str:
+        raise SpecError(f"{where}: robot.urdf takes values = [list of URDF paths], not {how}")
+    if how == "range":
+        values, axes = _range_values(table["range"], kind, raw_keys[0], endpoint, where=where)
+        return Vary(tuple(raw_keys), tuple(values), axes)
+    return Vary(tuple(raw_keys), tuple(_sampled_values(table["samples"], kind, where)), None)
+
+
+def _vary_keys(table: Any, where: str, keys_known: dict[str, Any]) -> tuple[list[str], Any]:
+    """The keys a vary table names, each a numeric spec key (or robot.urdf), all of one kind; and that kind."""
     if not isinstance(table, dict):
         raise SpecError(f"{where} must be a table [[sweep.vary]] (got {table!r})")
     for name in table:
@@ -168,83 +191,69 @@ def _vary(table: Any, where: str, keys_known: dict[str, Any]) -> Vary:
     kinds = {keys_known.get(k, str) for k in raw_keys}
     if len(kinds) != 1:
         raise SpecError(f"{where}.key: {', '.join(raw_keys)} take different kinds of value; use one table each")
-    kind = kinds.pop()
-    given = [g for g in ("values", "range", "samples") if g in table]
-    if len(given) != 1:
-        raise SpecError(f"{where} needs exactly one of values, range or samples (got {', '.join(given) or 'none'})")
-    how = given[0]
-    endpoint = table.get("endpoint", True)
-    if not isinstance(endpoint, bool):
-        raise SpecError(f"{where}.endpoint must be true or false (got {endpoint!r})")
-    if "endpoint" in table and how != "range":
-        raise SpecError(f"{where}.endpoint applies to range only")
-    axes = None
-    if how == "values":
-        raw = table["values"]
-        if not isinstance(raw, list) or not raw:
-            raise SpecError(f"{where}.values must be a non-empty list (got {raw!r})")
-        if kind is str:
-            if not all(isinstance(v, str) and v for v in raw):
-                raise SpecError(f"{where}.values must be URDF paths (strings) for robot.urdf")
-            values: list[Any] = list(raw)
-        elif kind is tuple:
-            values = []
-            for i, v in enumerate(raw):
-                if not isinstance(v, list) or not v:
-                    raise SpecError(f"{where}.values[{i}] must be a vector (a list of numbers) for {raw_keys[0]}")
-                values.append(tuple(_number(x, f"{where}.values[{i}][{j}]") for j, x in enumerate(v)))
-        else:
-            values = [
-                _as_kind(_number(v, f"{where}.values[{i}]"), kind, f"{where}.values[{i}]") for i, v in enumerate(raw)
-            ]
-    elif kind is str:
-        raise SpecError(f"{where}: robot.urdf takes values = [list of URDF paths], not {how}")
-    elif how == "range":
-        raw = table["range"]
-        if kind is tuple:
-            if not isinstance(raw, list) or not raw or not all(isinstance(t, list) for t in raw):
-                raise SpecError(
-                    f"{where}.range for the vector {raw_keys[0]} must be one [start, stop, count] per element"
-                )
-            axes = tuple(_range(t, endpoint, f"{where}.range[{i}]") for i, t in enumerate(raw))
-            if math.prod(len(a) for a in axes) > MAX_TASKS:
-                raise SpecError(f"{where}.range gives {math.prod(len(a) for a in axes)} values; at most {MAX_TASKS}")
-            values = [tuple(float(x) for x in combo) for combo in itertools.product(*axes)]
-        else:
-            values = [_as_kind(float(x), kind, f"{where}.range") for x in _range(raw, endpoint, f"{where}.range")]
-    else:
-        raw = table["samples"]
-        if not isinstance(raw, dict):
-            raise SpecError(f"{where}.samples must be a table {{ count, low, high, seed }} (got {raw!r})")
-        for name in raw:
-            if name not in SAMPLE_KEYS:
-                raise SpecError(f"unknown key {where}.samples.{name} (known: {', '.join(SAMPLE_KEYS)})")
-        missing = [k for k in SAMPLE_KEYS if k not in raw]
-        if missing:
-            raise SpecError(f"{where}.samples needs {', '.join(missing)}")
-        count, seed = raw["count"], raw["seed"]
-        if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_TASKS:
-            raise SpecError(f"{where}.samples.count must be an integer in [1, {MAX_TASKS}] (got {count!r})")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise SpecError(f"{where}.samples.seed must be an integer ≥ 0 (got {seed!r})")
-        vector = kind is tuple
-        low = np.array(
-            [_number(x, f"{where}.samples.low") for x in raw["low"]]
-            if vector
-            else _number(raw["low"], f"{where}.samples.low")
-        )
-        high = np.array(
-            [_number(x, f"{where}.samples.high") for x in raw["high"]]
-            if vector
-            else _number(raw["high"], f"{where}.samples.high")
-        )
-        if low.shape != high.shape or not np.all(low <= high):
-            raise SpecError(f"{where}.samples: low must not exceed high, element by element")
-        draws = np.random.default_rng(seed).uniform(low, high, (count,) + low.shape)
-        if kind is int:
-            draws = np.floor(draws)
-        values = [tuple(float(x) for x in d) if vector else _as_kind(float(d), kind, f"{where}.samples") for d in draws]
-    return Vary(tuple(raw_keys), tuple(values), axes)
+    return raw_keys, kinds.pop()
+
+
+def _given_values(raw: Any, kind: Any, first: str, where: str) -> list[Any]:
+    """``values``: URDF paths, vectors or numbers, each checked."""
+    if not isinstance(raw, list) or not raw:
+        raise SpecError(f"{where}.values must be a non-empty list (got {raw!r})")
+    if kind is str:
+        if not all(isinstance(v, str) and v for v in raw):
+            raise SpecError(f"{where}.values must be URDF paths (strings) for robot.urdf")
+        return list(raw)
+    if kind is tuple:
+        values = []
+        for i, v in enumerate(raw):
+            if not isinstance(v, list) or not v:
+                raise SpecError(f"{where}.values[{i}] must be a vector (a list of numbers) for {first}")
+            values.append(tuple(_number(x, f"{where}.values[{i}][{j}]") for j, x in enumerate(v)))
+        return values
+    return [_as_kind(_number(v, f"{where}.values[{i}]"), kind, f"{where}.values[{i}]") for i, v in enumerate(raw)]
+
+
+def _range_values(
+    raw: Any, kind: Any, first: str, endpoint: bool, *, where: str
+) -> tuple[list[Any], tuple[np.ndarray, ...] | None]:
+    """``range``: [start, stop, count] (one per element of a vector: the product of the axes), and the axes."""
+    if kind is not tuple:
+        return [_as_kind(float(x), kind, f"{where}.range") for x in _range(raw, endpoint, f"{where}.range")], None
+    if not isinstance(raw, list) or not raw or not all(isinstance(t, list) for t in raw):
+        raise SpecError(f"{where}.range for the vector {first} must be one [start, stop, count] per element")
+    axes = tuple(_range(t, endpoint, f"{where}.range[{i}]") for i, t in enumerate(raw))
+    if math.prod(len(a) for a in axes) > MAX_TASKS:
+        raise SpecError(f"{where}.range gives {math.prod(len(a) for a in axes)} values; at most {MAX_TASKS}")
+    return [tuple(float(x) for x in combo) for combo in itertools.product(*axes)], axes
+
+
+def _sampled_values(raw: Any, kind: Any, where: str) -> list[Any]:
+    """``samples``: count uniform draws between low and high (vectors element by element), seeded."""
+    if not isinstance(raw, dict):
+        raise SpecError(f"{where}.samples must be a table {{ count, low, high, seed }} (got {raw!r})")
+    for name in raw:
+        if name not in SAMPLE_KEYS:
+            raise SpecError(f"unknown key {where}.samples.{name} (known: {', '.join(SAMPLE_KEYS)})")
+    missing = [k for k in SAMPLE_KEYS if k not in raw]
+    if missing:
+        raise SpecError(f"{where}.samples needs {', '.join(missing)}")
+    count, seed = raw["count"], raw["seed"]
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_TASKS:
+        raise SpecError(f"{where}.samples.count must be an integer in [1, {MAX_TASKS}] (got {count!r})")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError(f"{where}.samples.seed must be an integer ≥ 0 (got {seed!r})")
+    vector = kind is tuple
+
+    def bound(name: str) -> np.ndarray:
+        where_b = f"{where}.samples.{name}"
+        return np.array([_number(x, where_b) for x in raw[name]] if vector else _number(raw[name], where_b))
+
+    low, high = bound("low"), bound("high")
+    if low.shape != high.shape or not np.all(low <= high):
+        raise SpecError(f"{where}.samples: low must not exceed high, element by element")
+    draws = np.random.default_rng(seed).uniform(low, high, (count,) + low.shape)
+    if kind is int:
+        draws = np.floor(draws)
+    return [tuple(float(x) for x in d) if vector else _as_kind(float(d), kind, f"{where}.samples") for d in draws]
 
 
 def parse_sweep(table: Any, keys_known: dict[str, Any]) -> SweepPlan:

@@ -56,12 +56,14 @@ class MujocoArm:
         timestep: float = 1e-3,
         controller: Controller = Controller(),
         joint_damping: float = 0.0,
+        *,
         friction: float = 0.0,
     ):
         import mujoco
 
         self.mujoco, self.arm, self.controller = mujoco, arm, controller
-        self.model = mujoco.MjModel.from_xml_string(mjcf_xml(arm, timestep, joint_damping, friction))
+        xml = mjcf_xml(arm, timestep, joint_damping=joint_damping, friction=friction)
+        self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.n = arm.n
         # qpos/qvel addresses of each arm joint column (MuJoCo orders joints depth-first, as the tree)
@@ -86,7 +88,9 @@ class MujocoArm:
         d.qpos[:3], d.qpos[self.q], d.qvel[self.v] = base, theta, theta_rate
         d.qvel[:3] = self.arm.base_velocity_map_and_jacobian_at(theta, float(base[2]))[0] @ theta_rate
         if momentum:  # the whole system turning about its CoM at L0/I
-            d.qvel[:3] += spin_twist(self.arm, theta, base, self.arm.kinematics(theta, base).center_of_mass, momentum)
+            d.qvel[:3] += spin_twist(
+                self.arm, theta, base, self.arm.kinematics(theta, base).center_of_mass, momentum=momentum
+            )
         d.qfrc_applied[:] = 0.0
         self.mujoco.mj_forward(self.model, d)
 
@@ -137,6 +141,7 @@ def drive_cycles(
     drive: LoopDrive,
     base0: ArrayLike,
     cycles: int,
+    *,
     samples_per_cycle: int,
     timestep: float,
     momentum: float = 0.0,
@@ -221,10 +226,26 @@ class MujocoEngine:
 
     def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
         arm, controller = self.arm, self.controller
-        plant = MujocoArm(arm, self.timestep, controller, self.joint_damping, self.friction)
+        plant = MujocoArm(arm, self.timestep, controller, joint_damping=self.joint_damping, friction=self.friction)
         drive = LoopDrive(loop, self.period)
-        run = drive_cycles(plant, drive, base0, cycles, self.samples_per_cycle, self.timestep, self.momentum)
-        traj = sample_trajectory(arm, run.t, run.theta, run.theta_rate, run.base, run.base_rate, self.momentum)
+        run = drive_cycles(
+            plant,
+            drive,
+            base0,
+            cycles,
+            samples_per_cycle=self.samples_per_cycle,
+            timestep=self.timestep,
+            momentum=self.momentum,
+        )
+        traj = sample_trajectory(
+            arm,
+            run.t,
+            run.theta,
+            run.theta_rate,
+            base=run.base,
+            base_rate=run.base_rate,
+            angular_momentum=self.momentum,
+        )
         integrator = (
             f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
             f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"

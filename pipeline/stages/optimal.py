@@ -37,6 +37,7 @@ def optimal_loop(
     arm: PlanarArm,
     start: PlaneLoop,
     settings: SearchSettings,
+    *,
     family: LoopFamily | None = None,
     step_bound: float = STEP_BOUND,
     turn: NetTurn | None = None,
@@ -45,77 +46,9 @@ def optimal_loop(
     coordinate within ``step_bound`` of the start's); and the number of SLSQP iterations. Returns
     ``start`` itself when the optimization leaves the chart. The result may cross itself: the caller
     checks (:attr:`~pipeline.loops.family.PlaneLoop.simple`)."""
-    family = family or start.make_family()
-    chart = family.chart(start.params, settings.metric)
-    t = np.arange(SAMPLES) / SAMPLES
-    plane = start.plane
-    x0 = chart.x0.copy()
-
-    cache: dict[bytes, tuple[Any, ...]] = {}
-
-    def sample(x: np.ndarray) -> tuple[Any, ...]:
-        """At chart point x: plane angles (T, 2), margins (T,), ∇m (T, 2), ∂θ/∂x (T, 2, m), ζ, ∇_x ζ."""
-        key = x.tobytes()
-        if key not in cache:
-            if not chart.valid(x):  # off the chart (a collapsed loop): every constraint violated
-                m = len(x)
-                cache[key] = (
-                    np.zeros((SAMPLES, 2)),
-                    np.zeros(SAMPLES),
-                    np.ones((SAMPLES, 2)),
-                    np.zeros((SAMPLES, 2, m)),
-                    np.inf,
-                    np.zeros(m),
-                )
-            else:
-                p = chart.params(x)
-                loop = family.loop(p)
-                theta = loop.points(t)
-                margin, grad = margin_and_gradient(arm, theta, plane)
-                jac = chart.jacobian(x)
-                dtheta = np.einsum("ktj,km->tjm", family.parameter_derivatives(p, t), jac)
-                zeta, gradient = net_zeta_gradient(arm, family, p, turn)  # the net turn with angular momentum
-                cache.clear()
-                cache[key] = (theta[:, list(plane)], margin, grad, dtheta, zeta, gradient @ jac)
-        return cache[key]
-
-    def clearance(z: np.ndarray) -> np.ndarray:
-        _, margin, grad, *_ = sample(z[:-1])
-        return np.abs(margin) / np.linalg.norm(grad, axis=1) - z[-1]
-
-    def clearance_jac(z: np.ndarray) -> np.ndarray:
-        _, margin, grad, dtheta, *_ = sample(z[:-1])
-        norm = np.linalg.norm(grad, axis=1)
-        d = np.sign(margin)[:, None] * np.einsum("tj,tjm->tm", grad, dtheta) / norm[:, None]
-        return np.hstack([d, -np.ones((SAMPLES, 1))])
-
-    def zeta_residual(z: np.ndarray) -> float:
-        return float(sample(z[:-1])[4]) - settings.target_zeta
-
-    def zeta_jac(z: np.ndarray) -> np.ndarray:
-        return np.append(sample(z[:-1])[5], 0.0)
-
-    lo, hi = arm.joint_limits[list(plane), 0], arm.joint_limits[list(plane), 1]
-    constraints = [
-        {"type": "eq", "fun": zeta_residual, "jac": zeta_jac},
-        {"type": "ineq", "fun": clearance, "jac": clearance_jac},
-    ]
-    if np.all(np.isfinite(np.concatenate([lo, hi]))):
-        constraints.append(
-            {
-                "type": "ineq",
-                "fun": lambda z: np.concatenate([(sample(z[:-1])[0] - lo).ravel(), (hi - sample(z[:-1])[0]).ravel()]),
-                "jac": lambda z: np.hstack(
-                    [
-                        np.concatenate(
-                            [sample(z[:-1])[3].reshape(-1, len(x0)), -sample(z[:-1])[3].reshape(-1, len(x0))]
-                        ),
-                        np.zeros((4 * SAMPLES, 1)),
-                    ]
-                ),
-            }
-        )
-    _, margin, grad, *_ = sample(x0)
+    problem = _Clearest(arm, start, settings, family or start.make_family(), turn=turn)
+    x0 = problem.chart.x0.copy()
+    _, margin, grad, *_ = problem.sample(x0)
     c0 = float(np.min(np.abs(margin) / np.linalg.norm(grad, axis=1)))
     bounds = [(xi - step_bound, xi + step_bound) for xi in x0] + [(0.0, None)]
     result = minimize(
@@ -124,19 +57,107 @@ def optimal_loop(
         jac=lambda z: np.append(np.zeros(len(x0)), -1.0),
         method="SLSQP",
         bounds=bounds,
-        constraints=constraints,
+        constraints=problem.constraints(),
         options={"maxiter": MAX_ITERATIONS, "ftol": 1e-8},
     )
     x = result.x[:-1]
-    if not chart.valid(x):
+    if not problem.chart.valid(x):
         return start, int(result.nit)
-    best = family.loop(chart.params(x))
-    # polish ζ back onto the target with Newton steps along ∇ζ (SLSQP meets the equality to its ftol only)
-    for _ in range(4):
-        r = net_zeta(arm, best, turn) - settings.target_zeta
-        if abs(r) <= 1e-15:
-            break
-        g = net_zeta_gradient(arm, family, chart.params(x), turn)[1] @ chart.jacobian(x)
-        x = x - r * g / float(g @ g)
+    return problem.polish(x), int(result.nit)
+
+
+class _Clearest:
+    """The optimization of the module doc on one family's chart: its samples at a chart point (cached: SLSQP
+    asks for the constraints and their Jacobians at one point in turn), its constraints, and the polish."""
+
+    def __init__(
+        self, arm: PlanarArm, start: PlaneLoop, settings: SearchSettings, family: LoopFamily, *, turn: NetTurn | None
+    ):
+        self.arm, self.settings, self.family, self.turn = arm, settings, family, turn
+        self.chart = family.chart(start.params, settings.metric)
+        self.plane = start.plane
+        self.t = np.arange(SAMPLES) / SAMPLES
+        self._cache: dict[bytes, tuple[Any, ...]] = {}
+
+    def sample(self, x: np.ndarray) -> tuple[Any, ...]:
+        """At chart point x: plane angles (T, 2), margins (T,), ∇m (T, 2), ∂θ/∂x (T, 2, m), ζ, ∇_x ζ."""
+        key = x.tobytes()
+        if key not in self._cache:
+            self._cache.clear()
+            self._cache[key] = self._at(x)
+        return self._cache[key]
+
+    def _at(self, x: np.ndarray) -> tuple[Any, ...]:
+        chart, family, m = self.chart, self.family, len(x)
+        if not chart.valid(x):  # off the chart (a collapsed loop): every constraint violated
+            return (
+                np.zeros((SAMPLES, 2)),
+                np.zeros(SAMPLES),
+                np.ones((SAMPLES, 2)),
+                np.zeros((SAMPLES, 2, m)),
+                np.inf,
+                np.zeros(m),
+            )
+        p = chart.params(x)
+        theta = family.loop(p).points(self.t)
+        margin, grad = margin_and_gradient(self.arm, theta, self.plane)
+        jac = chart.jacobian(x)
+        dtheta = np.einsum("ktj,km->tjm", family.parameter_derivatives(p, self.t), jac)
+        zeta, gradient = net_zeta_gradient(self.arm, family, p, self.turn)  # the net turn with angular momentum
+        return theta[:, list(self.plane)], margin, grad, dtheta, zeta, gradient @ jac
+
+    def constraints(self) -> list[dict[str, Any]]:
+        """SLSQP's constraints on z = (x, c): ζ = target, every sample's clearance ≥ c, and the joint limits
+        where the plane's joints have them."""
+        out = [
+            {"type": "eq", "fun": self.zeta_residual, "jac": self.zeta_jac},
+            {"type": "ineq", "fun": self.clearance, "jac": self.clearance_jac},
+        ]
+        lo, hi = self.limits
+        if np.all(np.isfinite(np.concatenate([lo, hi]))):
+            out.append({"type": "ineq", "fun": self.within, "jac": self.within_jac})
+        return out
+
+    @property
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        plane = list(self.plane)
+        return self.arm.joint_limits[plane, 0], self.arm.joint_limits[plane, 1]
+
+    def clearance(self, z: np.ndarray) -> np.ndarray:
+        _, margin, grad, *_ = self.sample(z[:-1])
+        return np.abs(margin) / np.linalg.norm(grad, axis=1) - z[-1]
+
+    def clearance_jac(self, z: np.ndarray) -> np.ndarray:
+        _, margin, grad, dtheta, *_ = self.sample(z[:-1])
+        norm = np.linalg.norm(grad, axis=1)
+        d = np.sign(margin)[:, None] * np.einsum("tj,tjm->tm", grad, dtheta) / norm[:, None]
+        return np.hstack([d, -np.ones((SAMPLES, 1))])
+
+    def zeta_residual(self, z: np.ndarray) -> float:
+        return float(self.sample(z[:-1])[4]) - self.settings.target_zeta
+
+    def zeta_jac(self, z: np.ndarray) -> np.ndarray:
+        return np.append(self.sample(z[:-1])[5], 0.0)
+
+    def within(self, z: np.ndarray) -> np.ndarray:
+        lo, hi = self.limits
+        angles = self.sample(z[:-1])[0]
+        return np.concatenate([(angles - lo).ravel(), (hi - angles).ravel()])
+
+    def within_jac(self, z: np.ndarray) -> np.ndarray:
+        dtheta = self.sample(z[:-1])[3].reshape(-1, len(z) - 1)
+        return np.hstack([np.concatenate([dtheta, -dtheta]), np.zeros((4 * SAMPLES, 1))])
+
+    def polish(self, x: np.ndarray) -> PlaneLoop:
+        """The loop at x with ζ polished back onto the target by Newton steps along ∇ζ (SLSQP meets the
+        equality to its ftol only)."""
+        chart, family, turn, target = self.chart, self.family, self.turn, self.settings.target_zeta
         best = family.loop(chart.params(x))
-    return best, int(result.nit)
+        for _ in range(4):
+            r = net_zeta(self.arm, best, turn) - target
+            if abs(r) <= 1e-15:
+                break
+            g = net_zeta_gradient(self.arm, family, chart.params(x), turn)[1] @ chart.jacobian(x)
+            x = x - r * g / float(g @ g)
+            best = family.loop(chart.params(x))
+        return best

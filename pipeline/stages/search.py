@@ -65,7 +65,7 @@ def check_loops(arm: PlanarArm, loops: Sequence[PlaneLoop], tables: PlaneTables 
     (:func:`~pipeline.model.clearance.path_margins`); the checks are the same."""
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
     margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
-    got = path_margins(arm, theta, loops[0].plane, margin, bound, least=True)
+    got = path_margins(arm, theta, loops[0].plane, margin, bound=bound, least=True)
     assert got.least is not None
     return [
         LoopCheck(inside, float(m), bool(c), float(d), bool(limits))
@@ -88,6 +88,7 @@ class Objective:
         family: LoopFamily,
         chart: AreaChart,
         nodes: int,
+        *,
         target: float,
         turn: NetTurn | None = None,
     ):
@@ -117,7 +118,7 @@ class Objective:
 
     def gradient_at(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """ζ(x) − target and ∇_x ζ, not counted."""
-        zeta, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, self.nodes)
+        zeta, gradient = net_zeta_gradient(self.arm, self.family, self.chart.params(x), self.turn, nodes=self.nodes)
         return zeta - self.target, gradient @ self.chart.jacobian(x)
 
 
@@ -184,7 +185,7 @@ def _steepest_descent(z: Objective, s: SearchSettings) -> Outcome:
 
 
 def _newton_line(
-    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
+    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, *, maxiter: int
 ) -> tuple[Any, np.ndarray | None, dict[float, tuple[np.ndarray, float, np.ndarray]]]:
     """Newton (``root_scalar``) on ζ(x₀ + s d) = 0 along the descent direction d at x₀.
 
@@ -217,7 +218,7 @@ Request = tuple[str, np.ndarray]
 #: one line of the search from x₀ (z, x₀, ζ₀, ∇ζ₀, maxiter): a generator of requests that returns
 #: (converged, root s, iterations, direction, evaluated) or None where ∇ζ = 0, and raises
 #: FloatingPointError where a step leaves the chart
-Line = Callable[[Objective, np.ndarray, float, np.ndarray, int], Generator[Request, Any, Any]]
+Line = Callable[..., Generator[Request, Any, Any]]
 
 
 def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Request, Any, Outcome]:
@@ -236,7 +237,7 @@ def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Reque
     steps, cap = 0, s.iteration_cap
     while True:
         try:
-            found = yield from line(z, x, zeta, grad, min(LINE_STEPS, cap - steps))
+            found = yield from line(z, x, zeta, grad, maxiter=min(LINE_STEPS, cap - steps))
         except FloatingPointError as exc:  # the line left the chart: report where it started
             return Outcome(x, zeta, steps, False, str(exc))
         if found is None:
@@ -260,11 +261,11 @@ def newton_steps(z: Objective, s: SearchSettings, line: Line) -> Generator[Reque
 
 
 def _scipy_line(
-    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int
+    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, *, maxiter: int
 ) -> Generator[Request, Any, Any]:
     """A :data:`Line` by scipy's Newton (:func:`_newton_line`), evaluating through ``z`` at once: it asks
     for nothing."""
-    sol, direction, evaluated = _newton_line(z, x0, zeta0, grad0, maxiter)
+    sol, direction, evaluated = _newton_line(z, x0, zeta0, grad0, maxiter=maxiter)
     if sol is None:
         return None
     return sol.converged, sol.root, sol.iterations, direction, evaluated
@@ -287,6 +288,7 @@ def search_loop(
     initial: PlaneLoop,
     settings: SearchSettings = SearchSettings(),
     family: LoopFamily | None = None,
+    *,
     turn: NetTurn | None = None,
 ) -> LoopSearchResult:
     """Search the loops of ``initial``'s family and area for a holonomic loop (ζ = 0).
@@ -302,10 +304,12 @@ def search_loop(
     """
     family = family or initial.make_family()
     chart = family.chart(initial.params, settings.metric)
-    z = Objective(arm, family, chart, LINE_NODES, settings.target_zeta, turn)
+    z = Objective(arm, family, chart, nodes=LINE_NODES, target=settings.target_zeta, turn=turn)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
     loop = last_loop(initial, z, outcome)
-    return search_result(arm, initial, loop, z, outcome, settings, check_loops(arm, [initial, loop]), turn)
+    return search_result(
+        arm, initial, loop, z, outcome=outcome, settings=settings, checks=check_loops(arm, [initial, loop]), turn=turn
+    )
 
 
 def last_loop(initial: PlaneLoop, z: Objective, outcome: Outcome) -> PlaneLoop:
@@ -318,6 +322,7 @@ def search_result(
     initial: PlaneLoop,
     loop: PlaneLoop,
     z: Objective,
+    *,
     outcome: Outcome,
     settings: SearchSettings,
     checks: Sequence[LoopCheck],

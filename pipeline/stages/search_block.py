@@ -36,7 +36,9 @@ from .search import COLLAPSED, Objective, Outcome, Request, check_loops, last_lo
 XTOL = 1e-12  #: the line's Newton tolerance in s (``root_scalar``'s ``xtol`` in the one-start search)
 
 
-def _line(z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, maxiter: int) -> Generator[Request, Any, Any]:
+def _line(
+    z: Objective, x0: np.ndarray, zeta0: float, grad0: np.ndarray, *, maxiter: int
+) -> Generator[Request, Any, Any]:
     """A :data:`~pipeline.stages.search.Line`: scipy's scalar Newton on ζ(x₀ + s d) = 0 replayed one
     step at a time, each step's evaluation a request (answered with the block's others)."""
     norm = float(np.linalg.norm(grad0))
@@ -125,7 +127,13 @@ def search_block(
     for initial in initials:
         family = initial.make_family()
         objectives.append(
-            Objective(arm, family, family.chart(initial.params, settings.metric), LINE_NODES, settings.target_zeta)
+            Objective(
+                arm,
+                family,
+                family.chart(initial.params, settings.metric),
+                nodes=LINE_NODES,
+                target=settings.target_zeta,
+            )
         )
     steps = [newton_steps(z, settings, _line) for z in objectives]
     pending = {k: next(gen) for k, gen in enumerate(steps)}
@@ -143,6 +151,8 @@ def search_block(
     checks = check_loops(arm, [*initials, *loops], tables)
     count = len(initials)
     return [
-        search_result(arm, initial, loop, z, outcomes[k], settings, (checks[k], checks[count + k]))
+        search_result(
+            arm, initial, loop, z, outcome=outcomes[k], settings=settings, checks=(checks[k], checks[count + k])
+        )
         for k, (initial, loop, z) in enumerate(zip(initials, loops, objectives))
     ]

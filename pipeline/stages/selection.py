@@ -118,15 +118,15 @@ def select_loop(
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,
-    settings: SearchSettings,
     *,
+    settings: SearchSettings,
     turn: NetTurn | None = None,
     start: float | None = None,
 ) -> Selection:
     """Select the loop of ``settings.select`` from the traced ``curve`` (``None``: only ``first``); with
     angular momentum (``turn``) the target is the net turn per cycle (:mod:`pipeline.loops.turn`).
     ``start``: the start's clearance [rad], where it is known already."""
-    chosen = choose_loop(arm, initial, first, curve, settings, turn=turn, start=start)
+    chosen = choose_loop(arm, initial, first, curve, settings=settings, turn=turn, start=start)
     return chosen if isinstance(chosen, Selection) else finish(arm, chosen, settings, start)
 
 
@@ -167,15 +167,15 @@ def choose_loop(
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,
-    settings: SearchSettings,
     *,
+    settings: SearchSettings,
     turn: NetTurn | None = None,
     start: float | None = None,
 ) -> Selection | Polish:
     """:func:`select_loop` up to the polish: the selection where it needs none (the first root, no loop,
     the optimal one), else the traced point to polish (:class:`Polish`)."""
     if settings.select == "optimal":
-        return select_optimal(arm, initial, first, curve, settings, turn=turn)
+        return select_optimal(arm, initial, first, curve, settings=settings, turn=turn)
     if settings.select == "first" or curve is None:
         note = "" if settings.select == "first" else f" (select = {settings.select}: no traced set for this family)"
         outcome = first_outcome(first, settings)
@@ -193,7 +193,7 @@ def choose_loop(
             f"and joint limits ({curve.described}; best clearance {top:.3g} rad)"
         )
         return _first(arm, first, settings, mode=settings.select, message=message, outcome="singular", start=start)
-    zset, x, mode, message = tracer.choose(arm, initial, curve, settings, turn)
+    zset, x, mode, message = tracer.choose(arm, initial, curve, settings, turn=turn)
     return Polish(zset, x, mode, message)
 
 
@@ -202,8 +202,8 @@ def select_optimal(
     initial: PlaneLoop,
     first: LoopSearchResult,
     curve: ZetaCurve | None,
-    settings: SearchSettings,
     *,
+    settings: SearchSettings,
     turn: NetTurn | None = None,
 ) -> Selection:
     """``"optimal"``: the family's clearest loop with ζ = target (:mod:`pipeline.stages.optimal`), started
@@ -229,7 +229,7 @@ def select_optimal(
             "root crosses it, and no traced ellipse is clear)"
         )
         return _first(arm, first, settings, mode="optimal", message=message, outcome=outcome)
-    chosen, iterations, retries = _optimized(arm, starts, settings, family, turn)
+    chosen, iterations, retries = _optimized(arm, starts, settings, family, turn=turn)
     chosen.best_ellipse_clearance = best.clearance if best is not None else None
     gain = "" if best is None else f"; the safest Eq. (8) ellipse of this area keeps {best.clearance:.3f} rad"
     crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
@@ -241,7 +241,7 @@ def select_optimal(
 
 
 def _optimized(
-    arm: PlanarArm, starts: list[PlaneLoop], settings: SearchSettings, family: Any, turn: NetTurn | None
+    arm: PlanarArm, starts: list[PlaneLoop], settings: SearchSettings, family: Any, *, turn: NetTurn | None
 ) -> tuple[Selection, int, int]:
     """The optimum from the clearer of ``starts``: each trust region of :data:`OPTIMAL_STEP_BOUNDS` in turn
     until the optimum is a simple loop, kept where it is clearer than its start and still at the target;

@@ -52,6 +52,7 @@ def finish_block(
     chosen: Sequence[Polish],
     settings: SearchSettings,
     starts: Sequence[float],
+    *,
     tables: PlaneTables | None = None,
 ) -> list[Selection]:
     """:func:`~pipeline.stages.selection.finish` of chosen points of one plane (no angular momentum),

@@ -61,25 +61,16 @@ def simulate_cycles(
     quadrature = BaseQuadrature(arm, loop) if settings.integrator == "quadrature" or spin is not None else None
     if settings.integrator == "quadrature":
         assert quadrature is not None
-        pose = _quadrature_pose(arm, loop, quadrature, spin, period, base0, momentum, com)
+        pose = _quadrature_pose(
+            arm, loop, quadrature, spin=spin, period=period, base0=base0, momentum=momentum, com=com
+        )
         evaluations, integrator = quadrature.nodes, f"Fourier quadrature of g·θ′, {quadrature.nodes} nodes per cycle"
     else:
-        sol = solve_ivp(
-            base_rhs(arm, drive, momentum, com),
-            (0.0, t_end),
-            base0,
-            method="DOP853",
-            dense_output=True,
-            rtol=rtol,
-            atol=atol,
-        )
-        if not sol.success:
-            raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
-        pose = sol.sol
-        evaluations, integrator = int(sol.nfev), f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}"
+        pose, evaluations = _ode_pose(base_rhs(arm, drive, momentum, com), t_end, base0, rtol, atol=atol)
+        integrator = f"scipy solve_ivp DOP853, rtol={rtol:g}, atol={atol:g}"
     base = pose(t).T
     base_rate = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
-    traj = sample_trajectory(arm, t, theta, rate, base, base_rate, momentum)
+    traj = sample_trajectory(arm, t, theta, rate, base=base, base_rate=base_rate, angular_momentum=momentum)
     parts = {}
     if spin is not None and quadrature is not None:
         parts = {"geometric_per_cycle": quadrature.zeta, "dynamic_per_cycle": momentum * period * spin.mean}
@@ -96,10 +87,22 @@ def simulate_cycles(
     )
 
 
+def _ode_pose(
+    rhs: Callable[[float, np.ndarray], np.ndarray], t_end: float, base0: np.ndarray, rtol: float, *, atol: float
+) -> tuple[Callable[[np.ndarray], np.ndarray], int]:
+    """The base pose (3, T) at times (T,) [s] from ``solve_ivp`` (DOP853, its dense output) on the momentum
+    equations ``rhs``, and its right-hand side evaluations."""
+    sol = solve_ivp(rhs, (0.0, t_end), base0, method="DOP853", dense_output=True, rtol=rtol, atol=atol)
+    if not sol.success:
+        raise StageError(f"cycle simulation: the integrator failed ({sol.message})")
+    return sol.sol, int(sol.nfev)
+
+
 def _quadrature_pose(
     arm: PlanarArm,
     loop: PlaneLoop,
     quadrature: BaseQuadrature,
+    *,
     spin: SpinQuadrature | None,
     period: float,
     base0: np.ndarray,

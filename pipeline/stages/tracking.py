@@ -105,7 +105,7 @@ def start_on_path(
 
 
 def tracking_law(
-    arm: PlanarArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings, table: Any = None
+    arm: PlanarArm, path: WorkspacePath, theta_start: ArrayLike, settings: TrackingSettings, *, table: Any = None
 ) -> TrackingLaw:
     """The law ``settings.law`` names (:data:`~pipeline.registry.LAWS`), built for ``path`` from
     ``theta_start`` with its own keys ``table`` (None: their defaults)."""
@@ -146,9 +146,17 @@ def track(
     L0/I(θ), which moves the end effector by (L0/I) ẑ × (x_E − c) whatever the joints do: the law is given
     ẋ_d less that drift, θ̇0 = g·θ̇ + L0/I, and the momentum check checks L = L0.
     """
-    run = _Tracking(arm, path, np.asarray(theta_start, float), settings, conditions, plant, singular_threshold)
+    run = _Tracking(
+        arm,
+        path,
+        np.asarray(theta_start, float),
+        settings,
+        conditions=conditions,
+        plant=plant,
+        threshold=singular_threshold,
+    )
     run.name, run.rtol, run.atol = name, rtol, atol
-    law = law if law is not None else tracking_law(arm, path, theta_start, settings, law_table)
+    law = law if law is not None else tracking_law(arm, path, theta_start, settings, table=law_table)
     segments, law = run.cycles(law)
     return run.result(law, segments)
 
@@ -162,6 +170,7 @@ class _Tracking:
         path: WorkspacePath,
         theta_start: np.ndarray,
         settings: TrackingSettings,
+        *,
         conditions: Conditions,
         plant: PlanarArm | None,
         threshold: float,
@@ -254,11 +263,11 @@ class _Tracking:
             y_next = sol.y[:, -1]
             next_cycle = getattr(law, "next_cycle", None)
             if next_cycle is not None:
-                law = next_cycle(self.cycle_end(law, sol, k, y, y_next))
+                law = next_cycle(self.cycle_end(law, sol, k, start=y, end=y_next))
             y = y_next
         return segments, law
 
-    def cycle_end(self, law: TrackingLaw, sol: Any, k: int, start: np.ndarray, end: np.ndarray) -> CycleEnd:
+    def cycle_end(self, law: TrackingLaw, sol: Any, k: int, start: np.ndarray, *, end: np.ndarray) -> CycleEnd:
         """What a self-correcting law learns of cycle k: its states, its motion (the loop's own where the
         path is a loop's image) and the model's turn over one cycle of a law from a state."""
         period, joints = self.period, getattr(self.path, "joints", None)
@@ -321,7 +330,13 @@ class _Tracking:
             lambda t: self.motion(segments, t), times, DIFFERENTIATION_STEP * period, (0.0, float(times[-1]))
         )
         traj = sample_trajectory(
-            self.real, times, states[:, 3:], rates[:, 3:], states[:, :3], rates[:, :3], self.momentum
+            self.real,
+            times,
+            states[:, 3:],
+            rates[:, 3:],
+            base=states[:, :3],
+            base_rate=rates[:, :3],
+            angular_momentum=self.momentum,
         )
         reference = in_space(self.path.position(times))  # the plane's points in space, z = 0
         done = (len(times) - 1 - (stop is not None)) // per  # whole cycles among the regular samples

@@ -37,6 +37,7 @@ def run_batch(
     spec_path: str,
     tasks: Sequence[tuple[int, dict[str, Any]]],
     stages: Sequence[str],
+    *,
     blocks: bool = True,
 ) -> BatchResult:
     """Run tasks (index, {spec key: value}) of the base spec ``spec_toml`` (a sweep-less TOML

@@ -98,7 +98,9 @@ def _block(specs: Sequence[Spec], initials: Sequence[PlaneLoop], stages: Sequenc
         traced = traced_set(settings, initials[0])
         curves = traced[0].trace_block(arm, initials, settings, tables) if traced else [None] * len(specs)
         clearances = start_clearances(arm, np.array([spec.theta for spec in specs], float), specs[0].plane)
-        selections, surfaces = _selections(arm, initials, firsts, curves, clearances, settings, tables)
+        selections, surfaces = _selections(
+            arm, initials, firsts, curves, clearances=clearances, settings=settings, tables=tables
+        )
     except Exception:  # a start that raises: every task on its own, so that each says what it is
         return None
     return [
@@ -114,6 +116,7 @@ def _selections(
     initials: Sequence[PlaneLoop],
     firsts: Sequence[Any],
     curves: Sequence[Any],
+    *,
     clearances: Sequence[float],
     settings: Any,
     tables: Any,
@@ -125,11 +128,11 @@ def _selections(
     chosen: list[Any] = []
     for initial, first, curve, start in zip(initials, firsts, curves, clearances):
         try:
-            chosen.append(choose_loop(arm, initial, first, curve, settings, start=start))
+            chosen.append(choose_loop(arm, initial, first, curve, settings=settings, start=start))
         except PipelineError:
             chosen.append(None)
     polish = [k for k, c in enumerate(chosen) if isinstance(c, Polish)]
-    finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], tables)
+    finished = finish_block(arm, [chosen[k] for k in polish], settings, [clearances[k] for k in polish], tables=tables)
     for k, selection in zip(polish, finished):
         chosen[k] = selection
     runnable = [k for k, c in enumerate(chosen) if c is not None and c.runnable]

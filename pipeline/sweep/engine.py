@@ -27,9 +27,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
+from ..records.sinks import check_destination
 from ..run.signals import signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
 from .batch import BatchResult, run_batch
+from .live import LiveAtlas
+from .outputs import write_sweep_records
 from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, write_table
 
 MANIFEST = "manifest.json"
@@ -191,6 +194,7 @@ def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, log
 def run_sweep(
     spec: Spec | None,
     out: Path | None = None,
+    *,
     workers: int | None = None,
     scheduler: str | None = None,
     resume: Path | None = None,
@@ -201,8 +205,6 @@ def run_sweep(
     bar: Callable[[str], None] | None = None,
 ) -> SweepOutcome:
     """Run (or resume) a sweep; see the module doc. Bad input raises before any work."""
-    from ..records.sinks import check_destination
-
     if workers is not None and scheduler is not None:
         raise PipelineError("--workers starts a local cluster; with --scheduler the cluster has its own workers")
     if rerun not in ("save", "connect", "off"):
@@ -212,66 +214,98 @@ def run_sweep(
         check_scheduler(scheduler)
     spec, sweep_dir, sweep_id = open_sweep_dir(spec, out, resume, logs)
     assert spec.sweep is not None
-    plan = spec.sweep
-    manifest_path = sweep_dir / MANIFEST
     if (sweep_dir / TABLE).exists():
-        progress(f"the sweep in {sweep_dir} is complete ({plan.count} tasks); nothing to run")
-        return SweepOutcome(sweep_dir, "complete", plan.count, 0, EXIT_COMPLETE, 0.0, 0.0, 0)
-    if resume is None:
-        (sweep_dir / "spec.toml").write_text(spec.as_run())
-        manifest: dict[str, Any] = {"kind": "sweep", "sweep_id": sweep_id, "experiment": spec.name, "sessions": []}
-    else:
-        manifest = json.loads(manifest_path.read_text())
-    session: dict[str, Any] = {"started": _now(), "status": "running", "scheduler": scheduler or "local"}
-    manifest["sessions"].append(session)
-    manifest.update(status="running", tasks=plan.count)
-    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
-
-    for part in set_aside_damaged(sweep_dir):
-        progress(f"{part}: cannot be read; set aside as {DAMAGED}, its tasks run again")
-    done = done_tasks(sweep_dir)
-    pending = [(i, v) for i, v in plan.tasks() if i not in done]
-    progress(f"sweep {sweep_id}: {spec.name}, {plan.count} tasks ({len(done)} done before) → {sweep_dir}")
-    writer = RowWriter(sweep_dir)
-    bar_ = Progress(plan.count, len(done), bar)
-    from .live import LiveAtlas
-
+        progress(f"the sweep in {sweep_dir} is complete ({spec.sweep.count} tasks); nothing to run")
+        return SweepOutcome(sweep_dir, "complete", spec.sweep.count, 0, EXIT_COMPLETE, 0.0, 0.0, 0)
+    sweep = _Sweep(spec, sweep_dir, sweep_id, progress)
+    sweep.open(resume, scheduler)
+    pending = sweep.pending(bar)
     live = LiveAtlas(spec, sweep_id, rerun, rerun_url) if rerun == "connect" else None
-    status, code, task_seconds, count = "interrupted", EXIT_INTERRUPTED, 0.0, 0
     started = time.perf_counter()
-    client = cluster = None
     with signals_end_the_run():
+        sweep.compute(pending, workers, scheduler, live)
+    wall = time.perf_counter() - started
+    if live is not None:
+        live.close()
+    return sweep.finish(wall, rrd=rerun != "off")
+
+
+class _Sweep:
+    """One session of a sweep: its manifest, the tasks it runs, the cluster, and how it ends."""
+
+    def __init__(self, spec: Spec, folder: Path, sweep_id: str, progress: Callable[[str], None]):
+        assert spec.sweep is not None
+        self.spec, self.plan, self.folder, self.sweep_id, self.progress = spec, spec.sweep, folder, sweep_id, progress
+        self.manifest: dict[str, Any] = {}
+        self.session: dict[str, Any] = {}
+        self.status, self.code, self.task_seconds, self.workers = "interrupted", EXIT_INTERRUPTED, 0.0, 0
+        self.writer = RowWriter(folder)
+        self.bar = Progress(self.plan.count, 0, None)
+
+    def open(self, resume: Path | None, scheduler: str | None) -> None:
+        """The manifest with this session in it, ``running``; spec.toml for a new sweep."""
+        path = self.folder / MANIFEST
+        if resume is None:
+            (self.folder / "spec.toml").write_text(self.spec.as_run())
+            self.manifest = {"kind": "sweep", "sweep_id": self.sweep_id, "experiment": self.spec.name, "sessions": []}
+        else:
+            self.manifest = json.loads(path.read_text())
+        self.session = {"started": _now(), "status": "running", "scheduler": scheduler or "local"}
+        self.manifest["sessions"].append(self.session)
+        self.manifest.update(status="running", tasks=self.plan.count)
+        path.write_text(json.dumps(self.manifest, indent=2) + "\n")
+
+    def pending(self, bar: Callable[[str], None] | None) -> list[tuple[int, dict[str, Any]]]:
+        """The tasks no readable part holds yet (a damaged part set aside first: its tasks run again)."""
+        for part in set_aside_damaged(self.folder):
+            self.progress(f"{part}: cannot be read; set aside as {DAMAGED}, its tasks run again")
+        done = done_tasks(self.folder)
+        pending = [(i, v) for i, v in self.plan.tasks() if i not in done]
+        count, name = self.plan.count, self.spec.name
+        self.progress(f"sweep {self.sweep_id}: {name}, {count} tasks ({len(done)} done before) → {self.folder}")
+        self.bar = Progress(self.plan.count, len(done), bar)
+        return pending
+
+    def compute(
+        self, pending: list[tuple[int, dict[str, Any]]], workers: int | None, scheduler: str | None, live: Any
+    ) -> None:
+        """The pending tasks on the cluster, each batch's rows written as it finishes; an interruption ends it."""
+        client = cluster = None
         try:
             if pending:
                 client, cluster = _client(workers, scheduler)
-                count = len(client.scheduler_info()["workers"]) or 1
-                size = batch_size(len(pending), count)
-                session.update(workers=count, batch=size)
-                base, path = spec.replace({}).as_run(), str(spec.path)  # without [sweep], paths absolute
-                task_seconds = _compute(client, base, path, pending, size, plan, writer, bar_, live)
-            status, code = "complete", EXIT_COMPLETE
+                self.workers = len(client.scheduler_info()["workers"]) or 1
+                size = batch_size(len(pending), self.workers)
+                self.session.update(workers=self.workers, batch=size)
+                base, path = self.spec.replace({}).as_run(), str(self.spec.path)  # without [sweep], paths absolute
+                self.task_seconds = _compute(
+                    client, base, path, pending, size=size, plan=self.plan, writer=self.writer, bar=self.bar, live=live
+                )
+            self.status, self.code = "complete", EXIT_COMPLETE
         except (RunInterrupted, KeyboardInterrupt) as exc:
-            code = exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED
+            self.code = exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED
         finally:
             if client is not None:
                 client.close()
             if cluster is not None:
                 cluster.close()
-    wall = time.perf_counter() - started
-    session.update(ended=_now(), status=status, wall_seconds=wall, task_seconds=task_seconds)
-    if live is not None:
-        live.close()
-    if status == "complete":
-        from .outputs import write_sweep_records
 
-        count = write_table(sweep_dir, plan.column_names)
-        write_sweep_records(spec, sweep_dir, sweep_id, rrd=rerun != "off")
-        progress(f"complete: {sweep_dir} ({count} rows, {bar_.failed} failed this session)")
-    else:
-        progress(f"interrupted: {sweep_dir} — the rows written so far are kept; `--resume {sweep_dir}` runs the rest")
-    manifest.update(status=status)
-    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
-    return SweepOutcome(sweep_dir, status, plan.count, bar_.failed, code, wall, task_seconds, count)
+    def finish(self, wall: float, rrd: bool) -> SweepOutcome:
+        """The table and the sweep's records where it completed; the manifest's final status either way."""
+        self.session.update(ended=_now(), status=self.status, wall_seconds=wall, task_seconds=self.task_seconds)
+        if self.status == "complete":
+            rows = write_table(self.folder, self.plan.column_names)
+            write_sweep_records(self.spec, self.folder, self.sweep_id, rrd=rrd)
+            self.progress(f"complete: {self.folder} ({rows} rows, {self.bar.failed} failed this session)")
+        else:
+            self.progress(
+                f"interrupted: {self.folder} — the rows written so far are kept; `--resume {self.folder}` runs the rest"
+            )
+        self.manifest.update(status=self.status)
+        (self.folder / MANIFEST).write_text(json.dumps(self.manifest, indent=2) + "\n")
+        return SweepOutcome(
+            self.folder, self.status, self.plan.count, self.bar.failed, self.code, wall, self.task_seconds, self.workers
+        )
 
 
 def _compute(
@@ -279,6 +313,7 @@ def _compute(
     base: str,
     path: str,
     pending: list[tuple[int, dict[str, Any]]],
+    *,
     size: int,
     plan: Any,
     writer: RowWriter,

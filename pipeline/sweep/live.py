@@ -20,7 +20,7 @@ class LiveAtlas:
 
         self.spec = spec
         self.atlases = atlases_with_lines(spec, [])
-        self.rec = open_stream("pipeline", sweep_id, mode, url, None) if self.atlases else None
+        self.rec = open_stream("pipeline", sweep_id, mode, url, rrd=None) if self.atlases else None
         self.done = 0
         if self.rec is not None:  # the file's atlas tabs, on the timeline of tasks done
             import rerun.blueprint as rrb

@@ -108,7 +108,6 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
     """figures/atlas.png: the atlas, or a panel per area on one colour scale."""
     import matplotlib.pyplot as plt
     from matplotlib.colors import Normalize
-    from matplotlib.patches import Patch
 
     count = len(atlases)
     columns = min(count, 3)
@@ -133,25 +132,29 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
     for ax in list(axes.flat)[count:]:
         ax.set_visible(False)
     first = atlases[0]
+    margin = spec.search.min_clearance
     if count == 1:
         area = f"{first.area:.4g} rad²" if first.area is not None else "the spec's area"
-        axes[0, 0].set_title(
-            f"{spec.name}: holonomic loops of area {area}, clearance ≥ {spec.search.min_clearance:g} rad"
-        )
+        axes[0, 0].set_title(f"{spec.name}: holonomic loops of area {area}, clearance ≥ {margin:g} rad")
     else:
-        fig.suptitle(
-            f"{spec.name}: holonomic loops of {count} areas, clearance ≥ {spec.search.min_clearance:g} rad "
-            "(one colour scale)"
-        )
+        fig.suptitle(f"{spec.name}: holonomic loops of {count} areas, clearance ≥ {margin:g} rad (one colour scale)")
     mappable = plt.cm.ScalarMappable(Normalize(0, top or 1.0), "viridis")
+    fraction = 0.046 if count == 1 else 0.02
     fig.colorbar(
-        mappable,
-        ax=list(axes.flat),
-        fraction=0.046 if count == 1 else 0.02,
-        pad=0.03,
-        label="clearance of the selected loop [rad]",
+        mappable, ax=list(axes.flat), fraction=fraction, pad=0.03, label="clearance of the selected loop [rad]"
     )
-    alone = first.counts() if count == 1 else None
+    _atlas_legend(fig, axes[0, 0], atlases)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _atlas_legend(fig: Any, first_panel: Any, atlases: list[Atlas]) -> None:
+    """The atlas's legend under its panels: what each colour says (with the counts of a single atlas)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    count = len(atlases)
+    alone = atlases[0].counts() if count == 1 else None
 
     def said(kind: int, extra: str = "") -> str:
         number = f"{alone[LABELS[kind]]}; " if alone is not None else ""
@@ -162,7 +165,7 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
     handles = [Patch(color=COLOURS[k], label=said(k)) for k in (NO_LOOP, UNSAFE, FAILED) if k != FAILED or failed]
     handles.append(Patch(color=plt.cm.viridis(1.0), label=said(SAFE, "colour: its clearance")))
     handles.append(Patch(facecolor=plt.cm.viridis(0.3), hatch="..", edgecolor="white", label=said(BELOW, "dotted")))
-    lines, labels = axes[0, 0].get_legend_handles_labels()
+    lines, labels = first_panel.get_legend_handles_labels()
     fig.legend(
         [*handles, *lines],
         [str(h.get_label()) for h in handles] + labels,
@@ -172,8 +175,6 @@ def _atlas_figure(spec: Spec, atlases: list[Atlas], path: Path) -> None:
         fontsize=8,
         frameon=False,
     )
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _groups(spec: Spec, rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
@@ -247,7 +248,7 @@ def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
     return counts
 
 
-def _report(spec: Spec, rows: list[dict[str, Any]], atlases: list[Atlas], figures: list[Path], path: Path) -> None:
+def _report(spec: Spec, rows: list[dict[str, Any]], atlases: list[Atlas], figures: list[Path], *, path: Path) -> None:
     failed = [r for r in rows if r["status"] == "failed"]
     assert spec.sweep is not None
     lines = [
@@ -314,7 +315,7 @@ def _rows_json(rows: list[dict[str, Any]]) -> list[bytes]:
     return [orjson.dumps(r, default=str) for r in rows]
 
 
-def _write_mcap(spec: Spec, sweep_id: str, table_path: Path, atlas_png: Path | None, path: Path) -> None:
+def _write_mcap(spec: Spec, sweep_id: str, table_path: Path, atlas_png: Path | None, *, path: Path) -> None:
     from mcap.writer import Writer
 
     start = time.time_ns()
@@ -375,7 +376,7 @@ def swept_number(spec: Spec) -> str | None:
     return None
 
 
-def _write_rrd(spec: Spec, sweep_id: str, rows: list[dict[str, Any]], atlases: list[Atlas], path: Path) -> None:
+def _write_rrd(spec: Spec, sweep_id: str, rows: list[dict[str, Any]], atlases: list[Atlas], *, path: Path) -> None:
     import rerun as rr
     import rerun.blueprint as rrb
 
@@ -494,8 +495,8 @@ def write_sweep_records(spec: Spec, sweep_dir: Path, sweep_id: str, rrd: bool = 
         figures.append(atlas_png)
     if _distributions_figure(spec, rows, folder / "distributions.png"):
         figures.append(folder / "distributions.png")
-    _report(spec, rows, atlases, figures, sweep_dir / "report.md")
-    _write_mcap(spec, sweep_id, table_path, atlas_png, sweep_dir / "sweep.mcap")
+    _report(spec, rows, atlases, figures, path=sweep_dir / "report.md")
+    _write_mcap(spec, sweep_id, table_path, atlas_png, path=sweep_dir / "sweep.mcap")
     if rrd:
-        _write_rrd(spec, sweep_id, rows, atlases, sweep_dir / "sweep.rrd")
+        _write_rrd(spec, sweep_id, rows, atlases, path=sweep_dir / "sweep.rrd")
     return figures

@@ -39,7 +39,7 @@ def test_the_ellipse_is_eq_8():
 
 
 def test_fourier_at_one_harmonic_holds_the_ellipse():
-    fam, p = FourierFamily.from_ellipse(START, (0, 1), 0.4, 0.25, 0.2, harmonics=2)
+    fam, p = FourierFamily.from_ellipse(START, (0, 1), (0.4, 0.25, 0.2), 2)
     loop = fam.loop(p)
     np.testing.assert_allclose(loop.plane_points(T), eq8(T, 0.4, 0.25, 0.2), atol=1e-15)
     assert loop.area == pytest.approx(np.pi * 0.4 * 0.25, rel=1e-14)
@@ -110,7 +110,7 @@ def test_convex_inside_is_the_side_of_every_edge_on_edges_and_vertices(orientati
     xs = np.array([-1e-15, 0.0, 1e-15, 0.3, 1.0 - 1e-16, 1.0, 1.0 + 1e-15])
     lattice = np.stack(np.broadcast_arrays(xs[None, :], rows[:, None]), -1).reshape(-1, 2)
     edge = np.roll(square, -1, axis=0) - square
-    got = _convex_inside(square[None], edge[None], lattice[None], rows[None], np.array([orientation == 1]))[0]
+    got = _convex_inside(square[None], edge[None], lattice[None], rows=rows[None], left=np.array([orientation == 1]))[0]
     np.testing.assert_array_equal(got, _strictly_inside(square, lattice))
     assert got.sum() == 3 * 3  # rows 0.25, 0.5, 0.5 − 1e-16; x = 1e-15, 0.3, 1 − 1e-16
 
@@ -151,9 +151,9 @@ def test_many_ellipses_at_once_are_each_ellipse_alone():
         assert np.array_equal(derivatives[k], loop.make_family().parameter_derivatives(loop.params, T))
         np.testing.assert_allclose(points[k], eq8(T, a[k], b[k], phi[k], starts[k, [2, 0]]), rtol=0, atol=1e-14)
     w = 2 * np.pi * T
-    theta, tangent = ellipse_nodes(starts, (2, 0), a * b, np.column_stack([np.log(a), phi]), w)
+    theta, tangent = ellipse_nodes(starts, (2, 0), a * b, np.column_stack([np.log(a), phi]), w=w)
     for k in range(len(loops)):
-        alone, along = ellipse_nodes(starts[k], (2, 0), a[k] * b[k], np.array([[np.log(a[k]), phi[k]]]), w)
+        alone, along = ellipse_nodes(starts[k], (2, 0), a[k] * b[k], np.array([[np.log(a[k]), phi[k]]]), w=w)
         assert np.array_equal(theta[k], alone[0]) and np.array_equal(tangent[k], along[0])
         np.testing.assert_allclose(theta[k][:, [2, 0]], eq8(T, a[k], b[k], phi[k], starts[k, [2, 0]]), atol=1e-14)
         np.testing.assert_allclose(theta[k][:, 1], starts[k, 1], rtol=0, atol=0)

@@ -35,7 +35,7 @@ def test_line_and_surface_integrals_agree(paper_arm, loop):
     "make",
     [
         lambda: (EllipseFamily((1.75, -0.15), (0, 1)), np.array([0.4, 0.25, 0.2])),
-        lambda: FourierFamily.from_ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2, 2),
+        lambda: FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2), 2),
         kidney,
     ],
     ids=["ellipse", "fourier-from-I", "kidney"],

@@ -130,11 +130,11 @@ def test_clearances_from_the_margin_table_are_the_full_ones(name, size):
 
     def same(theta):
         margins, full = clearances(arm, theta, plane)
-        got = path_margins(arm, theta, plane, table, bound, least=True)
+        got = path_margins(arm, theta, plane, table, bound=bound, least=True)
         np.testing.assert_array_equal(got.clearance, full)
         np.testing.assert_array_equal(got.crosses, crossings(margins))
         np.testing.assert_array_equal(got.least, np.abs(margins).min(axis=1))
-        np.testing.assert_array_equal(path_margins(arm, theta, plane, table, bound).clearance, full)
+        np.testing.assert_array_equal(path_margins(arm, theta, plane, table, bound=bound).clearance, full)
         return full
 
     full = same(theta)

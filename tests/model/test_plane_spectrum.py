@@ -74,7 +74,7 @@ def test_zeta_of_a_scan_through_any_start_is_within_its_bound(urdf, tools, plane
     zset = ZetaSet(arm, EllipseLoop(start, plane, 0.4, 0.25, 0.2), SearchSettings())
     _, _, chart = zset.scan_grid()
     w = TWO_PI * np.arange(SCAN_NODES) / SCAN_NODES
-    theta, tangent = ellipse_nodes(np.zeros(arm.n), plane, zset.product, chart, w)
+    theta, tangent = ellipse_nodes(np.zeros(arm.n), plane, zset.product, chart, w=w)
     loops = spectrum.loops(theta[..., list(plane)], tangent)
     assert spectrum.loops(theta[..., list(plane)], tangent) is loops  # kept for the next block
     rng = np.random.default_rng(3)
@@ -84,7 +84,7 @@ def test_zeta_of_a_scan_through_any_start_is_within_its_bound(urdf, tools, plane
     for k, s in enumerate(starts):
         full = np.asarray(start, float).copy()
         full[plane[0]], full[plane[1]] = s
-        exact = ellipse_zeta(arm, full, plane, zset.product, chart, SCAN_NODES)
+        exact = ellipse_zeta(arm, full, plane, zset.product, xs=chart, nodes=SCAN_NODES)
         error = np.abs(approximate[k] - exact)
         assert np.all(error <= loops.bound)
         worst = max(worst, float((error / loops.bound).max()))

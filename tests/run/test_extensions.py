@@ -7,7 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from toys import Collector, Damped, Stepper, TiltedFamily, TiltedLoop
 
+from pipeline.errors import SpecError
 from pipeline.loops import FAMILIES
 from pipeline.records.base import MotionRecord, ResultsRecord, SearchRecord, SummaryRecord
 from pipeline.registry import ENGINES, LAWS
@@ -16,7 +18,6 @@ from pipeline.run.spec import describe_keys, load_spec
 
 from arms import PAPER, closed_form_zeta
 from specs import ROOT
-from toys import Collector, Damped, Stepper, TiltedFamily, TiltedLoop
 
 A, B = math.sqrt(0.2), math.sqrt(0.05)  # b/a = 1/2 at ellipse I's area (ab = 0.1): a safe holonomic tilt exists
 
@@ -89,7 +90,9 @@ def test_a_family_a_recorder_a_law_and_an_engine_of_ones_own_run_through_run_spe
     sim = doc["simulation"]
     assert sim["engine"] == "stepper" and sim["initial"]["integrator"].startswith("stepper")
     initial = TiltedLoop((1.75, -0.15), (0, 1), A, B, 0.2)
-    np.testing.assert_allclose(sim["initial"]["theta0_change_per_cycle"], closed_form_zeta(PAPER, initial, 256), atol=1e-10)
+    np.testing.assert_allclose(
+        sim["initial"]["theta0_change_per_cycle"], closed_form_zeta(PAPER, initial, 256), atol=1e-10
+    )
     assert max(abs(x) for x in sim["converged"]["theta0_change_per_cycle"]) <= 1e-9
     assert sim["initial"]["max_momentum"] <= 1e-5  # momentum from the rates of its motion, by Pinocchio
 
@@ -119,5 +122,5 @@ def test_a_registered_law_and_family_name_their_keys(registered):
 def test_an_unknown_engine_or_law_is_refused_by_name(tmp_path):
     path = tmp_path / "toys.toml"
     path.write_text(SPEC.replace('family = "tilted"', 'family = "ellipse"'))
-    with pytest.raises(Exception, match="simulation.engine must be one of kinematic, mujoco"):
+    with pytest.raises(SpecError, match=r"simulation\.engine must be one of kinematic, mujoco"):
         load_spec(path)

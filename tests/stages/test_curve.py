@@ -61,7 +61,7 @@ def test_every_traced_loop_is_holonomic_and_keeps_the_area(paper_arm, traced):
 
 def test_nearest_selects_a_safe_loop_nearer_than_the_notes(paper_arm, traced):
     first, curve = traced
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings())
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=SearchSettings())
     assert chosen.success and chosen.outcome == "safe"
     assert chosen.clearance >= 0.05 and chosen.check.within_limits and chosen.check.encloses_curvature_zero
     assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-14  # polished to rounding
@@ -72,14 +72,14 @@ def test_nearest_selects_a_safe_loop_nearer_than_the_notes(paper_arm, traced):
 
 def test_safest_selects_the_largest_clearance(paper_arm, traced):
     first, curve = traced
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings(select="safest"))
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=SearchSettings(select="safest"))
     assert chosen.success and chosen.clearance == pytest.approx(0.105, abs=0.004)  # loop-curve.md: 0.105 at a ≈ 0.65
     assert 0.58 < chosen.loop.a < 0.68
 
 
 def test_first_is_the_methods_root(paper_arm, traced):
     first, curve = traced
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, SearchSettings(select="first"))
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=SearchSettings(select="first"))
     assert chosen.loop == first.loop and chosen.clearance == pytest.approx(0.017, abs=0.003)
 
 
@@ -89,7 +89,7 @@ def test_a_reorientation_loop_turns_the_base_by_its_target(paper_arm):
     first = search_loop(paper_arm, ELLIPSE_I, s)
     assert first.success and abs(first.zeta - target) <= 1e-10
     curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [first.loop])
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=s)
     assert chosen.success and chosen.clearance >= 0.05
     sim = simulate_cycles(paper_arm, chosen.loop, settings=SimulationSettings(cycles=5, samples_per_cycle=40))
     np.testing.assert_allclose(sim.theta0_change_per_cycle, target, rtol=0, atol=1e-10)
@@ -119,7 +119,7 @@ def test_traced_loops_that_leave_the_joint_limits_are_no_candidates(tmp_path):
             theta2 = EllipseLoop((1.75, -0.15), (0, 1), p.a, p.b, p.phi).points(np.linspace(0, 1, 4096))[:, 1]
             gaps.append(min(theta2.min() + 0.5, 0.3 - theta2.max()))
     assert -1e-5 <= min(gaps) < 1e-3  # (to the resolution of the limit test's 1024 samples)
-    chosen = select_loop(arm, ELLIPSE_I, first, curve, SearchSettings(select="safest"))
+    chosen = select_loop(arm, ELLIPSE_I, first, curve, settings=SearchSettings(select="safest"))
     theta2 = chosen.loop.points(np.linspace(0, 1, 1000))[:, 1]
     assert chosen.success and theta2.min() >= -0.5 and theta2.max() <= 0.3  # ... and the selection avoids them
 
@@ -185,7 +185,7 @@ def test_random_arms_get_a_safe_loop_whenever_the_closed_form_finds_one(tmp_path
     arm = PlanarArm(write_urdf(params, tmp_path / "random.urdf"))
     first = search_loop(arm, initial)
     curve = trace_zeta_curve(arm, initial, SearchSettings(), [first.loop] if first.success else [])
-    chosen = select_loop(arm, initial, first, curve, SearchSettings())
+    chosen = select_loop(arm, initial, first, curve, settings=SearchSettings())
     assert chosen.runnable, chosen.message  # a loop clear of det J_G = 0: safe, or the clearest below the margin
     assert chosen.outcome == ("safe" if chosen.clearance >= 0.05 else "below_margin")
     assert isinstance(chosen.loop, EllipseLoop)
@@ -202,9 +202,9 @@ def test_optimal_fourier_loops_are_clearer_than_any_ellipse(paper_arm):
     curve = trace_zeta_curve(paper_arm, circle, SearchSettings())
     best_ellipse = max(p.clearance for p in curve.points)
     assert 0 < best_ellipse < 0.03  # every holonomic ellipse of this area comes close to det J_G = 0
-    family, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), r, r, 0.0, harmonics=2)
+    family, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (r, r, 0.0), 2)
     first = search_loop(paper_arm, family.loop(p))
-    chosen = select_loop(paper_arm, family.loop(p), first, curve, SearchSettings(select="optimal"))
+    chosen = select_loop(paper_arm, family.loop(p), first, curve, settings=SearchSettings(select="optimal"))
     assert chosen.success and chosen.clearance > 0.07 and chosen.best_ellipse_clearance == best_ellipse
     assert abs(zeta_line(paper_arm, chosen.loop, 512)) <= 1e-12 and chosen.loop.area == pytest.approx(0.17 * math.pi)
     assert not chosen.check.crosses_singularity
@@ -225,7 +225,7 @@ def test_an_unreachable_target_says_which_zeta_the_family_can_give(paper_arm):
     s = SearchSettings(target_zeta=0.5)
     first = search_loop(paper_arm, ELLIPSE_I, s)
     curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [])
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=s)
     assert not first.success and not chosen.success and not curve.points
     lo, hi = curve.scan_zeta.min(), curve.scan_zeta.max()
     assert -0.05 < lo < 0 < hi < 0.05  # ellipse I's area gives |ζ| of a few 1e-2 rad at most
@@ -284,7 +284,7 @@ def test_safest_reaches_the_edge_of_the_aspect_box(paper_arm):
     s = SearchSettings(select="safest", aspect=(0.5, 10.0))
     first = search_loop(paper_arm, ELLIPSE_I, s)
     curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s, [first.loop])
-    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, s)
+    chosen = select_loop(paper_arm, ELLIPSE_I, first, curve, settings=s)
     a_edge = math.sqrt(0.1 / 0.5)
     assert chosen.loop.a == pytest.approx(a_edge, rel=1e-9) and chosen.loop.b / chosen.loop.a == pytest.approx(0.5)
     assert abs(_closed_form_zeta(PAPER, chosen.loop, 96)) <= 1e-9

@@ -151,7 +151,7 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     model_path = write_urdf(PAPER, tmp_path / "paper.urdf")
     model = PlanarArm(model_path)
     loop = search_loop(model, ELLIPSE_I).loop
-    plant_path = perturb_urdf(model_path, tmp_path / "plant.urdf", 0.05, 0.05, 0.05, 1)
+    plant_path = perturb_urdf(model_path, tmp_path / "plant.urdf", mass=0.05, izz=0.05, com=0.05, seed=1)
     plant = PlanarArm(plant_path)
     exact = closed_form_zeta(plant_params(plant_path), loop, 256)
 
@@ -166,7 +166,7 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
         plant,
         loop,
         loop.start,
-        RobustnessSettings(cycles=1, correction_cycles=12),
+        settings=RobustnessSettings(cycles=1, correction_cycles=12),
         plant=rough_plant,
         conditions=Conditions(period=2.0),
         engine="mujoco",

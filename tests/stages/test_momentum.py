@@ -96,8 +96,8 @@ def test_the_search_finds_a_loop_whose_net_turn_cancels_the_spin(paper):
     assert abs(first.zeta) <= 1e-10  # the method's root (here near det J_G = 0: the selection moves on)
     net = closed_form_zeta(PAPER, first.loop, 256) + dynamic_by_quad(PAPER, first.loop, L0, 1.0)
     assert abs(net) < 1e-9  # by the independent model and another quadrature
-    curve = trace_zeta_curve(paper, ELLIPSE_I, s, [first.loop], turn)
-    chosen = select_loop(paper, ELLIPSE_I, first, curve, s, turn=turn)
+    curve = trace_zeta_curve(paper, ELLIPSE_I, s, [first.loop], turn=turn)
+    chosen = select_loop(paper, ELLIPSE_I, first, curve, settings=s, turn=turn)
     assert chosen.outcome == "safe"
     net = closed_form_zeta(PAPER, chosen.loop, 256) + dynamic_by_quad(PAPER, chosen.loop, L0, 1.0)
     assert abs(net) < 1e-9 and abs(closed_form_zeta(PAPER, chosen.loop, 256)) > 4e-4  # not holonomic: it cancels

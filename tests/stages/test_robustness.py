@@ -30,22 +30,22 @@ def model_and_loop(tmp_path_factory):
 
 def test_perturbation_is_seeded_and_relative(model_and_loop, tmp_path):
     folder, _, _ = model_and_loop
-    a = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "a.urdf", 0.05, 0.05, 0.05, seed=3))
-    b = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "b.urdf", 0.05, 0.05, 0.05, seed=3))
-    c = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "c.urdf", 0.05, 0.05, 0.05, seed=4))
+    a = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "a.urdf", mass=0.05, izz=0.05, com=0.05, seed=3))
+    b = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "b.urdf", mass=0.05, izz=0.05, com=0.05, seed=3))
+    c = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "c.urdf", mass=0.05, izz=0.05, com=0.05, seed=4))
     assert a.masses == b.masses and a.masses != c.masses
     ratios = np.array(a.masses) / np.array(PAPER.masses)
     assert np.all(np.abs(ratios - 1) < 0.25) and np.any(np.abs(ratios - 1) > 1e-4)
-    same = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "d.urdf", 0.0, 0.0, 0.0, seed=3))
+    same = plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / "d.urdf", mass=0.0, izz=0.0, com=0.0, seed=3))
     np.testing.assert_allclose(same.masses, PAPER.masses, rtol=1e-15)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 5])
 def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model_and_loop, tmp_path, seed):
     folder, model, loop = model_and_loop
-    path = perturb_urdf(folder / "paper.urdf", tmp_path / "plant.urdf", 0.05, 0.05, 0.05, seed)
+    path = perturb_urdf(folder / "paper.urdf", tmp_path / "plant.urdf", mass=0.05, izz=0.05, com=0.05, seed=seed)
     plant, params = PlanarArm(path), plant_params(path)
-    result = robustness(model, plant, loop, loop.start, RobustnessSettings(cycles=3), plant=kinematic(plant))
+    result = robustness(model, plant, loop, loop.start, settings=RobustnessSettings(cycles=3), plant=kinematic(plant))
     zeta_plant = closed_form_zeta(params, loop)  # the independent closed form, on the plant's parameters
     assert abs(zeta_plant) > 1e-7  # the model's holonomic loop does drift on the plant ...
     np.testing.assert_allclose(result.open_loop.theta0_change_per_cycle, zeta_plant, rtol=1e-8, atol=1e-13)
@@ -59,7 +59,7 @@ def test_open_loop_drift_is_zeta_on_the_plant_and_the_correction_converges(model
 def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path, monkeypatch):
     """The plant's ζ gradient is never asked for: the slope comes from the model, then from measurements."""
     folder, model, loop = model_and_loop
-    plant = PlanarArm(perturb_urdf(folder / "paper.urdf", tmp_path / "p.urdf", 0.05, 0.05, 0.05, 1))
+    plant = PlanarArm(perturb_urdf(folder / "paper.urdf", tmp_path / "p.urdf", mass=0.05, izz=0.05, com=0.05, seed=1))
     from pipeline.stages import robustness as module
 
     real = module.zeta_gradient
@@ -82,7 +82,10 @@ def test_open_loop_drift_grows_about_in_proportion_to_small_errors_only(model_an
     for seed in range(10):
         zeta = {
             e: closed_form_zeta(
-                plant_params(perturb_urdf(folder / "paper.urdf", tmp_path / f"{seed}_{e}.urdf", e, e, e, seed)), loop
+                plant_params(
+                    perturb_urdf(folder / "paper.urdf", tmp_path / f"{seed}_{e}.urdf", mass=e, izz=e, com=e, seed=seed)
+                ),
+                loop,
             )
             for e in (0.01, 0.02, 0.1)
         }

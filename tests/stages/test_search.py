@@ -45,7 +45,7 @@ def test_fast_search_uses_many_times_fewer_evaluations(searches):
 
 
 def test_a_fourier_search_keeps_the_area_and_reaches_zeta_zero(paper_arm):
-    fam, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2, harmonics=2)
+    fam, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2), 2)
     for method in ("newton", "steepest-descent"):
         r = search_loop(paper_arm, fam.loop(p), SearchSettings(method=method))
         assert r.success, r.message

@@ -27,7 +27,7 @@ def test_path_i_drifts_and_the_holonomic_loop_closes(paper_arm):
 
 
 def test_a_fourier_loop_turns_the_base_by_its_zeta(paper_arm):
-    fam, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), 0.3, 0.2, 0.5, harmonics=2)
+    fam, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.3, 0.2, 0.5), 2)
     p[1] += 0.05  # a second harmonic in θ1
     loop = fam.loop(p)
     sim = simulate_cycles(paper_arm, loop, settings=SimulationSettings(cycles=3, samples_per_cycle=40))
