@@ -64,6 +64,7 @@ from .base import (
     SummaryRecord,
 )
 from .colormap import curvature_rgb8
+from .foxglove_layout import layout
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
 from .visuals import Visual
 
@@ -584,7 +585,6 @@ class McapRecorder:
 
     def _write_layout(self) -> None:
         """``foxglove_layout.json`` beside the file: a Foxglove layout for the topics it holds."""
-        from .foxglove_layout import layout
 
         stages = [s for s, _ in self._motions]
         tracked = dict(self._motions).get("tracking/C_W", bool(self._motions and self._motions[-1][1]))

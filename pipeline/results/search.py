@@ -136,8 +136,10 @@ class Selection:
     zeta: float  #: rad
     check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
     start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
-    margin: float = 0.0  #: rad, ``search.min_clearance``
-    margin_label: str = "det J_G"  #: the singularity margin's quantity
+    min_clearance: float = 0.0  #: rad, ``search.min_clearance``: the clearance a safe loop keeps
+    margin_label: str = (
+        "det J_G"  #: the singularity margin's quantity (det J_G or σ_min(J_G)), whose zeros the clearance is from
+    )
     best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
 
     @property
@@ -158,9 +160,10 @@ class Selection:
         """The outcome in words, for the stage line, the report and the events."""
         start = f"the start itself is {self.start_clearance:.3g} rad from {self.margin_label} = 0"
         if self.outcome == "safe":
-            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.margin:g} rad margin"
+            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.min_clearance:g} rad margin"
         if self.outcome == "below_margin":
-            return f"below the {self.margin:g} rad margin: the clearest loop keeps {self.clearance:.3g} rad; {start}"
+            kept = f"the clearest loop keeps {self.clearance:.3g} rad"
+            return f"below the {self.min_clearance:g} rad margin: {kept}; {start}"
         return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
             f"; {start}" if self.outcome == "singular" else ""
         )

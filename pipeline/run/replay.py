@@ -13,6 +13,9 @@ import tempfile
 from pathlib import Path
 
 from ..errors import PipelineError
+from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, SearchRecord
+from ..records.mcap_reader import UnreadableRecord, read_run
+from ..records.rerun import RerunRecorder
 from ..records.sinks import check_destination
 from .out_paths import writable_new_file
 
@@ -31,8 +34,6 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         rrd = None
     check_mcap(mcap)
     check_destination(mode, url)
-    from ..records.mcap_reader import UnreadableRecord, read_run
-    from ..records.rerun import RerunRecorder
 
     try:
         run = read_run(mcap)
@@ -68,7 +69,6 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
 
 def _channel_of(item: object) -> str:
     """The channel a record item was read from, in words."""
-    from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, SearchRecord
 
     if isinstance(item, MotionRecord):
         return f"the motion on /{item.name}/state"

@@ -23,6 +23,7 @@ from typing import Any
 from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.family import PlaneLoop
+from ..model.urdf import describe_urdf
 from ..registry import LAWS
 from ..schema import (
     ANGLE_BOUND,
@@ -196,7 +197,6 @@ class Spec:
         """0-based joint indices of the loop plane (joint names looked up in the URDF's depth-first order)."""
         if all(isinstance(j, int) for j in self.loop.plane):
             return (int(self.loop.plane[0]) - 1, int(self.loop.plane[1]) - 1)
-        from ..model.urdf import describe_urdf
 
         names = [j.name for j in describe_urdf(self.urdf).revolute_joints]
         out = []
@@ -503,7 +503,6 @@ def check_urdfs(spec: Spec) -> tuple[str, ...]:
     anything: each one as a planar arm (:func:`pipeline.model.urdf.describe_urdf`), and the spec
     against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them. Returns the
     URDFs' warnings (what they give that planar motion ignores)."""
-    from ..model.urdf import describe_urdf
 
     description = describe_urdf(spec.urdf)
     for name in spec.robot.end_effectors:

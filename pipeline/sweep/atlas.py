@@ -25,7 +25,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..model.planar import PlanarArm
 from ..run.sweep_plan import SweepPlan, Vary
+from ..stages.maps import curvature_map
 
 if TYPE_CHECKING:
     from ..run.spec import Spec
@@ -161,8 +163,6 @@ def atlases_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> list[Atlas]:
     atlases = build_atlases(spec.sweep, spec.plane, rows, spec.search.min_clearance)
     if not atlases:
         return []
-    from ..model.planar import PlanarArm
-    from ..stages.maps import curvature_map
 
     maps = curvature_map(PlanarArm(spec.urdf, spec.robot.end_effectors), spec.theta, spec.plane, spec.maps)
     for atlas in atlases:

@@ -27,7 +27,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
+from ..model.planar import PlanarArm
 from ..records.sinks import check_destination
+from ..run.runner import new_run_dir
 from ..run.signals import signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
 from .batch import BatchResult, run_batch
@@ -94,7 +96,6 @@ class Progress:
 
 def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
     """Every task, checked against its arm (joint count, limits), each distinct URDF loaded once."""
-    from ..model.planar import PlanarArm
 
     tasks = spec.tasks()
     arms: dict[tuple[Path, tuple[str, ...]], Any] = {}
@@ -166,7 +167,6 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
 
 def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, logs: Path) -> tuple[Spec, Path, str]:
     """The sweep's spec and directory, new or resumed, and its id; nothing is written yet."""
-    from ..run.runner import new_run_dir
 
     if resume is None:
         assert spec is not None

@@ -8,15 +8,16 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..records.sinks import close_stream, open_stream
 from ..run.spec import Spec
+from .atlas import add_rows, atlases_with_lines
+from .outputs import atlas_view, log_atlas, top_clearance
 
 
 class LiveAtlas:
     """Streams the growing atlas of an atlas sweep (nothing for other sweeps)."""
 
     def __init__(self, spec: Spec, sweep_id: str, mode: str, url: str | None):
-        from ..records.sinks import open_stream
-        from .atlas import atlases_with_lines
 
         self.spec = spec
         self.atlases = atlases_with_lines(spec, [])
@@ -24,8 +25,6 @@ class LiveAtlas:
         self.done = 0
         if self.rec is not None:  # the file's atlas tabs, on the timeline of tasks done
             import rerun.blueprint as rrb
-
-            from .outputs import atlas_view
 
             blueprint = rrb.Blueprint(
                 rrb.Tabs(*(atlas_view(a) for a in self.atlases)),
@@ -37,8 +36,6 @@ class LiveAtlas:
     def add(self, rows: list[dict[str, Any]]) -> None:
         if not self.atlases or self.rec is None:
             return
-        from .atlas import add_rows
-        from .outputs import log_atlas, top_clearance
 
         add_rows(self.atlases, rows, len(self.spec.theta), self.spec.search.min_clearance)
         self.done += len(rows)
@@ -49,6 +46,4 @@ class LiveAtlas:
 
     def close(self) -> None:
         if self.rec is not None:
-            from ..records.sinks import close_stream
-
             close_stream(self.rec)

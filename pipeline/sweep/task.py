@@ -23,7 +23,11 @@ import numpy as np
 import orjson
 
 from ..errors import NoLoopFound, PipelineError
+from ..model.planar import PlanarArm
+from ..records.results_json import check_finite
+from ..run.experiment import build, run_stages
 from ..run.spec import Spec
+from ..run.stage_runs import stage_search
 
 
 def flatten(document: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -69,7 +73,6 @@ def _arm(urdf: Path, end_effector: tuple[str, ...], content: bytes, thread: int)
     again), loaded once per worker thread rather than once per task (a tenth of an atlas task). One
     per thread: a worker with several threads runs tasks side by side, and an arm's Pinocchio data is
     scratch space."""
-    from ..model.planar import PlanarArm
 
     return PlanarArm(urdf, end_effector)
 
@@ -85,8 +88,6 @@ def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any =
     ``searched``: what a block computed for this spec's search stage
     (:class:`~pipeline.results.search.Searched`, :mod:`pipeline.sweep.block`; ``stages`` is then the
     search alone), with the block's ``arm`` (the spec's)."""
-    from ..run.experiment import build, run_stages
-    from ..run.stage_runs import stage_search
 
     try:
         res = build(spec, arm if arm is not None else task_arm(spec))
@@ -121,7 +122,6 @@ def finite_row(document: dict[str, Any]) -> dict[str, Any]:
     :func:`~pipeline.records.results_json.check_finite`, which names the first one that is not. (The
     lists' JSON text refuses NaN as it is written, :func:`list_text`; the other numbers are looked at
     in the row.)"""
-    from ..records.results_json import check_finite
 
     try:
         row = flatten(document)
