@@ -7,6 +7,8 @@ import pytest
 
 from pipeline.cli import main
 
+from specs import ROOT
+
 pytestmark = pytest.mark.slow
 
 KEYS = (
@@ -65,3 +67,5 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     assert out["atlas_rows_max_rel_diff"] == 0.0  # a block's rows are its tasks' rows one by one
     assert 0 < out["sweep_in_task_share_2_workers"] <= 1
     assert f"{out['paper_run_s']:.2f} s" in capsys.readouterr().out
+    reference = (ROOT / "docs" / "performance.md").read_text()  # the reference names every figure the bench gives
+    assert not [key for key in out if f"`{key}`" not in reference]

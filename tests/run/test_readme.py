@@ -27,3 +27,27 @@ def test_the_readme_is_a_front_door_with_links_that_resolve():
     ci = (ROOT / ".ci" / "run").read_text()
     setup = re.findall(r"```\n(python3\.11 -m venv .*)\n```", README)
     assert len(setup) == 2 and setup[1] in ci  # the main job, and the suite exactly as CI runs it
+
+
+def test_the_docs_name_modules_and_objects_that_exist():
+    """Every module path (`pipeline/…py`) and dotted name (`pipeline.…`) the README and docs/ give is there."""
+    import importlib
+
+    missing = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = page.read_text()
+        missing += [f"{page.name}: {p}" for p in re.findall(r"`(pipeline/[\w/]+\.py)`", text) if not (ROOT / p).is_file()]
+        for dotted in set(re.findall(r"`~?(pipeline\.[a-z_]\w*(?:\.\w+)*)", text)):
+            parts = dotted.split(".")
+            for cut in range(len(parts), 0, -1):
+                try:
+                    found = importlib.import_module(".".join(parts[:cut]))
+                    break
+                except ImportError:
+                    continue
+            try:
+                for name in parts[cut:]:
+                    found = getattr(found, name)
+            except AttributeError:
+                missing.append(f"{page.name}: {dotted}")
+    assert not missing, missing
