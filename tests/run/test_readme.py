@@ -36,7 +36,8 @@ def test_the_docs_name_modules_and_objects_that_exist():
     missing = []
     for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
         text = page.read_text()
-        missing += [f"{page.name}: {p}" for p in re.findall(r"`(pipeline/[\w/]+\.py)`", text) if not (ROOT / p).is_file()]
+        paths = re.findall(r"`(pipeline/[\w/]+\.py)`", text)
+        missing += [f"{page.name}: {p}" for p in paths if not (ROOT / p).is_file()]
         for dotted in set(re.findall(r"`~?(pipeline\.[a-z_]\w*(?:\.\w+)*)", text)):
             parts = dotted.split(".")
             for cut in range(len(parts), 0, -1):
