@@ -8,7 +8,6 @@ its exception type (:mod:`pipeline.errors`: 2); a run whose stage failed exits w
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -33,10 +32,11 @@ def _end_effectors(args: argparse.Namespace) -> list[str]:
 
 
 def _robot(args: argparse.Namespace) -> int:
-    from .model.planar import PlanarArm
-    from .model.singularity import margin_label, margin_unit, singularity_margin
+    from .model.load import load_arm
+    from .robot_command import describe_planar, describe_spatial
 
-    arm = PlanarArm(args.urdf, _end_effectors(args))
+    locked = _locked(args.lock or [])
+    arm = load_arm(args.urdf, _end_effectors(args), model=args.model, locked=locked, task=args.task)
     for warning in arm.description.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     theta = np.array(args.theta if args.theta is not None else np.zeros(arm.n), float)
@@ -44,53 +44,23 @@ def _robot(args: argparse.Namespace) -> int:
         raise PipelineError(f"--theta needs {arm.n} values for this arm (got {theta.size}), in the order of its joints")
     if not np.all(np.isfinite(theta)):
         raise PipelineError(f"--theta must be finite numbers in rad (got {theta.tolist()})")
-    d = arm.description
-    j_g = arm.generalized_jacobian(theta)
-    f = arm.curvature_matrix(theta)
-    label, unit = margin_label(arm.n, arm.jacobian_rows), margin_unit(arm.n, arm.jacobian_rows)
-    margin = float(singularity_margin(j_g))
-    if args.json:
-        doc = {
-            "joints": list(arm.joint_names),
-            "end_effectors": list(arm.end_effectors),
-            "theta": theta.tolist(),
-            "g": arm.connection(theta).tolist(),
-            "F": f.tolist(),
-            "J_G": {name: j_g[2 * e : 2 * e + 2].tolist() for e, name in enumerate(arm.end_effectors)},
-            "margin": {"quantity": label, "unit": unit, "value": margin},
-            "locked_inertia": float(arm.locked_inertia(theta)),
-        }
-        print(json.dumps(doc, indent=2, ensure_ascii=False))
-        return 0
-    print(f"robot '{d.robot_name}' from {args.urdf}")
-    print(f"bodies ({len(arm.bodies)}; fixed links merged):")
-    for b, parent in zip(arm.bodies, arm.body_parents):
-        on = f"   on {arm.body_names[parent]}" if parent >= 0 else ""
-        print(
-            f"  {b.name:<16} mass {b.mass:>11.5f} kg   izz {b.izz:>10.6f} kg·m²   "
-            f"CoM ({b.com[0]:+.4f}, {b.com[1]:+.4f}) m{on}"
-        )
-    print(f"total mass {arm.total_mass:.5f} kg")
-    print(f"joints ({arm.n} revolute, depth-first from the base; θ's order):")
-    for j in d.joints:
-        axis = "" if j.axis_sign == 0 else f" about {'+' if j.axis_sign > 0 else '-'}z"
-        column = f"θ{arm.joint_names.index(j.name) + 1:<3}" if j.name in arm.joint_names else "    "
-        print(f"  {column} {j.name:<20} {j.type}{axis}   {j.parent} → {j.child}")
-    print(f"end effector{'s' if len(arm.end_effectors) > 1 else ''}: {', '.join(arm.end_effectors)}")
-    g = arm.connection(theta)
-    np.set_printoptions(precision=8, suppress=False)
-    print(f"\nat θ = {theta.tolist()} rad (base at the origin, θ0 = 0):")
-    print(f"  connection g (dθ0 = g·dθ)          = {g}")
-    if arm.n == 2:
-        print(f"  curvature F = ∂g2/∂θ1 − ∂g1/∂θ2    = {f[0, 1]:.10e} 1/rad")
-    else:
-        print(f"  curvature F_ij = ∂g_j/∂θ_i − ∂g_i/∂θ_j [1/rad] =\n{f}")
-    print(f"  generalized Jacobian J_G [m/rad]   =\n{j_g}")
-    if len(arm.end_effectors) > 1:
-        print(f"    (rows: {', '.join(f'{name} x, y' for name in arm.end_effectors)})")
-    print(f"  {f'{label} [{unit}]':<34} = {margin:.10e}")
-    print(f"  {'locked inertia I [kg·m²]':<34} = {float(arm.locked_inertia(theta)):.10e}")
+    describe = describe_planar if arm.kind == "planar" else describe_spatial
+    print(describe(arm, theta, as_json=args.json, urdf=args.urdf))  # type: ignore[arg-type]
     return 0
+
+
+def _locked(pairs: list[str]) -> dict[str, float]:
+    """``--lock NAME=VALUE`` pairs as {name: value [rad, m]}."""
+    out = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name:
+            raise PipelineError(f"--lock takes NAME=VALUE (a joint and its value in rad or m), got {pair!r}")
+    return out
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -202,17 +172,33 @@ def _robot_command(sub: Any) -> None:
     p = sub.add_parser(
         "robot",
         help="print an arm and g, F, J_G at a configuration",
-        description="Load a URDF on a free-floating planar base and print its bodies, joints, "
-        "and the connection g, curvature F and generalized Jacobian J_G at --theta.",
+        description="Load a URDF on a free-floating base (planar or spatial) and print its bodies, joints, "
+        "and the connection, curvature and generalized Jacobian J_G at --theta.",
     )
     p.add_argument("urdf", help="path of the URDF")
     _end_effector_option(p, "J_G stacks their rows")
     p.add_argument("--theta", type=float, nargs="+", help="joint angles in rad, in the joints' order (default: zeros)")
     p.add_argument(
+        "--model",
+        choices=("auto", "planar", "spatial"),
+        default="auto",
+        help="the planar model (every joint about ±z, every origin in the plane) or the spatial one (any arm); "
+        "auto (default) picks planar where the arm is planar",
+    )
+    p.add_argument(
+        "--lock", action="append", metavar="NAME=VALUE", help="freeze a joint at a value in rad (m for a slide)"
+    )
+    p.add_argument(
+        "--task",
+        choices=("position", "pose"),
+        default="position",
+        help="spatial model: the rows of J_G whose σ_min is the singularity margin (default: position)",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
-        help="print the joints, g, F (the n × n 2-form), J_G by end effector, the singularity margin and the "
-        "locked inertia about the CoM [kg·m²] as JSON",
+        help="print the model, joints, the connection (g, or 𝒜 3 × n), the curvature (the n × n 2-form, or "
+        "n × n × 3), J_G by end effector, the singularity margin and the locked inertia about the CoM as JSON",
     )
     p.set_defaults(func=_robot)
 

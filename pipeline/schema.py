@@ -8,7 +8,8 @@ walks a parsed TOML table against it and returns the instance, or raises
 - unknown and missing keys;
 - the type, from the field's annotation: ``float`` (an int is accepted), ``int``, ``str``,
   ``bool``, ``tuple[float, ...]`` (a list, its ``length`` checked), ``tuple[tuple[float, ...], ...]``
-  (a list of lists), and any of these ``| None``; a union of a scalar and a list
+  (a list of lists), ``Mapping[str, float]`` (an inline table ``{name = value}``, each value checked), and
+  any of these ``| None``; a union of a scalar and a list
   (``str | tuple[str, ...]``, elements ``int | str``) takes the alternative the value's shape picks;
 - every number finite; bounds ``gt``, ``ge``, ``le``, ``lt`` (element by element for lists);
 - ``choices`` for strings (a tuple, or a live registry of names: :mod:`pipeline.registry`), ``pattern``
@@ -25,7 +26,7 @@ import math
 import re
 import types
 import typing
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from typing import Any
 
 from .errors import SpecError
@@ -94,6 +95,11 @@ def _convert(value: Any, annotation: Any, where: str, meta: dict) -> Any:
         if value is None:
             return None
         return _convert(value, _alternative(value, inner), where, meta)
+    if origin in (dict, Mapping):
+        if not isinstance(value, dict) or not value:
+            raise SpecError(f"{where} must be a non-empty table {{name = value, …}} (got {value!r})")
+        element = typing.get_args(annotation)[1]
+        return {str(k): _convert(v, element, f"{where}.{k}", meta) for k, v in value.items()}
     if origin is tuple:
         element = typing.get_args(annotation)[0]
         if not isinstance(value, list) or not value:

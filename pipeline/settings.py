@@ -52,6 +52,14 @@ class SearchSettings:
     target_zeta: float = key(
         0.0, ge=-1.0, le=1.0, doc="the base turn per cycle the loop must give [rad] (0: a holonomic loop)"
     )
+    target_rotation: tuple[float, ...] = key(
+        (0.0, 0.0, 0.0),
+        length=3,
+        ge=-math.pi,
+        le=math.pi,
+        doc="spatial arm: the base's net rotation per cycle the loop must give, a rotation vector [rad] "
+        "(0: a loop that brings the base back)",
+    )
     select: str = key(
         "nearest",
         choices=SEARCH_SELECTIONS,

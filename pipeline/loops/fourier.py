@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 from ..errors import SpecError
 from ..schema import REQUIRED, key
 from .family import TWO_PI, PlaneLoop
+from .joint_fourier import loop_size
 
 MIN_SPEC_AREA = 1e-6  #: rad², the smallest |area| a spec's loop may enclose
 MIN_AREA_FRACTION = 1e-6  #: a chart point whose area falls below this fraction of A₀ is a collapsed loop
@@ -47,10 +48,13 @@ class FourierTable:
 
     harmonics: int = key(REQUIRED, ge=1, le=64, doc="K, harmonics per joint")
     cos: tuple[tuple[float, ...], ...] = key(
-        REQUIRED, length=2, ge=-TWO_PI, le=TWO_PI, doc="[[C_11, …, C_1K], [C_21, …, C_2K]] [rad]"
+        REQUIRED,
+        ge=-TWO_PI,
+        le=TWO_PI,
+        doc="[[C_11, …, C_1K], [C_21, …, C_2K], …] [rad], one row per loop joint",
     )
     sin: tuple[tuple[float, ...], ...] = key(
-        REQUIRED, length=2, ge=-TWO_PI, le=TWO_PI, doc="[[S_11, …, S_1K], [S_21, …, S_2K]] [rad]"
+        REQUIRED, ge=-TWO_PI, le=TWO_PI, doc="[[S_11, …, S_1K], [S_21, …, S_2K], …] [rad], one row per loop joint"
     )
 
     def __post_init__(self) -> None:
@@ -59,11 +63,23 @@ class FourierTable:
             for i, row in enumerate(rows):
                 if len(row) != self.harmonics:
                     raise SpecError(f"loop.{name}[{i}] must have harmonics = {self.harmonics} values (got {len(row)})")
-        area = signed_area(np.array(self.cos), np.array(self.sin))
-        if abs(area) < MIN_SPEC_AREA:
+        if len(self.cos) != len(self.sin):
+            raise SpecError(f"loop.cos and loop.sin need as many rows (got {len(self.cos)} and {len(self.sin)})")
+        if len(self.cos) < 2:
+            raise SpecError(f"loop.cos and loop.sin need a row per loop joint, two or more (got {len(self.cos)})")
+        if len(self.cos) == 2:
+            area = signed_area(np.array(self.cos), np.array(self.sin))
+            if abs(area) < MIN_SPEC_AREA:
+                raise SpecError(
+                    f"loop.cos and loop.sin enclose an area of {area:.3g} rad² (π Σ k (C_1k S_2k − S_1k C_2k)); "
+                    f"a loop needs at least {MIN_SPEC_AREA:g} rad² for ζ to be resolved"
+                )
+            return
+        size = loop_size(np.array(self.cos), np.array(self.sin))
+        if size < MIN_SPEC_AREA:
             raise SpecError(
-                f"loop.cos and loop.sin enclose an area of {area:.3g} rad² (π Σ k (C_1k S_2k − S_1k C_2k)); "
-                f"a loop needs at least {MIN_SPEC_AREA:g} rad² for ζ to be resolved"
+                f"loop.cos and loop.sin enclose areas of norm {size:.3g} rad² in the joint planes; a loop needs "
+                f"at least {MIN_SPEC_AREA:g} rad² for its net rotation to be resolved"
             )
 
 

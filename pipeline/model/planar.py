@@ -42,9 +42,7 @@ call per configuration, and single configurations (ODE right-hand sides:
 
 from __future__ import annotations
 
-import contextlib
-import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,6 +54,7 @@ from numpy.typing import ArrayLike
 from ..errors import UrdfError
 from .arm import Poses
 from .centroidal import PlanarCentroidal
+from .loading import body_of, build_model, encode_joints, end_effector_names, joint_slots
 from .straight_line import Rows
 from .tree import PlanarTree, placed
 from .urdf import ArmDescription, describe_urdf
@@ -99,35 +98,9 @@ def _planar(placement: pin.SE3) -> tuple[float, float, float]:
     return float(placement.translation[0]), float(placement.translation[1]), float(np.arctan2(r[1, 0], r[0, 0]))
 
 
-def _encode_joints(q: np.ndarray, theta: np.ndarray, slots: list[tuple[int, int]]) -> None:
-    """Write joint angles θ (..., n) into Pinocchio configurations q (..., nq), in place.
-
-    A revolute joint stores θ; a continuous one (cos θ, sin θ).
-    """
-    for j, (iq, nq) in enumerate(slots):
-        if nq == 1:
-            q[..., iq] = theta[..., j]
-        else:
-            q[..., iq] = np.cos(theta[..., j])
-            q[..., iq + 1] = np.sin(theta[..., j])
-
-
 def _floats(theta: ArrayLike) -> list[float]:
     """Joint angles of one configuration as a list of Python floats."""
     return theta if isinstance(theta, list) else np.asarray(theta, float).tolist()
-
-
-@contextlib.contextmanager
-def _quiet_stderr() -> Iterator[None]:
-    """Silence C++ warnings the URDF parser prints for harmless things (a massless link)."""
-    fd = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-        yield
-    finally:
-        os.dup2(fd, 2)
-        os.close(fd)
 
 
 class PlanarArm:
@@ -143,48 +116,37 @@ class PlanarArm:
     kind = "planar"  #: the model (:class:`~pipeline.model.arm.Arm`)
     attitude_rows = 1  #: the connection gives θ̇0
 
-    def __init__(self, urdf: str | Path, end_effector: str | Sequence[str] = "end_effector"):
-        self.description: ArmDescription = describe_urdf(urdf)
+    def __init__(
+        self,
+        urdf: str | Path,
+        end_effector: str | Sequence[str] = "end_effector",
+        *,
+        locked: Mapping[str, float] | None = None,
+    ):
+        self.description: ArmDescription = describe_urdf(urdf, model="planar", locked=locked)
         self.urdf_path = Path(urdf).resolve()
-        try:
-            with _quiet_stderr():
-                self.model = pin.buildModelFromUrdf(str(self.urdf_path), pin.JointModelPlanar())
-        except (RuntimeError, ValueError) as exc:
-            raise UrdfError(f"{urdf}: Pinocchio could not load it ({exc})") from None
+        self.model = build_model(self.description, pin.JointModelPlanar())
         self.data = self.model.createData()
-        names = (end_effector,) if isinstance(end_effector, str) else tuple(end_effector)
-        if not names or len(set(names)) != len(names):
-            raise UrdfError(f"{urdf}: end effectors must be distinct names, at least one (got {list(names)})")
-        for name in names:
-            if not self.model.existFrame(name):
-                links = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
-                raise UrdfError(
-                    f"{urdf}: no link or joint named '{name}' for an end effector (links: {', '.join(links)})"
-                )
-            self.description.check_end_effector(name)
+        names = end_effector_names(self.model, self.description, end_effector)
         #: every end effector's frame name, in the order of J_G's row pairs
         self.end_effectors = names
         self.end_effector = names[0]  #: the first end effector
         self._ee_frames = [self.model.getFrameId(name) for name in names]
-        self.joint_names = tuple(j.name for j in self.description.revolute_joints)
+        self.joint_names = tuple(j.name for j in self.description.arm_joints)
         #: (n, 2) lower and upper joint limits, rad (±inf for a continuous joint)
-        self.joint_limits = np.array([j.bounds for j in self.description.revolute_joints])
+        self.joint_limits = np.array([j.bounds for j in self.description.arm_joints])
         self.n = len(self.joint_names)
         model = self.model
-        # q layout of each arm joint: (start index, 1 for a revolute joint, 2 for a continuous one)
-        self._q_slots = []
-        for name in self.joint_names:
-            jid = model.getJointId(name)
-            self._q_slots.append((model.joints[jid].idx_q, model.joints[jid].nq))
-        #: each joint column's index in Pinocchio's velocity (its own depth-first order may differ in a tree)
-        self.velocity_columns = np.array([model.joints[model.getJointId(name)].idx_v for name in self.joint_names])
-        self.body_names = (self.description.base_link,) + tuple(j.child for j in self.description.revolute_joints)
+        # q layout of each arm joint (start index, 1 for a revolute joint, 2 for a continuous one), and each
+        # joint column's index in Pinocchio's velocity (its own depth-first order may differ in a tree)
+        self._q_slots, self.velocity_columns = joint_slots(model, self.joint_names)
+        self.body_names = (self.description.base_link,) + tuple(j.child for j in self.description.arm_joints)
         #: the body each body hangs from (index into body_names; -1 for the base): a tree's drawing
-        self.body_parents = (-1,) + tuple(self._body_of(j.parent) for j in self.description.revolute_joints)
+        self.body_parents = (-1,) + tuple(self._body_of(j.parent) for j in self.description.arm_joints)
         #: the body that carries each end effector (index into body_names)
         self.end_effector_bodies = tuple(self._body_of(name) for name in names)
         self._body_frames = [model.getFrameId(name) for name in self.body_names]
-        body_joints = [1] + [model.getJointId(j.name) for j in self.description.revolute_joints]
+        body_joints = [1] + [model.getJointId(j.name) for j in self.description.arm_joints]
         self.bodies = tuple(
             Body(
                 name,
@@ -201,10 +163,7 @@ class PlanarArm:
 
     def _body_of(self, frame: str) -> int:
         """The index in :attr:`body_names` of the body a link (or a joint's child) belongs to."""
-        joints = {j.name: j for j in self.description.joints}
-        link = joints[frame].child if frame in joints else frame
-        mover = self.description.link_joint(link)
-        return 0 if mover is None else 1 + self.joint_names.index(mover)
+        return body_of(self.description, self.joint_names, frame)
 
     def _planar_tree(self) -> PlanarTree:
         """The model as planar transforms: per arm joint (parent index in the pose list, placement
@@ -213,7 +172,7 @@ class PlanarArm:
         model = self.model
         if np.linalg.norm(_planar(model.jointPlacements[1])) > 1e-12:
             raise UrdfError(f"{self.urdf_path}: the root joint has a placement; the base must be the root link")
-        signs = {j.name: j.axis_sign for j in self.description.revolute_joints}
+        signs = {j.name: j.axis_sign for j in self.description.arm_joints}
         chain = []
         for jid in range(2, model.njoints):
             name = model.names[jid]
@@ -258,7 +217,7 @@ class PlanarArm:
             q[:, 0:2] = base[:, 0:2]
             q[:, 2] = np.cos(base[:, 2])
             q[:, 3] = np.sin(base[:, 2])
-        _encode_joints(q, flat, self._q_slots)
+        encode_joints(q, flat, self._q_slots)
         return q.reshape(lead + (self.model.nq,))
 
     # ------------------------------------------------------------------ base velocity map

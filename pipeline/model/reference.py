@@ -21,6 +21,8 @@ from numpy.typing import ArrayLike
 
 from .centroidal import CentroidalBatch
 from .planar import Kinematics, PlanarArm
+from .spatial import SpatialArm
+from .spatial_momentum import SpatialBatch
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -89,3 +91,51 @@ def kinematics_by_pinocchio(arm: PlanarArm, theta: ArrayLike, base: ArrayLike) -
         poses.reshape(lead + (len(frames), 3)),
         ee.reshape(lead + (len(arm._ee_frames), 2)),
     )
+
+
+def spatial_by_pinocchio(arm: SpatialArm, theta: ArrayLike, attitude: ArrayLike | None = None) -> SpatialBatch:
+    r"""𝒜, G's linear rows, I_lock, the CoM, J_G (every end effector's six rows, inertial frame at the base
+    ``attitude`` (N, 4), identity when None) and ∂𝒜 of joint values (N, n) from Pinocchio, one configuration
+    at a time: the reference of :mod:`pipeline.model.spatial_momentum`.
+
+    ``computeCentroidalMap`` gives :math:`A_G`; :math:`G = -A_b^{-1}A_\theta` its base twist per joint rate
+    (the free-flyer's velocity is in base coordinates); J_G is ``LOCAL_WORLD_ALIGNED`` frame Jacobians
+    times [G; I]; ∂_i G = −A_b⁻¹(∂_i A)[G; I] from ``computeCentroidalDynamicsDerivatives`` at the velocity
+    :math:`w_k = [G_{:,k}; e_k]` (as :func:`centroidal_by_pinocchio`); I_lock is A_G's angular rows of the
+    base's angular columns and the CoM ``centerOfMass``, both at the identity attitude."""
+    flat, _ = arm._flatten(theta)
+    count, n = len(flat), arm.n
+    base = np.tile(np.array([0, 0, 0, 0, 0, 0, 1.0]), (count, 1))
+    if attitude is not None:
+        base[:, 3:] = np.broadcast_to(np.asarray(attitude, float), (count, 4))
+    model, data, cols = arm.model, arm.data, arm.velocity_columns
+    out = {k: np.empty(s) for k, s in _spatial_shapes(count, n, arm.jacobian_rows).items()}
+    zero = np.zeros(model.nv)
+    for k, (q, q_identity) in enumerate(zip(arm.configuration(flat, base), arm.configuration(flat))):
+        a_g = pin.computeCentroidalMap(model, data, q_identity)
+        out["locked_inertia"][k] = a_g[3:6, 3:6]
+        out["center_of_mass"][k] = pin.centerOfMass(model, data, q_identity)
+        g = -np.linalg.solve(a_g[:, :6], a_g[:, cols])
+        out["connection"][k], out["base_linear"][k] = g[3:], g[:3]
+        w = np.zeros((model.nv, n))
+        w[:6], w[cols, np.arange(n)] = g, 1.0
+        for c in range(n):
+            dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q_identity, w[:, c], zero)[0]
+            out["derivative"][k, :, :, c] = -np.linalg.solve(a_g[:, :6], dh_dq[:, cols])[3:].T
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for e, fid in enumerate(arm._ee_frames):
+            jac = pin.getFrameJacobian(model, data, fid, _LWA)
+            out["jacobian"][k, 6 * e : 6 * e + 6] = jac[:, :6] @ g + jac[:, cols]
+    return SpatialBatch(**out)
+
+
+def _spatial_shapes(count: int, n: int, rows: int) -> dict[str, tuple[int, ...]]:
+    return {
+        "connection": (count, 3, n),
+        "base_linear": (count, 3, n),
+        "locked_inertia": (count, 3, 3),
+        "center_of_mass": (count, 3),
+        "jacobian": (count, rows, n),
+        "derivative": (count, n, 3, n),
+    }

@@ -1,27 +1,33 @@
-"""Validation of a URDF as a planar tree on a free-floating base.
+r"""Validation of a URDF as a tree of joints on a free-floating base, for the planar or the spatial model.
 
-Pinocchio parses any URDF; this module checks, before Pinocchio sees the file, that the
-robot is what the momentum equations of the note assume:
+Pinocchio parses any URDF; this module checks, before Pinocchio sees the file, that the robot is
+what the momentum equations assume, and says which model it fits (:func:`describe_urdf`):
 
-- one root link (the spacecraft base) and a tree of joints below it: one arm, several arms on
-  the base (a dual-arm spacecraft), or branches further out; joints are ordered depth-first from
-  the base, a link's children in file order (the order of θ's entries everywhere);
-- every joint is revolute (or continuous) about ±z, or fixed; no prismatic, floating or
-  planar joints, no tilted axis, and no roll or pitch in a joint origin, so that every
-  body moves in the xy plane;
-- every link that has an ``<inertial>`` has a mass from a milligram to 10⁹ kg and a positive izz
-  (the moment of inertia about the world z axis through its CoM, kg·m²); links without one are
-  massless frames on fixed joints (the end effector, for instance), and every body a revolute
-  joint moves has a mass;
-- no DTD or entity (Pinocchio's parser and this one would read the file differently), and
-  offsets within 1 km;
-- every revolute joint has a ``<limit>`` with lower < upper (continuous joints have none), and no
-  joint mimics another;
-- every inertia tensor is positive semi-definite, and its principal moments should obey the
-  triangle inequality. Planar motion reads only izz (about the world z axis), so a tensor that
-  breaks the inequality with a positive izz (the common placeholder ixx = iyy = 0, or 1) is a
-  warning naming the link (:attr:`ArmDescription.warnings`), not a refusal;
-- at least two revolute joints.
+- one root link and a tree of joints below it (a closed kinematic loop, a link with two parents, is
+  refused): one arm, several arms on the base, or branches further out; the moving joints are ordered
+  depth-first from the root, a link's children in file order (the order of θ's entries everywhere).
+  The base is the root and what fixed joints carry with it: a published arm's massless ``world``
+  root fixed to its base link is one body with it;
+- joints are revolute, continuous, prismatic or fixed; floating and planar joints are refused (the
+  model adds the free-floating root itself), and so is ``<mimic>``; ``<transmission>``, ``<gazebo>``,
+  visuals, collisions and mesh references are ignored;
+- a link's ``<inertial>`` has a mass of 0 (a massless frame, as published URDFs give their tool and
+  sensor frames) or from a milligram to 10⁹ kg, and a positive semi-definite inertia tensor; the
+  base body has a mass;
+- every revolute or prismatic joint has a ``<limit>`` with lower < upper (continuous joints have none);
+- no DTD or entity (Pinocchio's parser and this one would read the file differently), offsets within
+  1 km, at least two moving joints.
+
+The **planar model** (``model = "planar"``) also needs every body to move in the xy plane: revolute
+(or continuous) joints about ±z only, no roll or pitch in a joint origin, a mass and a positive izz on
+every body a joint moves. ``model = "auto"`` picks it where the arm is planar (:func:`is_planar`: every
+moving joint about ±z, every joint origin and CoM in the plane z = 0 with no roll or pitch), the
+**spatial model** otherwise; ``"spatial"`` takes any arm. Inertia tensors whose principal moments
+break the triangle inequality (the placeholder ixx = iyy = 0) are warnings naming the link
+(:attr:`ArmDescription.warnings`), not refusals.
+
+``locked`` joints (``robot.locked_joints``) are frozen at a value inside their limits: fixed joints
+from then on (a gripper's fingers).
 
 Each failure raises :class:`~pipeline.errors.UrdfError` naming the file and the joint or link.
 """
@@ -30,7 +36,8 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,10 +46,13 @@ from ..errors import UrdfError
 
 _TOL = 1e-9
 MAX_URDF_BYTES = 16 << 20  #: the largest URDF read
-MASS_RANGE = (1e-6, 1e9)  #: kg, a link's mass: a milligram to a million tonnes
+MASS_RANGE = (1e-6, 1e9)  #: kg, a link's mass: a milligram to a million tonnes (or exactly 0: a frame)
 MAX_INERTIA = 1e12  #: kg·m², the largest inertia component
 MAX_OFFSET = 1e3  #: m, the largest joint origin or CoM offset
+MODELS = ("auto", "planar", "spatial")  #: ``robot.model``
+TASKS = ("position", "pose")  #: ``robot.task``: the rows of a spatial arm's J_G whose rank the margin watches
 _REVOLUTE = ("revolute", "continuous")
+_MOVING = ("revolute", "continuous", "prismatic")
 
 
 @dataclass(frozen=True)
@@ -50,16 +60,24 @@ class TreeJoint:
     """One joint of the tree, in depth-first order from the base."""
 
     name: str
-    type: str
+    type: str  #: revolute, continuous, prismatic or fixed (a locked joint is fixed)
     parent: str
     child: str
-    axis_sign: float  #: +1 for an axis along +z, -1 along -z, 0 for a fixed joint
-    limits: tuple[float, float] | None = None  #: (lower, upper) of a revolute joint, rad; None: continuous or fixed
+    axis_sign: float  #: +1 for an axis along +z, -1 along -z, 0 otherwise (a fixed joint, a tilted axis)
+    limits: tuple[float, float] | None = None  #: (lower, upper) [rad, m for prismatic]; None: continuous or fixed
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)  #: the unit axis in the joint's frame
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: the origin's offset in the parent's frame [m]
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: the origin's roll, pitch, yaw [rad]
+    locked: float | None = None  #: the value a locked joint is frozen at [rad, m]
 
     @property
     def bounds(self) -> tuple[float, float]:
-        """(lower, upper) [rad]: the limits, or ±inf for a joint without them (continuous)."""
+        """(lower, upper) [rad, m]: the limits, or ±inf for a joint without them (continuous)."""
         return self.limits if self.limits is not None else (-math.inf, math.inf)
+
+    @property
+    def moving(self) -> bool:
+        return self.type in _MOVING
 
 
 @dataclass(frozen=True)
@@ -70,16 +88,23 @@ class ArmDescription:
     robot_name: str
     base_link: str
     joints: tuple[TreeJoint, ...]
-    warnings: tuple[str, ...] = ()  #: what the file does that planar motion ignores (placeholder ixx, iyy)
+    warnings: tuple[str, ...] = ()  #: what the file gives that the model loads as it is (placeholder tensors)
+    model: str = "planar"  #: the model it was checked for: "planar" or "spatial"
 
     @property
-    def revolute_joints(self) -> tuple[TreeJoint, ...]:
-        return tuple(j for j in self.joints if j.type in _REVOLUTE)
+    def arm_joints(self) -> tuple[TreeJoint, ...]:
+        """The joints that move (revolute, continuous, prismatic; not locked), in θ's order."""
+        return tuple(j for j in self.joints if j.moving)
+
+    @property
+    def locked(self) -> dict[str, float]:
+        """The locked joints and their values [rad, m]."""
+        return {j.name: j.locked for j in self.joints if j.locked is not None}
 
     @property
     def base_fixed(self) -> tuple[str, ...]:
         """The links and joints fixed to the base (the base link and what fixed joints carry before
-        the first revolute joint): no joint moves them, so none can be an end effector."""
+        the first moving joint): no joint moves them, so none can be an end effector."""
         names, fixed = [self.base_link], {self.base_link}
         for j in self.joints:  # depth-first: a parent comes before its children
             if j.type == "fixed" and j.parent in fixed:
@@ -88,11 +113,11 @@ class ArmDescription:
         return tuple(names)
 
     def link_joint(self, link: str) -> str | None:
-        """The revolute joint that moves ``link`` (the nearest one above it), None on the base's body."""
+        """The moving joint that moves ``link`` (the nearest one above it), None on the base's body."""
         parents = {j.child: j for j in self.joints}
         while link in parents:
             joint = parents[link]
-            if joint.type in _REVOLUTE:
+            if joint.moving:
                 return joint.name
             link = joint.parent
         return None
@@ -118,38 +143,52 @@ def _floats(text: str | None, count: int, where: str) -> np.ndarray:
     return values
 
 
-def _rotation_rpy(rpy: np.ndarray) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+def _triple(values: np.ndarray) -> tuple[float, float, float]:
+    return (float(values[0]), float(values[1]), float(values[2]))
 
 
-def _check_link(link: ET.Element, where: str) -> str | None:
-    """Refuse a link planar motion cannot use; return a warning for what it ignores (or None)."""
+@dataclass(frozen=True)
+class _Link:
+    """A link as read: its element, its mass [kg] (0 without an ``<inertial>``), its CoM offset [m] and
+    rpy, its tensor [kg·m²] (in the inertial frame) and the warning of a tensor loaded as it is."""
+
+    element: ET.Element
+    mass: float
+    com: np.ndarray
+    rpy: np.ndarray
+    tensor: np.ndarray
+    warning: str | None
+
+    @property
+    def izz(self) -> float:
+        """The moment about the link frame's z axis through the CoM [kg·m²] (what planar motion reads)."""
+        if not np.any(self.rpy):
+            return float(self.tensor[2, 2])
+        from scipy.spatial.transform import Rotation  # only for a tilted inertial frame: specs stay light
+
+        rot = Rotation.from_euler("xyz", self.rpy).as_matrix()
+        return float((rot @ self.tensor @ rot.T)[2, 2])
+
+
+def _read_link(link: ET.Element, where: str) -> _Link:
+    """A link's inertia, checked: a mass in :data:`MASS_RANGE` or 0, a positive semi-definite tensor."""
     inertial = link.find("inertial")
     if inertial is None:
-        return None
+        return _Link(link, 0.0, np.zeros(3), np.zeros(3), np.zeros((3, 3)), None)
     mass_el = inertial.find("mass")
     if mass_el is None:
         raise UrdfError(f"{where}: <inertial> has no <mass>")
-    mass = _floats(mass_el.get("value"), 1, f"{where} mass")[0]
-    if not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
+    mass = float(_floats(mass_el.get("value"), 1, f"{where} mass")[0])
+    if mass != 0 and not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
         raise UrdfError(
             f"{where}: mass must be between {MASS_RANGE[0]:g} and {MASS_RANGE[1]:g} kg (got {mass:g} kg; a link "
-            "that carries no mass is a frame on a fixed joint)"
+            'that carries no mass is a frame: <mass value="0"/> or no <inertial>)'
         )
     inertia = inertial.find("inertia")
     if inertia is None:
         raise UrdfError(f"{where}: <inertial> has no <inertia>")
-    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     vals = {}
-    for name in names:
+    for name in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
         vals[name] = _floats(inertia.get(name, "0"), 1, f"{where} inertia {name}")[0]
         if abs(vals[name]) > MAX_INERTIA:
             raise UrdfError(f"{where}: inertia {name} = {vals[name]:g} kg·m² is beyond {MAX_INERTIA:g} kg·m²")
@@ -176,34 +215,26 @@ def _check_link(link: ET.Element, where: str) -> str | None:
             f"{where}: the CoM offset {origin.get('xyz') if origin is not None else ''} is beyond {MAX_OFFSET:g} m"
         )
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} inertial rpy")
-    rot = _rotation_rpy(rpy)
-    izz_world = (rot @ tensor @ rot.T)[2, 2]
-    if izz_world <= 0:
-        raise UrdfError(f"{where}: izz must be > 0 (got {izz_world:g} kg·m²)")
-    if warning is None:
-        return None
-    return (
-        f"{where}: {warning}: no rigid body has them, but planar motion reads only izz = {izz_world:g} kg·m², "
-        "so the arm is loaded as it is (for a flat body give ixx = iyy = izz/2)"
-    )
+    return _Link(link, mass, com, rpy, tensor, warning)
 
 
-def _limits(joint: ET.Element, where: str) -> tuple[float, float]:
-    """(lower, upper) of a revolute joint's <limit>, rad; a revolute joint must have one."""
+def _limits(joint: ET.Element, where: str, unit: str = "rad") -> tuple[float, float]:
+    """(lower, upper) of a revolute or prismatic joint's <limit>; such a joint must have one."""
     limit = joint.find("limit")
     if limit is None or limit.get("lower") is None or limit.get("upper") is None:
-        raise UrdfError(
-            f"{where}: a revolute joint needs <limit lower=... upper=...> in rad "
-            '(use type="continuous" for a joint without limits)'
-        )
+        kind = "a prismatic" if unit == "m" else "a revolute"
+        hint = "" if unit == "m" else ' (use type="continuous" for a joint without limits)'
+        raise UrdfError(f"{where}: {kind} joint needs <limit lower=... upper=...> in {unit}{hint}")
     lower = _floats(limit.get("lower"), 1, f"{where} limit lower")[0]
     upper = _floats(limit.get("upper"), 1, f"{where} limit upper")[0]
     if not lower < upper:
-        raise UrdfError(f"{where}: limit lower = {lower:g} must be below upper = {upper:g} rad")
+        raise UrdfError(f"{where}: limit lower = {lower:g} must be below upper = {upper:g} {unit}")
     return float(lower), float(upper)
 
 
-def _check_joint(joint: ET.Element, where: str) -> TreeJoint:
+def _read_joint(joint: ET.Element, where: str) -> TreeJoint:
+    """A joint as read, checked for what both models need: a known type, a tree edge, finite offsets,
+    an axis that is not the zero vector, limits."""
     jtype = joint.get("type")
     name = joint.get("name") or ""
     parent, child = joint.find("parent"), joint.find("child")
@@ -216,7 +247,6 @@ def _check_joint(joint: ET.Element, where: str) -> TreeJoint:
             f"{where}: <mimic> joints are not supported (each joint of the arm moves on its own); "
             "remove the <mimic> element or the joint"
         )
-    limits = None
     origin = joint.find("origin")
     xyz = _floats(origin.get("xyz") if origin is not None else None, 3, f"{where} origin xyz")
     if np.max(np.abs(xyz)) > MAX_OFFSET:
@@ -224,54 +254,118 @@ def _check_joint(joint: ET.Element, where: str) -> TreeJoint:
             f"{where}: origin xyz {origin.get('xyz') if origin is not None else ''} is beyond {MAX_OFFSET:g} m"
         )
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{where} origin rpy")
-    if abs(rpy[0]) > _TOL or abs(rpy[1]) > _TOL:
+    if jtype in ("floating", "planar"):
         raise UrdfError(
-            f"{where}: origin rpy has roll/pitch ({rpy[0]:g}, {rpy[1]:g}); a planar arm allows only a yaw rotation"
+            f"{where}: type '{jtype}' is not allowed; the base is free-floating already (the model adds its own "
+            "root joint), and an arm's joints are revolute, continuous, prismatic or fixed"
         )
+    if jtype not in (*_MOVING, "fixed"):
+        raise UrdfError(f"{where}: type '{jtype}' is not allowed; joints are revolute, continuous, prismatic or fixed")
     if jtype == "fixed":
-        sign = 0.0
-    elif jtype in _REVOLUTE:
-        axis_el = joint.find("axis")
-        axis = _floats(axis_el.get("xyz") if axis_el is not None else "1 0 0", 3, f"{where} axis")
-        norm = np.linalg.norm(axis)
-        if norm == 0:
-            raise UrdfError(f"{where}: axis is the zero vector")
-        axis = axis / norm
-        if abs(abs(axis[2]) - 1.0) > _TOL:
-            raise UrdfError(
-                f"{where}: axis {axis_el.get('xyz') if axis_el is not None else '1 0 0 (default)'} "
-                "is not along ±z; a planar arm needs revolute joints about z"
-            )
-        sign = float(np.sign(axis[2]))
-        if jtype == "revolute":
-            limits = _limits(joint, where)
-    elif jtype == "prismatic":
-        raise UrdfError(
-            f"{where}: a prismatic joint is not supported (the connection and J_G here are per radian of revolute "
-            'joints about z); fix it at one length (type="fixed") or model the slide as a revolute pair'
-        )
-    else:
-        raise UrdfError(
-            f"{where}: type '{jtype}' is not allowed; a planar arm has only revolute (or continuous) joints about "
-            "z and fixed joints"
-        )
-    return TreeJoint(name, jtype, parent_link, child_link, sign, limits)
+        return TreeJoint(name, jtype, parent_link, child_link, 0.0, None, (0.0, 0.0, 0.0), _triple(xyz), _triple(rpy))
+    axis_el = joint.find("axis")
+    axis = _floats(axis_el.get("xyz") if axis_el is not None else "1 0 0", 3, f"{where} axis")
+    norm = np.linalg.norm(axis)
+    if norm == 0:
+        raise UrdfError(f"{where}: axis is the zero vector")
+    axis = axis / norm
+    sign = float(np.sign(axis[2])) if abs(abs(axis[2]) - 1.0) <= _TOL else 0.0
+    limits = None
+    if jtype != "continuous":
+        limits = _limits(joint, where, "m" if jtype == "prismatic" else "rad")
+    return TreeJoint(name, jtype, parent_link, child_link, sign, limits, _triple(axis), _triple(xyz), _triple(rpy))
 
 
-def describe_urdf(path: str | Path) -> ArmDescription:
-    """Parse and validate ``path``; return its base link and joint tree, or raise UrdfError."""
+def describe_urdf(
+    path: str | Path, *, model: str = "planar", locked: Mapping[str, float] | None = None
+) -> ArmDescription:
+    """Parse and validate ``path`` for ``model`` ("planar", "spatial" or "auto": :func:`is_planar`
+    decides), with the ``locked`` joints frozen; return its base link and joint tree, or raise UrdfError."""
+    if model not in MODELS:
+        raise UrdfError(f"the model must be one of {', '.join(MODELS)} (got {model!r})")
     path = Path(path)
     root = _robot_element(path)
-    links, warnings = _links(root, path)
+    links = _links(root, path)
     joints = _joints(root, path)
     base, tree = _tree(path, links, joints)
-    _check_bodies(path, links, base, tree)
-    description = ArmDescription(path, root.get("name", path.stem), base, tuple(tree), tuple(warnings))
-    if len(description.revolute_joints) < 2:
-        raise UrdfError(
-            f"{path}: found {len(description.revolute_joints)} revolute joint(s); a planar arm needs at least 2"
-        )
+    if model == "auto":
+        model = "planar" if is_planar(tree, links) else "spatial"
+    if model == "planar":
+        _check_planar(path, tree, links)
+    tree = _lock(path, tree, locked or {})
+    _check_bodies(path, links, base, tree, planar=model == "planar")
+    warnings = [_warning(name, link, model) for name, link in links.items() if link.warning is not None]
+    description = ArmDescription(path, root.get("name", path.stem), base, tuple(tree), tuple(warnings), model)
+    moving = description.arm_joints
+    if len(moving) < 2:
+        what = "revolute joint(s); a planar arm" if model == "planar" else "moving joint(s); an arm"
+        raise UrdfError(f"{path}: found {len(moving)} {what} needs at least 2")
     return description
+
+
+def is_planar(joints: list[TreeJoint], links: Mapping[str, _Link]) -> bool:
+    """Whether every body moves in the plane z = 0: every moving joint revolute (or continuous) about ±z,
+    every joint origin and every CoM in the plane (z = 0) with no roll or pitch."""
+    for j in joints:
+        if j.moving and (j.type == "prismatic" or j.axis_sign == 0):
+            return False
+        if abs(j.xyz[2]) > _TOL or abs(j.rpy[0]) > _TOL or abs(j.rpy[1]) > _TOL:
+            return False
+    return all(abs(link.com[2]) <= _TOL for link in links.values())
+
+
+def _check_planar(path: Path, joints: list[TreeJoint], links: Mapping[str, _Link]) -> None:
+    """What the planar model needs beyond the URDF's own rules: joints about ±z, origins without roll or
+    pitch, a positive izz where a link has a mass."""
+    for j in joints:
+        where = f"{path}: joint '{j.name}'"
+        if abs(j.rpy[0]) > _TOL or abs(j.rpy[1]) > _TOL:
+            raise UrdfError(
+                f"{where}: origin rpy has roll/pitch ({j.rpy[0]:g}, {j.rpy[1]:g}); a planar arm allows only a yaw "
+                'rotation (robot.model = "spatial" takes any origin)'
+            )
+        if j.type == "prismatic":
+            raise UrdfError(
+                f"{where}: a prismatic joint is not supported by the planar model (the connection and J_G there are "
+                'per radian of revolute joints about z); use robot.model = "spatial", fix it at one length '
+                '(type="fixed") or model the slide as a revolute pair'
+            )
+        if j.moving and j.axis_sign == 0:
+            given = " ".join(f"{a:g}" for a in j.axis)
+            raise UrdfError(
+                f"{where}: axis {given} is not along ±z; a planar arm needs revolute joints about z "
+                '(robot.model = "spatial" takes any axis)'
+            )
+    for name, link in links.items():
+        if link.mass > 0 and link.izz <= 0:
+            raise UrdfError(f"{path}: link '{name}': izz must be > 0 (got {link.izz:g} kg·m²)")
+
+
+def _warning(name: str, link: _Link, model: str) -> str:
+    """The warning of a link whose tensor breaks the triangle inequality (loaded as it is)."""
+    where = f"link '{name}': {link.warning}"
+    if model == "planar":
+        return (
+            f"{where}: no rigid body has them, but planar motion reads only izz = {link.izz:g} kg·m², "
+            "so the arm is loaded as it is (for a flat body give ixx = iyy = izz/2)"
+        )
+    return f"{where}: no rigid body has them; the spatial model reads the whole tensor, loaded as it is"
+
+
+def _lock(path: Path, joints: list[TreeJoint], locked: Mapping[str, float]) -> list[TreeJoint]:
+    """The joints with each locked one fixed at its value (inside its limits)."""
+    by_name = {j.name: j for j in joints}
+    for name, value in locked.items():
+        joint = by_name.get(name)
+        if joint is None or not joint.moving:
+            names = ", ".join(j.name for j in joints if j.moving)
+            raise UrdfError(
+                f"{path}: robot.locked_joints names '{name}', which is not a moving joint (joints: {names})"
+            )
+        lo, hi = joint.bounds
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise UrdfError(f"{path}: robot.locked_joints.{name} = {value:g} is outside its limits [{lo:g}, {hi:g}]")
+    return [replace(j, type="fixed", locked=float(locked[j.name])) if j.name in locked else j for j in joints]
 
 
 def _robot_element(path: Path) -> ET.Element:
@@ -280,7 +374,7 @@ def _robot_element(path: Path) -> ET.Element:
         raise UrdfError(f"URDF file not found: {path}")
     size = path.stat().st_size
     if size > MAX_URDF_BYTES:
-        raise UrdfError(f"{path}: {size} bytes; a URDF of a planar arm is far smaller (at most {MAX_URDF_BYTES})")
+        raise UrdfError(f"{path}: {size} bytes; a URDF of an arm is far smaller (at most {MAX_URDF_BYTES})")
     raw = path.read_bytes()
     if b"<!doctype" in raw.lower() or b"<!entity" in raw.lower():
         raise UrdfError(
@@ -297,26 +391,23 @@ def _robot_element(path: Path) -> ET.Element:
     return root
 
 
-def _links(root: ET.Element, path: Path) -> tuple[dict[str, ET.Element], list[str]]:
-    """Every link by name, each checked (:func:`_check_link`), and the warnings of those loaded as they are."""
-    links, warnings = {}, []
+def _links(root: ET.Element, path: Path) -> dict[str, _Link]:
+    """Every link by name, each read and checked (:func:`_read_link`)."""
+    links: dict[str, _Link] = {}
     for link_el in root.findall("link"):
         lname = link_el.get("name")
         if not lname:
             raise UrdfError(f"{path}: a <link> has no name")
         if lname in links:
             raise UrdfError(f"{path}: link '{lname}' is declared twice")
-        warning = _check_link(link_el, f"{path}: link '{lname}'")
-        if warning is not None:
-            warnings.append(warning)
-        links[lname] = link_el
+        links[lname] = _read_link(link_el, f"{path}: link '{lname}'")
     if not links:
         raise UrdfError(f"{path}: no <link> elements")
-    return links, warnings
+    return links
 
 
 def _joints(root: ET.Element, path: Path) -> list[TreeJoint]:
-    """Every joint, in file order, each checked (:func:`_check_joint`)."""
+    """Every joint (the ``<robot>``'s own, not a transmission's), in file order, each read and checked."""
     joints: list[TreeJoint] = []
     for k, joint_el in enumerate(root.findall("joint"), 1):
         jname = joint_el.get("name")
@@ -324,28 +415,31 @@ def _joints(root: ET.Element, path: Path) -> list[TreeJoint]:
             raise UrdfError(f"{path}: joint number {k} (<joint> element {k} in the file) has no name")
         if any(j.name == jname for j in joints):
             raise UrdfError(f"{path}: joint '{jname}' is declared twice")
-        joints.append(_check_joint(joint_el, f"{path}: joint '{jname}'"))
+        joints.append(_read_joint(joint_el, f"{path}: joint '{jname}'"))
     return joints
 
 
-def _tree(path: Path, links: dict[str, ET.Element], joints: list[TreeJoint]) -> tuple[str, list[TreeJoint]]:
+def _tree(path: Path, links: Mapping[str, _Link], joints: list[TreeJoint]) -> tuple[str, list[TreeJoint]]:
     """The one root link (the base) and the joints depth-first from it, a link's children in file order."""
     children_of: dict[str, list[TreeJoint]] = {}
-    child_links = set()
+    parent_of: dict[str, TreeJoint] = {}
     for j in joints:
         for end in (j.parent, j.child):
             if end not in links:
                 raise UrdfError(f"{path}: joint '{j.name}' refers to unknown link '{end}'")
-        if j.child in child_links:
-            raise UrdfError(f"{path}: link '{j.child}' has more than one parent joint")
-        child_links.add(j.child)
+        if j.child in parent_of:
+            raise UrdfError(
+                f"{path}: link '{j.child}' has more than one parent joint ('{parent_of[j.child].name}' and "
+                f"'{j.name}'): a closed kinematic loop, which a URDF tree cannot hold and the model does not take"
+            )
+        parent_of[j.child] = j
         children_of.setdefault(j.parent, []).append(j)
-    roots = [name for name in links if name not in child_links]
+    roots = [name for name in links if name not in parent_of]
+    if not roots:
+        raise UrdfError(f"{path}: every link has a parent joint: the joints close a kinematic loop, with no root")
     if len(roots) != 1:
         raise UrdfError(f"{path}: expected one root link (the base), found {roots}")
     base = roots[0]
-    if links[base].find("inertial") is None:
-        raise UrdfError(f"{path}: the base link '{base}' has no <inertial>; the base needs a mass")
     tree: list[TreeJoint] = []
     below = list(reversed(children_of.get(base, [])))
     while below:
@@ -353,26 +447,36 @@ def _tree(path: Path, links: dict[str, ET.Element], joints: list[TreeJoint]) -> 
         tree.append(joint)
         below += reversed(children_of.get(joint.child, []))
     if len(tree) != len(joints):
-        raise UrdfError(f"{path}: some joints are not connected to the base '{base}'")
+        raise UrdfError(
+            f"{path}: some joints are not connected to the base '{base}' (a closed kinematic loop among them)"
+        )
     return base, tree
 
 
-def _check_bodies(path: Path, links: dict[str, ET.Element], base: str, tree: list[TreeJoint]) -> None:
-    """Every body a revolute joint moves (its link and what fixed joints carry with it) has a mass."""
-    body_of: dict[str, str | None] = {base: None}  # link → the revolute joint moving it (None: the base's)
-    bodies: dict[str, list[str]] = {}  # revolute joint → the links of the rigid body it moves
+def _check_bodies(path: Path, links: Mapping[str, _Link], base: str, tree: list[TreeJoint], *, planar: bool) -> None:
+    """The base's body (the root and what fixed joints carry with it) has a mass; for the planar model,
+    so does every body a joint moves (its link and what fixed joints carry with it)."""
+    body_of: dict[str, str | None] = {base: None}  # link → the moving joint that moves it (None: the base's)
+    bodies: dict[str | None, list[str]] = {None: [base]}  # moving joint → the links of its rigid body
     for j in tree:
-        if j.type in _REVOLUTE:
+        if j.moving:
             body_of[j.child] = j.name
             bodies[j.name] = [j.child]
         else:
             mover = body_of[j.child] = body_of[j.parent]
-            if mover is not None:
-                bodies[mover].append(j.child)
+            bodies[mover].append(j.child)
+    if all(links[name].mass == 0 for name in bodies[None]):
+        names = ", ".join(f"'{name}'" for name in bodies[None])
+        raise UrdfError(
+            f"{path}: the base link '{base}' has no mass (neither it nor a link fixed to it ({names}) has an "
+            "<inertial> with a mass); the base needs a mass"
+        )
+    if not planar:
+        return
     for mover, body in bodies.items():
-        if all(links[name].find("inertial") is None for name in body):
+        if mover is not None and all(links[name].mass == 0 for name in body):
             names = ", ".join(f"'{name}'" for name in body)
             raise UrdfError(
-                f"{path}: link {names} moves with joint '{mover}' but has no <inertial>: a moving body needs a "
-                "mass (as an explicit zero mass is refused, so is a missing one); give it an <inertial>"
+                f"{path}: link {names} moves with joint '{mover}' but has no mass (no <inertial>, or mass 0): a "
+                "moving body of a planar arm needs one; give it an <inertial>"
             )

@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from ..results.maps import CurvatureMap
+    from ..results.rotation_search import RotationIterates
     from ..results.search import SearchIterates
     from ..results.tracking import SingularityStop
     from ..results.trajectory import Trajectory
@@ -54,9 +55,10 @@ class SearchRecord:
     """The iterates of one loop search."""
 
     method: str
-    iterates: SearchIterates
+    iterates: SearchIterates | RotationIterates  #: its ``zeta``: the residual the search drives to zero, per iterate
     parameter_names: tuple[str, ...]
     step: float  #: timeline seconds per iterate
+    quantity: str = "|ζ|"  #: what the residual's size is: |ζ| (planar) or |log R*ᵀR_net| (spatial) [rad]
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,7 @@ class LoopCurves:
     """Loops drawn in the joint plane (x = θ_p, y = θ_q): the key loops by name, and the traced set's
     loops with their clearance (drawn thin, unnamed, coloured by clearance)."""
 
-    loops: dict[str, np.ndarray]  #: name → (N, 2) points, rad
+    loops: dict[str, np.ndarray]  #: name → (N, 2) points [rad] (a loop in three joints: (N, 3))
     traced: tuple[tuple[np.ndarray, float], ...] = ()  #: ((N, 2) points [rad], clearance [rad]) per loop
 
 

@@ -26,22 +26,40 @@ def _has(field: str) -> Callable[[StageResults], bool]:
     return lambda res: getattr(res, field) is not None
 
 
+def _spatial(res: StageResults) -> bool:
+    """Whether the run's arm is in the spatial model."""
+    return res.arm is not None and res.arm.model == "spatial"
+
+
+def _planar_has(field: str) -> Callable[[StageResults], bool]:
+    return lambda res: getattr(res, field) is not None and not _spatial(res)
+
+
 #: every figure, in the order the report lists them
 FIGURES: tuple[FigureKind, ...] = (
     FigureKind("fig2_curvature_map.png", "figure_map", ("maps", "search"), _has("maps")),
     FigureKind("fig2_zoom.png", "figure_zoom", ("maps", "search"), _has("maps")),
-    FigureKind("search_convergence.png", "figure_search", ("search",), _has("search")),
+    FigureKind("search_convergence.png", "figure_search", ("search",), _planar_has("search")),
     FigureKind(
         "search_curve.png",
         "figure_curve",
         ("search",),
-        lambda res: res.search is not None and res.search.curve is not None,
+        lambda res: res.search is not None and res.search.curve is not None and not _spatial(res),
     ),
     FigureKind(
         "fig3_end_effector.png",
         "figure_end_effector",
         ("simulation",),
-        lambda res: res.simulation is not None and len(res.simulation.runs) == 2,
+        lambda res: res.simulation is not None and len(res.simulation.runs) == 2 and not _spatial(res),
+    ),
+    FigureKind(
+        "spatial_search.png", "figure_rotation_search", ("search",), lambda res: _spatial(res) and _has("search")(res)
+    ),
+    FigureKind(
+        "spatial_cycles.png",
+        "figure_spatial_cycles",
+        ("simulation",),
+        lambda res: _spatial(res) and res.simulation is not None,
     ),
     FigureKind("robustness.png", "figure_robustness", ("robustness",), _has("robustness")),
     FigureKind("fig4_tracking.png", "figure_c_w", ("tracking",), _has("tracking")),

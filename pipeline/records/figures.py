@@ -436,3 +436,65 @@ def draw_figures(res: StageResults, folder: Path, names: Iterable[str]) -> list[
                 globals()[kind.draw](res, folder / kind.name)
                 written.append(folder / kind.name)
     return written
+
+
+def _joint_curve(loop: Any, t: np.ndarray) -> np.ndarray:
+    """A loop's points (N, m) in the joints it moves (the first three)."""
+    return loop.points(t)[:, list(getattr(loop, "joints", None) or loop.plane)[:3]]
+
+
+def figure_rotation_search(res: StageResults, path: Path) -> None:
+    """A spatial arm's loop search: |log R*ᵀR_net| against net rotations computed, and the initial and selected
+    loops in the joints they move (a 3-D curve for three joints)."""
+    search = res.search
+    assert search is not None
+    first, t = search.result, np.linspace(0.0, 1.0, 300)
+    loops = {"initial loop": (first.initial_loop, "tab:orange")}
+    if search.selected is not None:
+        loops["selected"] = (search.selected, "tab:green")
+    width = _joint_curve(first.initial_loop, t).shape[1]
+    fig = plt.figure(figsize=(13, 5))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.semilogy(first.iterates.evaluations, np.maximum(first.iterates.zeta, 1e-18), "o-", ms=3, label=first.method)
+    ax.axhline(res.spec.search.tolerance, color="k", ls=":", label="tolerance")
+    ax.set(xlabel="net rotations computed", ylabel="|log R*ᵀR_net| [rad]", title="Loop search (spatial)")
+    ax.legend(loc="upper right")
+    moved = getattr(first.initial_loop, "joints", None) or first.initial_loop.plane
+    names = [first.joint_names[j] for j in moved]
+    curve_ax = fig.add_subplot(1, 2, 2, projection="3d" if width == 3 else None)
+    for label, (loop, color) in loops.items():
+        pts = _joint_curve(loop, t)
+        curve_ax.plot(*pts.T, color=color, lw=1.6, label=label)
+        curve_ax.plot(*pts[0], "k*", ms=8)
+    labels = {"xlabel": f"{names[0]} [rad]", "ylabel": f"{names[1]} [rad]"}
+    if width == 3:
+        labels["zlabel"] = f"{names[2]} [rad]"
+    curve_ax.set(**labels, title="the loops in joint space (★ the start)")
+    curve_ax.legend(loc="upper right", fontsize=8)
+    _save(fig, path)
+
+
+def figure_spatial_cycles(res: StageResults, path: Path) -> None:
+    """A spatial arm's simulated cycles: each loop's tool path in 3-D, and the base's rotation angle per cycle."""
+    sim = res.simulation
+    assert sim is not None
+    fig = plt.figure(figsize=(13, 5.5))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    angles = fig.add_subplot(1, 2, 2)
+    for k, run in enumerate(sim.runs):
+        ee = run.trajectory.end_effector
+        color = f"C{k}"
+        ax.plot(*ee.T, lw=0.8, color=color, label=f"{run.name}: drift {run.ee_drift_per_cycle:.1e} m/cycle")
+        ax.plot(*ee[0], "k*", ms=8)
+        cycles = np.arange(1, run.cycles + 1)
+        label = f"{run.name}: {run.rotation_drift_per_cycle:.4e} rad"
+        angles.plot(cycles, run.angle_per_cycle, "o-", ms=4, color=color, label=label)
+    ax.set(xlabel="x_E [m]", ylabel="y_E [m]", zlabel="z_E [m]")
+    ax.set_title("the tool over the cycles (★ the start)", pad=24)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), fontsize=8, frameon=False)
+    top = max(float(np.max(run.angle_per_cycle)) for run in sim.runs)
+    angles.set_ylim(0.0, 1.25 * top if top > 0 else 1.0)  # from zero: a rotation reads against none
+    angles.set(xlabel="cycle", ylabel="|log R(kT)ᵀR((k+1)T)| [rad]", title="the base's rotation per cycle")
+    angles.legend(loc="upper right")
+    fig.suptitle(f"Cycle simulation of a spatial arm, {sim.cycles} cycles")
+    _save(fig, path)

@@ -52,6 +52,7 @@ import numpy as np
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
+from ..results.rotation_search import RotationIterates
 from .base import (
     EventRecord,
     LoopCurves,
@@ -230,6 +231,7 @@ class McapRecorder:
         self._overview: tuple[str, ...] = ()
         self._overview_times: list[float] = []  #: when each line was added, on the timeline [s]
         self._motions: list[tuple[str, bool]] = []  #: (stage, tracked) of each motion written
+        self._curves: list[fm.SceneEntity] = []  #: the joint plane's lines: the maps' contours, then the loops
         self._channels: dict[str, int] = {}
         if metadata is not None:
             run = {k: str(v) for k, v in metadata.items()} | {"start_ns": str(self.start_ns)}
@@ -387,7 +389,7 @@ class McapRecorder:
                 pose=fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=_yaw(0.0)),
                 thickness=thickness,
                 scale_invariant=True,
-                points=[fm.Point3(x=float(x), y=float(y), z=0.0) for x, y in line],
+                points=[fm.Point3(x=float(p[0]), y=float(p[1]), z=float(p[2]) if len(p) > 2 else 0.0) for p in line],
                 color=fm.Color(r=color[0], g=color[1], b=color[2], a=1.0),
             )
             for line in lines
@@ -407,13 +409,11 @@ class McapRecorder:
         meta = {"parameters": ",".join(item.parameter_names), "step": repr(item.step), "t0": repr(t0)}
         it = item.iterates
         for k in range(len(it.zeta)):
-            msg = SearchIterate(
-                iteration=k,
-                params=it.params[k].tolist(),
-                zeta=it.zeta[k],
-                abs_zeta=abs(it.zeta[k]),
-                evaluations=it.evaluations[k],
-            )
+            msg = SearchIterate(iteration=k, params=it.params[k].tolist(), evaluations=it.evaluations[k])
+            if isinstance(it, RotationIterates):  # the residual |log R*ᵀR_net| and the net rotation's vector [rad]
+                msg.residual, msg.rotation[:] = it.zeta[k], it.rotation[k].tolist()
+            else:
+                msg.zeta, msg.abs_zeta = it.zeta[k], abs(it.zeta[k])
             self._log(topic, "pipeline.SearchIterate", msg.SerializeToString(), t0 + k * item.step, metadata=meta)
 
     @record.register

@@ -9,7 +9,8 @@ path and its error, and every end effector's position (``end_effectors``: x, y, 
 planar base (``theta0_change``), the rotation vector [rad] of a spatial one (``rotation_x`` … and its
 ``angle``).
 ``pipeline.SearchIterate``: one iterate of a loop search (the family's parameters in the order
-its channel's ``parameters`` metadata names them, ζ, |ζ|, evaluations so far).
+its channel's ``parameters`` metadata names them, evaluations so far, and ζ, |ζ| of a planar search
+or the residual |log R*ᵀR_net| [rad] and the net rotation's vector [rad] of a spatial one).
 The schema written to MCAP is the FileDescriptorSet of this file, so any protobuf reader
 (Foxglove, Rerun, ``mcap-protobuf-support``) decodes the messages.
 """
@@ -71,6 +72,8 @@ _MESSAGES = {
         ("zeta", _F.TYPE_DOUBLE, False),
         ("abs_zeta", _F.TYPE_DOUBLE, False),
         ("evaluations", _F.TYPE_INT64, False),
+        ("residual", _F.TYPE_DOUBLE, False),
+        ("rotation", _F.TYPE_DOUBLE, True),
     ],
 }
 

@@ -11,14 +11,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..loops.family import PlaneLoop
 from ..results import StageResults
 from ..results.robustness import RobustnessResult
+from ..results.rotation_search import RotationSearchStage
 from ..results.search import SearchStage
-from ..results.simulation import SimulationStage
+from ..results.simulation import SimulationStage, SpatialCycleResult
 from ..results.tracking import TrackingResult, TrackingStage
 
 #: how a loop parameter's name is written
@@ -73,9 +75,13 @@ def write_report(
             f"Arm: `{arm.urdf}` — joints {', '.join(arm.joints)}, total mass {arm.total_mass:.5f} kg. "
             f"Singularity margin: {arm.margin_quantity} [{arm.margin_unit}].",
         ]
-    if results.search is not None:
+    if isinstance(results.search, RotationSearchStage):
+        lines += _rotation_search(results.search)
+    elif results.search is not None:
         lines += _search(results.search, margin)
-    if results.simulation is not None:
+    if results.simulation is not None and isinstance(results.simulation.runs[0], SpatialCycleResult):
+        lines += _spatial_simulation(results.simulation)
+    elif results.simulation is not None:
         lines += _simulation(results.simulation)
     if results.tracking is not None:
         lines += _tracking(results.tracking, margin)
@@ -132,6 +138,72 @@ def _search(search: SearchStage, margin: str) -> list[str]:
             f"{_area(selection.loop)} (initial {_area(first.initial_loop)}); ζ by the surface "
             f"integral {_f(search.zeta_surface, '.2e')} rad.",
         ]
+    return lines
+
+
+def _vector(v: np.ndarray, fmt: str = ".4e") -> str:
+    return "(" + ", ".join(format(float(x), fmt) for x in v) + ")"
+
+
+def spatial_loop_words(loop: Any, joints: Sequence[str]) -> str:
+    """A spatial arm's loop in words: its family in the joints it moves, its parameters or harmonics."""
+    moved = ", ".join(joints[j] for j in (getattr(loop, "joints", None) or loop.plane))
+    return f"{loop_words(loop) if hasattr(loop, 'plane') else f'Fourier, K = {loop.harmonics}'} in {moved}"
+
+
+def _rotation_search(search: RotationSearchStage) -> list[str]:
+    """The spatial search: the initial and found loops' net rotations, the equations, the outcome."""
+    first, names = search.result, search.result.joint_names
+    lines = [
+        "",
+        "## Loop search (spatial: the base's net rotation R_net)",
+        "",
+        "| quantity | this run |",
+        "|---|---|",
+        f"| target rotation R* [rad] | {_vector(first.target, '.4g')} |",
+        f"| R_net of the initial loop ({spatial_loop_words(first.initial_loop, names)}) [rad] | "
+        f"{_vector(first.initial_rotation)} |",
+        f"| equations, free parameters | {first.equations}, {first.parameters} |",
+    ]
+    state = "" if first.success else " (did not converge: its last iterate)"
+    lines.append(
+        rf"| first root, {first.method}{state} | \|log R*ᵀR_net\| = {first.residual:.1e} rad after {first.nit} "
+        f"steps ({first.nfev} net rotations), clearance {first.check.clearance:.3f} rad |"
+    )
+    sel = search.selection
+    if search.curve is not None:
+        lines.append(f"| traced loops | {len(search.curve.points)} ({search.curve.nfev} net rotations) |")
+    if sel is not None and sel.runnable:
+        lines.append(
+            f"| selected loop ({sel.mode}) | R_net = {_vector(sel.rotation, '.2e')} rad, clearance "
+            f"{sel.clearance:.3f} rad, min σ_min {sel.check.singularity_margin:.4f} m/rad |"
+        )
+    if sel is not None:
+        lines += ["", f"Outcome: **{sel.outcome}** — {sel.summary}."]
+        if sel.runnable:
+            lines += ["", f"Selected loop: {spatial_loop_words(sel.loop, names)}: `{sel.loop.describe()}`."]
+    return lines
+
+
+def _spatial_simulation(sim: SimulationStage) -> list[str]:
+    lines = [
+        "",
+        f"## Cycle simulation, {sim.cycles} cycles (spatial)",
+        "",
+        "| loop | rotation per cycle (first) [rad] | angle per cycle [rad] | x_E closure per cycle [m] | "
+        r"max \|momentum\| [kg·m/s, kg·m²/s] | max CoM drift [m] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in sim.runs:
+        traj = r.trajectory
+        lines.append(
+            f"| {r.name} | {_vector(r.rotation_per_cycle[0], '.3e')} | {r.rotation_drift_per_cycle:.4e} | "
+            f"{r.ee_drift_per_cycle:.3e} | {traj.max_momentum:.1e} | {traj.max_com_drift:.1e} |"
+        )
+    lines += [
+        "",
+        "The momentum is recomputed from the rates of the integrated attitude and position, not from 𝒜θ̇.",
+    ]
     return lines
 
 

@@ -123,14 +123,26 @@ def inside_runs(strip: np.ndarray, size: float) -> list[np.ndarray]:
     return runs
 
 
-def _eye_above(points: np.ndarray) -> tuple[Point, Point]:
+def _eye_above(points: np.ndarray) -> tuple[Point, Point, Point]:
     """An eye on the +z axis over the motion's extent (points (..., 3) [m]: the base and the end effectors
-    over time), far enough up for all of it to fill the view, and the point below it that it looks at."""
+    over time), far enough up for all of it to fill the view, the point below it that it looks at, and the
+    view's up (+y)."""
     xy = points.reshape(-1, 3)[:, :2]
     low, high = xy.min(axis=0), xy.max(axis=0)
     center = (low + high) / 2
     reach = float(np.max(high - low)) + 1.0  # m, with a margin for the bodies' own size (a base plate)
-    return (float(center[0]), float(center[1]), 1.8 * reach), (float(center[0]), float(center[1]), 0.0)
+    return (float(center[0]), float(center[1]), 1.8 * reach), (float(center[0]), float(center[1]), 0.0), (0, 1, 0)
+
+
+def _eye_oblique(points: np.ndarray) -> tuple[Point, Point, Point]:
+    """An eye above and to the side of a motion in space (points (..., 3) [m]), looking at its centre, far
+    enough off for all of it to fill the view, +z up."""
+    xyz = points.reshape(-1, 3)
+    low, high = xyz.min(axis=0), xyz.max(axis=0)
+    center = (low + high) / 2
+    reach = float(np.max(high - low)) + 1.0
+    eye = center + reach * np.array([1.2, -1.2, 0.9])
+    return tuple(float(x) for x in eye), tuple(float(x) for x in center), (0, 0, 1)  # type: ignore[return-value]
 
 
 class RerunRecorder:
@@ -158,8 +170,9 @@ class RerunRecorder:
         #: per stage, the plots beyond angles, end effector and momentum that its data fill (no empty views)
         self.extra_plots: dict[str, list[tuple[str, str]]] = {}
         self.pixels: _Pixels | None = None
+        self.joint_space = False  #: the loops are drawn in three joints (a 3-D view in place of the map's)
         #: per stage, where its 3D view's eye is and what it looks at: above the plane, the motion in view
-        self.eyes: dict[str, tuple[Point, Point]] = {}
+        self.eyes: dict[str, tuple[Point, Point, Point]] = {}
         self.spans: dict[str, tuple[float, float]] = {}  #: per stage, its motion's start and end on the timeline [s]
         #: (stage, plot) → the lowest and highest values of its series, and how many series it has
         self.extents: dict[tuple[str, str], tuple[float, float, int]] = {}
@@ -208,8 +221,9 @@ class RerunRecorder:
 
         def arm(s: str) -> Any:
             eye = self.eyes.get(s)
-            controls = None if eye is None else rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=(0, 1, 0))
-            return rrb.Spatial3DView(origin=f"/{s}", name=f"{s}: the arm from above", eye_controls=controls)
+            controls = None if eye is None else rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=eye[2])
+            seen = "from above" if eye is None or eye[2] == (0, 1, 0) else "in space"
+            return rrb.Spatial3DView(origin=f"/{s}", name=f"{s}: the arm {seen}", eye_controls=controls)
 
         tabs: list[Any] = [
             rrb.Horizontal(
@@ -219,7 +233,9 @@ class RerunRecorder:
                 name="overview",
             ),
             rrb.Horizontal(
-                rrb.Spatial2DView(origin="/maps", name="Fig. 2: F on the joint plane (θ_q up)"),
+                rrb.Spatial3DView(origin="/joint_space", name="the loops in joint space [rad]")
+                if self.joint_space
+                else rrb.Spatial2DView(origin="/maps", name="Fig. 2: F on the joint plane (θ_q up)"),
                 rrb.Vertical(
                     rrb.TextDocumentView(origin="/maps/legend", name="map legend"),
                     rrb.TimeSeriesView(origin="/loop_search", name="log10 |ζ| per iteration"),
@@ -350,6 +366,9 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: LoopCurves, t0: float) -> None:
+        if any(pts.shape[1] == 3 for pts in item.loops.values()):
+            self._loops_in_space(item)
+            return
         pixels = self.pixels
 
         def place(pts: np.ndarray) -> list[np.ndarray]:
@@ -379,6 +398,21 @@ class RerunRecorder:
                 static=True,
             )
 
+    def _loops_in_space(self, item: LoopCurves) -> None:
+        """Loops in three joints as 3-D curves (x, y, z = the joints' values [rad]): the key loops thick and
+        labelled, the traced ones thin and grey."""
+        self.joint_space = True
+        if item.traced:
+            strips = [pts for pts, _ in item.traced]
+            self.rec.log(
+                "joint_space/traced", rr.LineStrips3D(strips, radii=0.003, colors=[190, 190, 200]), static=True
+            )
+        for name, pts in item.loops.items():
+            color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
+            strip = rr.LineStrips3D([pts], radii=0.008, colors=[color], labels=[label], show_labels=True)
+            self.rec.log(f"joint_space/loops/{name}", strip, static=True)
+        self.rec.send_blueprint(self._blueprint(self.stages))
+
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
         self._event(t0 + item.at, item.text, item.level)
@@ -398,8 +432,8 @@ class RerunRecorder:
     def _(self, item: SearchRecord, t0: float) -> None:
         z = np.abs(np.asarray(item.iterates.zeta))
         path = f"loop_search/{item.method}/log10_abs_zeta"
-        color = TAB10[0] if item.method == "newton" else TAB10[1]
-        self.rec.log(path, rr.SeriesLines(names=f"log10 |ζ| ({item.method})", colors=color), static=True)
+        color = TAB10[0] if item.method in ("newton", "gauss-newton") else TAB10[1]
+        self.rec.log(path, rr.SeriesLines(names=f"log10 {item.quantity} ({item.method})", colors=color), static=True)
         self.rec.send_columns(
             path,
             indexes=[
@@ -414,7 +448,8 @@ class RerunRecorder:
         traj = item.trajectory
         entity = item.name.replace("/", "_")
         self.stages.append(entity)
-        self.eyes[entity] = _eye_above(np.concatenate([traj.base_position[:, None], traj.end_effectors], axis=1))
+        extent = np.concatenate([traj.base_position[:, None], traj.end_effectors], axis=1)
+        self.eyes[entity] = _eye_above(extent) if traj.base_angle is not None else _eye_oblique(extent)
         self.spans[entity] = (t0, t0 + float(traj.t[-1]))
         self._arm(entity, traj, t0)
         self._series(entity, item, t0)

@@ -14,13 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from ..loops.family import PlaneLoop
 from ..model.arm import Arm
 from ..model.singularity import margin_label, margin_unit
-from ..serialize import Entry
+from ..serialize import OMIT, Entry
 from .maps import CurvatureMap
 from .robustness import RobustnessResult
-from .search import SearchStage
 from .simulation import SimulationStage
 from .tracking import TrackingStage
 
@@ -36,11 +34,29 @@ class ArmSummary:
     total_mass: float  #: kg
     margin_quantity: str  #: what the singularity margin is ("det J_G", "σ_min(J_G)")
     margin_unit: str
+    model: str = "planar"  #: "planar" or "spatial"
+    inertias: tuple[list[list[float]], ...] = ()  #: a spatial arm's bodies' inertia tensors about their CoMs [kg·m²]
+    locked: tuple[tuple[str, float], ...] = ()  #: the locked joints and their values [rad, m]
 
     @classmethod
     def of(cls, arm: Arm) -> ArmSummary:
-        bodies = tuple((b.name, b.mass, b.izz) for b in getattr(arm, "bodies", ()))
         rows = arm.jacobian_rows
+        if arm.kind == "spatial":
+            bodies = tuple((b.name, b.mass, float(b.inertia[2, 2])) for b in getattr(arm, "bodies", ()))
+            task = getattr(arm, "task", "position")
+            return cls(
+                str(arm.urdf_path),
+                arm.end_effectors,
+                arm.joint_names,
+                bodies,
+                arm.total_mass,
+                f"σ_min(J_G {task} rows)",
+                "m/rad" if task == "position" else "m/rad and rad/rad",
+                "spatial",
+                tuple(b.inertia.tolist() for b in getattr(arm, "bodies", ())),
+                tuple(arm.description.locked.items()),
+            )
+        bodies = tuple((b.name, b.mass, b.izz) for b in getattr(arm, "bodies", ()))
         return cls(
             str(arm.urdf_path),
             arm.end_effectors,
@@ -51,11 +67,18 @@ class ArmSummary:
             margin_unit(arm.n, rows),
         )
 
+    def _bodies(self) -> list[dict[str, Any]]:
+        if self.model == "planar":
+            return [{"name": n, "mass": m, "izz": i} for n, m, i in self.bodies]
+        return [{"name": n, "mass": m, "inertia": t} for (n, m, _), t in zip(self.bodies, self.inertias)]
+
     JSON: ClassVar[tuple[Entry, ...]] = (
+        ("model", lambda a: OMIT if a.model == "planar" else a.model),
         "urdf",
         ("end_effector", lambda a: a.end_effectors[0] if len(a.end_effectors) == 1 else list(a.end_effectors)),
         ("joints", lambda a: list(a.joints)),
-        ("bodies", lambda a: [{"name": n, "mass": m, "izz": i} for n, m, i in a.bodies]),
+        ("locked_joints", lambda a: dict(a.locked) if a.locked else OMIT),
+        ("bodies", lambda a: a._bodies()),
         "total_mass",
         ("singularity_margin", lambda a: {"quantity": a.margin_quantity, "unit": a.margin_unit}),
     )
@@ -66,9 +89,9 @@ class StageResults:
     """Every stage's result as it stands (None before the stage has run), without the arm's model."""
 
     spec: Any  #: the run's :class:`~pipeline.run.spec.Spec` (validated, plain data)
-    initial_loop: PlaneLoop
+    initial_loop: Any  #: a :class:`~pipeline.loops.family.PlaneLoop`, or a spatial arm's loop in any joints
     maps: CurvatureMap | None = None
-    search: SearchStage | None = None
+    search: Any = None  #: :class:`~pipeline.results.search.SearchStage` or a spatial arm's ``RotationSearchStage``
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
     robustness: RobustnessResult | None = None

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -64,7 +64,7 @@ class SimulationStage:
 
     section: ClassVar[str] = "simulation"  #: its key in results.json
 
-    runs: list[CycleSimulationResult]
+    runs: list[Any]  #: :class:`CycleSimulationResult` (planar) or :class:`SpatialCycleResult` (spatial)
     cycles: int
     period: float
     engine: str = "kinematic"  #: "kinematic" or "mujoco"
@@ -74,4 +74,41 @@ class SimulationStage:
         "period",
         "engine",
         (SPREAD, lambda st: {r.name: r for r in st.runs}),
+    )
+
+
+@dataclass
+class SpatialCycleResult:
+    """Cycles of one loop of a spatial arm: the base's rotation over each cycle, the tool's drift, the checks."""
+
+    name: str  #: which loop ("initial", "converged", ...)
+    loop: Any
+    cycles: int
+    period: float  #: s per cycle
+    trajectory: Trajectory
+    rotation_per_cycle: np.ndarray  #: (cycles, 3) rad: log(R(kT)ᵀ R((k+1)T)), base coordinates at the cycle's start
+    angle_per_cycle: np.ndarray  #: (cycles,) rad, each cycle's rotation angle (atan2)
+    ee_closure_per_cycle: np.ndarray  #: (cycles,) m, ‖x_E((k+1)T) − x_E(kT)‖ (3-D)
+    nfev: int  #: connection evaluations
+    integrator: str
+
+    @property
+    def rotation_drift_per_cycle(self) -> float:
+        """Mean rotation angle per cycle, rad."""
+        return float(np.mean(self.angle_per_cycle))
+
+    @property
+    def ee_drift_per_cycle(self) -> float:
+        """Mean end-effector closure error per cycle, m."""
+        return float(np.mean(self.ee_closure_per_cycle))
+
+    JSON: ClassVar[tuple[Entry, ...]] = (
+        "rotation_drift_per_cycle",
+        "ee_drift_per_cycle",
+        ("max_momentum", lambda r: r.trajectory.max_momentum),
+        ("max_com_drift", lambda r: r.trajectory.max_com_drift),
+        "rotation_per_cycle",
+        "angle_per_cycle",
+        "ee_closure_per_cycle",
+        "integrator",
     )

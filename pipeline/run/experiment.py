@@ -15,17 +15,19 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SpecError
-from ..loops.family import PlaneLoop
+from ..model.arm import Arm
+from ..model.load import load_arm
 from ..model.planar import PlanarArm
 from ..model.plant import perturb_urdf
 from ..records.results_json import results_dict
 from ..results import ArmSummary, StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
-from ..results.search import SearchStage
 from ..results.simulation import SimulationStage
 from ..results.tracking import TrackingStage
-from .spec import Spec, check_against_arm
+from ..stages.rotation_search import problem
+from .spatial_stages import LATER, stage_rotation_search, stage_spatial_simulation
+from .spec import Spec, check_against_arm, check_model
 from .stage_runs import StageRun, stage_maps, stage_robustness, stage_search, stage_simulation, stage_tracking
 
 
@@ -34,10 +36,10 @@ class ExperimentResult:
     """Everything the stages produced; fields are filled as stages complete."""
 
     spec: Spec
-    arm: PlanarArm
-    initial_loop: PlaneLoop
+    arm: Any  #: the model's :class:`~pipeline.model.planar.PlanarArm` or :class:`~pipeline.model.spatial.SpatialArm`
+    initial_loop: Any
     maps: CurvatureMap | None = None
-    search: SearchStage | None = None
+    search: Any = None  #: :class:`~pipeline.results.search.SearchStage` or the spatial ``RotationSearchStage``
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
     robustness: RobustnessResult | None = None
@@ -69,14 +71,30 @@ class ExperimentResult:
         return [r for r in (self.maps, self.search, self.simulation, self.tracking, self.robustness) if r is not None]
 
 
-def build(spec: Spec, arm: PlanarArm | None = None) -> ExperimentResult:
-    """Load the arm (and the plant, if the spec has one) and check the spec against them (no stage
-    has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy.
+def build(spec: Spec, arm: Arm | None = None) -> ExperimentResult:
+    """Load the arm in the spec's model (and the plant, if the spec has one) and check the spec against them
+    (no stage has run yet). A perturbed plant's URDF is written to a temporary folder; the runner keeps a copy.
 
-    ``arm``: the spec's arm, already loaded from ``spec.urdf`` with ``spec.robot.end_effector`` (a
-    sweep's tasks share one)."""
-    arm = arm if arm is not None else PlanarArm(spec.urdf, spec.robot.end_effectors)
+    ``arm``: the spec's arm, already loaded from ``spec.urdf`` with ``spec.robot`` (a sweep's tasks share one)."""
+    robot = spec.robot
+    if arm is None:
+        arm = load_arm(spec.urdf, robot.end_effectors, model=robot.model, locked=robot.locked, task=robot.task)
     check_against_arm(spec, arm.joint_names, arm.joint_limits.tolist())
+    check_model(spec, arm.kind)
+    initial = spec.initial_loop()
+    if arm.kind == "spatial":
+        try:  # the loop's equations and free parameters: known before any stage
+            problem(arm, initial, spec.search, target=spec.search.target_rotation)  # type: ignore[arg-type]
+        except ValueError as exc:
+            raise SpecError(f"{spec.path}: {exc}") from None
+        return ExperimentResult(spec, arm, initial)
+    assert isinstance(arm, PlanarArm)
+    return ExperimentResult(spec, arm, initial, plant=_plant(spec, arm))
+
+
+def _plant(spec: Spec, arm: PlanarArm) -> PlanarArm | None:
+    """The arm as it really is (``[plant]``): another URDF, the model's perturbed, or the model's own under
+    full dynamics; None without a ``[plant]``."""
     plant = None
     if spec.plant_urdf is not None:
         plant = PlanarArm(spec.plant_urdf, spec.robot.end_effectors)
@@ -91,10 +109,10 @@ def build(spec: Spec, arm: PlanarArm | None = None) -> ExperimentResult:
         plant = arm  # the model's own arm, under full dynamics
     if plant is not None and plant.joint_names != arm.joint_names:
         raise SpecError(f"the plant's joints {plant.joint_names} are not the model's {arm.joint_names}")
-    return ExperimentResult(spec, arm, spec.initial_loop(), plant=plant)
+    return plant
 
 
-def _selected(res: ExperimentResult) -> PlaneLoop:
+def _selected(res: ExperimentResult) -> Any:
     """The loop the stages after the search run (the search has run: the stages are in order)."""
     assert res.search is not None
     return res.search.loop
@@ -111,18 +129,40 @@ class Stage:
     call: Callable[[ExperimentResult], StageRun]
 
 
+def _planar(short: str, call: Callable[[ExperimentResult], StageRun]) -> Callable[[ExperimentResult], StageRun]:
+    """A stage of the planar model: on a spatial arm its line says why it does not run (skipped, not failed)."""
+    return lambda r: call(r) if r.arm.kind == "planar" else StageRun(None, LATER[short])
+
+
+def _search(r: ExperimentResult) -> StageRun:
+    if r.arm.kind == "planar":
+        return stage_search(r.spec, r.arm, r.initial_loop)
+    return stage_rotation_search(r.spec, r.arm, r.initial_loop)
+
+
+def _simulation(r: ExperimentResult) -> StageRun:
+    if r.arm.kind == "planar":
+        return stage_simulation(r.spec, r.arm, r.initial_loop, _selected(r))
+    return stage_spatial_simulation(r.spec, r.arm, r.initial_loop, _selected(r))
+
+
 #: every stage, in order, each called on the inputs it needs and nothing else
 STAGES: tuple[Stage, ...] = (
-    Stage("maps", "maps", "maps", lambda r: stage_maps(r.spec, r.arm)),
-    Stage("search", "loop search", "search", lambda r: stage_search(r.spec, r.arm, r.initial_loop)),
+    Stage("maps", "maps", "maps", _planar("maps", lambda r: stage_maps(r.spec, r.arm))),
+    Stage("search", "loop search", "search", _search),
+    Stage("simulation", "cycle simulation", "simulation", _simulation),
     Stage(
-        "simulation",
-        "cycle simulation",
-        "simulation",
-        lambda r: stage_simulation(r.spec, r.arm, r.initial_loop, _selected(r)),
+        "tracking",
+        "workspace tracking",
+        "tracking",
+        _planar("tracking", lambda r: stage_tracking(r.spec, r.arm, _selected(r))),
     ),
-    Stage("tracking", "workspace tracking", "tracking", lambda r: stage_tracking(r.spec, r.arm, _selected(r))),
-    Stage("robustness", "robustness", "robustness", lambda r: stage_robustness(r.spec, r.arm, r.plant, _selected(r))),
+    Stage(
+        "robustness",
+        "robustness",
+        "robustness",
+        _planar("robustness", lambda r: stage_robustness(r.spec, r.arm, r.plant, _selected(r))),
+    ),
 )
 
 

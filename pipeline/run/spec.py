@@ -15,15 +15,17 @@ import dataclasses
 import functools
 import math
 import tomllib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import SpecError
 from ..loops import FAMILIES
-from ..loops.family import PlaneLoop
-from ..model.urdf import describe_urdf
+from ..loops.joint_fourier import JointFourierFamily
+from ..model.urdf import MODELS, TASKS, ArmDescription, describe_urdf
 from ..registry import LAWS
 from ..schema import (
     ANGLE_BOUND,
@@ -71,10 +73,34 @@ class RobotTable:
         "(2k × n) and the singularity margin is that of the stack",
     )
 
+    model: str = key(
+        "auto",
+        choices=MODELS,
+        doc="planar (every joint about ±z, every origin in the plane), spatial (any arm: the base's attitude in "
+        "SO(3)), or auto: planar where the arm is planar, else spatial",
+    )
+    locked_joints: Mapping[str, float] | None = key(
+        None,
+        ge=-ANGLE_BOUND,
+        le=ANGLE_BOUND,
+        doc="joints frozen at a value, {name = value} [rad, m for a slide] (a gripper's fingers)",
+    )
+    task: str = key(
+        "position",
+        choices=TASKS,
+        doc="spatial model: the rows of J_G whose σ_min is the singularity margin (each end effector's "
+        "velocity, or its whole pose)",
+    )
+
     @property
     def end_effectors(self) -> tuple[str, ...]:
         """Every end effector's frame name, in order."""
         return (self.end_effector,) if isinstance(self.end_effector, str) else self.end_effector
+
+    @property
+    def locked(self) -> dict[str, float]:
+        """The locked joints and their values (empty where none)."""
+        return dict(self.locked_joints or {})
 
 
 @dataclass(frozen=True)
@@ -85,7 +111,11 @@ class StartTable:
         REQUIRED, ge=-ANGLE_BOUND, le=ANGLE_BOUND, doc="joint angles [rad], one per revolute joint"
     )
     base: tuple[float, ...] = key(
-        (0.0, 0.0, 0.0), length=3, ge=-POSITION_BOUND, le=POSITION_BOUND, doc="x0 [m], y0 [m], θ0 [rad] of the base"
+        (0.0, 0.0, 0.0),
+        ge=-POSITION_BOUND,
+        le=POSITION_BOUND,
+        doc="the base's pose: x0 [m], y0 [m], θ0 [rad] in the plane; or, for a spatial arm, x, y, z [m] and a "
+        "rotation vector [rad] (six values)",
     )
     momentum: float = key(
         0.0,
@@ -103,6 +133,13 @@ class LoopTable:
     family: str = key("ellipse", choices=FAMILIES, doc="the loop family (its keys follow)")
     plane: tuple[int | str, ...] = key(
         (1, 2), length=2, ge=1, le=1000, doc="the two joints the loop moves: 1-based indices or joint names"
+    )
+    joints: tuple[int | str, ...] | None = key(
+        None,
+        ge=1,
+        le=1000,
+        doc="the joints the loop moves, two or more (1-based indices or names; in place of plane): a Fourier "
+        "loop in three or more joints needs the spatial model",
     )
 
 
@@ -193,30 +230,56 @@ class Spec:
         return self.start.base
 
     @functools.cached_property
+    def description(self) -> ArmDescription:
+        """The URDF as ``robot.model`` and ``robot.locked_joints`` read it (validated; no Pinocchio)."""
+        return describe_urdf(self.urdf, model=self.robot.model, locked=self.robot.locked)
+
+    @functools.cached_property
+    def loop_joints(self) -> tuple[int, ...]:
+        """0-based indices of the joints the loop moves (``loop.joints``, else ``loop.plane``; names looked up
+        in the arm's depth-first order of its moving joints)."""
+        given = self.loop.joints if self.loop.joints is not None else self.loop.plane
+        key = "loop.joints" if self.loop.joints is not None else "loop.plane"
+        if all(isinstance(j, int) for j in given) and not self.robot.locked:
+            out = [int(j) - 1 for j in given]
+        else:
+            names = [j.name for j in self.description.arm_joints]
+            out = []
+            for joint in given:
+                if isinstance(joint, int):
+                    out.append(joint - 1)
+                elif joint in names:
+                    out.append(names.index(joint))
+                elif joint in self.robot.locked:
+                    raise SpecError(
+                        f"{self.path}: {key} names joint '{joint}', which robot.locked_joints locks: a loop moves "
+                        "joints that move (unlock it, or name another)"
+                    )
+                else:
+                    raise SpecError(
+                        f"{self.path}: {key} names joint '{joint}', which {self.urdf.name} does not have "
+                        f"(its joints: {', '.join(names)})"
+                    )
+        if len(set(out)) != len(out):
+            raise SpecError(f"{self.path}: {key} must name different joints (got {list(given)})")
+        return tuple(out)
+
+    @property
     def plane(self) -> tuple[int, int]:
-        """0-based joint indices of the loop plane (joint names looked up in the URDF's depth-first order)."""
-        if all(isinstance(j, int) for j in self.loop.plane):
-            return (int(self.loop.plane[0]) - 1, int(self.loop.plane[1]) - 1)
+        """0-based joint indices of a two-joint loop's plane."""
+        joints = self.loop_joints
+        if len(joints) != 2:
+            raise SpecError(f"{self.path}: the loop moves {len(joints)} joints; a joint plane is two of them")
+        return (joints[0], joints[1])
 
-        names = [j.name for j in describe_urdf(self.urdf).revolute_joints]
-        out = []
-        for joint in self.loop.plane:
-            if isinstance(joint, int):
-                out.append(joint - 1)
-            elif joint in names:
-                out.append(names.index(joint))
-            else:
-                raise SpecError(
-                    f"{self.path}: loop.plane names joint '{joint}', which {self.urdf.name} does not have "
-                    f"(its joints: {', '.join(names)})"
-                )
-        if out[0] == out[1]:
-            raise SpecError(f"{self.path}: loop.plane must name two different joints (got {list(self.loop.plane)})")
-        return (out[0], out[1])
-
-    def initial_loop(self) -> PlaneLoop:
-        family, p = FAMILIES[self.loop.family].from_table(self.family_table, self.theta, self.plane)
-        return family.loop(p)
+    def initial_loop(self) -> Any:
+        """The spec's loop: a plane loop of its family (two joints), or a Fourier loop in three or more."""
+        if len(self.loop_joints) == 2:
+            family, p = FAMILIES[self.loop.family].from_table(self.family_table, self.theta, self.plane)
+            return family.loop(p)
+        table = self.family_table
+        family = JointFourierFamily(self.theta, self.loop_joints, table.harmonics)
+        return family.loop(np.concatenate([np.ravel(table.cos), np.ravel(table.sin)]))
 
     def replace(self, values: dict[str, Any]) -> Spec:
         """The spec with keys replaced, ``{"start.theta": [1.8, -0.2], "simulation.cycles": 5}``,
@@ -318,6 +381,8 @@ def _parse_tables(data: dict, path: Path, sections: Iterable[str]) -> dict[str, 
                 raise SpecError(f"loop.family must be one of {', '.join(FAMILIES)} (got {family_name!r})")
             own = table_keys(family.Table)
             tables["loop"] = parse_table(LoopTable, raw_loop, "loop", ignore=own)
+            if "plane" in raw_loop and "joints" in raw_loop:
+                raise SpecError("loop takes plane (two joints) or joints (two or more), not both")
             family_table = parse_table(family.Table, {k: v for k, v in raw_loop.items() if k in own}, "loop")
             check = getattr(family_table, "axes", None)  # the ellipse's axes at a given area (a spec error if
             if callable(check):  # they cannot)
@@ -363,12 +428,26 @@ def _assemble(data: dict, path: Path, tables: dict[str, Any]) -> Spec:
 
 def _check_plane(tables: dict[str, Any]) -> None:
     loop = tables["loop"]
-    if loop.plane[0] == loop.plane[1]:
-        raise SpecError(f"loop.plane must name two different joints, 1-based (got {list(loop.plane)})")
+    joints, name = (loop.joints, "loop.joints") if loop.joints is not None else (loop.plane, "loop.plane")
+    if len(joints) < 2 or len(set(joints)) != len(joints):
+        raise SpecError(f"{name} must name two or more different joints, 1-based or by name (got {list(joints)})")
+    if len(joints) > 2 and loop.family != "fourier":
+        raise SpecError(
+            f'{name} names {len(joints)} joints: a loop in three or more joints is of family = "fourier" '
+            f"(the {loop.family} family is a loop in a joint plane)"
+        )
+    rows = getattr(tables["family_table"], "cos", None)
+    if rows is not None and len(rows) != len(joints):
+        raise SpecError(f"loop.cos and loop.sin need one row per loop joint ({len(joints)}), got {len(rows)}")
     theta = tables["start"].theta
-    numbers = [j for j in loop.plane if isinstance(j, int)]
+    numbers = [j for j in joints if isinstance(j, int)]
     if numbers and max(numbers) > len(theta):
-        raise SpecError(f"loop.plane joint {max(numbers)} is beyond start.theta's {len(theta)} joints")
+        raise SpecError(f"{name} joint {max(numbers)} is beyond start.theta's {len(theta)} joints")
+    if len(tables["start"].base) not in (3, 6):
+        raise SpecError(
+            f"start.base takes 3 values (x0 [m], y0 [m], θ0 [rad]) or, for a spatial arm, 6 (x, y, z [m] and a "
+            f"rotation vector [rad]); got {len(tables['start'].base)}"
+        )
     lo, hi = tables["search"].aspect
     if not lo < hi:
         raise SpecError(f"search.aspect must be [low, high] with low < high (got [{lo:g}, {hi:g}])")
@@ -500,24 +579,50 @@ def check_against_arm(spec: Spec, joint_names: Sequence[str], joint_limits: Sequ
 
 def check_urdfs(spec: Spec) -> tuple[str, ...]:
     """The checks of the spec's URDFs that need no Pinocchio, for a command to make before it starts
-    anything: each one as a planar arm (:func:`pipeline.model.urdf.describe_urdf`), and the spec
-    against the arm's joints (:func:`check_against_arm`). Loading the arm repeats them. Returns the
-    URDFs' warnings (what they give that planar motion ignores)."""
+    anything: each one in the spec's model (:func:`pipeline.model.urdf.describe_urdf`), the spec against
+    the arm's joints (:func:`check_against_arm`) and against its model (:func:`check_model`). Loading the
+    arm repeats them. Returns the URDFs' warnings (what they give that the model loads as it is)."""
 
-    description = describe_urdf(spec.urdf)
+    description = spec.description
     for name in spec.robot.end_effectors:
         if name in description.base_fixed:
             raise SpecError(
                 f"robot.end_effector '{name}' is fixed to the base '{description.base_link}' of "
                 f"{spec.urdf.name}: no joint moves it; name a link the arm carries"
             )
-    joints = description.revolute_joints
+    joints = description.arm_joints
     check_against_arm(spec, [j.name for j in joints], [j.bounds for j in joints])
-    spec.plane  # noqa: B018 (joint names in loop.plane are looked up here, before any work)
+    spec.loop_joints  # noqa: B018 (joint names in the loop are looked up here, before any work)
+    check_model(spec, description.model)
     warnings = description.warnings
     if spec.plant_urdf is not None:
         warnings += describe_urdf(spec.plant_urdf).warnings
     return warnings
+
+
+def check_model(spec: Spec, model: str) -> None:
+    """The keys that belong to one model: a spatial arm's loops in any joints, its target rotation, its 3-D
+    base pose; a planar arm's target turn, its angular momentum, the planar search's methods."""
+    s, where = spec.search, f"{spec.path}: "
+    if model == "planar":
+        if len(spec.loop_joints) > 2:
+            raise SpecError(
+                f"{where}the loop moves {len(spec.loop_joints)} joints: a planar arm's loops lie in a joint plane "
+                '(two joints); robot.model = "spatial" takes loops in three or more'
+            )
+        if any(s.target_rotation) or len(spec.start.base) != 3:
+            key = "search.target_rotation" if any(s.target_rotation) else "start.base with six values"
+            raise SpecError(f'{where}{key} is for a spatial arm (robot.model = "spatial"); this arm is planar')
+        return
+    refused = {
+        "search.target_zeta": (s.target_zeta != 0, "the spatial search's target is search.target_rotation"),
+        "start.momentum": (spec.start.momentum != 0, "a spatial arm runs at zero momentum in this release"),
+        "search.method": (s.method != "newton", 'the spatial search is Gauss–Newton (search.method = "newton")'),
+        "search.select": (s.select == "optimal", "the optimal loop is the planar search's (nearest, safest, first)"),
+    }
+    for key_name, (bad, why) in refused.items():
+        if bad:
+            raise SpecError(f"{where}{key_name} is not for a spatial arm: {why}")
 
 
 def describe_keys() -> str:

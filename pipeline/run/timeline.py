@@ -24,8 +24,9 @@ from ..records.base import (
 )
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
+from ..results.rotation_search import RotationSearchStage
 from ..results.search import SearchStage
-from ..results.simulation import SimulationStage
+from ..results.simulation import SimulationStage, SpatialCycleResult
 from ..results.tracking import TrackingStage
 
 GAP = 1.0  #: seconds between items on the recorded timeline
@@ -83,14 +84,48 @@ def _(result: SearchStage) -> list[Record]:
 
 
 @records_of.register
+def _(result: RotationSearchStage) -> list[Record]:
+    first = result.result
+    items: list[Record] = [
+        SearchRecord(first.method, first.iterates, first.parameter_names, ITERATE_STEP, "|log R*ᵀR_net|")
+    ]
+
+    def drawn(loop: Any) -> np.ndarray:  # the loop in the joints it moves: a plane curve, or one in 3-D
+        return loop.points(RING)[:, list(getattr(loop, "joints", None) or loop.plane)[:3]]
+
+    loops = {"initial": drawn(first.initial_loop)}
+    if result.selected is not None:
+        loops["selected"] = drawn(result.selected)
+    if first.success and first.loop != result.selected:
+        loops["first_root"] = drawn(first.loop)
+    traced = []
+    if result.curve is not None:
+        family = first.initial_loop.make_family()
+        traced = [(drawn(family.loop(p.params)), p.clearance) for p in result.curve.points[::5]]
+    events: list[Record] = [
+        EventRecord(f"loop search ({first.method}): {first.message}", "Info" if first.success else "Warning")
+    ]
+    if result.selection is not None:
+        sel = result.selection
+        rotation = ", ".join(f"{x:.2e}" for x in sel.rotation)
+        text = (
+            f"selected ({sel.mode}) {sel.loop.family} loop: net rotation ({rotation}) rad — {sel.summary}"
+            if sel.runnable
+            else f"no loop selected — {sel.summary}"
+        )
+        events.append(EventRecord(text, {"safe": "Info", "below_margin": "Warning"}.get(sel.outcome, "Error")))
+    return items + [LoopCurves(loops, tuple(traced))] + events
+
+
+@records_of.register
 def _(result: SimulationStage) -> list[Record]:
     return [
         MotionRecord(
             f"simulation/{r.name}",
             r.trajectory,
             period=r.period,
-            turn_per_cycle=r.theta0_change_per_cycle,
-            torques=r.torques,
+            turn_per_cycle=r.rotation_per_cycle if isinstance(r, SpatialCycleResult) else r.theta0_change_per_cycle,
+            torques=getattr(r, "torques", None),
         )
         for r in result.runs
     ]

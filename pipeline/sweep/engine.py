@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
-from ..model.planar import PlanarArm
+from ..model.load import load_arm
 from ..records.sinks import check_destination
 from ..run.runner import new_run_dir
 from ..run.signals import signals_end_the_run
@@ -36,6 +36,7 @@ from .batch import BatchResult, run_batch
 from .live import LiveAtlas
 from .outputs import write_sweep_records
 from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, write_table
+from .task import robot_key
 
 MANIFEST = "manifest.json"
 BATCHES_PER_WORKER = 8
@@ -98,11 +99,12 @@ def _check_tasks(spec: Spec) -> list[tuple[int, Spec]]:
     """Every task, checked against its arm (joint count, limits), each distinct URDF loaded once."""
 
     tasks = spec.tasks()
-    arms: dict[tuple[Path, tuple[str, ...]], Any] = {}
+    arms: dict[tuple[Path, tuple[Any, ...]], Any] = {}
     for index, task in tasks:
-        key = (task.urdf, task.robot.end_effectors)
+        key = (task.urdf, robot_key(task))
         if key not in arms:
-            arms[key] = PlanarArm(*key)
+            ends, model, locked, kind = key[1]
+            arms[key] = load_arm(task.urdf, ends, model=model, locked=dict(locked), task=kind)
         arm = arms[key]
         try:
             check_against_arm(task, arm.joint_names, arm.joint_limits.tolist())

@@ -23,7 +23,7 @@ import numpy as np
 import orjson
 
 from ..errors import NoLoopFound, PipelineError
-from ..model.planar import PlanarArm
+from ..model.load import load_arm
 from ..records.results_json import check_finite
 from ..run.experiment import build, run_stages
 from ..run.spec import Spec
@@ -68,18 +68,24 @@ def _numbers(value: Any) -> Any:
 
 
 @functools.lru_cache(maxsize=8)
-def _arm(urdf: Path, end_effector: tuple[str, ...], content: bytes, thread: int) -> Any:
+def _arm(urdf: Path, robot: tuple[Any, ...], content: bytes, thread: int) -> Any:
     """The arm of a URDF as it reads now (``content``: its bytes, so that an edited file is loaded
-    again), loaded once per worker thread rather than once per task (a tenth of an atlas task). One
-    per thread: a worker with several threads runs tasks side by side, and an arm's Pinocchio data is
-    scratch space."""
+    again) with ``robot`` = (end effectors, model, locked joints, task), loaded once per worker thread
+    rather than once per task (a tenth of an atlas task). One per thread: a worker with several threads
+    runs tasks side by side, and an arm's Pinocchio data is scratch space."""
+    end_effectors, model, locked, task = robot
+    return load_arm(urdf, end_effectors, model=model, locked=dict(locked), task=task)
 
-    return PlanarArm(urdf, end_effector)
+
+def robot_key(spec: Spec) -> tuple[Any, ...]:
+    """What loads the spec's arm besides its URDF: (end effectors, model, locked joints, task), hashable."""
+    r = spec.robot
+    return (r.end_effectors, r.model, tuple(sorted(r.locked.items())), r.task)
 
 
 def task_arm(spec: Spec) -> Any:
     """The spec's arm, shared by the tasks of this worker thread."""
-    return _arm(spec.urdf, spec.robot.end_effectors, spec.urdf.read_bytes(), threading.get_ident())
+    return _arm(spec.urdf, robot_key(spec), spec.urdf.read_bytes(), threading.get_ident())
 
 
 def task_row(spec: Spec, stages: Sequence[str], searched: Any = None, arm: Any = None) -> dict[str, Any]:

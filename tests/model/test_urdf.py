@@ -37,27 +37,36 @@ def test_malformed_xml(capsys, tmp_path):
         ({"joint_axis": "0 0.1 1"}, "joint 'joint1': axis"),
         ({"joint_rpy": "0.2 0 0"}, "joint 'joint1': origin rpy has roll/pitch"),
         ({"joint_rpy": "0 0.2 0"}, "joint 'joint1': origin rpy has roll/pitch"),
-        ({"break_mass": (1, 0.0)}, "link 'link1': mass must be between 1e-06 and 1e+09 kg"),
+        ({"break_mass": (1, 0.0)}, "link 'link1' moves with joint 'joint1' but has no mass"),
         ({"break_mass": (2, -3.0)}, "link 'link2': mass must be between 1e-06 and 1e+09 kg"),
         ({"break_izz": (1, 0.0)}, "link 'link1': izz must be > 0"),
     ],
 )
 def test_non_planar_or_unphysical(capsys, tmp_path, edit, needle):
+    """The planar model refuses what it cannot move in the plane, naming the joint or link."""
     path = write_urdf(PAPER, tmp_path / "arm.urdf", **edit)
-    assert needle in _urdf_error(capsys, path)
+    assert needle in _urdf_error(capsys, path, "--model", "planar")
+
+
+@pytest.mark.parametrize("edit", [{"joint_axis": "0 1 0"}, {"joint_rpy": "0.2 0 0"}])
+def test_a_non_planar_arm_is_spatial_under_auto(capsys, tmp_path, edit):
+    """``--model auto`` (the default) loads an arm that leaves the plane in the spatial model, and says so."""
+    path = write_urdf(PAPER, tmp_path / "arm.urdf", **edit)
+    assert main(["robot", str(path)]) == 0
+    assert "(spatial model)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("jtype", ["floating", "planar"])
 def test_joint_types_that_are_not_allowed(capsys, tmp_path, jtype):
     params = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["revolute", jtype]})
     err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
-    assert f"joint 'joint2': type '{jtype}' is not allowed" in err
+    assert f"joint 'joint2': type '{jtype}' is not allowed" in err and "free-floating already" in err
 
 
-def test_a_prismatic_joint_is_refused_by_name(capsys, tmp_path):
+def test_a_prismatic_joint_is_refused_by_the_planar_model(capsys, tmp_path):
     params = type(PAPER)(**{**PAPER.__dict__, "joint_types": ["revolute", "prismatic"]})
-    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"))
-    assert "joint 'joint2': a prismatic joint is not supported" in err and 'type="fixed"' in err
+    err = _urdf_error(capsys, write_urdf(params, tmp_path / "arm.urdf"), "--model", "planar")
+    assert "joint 'joint2': a prismatic joint is not supported by the planar model" in err and 'type="fixed"' in err
 
 
 def test_joint_origin_that_is_not_three_numbers(capsys, tmp_path):
@@ -73,7 +82,8 @@ def test_missing_end_effector(capsys):
 
 def test_exit_status_from_a_real_process(tmp_path):
     path = write_urdf(PAPER, tmp_path / "arm.urdf", joint_axis="1 0 0")
-    proc = subprocess.run([sys.executable, "-m", "pipeline", "robot", str(path)], capture_output=True, text=True)
+    command = [sys.executable, "-m", "pipeline", "robot", str(path), "--model", "planar"]
+    proc = subprocess.run(command, capture_output=True, text=True)
     assert proc.returncode == 2
     assert "is not along ±z" in proc.stderr and "Traceback" not in proc.stderr
 

@@ -93,15 +93,21 @@ def test_a_start_outside_the_joint_limits_is_a_spec_error(capsys, tmp_path, no_f
     [
         ('type="revolute"', 'type="prismatic"', "joint 'joint1': a prismatic joint is not supported"),
         ('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', "joint 'joint1': axis 1 0 0 is not along ±z"),
-        ('<mass value="10"/>', '<mass value="0"/>', "mass must be between 1e-06 and 1e+09 kg"),
+        ('<mass value="10"/>', '<mass value="0"/>', "moves with joint 'joint2' but has no mass"),
+        ('<mass value="10"/>', '<mass value="-1"/>', "mass must be between 1e-06 and 1e+09 kg"),
     ],
 )
 def test_a_run_on_a_bad_urdf_is_refused_before_any_process_starts(capsys, tmp_path, no_figure_worker, old, new, needle):
+    """A planar spec (``robot.model = "planar"``) on a URDF the planar model cannot take."""
     text = (ROOT / "robots" / "paper_2link.urdf").read_text()
     assert old in text
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(text.replace(old, new, 1))
-    spec = write_spec(tmp_path, SHORT.replace("{urdf}", str(urdf)))
+    spec_text = SHORT.replace("{urdf}", str(urdf)).replace(
+        'end_effector = "end_effector"\n', 'end_effector = "end_effector"\nmodel = "planar"\n'
+    )
+    assert 'model = "planar"' in spec_text
+    spec = write_spec(tmp_path, spec_text)
     refused(capsys, tmp_path, ["run", str(spec)], needle)
 
 

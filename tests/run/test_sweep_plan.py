@@ -98,7 +98,7 @@ samples = {{ count = 4, low = 0, high = 1000, seed = 9 }}
             "[sweep]\n[[sweep.vary]]\nkey = 'loop.a'\nvalues = [0.3, -1.0]",
             "spec.toml: sweep task 1 (loop.a = -1.0): loop.a must be >= 0.001",
         ),
-        ("[sweep]\n[[sweep.vary]]\nkey = 'start.base'\nvalues = [[1.0, 2.0]]", "start.base must have 3 values"),
+        ("[sweep]\n[[sweep.vary]]\nkey = 'start.base'\nvalues = [[1.0, 2.0]]", "start.base takes 3 values"),
         ("[sweep]\nspeed = 3\n[[sweep.vary]]\nkey = 'loop.a'\nvalues = [0.3]", "unknown key sweep.speed"),
     ],
 )

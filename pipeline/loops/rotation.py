@@ -1,0 +1,125 @@
+r"""The net rotation of a loop for a spatial arm: the path-ordered product of the base's turns.
+
+Along a loop θ(s), s ∈ [0, 1], the base's attitude obeys :math:`R' = R\,[\xi]_\times` with
+:math:`\xi(s) = \mathcal A(\theta(s))\,\theta'(s)` (base coordinates, :mod:`pipeline.model.spatial`).
+Rotations do not commute, so the net rotation :math:`R_{net} = R(1)` (from R(0) = 1) is an ordered
+product, not an integral. It is integrated by the fourth-order Magnus method on N equal steps
+h = 1/N with the two Gauss points :math:`s_{k,1,2} = s_k + h(\tfrac12 \mp \tfrac{\sqrt3}6)`:
+
+.. math:: R_{k+1} = R_k \exp\!\big[\tfrac h2(\xi_1 + \xi_2) + \tfrac{\sqrt3}{12}h^2\,\xi_1\times\xi_2\big]_\times ,
+
+which stays on SO(3) exactly (scipy's rotation vectors) and converges as h⁴ (a test halves h). When
+the connection keeps one axis (a planar arm in the 3-D model) the bracket vanishes and the product
+is :math:`R_z(\zeta)` with ζ by the composite Gauss rule: the planar ζ to rounding.
+
+The angle is measured by :math:`\operatorname{atan2}(|\mathrm{vee}(R - R^T)|/2, (\operatorname{tr}R - 1)/2)`,
+exact near zero where arccos is not; the rotation vector by Pinocchio's ``log3``.
+
+Gradient. For a family θ(s; p) through a fixed start (δθ(0) = δθ(1) = 0), the first variation of
+the holonomy, written :math:`\delta R_{net} = R_{net}[\eta]_\times`, is the transported flux of the
+curvature through the variation (:mod:`pipeline.model.spatial_momentum` for F):
+
+.. math:: \eta = \int_0^1 R_{net}^T R(s)\; \sum_{ij} F_{ij}(\theta(s))\,\delta\theta_i(s)\,\theta'_j(s)\;ds ,
+
+the spatial form of the planar :math:`\partial\zeta/\partial p = \oint F\,(\partial_p\theta\times\theta')\,dt`
+(with commuting rotations R(s) drops out). It is evaluated with Simpson's rule on the Magnus nodes
+s_k, where :math:`R_k` is known: fourth order like the product (tested against finite differences).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+ROTATION_NODES = 512  #: Magnus steps of a net rotation (3e-11 relative on the twin rotor's closed form)
+_GAUSS = np.array([0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6])
+_BRACKET = math.sqrt(3) / 12
+
+
+def rotation_angle(matrix: np.ndarray) -> np.ndarray:
+    """The angle [rad] of rotation matrices (..., 3, 3), by atan2 (exact near 0 and π)."""
+    m = np.asarray(matrix, float)
+    vee = np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1)
+    return np.arctan2(0.5 * np.linalg.norm(vee, axis=-1), 0.5 * (np.trace(m, axis1=-2, axis2=-1) - 1.0))
+
+
+def rotation_vector(matrix: np.ndarray) -> np.ndarray:
+    """log(R) (3,) [rad] of a rotation matrix (Pinocchio's ``log3``)."""
+    return np.asarray(pin.log3(np.asarray(matrix, float)), float).copy()
+
+
+@dataclass(frozen=True)
+class NetRotation:
+    """A loop's net rotation R_net (in the base's coordinates at the start), as a matrix, a rotation vector
+    [rad] and an angle [rad]; ``gradient`` (3, k): δR_net = R_net [gradient · δp]× (None where not asked)."""
+
+    matrix: np.ndarray
+    vector: np.ndarray
+    angle: float
+    gradient: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, matrix: np.ndarray, gradient: np.ndarray | None = None) -> NetRotation:
+        return cls(matrix, rotation_vector(matrix), float(rotation_angle(matrix)), gradient)
+
+
+def loop_joints(loop: Any) -> tuple[int, ...]:
+    """The joints (0-based) a loop or family moves: its ``joints``, or a plane loop's ``plane``."""
+    joints = getattr(loop, "joints", None)
+    return tuple(joints) if joints is not None else tuple(loop.plane)
+
+
+def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:
+    """The Magnus exponents Ω_k (N, 3) [rad] of ``loop`` on ``arm`` (module doc), one batched model call."""
+    h = 1.0 / nodes
+    s = (np.arange(nodes)[:, None] + _GAUSS[None, :]) * h  # (N, 2)
+    xi = np.einsum("...ij,...j->...i", arm.connection(loop.points(s)), loop.tangent(s))  # (N, 2, 3)
+    return 0.5 * h * (xi[:, 0] + xi[:, 1]) + _BRACKET * h * h * np.cross(xi[:, 0], xi[:, 1])
+
+
+def ordered_product(matrices: np.ndarray) -> np.ndarray:
+    """M_1 M_2 ⋯ M_N of matrices (N, 3, 3), in order (pairwise: log N batched products)."""
+    m = np.asarray(matrices, float)
+    while len(m) > 1:
+        if len(m) % 2:
+            m = np.concatenate([m[:-2], (m[-2] @ m[-1])[None]])
+        m = m[0::2] @ m[1::2]
+    return m[0]
+
+
+def prefix_products(matrices: np.ndarray) -> np.ndarray:
+    """R_0 = 1, R_k = M_1 ⋯ M_k (N + 1, 3, 3) of matrices (N, 3, 3)."""
+    out = np.empty((len(matrices) + 1, 3, 3))
+    out[0] = np.eye(3)
+    for k, m in enumerate(matrices):
+        out[k + 1] = out[k] @ m
+    return out
+
+
+def net_rotation(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> NetRotation:
+    """R_net of ``loop`` on the spatial ``arm`` by the Magnus product on ``nodes`` steps."""
+    steps = Rotation.from_rotvec(magnus_steps(arm, loop, nodes)).as_matrix()
+    return NetRotation.of(ordered_product(steps))
+
+
+def net_rotation_gradient(arm: Any, family: Any, p: np.ndarray, nodes: int = ROTATION_NODES) -> NetRotation:
+    """R_net of ``family.loop(p)`` and its gradient (3, k) in the family's parameters (module doc): the
+    product's nodes R_k and the curvature flux at them, Simpson's rule (``nodes`` even)."""
+    loop = family.loop(p)
+    rotations = prefix_products(Rotation.from_rotvec(magnus_steps(arm, loop, nodes)).as_matrix())
+    s = np.arange(nodes + 1) / nodes
+    joints = list(loop_joints(loop))
+    curvature = arm.curvature_matrix(loop.points(s))[:, joints][:, :, joints]  # (S, m, m, 3)
+    rate = loop.tangent(s)[:, joints]  # (S, m)
+    variation = np.asarray(family.parameter_derivatives(p, s))  # (k, S, m) in the loop's joints
+    flux = np.einsum("sijx,ksi,sj->ksx", curvature, variation, rate)  # (k, S, 3)
+    weights = np.full(nodes + 1, 2.0)
+    weights[1::2], weights[0], weights[-1] = 4.0, 1.0, 1.0
+    carried = np.einsum("sxy,ksy->ksx", rotations, flux) * (weights / (3 * nodes))[None, :, None]
+    net = rotations[-1]
+    return NetRotation.of(net, net.T @ carried.sum(1).T)
