@@ -407,6 +407,7 @@ class McapRecorder:
     def _(self, item: SearchRecord, t0: float) -> None:
         topic = f"/loop_search/{item.method}"
         meta = {"parameters": ",".join(item.parameter_names), "step": repr(item.step), "t0": repr(t0)}
+        meta["quantity"] = item.quantity
         it = item.iterates
         for k in range(len(it.zeta)):
             msg = SearchIterate(iteration=k, params=it.params[k].tolist(), evaluations=it.evaluations[k])

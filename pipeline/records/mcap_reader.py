@@ -28,6 +28,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from ..results.maps import CurvatureMap
+from ..results.rotation_search import RotationIterates
 from ..results.search import SearchIterates
 from ..results.trajectory import Trajectory
 from .base import EventRecord, LoopCurves, MapRecord, MotionRecord, Record, SearchRecord, SummaryRecord
@@ -120,7 +121,9 @@ def _motion(stage: str, m: _Motion) -> MotionRecord:
 
 
 def _lines(entity: Any) -> list[np.ndarray]:
-    return [np.array([[p.x, p.y] for p in line.points]) for line in entity.lines]
+    """An entity's line strips (N, 2), or (N, 3) where they leave the plane z = 0 (a loop in three joints)."""
+    strips = [np.array([[p.x, p.y, p.z] for p in line.points]) for line in entity.lines]
+    return [strip if strip.size and np.any(strip[:, 2] != 0) else strip[:, :2] for strip in strips]
 
 
 class UnreadableRecord(ValueError):
@@ -187,7 +190,7 @@ class _Reading:
         self.start_ns = start_ns
         self.events: list[tuple[float, Record]] = []
         self.motions: dict[str, _Motion] = {}
-        self.searches: dict[str, tuple[dict[str, str], SearchIterates]] = {}
+        self.searches: dict[str, tuple[dict[str, str], SearchIterates | RotationIterates]] = {}
         self.grid: tuple[float, Any, dict[str, str]] | None = None
         self.contours: list[tuple[float, Any]] = []
         self.joint_names: list[str] = []
@@ -202,8 +205,15 @@ class _Reading:
         elif topic == "/maps/contours":
             self.contours.append((when, decoded))
         elif topic.startswith("/loop_search/"):
-            _, iterates = self.searches.setdefault(topic, (dict(channel.metadata), SearchIterates()))
-            iterates.add(np.array(list(decoded.params)), decoded.zeta, decoded.evaluations)
+            spatial = decoded.HasField("residual")  # a spatial search's residual and net rotation
+            _, iterates = self.searches.setdefault(
+                topic, (dict(channel.metadata), RotationIterates() if spatial else SearchIterates())
+            )
+            params = np.array(list(decoded.params))
+            if isinstance(iterates, RotationIterates):
+                iterates.add(params, np.array(list(decoded.rotation)), decoded.residual, decoded.evaluations)
+            else:
+                iterates.add(params, decoded.zeta, decoded.evaluations)
         elif topic.count("/") >= 3:
             stage, kind = topic[1:].rsplit("/", 1)
             self._motion(self.motions.setdefault(stage, _Motion()), kind, channel, decoded)
@@ -231,7 +241,8 @@ class _Reading:
         for topic, (meta, iterates) in self.searches.items():
             at(topic)
             names = tuple(meta["parameters"].split(",")) if meta.get("parameters") else ()
-            search = SearchRecord(topic.removeprefix("/loop_search/"), iterates, names, float(meta["step"]))
+            method, step = topic.removeprefix("/loop_search/"), float(meta["step"])
+            search = SearchRecord(method, iterates, names, step, meta.get("quantity", "|ζ|"))
             items.append((float(meta["t0"]), search))
         for stage, m in self.motions.items():
             at(f"/{stage}/state")
@@ -242,8 +253,10 @@ class _Reading:
 
     def _maps(self, at: _Cursor) -> list[tuple[float, Record]]:
         """The map (the grid and the first contours) and the loops over it (the last contours)."""
-        if self.grid is None or not self.contours:
+        if not self.contours:
             return []
+        if self.grid is None:  # loops without a map (a spatial arm's, in the joints they move)
+            return self._loops()
         at("/maps/grid")
         grid_when, g, meta = self.grid
         axis = np.array(json.loads(meta["axis"]))
@@ -258,7 +271,11 @@ class _Reading:
             singular_set=lines.get("singular_set", []),
             start=tuple(json.loads(meta["start"])),
         )
-        out: list[tuple[float, Record]] = [(grid_when, MapRecord(maps))]
+        return [(grid_when, MapRecord(maps)), *self._loops()]
+
+    def _loops(self) -> list[tuple[float, Record]]:
+        """The loops of the last contours (the key loops and the traced ones with their clearance)."""
+        out: list[tuple[float, Record]] = []
         when, last = self.contours[-1]
         loops = {e.id.removeprefix("loop_"): _lines(e)[0] for e in last.entities if e.id.startswith("loop_")}
         traced = tuple(
