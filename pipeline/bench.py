@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import plane_tables
+from .bench_spatial import spatial_benchmarks
 from .loops import FAMILIES, TRACED_SETS
 from .loops.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
 from .loops.family import PlaneLoop
@@ -653,6 +654,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
         out.update(tracking_benchmarks(repeat))
         out.update(paper_run_benchmarks(quick, tmp))
         out.update(scaling_benchmarks(arm, loop, tmp))
+    out.update(spatial_benchmarks(repeat))
     out.update(atlas_block_benchmarks(quick))
     out.update(sweep_benchmarks(quick))
     if json_path is not None:

@@ -68,7 +68,7 @@ def describe_planar(arm: PlanarArm, theta: np.ndarray, *, as_json: bool, urdf: s
 def describe_spatial(arm: SpatialArm, theta: np.ndarray, *, as_json: bool, urdf: str | Path) -> str:
     """The spatial arm at joint values θ (n,) [rad, m], the base at the origin with the identity attitude."""
     batch = arm.evaluate(theta, jacobian=True, derivative=True)
-    assert batch.jacobian is not None
+    assert batch.jacobian is not None and batch.curvature is not None
     connection, curvature, j_g = batch.connection[0], batch.curvature[0], batch.jacobian[0]
     margin = float(np.linalg.svd(j_g[arm.task_rows], compute_uv=False)[-1])
     quantity = f"σ_min(J_G {arm.task} rows)"

@@ -74,12 +74,25 @@ def loop_joints(loop: Any) -> tuple[int, ...]:
     return tuple(joints) if joints is not None else tuple(loop.plane)
 
 
-def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:
-    """The Magnus exponents Ω_k (N, 3) [rad] of ``loop`` on ``arm`` (module doc), one batched model call."""
+def _gauss_times(nodes: int) -> np.ndarray:
+    """The Magnus steps' Gauss points s (N, 2) on N equal steps of [0, 1]."""
+    return (np.arange(nodes)[:, None] + _GAUSS[None, :]) / nodes
+
+
+def _exponents(xi: np.ndarray, nodes: int) -> np.ndarray:
+    """Ω_k (N, 3) of ξ at the Gauss points (N, 2, 3)."""
     h = 1.0 / nodes
-    s = (np.arange(nodes)[:, None] + _GAUSS[None, :]) * h  # (N, 2)
-    xi = np.einsum("...ij,...j->...i", arm.connection(loop.points(s)), loop.tangent(s))  # (N, 2, 3)
     return 0.5 * h * (xi[:, 0] + xi[:, 1]) + _BRACKET * h * h * np.cross(xi[:, 0], xi[:, 1])
+
+
+def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:
+    """The Magnus exponents Ω_k (N, 3) [rad] of ``loop`` on ``arm`` (module doc), one batched model call (of the
+    arm with only the loop's joints free: θ′ is zero in the others)."""
+    s = _gauss_times(nodes)
+    joints = list(loop_joints(loop))
+    model = arm.restricted(joints, loop.start)
+    xi = np.einsum("...ij,...j->...i", model.connection(loop.points(s)[..., joints]), loop.tangent(s)[..., joints])
+    return _exponents(xi, nodes)
 
 
 def ordered_product(matrices: np.ndarray) -> np.ndarray:
@@ -92,13 +105,15 @@ def ordered_product(matrices: np.ndarray) -> np.ndarray:
     return m[0]
 
 
-def prefix_products(matrices: np.ndarray) -> np.ndarray:
-    """R_0 = 1, R_k = M_1 ⋯ M_k (N + 1, 3, 3) of matrices (N, 3, 3)."""
-    out = np.empty((len(matrices) + 1, 3, 3))
-    out[0] = np.eye(3)
-    for k, m in enumerate(matrices):
-        out[k + 1] = out[k] @ m
-    return out
+def prefix_products(steps: Rotation) -> np.ndarray:
+    """R_0 = 1, R_k = E_1 ⋯ E_k (N + 1, 3, 3) of N rotations, in order: a parallel prefix (log₂ N vectorized
+    products, each prefix extended by the one 2^s before it), the matrices component-major (3, 3, N + 1)."""
+    rows = np.concatenate([np.eye(3)[:, :, None], steps.as_matrix().transpose(1, 2, 0)], axis=2)
+    shift = 1
+    while shift < rows.shape[2]:
+        rows[:, :, shift:] = np.einsum("ijn,jkn->ikn", rows[:, :, :-shift], rows[:, :, shift:])
+        shift *= 2
+    return rows.transpose(2, 0, 1)
 
 
 def net_rotation(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> NetRotation:
@@ -109,17 +124,21 @@ def net_rotation(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> NetRotatio
 
 def net_rotation_gradient(arm: Any, family: Any, p: np.ndarray, nodes: int = ROTATION_NODES) -> NetRotation:
     """R_net of ``family.loop(p)`` and its gradient (3, k) in the family's parameters (module doc): the
-    product's nodes R_k and the curvature flux at them, Simpson's rule (``nodes`` even)."""
+    product's nodes R_k and the curvature flux at them, Simpson's rule (``nodes`` even); the connection at the
+    Gauss points and the curvature at the nodes from one batched model call."""
     loop = family.loop(p)
-    rotations = prefix_products(Rotation.from_rotvec(magnus_steps(arm, loop, nodes)).as_matrix())
-    s = np.arange(nodes + 1) / nodes
     joints = list(loop_joints(loop))
-    curvature = arm.curvature_matrix(loop.points(s))[:, joints][:, :, joints]  # (S, m, m, 3)
+    gauss, s = _gauss_times(nodes), np.arange(nodes + 1) / nodes
+    points = np.concatenate([loop.points(gauss.ravel()), loop.points(s)])[:, joints]
+    connection, curvature = arm.restricted(joints, loop.start).connection_and_curvature(points, 2 * nodes)
+    xi = np.einsum("gij,gj->gi", connection, loop.tangent(gauss.ravel())[:, joints]).reshape(nodes, 2, 3)
+    rotations = prefix_products(Rotation.from_rotvec(_exponents(xi, nodes)))
     rate = loop.tangent(s)[:, joints]  # (S, m)
     variation = np.asarray(family.parameter_derivatives(p, s))  # (k, S, m) in the loop's joints
-    flux = np.einsum("sijx,ksi,sj->ksx", curvature, variation, rate)  # (k, S, 3)
+    along = np.einsum("sijx,sj->six", curvature, rate)  # F(·, θ′) at each node (S, m, 3)
+    flux = np.einsum("ksi,six->ksx", variation, along)  # (k, S, 3)
     weights = np.full(nodes + 1, 2.0)
     weights[1::2], weights[0], weights[-1] = 4.0, 1.0, 1.0
-    carried = np.einsum("sxy,ksy->ksx", rotations, flux) * (weights / (3 * nodes))[None, :, None]
+    carry = (rotations * (weights / (3 * nodes))[:, None, None]).transpose(0, 2, 1).reshape(-1, 3)  # w_s R_sᵀ
     net = rotations[-1]
-    return NetRotation.of(net, net.T @ carried.sum(1).T)
+    return NetRotation.of(net, net.T @ (flux.reshape(len(flux), -1) @ carry).T)

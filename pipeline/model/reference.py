@@ -15,6 +15,9 @@ is mapped through :attr:`~pipeline.model.planar.PlanarArm.velocity_columns`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
@@ -22,7 +25,7 @@ from numpy.typing import ArrayLike
 from .centroidal import CentroidalBatch
 from .planar import Kinematics, PlanarArm
 from .spatial import SpatialArm
-from .spatial_momentum import SpatialBatch
+from .spatial_momentum import SpatialBatch, curvature_of
 
 _PLANAR_ROWS = [0, 1, 5]  # linear x, linear y, angular z of the centroidal momentum
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -93,7 +96,15 @@ def kinematics_by_pinocchio(arm: PlanarArm, theta: ArrayLike, base: ArrayLike) -
     )
 
 
-def spatial_by_pinocchio(arm: SpatialArm, theta: ArrayLike, attitude: ArrayLike | None = None) -> SpatialBatch:
+def spatial_by_pinocchio(
+    arm: SpatialArm,
+    theta: ArrayLike,
+    attitude: ArrayLike | None = None,
+    *,
+    derivative: bool = True,
+    jacobian: bool = True,
+    columns: Sequence[int] | None = None,
+) -> SpatialBatch:
     r"""𝒜, G's linear rows, I_lock, the CoM, J_G (every end effector's six rows, inertial frame at the base
     ``attitude`` (N, 4), identity when None) and ∂𝒜 of joint values (N, n) from Pinocchio, one configuration
     at a time: the reference of :mod:`pipeline.model.spatial_momentum`.
@@ -102,7 +113,8 @@ def spatial_by_pinocchio(arm: SpatialArm, theta: ArrayLike, attitude: ArrayLike 
     (the free-flyer's velocity is in base coordinates); J_G is ``LOCAL_WORLD_ALIGNED`` frame Jacobians
     times [G; I]; ∂_i G = −A_b⁻¹(∂_i A)[G; I] from ``computeCentroidalDynamicsDerivatives`` at the velocity
     :math:`w_k = [G_{:,k}; e_k]` (as :func:`centroidal_by_pinocchio`); I_lock is A_G's angular rows of the
-    base's angular columns and the CoM ``centerOfMass``, both at the identity attitude."""
+    base's angular columns and the CoM ``centerOfMass``, both at the identity attitude. ``derivative`` and
+    ``jacobian`` False leave ∂𝒜 and J_G out (None); ``columns``: ∂𝒜's columns only those (the others zero)."""
     flat, _ = arm._flatten(theta)
     count, n = len(flat), arm.n
     base = np.tile(np.array([0, 0, 0, 0, 0, 0, 1.0]), (count, 1))
@@ -117,17 +129,23 @@ def spatial_by_pinocchio(arm: SpatialArm, theta: ArrayLike, attitude: ArrayLike 
         out["center_of_mass"][k] = pin.centerOfMass(model, data, q_identity)
         g = -np.linalg.solve(a_g[:, :6], a_g[:, cols])
         out["connection"][k], out["base_linear"][k] = g[3:], g[:3]
-        w = np.zeros((model.nv, n))
-        w[:6], w[cols, np.arange(n)] = g, 1.0
-        for c in range(n):
-            dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q_identity, w[:, c], zero)[0]
-            out["derivative"][k, :, :, c] = -np.linalg.solve(a_g[:, :6], dh_dq[:, cols])[3:].T
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        for e, fid in enumerate(arm._ee_frames):
-            jac = pin.getFrameJacobian(model, data, fid, _LWA)
-            out["jacobian"][k, 6 * e : 6 * e + 6] = jac[:, :6] @ g + jac[:, cols]
-    return SpatialBatch(**out)
+        if derivative:
+            w = np.zeros((model.nv, n))
+            w[:6], w[cols, np.arange(n)] = g, 1.0
+            out["derivative"][k] = 0.0
+            for c in range(n) if columns is None else columns:
+                dh_dq = pin.computeCentroidalDynamicsDerivatives(model, data, q_identity, w[:, c], zero)[0]
+                out["derivative"][k, :, :, c] = -np.linalg.solve(a_g[:, :6], dh_dq[:, cols])[3:].T
+        if jacobian:
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            for e, fid in enumerate(arm._ee_frames):
+                jac = pin.getFrameJacobian(model, data, fid, _LWA)
+                out["jacobian"][k, 6 * e : 6 * e + 6] = jac[:, :6] @ g + jac[:, cols]
+    left = [name for name, wanted in (("derivative", derivative), ("jacobian", jacobian)) if not wanted]
+    batch: dict[str, Any] = {name: None if name in left else value for name, value in out.items()}
+    batch["curvature"] = curvature_of(out["connection"], out["derivative"]) if derivative else None
+    return SpatialBatch(**batch)
 
 
 def _spatial_shapes(count: int, n: int, rows: int) -> dict[str, tuple[int, ...]]:

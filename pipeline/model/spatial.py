@@ -58,6 +58,33 @@ def attitude_matrices(attitude: ArrayLike) -> np.ndarray:
     return Rotation.from_quat(q.reshape(-1, 4)).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
 
+@dataclass(frozen=True)
+class LoopModel:
+    """A spatial arm with only a loop's joints free (:meth:`SpatialArm.restricted`): their connection and curvature."""
+
+    momentum: SpatialMomentum
+
+    def connection(self, theta: np.ndarray) -> np.ndarray:
+        """𝒜 (..., 3, m) of the loop joints' values (..., m) [rad/rad]."""
+        flat = np.asarray(theta, float)
+        a = self.momentum.evaluate(flat.reshape(-1, flat.shape[-1])).connection
+        return a.reshape(flat.shape[:-1] + a.shape[1:])
+
+    def connection_and_curvature(self, theta: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
+        """𝒜 (split, 3, m) of the first ``split`` configurations of (N, m), and F_ij (N − split, m, m, 3) of the
+        others, from one batched evaluation."""
+        batch = self.momentum.evaluate(np.asarray(theta, float), curvature=True, curvature_from=split)
+        assert batch.curvature is not None
+        return batch.connection[:split], batch.curvature
+
+    def curvature_matrix(self, theta: np.ndarray) -> np.ndarray:
+        """F_ij (..., m, m, 3) of the loop joints' values (..., m) [1/rad]."""
+        flat = np.asarray(theta, float)
+        f = self.momentum.evaluate(flat.reshape(-1, flat.shape[-1]), curvature=True).curvature
+        assert f is not None
+        return f.reshape(flat.shape[:-1] + f.shape[1:])
+
+
 class SpatialArm:
     """A tree of arms on a free-floating base in space, loaded from a URDF into Pinocchio: the spatial model
     of :class:`~pipeline.model.arm.Arm` (module doc).
@@ -108,7 +135,25 @@ class SpatialArm:
         self._momentum = SpatialMomentum(self.tree, self._ends)
         self.bodies = tuple(self._body(name) for name in self.body_names)
         self.total_mass = self._momentum.mass
+        self._restricted: dict[tuple[tuple[int, ...], tuple[float, ...]], LoopModel] = {}
         self._check_inertia()
+
+    def restricted(self, joints: Sequence[int], start: ArrayLike) -> LoopModel:
+        """The arm as a loop of ``joints`` (0-based) moves it, the other joints held at ``start``'s values: a tree
+        of those joints alone (the held ones merged into their bodies, Pinocchio's ``buildReducedModel``), whose
+        connection and curvature take the loop joints' values (N, m). The same numbers as :meth:`connection` and
+        :meth:`curvature_matrix` of the whole arm at those configurations, for fewer bodies (tested)."""
+        start = np.asarray(start, float)
+        held = [j for j in range(self.n) if j not in joints]
+        key = (tuple(int(j) for j in joints), tuple(float(start[j]) for j in held))
+        if key not in self._restricted:
+            q = self.configuration(start)
+            ids = [self.model.getJointId(self.joint_names[j]) for j in held]
+            model = pin.buildReducedModel(self.model, ids, q) if ids else self.model
+            names = [self.joint_names[j] for j in joints]
+            tree = SpatialTree.of(model, names)
+            self._restricted[key] = LoopModel(SpatialMomentum(tree, SpatialTree.frames(model, self.end_effectors)))
+        return self._restricted[key]
 
     def _body(self, name: str) -> SpatialBody:
         jid = self.model.frames[self.model.getFrameId(name)].parentJoint
@@ -144,17 +189,30 @@ class SpatialArm:
         encode_joints(q, flat, self._q_slots)
         return q.reshape(lead + (self.model.nq,))
 
-    def evaluate(self, theta: ArrayLike, *, jacobian: bool = False, derivative: bool = False) -> SpatialBatch:
+    def evaluate(
+        self,
+        theta: ArrayLike,
+        *,
+        jacobian: bool = False,
+        curvature: bool = False,
+        derivative: bool = False,
+        joints: Sequence[int] | None = None,
+    ) -> SpatialBatch:
         """The zero-momentum quantities of a batch (:class:`~pipeline.model.spatial_momentum.SpatialBatch`),
-        flattened to (N, ...)."""
+        flattened to (N, ...); ``joints``: only those columns (0-based, a loop's), in that order."""
         flat, _ = self._flatten(theta)
-        return self._momentum.evaluate(flat, jacobian=jacobian, derivative=derivative)
+        chosen = None if joints is None else tuple(joints)
+        return self._momentum.evaluate(
+            flat, jacobian=jacobian, curvature=curvature, derivative=derivative, joints=chosen
+        )
 
     # ------------------------------------------------------------------ the connection and its curvature
-    def connection(self, theta: ArrayLike) -> np.ndarray:
-        """𝒜(θ) (..., 3, n) [rad/rad]: the base's angular velocity in base coordinates per joint rate."""
+    def connection(self, theta: ArrayLike, joints: Sequence[int] | None = None) -> np.ndarray:
+        """𝒜(θ) (..., 3, n) [rad/rad]: the base's angular velocity in base coordinates per joint rate (the columns
+        of ``joints`` only, (..., 3, m), where given)."""
         _, lead = self._flatten(theta)
-        return self.evaluate(theta).connection.reshape(lead + (3, self.n))
+        a = self.evaluate(theta, joints=joints).connection
+        return a.reshape(lead + a.shape[1:])
 
     def connection_derivative(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """𝒜 (..., 3, n) and ∂_i 𝒜 (..., n_i, 3, n) [rad/rad²]."""
@@ -163,10 +221,13 @@ class SpatialArm:
         assert batch.derivative is not None
         return batch.connection.reshape(lead + (3, self.n)), batch.derivative.reshape(lead + (self.n, 3, self.n))
 
-    def curvature_matrix(self, theta: ArrayLike) -> np.ndarray:
-        """F_ij (..., n, n, 3) [1/rad] (:mod:`~pipeline.model.spatial_momentum`)."""
+    def curvature_matrix(self, theta: ArrayLike, joints: Sequence[int] | None = None) -> np.ndarray:
+        """F_ij (..., n, n, 3) [1/rad] (:mod:`~pipeline.model.spatial_momentum`); of the pairs of ``joints`` only,
+        (..., m, m, 3), where given."""
         _, lead = self._flatten(theta)
-        return self.evaluate(theta, derivative=True).curvature.reshape(lead + (self.n, self.n, 3))
+        f = self.evaluate(theta, curvature=True, joints=joints).curvature
+        assert f is not None
+        return f.reshape(lead + f.shape[1:])
 
     def curvature(self, theta: ArrayLike) -> np.ndarray:
         """The curvature F_ij (..., n, n, 3): each joint pair's rotation vector per unit area."""

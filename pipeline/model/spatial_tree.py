@@ -17,6 +17,7 @@ merged in): mass [kg], CoM in the pose's frame [m], inertia about the CoM in the
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -32,6 +33,10 @@ class Frames:
     poses: np.ndarray  #: (F,) int, pose index
     rotations: np.ndarray  #: (F, 3, 3)
     translations: np.ndarray  #: (F, 3) m
+
+    def place_rows(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """The frames' origins (F, 3, N) of a component-major walk's poses (P, 3, 3, N), (P, 3, N)."""
+        return positions[self.poses] + np.einsum("fikn,fk->fin", rotations[self.poses], self.translations)
 
     def place(self, rotations: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The frames' rotations (N, F, 3, 3) and origins (N, F, 3) of a walk's poses (N, P, 3, 3), (N, P, 3)."""
@@ -87,6 +92,13 @@ class SpatialTree:
             np.array([f.placement.translation for f in frames]).reshape(-1, 3),
         )
 
+    @functools.cached_property
+    def principal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each body's principal moments (P, 3) [kg·m²] and axes (P, 3, 3) (columns, in its pose's frame):
+        I_b = Σ_k λ_k a_k a_kᵀ."""
+        moments, axes = np.linalg.eigh(self.inertias)
+        return moments, axes
+
     @property
     def poses(self) -> int:
         return len(self.parents) + 1
@@ -122,6 +134,25 @@ class SpatialTree:
         out = moves[:, poses].copy()
         np.fill_diagonal(out, 0.0)
         return out
+
+    def walk_rows(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`walk` component-major: rotations (P, 3, 3, N) and origins (P, 3, N), the configurations last
+        (each product a long vector operation)."""
+        count = theta.shape[0]
+        rot = np.empty((self.poses, 3, 3, count))
+        pos = np.empty((self.poses, 3, count))
+        rot[0], pos[0] = np.eye(3)[:, :, None], 0.0
+        for k in range(self.poses - 1):
+            parent, angle = self.parents[k], theta[:, self.columns[k]]
+            placed = np.ascontiguousarray((rot[parent].transpose(0, 2, 1) @ self.rotations[k]).transpose(0, 2, 1))
+            pos[k + 1] = pos[parent] + np.einsum("ikn,k->in", rot[parent], self.translations[k])
+            if self.prismatic[k]:
+                rot[k + 1] = placed
+                pos[k + 1] += np.einsum("ikn,k->in", placed, self.axes[k]) * angle
+            else:
+                turn = Rotation.from_rotvec(angle[:, None] * self.axes[k]).as_matrix()  # (N, 3, 3)
+                rot[k + 1] = np.einsum("ikn,kjn->ijn", placed, np.ascontiguousarray(turn.transpose(1, 2, 0)))
+        return rot, pos
 
     def walk(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every pose's rotation (N, P, 3, 3) and origin (N, P, 3) [m] at joint values θ (N, n) [rad, m],

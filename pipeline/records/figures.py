@@ -469,8 +469,9 @@ def figure_rotation_search(res: StageResults, path: Path) -> None:
     labels = {"xlabel": f"{names[0]} [rad]", "ylabel": f"{names[1]} [rad]"}
     if width == 3:
         labels["zlabel"] = f"{names[2]} [rad]"
-    curve_ax.set(**labels, title="the loops in joint space (★ the start)")
-    curve_ax.legend(loc="upper right", fontsize=8)
+    curve_ax.set(**labels)
+    curve_ax.set_title("the loops in joint space (★ the start)", pad=18)
+    curve_ax.legend(loc="lower left", fontsize=8)
     _save(fig, path)
 
 
@@ -479,6 +480,7 @@ def figure_spatial_cycles(res: StageResults, path: Path) -> None:
     sim = res.simulation
     assert sim is not None
     fig = plt.figure(figsize=(13, 5.5))
+    fig.subplots_adjust(wspace=0.35)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     angles = fig.add_subplot(1, 2, 2)
     for k, run in enumerate(sim.runs):

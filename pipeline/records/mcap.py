@@ -67,7 +67,7 @@ from .base import (
 from .colormap import curvature_rgb8
 from .foxglove_layout import layout
 from .messages import FILE_DESCRIPTOR_SET, ArmState, CycleChange, SearchIterate
-from .visuals import Visual
+from .visuals import Visual, child_offsets
 
 if TYPE_CHECKING:
     from ..results.maps import CurvatureMap
@@ -88,19 +88,6 @@ GRID_TYPES = {
 
 def _yaw(angle: float) -> fm.Quaternion:
     return fm.Quaternion(x=0.0, y=0.0, z=float(np.sin(angle / 2)), w=float(np.cos(angle / 2)))
-
-
-def child_offsets(frames: np.ndarray, parents: Sequence[int], carriers: Sequence[int]) -> list[list[np.ndarray]]:
-    """Per body, the positions [m] in its own frame of the frames it carries: its child bodies', then its end
-    effectors' (``frames`` (B + k, 7) of one sample, each in its parent's frame)."""
-    bodies = len(parents)
-    out: list[list[np.ndarray]] = [[] for _ in range(bodies)]
-    for c, parent in enumerate(parents):
-        if parent >= 0:
-            out[parent].append(frames[c, :3])
-    for e, body in enumerate(carriers):
-        out[body].append(frames[bodies + e, :3])
-    return out
 
 
 def _columns(item: MotionRecord) -> dict[str, list]:

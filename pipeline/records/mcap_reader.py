@@ -46,6 +46,9 @@ class RecordedRun:
     attachments: dict[str, bytes]  #: name → bytes (spec.toml, the URDF, …)
     joint_names: list[str]
     items: list[tuple[float, Record]]  #: (start time [s], item), in the order they were recorded
+    #: the arm's frame tree as the first motion's ``/S/tf`` gives it: body names, each body's parent (-1 for the
+    #: base), each end effector's body; None where the file holds no motion
+    frame_tree: tuple[tuple[str, ...], tuple[int, ...], tuple[int, ...]] | None = None
 
     @property
     def urdf(self) -> tuple[str, bytes]:
@@ -180,7 +183,7 @@ def _read_run(path: str | Path, at: _Cursor) -> RecordedRun:
     # the overview as the run sent it: a line at a time (its last state is the file's metadata)
     said = tuple(line for line, _ in overview)
     items += [(t, SummaryRecord(said[: k + 1])) for k, (_, t) in enumerate(overview)]
-    return RecordedRun(metadata, attachments, reading.joint_names, items)
+    return RecordedRun(metadata, attachments, reading.joint_names, items, reading.frame_tree())
 
 
 class _Reading:
@@ -194,6 +197,8 @@ class _Reading:
         self.grid: tuple[float, Any, dict[str, str]] | None = None
         self.contours: list[tuple[float, Any]] = []
         self.joint_names: list[str] = []
+        self.links: list[tuple[str, str]] | None = None  #: (parent, child) frame ids of the first ``/S/tf``
+        self.tools = 0  #: end effectors of the first state read
 
     def take(self, channel: Any, log_time: int, decoded: Any) -> None:
         """One decoded message of ``channel``, logged at ``log_time`` [ns since the epoch]."""
@@ -222,7 +227,10 @@ class _Reading:
         if kind == "state":
             m.t0, m.tracked = float(channel.metadata["t0"]), channel.metadata.get("tracked") == "true"
             m.states.append(decoded)
+            self.tools = self.tools or len(decoded.end_effectors) // 3
         elif kind == "tf":
+            if self.links is None:
+                self.links = [(t.parent_frame_id, t.child_frame_id) for t in decoded.transforms]
             m.frames.append(_frames(list(decoded.transforms)))
         elif kind == "per_cycle":
             m.period = float(channel.metadata["period"])
@@ -234,6 +242,18 @@ class _Reading:
                 self.joint_names = [j.name for j in decoded.joints]
             if decoded.joints and decoded.joints[0].HasField("effort"):
                 m.torques.append([j.effort for j in decoded.joints])
+
+    def frame_tree(self) -> tuple[tuple[str, ...], tuple[int, ...], tuple[int, ...]] | None:
+        """Body names, parents and end effectors' bodies of the first ``/S/tf``: its frames are every body under
+        the one it hangs from (the base under ``world``), then the end effectors under theirs."""
+        if self.links is None or not self.tools:
+            return None
+        children = [child for _, child in self.links]
+        bodies = len(children) - self.tools
+        index = {child: k for k, child in enumerate(children[:bodies])}
+        names = tuple(child.rsplit("/", 1)[-1] for child in children[:bodies])
+        parents = tuple(index.get(parent, -1) for parent, _ in self.links[:bodies])
+        return names, parents, tuple(index.get(parent, 0) for parent, _ in self.links[bodies:])
 
     def items(self, at: _Cursor) -> list[tuple[float, Record]]:
         """Every item read, in the order the run recorded them (by start time, then kind)."""

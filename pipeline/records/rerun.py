@@ -53,6 +53,7 @@ from .base import (
 )
 from .colormap import curvature_limit, curvature_rgb8
 from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
+from .visuals import child_offsets, urdf_visuals
 
 TRACE_SNAPSHOTS = 100  #: how many times a stage's end-effector trace is drawn again as it grows
 MAX_PLOTS = 3  #: time-series plots per stage tab (each readable at 1600 × 1000)
@@ -158,6 +159,7 @@ class RerunRecorder:
         urdf: Path,
         joint_names: Sequence[str],
         flush_timeout: float = FLUSH_TIMEOUT,
+        tree: tuple[Sequence[str], Sequence[int], Sequence[int]] | None = None,
     ) -> None:
         """``flush_timeout``: the seconds a flush may wait for the stream to drain, once per recording
         (a stream that did not drain once is not waited for again)."""
@@ -166,6 +168,8 @@ class RerunRecorder:
         self.flush_timeout = flush_timeout
         self.stuck = False  #: a flush timed out: the stream is closed without waiting again
         self.joint_names = list(joint_names)
+        #: (body names, their parents, the end effectors' bodies): a spatial arm's skeleton is drawn from it
+        self.tree = tree
         self.stages: list[str] = []
         #: per stage, the plots beyond angles, end effector and momentum that its data fill (no empty views)
         self.extra_plots: dict[str, list[tuple[str, str]]] = {}
@@ -189,6 +193,7 @@ class RerunRecorder:
             urdf=context.urdf,
             joint_names=context.joint_names,
             flush_timeout=context.flush_timeout,
+            tree=(context.body_names, context.body_parents, context.end_effector_bodies),
         )
 
     def _blueprint(self, stages: list[str]) -> rrb.Blueprint:
@@ -494,6 +499,34 @@ class RerunRecorder:
                 indexes=index,
                 columns=joint.compute_transform_columns(traj.theta[first, j].tolist(), clamp=False),
             )
+        if traj.base_angle is None and self.tree is not None:
+            self._skeleton(entity, traj)
+
+    def _skeleton(self, entity: str, traj: Trajectory) -> None:
+        """A spatial arm drawn whatever its URDF's meshes: a link from each body's frame to the frames it carries
+        (its child bodies', its end effectors'), in that body's frame; the base's axes (x red, y green, z blue),
+        and a box around it where the URDF draws none (a cube through its farthest mount)."""
+        assert self.tree is not None
+        names, parents, carriers = self.tree
+        offsets = child_offsets(traj.frames[0], parents, carriers)
+        for name, ends in zip(names, offsets):
+            if not ends:
+                continue
+            frame = rr.CoordinateFrame(f"{entity}/{name}")
+            strips = [[[0.0, 0.0, 0.0], [float(x) for x in end]] for end in ends]
+            self.rec.log(
+                f"{entity}/skeleton/{name}",
+                frame,
+                rr.LineStrips3D(strips, radii=0.012, colors=[90, 90, 100]),
+                static=True,
+            )
+        base = names[0]
+        reach = max((float(np.max(np.abs(end))) for end in offsets[0]), default=0.3) or 0.3
+        axes = rr.Arrows3D(vectors=0.6 * reach * np.eye(3), colors=[(220, 50, 50), (50, 170, 50), (50, 90, 220)])
+        self.rec.log(f"{entity}/skeleton/base_axes", rr.CoordinateFrame(f"{entity}/{base}"), axes, static=True)
+        if not urdf_visuals(self.urdf, list(names)).get(base):
+            box = rr.Boxes3D(half_sizes=[[reach, reach, reach]], colors=[(200, 170, 90, 90)], fill_mode="solid")
+            self.rec.log(f"{entity}/skeleton/base_box", rr.CoordinateFrame(f"{entity}/{base}"), box, static=True)
 
     def _series(self, entity: str, item: MotionRecord, t0: float) -> None:
         """The plots of a motion: its angles, end effector and momentum, and what it has of the tracking

@@ -145,3 +145,16 @@ def urdf_visuals(path: str | Path, body_names: Sequence[str]) -> dict[str, list[
 
 
 __all__ = ["Visual", "urdf_visuals"]
+
+
+def child_offsets(frames: np.ndarray, parents: Sequence[int], carriers: Sequence[int]) -> list[list[np.ndarray]]:
+    """Per body, the positions [m] in its own frame of the frames it carries: its child bodies', then its end
+    effectors' (``frames`` (B + k, 7) of one sample, each in its parent's frame)."""
+    bodies = len(parents)
+    out: list[list[np.ndarray]] = [[] for _ in range(bodies)]
+    for c, parent in enumerate(parents):
+        if parent >= 0:
+            out[parent].append(frames[c, :3])
+    for e, body in enumerate(carriers):
+        out[body].append(frames[bodies + e, :3])
+    return out

@@ -48,7 +48,9 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         urdf_path = Path(folder) / URDF_NAME
         urdf_path.write_bytes(urdf)
         run_id = run.metadata.get("run_id", Path(run_dir).name)
-        recorder = RerunRecorder(run_id, mode, rrd, url, urdf=urdf_path, joint_names=run.joint_names)
+        recorder = RerunRecorder(
+            run_id, mode, rrd, url, urdf=urdf_path, joint_names=run.joint_names, tree=run.frame_tree
+        )
         done = False
         try:
             for t0, item in run.items:

@@ -62,11 +62,10 @@ def attitude_span(arm: SpatialArm, loop: Any, samples: int = SPAN_SAMPLES) -> np
     columns of those joints and of their curvature F_ij over ``samples`` samples of the loop."""
     theta = loop.points(np.arange(samples) / samples)
     joints = list(loop_joints(loop))
-    connection, derivative = arm.connection_derivative(theta)
-    a = connection[:, :, joints]  # (S, 3, m)
-    d = derivative[:, joints][:, :, :, joints].transpose(0, 1, 3, 2)  # (S, i, j, 3)
-    at = a.transpose(0, 2, 1)
-    f = d - d.transpose(0, 2, 1, 3) + np.cross(at[:, :, None], at[:, None, :])
+    batch = arm.evaluate(theta, curvature=True)
+    assert batch.curvature is not None
+    at = batch.connection[:, :, joints].transpose(0, 2, 1)  # (S, m, 3)
+    f = batch.curvature[:, joints][:, :, joints]  # (S, m, m, 3)
     vectors = np.concatenate([at.reshape(-1, 3), f.reshape(-1, 3)])
     _, s, vt = np.linalg.svd(vectors, full_matrices=False)
     rank = int(np.sum(s > RANK_TOLERANCE * max(s[0], 1e-300)))

@@ -52,7 +52,7 @@ class AttitudeDrive:
         self.arm, self.drive, self.dt, self.steps = arm, drive, t_end / steps, steps
         self.evaluations = 0
         omega = self._exponents(np.arange(steps) * self.dt, np.full(steps, self.dt))
-        self.grid = np.asarray(start, float) @ prefix_products(Rotation.from_rotvec(omega).as_matrix())
+        self.grid = np.asarray(start, float) @ prefix_products(Rotation.from_rotvec(omega))
 
     def _exponents(self, t0: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Ω (M, 3) of the Magnus steps [t0, t0 + h] (M,) [s]."""

@@ -169,3 +169,14 @@ def test_momentum_from_the_state_is_pinocchios_and_vanishes_on_the_connection():
     base = np.concatenate([np.zeros((3, 3)), attitude.as_quat()], 1)
     assert np.max(np.abs(arm.momentum(theta, base, twist, rates))) <= 1e-12
     assert np.max(np.abs(arm.momentum(theta, base, twist * 1.01, rates))) > 1e-3  # a wrong twist shows
+
+
+def test_the_curvature_from_first_derivatives_is_that_of_the_derivative(random_tree):
+    """F from first derivatives alone (the second derivatives cancel) equals ∂_i𝒜_j − ∂_j𝒜_i + 𝒜_i × 𝒜_j
+    of the exact ∂𝒜 (itself equal to Pinocchio's derivatives)."""
+    path, wrote = random_tree
+    arm = SpatialArm(path, wrote["tool"])
+    theta = _configurations(arm, 6, seed=12)
+    fast = arm.evaluate(theta, curvature=True).curvature
+    exact = arm.evaluate(theta, derivative=True).curvature
+    assert np.max(np.abs(fast - exact)) <= 1e-12 * max(1.0, np.max(np.abs(exact)))

@@ -45,6 +45,11 @@ KEYS = (
     "mcap_sdk_channel_ms",
     "pipe_pickles_ms",
     "pipe_connection_ms",
+    "spatial_rotation_gradient_ms",
+    "spatial_rotation_gradient_pinocchio_ms",
+    "spatial_rotation_gradient_speedup",
+    "spatial_search_s",
+    "spatial_reorient_search_s",
 )
 
 
@@ -66,6 +71,7 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     assert out["atlas_tasks"] == 64
     assert out["atlas_rows_max_rel_diff"] == 0.0  # a block's rows are its tasks' rows one by one
     assert 0 < out["sweep_in_task_share_2_workers"] <= 1
+    assert out["spatial_rotation_gradient_difference"] <= 1e-12  # the batched net rotation is Pinocchio's
     assert f"{out['paper_run_s']:.2f} s" in capsys.readouterr().out
     reference = (ROOT / "docs" / "performance.md").read_text()  # the reference names every figure the bench gives
     assert not [key for key in out if f"`{key}`" not in reference]
