@@ -245,3 +245,26 @@ def write_random_tree(path: Path, seed: int, joints: int = 5) -> dict:
     lines.append("</robot>")
     Path(path).write_text("\n".join(lines) + "\n")
     return {"tool": "tool", "joints": moving}
+
+
+def ode_net_rotation(connection, loop, tol: float = 1e-13) -> np.ndarray:
+    """R_net's rotation vector [rad] of a loop by scipy's DOP853 on the attitude's unit quaternion
+    (q′ = ½ q ⊗ (0, ξ), ξ = 𝒜(θ(s)) θ′(s)), for any ``connection`` θ (n,) ↦ 𝒜 (3, n)."""
+    from scipy.integrate import solve_ivp
+    from scipy.spatial.transform import Rotation
+
+    def rhs(s, q):
+        xi = connection(loop.points(s)) @ loop.tangent(s)
+        w, x, y, z = q
+        return 0.5 * np.array(
+            [
+                -x * xi[0] - y * xi[1] - z * xi[2],
+                w * xi[0] + y * xi[2] - z * xi[1],
+                w * xi[1] + z * xi[0] - x * xi[2],
+                w * xi[2] + x * xi[1] - y * xi[0],
+            ]
+        )
+
+    sol = solve_ivp(rhs, (0.0, 1.0), [1.0, 0.0, 0.0, 0.0], method="DOP853", rtol=tol, atol=tol)
+    w, x, y, z = sol.y[:, -1] / np.linalg.norm(sol.y[:, -1])
+    return Rotation.from_quat([x, y, z, w]).as_rotvec()

@@ -84,3 +84,24 @@ range = [[-3.141592653589793, 3.141592653589793, 4], [-1.0, 1.0, 5]]
 endpoint = false
 """
 )
+
+
+def replay_matches(run: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    """``replay`` of a copy of ``run``, and ``rerun rrd compare`` of its replay.rrd with its run.rrd, both
+    compacted the same way first (the SDK's batching splits live-logged rows at random)."""
+    import shutil
+
+    from pipeline.cli import main
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    assert main(["replay", str(copy), "--rerun", "save"]) == 0
+    compacted = []
+    for name in ("run.rrd", "replay.rrd"):
+        out = tmp_path / f"compact-{name}"
+        proc = subprocess.run([RERUN, "rrd", "optimize", copy / name, "-o", out], capture_output=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        compacted.append(out)
+    return subprocess.run(
+        [RERUN, "rrd", "compare", "--unordered", *compacted], capture_output=True, text=True, timeout=120
+    )

@@ -106,3 +106,10 @@ class Arm(Protocol):
     def paths_within_limits(self, theta: ArrayLike) -> np.ndarray:
         """(M,) whether every sample of each of M paths (M, ..., n) lies inside the joint limits."""
         ...
+
+
+def paths_within(limits: np.ndarray, theta: ArrayLike) -> np.ndarray:
+    """(M,) whether every sample of each of M paths (M, ..., n) lies inside joint limits (n, 2)."""
+    theta = np.asarray(theta, float)
+    inside = (theta >= limits[:, 0]) & (theta <= limits[:, 1])
+    return np.asarray(inside.reshape(len(theta), -1).all(axis=1))

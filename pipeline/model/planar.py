@@ -52,7 +52,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..errors import UrdfError
-from .arm import Poses
+from .arm import Poses, paths_within
 from .centroidal import PlanarCentroidal
 from .loading import body_of, build_model, encode_joints, end_effector_names, joint_slots
 from .straight_line import Rows
@@ -299,10 +299,8 @@ class PlanarArm:
         return bool(self.paths_within_limits(np.asarray(theta, float)[None]).all())
 
     def paths_within_limits(self, theta: ArrayLike) -> np.ndarray:
-        """:meth:`within_limits` of M paths at once: (M,) for configurations (M, ..., n)."""
-        theta = np.asarray(theta, float)
-        inside = (theta >= self.joint_limits[:, 0]) & (theta <= self.joint_limits[:, 1])
-        return np.asarray(inside.reshape(len(theta), -1).all(axis=1))
+        """(M,) whether every sample of each of M paths (M, ..., n) lies inside the joint limits."""
+        return paths_within(self.joint_limits, theta)
 
     # ------------------------------------------------------------------ positions
     def kinematics(self, theta: ArrayLike, base: ArrayLike) -> Kinematics:

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from ..errors import UrdfError
-from .arm import Poses
+from .arm import Poses, paths_within
 from .loading import body_of, build_model, encode_joints, end_effector_names, joint_slots
 from .spatial_momentum import SpatialBatch, SpatialMomentum
 from .spatial_tree import SpatialTree
@@ -357,6 +357,4 @@ class SpatialArm:
 
     def paths_within_limits(self, theta: ArrayLike) -> np.ndarray:
         """(M,) whether every sample of each of M paths (M, ..., n) lies inside the joint limits."""
-        theta = np.asarray(theta, float)
-        inside = (theta >= self.joint_limits[:, 0]) & (theta <= self.joint_limits[:, 1])
-        return np.asarray(inside.reshape(len(theta), -1).all(axis=1))
+        return paths_within(self.joint_limits, theta)

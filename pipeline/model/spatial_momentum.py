@@ -47,17 +47,8 @@ from typing import Any
 import numpy as np
 
 from .spatial_derivative import ConnectionDerivative
+from .spatial_derivative import cross as _cross
 from .spatial_tree import Frames, SpatialTree
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b on the last axis, broadcasting the others (configuration-major arrays)."""
-    a, b = np.broadcast_arrays(a, b)
-    out = np.empty(a.shape)
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -40,31 +40,18 @@ class ArmSummary:
 
     @classmethod
     def of(cls, arm: Arm) -> ArmSummary:
-        rows = arm.jacobian_rows
+        bodies = getattr(arm, "bodies", ())
         if arm.kind == "spatial":
-            bodies = tuple((b.name, b.mass, float(b.inertia[2, 2])) for b in getattr(arm, "bodies", ()))
             task = getattr(arm, "task", "position")
-            return cls(
-                str(arm.urdf_path),
-                arm.end_effectors,
-                arm.joint_names,
-                bodies,
-                arm.total_mass,
-                f"σ_min(J_G {task} rows)",
-                "m/rad" if task == "position" else "m/rad and rad/rad",
-                "spatial",
-                tuple(b.inertia.tolist() for b in getattr(arm, "bodies", ())),
-                tuple(arm.description.locked.items()),
-            )
-        bodies = tuple((b.name, b.mass, b.izz) for b in getattr(arm, "bodies", ()))
+            quantity, unit = f"σ_min(J_G {task} rows)", "m/rad" if task == "position" else "m/rad and rad/rad"
+            moments = tuple((b.name, b.mass, float(b.inertia[2, 2])) for b in bodies)
+            spatial = ("spatial", tuple(b.inertia.tolist() for b in bodies), tuple(arm.description.locked.items()))
+        else:
+            quantity, unit = margin_label(arm.n, arm.jacobian_rows), margin_unit(arm.n, arm.jacobian_rows)
+            moments = tuple((b.name, b.mass, b.izz) for b in bodies)
+            spatial = ("planar", (), ())
         return cls(
-            str(arm.urdf_path),
-            arm.end_effectors,
-            arm.joint_names,
-            bodies,
-            arm.total_mass,
-            margin_label(arm.n, rows),
-            margin_unit(arm.n, rows),
+            str(arm.urdf_path), arm.end_effectors, arm.joint_names, moments, arm.total_mass, quantity, unit, *spatial
         )
 
     def _bodies(self) -> list[dict[str, Any]]:

@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..serialize import OMIT, SPREAD, Entry, present, to_json
+from .search import OutcomeWords
 
 
 @dataclass(frozen=True)
@@ -142,7 +143,7 @@ class RotationCurve:
 
 
 @dataclass
-class RotationSelection:
+class RotationSelection(OutcomeWords):
     """The loop the later stages run, and what it is: ``outcome`` one of
     :data:`pipeline.results.search.OUTCOMES` (the planar search's, with the clearance from σ_min of J_G's
     task rows); ``success`` only for ``"safe"``."""
@@ -155,29 +156,7 @@ class RotationSelection:
     check: SpatialLoopCheck
     start_clearance: float = math.nan  #: rad
     min_clearance: float = 0.0  #: rad, ``search.min_clearance``
-
-    @property
-    def success(self) -> bool:
-        return self.outcome == "safe"
-
-    @property
-    def runnable(self) -> bool:
-        return self.outcome in ("safe", "below_margin")
-
-    @property
-    def clearance(self) -> float:
-        return self.check.clearance
-
-    @property
-    def summary(self) -> str:
-        start = f"the start itself is {self.start_clearance:.3g} rad from σ_min(J_G) = 0"
-        if self.outcome == "safe":
-            return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.min_clearance:g} rad margin"
-        if self.outcome == "below_margin":
-            return f"below the {self.min_clearance:g} rad margin: the loop keeps {self.clearance:.3g} rad; {start}"
-        return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
-            f"; {start}" if self.outcome == "singular" else ""
-        )
+    margin_label: str = "σ_min(J_G)"  #: the quantity whose zeros the clearance is from
 
     JSON: ClassVar[tuple[Entry, ...]] = (
         ("select", "mode"),

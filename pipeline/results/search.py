@@ -113,34 +113,17 @@ class LoopSearchResult:
 OUTCOMES = ("safe", "below_margin", "no_root", "singular")
 
 
-@dataclass
-class Selection:
-    """The loop the later stages run, and what it is (in the manner of scipy's ``OptimizeResult``).
+class OutcomeWords:
+    """What a selection's outcome says, for a class with ``outcome``, ``message``, ``check`` (its
+    ``clearance``), ``start_clearance``, ``min_clearance`` and ``margin_label`` (the planar and the spatial
+    selection)."""
 
-    ``outcome`` is one of :data:`OUTCOMES`:
-
-    - ``"safe"``: ζ at the target, clearance ≥ ``search.min_clearance``, inside the joint limits;
-    - ``"below_margin"``: loops reach the target and stay off the singular set, but none keeps the
-      margin: the clearest is selected and the later stages run on it;
-    - ``"no_root"``: no loop of the family reaches the target (or the search did not get there);
-    - ``"singular"``: every loop that does meets the singular set or leaves the joint limits.
-
-    ``success`` is true only for ``"safe"``. For ``"no_root"`` and ``"singular"`` ``loop`` is the
-    search's last iterate, kept for drawing; no record holds its numbers as a result.
-    """
-
-    mode: str  #: "nearest", "safest", "first" or "optimal"
     outcome: str
     message: str
-    loop: PlaneLoop
-    zeta: float  #: rad
-    check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
-    start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
-    min_clearance: float = 0.0  #: rad, ``search.min_clearance``: the clearance a safe loop keeps
-    margin_label: str = (
-        "det J_G"  #: the singularity margin's quantity (det J_G or σ_min(J_G)), whose zeros the clearance is from
-    )
-    best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
+    check: Any
+    start_clearance: float
+    min_clearance: float
+    margin_label: str
 
     @property
     def success(self) -> bool:
@@ -167,6 +150,36 @@ class Selection:
         return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
             f"; {start}" if self.outcome == "singular" else ""
         )
+
+
+@dataclass
+class Selection(OutcomeWords):
+    """The loop the later stages run, and what it is (in the manner of scipy's ``OptimizeResult``).
+
+    ``outcome`` is one of :data:`OUTCOMES`:
+
+    - ``"safe"``: ζ at the target, clearance ≥ ``search.min_clearance``, inside the joint limits;
+    - ``"below_margin"``: loops reach the target and stay off the singular set, but none keeps the
+      margin: the clearest is selected and the later stages run on it;
+    - ``"no_root"``: no loop of the family reaches the target (or the search did not get there);
+    - ``"singular"``: every loop that does meets the singular set or leaves the joint limits.
+
+    ``success`` is true only for ``"safe"``. For ``"no_root"`` and ``"singular"`` ``loop`` is the
+    search's last iterate, kept for drawing; no record holds its numbers as a result.
+    """
+
+    mode: str  #: "nearest", "safest", "first" or "optimal"
+    outcome: str
+    message: str
+    loop: PlaneLoop
+    zeta: float  #: rad
+    check: LoopCheck  #: with the loop's clearance [rad] and whether it keeps inside the joint limits
+    start_clearance: float = math.nan  #: rad, the start's distance from the singular set (no loop keeps more)
+    min_clearance: float = 0.0  #: rad, ``search.min_clearance``: the clearance a safe loop keeps
+    margin_label: str = (
+        "det J_G"  #: the singularity margin's quantity (det J_G or σ_min(J_G)), whose zeros the clearance is from
+    )
+    best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
 
     JSON: ClassVar[tuple[Entry, ...]] = (
         ("select", "mode"),

@@ -345,7 +345,7 @@ def select_rotation(
     """``settings.select``'s loop on the traced curve (or the root, where there is none): its outcome (safe,
     below_margin, no_root, singular), as the planar selection (:mod:`pipeline.stages.selection`)."""
     result, root = found
-    made = dict(start_clearance=start, min_clearance=settings.min_clearance)
+    made: dict[str, Any] = dict(start_clearance=start, min_clearance=settings.min_clearance)
     if not result.success:
         outcome = "no_root"
         return RotationSelection(

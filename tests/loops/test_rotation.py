@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from pipeline.loops.ellipse import EllipseFamily
@@ -16,6 +15,7 @@ from pipeline.loops.zeta import zeta_line
 from pipeline.model.planar import PlanarArm
 from pipeline.model.spatial import SpatialArm
 
+from spatial_trees import ode_net_rotation
 from specs import ROOT
 
 TWIN = ROOT / "robots" / "twin_rotor.urdf"
@@ -67,21 +67,7 @@ def test_the_net_rotation_is_the_ode_solution():
         np.array([-0.16, 0.3, -0.4, 0.26, 0.24, -0.03])
     )
 
-    def rhs(s, q):
-        xi = arm.connection(loop.points(s)) @ loop.tangent(s)
-        w, x, y, z = q
-        return 0.5 * np.array(
-            [
-                -x * xi[0] - y * xi[1] - z * xi[2],
-                w * xi[0] + y * xi[2] - z * xi[1],
-                w * xi[1] + z * xi[0] - x * xi[2],
-                w * xi[2] + x * xi[1] - y * xi[0],
-            ]
-        )
-
-    sol = solve_ivp(rhs, (0.0, 1.0), [1.0, 0, 0, 0], method="DOP853", rtol=1e-13, atol=1e-13)
-    w, x, y, z = sol.y[:, -1]
-    expected = Rotation.from_quat([x, y, z, w]).as_rotvec()
+    expected = ode_net_rotation(arm.connection, loop)
     assert np.max(np.abs(net_rotation(arm, loop).vector - expected)) <= 1e-11
 
 

@@ -1,15 +1,11 @@
 """The records of a short run read back with independent readers: mcap + protobuf, Rerun's RRD reader."""
 
 import json
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
 
-from pipeline.cli import main
-
-from specs import RERUN, read_mcap, rrd_verify
+from specs import read_mcap, replay_matches, rrd_verify
 
 
 def test_mcap_reads_back_to_the_results(short_run):
@@ -53,18 +49,7 @@ def test_the_replay_of_run_mcap_is_run_rrd(short_run, tmp_path):
     again: the .rrd it writes holds the same data as the run's own run.rrd (``rerun rrd compare`` after
     both are compacted the same way, since the SDK's batching splits live-logged rows at random)."""
     _, run, _ = short_run
-    copy = tmp_path / "copy"
-    shutil.copytree(run, copy)
-    assert main(["replay", str(copy), "--rerun", "save"]) == 0
-    compacted = []
-    for name in ("run.rrd", "replay.rrd"):
-        out = tmp_path / f"compact-{name}"
-        proc = subprocess.run([RERUN, "rrd", "optimize", copy / name, "-o", out], capture_output=True, timeout=120)
-        assert proc.returncode == 0, proc.stderr
-        compacted.append(out)
-    proc = subprocess.run(
-        [RERUN, "rrd", "compare", "--unordered", *compacted], capture_output=True, text=True, timeout=120
-    )
+    proc = replay_matches(run, tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
 
 

@@ -3,8 +3,6 @@ records (run.mcap's 3-D frame tree, run.rrd, the Foxglove layout, the replay), a
 
 import json
 import re
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -18,7 +16,7 @@ from pipeline.loops.rotation import net_rotation
 from pipeline.model.spatial import SpatialArm
 from pipeline.run.spec import check_urdfs, load_spec
 
-from specs import RERUN, ROOT, read_mcap, rrd_verify
+from specs import ROOT, read_mcap, replay_matches, rrd_verify
 
 SPATIAL = """
 [experiment]
@@ -129,18 +127,7 @@ def test_run_rrd_verifies_and_its_replay_holds_the_same(spatial_run, tmp_path):
     summary = str(RrdReader(run / "run.rrd").store().summary())
     for entity in ("simulation_converged", "joint_space", "series", "loop_search"):
         assert entity in summary, entity
-    copy = tmp_path / "copy"
-    shutil.copytree(run, copy)
-    assert main(["replay", str(copy), "--rerun", "save"]) == 0
-    compacted = []
-    for name in ("run.rrd", "replay.rrd"):
-        out = tmp_path / f"compact-{name}"
-        proc = subprocess.run([RERUN, "rrd", "optimize", copy / name, "-o", out], capture_output=True, timeout=120)
-        assert proc.returncode == 0, proc.stderr
-        compacted.append(out)
-    proc = subprocess.run(
-        [RERUN, "rrd", "compare", "--unordered", *compacted], capture_output=True, text=True, timeout=120
-    )
+    proc = replay_matches(run, tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
 
 

@@ -5,14 +5,12 @@ import json
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.spatial.transform import Rotation
 
 from pipeline.errors import SpecError
 from pipeline.run.experiment import build, run_stages
 from pipeline.run.spec import load_spec, parse_spec
 
-from spatial_trees import TreeModel
+from spatial_trees import TreeModel, ode_net_rotation
 from specs import ROOT
 
 EXPERIMENTS = ROOT / "experiments"
@@ -24,26 +22,10 @@ def _searched(spec):
     return res
 
 
-def independent_net_rotation(urdf, loop, tool=None) -> np.ndarray:
+def independent_net_rotation(urdf, loop) -> np.ndarray:
     """R_net's rotation vector [rad] of a loop by the textbook sums (tests/spatial_trees.py) and scipy's
     DOP853 on the attitude's quaternion: nothing of the pipeline but the loop's own points."""
-    model = TreeModel(urdf)
-
-    def rhs(s, q):
-        xi = model.connection(loop.points(s)) @ loop.tangent(s)
-        w, x, y, z = q
-        return 0.5 * np.array(
-            [
-                -x * xi[0] - y * xi[1] - z * xi[2],
-                w * xi[0] + y * xi[2] - z * xi[1],
-                w * xi[1] + z * xi[0] - x * xi[2],
-                w * xi[2] + x * xi[1] - y * xi[0],
-            ]
-        )
-
-    sol = solve_ivp(rhs, (0.0, 1.0), [1.0, 0.0, 0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-13)
-    w, x, y, z = sol.y[:, -1] / np.linalg.norm(sol.y[:, -1])
-    return Rotation.from_quat([x, y, z, w]).as_rotvec()
+    return ode_net_rotation(TreeModel(urdf).connection, loop, tol=1e-12)
 
 
 def test_the_papers_arm_in_the_3d_model_ends_on_the_planar_paths_loop():
