@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .loops.rotation import ROTATION_NODES, net_rotation_gradient
@@ -22,9 +23,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 class PinocchioConnection:
-    """A spatial arm's connection and curvature by Pinocchio's own path, one configuration at a time
-    (:func:`~pipeline.model.reference.spatial_by_pinocchio`): the batched model's reference, as the net
-    rotation asks for them (a loop's joints free, the others held at the start)."""
+    """A spatial arm's connection and curvature by Pinocchio's own path, one configuration at a time (𝒜 from
+    ``computeCentroidalMap``, F from :func:`~pipeline.model.reference.spatial_by_pinocchio`'s derivatives of the
+    loop's columns): the batched model's reference, as the net rotation asks for them (a loop's joints free, the
+    others held at the start)."""
 
     def __init__(self, arm: SpatialArm, joints: Sequence[int] = (), start: ArrayLike = ()):
         self.arm, self.joints, self.start = arm, list(joints), np.asarray(start, float)
@@ -39,9 +41,16 @@ class PinocchioConnection:
         return full
 
     def connection(self, theta: ArrayLike) -> np.ndarray:
-        lead = np.shape(theta)[:-1]
-        batch = spatial_by_pinocchio(self.arm, self._full(np.asarray(theta)), derivative=False, jacobian=False)
-        return batch.connection[:, :, self.joints].reshape(lead + (3, len(self.joints)))
+        """𝒜's loop columns from ``computeCentroidalMap`` alone, per configuration: at the identity base the
+        angular rows are [0, I_lock, L_θ], so 𝒜 = −I_lock⁻¹ L_θ (a 3 × 3 solve)."""
+        lead, arm = np.shape(theta)[:-1], self.arm
+        columns = arm.velocity_columns[self.joints]
+        configurations = arm.configuration(self._full(np.asarray(theta)))
+        out = np.empty((len(configurations), 3, len(self.joints)))
+        for k, q in enumerate(configurations):
+            a_g = pin.computeCentroidalMap(arm.model, arm.data, q)
+            out[k] = -np.linalg.solve(a_g[3:6, 3:6], a_g[3:6, columns])
+        return out.reshape(lead + (3, len(self.joints)))
 
     def connection_and_curvature(self, theta: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
         return self.connection(theta[:split]), self.curvature_matrix(theta[split:])

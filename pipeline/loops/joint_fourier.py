@@ -84,6 +84,17 @@ class JointFourierLoop:
         k = np.arange(1, self.harmonics + 1)
         return k, np.cos(TWO_PI * k * t), np.sin(TWO_PI * k * t)
 
+    def joint_points(self, t: ArrayLike) -> np.ndarray:
+        """The moved joints' values (..., m) at t (...) [rad]."""
+        _, c, s = self._waves(t)
+        start = np.asarray(self.start, float)[list(self.joints)]
+        return start + (c - 1.0) @ np.array(self.cos).T + s @ np.array(self.sin).T
+
+    def joint_tangent(self, t: ArrayLike) -> np.ndarray:
+        """The moved joints' rates θ′(t) (..., m) [rad per unit t]."""
+        k, c, s = self._waves(t)
+        return TWO_PI * ((-s * k) @ np.array(self.cos).T + (c * k) @ np.array(self.sin).T)
+
     def points(self, t: ArrayLike) -> np.ndarray:
         """Joint values θ(t) (..., n)."""
         _, c, s = self._waves(t)

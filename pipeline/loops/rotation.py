@@ -74,6 +74,14 @@ def loop_joints(loop: Any) -> tuple[int, ...]:
     return tuple(joints) if joints is not None else tuple(loop.plane)
 
 
+def _moved(loop: Any, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The values (..., m) and rates (..., m) of the joints a loop moves, at t (...): a plane loop's two, or a
+    loop's in any joints."""
+    if hasattr(loop, "plane_points"):
+        return loop.plane_points(t), loop.plane_tangent(t)
+    return loop.joint_points(t), loop.joint_tangent(t)
+
+
 def _gauss_times(nodes: int) -> np.ndarray:
     """The Magnus steps' Gauss points s (N, 2) on N equal steps of [0, 1]."""
     return (np.arange(nodes)[:, None] + _GAUSS[None, :]) / nodes
@@ -88,11 +96,9 @@ def _exponents(xi: np.ndarray, nodes: int) -> np.ndarray:
 def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:
     """The Magnus exponents Ω_k (N, 3) [rad] of ``loop`` on ``arm`` (module doc), one batched model call (of the
     arm with only the loop's joints free: θ′ is zero in the others)."""
-    s = _gauss_times(nodes)
-    joints = list(loop_joints(loop))
-    model = arm.restricted(joints, loop.start)
-    xi = np.einsum("...ij,...j->...i", model.connection(loop.points(s)[..., joints]), loop.tangent(s)[..., joints])
-    return _exponents(xi, nodes)
+    values, rates = _moved(loop, _gauss_times(nodes))
+    model = arm.restricted(list(loop_joints(loop)), loop.start)
+    return _exponents(np.einsum("...ij,...j->...i", model.connection(values), rates), nodes)
 
 
 def ordered_product(matrices: np.ndarray) -> np.ndarray:
@@ -106,14 +112,14 @@ def ordered_product(matrices: np.ndarray) -> np.ndarray:
 
 
 def prefix_products(steps: Rotation) -> np.ndarray:
-    """R_0 = 1, R_k = E_1 ⋯ E_k (N + 1, 3, 3) of N rotations, in order: a parallel prefix (log₂ N vectorized
-    products, each prefix extended by the one 2^s before it), the matrices component-major (3, 3, N + 1)."""
-    rows = np.concatenate([np.eye(3)[:, :, None], steps.as_matrix().transpose(1, 2, 0)], axis=2)
+    """R_0 = 1, R_k = E_1 ⋯ E_k (N + 1, 3, 3) of N rotations, in order: a parallel prefix (log₂ N batched
+    products, each prefix extended by the one 2^s before it)."""
+    out = np.concatenate([np.eye(3)[None], steps.as_matrix()])
     shift = 1
-    while shift < rows.shape[2]:
-        rows[:, :, shift:] = np.einsum("ijn,jkn->ikn", rows[:, :, :-shift], rows[:, :, shift:])
+    while shift < len(out):
+        out[shift:] = out[:-shift] @ out[shift:]
         shift *= 2
-    return rows.transpose(2, 0, 1)
+    return out
 
 
 def net_rotation(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> NetRotation:
@@ -127,16 +133,15 @@ def net_rotation_gradient(arm: Any, family: Any, p: np.ndarray, nodes: int = ROT
     product's nodes R_k and the curvature flux at them, Simpson's rule (``nodes`` even); the connection at the
     Gauss points and the curvature at the nodes from one batched model call."""
     loop = family.loop(p)
-    joints = list(loop_joints(loop))
-    gauss, s = _gauss_times(nodes), np.arange(nodes + 1) / nodes
-    points = np.concatenate([loop.points(gauss.ravel()), loop.points(s)])[:, joints]
-    connection, curvature = arm.restricted(joints, loop.start).connection_and_curvature(points, 2 * nodes)
-    xi = np.einsum("gij,gj->gi", connection, loop.tangent(gauss.ravel())[:, joints]).reshape(nodes, 2, 3)
+    s = np.arange(nodes + 1) / nodes
+    values, rates = _moved(loop, np.concatenate([_gauss_times(nodes).ravel(), s]))  # Gauss points, then nodes
+    model = arm.restricted(list(loop_joints(loop)), loop.start)
+    connection, curvature = model.connection_and_curvature(values, 2 * nodes)
+    xi = np.einsum("gij,gj->gi", connection, rates[: 2 * nodes]).reshape(nodes, 2, 3)
     rotations = prefix_products(Rotation.from_rotvec(_exponents(xi, nodes)))
-    rate = loop.tangent(s)[:, joints]  # (S, m)
     variation = np.asarray(family.parameter_derivatives(p, s))  # (k, S, m) in the loop's joints
-    along = np.einsum("sijx,sj->six", curvature, rate)  # F(·, θ′) at each node (S, m, 3)
-    flux = np.einsum("ksi,six->ksx", variation, along)  # (k, S, 3)
+    along = np.einsum("sijx,sj->six", curvature, rates[2 * nodes :])  # F(·, θ′) at each node (S, m, 3)
+    flux = (variation[..., None] * along[None]).sum(2)  # (k, S, 3)
     weights = np.full(nodes + 1, 2.0)
     weights[1::2], weights[0], weights[-1] = 4.0, 1.0, 1.0
     carry = (rotations * (weights / (3 * nodes))[:, None, None]).transpose(0, 2, 1).reshape(-1, 3)  # w_s R_sᵀ

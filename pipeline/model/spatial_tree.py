@@ -137,21 +137,29 @@ class SpatialTree:
 
     def walk_rows(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`walk` component-major: rotations (P, 3, 3, N) and origins (P, 3, N), the configurations last
-        (each product a long vector operation)."""
-        count = theta.shape[0]
+        (each product a long vector operation; every joint's turn from one call of scipy's rotation vectors)."""
+        count, joints = theta.shape[0], self.poses - 1
         rot = np.empty((self.poses, 3, 3, count))
         pos = np.empty((self.poses, 3, count))
         rot[0], pos[0] = np.eye(3)[:, :, None], 0.0
-        for k in range(self.poses - 1):
+        vectors = theta[:, self.columns][:, :, None] * self.axes[None]  # (N, J, 3)
+        turns = Rotation.from_rotvec(vectors.reshape(-1, 3)).as_matrix().reshape(count, joints, 3, 3)
+        turns = np.ascontiguousarray(turns.transpose(1, 2, 3, 0))  # (J, 3, 3, N)
+        for k in range(joints):
             parent, angle = self.parents[k], theta[:, self.columns[k]]
-            placed = np.ascontiguousarray((rot[parent].transpose(0, 2, 1) @ self.rotations[k]).transpose(0, 2, 1))
-            pos[k + 1] = pos[parent] + np.einsum("ikn,k->in", rot[parent], self.translations[k])
+            if parent == 0:  # on the base: the placement itself
+                placed = np.broadcast_to(self.rotations[k][:, :, None], (3, 3, count))
+                pos[k + 1] = self.translations[k][:, None]
+            else:
+                placed = np.ascontiguousarray((rot[parent].transpose(0, 2, 1) @ self.rotations[k]).transpose(0, 2, 1))
+                pos[k + 1] = pos[parent] + np.einsum("ikn,k->in", rot[parent], self.translations[k])
             if self.prismatic[k]:
                 rot[k + 1] = placed
                 pos[k + 1] += np.einsum("ikn,k->in", placed, self.axes[k]) * angle
+            elif parent == 0:
+                rot[k + 1] = np.einsum("ik,kjn->ijn", self.rotations[k], turns[k])
             else:
-                turn = Rotation.from_rotvec(angle[:, None] * self.axes[k]).as_matrix()  # (N, 3, 3)
-                rot[k + 1] = np.einsum("ikn,kjn->ijn", placed, np.ascontiguousarray(turn.transpose(1, 2, 0)))
+                rot[k + 1] = np.einsum("ikn,kjn->ijn", placed, turns[k])
         return rot, pos
 
     def walk(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
