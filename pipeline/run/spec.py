@@ -70,7 +70,7 @@ class RobotTable:
     end_effector: str | tuple[str, ...] = key(
         "end_effector",
         doc="the link (or joint) whose origin is the end effector, or a list of them: J_G stacks their rows "
-        "(2k × n) and the singularity margin is that of the stack",
+        "(2k × n planar, 6k × n spatial) and the singularity margin is that of the stack",
     )
 
     model: str = key(
