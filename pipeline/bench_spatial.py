@@ -52,8 +52,12 @@ class PinocchioConnection:
             out[k] = -np.linalg.solve(a_g[3:6, 3:6], a_g[3:6, columns])
         return out.reshape(lead + (3, len(self.joints)))
 
-    def connection_and_curvature(self, theta: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.connection(theta[:split]), self.curvature_matrix(theta[split:])
+    def turns(self, theta: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        return np.einsum("gij,gj->gi", self.connection(theta), rates)
+
+    def turns_and_curvature(self, theta: np.ndarray, rates: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
+        turns = np.einsum("gij,gj->gi", self.connection(theta[:split]), rates)
+        return turns, self.curvature_matrix(theta[split:])
 
     def curvature_matrix(self, theta: ArrayLike) -> np.ndarray:
         lead, m, j = np.shape(theta)[:-1], len(self.joints), self.joints

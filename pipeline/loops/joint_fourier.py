@@ -84,16 +84,12 @@ class JointFourierLoop:
         k = np.arange(1, self.harmonics + 1)
         return k, np.cos(TWO_PI * k * t), np.sin(TWO_PI * k * t)
 
-    def joint_points(self, t: ArrayLike) -> np.ndarray:
-        """The moved joints' values (..., m) at t (...) [rad]."""
-        _, c, s = self._waves(t)
-        start = np.asarray(self.start, float)[list(self.joints)]
-        return start + (c - 1.0) @ np.array(self.cos).T + s @ np.array(self.sin).T
-
-    def joint_tangent(self, t: ArrayLike) -> np.ndarray:
-        """The moved joints' rates θ′(t) (..., m) [rad per unit t]."""
+    def joint_values(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """The moved joints' values (..., m) [rad] and rates θ′ (..., m) [rad per unit t] at t (...)."""
         k, c, s = self._waves(t)
-        return TWO_PI * ((-s * k) @ np.array(self.cos).T + (c * k) @ np.array(self.sin).T)
+        cos, sin = np.array(self.cos).T, np.array(self.sin).T
+        start = np.asarray(self.start, float)[list(self.joints)]
+        return start + (c - 1.0) @ cos + s @ sin, TWO_PI * ((-s * k) @ cos + (c * k) @ sin)
 
     def points(self, t: ArrayLike) -> np.ndarray:
         """Joint values θ(t) (..., n)."""

@@ -79,7 +79,7 @@ def _moved(loop: Any, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     loop's in any joints."""
     if hasattr(loop, "plane_points"):
         return loop.plane_points(t), loop.plane_tangent(t)
-    return loop.joint_points(t), loop.joint_tangent(t)
+    return loop.joint_values(t)
 
 
 def _gauss_times(nodes: int) -> np.ndarray:
@@ -96,9 +96,9 @@ def _exponents(xi: np.ndarray, nodes: int) -> np.ndarray:
 def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:
     """The Magnus exponents Ω_k (N, 3) [rad] of ``loop`` on ``arm`` (module doc), one batched model call (of the
     arm with only the loop's joints free: θ′ is zero in the others)."""
-    values, rates = _moved(loop, _gauss_times(nodes))
+    values, rates = _moved(loop, _gauss_times(nodes).ravel())
     model = arm.restricted(list(loop_joints(loop)), loop.start)
-    return _exponents(np.einsum("...ij,...j->...i", model.connection(values), rates), nodes)
+    return _exponents(model.turns(values, rates).reshape(nodes, 2, 3), nodes)
 
 
 def ordered_product(matrices: np.ndarray) -> np.ndarray:
@@ -112,14 +112,15 @@ def ordered_product(matrices: np.ndarray) -> np.ndarray:
 
 
 def prefix_products(steps: Rotation) -> np.ndarray:
-    """R_0 = 1, R_k = E_1 ⋯ E_k (N + 1, 3, 3) of N rotations, in order: a parallel prefix (log₂ N batched
-    products, each prefix extended by the one 2^s before it)."""
-    out = np.concatenate([np.eye(3)[None], steps.as_matrix()])
+    """R_0 = 1, R_k = E_1 ⋯ E_k (N + 1, 3, 3) of N rotations, in order: a parallel prefix (log₂ N vectorized
+    products, each prefix extended by the one 2^s before it), component-major (3, 3, N + 1)."""
+    rows = np.concatenate([np.eye(3)[:, :, None], steps.as_matrix().transpose(1, 2, 0)], axis=2)
     shift = 1
-    while shift < len(out):
-        out[shift:] = out[:-shift] @ out[shift:]
+    while shift < rows.shape[2]:
+        earlier, later = np.ascontiguousarray(rows[:, :, :-shift]), np.ascontiguousarray(rows[:, :, shift:])
+        rows[:, :, shift:] = np.einsum("ijn,jkn->ikn", earlier, later)
         shift *= 2
-    return out
+    return rows.transpose(2, 0, 1)
 
 
 def net_rotation(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> NetRotation:
@@ -136,12 +137,12 @@ def net_rotation_gradient(arm: Any, family: Any, p: np.ndarray, nodes: int = ROT
     s = np.arange(nodes + 1) / nodes
     values, rates = _moved(loop, np.concatenate([_gauss_times(nodes).ravel(), s]))  # Gauss points, then nodes
     model = arm.restricted(list(loop_joints(loop)), loop.start)
-    connection, curvature = model.connection_and_curvature(values, 2 * nodes)
-    xi = np.einsum("gij,gj->gi", connection, rates[: 2 * nodes]).reshape(nodes, 2, 3)
+    turns, curvature = model.turns_and_curvature(values, rates[: 2 * nodes], 2 * nodes)
+    xi = turns.reshape(nodes, 2, 3)
     rotations = prefix_products(Rotation.from_rotvec(_exponents(xi, nodes)))
     variation = np.asarray(family.parameter_derivatives(p, s))  # (k, S, m) in the loop's joints
     along = np.einsum("sijx,sj->six", curvature, rates[2 * nodes :])  # F(·, θ′) at each node (S, m, 3)
-    flux = (variation[..., None] * along[None]).sum(2)  # (k, S, 3)
+    flux = (variation.transpose(1, 0, 2) @ along).transpose(1, 0, 2)  # (k, S, 3)
     weights = np.full(nodes + 1, 2.0)
     weights[1::2], weights[0], weights[-1] = 4.0, 1.0, 1.0
     carry = (rotations * (weights / (3 * nodes))[:, None, None]).transpose(0, 2, 1).reshape(-1, 3)  # w_s R_sᵀ

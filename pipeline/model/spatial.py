@@ -70,12 +70,14 @@ class LoopModel:
         a = self.momentum.evaluate(flat.reshape(-1, flat.shape[-1])).connection
         return a.reshape(flat.shape[:-1] + a.shape[1:])
 
-    def connection_and_curvature(self, theta: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
-        """𝒜 (split, 3, m) of the first ``split`` configurations of (N, m), and F_ij (N − split, m, m, 3) of the
-        others, from one batched evaluation."""
-        batch = self.momentum.evaluate(np.asarray(theta, float), curvature=True, curvature_from=split)
-        assert batch.curvature is not None
-        return batch.connection[:split], batch.curvature
+    def turns(self, theta: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """ξ = 𝒜θ′ (N, 3) of configurations (N, m) at rates (N, m)."""
+        return self.momentum.turns_and_curvature(np.asarray(theta, float), np.asarray(rates, float), len(theta))[0]
+
+    def turns_and_curvature(self, theta: np.ndarray, rates: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
+        """ξ = 𝒜θ′ (split, 3) of the first ``split`` configurations of (N, m) at their rates (split, m), and F_ij
+        (N − split, m, m, 3) of the others, from one batched walk."""
+        return self.momentum.turns_and_curvature(np.asarray(theta, float), np.asarray(rates, float), split)
 
     def curvature_matrix(self, theta: np.ndarray) -> np.ndarray:
         """F_ij (..., m, m, 3) of the loop joints' values (..., m) [1/rad]."""

@@ -205,7 +205,7 @@ class SpatialMomentum:
         rot, pos = tree.walk_rows(theta)  # (P, 3, 3, N), (P, 3, N)
         r = pos + np.einsum("pikn,pk->pin", rot, tree.levers)
         moments, axes = tree.principal  # I_b = Σ λ_k a_k a_kᵀ, so R I Rᵀ = Σ λ_k (R a_k)(R a_k)ᵀ
-        turned = (rot.transpose(0, 1, 3, 2) @ axes[:, None]).transpose(0, 1, 3, 2)  # R_b a_bk (P, 3, k, N)
+        turned = np.ascontiguousarray((rot.transpose(0, 1, 3, 2) @ axes[:, None]).transpose(0, 1, 3, 2))  # R_b a_bk
         iw = np.einsum("pikn,pjkn->pijn", turned * moments[:, None, :, None], turned)
         z = np.einsum("cikn,ck->cin", rot[cols.poses], cols.axes)
         c = np.einsum("p,pin->in", tree.masses, r) / self.mass
@@ -238,13 +238,57 @@ class SpatialMomentum:
             keep = rev[:, None, None]
             p_theta = keep * p_rev + (1 - keep) * sub[:, None, None] * z
             l_theta = keep * l_rev + (1 - keep) * _cross_rows(first - sub[:, None, None] * c[None], z)
-        total = np.einsum("pin,pjn->ijn", mr, r) - self.mass * c[:, None] * c[None]  # Σ m d dᵀ (3, 3, N)
-        locked = iw.sum(0) - total
+        q["first"], q["inertia"], q["mr"] = first, inertia, mr
+        locked = self._locked(q)
+        return p_theta, l_theta, _inverse(locked), locked
+
+    def _locked(self, q: dict[str, np.ndarray]) -> np.ndarray:
+        """I_lock (3, 3, N) [kg·m²]: Σ_b I_b + m_b (|d_b|² 1 − d_b d_bᵀ), d_b = r_b − c."""
+        r, c = q["r"], q["c"]
+        total = np.einsum("pin,pjn->ijn", self.tree.masses[:, None, None] * r, r) - self.mass * c[:, None] * c[None]
+        locked = q["iw"].sum(0) - total
         spread = total[0, 0] + total[1, 1] + total[2, 2]
         for x in range(3):
             locked[x, x] += spread
-        q["first"], q["inertia"], q["mr"] = first, inertia, mr
-        return p_theta, l_theta, _inverse(locked), locked
+        return locked
+
+    def turns_and_curvature(self, theta: np.ndarray, rates: np.ndarray, split: int) -> tuple[np.ndarray, np.ndarray]:
+        r"""ξ = 𝒜θ̇ (split, 3) [rad/s or rad per unit s] of the first ``split`` configurations (N, n) at their
+        ``rates`` (split, n), and F_ij (N − split, n, n, 3) of the others, from one walk: the turns by one pass of
+        velocities down the tree (:meth:`_turns`), the curvature by the subtree sums (:meth:`_curvature`)."""
+        cols = self._all
+        q = self._walk(theta, cols)
+        head = {k: np.ascontiguousarray(v[..., :split]) for k, v in q.items()}
+        tail = {k: np.ascontiguousarray(v[..., split:]) for k, v in q.items()}
+        turns = self._turns(head, cols, rates, _inverse(self._locked(head)))
+        if split == len(theta):
+            return turns, np.zeros((0, self.tree.n, self.tree.n, 3))
+        p_theta, l_theta, inverse, _ = self._sums(tail, cols)
+        a = -np.einsum("ijn,cjn->cin", inverse, l_theta)
+        curvature = self._curvature(tail, cols, a=a, p_theta=p_theta, inverse=inverse)
+        return turns, curvature.transpose(3, 0, 1, 2)
+
+    def _turns(self, q: dict[str, np.ndarray], cols: Columns, rates: np.ndarray, inverse: np.ndarray) -> np.ndarray:
+        r"""ξ = −I_lock⁻¹ L (N, 3) of joint rates (N, n): the bodies' motion built down the tree, each body's
+        :math:`\omega_b = \omega_{parent} + \dot\theta_k z_k` and the velocity of the point at the origin
+        :math:`V_b = V_{parent} - \dot\theta_k\, z_k \times o_k` (a slide: :math:`V_b = V_{parent} + \dot\theta_k z_k`),
+        so :math:`v_b = V_b + \omega_b \times r_b` and :math:`L = \sum_b m_b\,d_b \times v_b + I_b\,\omega_b`:
+        the momentum of all columns at once, without each column's sums."""
+        tree, z, o, r = self.tree, q["z"], q["o"], q["r"]
+        spin = np.zeros((tree.poses, 3, r.shape[-1]))
+        drift = np.zeros_like(spin)
+        for k in range(tree.poses - 1):
+            parent, column = tree.parents[k], tree.columns[k]
+            rate = rates[:, column]
+            if cols.revolute[column]:
+                spin[k + 1] = spin[parent] + rate * z[column]
+                drift[k + 1] = drift[parent] - rate * _cross_rows(z[column], o[column])
+            else:
+                spin[k + 1], drift[k + 1] = spin[parent], drift[parent] + rate * z[column]
+        velocity = drift + _cross_rows(spin, r)
+        moment = np.einsum("p,pin->in", tree.masses, _cross_rows(r - q["c"][None], velocity))
+        moment += np.einsum("pijn,pjn->in", q["iw"], spin)
+        return -np.einsum("ijn,jn->ni", inverse, moment)
 
     def _curvature(
         self, q: dict[str, np.ndarray], cols: Columns, *, a: np.ndarray, p_theta: np.ndarray, inverse: np.ndarray
@@ -282,8 +326,10 @@ class SpatialMomentum:
         m_ij = (cols.by_i * sub[:, None] + cols.by_j * sub[None])[:, :, None, None]
         points = -both * shared(second, e) + rev[:, None, None, None] * _cross_rows(_cross_rows(zi, s_ij), bj)
         points += rev[None, :, None, None] * _cross_rows(bi, _cross_rows(zj, s_ij)) + m_ij * _cross_rows(bi, bj)
-        turns = _cross_rows(zi, shared(inertia, np.broadcast_to(zj, e.shape)))
-        turns += _cross_rows(shared(inertia, np.broadcast_to(zi, e.shape)), zj)
+        own = np.einsum("ixyn,iyn->ixn", inertia, z)  # I_i z_i
+        on_j = by_i * np.einsum("ixyn,jyn->ijxn", inertia, z) + by_j * own[None]  # the shared inertia on z_j
+        on_i = by_i * own[:, None] + by_j * np.einsum("jxyn,iyn->ijxn", inertia, z)  # … and on z_i
+        turns = _cross_rows(zi, on_j) + _cross_rows(on_i, zj)
         turns = both * (turns + shared(inertia, e))
         omega = 2 * points + turns - 2 * _cross_rows(p_theta[:, None], p_theta[None]) / mass
         d_locked = self._locked_derivative(q, cols, b=b)

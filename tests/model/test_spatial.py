@@ -180,3 +180,16 @@ def test_the_curvature_from_first_derivatives_is_that_of_the_derivative(random_t
     fast = arm.evaluate(theta, curvature=True).curvature
     exact = arm.evaluate(theta, derivative=True).curvature
     assert np.max(np.abs(fast - exact)) <= 1e-12 * max(1.0, np.max(np.abs(exact)))
+
+
+def test_the_turns_by_a_velocity_pass_are_the_connection_times_the_rates(random_tree):
+    """ξ = 𝒜θ̇ of the velocity pass down the tree (the net rotation's Gauss points) against 𝒜 from the column
+    sums times the rates, and the curvature beside it against the curvature alone."""
+    path, wrote = random_tree
+    arm = SpatialArm(path, wrote["tool"])
+    theta = _configurations(arm, 9, seed=13)
+    rates = np.random.default_rng(14).normal(size=(5, arm.n))
+    turns, curvature = arm._momentum.turns_and_curvature(theta, rates, 5)
+    expected = np.einsum("gij,gj->gi", arm.connection(theta[:5]), rates)
+    assert np.max(np.abs(turns - expected)) <= 1e-13 * max(1.0, np.max(np.abs(expected)))
+    assert np.max(np.abs(curvature - arm.curvature_matrix(theta[5:]))) <= 1e-13
