@@ -114,12 +114,15 @@ class Columns:
     revolute: np.ndarray  #: (m,) 1.0 for a revolute (or continuous) joint, 0.0 for a slide
     axes: np.ndarray  #: (m, 3) unit axes in their joints' frames
     sub_mass: np.ndarray  #: (m,) kg, the mass each joint carries
-    by_i: np.ndarray  #: (m, m) 1.0 where the bodies joints i and j both carry are i's (i below j, or i = j)
-    by_j: np.ndarray  #: (m, m) 1.0 where they are j's (j strictly below i); neither: none (two branches)
+    pairs: np.ndarray  #: (K, 2) the column pairs i < j, K = m(m − 1)/2
+    deeper: np.ndarray  #: (K,) of a pair, the column whose joint carries the bodies both carry
+    common: np.ndarray  #: (K,) 1.0 where the pair's joints carry bodies in common, 0.0 (two branches) if not
 
     @classmethod
     def of(cls, tree: SpatialTree, index: np.ndarray) -> Columns:
-        moves, above = tree.moves()[index], (tree.above() + np.eye(tree.n))[np.ix_(index, index)]
+        moves, above = tree.moves()[index], tree.above()[np.ix_(index, index)]
+        pairs = np.array(np.triu_indices(len(index), 1), dtype=int).T.reshape(-1, 2)
+        i, j = pairs[:, 0], pairs[:, 1]
         axes = np.empty((tree.n, 3))
         axes[tree.columns] = tree.axes
         return cls(
@@ -129,8 +132,9 @@ class Columns:
             revolute=(~tree.column_prismatic[index]).astype(float),
             axes=axes[index],
             sub_mass=moves @ tree.masses,
-            by_i=(above.T > 0).astype(float),
-            by_j=((above > 0) & ~(above.T > 0)).astype(float),
+            pairs=pairs,
+            deeper=np.where(above[j, i] > 0, i, j),  # j above i: i is the deeper
+            common=((above[i, j] > 0) | (above[j, i] > 0)).astype(float),
         )
 
 
@@ -305,37 +309,33 @@ class SpatialMomentum:
         The sums over bodies are moments of subtrees: a joint's field is affine, u_i(r) = rev_i z_i × r + b_i
         (b_i = −z_i × o_i, or z_i sliding), two joints of a tree carry in common the bodies below the deeper one
         (or none), and with that subtree's (M, S, T), Σ m u_i × u_j = −rev_i rev_j T (z_j × z_i)
-        + rev_i (z_i × S) × b_j + rev_j b_i × (z_j × S) + M b_i × b_j, and Σ I_b w_ib ⊗ w_jb = rev_i rev_j I_common."""
+        + rev_i (z_i × S) × b_j + rev_j b_i × (z_j × S) + M b_i × b_j, and Σ I_b w_ib ⊗ w_jb = rev_i rev_j I_common.
+        F is antisymmetric, so each pair i < j is computed once."""
         rev, mass, sub = cols.revolute, self.mass, cols.sub_mass
         z, o = q["z"], q["o"]
         first, inertia = q["first"], q["inertia"]
         second = q["second"] = np.tensordot(cols.moves, q["mr"][:, :, None] * q["r"][:, None], axes=(1, 0))  # Σ m r rᵀ
-        by_i, by_j = cols.by_i[:, :, None, None], cols.by_j[:, :, None, None]  # whose bodies two joints share
-
-        def shared(moment: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-            """The shared bodies' moment (of the deeper joint) applied to per-pair vectors (n, n, 3, N)."""
-            return by_i * np.einsum("ixyn,ijyn->ijxn", moment, vectors) + by_j * np.einsum(
-                "jxyn,ijyn->ijxn", moment, vectors
-            )
-
         b = rev[:, None, None] * -_cross_rows(z, o) + (1 - rev)[:, None, None] * z  # (n, 3, N)
-        zi, zj, bi, bj = z[:, None], z[None], b[:, None], b[None]
-        both = (rev[:, None] * rev[None])[:, :, None, None]
-        e = _cross_rows(zj, zi)
-        s_ij = by_i * first[:, None] + by_j * first[None]
-        m_ij = (cols.by_i * sub[:, None] + cols.by_j * sub[None])[:, :, None, None]
-        points = -both * shared(second, e) + rev[:, None, None, None] * _cross_rows(_cross_rows(zi, s_ij), bj)
-        points += rev[None, :, None, None] * _cross_rows(bi, _cross_rows(zj, s_ij)) + m_ij * _cross_rows(bi, bj)
-        own = np.einsum("ixyn,iyn->ixn", inertia, z)  # I_i z_i
-        on_j = by_i * np.einsum("ixyn,jyn->ijxn", inertia, z) + by_j * own[None]  # the shared inertia on z_j
-        on_i = by_i * own[:, None] + by_j * np.einsum("jxyn,iyn->ijxn", inertia, z)  # … and on z_i
-        turns = _cross_rows(zi, on_j) + _cross_rows(on_i, zj)
-        turns = both * (turns + shared(inertia, e))
-        omega = 2 * points + turns - 2 * _cross_rows(p_theta[:, None], p_theta[None]) / mass
         d_locked = self._locked_derivative(q, cols, b=b)
-        moved = np.einsum("ixyn,jyn->ijxn", d_locked, a)  # ∂_i I_lock 𝒜_j
-        rhs = omega + moved - moved.transpose(1, 0, 2, 3)
-        return -np.einsum("xyn,ijyn->ijxn", inverse, rhs) + _cross_rows(a[:, None], a[None])
+        out = np.zeros((len(rev), len(rev), 3, z.shape[-1]))
+        if not len(cols.pairs):
+            return out
+        i, j, d = cols.pairs[:, 0], cols.pairs[:, 1], cols.deeper  # per pair (K,): its columns, the deeper one
+        zi, zj, bi, bj = z[i], z[j], b[i], b[j]
+        rev_i, rev_j = rev[i][:, None, None], rev[j][:, None, None]
+        e = _cross_rows(zj, zi)
+        shared, held = inertia[d], first[d]  # the bodies both carry: their inertia and Σ m r
+        points = -rev_i * rev_j * np.einsum("kxyn,kyn->kxn", second[d], e) + rev_i * _cross_rows(
+            _cross_rows(zi, held), bj
+        )
+        points += rev_j * _cross_rows(bi, _cross_rows(zj, held)) + sub[d][:, None, None] * _cross_rows(bi, bj)
+        on_j, on_i = np.einsum("kxyn,kyn->kxn", shared, zj), np.einsum("kxyn,kyn->kxn", shared, zi)
+        turns = rev_i * rev_j * (_cross_rows(zi, on_j) + _cross_rows(on_i, zj) + np.einsum("kxyn,kyn->kxn", shared, e))
+        omega = cols.common[:, None, None] * (2 * points + turns) - 2 * _cross_rows(p_theta[i], p_theta[j]) / mass
+        rhs = omega + np.einsum("kxyn,kyn->kxn", d_locked[i], a[j]) - np.einsum("kxyn,kyn->kxn", d_locked[j], a[i])
+        pair = -np.einsum("xyn,kyn->kxn", inverse, rhs) + _cross_rows(a[i], a[j])
+        out[i, j], out[j, i] = pair, -pair
+        return out
 
     def _locked_derivative(self, q: dict[str, np.ndarray], cols: Columns, *, b: np.ndarray) -> np.ndarray:
         r"""∂_i I_lock (n, 3, 3, N): :math:`[z_i]_\times I_i - I_i [z_i]_\times` (I_i the inertia joint i carries, zero
