@@ -262,8 +262,9 @@ class SpatialMomentum:
         velocities down the tree (:meth:`_turns`), the curvature by the subtree sums (:meth:`_curvature`)."""
         cols = self._all
         q = self._walk(theta, cols)
-        head = {k: np.ascontiguousarray(v[..., :split]) for k, v in q.items()}
-        tail = {k: np.ascontiguousarray(v[..., split:]) for k, v in q.items()}
+        used = ("r", "iw", "z", "o", "c")  # what the sums and the velocity pass read of the walk
+        head = {k: np.ascontiguousarray(q[k][..., :split]) for k in used}
+        tail = {k: np.ascontiguousarray(q[k][..., split:]) for k in used}
         turns = self._turns(head, cols, rates, _inverse(self._locked(head)))
         if split == len(theta):
             return turns, np.zeros((0, self.tree.n, self.tree.n, 3))
