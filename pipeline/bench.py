@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import plane_tables
-from .bench_spatial import spatial_benchmarks
+from .bench_spatial import side_by_side, spatial_benchmarks
 from .loops import FAMILIES, TRACED_SETS
 from .loops.ellipse_set import REFINE_ITERATIONS, REFINE_NODES, ZetaSet, wrap
 from .loops.family import PlaneLoop
@@ -43,6 +43,7 @@ from .stages import tracking as tracking_module
 from .stages.dynamics import MujocoEngine
 from .stages.search import search_loop
 from .stages.simulation import simulate_cycles
+from .stages.spatial_simulation import base_pose
 from .sweep.batch import run_batch
 from .sweep.engine import MAX_BATCH, run_sweep
 from .sweep.task import task_arm
@@ -521,6 +522,45 @@ def cycle_benchmarks(arm: PlanarArm, holonomic: PlaneLoop, repeat: int) -> dict:
     return out
 
 
+def mujoco_floor(repeat: int) -> dict:
+    """One 1 s cycle at 1 ms steps under computed torque in MuJoCo (the engine the stages run, its model compiled
+    once) against a bare ``mj_step`` loop of the same steps on the same model, side by side: the paper's arm on
+    ellipse I, and the bus arm on spatial.toml's initial loop."""
+    import mujoco
+
+    settings = SimulationSettings(cycles=1, period=1.0, samples_per_cycle=100, timestep=1e-3, engine="mujoco")
+    cycle: dict[str, float] = {}
+    bare: dict[str, float] = {}
+    for kind, name in (("planar", "paper.toml"), ("spatial", "spatial.toml")):
+        res = build(load_spec(ROOT / "experiments" / name))
+        engine = MujocoEngine.build(res.arm, simulation=settings, conditions=Conditions())
+        base0 = base_pose((0.0, 0.0, 0.0)) if kind == "spatial" else (0.0, 0.0, 0.0)
+        steps = engine(res.initial_loop, base0, 1, "bench").nfev  # compiles the model once, before the timing
+        model, data = engine.plant.model, engine.plant.data
+
+        def steps_alone(model: Any = model, data: Any = data, steps: int = steps) -> None:
+            for _ in range(steps):
+                mujoco.mj_step(model, data)
+
+        def one_cycle(engine: MujocoEngine = engine, res: Any = res, base0: Any = base0) -> None:
+            engine(res.initial_loop, base0, 1, "bench")
+
+        cycle[kind], bare[kind] = (x * 1e3 for x in side_by_side(one_cycle, steps_alone, repeat))
+    out = {
+        "mujoco_cycle_ms": cycle,
+        "mujoco_bare_steps_ms": bare,
+        "mujoco_cycle_over_bare": {k: cycle[k] / bare[k] for k in cycle},
+    }
+    print(
+        "one 1 s cycle in MuJoCo (RK4, 1,000 steps of 1 ms, computed torque), against mj_step alone on the same "
+        "steps: "
+        + "; ".join(
+            f"{k} {cycle[k]:.1f} ms against {bare[k]:.1f} ms ({out['mujoco_cycle_over_bare'][k]:.1f}×)" for k in cycle
+        )
+    )
+    return out
+
+
 def recorder_benchmarks(arm: PlanarArm, holonomic: PlaneLoop, repeat: int, tmp: Path) -> dict:
     """Samples a second through the MCAP and the Rerun recorders (two cycles of the holonomic loop)."""
     sim = simulate_cycles(arm, holonomic, SimulationSettings(cycles=2))
@@ -646,6 +686,7 @@ def run_benchmarks(json_path: Path | None = None, quick: bool = False) -> dict:
     searched, first = search_benchmarks(arm, loop, repeat)
     out.update(searched)
     out.update(cycle_benchmarks(arm, first.loop, repeat))
+    out.update(mujoco_floor(repeat))
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         out.update(recorder_benchmarks(arm, first.loop, repeat, tmp))

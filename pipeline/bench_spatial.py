@@ -66,7 +66,7 @@ class PinocchioConnection:
         return batch.curvature[:, j][:, :, j].reshape(lead + (m, m, 3))
 
 
-def _side_by_side(first: Callable[[], object], second: Callable[[], object], repeat: int) -> tuple[float, float]:
+def side_by_side(first: Callable[[], object], second: Callable[[], object], repeat: int) -> tuple[float, float]:
     """The best wall times [s] of two functions, run alternately ``repeat`` times (a drift of the machine's speed
     touches both)."""
     times: tuple[list[float], list[float]] = ([], [])
@@ -89,7 +89,7 @@ def spatial_benchmarks(repeat: int) -> dict[str, Any]:
     reference = PinocchioConnection(arm)
     batched = net_rotation_gradient(arm, family, p)
     by_pinocchio = net_rotation_gradient(reference, family, p)
-    batched_s, pinocchio_s = _side_by_side(
+    batched_s, pinocchio_s = side_by_side(
         lambda: net_rotation_gradient(arm, family, p), lambda: net_rotation_gradient(reference, family, p), repeat
     )
     assert batched.gradient is not None and by_pinocchio.gradient is not None

@@ -142,21 +142,22 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _mjcf(args: argparse.Namespace) -> int:
-    from .model.mjcf import mjcf_xml
-    from .model.planar import PlanarArm
+    from .model.load import load_arm
+    from .model.mjcf_spatial import arm_mjcf_xml
     from .run.out_paths import writable_new_file
 
     if not 1e-5 <= args.timestep <= 0.1:  # (NaN fails too)
         raise PipelineError(f"--timestep must be between 1e-05 and 0.1 s (got {args.timestep})")
-    arm = PlanarArm(args.urdf, _end_effectors(args))
-    text = mjcf_xml(arm, args.timestep)
+    arm = load_arm(args.urdf, _end_effectors(args), model=args.model)
+    text = arm_mjcf_xml(arm, args.timestep)
     if args.out is None:
         sys.stdout.write(text)
         return 0
     out = Path(args.out)
     writable_new_file(out, "--out")
     out.write_text(text)
-    print(f"{out}: {arm.description.robot_name} as MJCF ({arm.n} hinges on a planar base; ixx = iyy = izz)")
+    base = "a free joint, full inertia tensors" if arm.kind == "spatial" else "a planar base; ixx = iyy = izz"
+    print(f"{out}: {arm.description.robot_name} as MJCF ({arm.n} joints on {base})")
     return 0
 
 
@@ -313,11 +314,18 @@ def _mjcf_command(sub: Any) -> None:
     p = sub.add_parser(
         "mjcf",
         help="write the arm as a MuJoCo model (MJCF)",
-        description="Build the MuJoCo model the mujoco engine runs from URDF: a planar free-floating base "
-        "(slide x, slide y, hinge z), the links' masses, CoMs and izz (ixx = iyy = izz, which planar motion "
-        "does not see and MuJoCo's inertia check accepts), the joint limits, zero gravity, RK4.",
+        description="Build the MuJoCo model the mujoco engine runs from URDF, zero gravity, RK4, the joint "
+        "limits. A planar arm: a planar free-floating base (slide x, slide y, hinge z), the links' masses, CoMs "
+        "and izz (ixx = iyy = izz, which planar motion does not see and MuJoCo's inertia check accepts). A "
+        "spatial arm: a free joint base, one body per joint (fixed links merged) with its full inertia tensor.",
     )
     p.add_argument("urdf", help="path of the URDF")
+    p.add_argument(
+        "--model",
+        choices=("auto", "planar", "spatial"),
+        default="auto",
+        help="the arm's model (default auto: planar where every joint turns about ±z in one plane)",
+    )
     _end_effector_option(p, "a site each in the MJCF")
     p.add_argument("--timestep", type=float, default=1e-3, help="the integrator's step in s (default 0.001)")
     p.add_argument("--out", help="the .xml file to write (must not exist; default: standard output)")

@@ -157,10 +157,18 @@ class TrackingSettings:
     )
     circle_center: tuple[float, ...] | None = key(
         None,
-        length=2,
         ge=-CIRCLE_BOUND,
         le=CIRCLE_BOUND,
-        doc="the circle's centre as an offset from x_E(0) [m]: a closed path that is not C_W",
+        doc="the circle's centre as an offset from x_E(0) [m]: two values in the plane (x, y), or three for a "
+        "spatial arm's circle in space; a closed path that is not C_W",
+    )
+    circle_normal: tuple[float, ...] | None = key(
+        None,
+        length=3,
+        ge=-1e3,
+        le=1e3,
+        doc="spatial arm: the normal of the circle's plane (any length; default: z), at right angles to "
+        "tracking.circle_center; the circle runs counter-clockwise about it",
     )
     end_effector: str | None = key(
         None, doc="the end effector that follows the path (one of robot.end_effector; default: the first)"
@@ -180,6 +188,9 @@ class RobustnessSettings:
     correction_cycles: int = key(40, ge=2, le=500, doc="the most cycles the correction may take")
     tolerance: float = key(1e-10, gt=0, le=1e-4, doc="|Δθ0| per cycle, and the final attitude error, to reach [rad]")
     max_turn: float = key(0.01, gt=0, le=0.5, doc="the largest base turn a reorientation cycle may aim at [rad]")
+    hold_cycles: int = key(
+        20, ge=0, le=2_000, doc="spatial arms: cycles the corrected loop runs on, unchanged and measured, after it"
+    )
 
 
 @dataclass(frozen=True)
@@ -191,6 +202,13 @@ class PlantSettings:
     mass: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's mass")
     izz: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each body's izz")
     com: float = key(0.0, ge=0, le=0.5, doc="relative standard deviation of each CoM coordinate")
+    inertia: float = key(
+        0.0,
+        ge=0,
+        le=0.5,
+        doc="relative standard deviation of every inertia tensor's second moments (all six entries and the "
+        "principal axes, kept a rigid body's; for spatial arms)",
+    )
     seed: int = key(0, ge=0, le=2**32 - 1, doc="seed of the perturbation draws")
     engine: str = key(
         "kinematic",
@@ -205,4 +223,4 @@ class PlantSettings:
 
     @property
     def perturbed(self) -> bool:
-        return self.mass > 0 or self.izz > 0 or self.com > 0
+        return self.mass > 0 or self.izz > 0 or self.com > 0 or self.inertia > 0

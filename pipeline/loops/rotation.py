@@ -37,7 +37,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 ROTATION_NODES = 512  #: Magnus steps of a net rotation (3e-11 relative on the twin rotor's closed form)
-_GAUSS = np.array([0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6])
+GAUSS = np.array([0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6])  #: a Magnus step's two Gauss points, in [0, 1]
 _BRACKET = math.sqrt(3) / 12
 
 
@@ -84,13 +84,19 @@ def _moved(loop: Any, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _gauss_times(nodes: int) -> np.ndarray:
     """The Magnus steps' Gauss points s (N, 2) on N equal steps of [0, 1]."""
-    return (np.arange(nodes)[:, None] + _GAUSS[None, :]) / nodes
+    return (np.arange(nodes)[:, None] + GAUSS[None, :]) / nodes
+
+
+def magnus_exponents(xi: np.ndarray, h: float | np.ndarray) -> np.ndarray:
+    r"""Ω (N, 3) [rad] of fourth-order Magnus steps of lengths h (a number, or (N, 1)) from the angular
+    velocity ξ at each step's Gauss points (N, 2, 3): :math:`\Omega = \tfrac h2(\xi_1 + \xi_2) +
+    \tfrac{\sqrt3}{12}h^2\,\xi_1\times\xi_2`."""
+    return 0.5 * h * (xi[:, 0] + xi[:, 1]) + _BRACKET * h * h * np.cross(xi[:, 0], xi[:, 1])
 
 
 def _exponents(xi: np.ndarray, nodes: int) -> np.ndarray:
     """Ω_k (N, 3) of ξ at the Gauss points (N, 2, 3)."""
-    h = 1.0 / nodes
-    return 0.5 * h * (xi[:, 0] + xi[:, 1]) + _BRACKET * h * h * np.cross(xi[:, 0], xi[:, 1])
+    return magnus_exponents(xi, 1.0 / nodes)
 
 
 def magnus_steps(arm: Any, loop: Any, nodes: int = ROTATION_NODES) -> np.ndarray:

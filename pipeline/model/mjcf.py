@@ -23,7 +23,7 @@ from .planar import PlanarArm
 TINY_MASS, TINY_INERTIA = 1e-9, 1e-12  #: kg, kg·m²: a massless moving body in MuJoCo's terms
 
 
-def _f(x: float) -> str:
+def number(x: float) -> str:
     return repr(float(x))
 
 
@@ -47,13 +47,13 @@ class _PlanarMjcf:
         mass, cx, cy, izz = self.bodies.get(pose, (0.0, 0.0, 0.0, 0.0))
         mass, izz = max(mass, TINY_MASS), max(izz, TINY_INERTIA)
         return (
-            f'{indent}<inertial pos="{_f(cx)} {_f(cy)} 0" mass="{_f(mass)}" '
-            f'diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>\n'
+            f'{indent}<inertial pos="{number(cx)} {number(cy)} 0" mass="{number(mass)}" '
+            f'diaginertia="{number(izz)} {number(izz)} {number(izz)}"/>\n'
         )
 
     def site(self, pose: int, indent: str) -> str:
         return "".join(
-            f'{indent}<site name={quoteattr(name)} pos="{_f(ex)} {_f(ey)} 0" size="0.01"/>\n'
+            f'{indent}<site name={quoteattr(name)} pos="{number(ex)} {number(ey)} 0" size="0.01"/>\n'
             for name, (at, (ex, ey, _)) in zip(self.arm.end_effectors, self.tree.end_effectors)
             if at == pose
         )
@@ -63,12 +63,12 @@ class _PlanarMjcf:
         arm, indent = self.arm, "  " * (depth + 2)
         _, (x, y, yaw), column, sign = self.tree.chain[pose - 1]
         lo, hi = arm.joint_limits[column]
-        limit = f' range="{_f(lo)} {_f(hi)}"' if math.isfinite(lo) and math.isfinite(hi) else ""
+        limit = f' range="{number(lo)} {number(hi)}"' if math.isfinite(lo) and math.isfinite(hi) else ""
         out = (
-            f'{indent}<body name={quoteattr(arm.body_names[1 + column])} pos="{_f(x)} {_f(y)} 0" '
-            f'euler="0 0 {_f(yaw)}">\n'
+            f'{indent}<body name={quoteattr(arm.body_names[1 + column])} pos="{number(x)} {number(y)} 0" '
+            f'euler="0 0 {number(yaw)}">\n'
             f'{indent}  <joint name={quoteattr(arm.joint_names[column])} type="hinge" axis="0 0 {int(sign)}"'
-            f'{limit} damping="{_f(self.damping)}" frictionloss="{_f(self.friction)}"/>\n'
+            f'{limit} damping="{number(self.damping)}" frictionloss="{number(self.friction)}"/>\n'
         )
         out += self.inertial(pose, indent + "  ") + self.site(pose, indent + "  ")
         for child in self.children.get(pose, []):
@@ -91,6 +91,6 @@ class _PlanarMjcf:
             "  <!-- generated from the URDF by pipeline.model.mjcf: a planar free-floating base (slide x, slide y,\n"
             "       hinge z), zero gravity; ixx = iyy = izz on every body (planar motion sees izz only) -->\n"
             '  <compiler angle="radian" autolimits="true"/>\n'
-            f'  <option gravity="0 0 0" timestep="{_f(timestep)}" integrator="RK4"/>\n'
+            f'  <option gravity="0 0 0" timestep="{number(timestep)}" integrator="RK4"/>\n'
             "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
         )

@@ -36,7 +36,7 @@ from ..errors import UrdfError
 from .arm import Poses, paths_within
 from .loading import body_of, build_model, encode_joints, end_effector_names, joint_slots
 from .spatial_momentum import SpatialBatch, SpatialMomentum
-from .spatial_tree import SpatialTree
+from .spatial_tree import Frames, SpatialTree
 from .urdf import TASKS, ArmDescription, describe_urdf
 
 IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  #: a base pose at the origin: position, quaternion x, y, z, w
@@ -156,6 +156,11 @@ class SpatialArm:
             tree = SpatialTree.of(model, names)
             self._restricted[key] = LoopModel(SpatialMomentum(tree, SpatialTree.frames(model, self.end_effectors)))
         return self._restricted[key]
+
+    @property
+    def end_effector_frames(self) -> Frames:
+        """The end effectors' frames: the joint pose each sits in and its placement there."""
+        return self._ends
 
     def _body(self, name: str) -> SpatialBody:
         jid = self.model.frames[self.model.getFrameId(name)].parentJoint

@@ -134,7 +134,8 @@ class Repetitive:
     def build(cls, arm: PlanarArm, path: WorkspacePath, start: np.ndarray, table: RepetitiveTable | None) -> Repetitive:
         """The law for ``path``: its reference the loop whose image ``path`` is (a path with ``joints``, a
         :class:`~pipeline.motion.workspace_paths.LoopImage`), else ``start`` held still; corrected cycle to cycle
-        on a redundant arm (``table.correct``)."""
+        on a redundant planar arm (``table.correct``; a spatial arm's base turns about three axes, which one
+        amplitude does not correct)."""
         table = table if table is not None else RepetitiveTable()
         joints = getattr(path, "joints", None)
         if joints is not None:
@@ -154,7 +155,7 @@ class Repetitive:
             reference,
             table.joint_gain,
             path.period,
-            correction=correction if table.correct and arm.n > 2 else None,
+            correction=correction if table.correct and arm.n > 2 and arm.kind == "planar" else None,
             arm=arm,
         )
 

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from ..results.maps import CurvatureMap
     from ..results.rotation_search import RotationIterates
     from ..results.search import SearchIterates
+    from ..results.spatial_tracking import SpatialSingularityStop
     from ..results.tracking import SingularityStop
     from ..results.trajectory import Trajectory
     from .visuals import Visual
@@ -33,7 +34,7 @@ class MotionRecord:
     trajectory: Trajectory
     reference: np.ndarray | None = None  #: (T, 3) the tracked path x_d, m
     error: np.ndarray | None = None  #: (T,) ‖x_E − x_d‖, m
-    stop: SingularityStop | None = None  #: where a dynamic singularity ended it
+    stop: SingularityStop | SpatialSingularityStop | None = None  #: where a dynamic singularity ended it
     period: float | None = None  #: s per cycle
     #: the base's turn over each whole cycle [rad]: (cycles,) Δθ0 of a planar base, (cycles, 3) the
     #: rotation vector of a spatial one

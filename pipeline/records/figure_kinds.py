@@ -61,8 +61,20 @@ FIGURES: tuple[FigureKind, ...] = (
         ("simulation",),
         lambda res: _spatial(res) and res.simulation is not None,
     ),
-    FigureKind("robustness.png", "figure_robustness", ("robustness",), _has("robustness")),
-    FigureKind("fig4_tracking.png", "figure_c_w", ("tracking",), _has("tracking")),
+    FigureKind("robustness.png", "figure_robustness", ("robustness",), _planar_has("robustness")),
+    FigureKind(
+        "spatial_robustness.png",
+        "figure_spatial_robustness",
+        ("robustness",),
+        lambda res: _spatial(res) and _has("robustness")(res),
+    ),
+    FigureKind("fig4_tracking.png", "figure_c_w", ("tracking",), _planar_has("tracking")),
+    FigureKind(
+        "spatial_tracking.png",
+        "figure_spatial_tracking",
+        ("tracking",),
+        lambda res: _spatial(res) and _has("tracking")(res),
+    ),
     FigureKind(
         "tracking_repetitive.png",
         "figure_repetitive",
@@ -78,7 +90,10 @@ FIGURES: tuple[FigureKind, ...] = (
         "figure_circle",
         ("tracking",),
         lambda res: (
-            res.tracking is not None and res.tracking.circle is not None and len(res.tracking.circle.trajectory.t) > 1
+            res.tracking is not None
+            and res.tracking.circle is not None
+            and len(res.tracking.circle.trajectory.t) > 1
+            and not _spatial(res)
         ),
     ),
 )

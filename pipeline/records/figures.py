@@ -13,6 +13,10 @@ from typing import TYPE_CHECKING, Any
 import matplotlib
 
 from ..results import StageResults
+from ..results.robustness import RobustnessResult
+from ..results.spatial_robustness import SpatialRobustnessResult
+from ..results.spatial_tracking import SpatialTrackingResult
+from ..results.tracking import TrackingResult
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -28,7 +32,6 @@ if TYPE_CHECKING:
 
     from ..loops.ellipse import ZetaCurve
     from ..loops.family import PlaneLoop
-    from ..results.tracking import TrackingResult
 
 
 DPI = 110
@@ -356,7 +359,7 @@ def _mark_loops(ax: Axes, res: StageResults, curve: ZetaCurve) -> None:
 def figure_robustness(res: StageResults, path: Path) -> None:
     """|Δθ0| per cycle on the plant: the model's loop open loop against the corrected cycles."""
     r = res.robustness
-    assert r is not None
+    assert isinstance(r, RobustnessResult)
     fig, ax = plt.subplots(figsize=(7, 4.5), gridspec_kw={**MARGINS, "left": 0.13})
     floor = 1e-18
     k = np.arange(1, len(r.open_loop.theta0_change_per_cycle) + 1)
@@ -380,6 +383,35 @@ def figure_robustness(res: StageResults, path: Path) -> None:
     _save(fig, path)
 
 
+def figure_spatial_robustness(res: StageResults, path: Path) -> None:
+    """‖r‖ per cycle on the plant (the base's rotation over each cycle): the model's loop open loop against the
+    corrected and held cycles, and the attitude error ‖log R0ᵀR‖."""
+    r = res.robustness
+    assert isinstance(r, SpatialRobustnessResult)
+    fig, ax = plt.subplots(figsize=(7, 4.5), gridspec_kw={**MARGINS, "left": 0.13})
+    floor = 1e-18
+    opened = np.linalg.norm(r.open_loop.rotation_per_cycle, axis=1)
+    ax.semilogy(np.arange(1, len(opened) + 1), np.maximum(opened, floor), "o-", ms=3, label="model's loop, open loop")
+    cycles = r.correction.cycles
+    c = np.arange(1, len(cycles) + 1)
+    ax.semilogy(c, [max(float(np.linalg.norm(x.rotation)), floor) for x in cycles], "s-", ms=4, label="corrected: ‖r‖")
+    ax.semilogy(
+        c,
+        [max(float(np.linalg.norm(x.attitude_error)), floor) for x in cycles],
+        "^--",
+        ms=4,
+        label="corrected: ‖attitude error‖",
+    )
+    marks = ((r.holonomic_cycles, ":", "holonomic, then reorientation"), (len(cycles) - len(r.hold), "--", "held"))
+    for cycle, style, text in marks:
+        if cycle and (text != "held" or r.hold):
+            ax.axvline(cycle + 0.5, color="0.5", ls=style, lw=1, label=text)
+    ax.axhline(r.tolerance, color="k", ls=":", lw=1, label="tolerance")
+    ax.set(xlabel="cycle", ylabel="[rad]", title="The base brought back on the plant from the measured attitude")
+    ax.legend(loc="upper right", fontsize=8)
+    _save(fig, path)
+
+
 def figure_repetitive(res: StageResults, path: Path) -> None:
     """The repetitive law against the pseudoinverse, cycle by cycle: |Δθ0|, the attitude error, the amplitude."""
     t = res.tracking
@@ -388,7 +420,7 @@ def figure_repetitive(res: StageResults, path: Path) -> None:
     floor = 1e-18
     fig, (ax, amp) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={**MARGINS, "bottom": 0.25, "top": 0.85})
     k = np.arange(1, len(c.cycles) + 1)
-    if t.pseudoinverse is not None and t.pseudoinverse.cycles:
+    if isinstance(t.pseudoinverse, TrackingResult) and t.pseudoinverse.cycles:
         d = np.abs(t.pseudoinverse.theta0_change_per_cycle)
         ax.semilogy(np.arange(1, len(d) + 1), np.maximum(d, floor), "o-", ms=3, label="pseudoinverse: |Δθ0|")
     ax.semilogy(k, [max(abs(x.theta0_change), floor) for x in c.cycles], "s-", ms=4, label="repetitive: |Δθ0|")
@@ -414,6 +446,7 @@ def figure_c_w(res: StageResults, path: Path) -> None:
     """Fig. 4: tracking C_W."""
     assert res.tracking is not None
     c_w = res.tracking.c_w
+    assert isinstance(c_w, TrackingResult)
     _figure_tracking(c_w, f"Fig. 4 — tracking C_W ({c_w.law}), {c_w.cycles} cycles", path)
 
 
@@ -421,6 +454,7 @@ def figure_circle(res: StageResults, path: Path) -> None:
     """The circle, a closed path that is no loop's image, tracked like C_W."""
     assert res.tracking is not None and res.tracking.circle is not None
     circle = res.tracking.circle
+    assert isinstance(circle, TrackingResult)
     _figure_tracking(circle, f"the circle, tracked {circle.cycles} cycles", path)
 
 
@@ -499,4 +533,41 @@ def figure_spatial_cycles(res: StageResults, path: Path) -> None:
     angles.set(xlabel="cycle", ylabel="|log R(kT)ᵀR((k+1)T)| [rad]", title="the base's rotation per cycle")
     angles.legend(loc="upper right")
     fig.suptitle(f"Cycle simulation of a spatial arm, {sim.cycles} cycles")
+    _save(fig, path)
+
+
+def figure_spatial_tracking(res: StageResults, path: Path) -> None:
+    """Tracking in 3-D: each path x_d against the tool as tracked, and per cycle the joints' drift and the base's
+    rotation."""
+    assert res.tracking is not None
+    runs = [t for t in res.tracking.runs if isinstance(t, SpatialTrackingResult)]
+    fig = plt.figure(figsize=(13, 6.2))
+    fig.subplots_adjust(wspace=0.35, bottom=0.2)
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    drift = fig.add_subplot(1, 2, 2)
+    floor = 1e-18
+    for k, t in enumerate(runs):
+        color = f"C{k}"
+        ax.plot(*t.reference.T, color="0.6", lw=4, alpha=0.5)
+        tool = t.trajectory.end_effector_path(t.end_effector_index)
+        ax.plot(*tool.T, lw=0.8, color=color, label=f"{t.name} ({t.law}): max error {t.max_tracking_error:.1e} m")
+        ax.plot(*tool[0], "k*", ms=8)
+        if not t.cycles:
+            continue
+        cycles = np.arange(1, t.cycles + 1)
+        drift.semilogy(
+            cycles, np.maximum(t.joint_drift_per_cycle, floor), "o-", ms=4, color=color, label=f"{t.name}: joints"
+        )
+        rotation = np.linalg.norm(t.rotation_per_cycle, axis=1)
+        drift.semilogy(cycles, np.maximum(rotation, floor), "^--", ms=4, color=color, label=f"{t.name}: base")
+    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]")
+    ax.set_title("x_d (grey) and the tool as tracked (★ the start)", pad=24)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), fontsize=8, frameon=False)
+    drift.set(
+        xlabel="cycle",
+        ylabel="[rad]",
+        title="per cycle: max |θ_k+1 − θ_k| (joints) and |log R_kᵀR_k+1| (base)",
+    )
+    drift.legend(loc="best", fontsize=8)
+    fig.suptitle(f"Workspace tracking of a spatial arm, task: {runs[0].task}")
     _save(fig, path)

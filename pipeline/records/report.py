@@ -21,6 +21,8 @@ from ..results.robustness import RobustnessResult
 from ..results.rotation_search import RotationSearchStage
 from ..results.search import SearchStage
 from ..results.simulation import SimulationStage, SpatialCycleResult
+from ..results.spatial_robustness import SpatialRobustnessResult
+from ..results.spatial_tracking import SpatialTrackingResult
 from ..results.tracking import TrackingResult, TrackingStage
 
 #: how a loop parameter's name is written
@@ -83,9 +85,13 @@ def write_report(
         lines += _spatial_simulation(results.simulation)
     elif results.simulation is not None:
         lines += _simulation(results.simulation)
-    if results.tracking is not None:
+    if results.tracking is not None and isinstance(results.tracking.c_w, SpatialTrackingResult):
+        lines += _spatial_tracking(results.tracking)
+    elif results.tracking is not None:
         lines += _tracking(results.tracking, margin)
-    if results.robustness is not None:
+    if isinstance(results.robustness, SpatialRobustnessResult):
+        lines += _spatial_robustness(results.robustness)
+    elif results.robustness is not None:
         lines += _robustness(results.robustness)
     if spec.reference.zeta_initial is not None or spec.reference.loop is not None:
         lines += _against_the_note(results)
@@ -286,12 +292,13 @@ def _tracking(trk: TrackingStage, margin: str) -> list[str]:
         ("circle", trk.circle),
     )
     for name, t in runs:
-        if t is not None:
+        if isinstance(t, TrackingResult):
             lines += _tracking_row(name, t)
     correction = c_w.correction
     if correction is not None and correction.cycles:
         last = correction.cycles[-1]
-        pinv = trk.pseudoinverse.theta0_change_per_cycle if trk.pseudoinverse is not None else np.zeros(0)
+        compare = trk.pseudoinverse
+        pinv = compare.theta0_change_per_cycle if isinstance(compare, TrackingResult) else np.zeros(0)
         ratio = f", {abs(pinv[-1]) / max(abs(last.theta0_change), 1e-300):.1e}× less" if len(pinv) else ""
         repeated = (
             f"repeats (|Δθ0| ≤ {correction.tolerance:g} rad per cycle) after {correction.repeat_cycle} cycles"
@@ -309,6 +316,34 @@ def _tracking(trk: TrackingStage, margin: str) -> list[str]:
             f"{repeated}; {back}. In the last cycle the base turned {last.theta0_change:.1e} rad"
             + (f" against the pseudoinverse's {pinv[-1]:.1e} rad{ratio}." if len(pinv) else "."),
         ]
+    return lines
+
+
+def _spatial_tracking(trk: TrackingStage) -> list[str]:
+    c_w = trk.c_w
+    lines = [
+        "",
+        f"## Workspace tracking in 3-D, {c_w.cycles} cycles, law: {c_w.law}, task: {getattr(c_w, 'task', '—')}",
+        "",
+        "| path | law | max tracking error [m] | joints' drift in the last cycle [rad] | base rotation in the "
+        "last cycle [rad] | min σ_min [m/rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    runs = (
+        ("C_W (the tool's image of the loop)", c_w),
+        ("C_W, for comparison", trk.pseudoinverse),
+        ("circle", trk.circle),
+    )
+    for name, t in runs:
+        if not isinstance(t, SpatialTrackingResult):
+            continue
+        drift = f"{t.joint_drift_per_cycle[-1]:.2e}" if t.cycles else "—"
+        turn = f"{t.rotation_drift_per_cycle:.2e}" if t.rotation_drift_per_cycle is not None else "—"
+        lines.append(
+            f"| {name} | {t.law} | {t.max_tracking_error:.2e} | {drift} | {turn} | {t.min_singularity_margin:.4f} |"
+        )
+        if not t.success:
+            lines.append(f"| | | {_cell(t.message)} | | | |")
     return lines
 
 
@@ -341,6 +376,27 @@ def _robustness(rob: RobustnessResult) -> list[str]:
         f"| corrected from the measured attitude, after {rob.holonomic_cycles} cycles | "
         f"{rob.theta0_drift_per_cycle:.1e} | attitude error {rob.final_attitude_error:.1e} rad after "
         f"{len(rob.cycles)} cycles |",
+    ]
+
+
+def _spatial_robustness(rob: SpatialRobustnessResult) -> list[str]:
+    o, c = rob.open_loop, rob.correction
+    held = [float(np.linalg.norm(k.rotation)) for k in rob.hold]
+    last = c.cycles[-1] if c.cycles else None
+    return [
+        "",
+        f"## The base brought back on the plant ({rob.engine})",
+        "",
+        "| | rotation per cycle [rad] | notes |",
+        "|---|---|---|",
+        f"| the model's loop, open loop on the plant | {_vector(o.rotation_per_cycle[-1], '.2e')} | ‖r‖ "
+        f"{o.rotation_drift_per_cycle:.3e} rad, x_E drifts {o.ee_drift_per_cycle:.2e} m per cycle |",
+        "| corrected on SO(3) from the measured attitude | "
+        + (_vector(last.rotation, ".2e") if last is not None else "—")
+        + f" | {_cell(c.summary)} |",
+        f"| held {len(held)} cycles unchanged | "
+        + (f"largest ‖r‖ {max(held):.1e}" if held else "—")
+        + f" | {'success' if rob.success else 'not within the tolerance'} ({rob.tolerance:g} rad) |",
     ]
 
 

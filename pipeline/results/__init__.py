@@ -20,6 +20,7 @@ from ..serialize import OMIT, Entry
 from .maps import CurvatureMap
 from .robustness import RobustnessResult
 from .simulation import SimulationStage
+from .spatial_robustness import SpatialRobustnessResult
 from .tracking import TrackingStage
 
 
@@ -81,7 +82,7 @@ class StageResults:
     search: Any = None  #: :class:`~pipeline.results.search.SearchStage` or a spatial arm's ``RotationSearchStage``
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
-    robustness: RobustnessResult | None = None
+    robustness: RobustnessResult | SpatialRobustnessResult | None = None
     arm: ArmSummary | None = None  #: the arm the stages ran on
 
 

@@ -11,6 +11,12 @@ from ..loops.family import PlaneLoop
 from ..serialize import OMIT, SPREAD, Entry, present
 from .trajectory import Trajectory
 
+#: what a plant driven by torques adds to a loop's cycles (omitted for the kinematic engine)
+PLANT_ENTRIES: tuple[Entry, ...] = (
+    ("max_joint_error", present("max_joint_error")),
+    ("peak_torque", lambda r: OMIT if r.max_joint_error is None else list(r.peak_torque or ())),
+)
+
 
 @dataclass
 class CycleSimulationResult:
@@ -52,9 +58,7 @@ class CycleSimulationResult:
         # with angular momentum only
         ("geometric_per_cycle", lambda r: OMIT if r.dynamic_per_cycle is None else r.geometric_per_cycle),
         ("dynamic_per_cycle", present("dynamic_per_cycle")),
-        # a plant driven by torques only
-        ("max_joint_error", present("max_joint_error")),
-        ("peak_torque", lambda r: OMIT if r.max_joint_error is None else list(r.peak_torque or ())),
+        *PLANT_ENTRIES,
     )
 
 
@@ -89,8 +93,11 @@ class SpatialCycleResult:
     rotation_per_cycle: np.ndarray  #: (cycles, 3) rad: log(R(kT)ᵀ R((k+1)T)), base coordinates at the cycle's start
     angle_per_cycle: np.ndarray  #: (cycles,) rad, each cycle's rotation angle (atan2)
     ee_closure_per_cycle: np.ndarray  #: (cycles,) m, ‖x_E((k+1)T) − x_E(kT)‖ (3-D)
-    nfev: int  #: connection evaluations
+    nfev: int  #: connection evaluations, or MuJoCo steps
     integrator: str
+    max_joint_error: float | None = None  #: rad, max |θ − θ_d| of a plant driven by torques (None: exact)
+    peak_torque: tuple[float, ...] | None = None  #: N·m per joint, of a plant driven by torques
+    torques: np.ndarray | None = None  #: (T, n) N·m at the samples, of a plant driven by torques
 
     @property
     def rotation_drift_per_cycle(self) -> float:
@@ -111,4 +118,5 @@ class SpatialCycleResult:
         "angle_per_cycle",
         "ee_closure_per_cycle",
         "integrator",
+        *PLANT_ENTRIES,
     )

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..serialize import OMIT, SPREAD, Entry, present
 from .correction import SecantCorrection
+from .spatial_tracking import SpatialTrackingResult
 from .trajectory import Trajectory
 
 
@@ -99,17 +100,19 @@ class TrackingResult:
 @dataclass
 class TrackingStage:
     """Tracking of C_W (the image of the converged loop) and of the circle; under the repetitive law,
-    C_W by the pseudoinverse too, from the same start, for comparison."""
+    C_W by the pseudoinverse too, from the same start, for comparison (a planar arm's
+    :class:`TrackingResult` each, or a spatial arm's
+    :class:`~pipeline.results.spatial_tracking.SpatialTrackingResult`)."""
 
     section: ClassVar[str] = "tracking"  #: its key in results.json
 
-    c_w: TrackingResult
-    circle: TrackingResult | None
-    pseudoinverse: TrackingResult | None = None
+    c_w: TrackingResult | SpatialTrackingResult
+    circle: TrackingResult | SpatialTrackingResult | None
+    pseudoinverse: TrackingResult | SpatialTrackingResult | None = None
     start: tuple[float, ...] | None = None  #: the tracking start when moved by tracking.start_offset, rad
 
     @property
-    def runs(self) -> list[TrackingResult]:
+    def runs(self) -> list[TrackingResult | SpatialTrackingResult]:
         return [t for t in (self.c_w, self.pseudoinverse, self.circle) if t is not None]
 
     JSON: ClassVar[tuple[Entry, ...]] = (

@@ -17,16 +17,22 @@ from typing import Any
 from ..errors import SpecError
 from ..model.arm import Arm
 from ..model.load import load_arm
-from ..model.planar import PlanarArm
 from ..model.plant import perturb_urdf
 from ..records.results_json import results_dict
 from ..results import ArmSummary, StageResults
 from ..results.maps import CurvatureMap
 from ..results.robustness import RobustnessResult
 from ..results.simulation import SimulationStage
+from ..results.spatial_robustness import SpatialRobustnessResult
 from ..results.tracking import TrackingStage
 from ..stages.rotation_search import problem
-from .spatial_stages import LATER, stage_rotation_search, stage_spatial_simulation
+from .spatial_stages import (
+    LATER,
+    stage_rotation_search,
+    stage_spatial_robustness,
+    stage_spatial_simulation,
+    stage_spatial_tracking,
+)
 from .spec import Spec, check_against_arm, check_model
 from .stage_runs import StageRun, stage_maps, stage_robustness, stage_search, stage_simulation, stage_tracking
 
@@ -42,8 +48,8 @@ class ExperimentResult:
     search: Any = None  #: :class:`~pipeline.results.search.SearchStage` or the spatial ``RotationSearchStage``
     simulation: SimulationStage | None = None
     tracking: TrackingStage | None = None
-    robustness: RobustnessResult | None = None
-    plant: PlanarArm | None = None  #: the arm as it really is (``[plant]``), or None
+    robustness: RobustnessResult | SpatialRobustnessResult | None = None
+    plant: Any = None  #: the arm as it really is (``[plant]``, the model's kind), or None
     durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
 
     def results(self, status: str, error: str | None) -> dict[str, Any]:
@@ -87,25 +93,25 @@ def build(spec: Spec, arm: Arm | None = None) -> ExperimentResult:
             problem(arm, initial, spec.search, target=spec.search.target_rotation)  # type: ignore[arg-type]
         except ValueError as exc:
             raise SpecError(f"{spec.path}: {exc}") from None
-        return ExperimentResult(spec, arm, initial)
-    assert isinstance(arm, PlanarArm)
     return ExperimentResult(spec, arm, initial, plant=_plant(spec, arm))
 
 
-def _plant(spec: Spec, arm: PlanarArm) -> PlanarArm | None:
-    """The arm as it really is (``[plant]``): another URDF, the model's perturbed, or the model's own under
-    full dynamics; None without a ``[plant]``."""
+def _plant(spec: Spec, arm: Arm) -> Arm | None:
+    """The arm as it really is (``[plant]``), in the model's kind: another URDF, the model's perturbed, or the
+    model's own under full dynamics; None without a ``[plant]``."""
+    robot, p = spec.robot, spec.plant
+
+    def load(urdf: Path) -> Arm:
+        return load_arm(urdf, robot.end_effectors, model=arm.kind, locked=robot.locked, task=robot.task)
+
     plant = None
     if spec.plant_urdf is not None:
-        plant = PlanarArm(spec.plant_urdf, spec.robot.end_effectors)
-    elif spec.plant.perturbed:
-        p = spec.plant
+        plant = load(spec.plant_urdf)
+    elif p.perturbed:
         folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
-        plant = PlanarArm(
-            perturb_urdf(spec.urdf, folder / "plant.urdf", mass=p.mass, izz=p.izz, com=p.com, seed=p.seed),
-            spec.robot.end_effectors,
-        )
-    elif spec.plant.engine == "mujoco":
+        out = folder / "plant.urdf"
+        plant = load(perturb_urdf(spec.urdf, out, mass=p.mass, izz=p.izz, com=p.com, seed=p.seed, inertia=p.inertia))
+    elif p.engine == "mujoco":
         plant = arm  # the model's own arm, under full dynamics
     if plant is not None and plant.joint_names != arm.joint_names:
         raise SpecError(f"the plant's joints {plant.joint_names} are not the model's {arm.joint_names}")
@@ -146,23 +152,25 @@ def _simulation(r: ExperimentResult) -> StageRun:
     return stage_spatial_simulation(r.spec, r.arm, r.initial_loop, _selected(r))
 
 
+def _tracking(r: ExperimentResult) -> StageRun:
+    if r.arm.kind == "planar":
+        return stage_tracking(r.spec, r.arm, _selected(r))
+    return stage_spatial_tracking(r.spec, r.arm, _selected(r))
+
+
+def _robustness(r: ExperimentResult) -> StageRun:
+    if r.arm.kind == "planar":
+        return stage_robustness(r.spec, r.arm, r.plant, _selected(r))
+    return stage_spatial_robustness(r.spec, r.arm, r.plant, _selected(r))
+
+
 #: every stage, in order, each called on the inputs it needs and nothing else
 STAGES: tuple[Stage, ...] = (
     Stage("maps", "maps", "maps", _planar("maps", lambda r: stage_maps(r.spec, r.arm))),
     Stage("search", "loop search", "search", _search),
     Stage("simulation", "cycle simulation", "simulation", _simulation),
-    Stage(
-        "tracking",
-        "workspace tracking",
-        "tracking",
-        _planar("tracking", lambda r: stage_tracking(r.spec, r.arm, _selected(r))),
-    ),
-    Stage(
-        "robustness",
-        "robustness",
-        "robustness",
-        _planar("robustness", lambda r: stage_robustness(r.spec, r.arm, r.plant, _selected(r))),
-    ),
+    Stage("tracking", "workspace tracking", "tracking", _tracking),
+    Stage("robustness", "robustness", "robustness", _robustness),
 )
 
 

@@ -489,7 +489,20 @@ def _check_end_effectors(tables: dict[str, Any]) -> None:
 
 
 def _check_tracking(tables: dict[str, Any]) -> None:
-    center = tables["tracking"].circle_center
+    center, normal = tables["tracking"].circle_center, tables["tracking"].circle_normal
+    if center is not None and len(center) not in (2, 3):
+        raise SpecError(
+            f"tracking.circle_center must have 2 values (a planar arm) or 3 (a spatial one) (got {len(center)})"
+        )
+    if normal is not None and not math.hypot(*normal) >= 1e-9:
+        raise SpecError(f"tracking.circle_normal must be a direction, not {list(normal)}: give a nonzero vector")
+    if center is not None and normal is not None:  # (two values: in the x-y plane)
+        cosine = abs(sum(a * b for a, b in zip(center, normal))) / (math.hypot(*center) * math.hypot(*normal) or 1.0)
+        if cosine > 1e-9:
+            raise SpecError(
+                f"tracking.circle_center {list(center)} is not at right angles to tracking.circle_normal "
+                f"{list(normal)} (cosine {cosine:.3g}): the centre's offset must lie in the circle's plane"
+            )
     if center is not None and math.hypot(*center) < 1e-6:
         raise SpecError(
             f"tracking.circle_center must be an offset of at least 1e-6 m (got {list(center)}): "
@@ -603,8 +616,15 @@ def check_urdfs(spec: Spec) -> tuple[str, ...]:
 def check_model(spec: Spec, model: str) -> None:
     """The keys that belong to one model: a spatial arm's loops in any joints, its target rotation, its 3-D
     base pose; a planar arm's target turn, its angular momentum, the planar search's methods."""
-    s, where = spec.search, f"{spec.path}: "
+    s, where, tracking = spec.search, f"{spec.path}: ", spec.tracking
+    circle = len(tracking.circle_center) if tracking.circle_center is not None else None  # 2 on a spatial arm: z = 0
     if model == "planar":
+        if circle == 3 or tracking.circle_normal is not None:
+            key = "tracking.circle_normal" if tracking.circle_normal is not None else "tracking.circle_center of 3"
+            raise SpecError(
+                f"{where}{key} is for a spatial arm's circle in space; a planar arm's circle lies in the plane "
+                "(tracking.circle_center with two values)"
+            )
         if len(spec.loop_joints) > 2:
             raise SpecError(
                 f"{where}the loop moves {len(spec.loop_joints)} joints: a planar arm's loops lie in a joint plane "
@@ -619,6 +639,11 @@ def check_model(spec: Spec, model: str) -> None:
         "start.momentum": (spec.start.momentum != 0, "a spatial arm runs at zero momentum in this release"),
         "search.method": (s.method != "newton", 'the spatial search is Gauss–Newton (search.method = "newton")'),
         "search.select": (s.select == "optimal", "the optimal loop is the planar search's (nearest, safest, first)"),
+        "tracking.start_offset": (
+            tracking.start_offset is not None,
+            "tracking in 3-D starts on the loop in this release (the start's base offset would turn the base every "
+            "cycle, which the repetitive law corrects on a planar arm only)",
+        ),
     }
     for key_name, (bad, why) in refused.items():
         if bad:

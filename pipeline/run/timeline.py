@@ -27,6 +27,8 @@ from ..results.robustness import RobustnessResult
 from ..results.rotation_search import RotationSearchStage
 from ..results.search import SearchStage
 from ..results.simulation import SimulationStage, SpatialCycleResult
+from ..results.spatial_robustness import SpatialRobustnessResult
+from ..results.spatial_tracking import SpatialTrackingResult
 from ..results.tracking import TrackingStage
 
 GAP = 1.0  #: seconds between items on the recorded timeline
@@ -141,7 +143,7 @@ def _(result: TrackingStage) -> list[Record]:
             t.tracking_error,
             t.stop,
             t.period,
-            t.theta0_change_per_cycle,
+            t.rotation_per_cycle if isinstance(t, SpatialTrackingResult) else t.theta0_change_per_cycle,
         )
         for t in result.runs
         if len(t.trajectory.t) > 1
@@ -167,6 +169,32 @@ def _(result: RobustnessResult) -> list[Record]:
     if result.corrected is not None:
         items.append(MotionRecord("robustness/corrected", result.corrected))
     return items
+
+
+@records_of.register
+def _(result: SpatialRobustnessResult) -> list[Record]:
+    o, c = result.open_loop, result.correction
+    items: list[Record] = [
+        MotionRecord(
+            "robustness/open_loop",
+            o.trajectory,
+            period=o.period,
+            turn_per_cycle=o.rotation_per_cycle,
+            torques=o.torques,
+        )
+    ]
+    if result.corrected is not None:
+        turns = np.array([k.rotation for k in c.cycles])
+        items.append(MotionRecord("robustness/corrected", result.corrected, period=o.period, turn_per_cycle=turns))
+    steps = [
+        EventRecord(
+            f"robustness cycle {k.index} ({k.phase}): rotation ({', '.join(f'{x:.3e}' for x in k.rotation)}) rad, "
+            f"aimed at ({', '.join(f'{x:.2e}' for x in k.target)}), attitude error "
+            f"{np.linalg.norm(k.attitude_error):.2e} rad, loop step y = ({', '.join(f'{x:.4e}' for x in k.parameter)})"
+        )
+        for k in c.cycles
+    ]
+    return items + steps + [EventRecord(f"robustness: {c.summary}", "Info" if result.success else "Error")]
 
 
 def motion_events(item: MotionRecord) -> list[Record]:

@@ -21,19 +21,26 @@ The base attitude is measured once per cycle, as the robustness stage's correcti
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import lapack
+from scipy.spatial.transform import Rotation
 
 from ..errors import StageError
 from ..loops.family import PlaneLoop
-from ..model.mjcf import mjcf_xml
+from ..model.arm import Arm
+from ..model.mjcf_spatial import arm_mjcf_xml
 from ..model.planar import PlanarArm
 from ..motion.drive import LoopDrive, spin_twist
 from ..motion.trajectory import sample_trajectory
 from ..settings import Conditions, PlantSettings, SimulationSettings
-from .simulation import CycleSimulationResult, cycles_of
+from .simulation import cycles_of
+from .spatial_simulation import spatial_cycles_of
 
+_gesv = lapack.dgesv  #: LU with partial pivoting, the routine of numpy.linalg.solve
 ACCELERATION_STEP = 1e-6  #: of a cycle: the central difference of θ̇_d that gives θ̈_d
 
 
@@ -48,11 +55,15 @@ class Controller:
 
 
 class MujocoArm:
-    """The arm as a MuJoCo plant (one ``MjModel`` and ``MjData``), stepped under a :class:`Controller`."""
+    """The arm as a MuJoCo plant (one ``MjModel`` and ``MjData``), stepped under a :class:`Controller`.
+
+    A planar arm's base is three coordinates (x0, y0, θ0: slides x, y and a hinge z); a spatial arm's is MuJoCo's
+    free joint (:mod:`pipeline.model.mjcf_spatial`): qpos (p0, quaternion w, x, y, z), qvel (v0 inertial, ω0 in
+    the base frame). :meth:`state` gives the base in the model's terms either way."""
 
     def __init__(
         self,
-        arm: PlanarArm,
+        arm: Arm,
         timestep: float = 1e-3,
         controller: Controller = Controller(),
         joint_damping: float = 0.0,
@@ -62,7 +73,8 @@ class MujocoArm:
         import mujoco
 
         self.mujoco, self.arm, self.controller = mujoco, arm, controller
-        xml = mjcf_xml(arm, timestep, joint_damping=joint_damping, friction=friction)
+        self.spatial = arm.kind == "spatial"
+        xml = arm_mjcf_xml(arm, timestep, joint_damping=joint_damping, friction=friction)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.n = arm.n
@@ -70,56 +82,111 @@ class MujocoArm:
         self.q = np.array([self.model.jnt_qposadr[self.model.joint(name).id] for name in arm.joint_names])
         self.v = np.array([self.model.jnt_dofadr[self.model.joint(name).id] for name in arm.joint_names])
         self._mass = np.zeros((self.model.nv, self.model.nv))
-        base = np.arange(3)
+        nb = 6 if self.spatial else 3
+        base = np.arange(nb)
         self._bb, self._bj, self._jb, self._jj = (
             np.ix_(base, base),
             np.ix_(base, self.v),
             np.ix_(self.v, base),
             np.ix_(self.v, self.v),
         )
+        # the joints' dofs after the base's, in the arm's order (every MJCF built here): M's blocks and the bias's
+        # parts as views of MuJoCo's arrays, read without copies every step
+        self._views = np.array_equal(self.v, np.arange(nb, nb + self.n))
+        qs = int(self.q[0]) if self.n else 0
+        contiguous = self._views and np.array_equal(self.q, np.arange(qs, qs + self.n))
+        self._qi: Any = slice(qs, qs + self.n) if contiguous else self.q  # θ's and θ̇'s places, sliced where they can be
+        self._vi: Any = slice(nb, nb + self.n) if contiguous else self.v
+        if self._views:
+            mass, bias = self._mass, self.data.qfrc_bias
+            self._blocks = (mass[:nb, :nb], mass[:nb, nb:], mass[nb:, :nb], mass[nb:, nb:], bias[:nb], bias[nb:])
 
     def reset(self, base: ArrayLike, theta: ArrayLike, theta_rate: ArrayLike, momentum: float = 0.0) -> None:
-        """Base pose (x0, y0, θ0) and joints; the base velocity that gives zero linear momentum and the
-        angular momentum ``momentum`` [kg·m²/s] about the CoM for the joint rates."""
+        """Base pose (x0, y0, θ0) planar, (p0, quaternion x, y, z, w) spatial, and joints; the base velocity that
+        gives zero linear momentum and the angular momentum ``momentum`` [kg·m²/s] about the CoM for the joint
+        rates (a spatial arm's from MuJoCo's own mass matrix: M_bb v_b + M_bj θ̇ = 0, zero momentum)."""
         d = self.data
         base, theta, theta_rate = (np.asarray(x, float) for x in (base, theta, theta_rate))
-        d.qpos[:] = 0.0
-        d.qvel[:] = 0.0
-        d.qpos[:3], d.qpos[self.q], d.qvel[self.v] = base, theta, theta_rate
-        d.qvel[:3] = self.arm.base_velocity_map_and_jacobian_at(theta, float(base[2]))[0] @ theta_rate
-        if momentum:  # the whole system turning about its CoM at L0/I
-            d.qvel[:3] += spin_twist(
-                self.arm, theta, base, self.arm.kinematics(theta, base).center_of_mass, momentum=momentum
-            )
-        d.qfrc_applied[:] = 0.0
+        self.mujoco.mj_resetData(self.model, d)  # nothing of an earlier run stays (time, warm starts, forces)
+        d.qpos[self.q], d.qvel[self.v] = theta, theta_rate
+        if self.spatial:
+            d.qpos[:3], d.qpos[3:7] = base[:3], np.roll(base[3:7], 1)
+            self.mujoco.mj_forward(self.model, d)
+            self.mujoco.mj_fullM(self.model, d, self._mass)
+            d.qvel[:6] = -np.linalg.solve(self._mass[self._bb], self._mass[self._bj] @ theta_rate)
+        else:
+            arm = self.arm
+            assert isinstance(arm, PlanarArm)
+            d.qpos[:3] = base
+            d.qvel[:3] = arm.base_velocity_map_and_jacobian_at(theta, float(base[2]))[0] @ theta_rate
+            if momentum:  # the whole system turning about its CoM at L0/I
+                d.qvel[:3] += spin_twist(
+                    arm, theta, base, arm.kinematics(theta, base).center_of_mass, momentum=momentum
+                )
         self.mujoco.mj_forward(self.model, d)
 
-    def torques(self, theta_d: np.ndarray, rate_d: np.ndarray, accel_d: np.ndarray) -> np.ndarray:
-        """The controller's τ (n,) [N·m] at the current state (after ``mj_forward``)."""
-        m, d, c = self.model, self.data, self.controller
-        self.mujoco.mj_fullM(m, d, self._mass)
-        mass, bias = self._mass, d.qfrc_bias  # Coriolis and centrifugal; damping and friction are the plant's
-        theta, rate = d.qpos[self.q], d.qvel[self.v]
-        feedback = c.kp * (theta_d - theta) + c.kd * (rate_d - rate)
-        if c.kind == "pd":
-            tau = mass[self._jj] @ feedback
-        else:
-            a_j = accel_d + feedback
-            a_b = -np.linalg.solve(mass[self._bb], bias[:3] + mass[self._bj] @ a_j)
-            tau = mass[self._jb] @ a_b + mass[self._jj] @ a_j + bias[self.v]
-        if c.torque_limit is not None:
-            tau = np.clip(tau, -c.torque_limit, c.torque_limit)
-        return tau
+    def _mass_blocks(self) -> tuple[np.ndarray, ...]:
+        """M_bb, M_bj, M_jb, M_jj of the state's mass matrix and the bias c_b, c_j (after ``mj_fullM``)."""
+        if self._views:
+            return self._blocks
+        mass, bias = self._mass, self.data.qfrc_bias
+        nb = len(self._bb[0])
+        return mass[self._bb], mass[self._bj], mass[self._jb], mass[self._jj], bias[:nb], bias[self.v]
 
-    def step(self, tau: np.ndarray) -> None:
-        self.data.qfrc_applied[self.v] = tau
-        self.mujoco.mj_step(self.model, self.data)
-        self.mujoco.mj_forward(self.model, self.data)
+    def advance(
+        self, theta_d: np.ndarray, rate_d: np.ndarray, accel_d: np.ndarray, every: int = 1
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """One step per row of the desired θ_d, θ̇_d, θ̈_d (S, n), each under the controller's τ [N·m] at its start
+        (module doc), held over the step. Returns MuJoCo's qpos, qvel and the τ at the start of every ``every``-th
+        step ((S/every, nq), (S/every, nv), (S/every, n)) and the largest |θ − θ_d| at the steps' starts [rad].
+
+        Each step: M and the bias at the state (``mj_fullM``; the state's ``mj_forward`` is done), τ, MuJoCo's
+        accelerations for it (``mj_forwardSkip`` past the velocity stage), the RK4 step (``mj_RungeKutta``) and the
+        new state's ``mj_forward``: ``mj_step``'s work without computing M twice. The feedback is
+        a = (θ̈_d + K_p θ_d + K_d θ̇_d) − (K_p θ + K_d θ̇), the first part for every step at once; the base's block
+        is solved by LAPACK's ``dgesv`` (numpy's ``solve``, without its checks)."""
+        mj, m, d, c = self.mujoco, self.model, self.data, self.controller
+        kp, kd, limit, pd = c.kp, c.kd, c.torque_limit, c.kind == "pd"
+        target = kp * theta_d + kd * rate_d + (0.0 if pd else accel_d)
+        gain_p, gain_d = np.full(self.n, kp), np.full(self.n, kd)  # arrays: numpy multiplies them faster than floats
+        full_mass, skip, rk4, forward = mj.mj_fullM, mj.mj_forwardSkip, mj.mj_RungeKutta, mj.mj_forward
+        stage, mass, qpos, qvel, applied = mj.mjtStage.mjSTAGE_VEL, self._mass, d.qpos, d.qvel, d.qfrc_applied
+        q, v = self._qi, self._vi
+        seen = np.empty_like(theta_d)
+        samples = -(-len(theta_d) // every)
+        qpos_at, qvel_at, tau_at = np.empty((samples, m.nq)), np.empty((samples, m.nv)), np.empty((samples, self.n))
+        blocks = self._mass_blocks() if self._views else None  # views: what mj_fullM writes, read in place
+        for i in range(len(theta_d)):
+            full_mass(m, d, mass)
+            m_bb, m_bj, m_jb, m_jj, c_b, c_j = blocks or self._mass_blocks()  # c: Coriolis, centrifugal
+            theta = seen[i] = qpos[q]
+            a = target[i] - (gain_p * theta + gain_d * qvel[v])
+            tau = m_jj.dot(a) if pd else m_jj.dot(a) + c_j - m_jb.dot(_gesv(m_bb, c_b + m_bj.dot(a))[2])
+            if limit is not None:
+                tau = np.clip(tau, -limit, limit)
+            if i % every == 0:
+                k = i // every
+                qpos_at[k], qvel_at[k], tau_at[k] = qpos, qvel, tau
+            applied[v] = tau
+            skip(m, d, stage, 1)
+            rk4(m, d, 4)
+            forward(m, d)
+        return qpos_at, qvel_at, tau_at, float(np.max(np.abs(seen - theta_d), initial=0.0))
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(θ, θ̇, base pose, base rate) now."""
-        d = self.data
-        return d.qpos[self.q].copy(), d.qvel[self.v].copy(), d.qpos[:3].copy(), d.qvel[:3].copy()
+        """(θ, θ̇, base pose, base rate) now (:meth:`states` of the state as it is)."""
+        theta, rate, base, base_rate = self.states(self.data.qpos[None], self.data.qvel[None])
+        return theta[0], rate[0], base[0], base_rate[0]
+
+    def states(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(θ, θ̇, base pose, base rate) of MuJoCo's states (T, nq), (T, nv): the base as (x0, y0, θ0) and its rates
+        planar; as (p0, quaternion x, y, z, w) and (v0, ω0) in the inertial frame spatial."""
+        theta, rate = qpos[:, self.q], qvel[:, self.v]
+        if not self.spatial:
+            return theta, rate, qpos[:, :3].copy(), qvel[:, :3].copy()
+        quat = np.roll(qpos[:, 3:7], -1, axis=1)
+        omega = Rotation.from_quat(quat).apply(qvel[:, 3:6])
+        return theta, rate, np.concatenate([qpos[:, :3], quat], 1), np.concatenate([qvel[:, :3], omega], 1)
 
 
 @dataclass
@@ -129,8 +196,8 @@ class DynamicCycles:
     t: np.ndarray  #: (T,) s
     theta: np.ndarray  #: (T, n) rad
     theta_rate: np.ndarray  #: (T, n) rad/s
-    base: np.ndarray  #: (T, 3)
-    base_rate: np.ndarray  #: (T, 3)
+    base: np.ndarray  #: (T, 3) planar (x0, y0, θ0), (T, 7) spatial (p0, quaternion x, y, z, w)
+    base_rate: np.ndarray  #: (T, 3) planar, (T, 6) spatial (v0, ω0 inertial)
     torques: np.ndarray  #: (T, n) N·m, applied over the step that starts at each sample
     max_joint_error: float  #: rad, max |θ − θ_d| over every step
     steps: int
@@ -154,36 +221,31 @@ def drive_cycles(
     plant.model.opt.timestep = dt
     h = ACCELERATION_STEP * period
 
-    def desired(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        theta, rate = drive.at(t)
-        ahead, behind = drive.at(t + h)[1], drive.at(t - h)[1]
-        return theta, rate, (ahead - behind) / (2 * h)
+    def desired(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """θ_d, θ̇_d, θ̈_d (S, n) at the steps' times t (S,) [s]."""
+        theta, rate = drive(t)
+        return theta, rate, (drive(t + h)[1] - drive(t - h)[1]) / (2 * h)
 
-    theta0, rate0, _ = desired(0.0)
+    theta0, rate0 = drive.at(0.0)
     plant.reset(base0, theta0, rate0, momentum)
     count = cycles * samples_per_cycle + 1
-    out = {k: np.empty((count, plant.n)) for k in ("theta", "rate", "tau")}
-    base, base_rate = np.empty((count, 3)), np.empty((count, 3))
+    tau = np.zeros((count, plant.n))
+    qpos, qvel = np.empty((count, plant.model.nq)), np.empty((count, plant.model.nv))  # MuJoCo's own, as sampled
     worst = 0.0
-    for k in range(count):
-        theta, rate, b, br = plant.state()
-        out["theta"][k], out["rate"][k], base[k], base_rate[k] = theta, rate, b, br
-        if k == count - 1:
-            out["tau"][k] = out["tau"][k - 1] if k else 0.0
-            break
-        for s in range(per_sample):
-            theta_d, rate_d, accel_d = desired((k * per_sample + s) * dt)
-            if s:
-                theta = plant.data.qpos[plant.q]
-            worst = max(worst, float(np.max(np.abs(theta - theta_d))))
-            tau = plant.torques(theta_d, rate_d, accel_d)
-            if s == 0:
-                out["tau"][k] = tau
-            plant.step(tau)
+    steps = samples_per_cycle * per_sample  # a cycle's
+    for cycle in range(cycles):  # the desired path of each cycle, every step at once, then its steps
+        plan = desired(np.arange(cycle * steps, (cycle + 1) * steps) * dt)
+        rows = slice(cycle * samples_per_cycle, (cycle + 1) * samples_per_cycle)
+        qpos[rows], qvel[rows], tau[rows], error = plant.advance(*plan, every=per_sample)
+        worst = max(worst, error)
         if not np.all(np.isfinite(plant.data.qpos)):
-            raise StageError(f"the MuJoCo plant diverged at t = {(k + 1) * per_sample * dt:.6g} s")
+            raise StageError(f"the MuJoCo plant diverged in cycle {cycle + 1} (by t = {(cycle + 1) * period:.6g} s)")
+    qpos[-1], qvel[-1] = plant.data.qpos, plant.data.qvel
+    if count > 1:
+        tau[-1] = tau[-2]
     t = np.arange(count) * per_sample * dt
-    return DynamicCycles(t, out["theta"], out["rate"], base, base_rate, out["tau"], worst, (count - 1) * per_sample)
+    theta, rate, base, base_rate = plant.states(qpos, qvel)
+    return DynamicCycles(t, theta, rate, base, base_rate, tau, worst, (count - 1) * per_sample)
 
 
 @dataclass(frozen=True)
@@ -192,7 +254,7 @@ class MujocoEngine:
     kinematic engine's shape: Δθ0 and the end effector's closure per cycle, the trajectory (its kinematics and
     momentum by Pinocchio from MuJoCo's states), the joint error and the torques."""
 
-    arm: PlanarArm
+    arm: Arm
     controller: Controller
     timestep: float  #: s, the RK4 step (shortened so that samples fall on steps)
     period: float  #: s per cycle
@@ -204,7 +266,7 @@ class MujocoEngine:
     @classmethod
     def build(
         cls,
-        arm: PlanarArm,
+        arm: Arm,
         *,
         simulation: SimulationSettings,
         conditions: Conditions,
@@ -224,9 +286,15 @@ class MujocoEngine:
             conditions.momentum,
         )
 
-    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
-        arm, controller = self.arm, self.controller
-        plant = MujocoArm(arm, self.timestep, controller, joint_damping=self.joint_damping, friction=self.friction)
+    @cached_property
+    def plant(self) -> MujocoArm:
+        """The arm in MuJoCo, compiled once for every run of this engine (each run resets it whole)."""
+        return MujocoArm(
+            self.arm, self.timestep, self.controller, joint_damping=self.joint_damping, friction=self.friction
+        )
+
+    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> Any:
+        arm, controller, plant = self.arm, self.controller, self.plant
         drive = LoopDrive(loop, self.period)
         run = drive_cycles(
             plant,
@@ -250,6 +318,22 @@ class MujocoEngine:
             f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
             f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"
         )
+        measured = {
+            "max_joint_error": run.max_joint_error,
+            "peak_torque": tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
+            "torques": run.torques,
+        }
+        if plant.spatial:
+            return spatial_cycles_of(
+                name,
+                loop,
+                traj,
+                period=self.period,
+                samples_per_cycle=self.samples_per_cycle,
+                nfev=run.steps,
+                integrator=integrator,
+                **measured,
+            )
         return cycles_of(
             name,
             loop,
@@ -259,7 +343,5 @@ class MujocoEngine:
             samples_per_cycle=self.samples_per_cycle,
             evaluations=run.steps,
             integrator=integrator,
-            max_joint_error=run.max_joint_error,
-            peak_torque=tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
-            torques=run.torques,
+            **measured,
         )

@@ -8,7 +8,8 @@ spec's loops on the model's arm through one; the robustness stage runs the model
 correction's loops, on the plant's arm through another (its imperfections, ``[plant]``, included).
 
 - :class:`KinematicEngine`: the joints follow the loop exactly and the base follows from the
-  conservation of momentum (:func:`~pipeline.stages.simulation.simulate_cycles`);
+  conservation of momentum (:func:`~pipeline.stages.simulation.simulate_cycles`, a spatial arm's
+  :func:`~pipeline.stages.spatial_simulation.simulate_spatial_cycles`);
 - :class:`~pipeline.stages.dynamics.MujocoEngine`: the arm in MuJoCo under full dynamics, its joints
   driven by torques.
 """
@@ -16,23 +17,27 @@ correction's loops, on the plant's arm through another (its imperfections, ``[pl
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..loops.family import PlaneLoop
+from ..model.arm import Arm
 from ..model.planar import PlanarArm
+from ..model.spatial import SpatialArm
 from ..results.simulation import CycleSimulationResult
 from ..settings import Conditions, PlantSettings, SimulationSettings
 from .simulation import simulate_cycles
+from .spatial_simulation import simulate_spatial_cycles
 
 
 class Plant(Protocol):
     """Cycles of a loop on an arm: the motion as measured."""
 
     def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
-        """``cycles`` cycles of ``loop`` from the base pose ``base0`` (x0, y0, θ0), the motion named ``name``."""
+        """``cycles`` cycles of ``loop`` from the base pose ``base0`` ((x0, y0, θ0) planar; position and quaternion x,
+        y, z, w spatial), the motion named ``name``."""
         ...
 
 
@@ -41,7 +46,7 @@ class EngineType(Protocol):
 
     def build(
         self,
-        arm: PlanarArm,
+        arm: Arm,
         *,
         simulation: SimulationSettings,
         conditions: Conditions,
@@ -57,14 +62,14 @@ class EngineType(Protocol):
 class KinematicEngine:
     """The joints follow the loop exactly; the base by the arm's own connection and locked inertia."""
 
-    arm: PlanarArm
+    arm: Arm
     settings: SimulationSettings
     conditions: Conditions
 
     @classmethod
     def build(
         cls,
-        arm: PlanarArm,
+        arm: Arm,
         *,
         simulation: SimulationSettings,
         conditions: Conditions,
@@ -72,9 +77,12 @@ class KinematicEngine:
     ) -> KinematicEngine:
         return cls(arm, simulation, conditions)
 
-    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> CycleSimulationResult:
+    def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> Any:
         settings = replace(self.settings, cycles=cycles)
         conditions = replace(self.conditions, base=tuple(np.asarray(base0, float).tolist()))
+        if isinstance(self.arm, SpatialArm):
+            return simulate_spatial_cycles(self.arm, loop, settings, conditions=conditions, name=name)
+        assert isinstance(self.arm, PlanarArm)
         return simulate_cycles(self.arm, loop, settings, conditions=conditions, name=name)
 
 

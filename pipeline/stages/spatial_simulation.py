@@ -4,8 +4,8 @@ The joints follow the loop with the timing law (:class:`~pipeline.motion.drive.L
 ``period``; the base's attitude obeys :math:`\dot R = R\,[\mathcal A(\theta)\dot\theta]_\times`, integrated
 by the fourth-order Magnus method of :mod:`pipeline.loops.rotation` in time on a fine grid
 (:data:`~pipeline.loops.rotation.ROTATION_NODES` steps a cycle at least), with a partial Magnus step from
-the grid to any time between (:class:`AttitudeDrive`). Zero linear momentum keeps the system's CoM where
-it started: the base's origin is :math:`c^* - R\,c(\theta)`.
+the grid to any time between (:class:`~pipeline.motion.attitude.AttitudeDrive`). Zero linear momentum keeps
+the system's CoM where it started: the base's origin is :math:`c^* - R\,c(\theta)`.
 
 Per cycle the result gives the base's rotation vector :math:`\log(R(kT)^T R((k+1)T))` (in base coordinates
 at the cycle's start: the loop's R_net every cycle), its angle and the tool's 3-D closure error. The base's
@@ -18,58 +18,32 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..loops.rotation import ROTATION_NODES, prefix_products, rotation_angle
+from ..loops.rotation import ROTATION_NODES, rotation_angle
 from ..model.spatial import SpatialArm
+from ..motion.attitude import AttitudeDrive, angular_velocity
 from ..motion.drive import LoopDrive
 from ..motion.trajectory import DIFFERENTIATION_STEP, differentiate, sample_trajectory
 from ..results.simulation import SpatialCycleResult
+from ..results.trajectory import Trajectory
 from ..settings import Conditions, SimulationSettings
-
-_GAUSS = np.array([0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6])
-_BRACKET = math.sqrt(3) / 12
 
 
 def base_pose(base: Sequence[float]) -> np.ndarray:
     """A base pose (7,) (position [m], quaternion x, y, z, w) of ``start.base``: (x0, y0, θ0) in the plane, or
-    a position [m] and a rotation vector [rad] (six values)."""
+    a position [m] and a rotation vector [rad] (six values); a pose of seven values is one already."""
     values = np.asarray(base, float)
+    if len(values) == 7:
+        return values.copy()
     if len(values) == 3:
         position, rotvec = np.array([values[0], values[1], 0.0]), np.array([0.0, 0.0, values[2]])
     else:
         position, rotvec = values[:3], values[3:6]
     return np.concatenate([position, Rotation.from_rotvec(rotvec).as_quat()])
-
-
-class AttitudeDrive:
-    """The base's attitude R(t) along a driven loop: Magnus steps on a grid of ``steps`` equal intervals of
-    [0, t_end], and a partial step from the grid to any time between (module doc)."""
-
-    def __init__(self, arm: SpatialArm, drive: LoopDrive, *, start: np.ndarray, t_end: float, steps: int):
-        self.arm, self.drive, self.dt, self.steps = arm, drive, t_end / steps, steps
-        self.evaluations = 0
-        omega = self._exponents(np.arange(steps) * self.dt, np.full(steps, self.dt))
-        self.grid = np.asarray(start, float) @ prefix_products(Rotation.from_rotvec(omega))
-
-    def _exponents(self, t0: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Ω (M, 3) of the Magnus steps [t0, t0 + h] (M,) [s]."""
-        t = t0[:, None] + h[:, None] * _GAUSS[None, :]
-        theta, rate = self.drive(t)
-        xi = np.einsum("...ij,...j->...i", self.arm.connection(theta), rate)  # (M, 2, 3) rad/s
-        self.evaluations += t.size
-        h = h[:, None]
-        return 0.5 * h * (xi[:, 0] + xi[:, 1]) + _BRACKET * h * h * np.cross(xi[:, 0], xi[:, 1])
-
-    def __call__(self, times: np.ndarray) -> np.ndarray:
-        """R(t) (..., 3, 3) at times (...) [s] in [0, t_end]."""
-        t = np.asarray(times, float)
-        flat = t.reshape(-1)
-        k = np.clip(np.floor(flat / self.dt).astype(int), 0, self.steps - 1)
-        partial = Rotation.from_rotvec(self._exponents(k * self.dt, flat - k * self.dt)).as_matrix()
-        return (self.grid[k] @ partial).reshape(t.shape + (3, 3))
 
 
 def simulate_spatial_cycles(
@@ -101,23 +75,47 @@ def simulate_spatial_cycles(
     now = pose(t).T
     rot = now[:, 3:].reshape(-1, 3, 3)
     rates = differentiate(pose, t, DIFFERENTIATION_STEP * period, (0.0, t_end))
-    spin = rates[:, 3:].reshape(-1, 3, 3) @ np.swapaxes(rot, -1, -2)  # Ṙ Rᵀ = [ω]× (inertial)
-    omega = 0.5 * np.stack(
-        [spin[:, 2, 1] - spin[:, 1, 2], spin[:, 0, 2] - spin[:, 2, 0], spin[:, 1, 0] - spin[:, 0, 1]], 1
-    )
+    omega = angular_velocity(rot, rates[:, 3:].reshape(-1, 3, 3))
     base = np.concatenate([now[:, :3], Rotation.from_matrix(rot).as_quat()], 1)
     traj = sample_trajectory(arm, t, theta, rate, base=base, base_rate=np.concatenate([rates[:, :3], omega], 1))
-    ends = np.arange(cycles + 1) * per
-    turns = np.swapaxes(rot[ends[:-1]], -1, -2) @ rot[ends[1:]]
+    return spatial_cycles_of(
+        name,
+        loop,
+        traj,
+        period=period,
+        samples_per_cycle=per,
+        nfev=attitude.evaluations,
+        integrator=f"fourth-order Magnus of Ṙ = R[𝒜θ̇]×, {steps // cycles} steps per cycle",
+    )
+
+
+def spatial_cycles_of(
+    name: str,
+    loop: object,
+    traj: Trajectory,
+    *,
+    period: float,
+    samples_per_cycle: int,
+    nfev: int,
+    integrator: str,
+    **measured: Any,
+) -> SpatialCycleResult:
+    r"""The per-cycle view of a motion sampled ``samples_per_cycle`` times a cycle: the base's rotation vector
+    :math:`\log(R(kT)^T R((k+1)T))` and angle (atan2) and the tool's closure, each cycle; ``measured``: a
+    plant's own fields (joint error, torques)."""
+    ends = np.arange(0, len(traj.t), samples_per_cycle)
+    rot = Rotation.from_quat(traj.base_attitude[ends]).as_matrix()
+    turns = np.swapaxes(rot[:-1], -1, -2) @ rot[1:]
     return SpatialCycleResult(
         name=name,
         loop=loop,
-        cycles=cycles,
+        cycles=len(ends) - 1,
         period=period,
         trajectory=traj,
         rotation_per_cycle=Rotation.from_matrix(turns).as_rotvec(),
         angle_per_cycle=rotation_angle(turns),
         ee_closure_per_cycle=np.linalg.norm(np.diff(traj.end_effector[ends], axis=0), axis=1),
-        nfev=attitude.evaluations,
-        integrator=f"fourth-order Magnus of Ṙ = R[𝒜θ̇]×, {steps // cycles} steps per cycle",
+        nfev=nfev,
+        integrator=integrator,
+        **measured,
     )

@@ -69,6 +69,26 @@ class TrackedEndEffectors:
         return np.concatenate([xdot, np.zeros(2 * len(self.held))]) if self.held else xdot
 
 
+def within_budget(
+    fun: Callable[[float, np.ndarray], np.ndarray], name: str, k: int
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The right-hand side ``fun`` of tracking ``name``'s cycle k (0-based), refusing to go past
+    :data:`RHS_BUDGET` calls with a message that says why a path may ask for that many."""
+    calls = [0]
+
+    def budgeted(t: float, y: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        if calls[0] > RHS_BUDGET:
+            raise StageError(
+                f"tracking {name}: cycle {k + 1} needed more than {RHS_BUDGET} right-hand sides (about "
+                f"2,000 is usual) at t = {t:.6g} s: the path asks for rates the arm cannot follow "
+                "(out of reach, or too fast for tracking.period)"
+            )
+        return fun(t, y)
+
+    return budgeted
+
+
 def start_on_path(
     arm: PlanarArm,
     path: WorkspacePath,
@@ -227,17 +247,8 @@ class _Tracking:
 
     def cycle(self, law: TrackingLaw, y: np.ndarray, k: int, system: PlanarArm | None) -> Any:
         """Cycle k of ``law`` from state y, by ``solve_ivp`` (DOP853), within :data:`RHS_BUDGET` right-hand sides."""
-        fun, calls, period = self.rhs(law, system), [0], self.period
-
-        def budgeted(t: float, y: np.ndarray) -> np.ndarray:
-            calls[0] += 1
-            if calls[0] > RHS_BUDGET:
-                raise StageError(
-                    f"tracking {self.name}: cycle {k + 1} needed more than {RHS_BUDGET} right-hand sides (about "
-                    f"2,000 is usual) at t = {t:.6g} s: the path asks for rates the arm cannot follow "
-                    "(out of reach, or too fast for tracking.period)"
-                )
-            return fun(t, y)
+        period = self.period
+        budgeted = within_budget(self.rhs(law, system), self.name, k)
 
         return solve_ivp(
             budgeted,
@@ -371,4 +382,5 @@ __all__ = [
     "start_on_path",
     "track",
     "tracking_law",
+    "within_budget",
 ]

@@ -158,8 +158,11 @@ def add_rows(atlases: list[Atlas], rows: Iterable[dict[str, Any]], joints: int, 
 
 def atlases_with_lines(spec: Spec, rows: list[dict[str, Any]]) -> list[Atlas]:
     """The atlases of the rows, with the F = 0 and det J_G = 0 lines of the base spec's arm (one set:
-    the lines do not depend on the loops' area)."""
+    the lines do not depend on the loops' area); none where the loop is not in a joint plane (a spatial arm's
+    loop in three joints or more)."""
     assert spec.sweep is not None
+    if len(spec.loop_joints) != 2:
+        return []
     atlases = build_atlases(spec.sweep, spec.plane, rows, spec.search.min_clearance)
     if not atlases:
         return []

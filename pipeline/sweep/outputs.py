@@ -39,7 +39,10 @@ HEADLINES = (
     ("loop_search.converged.clearance", "clearance of the selected loop [rad]"),
     ("simulation.converged.theta0_drift_per_cycle", "|Δθ0| per cycle of the converged loop [rad]"),
     ("robustness.open_loop.theta0_drift_per_cycle", "open-loop |Δθ0| per cycle on the plant [rad]"),
-    ("robustness.corrected.cycles", "cycles until the correction holds Δθ0 within tolerance"),
+    ("simulation.converged.rotation_drift_per_cycle", "‖r‖ per cycle of the converged loop [rad]"),
+    ("robustness.open_loop.rotation_drift_per_cycle", "open-loop ‖r‖ per cycle on the plant [rad]"),
+    ("robustness.corrected.cycles", "cycles until the correction holds the base's turn within tolerance"),
+    ("robustness.corrected.final_rotation", "‖r‖ of the last corrected cycle [rad]"),
     ("robustness.corrected.final_attitude_error", "|final attitude error| [rad]"),
 )
 SIGNED = ("drift_per_cycle", "attitude_error")

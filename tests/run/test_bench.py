@@ -64,6 +64,8 @@ def test_bench_reports_every_figure(tmp_path, capsys):
     parts = out["paper_run_cpu_parts_s"]
     assert set(parts) == {"run", "figures", "mcap", "rerun", "imports"} and min(parts.values()) > 0
     assert sum(parts.values()) == pytest.approx(out["paper_run_cpu_s"], rel=1e-9)
+    for key in ("mujoco_cycle_ms", "mujoco_bare_steps_ms", "mujoco_cycle_over_bare"):  # planar and spatial
+        assert set(out[key]) == {"planar", "spatial"} and all(math.isfinite(v) and v > 0 for v in out[key].values())
     assert set(out["tracking_s"]) == {"stage", "integration", "integrator_floor"}
     assert all(math.isfinite(v) and v > 0 for v in out["tracking_s"].values())
     assert 2 <= out["zeta_nodes"] <= 64

@@ -37,6 +37,9 @@ tolerance = 1e-11
 [simulation]
 cycles = 2
 samples_per_cycle = 20
+[tracking]
+cycles = 2
+samples_per_cycle = 20
 """
 
 
@@ -79,7 +82,10 @@ def test_the_run_completes_and_results_json_holds_the_rotations(spatial_run):
     assert len(sim["converged"]["rotation_per_cycle"]) == 2 and len(sim["initial"]["rotation_per_cycle"][0]) == 3
     np.testing.assert_allclose(sim["initial"]["rotation_per_cycle"][0], initial, atol=1e-9)
     assert np.linalg.norm(sim["converged"]["rotation_per_cycle"], axis=1).max() <= 1e-10
-    assert "tracking" not in res and "robustness" not in res and "maps" not in res  # skipped, not failed
+    assert "robustness" not in res and "maps" not in res  # skipped, not failed
+    tracking = res["tracking"]  # the tool's 3-D image of the converged loop, by the pseudoinverse
+    assert tracking["success"] and tracking["cycles"] == 2 and tracking["max_tracking_error"] < 1e-9
+    assert len(tracking["rotation_per_cycle"]) == 2 and len(tracking["theta_per_cycle"]) == 3
 
 
 def test_the_initial_loops_rotation_is_the_models(spatial_run):
@@ -96,7 +102,8 @@ def test_the_report_and_figures(spatial_run):
     report = (run / "report.md").read_text()
     assert "## Loop search (spatial: the base's net rotation R_net)" in report and "Outcome: **safe**" in report
     assert "## Cycle simulation, 2 cycles (spatial)" in report
-    for name in ("spatial_search.png", "spatial_cycles.png"):
+    assert "## Workspace tracking in 3-D, 2 cycles, law: pseudoinverse, task: position" in report
+    for name in ("spatial_search.png", "spatial_cycles.png", "spatial_tracking.png"):
         assert (run / "figures" / name).stat().st_size > 10_000
     assert not (run / "figures" / "fig2_curvature_map.png").exists()
 
