@@ -209,9 +209,9 @@ def _run_command(sub: Any) -> None:
     p = sub.add_parser(
         "run",
         help="run an experiment spec end to end",
-        description="Validate SPEC, then run maps, loop search, cycle simulation and workspace "
-        "tracking, writing results.json, report.md, figures, run.mcap and run.rrd to "
-        "a new run directory (default logs/<experiment>/<UTC time>-<id>/).",
+        description="Validate SPEC, then run maps, loop search, cycle simulation, workspace tracking and "
+        "robustness (the stages a spec's arm and sections allow), writing results.json, report.md, figures, "
+        "run.mcap and run.rrd to a new run directory (default logs/<experiment>/<UTC time>-<id>/).",
     )
     p.add_argument("spec", help="experiment spec (TOML), e.g. experiments/paper.toml")
     p.add_argument("--out", help="run directory; must not exist or be empty")
@@ -359,8 +359,9 @@ COMMANDS = (
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m pipeline",
-        description="Holonomic loops of free-floating planar space robots (Pinocchio model, loop search, "
-        "cycle simulation, workspace tracking; records to MCAP and Rerun).",
+        description="Holonomic loops of free-floating space robots, planar and spatial (Pinocchio model, loop "
+        "search, cycle simulation kinematically or in MuJoCo, workspace tracking, robustness to the arm's "
+        "parameters; records to MCAP and Rerun).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:

@@ -20,6 +20,8 @@ The base attitude is measured once per cycle, as the robustness stage's correcti
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -203,6 +205,34 @@ class DynamicCycles:
     steps: int
 
 
+@contextmanager
+def _warnings_kept(mujoco: Any, into: list[str]) -> Iterator[None]:
+    """MuJoCo's warnings appended to ``into`` while the block runs (not printed, nor written to MUJOCO_LOG.TXT in
+    the working directory), the handler before restored after."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(into.append)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _check_stable(plant: MujocoArm, qpos: np.ndarray, qvel: np.ndarray, cycle: int, warnings: list[str]) -> None:
+    """StageError where the plant diverged in ``cycle`` (0-based): a sampled position or velocity, or the state's
+    acceleration, not finite or beyond MuJoCo's own bound on them (``mjMAXVAL``, 1e10), with MuJoCo's first
+    warning, if it gave one."""
+    bound = plant.mujoco.mjMAXVAL
+    for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", plant.data.qacc)):
+        largest = float(np.max(np.abs(values), initial=0.0))
+        if not largest <= bound:
+            said = f"; MuJoCo warned: {warnings[0].strip()}" if warnings else ""
+            raise StageError(
+                f"the MuJoCo plant diverged in cycle {cycle + 1}: |{name}| reached {largest:.3g} (MuJoCo's bound "
+                f"{bound:g}){said}; a smaller simulation.timestep keeps it stable (or gentler simulation.kp, "
+                "simulation.kd, plant.joint_damping)"
+            )
+
+
 def drive_cycles(
     plant: MujocoArm,
     drive: LoopDrive,
@@ -233,13 +263,14 @@ def drive_cycles(
     qpos, qvel = np.empty((count, plant.model.nq)), np.empty((count, plant.model.nv))  # MuJoCo's own, as sampled
     worst = 0.0
     steps = samples_per_cycle * per_sample  # a cycle's
-    for cycle in range(cycles):  # the desired path of each cycle, every step at once, then its steps
-        plan = desired(np.arange(cycle * steps, (cycle + 1) * steps) * dt)
-        rows = slice(cycle * samples_per_cycle, (cycle + 1) * samples_per_cycle)
-        qpos[rows], qvel[rows], tau[rows], error = plant.advance(*plan, every=per_sample)
-        worst = max(worst, error)
-        if not np.all(np.isfinite(plant.data.qpos)):
-            raise StageError(f"the MuJoCo plant diverged in cycle {cycle + 1} (by t = {(cycle + 1) * period:.6g} s)")
+    warnings: list[str] = []
+    with _warnings_kept(plant.mujoco, warnings), np.errstate(over="ignore", invalid="ignore"):  # checked below
+        for cycle in range(cycles):  # the desired path of each cycle, every step at once, then its steps
+            plan = desired(np.arange(cycle * steps, (cycle + 1) * steps) * dt)
+            rows = slice(cycle * samples_per_cycle, (cycle + 1) * samples_per_cycle)
+            qpos[rows], qvel[rows], tau[rows], error = plant.advance(*plan, every=per_sample)
+            worst = max(worst, error)
+            _check_stable(plant, qpos[rows], qvel[rows], cycle, warnings)
     qpos[-1], qvel[-1] = plant.data.qpos, plant.data.qvel
     if count > 1:
         tau[-1] = tau[-2]

@@ -175,3 +175,28 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     assert abs(result.open_loop.theta0_drift_per_cycle - exact) > 1e-5  # ... and with friction changes the turn
     assert result.success and abs(result.theta0_drift_per_cycle) <= 1e-8  # ... and the correction still removes it
     assert to_json(result)["engine"] == "mujoco"
+
+
+@pytest.mark.parametrize(
+    ("simulation", "plant"),
+    [
+        ({"timestep": 0.05, "kp": 1e6, "kd": 1e4, "samples_per_cycle": 10}, None),  # gains a 50 ms step cannot hold
+        ({}, {"engine": "mujoco", "joint_damping": 1e4}),  # damping RK4 at 1 ms cannot integrate
+    ],
+)
+def test_a_plant_that_diverges_fails_naming_the_instability(tmp_path, monkeypatch, simulation, plant):
+    """Settings within their bounds that MuJoCo cannot integrate stably: the cycle ends with a StageError that
+    names the divergence and MuJoCo's own warning, never with numbers; nothing is written to the working
+    directory (MuJoCo's MUJOCO_LOG.TXT)."""
+    from pipeline.errors import StageError
+    from pipeline.settings import Conditions, PlantSettings
+
+    monkeypatch.chdir(tmp_path)
+    arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
+    settings = SimulationSettings(cycles=1, engine="mujoco", **simulation)
+    engine = MujocoEngine.build(
+        arm, simulation=settings, conditions=Conditions(), plant=PlantSettings(**plant) if plant else None
+    )
+    with pytest.raises(StageError, match=r"diverged in cycle 1: \|q\w+\| reached .* MuJoCo warned: "):
+        engine(EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2), (0.0, 0.0, 0.0), 1, "diverging")
+    assert not list(tmp_path.iterdir())

@@ -148,3 +148,29 @@ def test_a_planar_arm_refuses_a_circle_in_space(tmp_path, key):
     assert key in text
     with pytest.raises(SpecError, match="spatial arm's circle"):
         build(load_spec(write_spec(tmp_path, text)))
+
+
+def test_the_pose_task_holds_the_tools_orientation_on_a_circle():
+    """The UR5 on its bus (six joints), robot.task = "pose": a 5 cm circle in a vertical plane tracked with the
+    tool's angular velocity held at zero. The tool's orientation by Pinocchio's own frame placements
+    (``framesForwardKinematics`` at the integrated configurations) stays its start's; its point on the circle."""
+    import pinocchio as pin
+
+    from pipeline.model.spatial import SpatialArm
+
+    arm = SpatialArm(ROOT / "robots" / "ur5_on_bus.urdf", "tool0", task="pose")
+    start, base0 = np.array([0.0, -1.2, 1.5, -0.3, 1.5, 0.0]), base_pose((0.0, 0.0, 0.0))
+    x0 = arm.poses(start, base0).end_effectors[0]
+    circle = SpatialCircle(x0, x0 + np.array([0.0, 0.05, 0.0]), [1.0, 0.0, 0.0], 2.0)
+    run = track_spatial(arm, circle, start, TrackingSettings(cycles=2, period=2.0, samples_per_cycle=40), base0=base0)
+    assert run.success and run.task == "pose" and run.max_tracking_error < 1e-9
+    traj = run.trajectory
+    q = arm.configuration(traj.theta, np.concatenate([traj.base_position, traj.base_attitude], 1))
+    frame = arm.model.getFrameId("tool0")
+    turns = []
+    for qk in q:
+        pin.framesForwardKinematics(arm.model, arm.data, qk)
+        turns.append(arm.data.oMf[frame].rotation.copy())
+    drift = [np.linalg.norm(pin.log3(turns[0].T @ r)) for r in turns]
+    assert max(drift) < 1e-9
+    assert np.max(run.joint_drift_per_cycle) > 1e-6  # a circle, no loop's image: the joints need not come back
