@@ -74,6 +74,12 @@ def _run(args: argparse.Namespace) -> int:
     # a bad URDF or output, a Rerun server that does not answer: refused before the figure worker starts
     for warning in check_urdfs(spec):
         print(f"warning: {warning}", file=sys.stderr)
+    if spec.sweep is not None:
+        print(
+            f"note: {args.spec} has a [sweep] of {spec.sweep.count} tasks; `run` runs its base spec once, without them "
+            f"(`python -m pipeline sweep {args.spec}` runs them)",
+            file=sys.stderr,
+        )
     if args.out:
         check_out_free(Path(args.out))
     check_destination(args.rerun, args.rerun_url)
@@ -111,10 +117,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _screenshot(args: argparse.Namespace) -> int:
     from .run.screenshot import screenshot
+    from .run.signals import signals_end_the_run
 
     run_dir = Path(args.run_dir)
     out = Path(args.out) if args.out else run_dir / "figures" / "rerun_web.png"
-    shot = screenshot(run_dir / args.rrd, out, args.chromium, tabs=args.tabs)
+    rrd = args.rrd or (
+        "sweep.rrd" if (run_dir / "sweep.rrd").is_file() and not (run_dir / "run.rrd").exists() else "run.rrd"
+    )
+    with signals_end_the_run():  # SIGTERM or SIGHUP too stop its server and browser, as Ctrl-C does
+        shot = screenshot(run_dir / rrd, out, args.chromium, tabs=args.tabs)
     state = "loaded" if shot.loaded else "did NOT finish loading (the screenshot shows how far it got)"
     print(f"Rerun's web viewer {state} in {shot.seconds:.0f} s: {shot.path}")
     for path in shot.tabs:
@@ -287,7 +298,7 @@ def _screenshot_command(sub: Any) -> None:
         "loaded and drawn the recording. Needs Chromium (Debian: apt-get install chromium).",
     )
     p.add_argument("run_dir", help="a run (or sweep) directory")
-    p.add_argument("--rrd", default="run.rrd", help="the recording in RUN_DIR (default run.rrd; sweep.rrd for a sweep)")
+    p.add_argument("--rrd", help="the recording in RUN_DIR (default run.rrd, or a sweep directory's sweep.rrd)")
     p.add_argument("--out", help="the PNG to write (default RUN_DIR/figures/rerun_web.png; must not exist)")
     p.add_argument("--chromium", help="the browser's executable (default: chromium on PATH)")
     p.add_argument(

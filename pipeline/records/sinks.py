@@ -7,7 +7,10 @@ and every flush has a finite timeout.
 
 from __future__ import annotations
 
+import os
+import shutil
 import socket
+import sys
 import threading
 import time
 from pathlib import Path
@@ -56,12 +59,32 @@ def wait_for_server(url: str, timeout: float) -> None:
             time.sleep(0.1)
 
 
+def viewer_executable() -> str | None:
+    """The ``rerun`` executable a spawned viewer runs: the one on PATH, else the one beside this Python (the
+    environment's, found without activating it); None where there is none."""
+    beside = Path(sys.executable).parent / "rerun"
+    return shutil.which("rerun") or (str(beside) if beside.is_file() else None)
+
+
 def check_destination(mode: str, url: str | None) -> None:
-    """Refuse a bad ``--rerun-url``, and for ``connect`` a server that does not answer."""
+    """Refuse a bad ``--rerun-url``; for ``connect`` a server that does not answer; for ``spawn`` a machine that
+    cannot show a viewer (no ``rerun`` executable, or on Linux no display)."""
     if mode in ("connect", "spawn"):
         grpc_address(url or DEFAULT_URL)
     if mode == "connect":
         wait_for_server(url or DEFAULT_URL, CONNECT_TIMEOUT)
+    if mode == "spawn":
+        instead = (
+            "use --rerun save and open the .rrd file where there is a display, --rerun connect to a viewer or "
+            "`rerun --serve-grpc` elsewhere, or `python -m pipeline screenshot` (headless Chromium)"
+        )
+        if viewer_executable() is None:
+            raise PipelineError(f"--rerun spawn starts Rerun's viewer, and no `rerun` executable is here; {instead}")
+        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise PipelineError(
+                f"--rerun spawn starts Rerun's viewer, and this machine has no display (DISPLAY and "
+                f"WAYLAND_DISPLAY are unset); {instead}"
+            )
 
 
 def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, *, rrd: Path | None) -> rr.RecordingStream:
@@ -78,7 +101,7 @@ def open_stream(app_id: str, recording_id: str, mode: str, url: str | None, *, r
     if mode in ("connect", "spawn"):
         url = url or DEFAULT_URL
         if mode == "spawn":
-            rec.spawn(port=grpc_address(url)[1], connect=False)
+            rr.spawn(port=grpc_address(url)[1], connect=False, executable_path=viewer_executable(), recording=rec)
             try:
                 wait_for_server(url, SPAWN_TIMEOUT)
             except PipelineError:

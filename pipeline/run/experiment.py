@@ -8,8 +8,10 @@ result to the recorders. A script can call :func:`run_stages` (or each stage fun
 from __future__ import annotations
 
 import tempfile
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -164,6 +166,8 @@ def _robustness(r: ExperimentResult) -> StageRun:
     return stage_spatial_robustness(r.spec, r.arm, r.plant, _selected(r))
 
 
+HEARTBEAT = 10.0  #: s between a long stage's "still running" lines
+
 #: every stage, in order, each called on the inputs it needs and nothing else
 STAGES: tuple[Stage, ...] = (
     Stage("maps", "maps", "maps", _planar("maps", lambda r: stage_maps(r.spec, r.arm))),
@@ -174,20 +178,46 @@ STAGES: tuple[Stage, ...] = (
 )
 
 
+@contextmanager
+def _still_running(say: Callable[[str], None] | None, label: str, every: float = HEARTBEAT) -> Iterator[None]:
+    """While the block runs, ``say`` "label: still running after N s" every ``every`` seconds (from a thread
+    that the block's end stops); nothing without ``say``."""
+    if say is None:
+        yield
+        return
+    done, start = threading.Event(), time.perf_counter()
+
+    def beat() -> None:
+        while not done.wait(every):
+            say(f"      {label}: still running after {time.perf_counter() - start:.0f} s")
+
+    thread = threading.Thread(target=beat, name="still-running", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+
+
 def run_stages(
     res: ExperimentResult,
     after_stage: Callable[[Any], None] | None = None,
     progress: Callable[[str], None] = print,
     only: Sequence[str] | None = None,
+    *,
+    heartbeat: Callable[[str], None] | None = None,
 ) -> ExperimentResult:
     """Run every stage in order (or those named in ``only``), each result stored in ``res`` and handed to
     ``after_stage`` (for recording), also when it ends the run (a search with no loop, a C_W that could
-    not be tracked): that stage's error is raised after its result is recorded."""
+    not be tracked): that stage's error is raised after its result is recorded. ``progress`` has each stage's
+    line; ``heartbeat`` (the console only: not the records) a line every :data:`HEARTBEAT` s of a long stage."""
     stages = [s for s in STAGES if only is None or s.short in only]
     for k, stage in enumerate(stages, 1):
         start = time.perf_counter()
         try:
-            out = stage.call(res)
+            with _still_running(heartbeat, f"[{k}/{len(stages)}] {stage.name}"):
+                out = stage.call(res)
         finally:
             res.durations[stage.name] = time.perf_counter() - start
         if out.result is not None:

@@ -304,7 +304,7 @@ class _Run:
             self.overview.append(line.split("] ", 1)[-1])  # "[k/n] stage: …" without its counter
             timeline.summary(self.overview)
 
-        run_stages(res, after_stage, stage_line)
+        run_stages(res, after_stage, stage_line, heartbeat=self.progress)
 
     def failed(self, message: str) -> None:
         """A failure while the records are finished: the run fails (unless it ended otherwise already)."""

@@ -196,6 +196,10 @@ def screenshot(
     rrd, out = Path(rrd), Path(out)
     if not rrd.is_file():
         raise PipelineError(f"{rrd}: no such recording to show")
+    if chromium is not None and shutil.which(chromium) is None:
+        raise PipelineError(
+            f"--chromium {chromium}: no such browser executable (pass Chromium's path, or leave it out)"
+        )
     browser = chromium or find_chromium()
     if browser is None:
         raise PipelineError("no Chromium found (install Debian's `chromium`, or pass --chromium PATH)")

@@ -6,6 +6,7 @@ own run.rrd, entity by entity and row by row.
 
 import json
 import os
+import sys
 
 import pytest
 from rerun.chunk import RrdReader
@@ -115,14 +116,15 @@ def test_a_server_that_goes_away_fails_the_run(server, tmp_path, monkeypatch):
 
 
 def test_a_viewer_that_does_not_start_is_named(tmp_path, monkeypatch):
-    """``spawn`` with a ``rerun`` on PATH that exits at once (what a machine without a display sees)."""
+    """``spawn`` with a display said to be there and a ``rerun`` that exits at once (a viewer that cannot start)."""
     from pipeline.records import sinks as rerun_sinks
 
     fake = tmp_path / "bin" / "rerun"
     fake.parent.mkdir()
     fake.write_text(f"#!/bin/sh\ntouch {tmp_path}/spawned\nexit 1\n")
     fake.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")  # the run's workers see it too
+    monkeypatch.setenv("DISPLAY", ":99")
     monkeypatch.setattr(rerun_sinks, "SPAWN_TIMEOUT", 1.0)
     out = tmp_path / "run"
     url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
@@ -130,3 +132,24 @@ def test_a_viewer_that_does_not_start_is_named(tmp_path, monkeypatch):
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and f"the spawned Rerun viewer did not start listening at {url}" in res["error"]
     assert (tmp_path / "spawned").exists()  # the stand-in ran, not a real viewer
+
+
+@pytest.mark.parametrize("missing", ["display", "executable"])
+def test_spawn_where_no_viewer_can_start_is_refused_before_any_work(tmp_path, monkeypatch, capsys, missing):
+    """No display (DISPLAY and WAYLAND_DISPLAY unset, on Linux), or no ``rerun`` executable: exit 2 before the run
+    directory exists, the message naming what is missing and what to do instead."""
+    from pipeline.records import sinks as rerun_sinks
+
+    if missing == "display":
+        monkeypatch.delenv("DISPLAY", raising=False)
+        monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+        if not sys.platform.startswith("linux"):
+            pytest.skip("the display check is Linux's")
+    else:
+        monkeypatch.setenv("DISPLAY", ":99")
+        monkeypatch.setattr(rerun_sinks, "viewer_executable", lambda: None)
+    out = tmp_path / "run"
+    assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "spawn"]) == 2
+    err = capsys.readouterr().err
+    assert ("no display" if missing == "display" else "no `rerun` executable") in err
+    assert "--rerun save" in err and "screenshot" in err and not out.exists()

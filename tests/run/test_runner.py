@@ -13,7 +13,7 @@ from pipeline.cli import main
 from pipeline.run import runner as runner_module
 from pipeline.run.spec import load_spec
 
-from specs import ROOT, SHORT, read_mcap, write_spec
+from specs import ROOT, SHORT, SWEEP, read_mcap, write_spec
 
 SHORTER = {
     "simulation.cycles": 2,
@@ -250,3 +250,29 @@ def test_no_loop_clear_of_the_singular_set_fails_the_run_with_no_loop_numbers(tm
     assert all(v is None for k, v in ls["converged"].items() if k != "family")
     assert all(v is None for v in ls["check"].values())
     assert "singular:" in res["error"] and "simulation" not in res
+
+
+def test_run_on_a_sweep_spec_says_the_sweep_is_not_run(tmp_path, capsys):
+    """`run` on a spec with [sweep] runs the base spec once, and its first line says so and how to run the sweep."""
+    spec = write_spec(tmp_path, SWEEP)
+    out = tmp_path / "run"
+    assert main(["run", str(spec), "--out", str(out), "--rerun", "off"]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {spec} has a [sweep] of 20 tasks; `run` runs its base spec once" in err
+    assert f"python -m pipeline sweep {spec}" in err
+    assert json.loads((out / "results.json").read_text())["status"] == "complete"
+
+
+def test_a_long_stage_says_it_is_still_running_and_stops_saying_so_when_it_ends():
+    """The heartbeat of run_stages: lines while the block runs, none after it (its thread stopped)."""
+    from pipeline.run.experiment import _still_running
+
+    said: list[str] = []
+    with _still_running(said.append, "[3/5] cycle simulation", every=0.02):
+        time.sleep(0.2)
+    count = len(said)
+    time.sleep(0.1)
+    assert count >= 2 and len(said) == count
+    assert said[0].strip().startswith("[3/5] cycle simulation: still running after")
+    with _still_running(None, "quiet", every=0.01):
+        time.sleep(0.05)
