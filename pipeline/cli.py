@@ -380,9 +380,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: the arguments that name a file or a directory
+PATHS = ("spec", "urdf", "run_dir", "out", "rrd", "resume", "json", "chromium")
+
+
+def _no_empty_paths(args: argparse.Namespace) -> None:
+    """Refuse a path given as an empty string (``--out ""`` would otherwise mean the default)."""
+    for name in PATHS:
+        value = getattr(args, name, None)
+        if isinstance(value, str) and not value.strip():
+            flag = name.replace("_", "-")
+            raise PipelineError(f"{flag if name in ('spec', 'urdf', 'run_dir') else '--' + flag} is empty: give a path")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        _no_empty_paths(args)
         return args.func(args)
     except PipelineError as exc:
         print(f"error: {exc}", file=sys.stderr)

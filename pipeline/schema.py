@@ -43,6 +43,7 @@ REQUIRED: Any = _Required()  #: the default of a key that a spec must give
 ANGLE_BOUND = 1000.0  #: rad, the largest angle a spec may give (a start, a loop's orientation, a published ζ)
 POSITION_BOUND = 1000.0  #: m (rad for θ0), the largest base position or path offset a spec may give
 MOMENTUM_BOUND = 1e4  #: kg·m²/s, the largest angular momentum a spec may give
+SMALLEST_TOLERANCE = 1e-16  #: rad, the smallest tolerance a spec may ask (below it a residual is rounding)
 
 
 def key(

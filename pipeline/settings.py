@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from .registry import ENGINES, LAWS
-from .schema import key
+from .schema import SMALLEST_TOLERANCE, key
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,9 @@ class SearchSettings:
     method: str = key(
         "newton", choices=SEARCH_METHODS, doc="newton (fast, exact gradients) or steepest-descent (the note's Eq. 10)"
     )
-    tolerance: float = key(1e-10, gt=0, le=1e-4, doc="stop at |ζ| ≤ tolerance [rad]")
+    tolerance: float = key(
+        1e-10, ge=SMALLEST_TOLERANCE, le=1e-4, doc="stop at |ζ| (or ‖r‖) ≤ tolerance [rad]; 1e-16 or more"
+    )
     max_iterations: int | None = key(
         None, ge=1, le=100_000, doc="iteration cap (None: 50 for newton, 5000 for steepest descent)"
     )
@@ -186,7 +188,12 @@ class RobustnessSettings:
 
     cycles: int = key(20, ge=1, le=2_000, doc="open-loop cycles of the model's loop on the plant")
     correction_cycles: int = key(40, ge=2, le=500, doc="the most cycles the correction may take")
-    tolerance: float = key(1e-10, gt=0, le=1e-4, doc="|Δθ0| per cycle, and the final attitude error, to reach [rad]")
+    tolerance: float = key(
+        1e-10,
+        ge=SMALLEST_TOLERANCE,
+        le=1e-4,
+        doc="|Δθ0| (‖r‖ spatial) per cycle, and the final attitude error, to reach [rad]; 1e-16 or more",
+    )
     max_turn: float = key(0.01, gt=0, le=0.5, doc="the largest base turn a reorientation cycle may aim at [rad]")
     hold_cycles: int = key(
         20, ge=0, le=2_000, doc="spatial arms: cycles the corrected loop runs on, unchanged and measured, after it"

@@ -46,6 +46,7 @@ from ..errors import UrdfError
 
 _TOL = 1e-9
 MAX_URDF_BYTES = 16 << 20  #: the largest URDF read
+MAX_LINKS = 256  #: the most links an arm may have (a humanoid has about 60; the batched model grows as links²)
 MASS_RANGE = (1e-6, 1e9)  #: kg, a link's mass: a milligram to a million tonnes (or exactly 0: a frame)
 MAX_INERTIA = 1e12  #: kg·m², the largest inertia component
 MAX_OFFSET = 1e3  #: m, the largest joint origin or CoM offset
@@ -123,7 +124,21 @@ class ArmDescription:
         return None
 
     def check_end_effector(self, name: str) -> None:
-        """Refuse an end effector that no joint moves (the base, or a frame fixed to it)."""
+        """Refuse an end effector that is not one of the URDF's links or joints (a frame the model adds, such as
+        Pinocchio's ``universe`` or its free-flyer ``root_joint``), that names both a link and a joint, or that
+        no joint moves (the base, or a frame fixed to it)."""
+        links = {self.base_link} | {j.child for j in self.joints}
+        joints = {j.name for j in self.joints}
+        if name not in links | joints:
+            raise UrdfError(
+                f"{self.path}: the end effector '{name}' is not a link or joint of the URDF (links: "
+                f"{', '.join(sorted(links))}); name the link that carries the tool (robot.end_effector)"
+            )
+        if name in links and name in joints:
+            raise UrdfError(
+                f"{self.path}: the end effector '{name}' names both a link and a joint of the URDF, which are "
+                "different frames; rename one of them in the URDF"
+            )
         if name in self.base_fixed:
             raise UrdfError(
                 f"{self.path}: the end effector '{name}' is fixed to the base '{self.base_link}': no joint moves "
@@ -141,6 +156,31 @@ def _floats(text: str | None, count: int, where: str) -> np.ndarray:
     if values.shape != (count,) or not np.all(np.isfinite(values)):
         raise UrdfError(f"{where}: '{text}' is not a list of {count} finite numbers")
     return values
+
+
+def _check_visuals(root: ET.Element, path: Path) -> None:
+    """Every number of the links' ``<visual>`` elements and the materials (origins, box sizes, cylinder and
+    sphere dimensions, colours) finite, as the recorders will read them: refused here, not in a started run."""
+    for link in root.findall("link"):
+        for k, visual in enumerate(link.findall("visual"), 1):
+            where = f"{path}: link '{link.get('name')}' visual {k}"
+            origin = visual.find("origin")
+            if origin is not None:
+                _floats(origin.get("xyz"), 3, f"{where} origin xyz")
+                _floats(origin.get("rpy"), 3, f"{where} origin rpy")
+            geometry = visual.find("geometry")
+            shapes = (("box", ("size",), 3), ("cylinder", ("radius", "length"), 1), ("sphere", ("radius",), 1))
+            for shape, attributes, count in shapes:
+                element = geometry.find(shape) if geometry is not None else None
+                if element is None:
+                    continue
+                for name in attributes:
+                    _floats(element.get(name), count, f"{where} {shape} {name}")
+            for color in visual.iter("color"):
+                _floats(color.get("rgba"), 4, f"{where} material color rgba")
+    for material in root.findall("material"):
+        for color in material.iter("color"):
+            _floats(color.get("rgba"), 4, f"{path}: material '{material.get('name')}' color rgba")
 
 
 def _triple(values: np.ndarray) -> tuple[float, float, float]:
@@ -285,6 +325,12 @@ def describe_urdf(
         raise UrdfError(f"the model must be one of {', '.join(MODELS)} (got {model!r})")
     path = Path(path)
     root = _robot_element(path)
+    _check_visuals(root, path)
+    if len(root.findall("link")) > MAX_LINKS:
+        raise UrdfError(
+            f"{path}: {len(root.findall('link'))} links; at most {MAX_LINKS} (the model's batched evaluations grow "
+            "with the square of the links): merge fixed links, or drop what the arm does not move"
+        )
     links = _links(root, path)
     joints = _joints(root, path)
     base, tree = _tree(path, links, joints)
@@ -389,6 +435,19 @@ def _robot_element(path: Path) -> ET.Element:
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, not <robot>")
     return root
+
+
+def drop_meshes(path: Path) -> None:
+    """Write the URDF at ``path`` again without its mesh visuals and collisions (its boxes, cylinders and spheres
+    kept): a URDF this project did not write (a replayed file's attachment) may name any file of the machine as a
+    mesh, which a viewer would read and embed. Checked as any URDF is read (size, no DTD, well-formed)."""
+    root = _robot_element(path)
+    for link in root.findall("link"):
+        for element in [*link.findall("visual"), *link.findall("collision")]:
+            geometry = element.find("geometry")
+            if geometry is not None and geometry.find("mesh") is not None:
+                link.remove(element)
+    path.write_bytes(ET.tostring(root))
 
 
 def _links(root: ET.Element, path: Path) -> dict[str, _Link]:

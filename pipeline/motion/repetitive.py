@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from ..results.correction import SecantCorrection
-from ..schema import key
+from ..schema import SMALLEST_TOLERANCE, key
 from .laws import CycleEnd, Reference, resolved_rates
 
 if TYPE_CHECKING:
@@ -64,7 +64,10 @@ class RepetitiveTable:
         True, doc="repetitive law: correct cycle to cycle from the measured base attitude (false: the feedback alone)"
     )
     correction_tolerance: float = key(
-        1e-10, gt=0, le=1e-3, doc="repetitive law: |Δθ0| per cycle, then the attitude error, to reach [rad]"
+        1e-10,
+        ge=SMALLEST_TOLERANCE,
+        le=1e-3,
+        doc="repetitive law: |Δθ0| per cycle, then the attitude error, to reach [rad]",
     )
     max_turn: float = key(
         5e-4, gt=0, le=0.05, doc="repetitive law: the largest base turn a correcting cycle aims at [rad]"

@@ -52,6 +52,7 @@ class ExperimentResult:
     tracking: TrackingStage | None = None
     robustness: RobustnessResult | SpatialRobustnessResult | None = None
     plant: Any = None  #: the arm as it really is (``[plant]``, the model's kind), or None
+    plant_urdf: bytes | None = None  #: the URDF the plant was loaded from (None without a plant)
     durations: dict[str, float] = field(default_factory=dict)  #: wall seconds per stage
 
     def results(self, status: str, error: str | None) -> dict[str, Any]:
@@ -95,29 +96,35 @@ def build(spec: Spec, arm: Arm | None = None) -> ExperimentResult:
             problem(arm, initial, spec.search, target=spec.search.target_rotation)  # type: ignore[arg-type]
         except ValueError as exc:
             raise SpecError(f"{spec.path}: {exc}") from None
-    return ExperimentResult(spec, arm, initial, plant=_plant(spec, arm))
+    plant, plant_urdf = _plant(spec, arm)
+    return ExperimentResult(spec, arm, initial, plant=plant, plant_urdf=plant_urdf)
 
 
-def _plant(spec: Spec, arm: Arm) -> Arm | None:
+def _plant(spec: Spec, arm: Arm) -> tuple[Arm | None, bytes | None]:
     """The arm as it really is (``[plant]``), in the model's kind: another URDF, the model's perturbed, or the
-    model's own under full dynamics; None without a ``[plant]``."""
+    model's own under full dynamics; None without a ``[plant]``. And its URDF's bytes (the file it was loaded
+    from, which a perturbed plant's temporary folder does not keep: the folder is removed once it is loaded)."""
     robot, p = spec.robot, spec.plant
 
     def load(urdf: Path) -> Arm:
         return load_arm(urdf, robot.end_effectors, model=arm.kind, locked=robot.locked, task=robot.task)
 
-    plant = None
+    plant, text = None, None
     if spec.plant_urdf is not None:
         plant = load(spec.plant_urdf)
+        text = spec.plant_urdf.read_bytes()
     elif p.perturbed:
-        folder = Path(tempfile.mkdtemp(prefix="pipeline-plant-"))
-        out = folder / "plant.urdf"
-        plant = load(perturb_urdf(spec.urdf, out, mass=p.mass, izz=p.izz, com=p.com, seed=p.seed, inertia=p.inertia))
+        with tempfile.TemporaryDirectory(prefix="pipeline-plant-") as folder:
+            out = Path(folder) / "plant.urdf"
+            plant = load(
+                perturb_urdf(spec.urdf, out, mass=p.mass, izz=p.izz, com=p.com, seed=p.seed, inertia=p.inertia)
+            )
+            text = out.read_bytes()
     elif p.engine == "mujoco":
-        plant = arm  # the model's own arm, under full dynamics
+        plant, text = arm, spec.urdf.read_bytes()  # the model's own arm, under full dynamics
     if plant is not None and plant.joint_names != arm.joint_names:
         raise SpecError(f"the plant's joints {plant.joint_names} are not the model's {arm.joint_names}")
-    return plant
+    return plant, text
 
 
 def _selected(res: ExperimentResult) -> Any:

@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import PipelineError
+from ..model.urdf import drop_meshes
 from ..records.base import EventRecord, LoopCurves, MapRecord, MotionRecord, SearchRecord
 from ..records.mcap_reader import UnreadableRecord, read_run
 from ..records.rerun import RerunRecorder
@@ -47,6 +48,7 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         # a name of our own: the attachment's name is the file's to say, and may be a path anywhere
         urdf_path = Path(folder) / URDF_NAME
         urdf_path.write_bytes(urdf)
+        drop_meshes(urdf_path)  # a mesh may name any file of this machine: the replay reads none
         run_id = run.metadata.get("run_id", Path(run_dir).name)
         recorder = RerunRecorder(
             run_id, mode, rrd, url, urdf=urdf_path, joint_names=run.joint_names, tree=run.frame_tree

@@ -12,7 +12,6 @@ import contextlib
 import datetime as dt
 import json
 import platform
-import shutil
 import signal
 import subprocess
 import sys
@@ -235,8 +234,8 @@ class _Run:
             write_results(self.run_dir / "results.json", results_dict("running", None, spec.name, res.arm))
         if self.received:  # a signal while the run directory was made: the run ends here, its records say so
             raise RunInterrupted(self.received.pop(0))
-        if res.plant is not None and spec.plant.perturbed:
-            shutil.copyfile(res.plant.urdf_path, self.run_dir / "plant.urdf")  # the plant the run was judged on
+        if res.plant_urdf is not None and spec.plant.perturbed:
+            (self.run_dir / "plant.urdf").write_bytes(res.plant_urdf)  # the plant the run was judged on
 
     def context(self, rerun: str, rerun_url: str | None) -> RecordingContext:
         """What the run's recorders are built from."""
@@ -245,8 +244,8 @@ class _Run:
             ("spec.toml", "application/toml", (self.folder / "spec.toml").read_bytes()),
             (spec.urdf.name, "application/xml", spec.urdf.read_bytes()),
         ]
-        if self.res.plant is not None:
-            attachments.append(("plant.urdf", "application/xml", self.res.plant.urdf_path.read_bytes()))
+        if self.res.plant_urdf is not None:
+            attachments.append(("plant.urdf", "application/xml", self.res.plant_urdf))
         metadata = {
             "run_id": manifest["run_id"],
             "experiment": spec.name,

@@ -466,13 +466,22 @@ def _check_work(tables: dict[str, Any]) -> None:
                 f"{section}.cycles × {section}.samples_per_cycle = {table.cycles * table.samples_per_cycle} "
                 f"samples; at most {MAX_SAMPLES} fit a run (lower either)"
             )
-    sim = tables["simulation"]
+    sim, rob = tables["simulation"], tables["robustness"]
     if sim.engine == "mujoco" and sim.steps > MAX_MUJOCO_STEPS:
         raise SpecError(
             f"simulation.cycles × simulation.period / simulation.timestep = {sim.steps} MuJoCo steps per "
-            f"loop; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 10,000): lower the "
+            f"loop; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 40,000): lower the "
             "cycles or the period, or raise the timestep"
         )
+    if tables["plant"].engine == "mujoco":  # the robustness stage's cycles, every one on the plant in MuJoCo
+        cycles = rob.cycles + rob.correction_cycles + rob.hold_cycles
+        steps = math.ceil(cycles * sim.period / sim.timestep)
+        if steps > MAX_MUJOCO_STEPS:
+            raise SpecError(
+                f"(robustness.cycles + robustness.correction_cycles + robustness.hold_cycles) × simulation.period "
+                f"/ simulation.timestep = {steps} MuJoCo steps on the plant; at most {MAX_MUJOCO_STEPS} finish in "
+                "reasonable time (about 1 s of CPU per 40,000): lower the cycles or the period, or raise the timestep"
+            )
 
 
 def _check_end_effectors(tables: dict[str, Any]) -> None:
@@ -484,6 +493,8 @@ def _check_end_effectors(tables: dict[str, Any]) -> None:
             raise SpecError(
                 f"tracking names end effector '{name}', which is not in robot.end_effector ({', '.join(ends)})"
             )
+    if tracking.hold and len(set(tracking.hold)) != len(tracking.hold):
+        raise SpecError(f"tracking.hold names an end effector twice ({list(tracking.hold)}); name each once")
     if tracking.hold and (tracking.end_effector or ends[0]) in tracking.hold:
         raise SpecError("tracking.hold holds the end effector that tracks the path; hold the others")
 

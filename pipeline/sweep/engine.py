@@ -19,7 +19,9 @@ import json
 import logging
 import math
 import os
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -138,13 +140,15 @@ def _no_scheduler(address: str, reason: str) -> PipelineError:
     )
 
 
-def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
-    """(client, local cluster or None)."""
+def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any, str | None]:
+    """(client, local cluster or None, the cluster's scratch folder or None): a local cluster's workers keep their
+    scratch space in a temporary folder of their own, which the sweep removes with the cluster (Dask's default,
+    ``dask-scratch-space`` in the system's temporary folder, would stay)."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         try:
-            return Client(scheduler, timeout="10s"), None
+            return Client(scheduler, timeout="10s"), None, None
         except (OSError, TimeoutError) as exc:
             raise _no_scheduler(scheduler, str(exc)) from None
     # Dask's defaults for worker processes cost these numpy-heavy tasks about a third: a statistical
@@ -156,7 +160,10 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
         k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items() if k != "MALLOC_TRIM_THRESHOLD_"
     }
     dask.config.set({"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": environ})
+    scratch = tempfile.mkdtemp(prefix="pipeline-dask-")
+    dask.config.set({"temporary-directory": scratch})  # the scheduler's and the nannies' scratch too
     cluster = LocalCluster(
+        local_directory=scratch,
         n_workers=workers or os.cpu_count() or 1,
         threads_per_worker=1,
         processes=True,
@@ -164,7 +171,7 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
         dashboard_address=None,
         silence_logs=logging.ERROR,
     )
-    return Client(cluster), cluster
+    return Client(cluster), cluster, scratch
 
 
 def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, logs: Path) -> tuple[Spec, Path, str]:
@@ -259,8 +266,8 @@ class _Sweep:
 
     def pending(self, bar: Callable[[str], None] | None) -> list[tuple[int, dict[str, Any]]]:
         """The tasks no readable part holds yet (a damaged part set aside first: its tasks run again)."""
-        for part in set_aside_damaged(self.folder):
-            self.progress(f"{part}: cannot be read; set aside as {DAMAGED}, its tasks run again")
+        for part in set_aside_damaged(self.folder, self.plan.count):
+            self.progress(f"{part}: cannot be read as the plan's rows; set aside as {DAMAGED}, its tasks run again")
         done = done_tasks(self.folder)
         pending = [(i, v) for i, v in self.plan.tasks() if i not in done]
         count, name = self.plan.count, self.spec.name
@@ -272,10 +279,10 @@ class _Sweep:
         self, pending: list[tuple[int, dict[str, Any]]], workers: int | None, scheduler: str | None, live: Any
     ) -> None:
         """The pending tasks on the cluster, each batch's rows written as it finishes; an interruption ends it."""
-        client = cluster = None
+        client = cluster = scratch = None
         try:
             if pending:
-                client, cluster = _client(workers, scheduler)
+                client, cluster, scratch = _client(workers, scheduler)
                 self.workers = len(client.scheduler_info()["workers"]) or 1
                 size = batch_size(len(pending), self.workers)
                 self.session.update(workers=self.workers, batch=size)
@@ -286,11 +293,17 @@ class _Sweep:
             self.status, self.code = "complete", EXIT_COMPLETE
         except (RunInterrupted, KeyboardInterrupt) as exc:
             self.code = exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED
+        except ClusterLost as exc:
+            self.code = EXIT_INTERRUPTED
+            self.session.update(error=str(exc))
+            self.progress(f"{exc}; the tasks it held have no rows")
         finally:
             if client is not None:
                 client.close()
             if cluster is not None:
                 cluster.close()
+            if scratch is not None:
+                shutil.rmtree(scratch, ignore_errors=True)
 
     def finish(self, wall: float, rrd: bool) -> SweepOutcome:
         """The table and the sweep's records where it completed; the manifest's final status either way."""
@@ -308,6 +321,10 @@ class _Sweep:
         return SweepOutcome(
             self.folder, self.status, self.plan.count, self.bar.failed, self.code, wall, self.task_seconds, self.workers
         )
+
+
+class ClusterLost(Exception):
+    """The cluster went away mid-sweep: its lost tasks are no answers (no rows), and ``--resume`` runs them."""
 
 
 def _compute(
@@ -337,7 +354,9 @@ def _compute(
             result: BatchResult = future.result()
             rows = result.rows
             seconds += result.seconds
-        except Exception as exc:  # the batch itself could not run (a worker died too often)
+        except Exception as exc:  # the batch itself could not run (a worker died too often), or the cluster is gone
+            if getattr(exc, "reason", None) == "scheduler-connection-lost":
+                raise ClusterLost(f"the Dask scheduler's connection was lost ({exc})") from None
             rows = [{"task": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"} for i, _ in chunk]
         rows = [{**row, **plan.columns(row["task"])} for row in rows]
         writer.write(rows)

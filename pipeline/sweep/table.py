@@ -63,17 +63,27 @@ class RowWriter:
 DAMAGED = ".damaged"  #: the suffix a part that cannot be read is renamed with (kept, never read again)
 
 
-def set_aside_damaged(sweep_dir: Path) -> list[str]:
-    """Rename every part under ``rows/`` that Parquet cannot read (truncated, empty, not Parquet) to
-    ``<name>.damaged``, so that its tasks count as not done and run again; returns what was set aside,
-    with the reason."""
+def _check_tasks(table: pa.Table, tasks: int) -> None:
+    """ValueError unless the part's ``task`` column is the plan's: integers from 0 to ``tasks`` − 1, none null."""
+    if "task" not in table.column_names:
+        raise ValueError("it has no task column")
+    column = table.column("task")
+    if not pa.types.is_integer(column.type) or column.null_count:
+        raise ValueError(f"its task column holds {column.type} values{' and nulls' if column.null_count else ''}")
+    values = column.to_numpy()
+    if len(values) and (values.min() < 0 or values.max() >= tasks):
+        raise ValueError(f"its tasks run from {values.min()} to {values.max()}, and the plan's from 0 to {tasks - 1}")
+
+
+def set_aside_damaged(sweep_dir: Path, tasks: int) -> list[str]:
+    """Rename every part under ``rows/`` that Parquet cannot read (truncated, empty, not Parquet), or whose task
+    column is not the plan's (``tasks`` tasks: integers 0 … tasks − 1), to ``<name>.damaged``, so that its tasks
+    count as not done and run again; returns what was set aside, with the reason."""
     folder = sweep_dir / ROWS
     damaged = []
     for part in sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []:
         try:
-            table = pq.ParquetFile(part).read()
-            if "task" not in table.column_names:
-                raise ValueError("it has no task column")
+            _check_tasks(pq.ParquetFile(part).read(), tasks)
         except (pa.ArrowException, OSError, ValueError) as exc:
             os.replace(part, part.with_name(part.name + DAMAGED))
             damaged.append(f"{ROWS}/{part.name} ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})")

@@ -80,6 +80,21 @@ def test_missing_end_effector(capsys):
     assert "no link or joint named 'gripper'" in err
 
 
+@pytest.mark.parametrize("model", ["planar", "spatial"])
+@pytest.mark.parametrize("frame", ["universe", "root_joint"])
+def test_a_frame_the_model_adds_is_no_end_effector(capsys, frame, model):
+    """Pinocchio's own frames (the world, the free-flyer's joint) are not the URDF's: refused by name."""
+    err = _urdf_error(capsys, ROOT / "robots" / "paper_2link.urdf", "--end-effector", frame, "--model", model)
+    assert f"the end effector '{frame}' is not a link or joint of the URDF" in err and "link2" in err
+
+
+def test_an_end_effector_that_names_a_link_and_a_joint_is_refused(capsys, tmp_path):
+    path = write_urdf(PAPER, tmp_path / "arm.urdf")
+    path.write_text(path.read_text().replace('joint name="joint2"', 'joint name="link2"'))
+    err = _urdf_error(capsys, path, "--end-effector", "link2")
+    assert "names both a link and a joint" in err
+
+
 def test_exit_status_from_a_real_process(tmp_path):
     path = write_urdf(PAPER, tmp_path / "arm.urdf", joint_axis="1 0 0")
     command = [sys.executable, "-m", "pipeline", "robot", str(path), "--model", "planar"]
@@ -96,3 +111,39 @@ def test_robot_command_prints_the_model(capsys):
     g_ref, j_ref = closed_form(PAPER, np.array([1.75, -0.15]))
     assert f"{g_ref[0]:.8f}"[:-1] in out  # g1 from the independent closed form, to the digits printed
     assert f"{np.linalg.det(j_ref):.6e}"[:7] in out
+
+
+def test_a_urdf_of_too_many_links_is_refused_before_it_is_built(capsys, tmp_path):
+    """300 links (a chain): refused by the count, naming the bound, before any model is built."""
+    links = "".join(
+        f'<link name="l{k}"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        "</inertial></link>"
+        for k in range(300)
+    )
+    joints = "".join(
+        f'<joint name="j{k}" type="revolute"><parent link="l{k - 1}"/><child link="l{k}"/>'
+        '<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        for k in range(1, 300)
+    )
+    path = tmp_path / "long.urdf"
+    path.write_text(f'<robot name="long">{links}{joints}</robot>')
+    err = _urdf_error(capsys, path, "--end-effector", "l299")
+    assert "300 links; at most 256" in err
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needle"),
+    [
+        ('<box size="0.2 0.05 0.05"/>', '<box size="0.2 wide 0.05"/>', "link 'base' visual 1 box size"),
+        ('<box size="0.2 0.05 0.05"/>', '<cylinder radius="nan" length="0.2"/>', "visual 1 cylinder radius"),
+    ],
+)
+def test_visual_geometry_that_is_not_numbers_is_refused_up_front(capsys, tmp_path, old, new, needle):
+    """The recorders read the visuals in a started run; a URDF whose visuals they could not read is refused
+    with the rest of the URDF's checks."""
+    path = write_urdf(PAPER, tmp_path / "arm.urdf")
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    err = _urdf_error(capsys, path)
+    assert needle in err

@@ -12,8 +12,8 @@ from arms import PAPER, write_urdf
 from specs import SHORT, write_spec
 
 
-def rewrite_mcap(source, target, *, attachment_name=None, schema_data=None, message_data=None):
-    """A copy of ``source`` with some records replaced: the URDF attachment's name, one schema's bytes
+def rewrite_mcap(source, target, *, attachment_name=None, attachment_data=None, schema_data=None, message_data=None):
+    """A copy of ``source`` with some records replaced: the URDF attachment's name or bytes, one schema's bytes
     ({schema name: bytes}), or the payload of every message on some topics ({topic: bytes})."""
     with open(source, "rb") as f:
         reader = make_reader(f)
@@ -37,8 +37,10 @@ def rewrite_mcap(source, target, *, attachment_name=None, schema_data=None, mess
             data = (message_data or {}).get(channel.topic, message.data)
             writer.add_message(channel_ids[channel.id], message.log_time, data, message.publish_time)
         for a in attachments:
-            name = attachment_name if attachment_name and a.name.endswith(".urdf") else a.name
-            writer.add_attachment(a.create_time, a.log_time, name, a.media_type, a.data)
+            urdf = a.name.endswith(".urdf")
+            name = attachment_name if attachment_name and urdf else a.name
+            data = attachment_data if attachment_data is not None and urdf else a.data
+            writer.add_attachment(a.create_time, a.log_time, name, a.media_type, data)
         for m in metadata:
             writer.add_metadata(m.name, dict(m.metadata))
         writer.finish()
@@ -155,3 +157,33 @@ def test_the_base_link_as_end_effector_is_a_spec_error(capsys, tmp_path, no_figu
     err = capsys.readouterr().err
     assert "robot.end_effector" in err and "base" in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+def test_a_crafted_urdf_cannot_make_the_replay_read_a_local_file_as_a_mesh(tmp_path, short_run, monkeypatch):
+    """The attached URDF names a file outside the run as a link's mesh: the viewer is given the URDF without it
+    (the link's box kept), so the replay reads nothing of that file."""
+    from pipeline.records import rerun as rerun_module
+
+    _, run, _ = short_run
+    secret = tmp_path / "secret.stl"
+    secret.write_bytes(b"solid secret")
+    from pipeline.records.mcap_reader import read_run
+
+    _, original = read_run(run / "run.mcap").urdf
+    crafted = original.replace(
+        b"<visual>", f'<visual><geometry><mesh filename="{secret}"/></geometry></visual><visual>'.encode(), 1
+    )
+    assert crafted != original
+    folder = tmp_path / "crafted"
+    folder.mkdir()
+    rewrite_mcap(run / "run.mcap", folder / "run.mcap", attachment_data=crafted)
+    seen = []
+    real = rerun_module.RerunRecorder.__init__
+
+    def spy(self, *args, **kwargs):
+        seen.append(kwargs["urdf"].read_text())
+        real(self, *args, **kwargs)
+
+    monkeypatch.setattr(rerun_module.RerunRecorder, "__init__", spy)
+    assert main(["replay", str(folder), "--rerun", "save"]) == 0
+    assert seen and "mesh" not in seen[0] and str(secret) not in seen[0] and "<box" in seen[0]

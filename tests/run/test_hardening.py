@@ -295,3 +295,36 @@ def test_results_that_cannot_be_written_whole_leave_the_status_and_the_error(tmp
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "No space left on device" in res["error"] and "results.json" in res["error"]
     assert "loop_search" not in res
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["run", "experiments/paper.toml", "--out", ""], "--out is empty"),
+        (["run", " "], "spec is empty"),
+        (["mjcf", "robots/paper_2link.urdf", "--out", ""], "--out is empty"),
+        (["screenshot", "logs", "--rrd", ""], "--rrd is empty"),
+    ],
+)
+def test_an_empty_path_is_refused_not_taken_for_the_default(capsys, tmp_path, monkeypatch, argv, needle):
+    monkeypatch.chdir(ROOT)
+    before = sorted((ROOT / "logs").iterdir()) if (ROOT / "logs").exists() else []
+    assert main(argv) == 2
+    assert needle in capsys.readouterr().err
+    assert (sorted((ROOT / "logs").iterdir()) if (ROOT / "logs").exists() else []) == before  # nothing written
+
+
+def test_a_perturbed_plant_leaves_no_temporary_folder(tmp_path, monkeypatch):
+    """The perturbed plant's URDF is written to a temporary folder, loaded, and the folder removed; the run keeps
+    the plant's URDF as plant.urdf in its own directory."""
+    import tempfile
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    spec = write_spec(tmp_path, SHORT + "[plant]\nmass = 0.05\ncom = 0.05\nseed = 3\n")
+    out = tmp_path / "run"
+    assert main(["run", str(spec), "--out", str(out), "--rerun", "off"]) in (0, 1)
+    assert not [p for p in scratch.iterdir() if p.name.startswith("pipeline-plant-")]
+    text = (out / "plant.urdf").read_text()
+    assert "<robot" in text and text != (ROOT / "robots" / "paper_2link.urdf").read_text()

@@ -66,6 +66,13 @@ def test_a_fourier_spec_gives_a_fourier_loop(tmp_path):
         (SHORT, "[maps]", "[mapz]", "unknown section [mapz]"),
         (SHORT, "grid = 24", 'grid = 24\nmethod = "newton"', "unknown key maps.method"),
         (SHORT, "grid = 24", "grid = 3000", "maps.grid must be <= 1024"),
+        (SHORT, "[maps]", "[search]\ntolerance = 1e-320\n[maps]", "search.tolerance must be >= 1e-16"),
+        (
+            SHORT + '[plant]\nengine = "mujoco"\n',
+            "cycles = 2\nsamples",
+            "period = 100.0\ncycles = 2\nsamples",
+            "= 8000000 MuJoCo steps on the plant; at most 2000000",
+        ),
         (SHORT, "cycles = 2\nsamples", "period = 1e-300\ncycles = 2\nsamples", "simulation.period must be >= 1e-06"),
         (SHORT, "theta = [1.75, -0.15]", "theta = [nan, -0.15]", "start.theta[0] must be a finite number"),
         (SHORT, "a = 0.4", 'family = "spline"\na = 0.4', "loop.family must be one of ellipse, fourier"),

@@ -87,6 +87,7 @@ def test_joint_names_in_the_loop_plane(tmp_path):
         (('end_effector = "right_tool"', 'end_effector = "gripper"'), "tracking names end effector 'gripper'"),
         (('law = "repetitive"', 'hold = ["right_tool"]'), "holds the end effector that tracks the path"),
         (('["right_tool", "left_tool"]', '["right_tool", "right_tool"]'), "names a frame twice"),
+        (('law = "repetitive"', 'hold = ["left_tool", "left_tool"]'), "tracking.hold names an end effector twice"),
     ],
 )
 def test_end_effector_keys_are_checked(capsys, tmp_path, edit, needle):

@@ -144,14 +144,35 @@ def test_resume_runs_only_what_is_missing_and_gives_the_same_table(local_sweep, 
     assert again.exit_code == 0 and rows_of(partial) == rows
 
 
-@pytest.mark.parametrize("damage", ["truncated", "empty", "not parquet"])
+def _retasked(data: bytes, damage: str) -> bytes:
+    """A valid Parquet part whose task column is not the plan's: beyond its tasks, strings, or nulls."""
+    import io
+
+    import pyarrow as pa
+
+    table = pq.read_table(io.BytesIO(data))
+    tasks = table.column("task").to_pylist()
+    column = {
+        "tasks beyond the plan": pa.array([t + 1000 for t in tasks]),
+        "string tasks": pa.array([str(t) for t in tasks]),
+        "null tasks": pa.array([None] * len(tasks), pa.int64()),
+    }[damage]
+    out = io.BytesIO()
+    pq.write_table(table.set_column(table.column_names.index("task"), "task", column), out)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize(
+    "damage", ["truncated", "empty", "not parquet", "tasks beyond the plan", "string tasks", "null tasks"]
+)
 def test_resume_over_a_damaged_part_runs_its_tasks_again(local_sweep, tmp_path, damage):
     _spec_path, folder, rows = local_sweep
     partial = tmp_path / "damaged"
     parts = _interrupted_copy(folder, partial, lambda parts: parts)
     hit = partial / ROWS / parts[0].name
     data = hit.read_bytes()
-    broken = {"truncated": data[: len(data) // 2], "empty": b"", "not parquet": b"PAR1 nothing"}[damage]
+    simple = {"truncated": data[: len(data) // 2], "empty": b"", "not parquet": b"PAR1 nothing"}
+    broken = simple[damage] if damage in simple else _retasked(data, damage)
     hit.write_bytes(broken)
     said = []
     outcome = run_sweep(None, resume=partial, workers=1, progress=said.append, bar=lambda _: None)
@@ -238,6 +259,50 @@ def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker
         assert len(list((out / ROWS).glob("part-*.parquet"))) >= 1
     finally:
         _stop(procs)
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_dies_ends_the_sweep_interrupted_and_resume_finishes_it(local_sweep, tmp_path):
+    """The external scheduler killed mid-sweep: the sweep ends `interrupted` (exit 130), the tasks the cluster
+    held are no rows (never 'failed' answers), and --resume on a local cluster gives the local table."""
+    spec_path, _, rows = local_sweep
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False", "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "3s"}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+    scheduler = subprocess.Popen(
+        [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
+    )
+    worker = subprocess.Popen(
+        [str(DASK), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
+        **quiet,
+    )
+    procs = [scheduler, worker]
+    out = tmp_path / "remote"
+    try:
+        from distributed import Client
+
+        _wait_for(lambda: _scheduler_has(Client, address, 1), 60, "a worker on the scheduler")
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--scheduler", address],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
+        procs.append(sweep)
+        _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+        os.kill(scheduler.pid, signal.SIGKILL)
+        output, _ = sweep.communicate(timeout=300)
+        assert sweep.returncode == 130, output
+        assert "scheduler's connection was lost" in output and "--resume" in output
+        assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
+        kept = [r for p in (out / ROWS).glob("part-*.parquet") for r in pq.read_table(p).to_pylist()]
+        assert kept and not any("scheduler-connection-lost" in (r["error"] or "") for r in kept)
+    finally:
+        _stop(procs)
+    outcome = run_sweep(None, resume=out, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert outcome.status == "complete" and rows_of(out) == rows
 
 
 def _scheduler_has(client_cls, address: str, count: int) -> bool:

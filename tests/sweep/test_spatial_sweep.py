@@ -40,3 +40,23 @@ def test_a_spatial_monte_carlo_sweep_gives_each_plants_correction(tmp_path):
     alone = flatten(json.loads((out.run_dir / "results.json").read_text()))
     for key in ("robustness.corrected.cycles", "robustness.corrected.final_rotation"):
         assert np.isclose(rows[1][key], alone[key], rtol=0, atol=1e-15), key
+
+
+def test_a_sweep_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
+    """The local cluster's scratch space and the perturbed plants' folders go with the sweep: TMPDIR (the
+    workers' too) holds nothing of it afterwards."""
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # read TMPDIR again
+    text = SPEC.read_text().replace("../robots/", f"{ROOT / 'robots'}/")
+    text = text.replace("values = [0.01, 0.05, 0.1]", "values = [0.05]").replace(
+        "range = [1, 20, 20]", "range = [1, 2, 2]"
+    )
+    path = tmp_path / "mc.toml"
+    path.write_text(text)
+    outcome = run_sweep(load_spec(path), tmp_path / "sweep", workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert outcome.exit_code == 0
+    assert sorted(p.name for p in scratch.iterdir()) == []
