@@ -211,17 +211,16 @@ def _stop(procs) -> None:
             p.wait()
 
 
-@pytest.mark.slow
-def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
-    spec_path, _, rows = local_sweep
+def _external_cluster(count: int, env: dict) -> tuple[str, subprocess.Popen, list[subprocess.Popen]]:
+    """A `dask scheduler` on loopback and ``count`` `dask worker` processes of one thread each: (address,
+    scheduler, workers), stopped by the caller by their process ids."""
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
     scheduler = subprocess.Popen(
         [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
     )
-    worker_cmd = [
+    worker = [
         str(DASK),
         "worker",
         address,
@@ -233,7 +232,14 @@ def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker
         "--host",
         "127.0.0.1",
     ]
-    workers = [subprocess.Popen(worker_cmd, **quiet) for _ in range(2)]
+    return address, scheduler, [subprocess.Popen(worker, **quiet) for _ in range(count)]
+
+
+@pytest.mark.slow
+def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
+    spec_path, _, rows = local_sweep
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    address, scheduler, workers = _external_cluster(2, env)
     procs = [scheduler, *workers]
     out = tmp_path / "remote"
     try:
@@ -266,18 +272,9 @@ def test_a_scheduler_that_dies_ends_the_sweep_interrupted_and_resume_finishes_it
     """The external scheduler killed mid-sweep: the sweep ends `interrupted` (exit 130), the tasks the cluster
     held are no rows (never 'failed' answers), and --resume on a local cluster gives the local table."""
     spec_path, _, rows = local_sweep
-    port = free_port()
-    address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False", "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "3s"}
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
-    scheduler = subprocess.Popen(
-        [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
-    )
-    worker = subprocess.Popen(
-        [str(DASK), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
-        **quiet,
-    )
-    procs = [scheduler, worker]
+    address, scheduler, workers = _external_cluster(1, env)
+    procs = [scheduler, *workers]
     out = tmp_path / "remote"
     try:
         from distributed import Client
