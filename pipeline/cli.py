@@ -111,6 +111,7 @@ def _sweep(args: argparse.Namespace) -> int:
         resume=Path(args.resume) if args.resume else None,
         rerun=args.rerun,
         rerun_url=args.rerun_url,
+        **({} if args.worker_timeout is None else {"worker_timeout": args.worker_timeout}),
     )
     return outcome.exit_code
 
@@ -258,6 +259,13 @@ def _sweep_command(sub: Any) -> None:
     p.add_argument("--workers", type=int, help="local cluster: worker processes (default: one per core)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--resume", help="a sweep directory to finish (its spec.toml is used; SPEC, if given, must match)")
+    p.add_argument(
+        "--worker-timeout",
+        type=float,
+        metavar="S",
+        help="seconds to wait for a worker when the cluster has none; then the sweep ends interrupted and "
+        "--resume runs the rest (default 120)",
+    )
     p.add_argument(
         "--rerun",
         choices=("save", "connect", "off"),

@@ -10,6 +10,12 @@ scheduling stays a small share and a lost worker costs little), each batch one D
 :func:`pipeline.sweep.batch.run_batch`. Rows are written as batches finish; a worker that dies
 has its batches run again elsewhere (Dask's own rescheduling); a batch whose worker died too
 often is a set of failed rows. ``--resume DIR`` runs only the tasks without a row.
+
+Endings. ``complete``: every task has a row and every record is written. ``interrupted`` (exit
+128 + the signal, or 130): a signal, a lost scheduler, or a cluster without a worker for
+``--worker-timeout`` seconds; the tasks it held have no rows. ``failed`` (exit 1): the rows are
+all there but a record could not be written (a full disk, a file-size limit) or the live stream
+was lost; ``--resume`` writes the records. The manifest holds the ending in every case.
 """
 
 from __future__ import annotations
@@ -28,20 +34,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import EXIT_COMPLETE, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
+from ..errors import EXIT_COMPLETE, EXIT_FAILED_RUN, EXIT_INTERRUPTED, PipelineError, RunInterrupted, SpecError
 from ..model.load import load_arm
 from ..records.sinks import check_destination
-from ..run.runner import new_run_dir
-from ..run.signals import signals_end_the_run
+from ..run.runner import new_run_dir, write_error
+from ..run.signals import signals_deferred, signals_end_the_run
 from ..run.spec import Spec, check_against_arm, load_spec
 from .batch import BatchResult, run_batch
 from .live import LiveAtlas
 from .outputs import write_sweep_records
-from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, write_table
+from .table import DAMAGED, TABLE, RowWriter, done_tasks, set_aside_damaged, table_rows, write_table
 from .task import robot_key
 
 MANIFEST = "manifest.json"
 BATCHES_PER_WORKER = 8
+#: how long [s] a sweep waits for a worker when its cluster has none before it ends interrupted
+WORKER_TIMEOUT = 120.0
+#: how often [s] the sweep looks at the cluster while no batch finishes
+POLL = 1.0
 #: an atlas batch of 256 starts (four blocks) takes 1–3 s; its rows are one part on disk, written
 #: in half the time per row of a part of 64 (measured: 0.17 against 0.35 ms)
 MAX_BATCH = 256
@@ -52,7 +62,7 @@ class SweepOutcome:
     """What :func:`run_sweep` returns."""
 
     sweep_dir: Path
-    status: str  #: "complete" or "interrupted"
+    status: str  #: "complete", "interrupted", or "failed" (its records could not be written)
     tasks: int
     failed: int  #: rows with status "failed"
     exit_code: int
@@ -146,6 +156,11 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any, str |
     ``dask-scratch-space`` in the system's temporary folder, would stay)."""
     from distributed import Client, LocalCluster
 
+    # Dask's own account of a lost scheduler or worker (its comms closing, tracebacks of the client's
+    # reconnection attempts) is not for the researcher: the sweep says what happened, once, in its own
+    # words (ClusterLost, failed rows); every failure reaches it through the futures
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="10s"), None, None
@@ -169,7 +184,8 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any, str |
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,
+        preload=["pipeline.sweep.worker_setup"],  # Ctrl-C to the process group is the sweep's alone
     )
     return Client(cluster), cluster, scratch
 
@@ -212,31 +228,57 @@ def run_sweep(
     progress: Callable[[str], None] = print,
     logs: Path = Path("logs"),
     bar: Callable[[str], None] | None = None,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> SweepOutcome:
-    """Run (or resume) a sweep; see the module doc. Bad input raises before any work."""
+    """Run (or resume) a sweep; see the module doc. Bad input raises before any work.
+
+    However it ends (complete, a signal, a lost cluster, records that cannot be written, a live
+    stream that is lost), the manifest gets the final status: a sweep is ``complete`` only when
+    every task has a row and every record was written."""
     if workers is not None and scheduler is not None:
         raise PipelineError("--workers starts a local cluster; with --scheduler the cluster has its own workers")
     if rerun not in ("save", "connect", "off"):
         raise PipelineError(f"--rerun must be save, connect or off for a sweep (got '{rerun}')")
+    if not (math.isfinite(worker_timeout) and worker_timeout > 0):
+        raise PipelineError(f"--worker-timeout must be a positive number of seconds (got {worker_timeout})")
     check_destination(rerun, rerun_url)
     if scheduler is not None:
         check_scheduler(scheduler)
     spec, sweep_dir, sweep_id = open_sweep_dir(spec, out, resume, logs)
     assert spec.sweep is not None
-    if (sweep_dir / TABLE).exists():
+    if _status(sweep_dir) == "complete":
         progress(f"the sweep in {sweep_dir} is complete ({spec.sweep.count} tasks); nothing to run")
         return SweepOutcome(sweep_dir, "complete", spec.sweep.count, 0, EXIT_COMPLETE, 0.0, 0.0, 0)
     sweep = _Sweep(spec, sweep_dir, sweep_id, progress)
     sweep.open(resume, scheduler)
-    pending = sweep.pending(bar)
-    live = LiveAtlas(spec, sweep_id, rerun, rerun_url) if rerun == "connect" else None
     started = time.perf_counter()
-    with signals_end_the_run():
-        sweep.compute(pending, workers, scheduler, live)
-    wall = time.perf_counter() - started
-    if live is not None:
-        live.close()
-    return sweep.finish(wall, rrd=rerun != "off")
+    live = None
+    try:
+        with signals_end_the_run():
+            pending = sweep.pending(bar)
+            live = LiveAtlas(spec, sweep_id, rerun, rerun_url) if rerun == "connect" else None
+            sweep.compute(pending, workers, scheduler, live, worker_timeout)
+            sweep.records(rrd=rerun != "off")
+    except (RunInterrupted, KeyboardInterrupt) as exc:
+        sweep.ended("interrupted", exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED)
+    except Exception as exc:  # a record that cannot be written (a full disk, a file-size limit), or a bug
+        sweep.ended("failed", EXIT_FAILED_RUN, write_error(exc) if isinstance(exc, OSError) else f"{exc}")
+    finally:
+        if live is not None:
+            try:
+                live.close()
+            except PipelineError as exc:  # the viewer went away: the rows and records are kept, the stream is not
+                if sweep.status == "complete":
+                    sweep.ended("failed", EXIT_FAILED_RUN, f"the live atlas: {exc}")
+    return sweep.finish(time.perf_counter() - started)
+
+
+def _status(sweep_dir: Path) -> str | None:
+    """The status a sweep directory's manifest records (None for a new one)."""
+    try:
+        return json.loads((sweep_dir / MANIFEST).read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 class _Sweep:
@@ -248,6 +290,8 @@ class _Sweep:
         self.manifest: dict[str, Any] = {}
         self.session: dict[str, Any] = {}
         self.status, self.code, self.task_seconds, self.workers = "interrupted", EXIT_INTERRUPTED, 0.0, 0
+        self.error: str | None = None
+        self.rows = 0
         self.writer = RowWriter(folder)
         self.bar = Progress(self.plan.count, 0, None)
 
@@ -276,9 +320,15 @@ class _Sweep:
         return pending
 
     def compute(
-        self, pending: list[tuple[int, dict[str, Any]]], workers: int | None, scheduler: str | None, live: Any
+        self,
+        pending: list[tuple[int, dict[str, Any]]],
+        workers: int | None,
+        scheduler: str | None,
+        live: Any,
+        worker_timeout: float,
     ) -> None:
-        """The pending tasks on the cluster, each batch's rows written as it finishes; an interruption ends it."""
+        """The pending tasks on the cluster, each batch's rows written as it finishes; a lost cluster ends
+        it interrupted (signals and write errors are raised)."""
         client = cluster = scratch = None
         try:
             if pending:
@@ -287,15 +337,22 @@ class _Sweep:
                 size = batch_size(len(pending), self.workers)
                 self.session.update(workers=self.workers, batch=size)
                 base, path = self.spec.replace({}).as_run(), str(self.spec.path)  # without [sweep], paths absolute
+                watch = _Watch(client, worker_timeout, self.progress)
                 self.task_seconds = _compute(
-                    client, base, path, pending, size=size, plan=self.plan, writer=self.writer, bar=self.bar, live=live
+                    client,
+                    base,
+                    path,
+                    pending,
+                    size=size,
+                    plan=self.plan,
+                    writer=self.writer,
+                    bar=self.bar,
+                    live=live,
+                    watch=watch,
                 )
             self.status, self.code = "complete", EXIT_COMPLETE
-        except (RunInterrupted, KeyboardInterrupt) as exc:
-            self.code = exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED
         except ClusterLost as exc:
-            self.code = EXIT_INTERRUPTED
-            self.session.update(error=str(exc))
+            self.ended("interrupted", EXIT_INTERRUPTED, str(exc))
             self.progress(f"{exc}; the tasks it held have no rows")
         finally:
             if client is not None:
@@ -305,22 +362,67 @@ class _Sweep:
             if scratch is not None:
                 shutil.rmtree(scratch, ignore_errors=True)
 
-    def finish(self, wall: float, rrd: bool) -> SweepOutcome:
-        """The table and the sweep's records where it completed; the manifest's final status either way."""
+    def records(self, rrd: bool) -> None:
+        """The table (kept if an earlier session wrote it whole) and the sweep's records, once every task
+        has a row."""
+        if self.status != "complete":
+            return
+        whole = (self.folder / TABLE).exists()
+        self.rows = table_rows(self.folder) if whole else write_table(self.folder, self.plan.column_names)
+        write_sweep_records(self.spec, self.folder, self.sweep_id, rrd=rrd)
+
+    def ended(self, status: str, code: int, error: str | None = None) -> None:
+        self.status, self.code = status, code
+        if error is not None:
+            self.error = error
+            self.session.update(error=error)
+
+    def finish(self, wall: float) -> SweepOutcome:
+        """The manifest's final status (ending signals held off while it is written) and what is said."""
         self.session.update(ended=_now(), status=self.status, wall_seconds=wall, task_seconds=self.task_seconds)
+        self.manifest.update(status=self.status)
+        received: list[int] = []
+        with signals_deferred(received):
+            (self.folder / MANIFEST).write_text(json.dumps(self.manifest, indent=2) + "\n")
         if self.status == "complete":
-            rows = write_table(self.folder, self.plan.column_names)
-            write_sweep_records(self.spec, self.folder, self.sweep_id, rrd=rrd)
-            self.progress(f"complete: {self.folder} ({rows} rows, {self.bar.failed} failed this session)")
+            self.progress(f"complete: {self.folder} ({self.rows} rows, {self.bar.failed} failed this session)")
+        elif self.status == "failed":
+            self.progress(
+                f"failed: {self.error} — the rows are kept in {self.folder}; free the room or fix the cause, "
+                f"then `--resume {self.folder}` writes the records"
+            )
         else:
             self.progress(
                 f"interrupted: {self.folder} — the rows written so far are kept; `--resume {self.folder}` runs the rest"
             )
-        self.manifest.update(status=self.status)
-        (self.folder / MANIFEST).write_text(json.dumps(self.manifest, indent=2) + "\n")
         return SweepOutcome(
             self.folder, self.status, self.plan.count, self.bar.failed, self.code, wall, self.task_seconds, self.workers
         )
+
+
+class _Watch:
+    """Whether a cluster that finishes no batch still has a worker; one without any for ``timeout``
+    seconds is lost (said once when it starts waiting)."""
+
+    def __init__(self, client: Any, timeout: float, progress: Callable[[str], None]):
+        self.client, self.timeout, self.progress = client, timeout, progress
+        self.since: float | None = None
+
+    def idle(self) -> None:
+        """Called when no batch finished within :data:`POLL` seconds; raises :class:`ClusterLost`."""
+        if self.client.scheduler_info().get("workers"):
+            self.since = None
+            return
+        now = time.monotonic()
+        if self.since is None:
+            self.since = now
+            self.progress(f"the cluster has no worker; waiting up to {self.timeout:g} s for one (--worker-timeout)")
+        elif now - self.since >= self.timeout:
+            raise ClusterLost(f"the cluster had no worker for {self.timeout:g} s")
+
+
+#: the reason Dask gives for the futures of a client whose scheduler went away
+LOST = "scheduler-connection-lost"
 
 
 class ClusterLost(Exception):
@@ -338,9 +440,11 @@ def _compute(
     writer: RowWriter,
     bar: Progress,
     live: Any,
+    watch: _Watch,
 ) -> float:
     """Submit the batches, write each one's rows as it finishes; the seconds spent inside tasks."""
-    from distributed import as_completed
+    from distributed import wait
+    from distributed.client import FuturesCancelledError
 
     batches = {}
     for k in range(0, len(pending), size):
@@ -348,20 +452,40 @@ def _compute(
         key = f"sweep-batch-{chunk[0][0]}-{writer.session}"
         batches[client.submit(run_batch, base, path, chunk, plan.stages, pure=False, key=key)] = chunk
     seconds = 0.0
-    for future in as_completed(list(batches)):
-        chunk = batches.pop(future)
+    while batches:
         try:
-            result: BatchResult = future.result()
-            rows = result.rows
-            seconds += result.seconds
-        except Exception as exc:  # the batch itself could not run (a worker died too often), or the cluster is gone
-            if getattr(exc, "reason", None) == "scheduler-connection-lost":
-                raise ClusterLost(f"the Dask scheduler's connection was lost ({exc})") from None
-            rows = [{"task": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"} for i, _ in chunk]
-        rows = [{**row, **plan.columns(row["task"])} for row in rows]
-        writer.write(rows)
-        if live is not None:
-            live.add(rows)
-        bar.update(len(rows), sum(r["status"] == "failed" for r in rows))
-        future.release()
+            finished = wait(list(batches), timeout=POLL, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            watch.idle()
+            continue
+        except FuturesCancelledError as exc:  # the scheduler went away (or cancelled a batch: failed rows)
+            if any(group.reason == LOST for group in exc.error_groups):
+                raise ClusterLost(f"the Dask scheduler's connection was lost ({LOST})") from None
+            finished = {future for future in batches if future.cancelled()}
+        for future in finished:
+            seconds += _take(future, batches.pop(future), plan=plan, writer=writer, bar=bar, live=live)
+    return seconds
+
+
+def _take(
+    future: Any, chunk: list[tuple[int, dict[str, Any]]], *, plan: Any, writer: RowWriter, bar: Progress, live: Any
+) -> float:
+    """A finished batch's rows written (failed rows where the batch itself could not run); its seconds.
+    A result that cannot be fetched because the connection is gone is no answer: :class:`ClusterLost`."""
+    from distributed.comm.core import CommClosedError
+
+    seconds = 0.0
+    try:
+        result: BatchResult = future.result()
+        rows, seconds = result.rows, result.seconds
+    except Exception as exc:  # the batch itself could not run (a worker died too often), or the cluster is gone
+        if getattr(exc, "reason", None) == LOST or isinstance(exc, (CommClosedError, OSError)):
+            raise ClusterLost(f"the Dask scheduler's connection was lost ({type(exc).__name__}: {exc})") from None
+        rows = [{"task": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"} for i, _ in chunk]
+    rows = [{**row, **plan.columns(row["task"])} for row in rows]
+    writer.write(rows)
+    if live is not None:
+        live.add(rows)
+    bar.update(len(rows), sum(r["status"] == "failed" for r in rows))
+    future.release()
     return seconds

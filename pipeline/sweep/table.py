@@ -136,6 +136,11 @@ def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
 ROWS_AT_ONCE = 2048  #: rows gathered at a time into sweep.parquet (a 256 × 256 atlas's whole table would be GBs)
 
 
+def table_rows(sweep_dir: Path) -> int:
+    """How many rows a sweep's ``sweep.parquet`` holds (from its footer; it is only ever written whole)."""
+    return int(pq.ParquetFile(sweep_dir / TABLE).metadata.num_rows)
+
+
 def write_table(sweep_dir: Path, swept: Sequence[str]) -> int:
     """Gather the parts into ``sweep.parquet`` (a new file: refuses to replace one), a few thousand rows
     at a time in task order; returns how many rows it holds."""

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from specs import SHORT, write_spec
+from specs import ROOT, SHORT, write_spec
 
 pytestmark = pytest.mark.slow
 
@@ -57,7 +57,7 @@ def start(tmp_path, name, *extra, preexec_fn=None, text=SHORT):
     return proc, out, marker
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 @pytest.mark.parametrize("when", ["imports", "run directory"])
 def test_a_signal_during_start_up_leaves_no_lie_and_no_process(tmp_path, sig, when):
     proc, out, marker = start(tmp_path, "early")
@@ -130,3 +130,21 @@ def test_a_disk_without_room_for_any_records_is_refused_before_any_work(tmp_path
     assert main(["run", str(write_spec(tmp_path)), "--out", str(out), "--rerun", "off"]) == 2
     err = capsys.readouterr().err
     assert "200 KiB free" in err and "Traceback" not in err and not out.exists()
+
+
+def test_ctrl_c_while_the_modules_are_imported_ends_the_process_without_a_traceback():
+    """SIGINT delivered exactly while ``python -m pipeline`` imports its command line: exit 130, one line."""
+    script = (
+        "import builtins, os, runpy, signal, sys\n"
+        "real = builtins.__import__\n"
+        "def importing(name, *args, **kwargs):\n"
+        "    if name == 'cli':\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return real(name, *args, **kwargs)\n"
+        "builtins.__import__ = importing\n"
+        "sys.argv = ['pipeline', 'keys']\n"
+        "runpy.run_module('pipeline', run_name='__main__', alter_sys=True)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 130 and "Traceback" not in proc.stderr, proc.stderr
+    assert "interrupted by SIGINT while starting: nothing ran" in proc.stderr

@@ -293,6 +293,7 @@ def test_a_scheduler_that_dies_ends_the_sweep_interrupted_and_resume_finishes_it
         output, _ = sweep.communicate(timeout=300)
         assert sweep.returncode == 130, output
         assert "scheduler's connection was lost" in output and "--resume" in output
+        assert "Traceback" not in output, output
         assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
         kept = [r for p in (out / ROWS).glob("part-*.parquet") for r in pq.read_table(p).to_pylist()]
         assert kept and not any("scheduler-connection-lost" in (r["error"] or "") for r in kept)
@@ -312,6 +313,8 @@ def _scheduler_has(client_cls, address: str, count: int) -> bool:
 
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_and_marks_the_sweep_interrupted(local_sweep, tmp_path):
+    """Ctrl-C as a terminal sends it, to the sweep's whole process group (its local workers too): exit 130,
+    no worker's traceback, the rows kept."""
     spec_path, _, rows = local_sweep
     out = tmp_path / "stopped"
     sweep = subprocess.Popen(
@@ -319,17 +322,18 @@ def test_ctrl_c_keeps_the_rows_and_marks_the_sweep_interrupted(local_sweep, tmp_
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        start_new_session=True,
     )
     try:
         _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
-        sweep.send_signal(signal.SIGINT)
+        os.killpg(sweep.pid, signal.SIGINT)
         output, _ = sweep.communicate(timeout=120)
     finally:
         if sweep.poll() is None:
-            os.kill(sweep.pid, signal.SIGKILL)
+            os.killpg(sweep.pid, signal.SIGKILL)
     if sweep.returncode == 0:
         pytest.skip("the sweep finished before the signal arrived")
-    assert sweep.returncode == 130, output
+    assert sweep.returncode == 130 and "Traceback" not in output, output
     assert not (out / TABLE).exists()
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
     assert "--resume" in output
@@ -408,3 +412,113 @@ def test_tasks_share_the_arm_until_its_urdf_changes(tmp_path):
     urdf.unlink()
     gone = task.task_row(spec, ["search"])
     assert gone["status"] == "failed" and "arm.urdf" in gone["error"]
+
+
+@pytest.mark.slow
+def test_a_cluster_whose_only_worker_is_gone_ends_the_sweep_interrupted_after_the_timeout(local_sweep, tmp_path):
+    """The external cluster's one worker killed mid-sweep: the sweep says it is waiting for a worker, ends
+    `interrupted` (exit 130) after --worker-timeout, and --resume on a local cluster gives the local table."""
+    spec_path, _, rows = local_sweep
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    address, scheduler, workers = _external_cluster(1, env)
+    procs = [scheduler, *workers]
+    out = tmp_path / "remote"
+    try:
+        from distributed import Client
+
+        _wait_for(lambda: _scheduler_has(Client, address, 1), 60, "a worker on the scheduler")
+        command = [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out)]
+        sweep = subprocess.Popen(
+            [*command, "--scheduler", address, "--worker-timeout", "3"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
+        procs.append(sweep)
+        _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+        os.kill(workers[0].pid, signal.SIGKILL)
+        output, _ = sweep.communicate(timeout=120)
+        if sweep.returncode == 0:
+            pytest.skip("the sweep finished before the worker was killed")
+        assert sweep.returncode == 130, output
+        assert "no worker; waiting up to 3 s" in output and "had no worker for 3 s" in output, output
+        manifest = json.loads((out / "manifest.json").read_text())
+        assert manifest["status"] == "interrupted" and "no worker" in manifest["sessions"][-1]["error"]
+        assert not (out / TABLE).exists()
+    finally:
+        _stop(procs)
+    outcome = run_sweep(None, resume=out, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert outcome.status == "complete" and rows_of(out) == rows
+
+
+def _ending(local_sweep, tmp_path, monkeypatch, fault, *, rerun="save"):
+    """A copy of the local sweep's rows (no table), resumed with ``fault`` patched in: (outcome, manifest, said)."""
+    import pipeline.sweep.engine as engine
+
+    _, folder, _ = local_sweep
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    for name in (TABLE, "report.md", "sweep.mcap", "sweep.rrd", "figures"):
+        path = copy / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    for name, value in fault.items():
+        monkeypatch.setattr(engine, name, value)
+    said: list[str] = []
+    outcome = run_sweep(None, resume=copy, rerun=rerun, progress=said.append, bar=lambda _: None)
+    return outcome, json.loads((copy / "manifest.json").read_text()), "\n".join(said)
+
+
+def test_records_that_cannot_be_written_fail_the_sweep_and_resume_writes_them(local_sweep, tmp_path, monkeypatch):
+    import errno
+
+    _, _, rows = local_sweep
+
+    def full(spec, sweep_dir, sweep_id, rrd=True):
+        raise OSError(errno.EFBIG, "File too large", str(sweep_dir / "sweep.mcap"))
+
+    outcome, manifest, said = _ending(local_sweep, tmp_path, monkeypatch, {"write_sweep_records": full})
+    assert (outcome.status, outcome.exit_code, manifest["status"]) == ("failed", 1, "failed")
+    assert "sweep.mcap: File too large" in manifest["sessions"][-1]["error"] and "--resume" in said
+    monkeypatch.undo()
+    again = run_sweep(None, resume=outcome.sweep_dir, progress=lambda _: None, bar=lambda _: None)
+    assert again.status == "complete" and rows_of(outcome.sweep_dir) == rows
+    assert (outcome.sweep_dir / "sweep.mcap").is_file() and (outcome.sweep_dir / "report.md").is_file()
+    assert json.loads((outcome.sweep_dir / "manifest.json").read_text())["status"] == "complete"
+
+
+def test_a_signal_while_the_records_are_written_leaves_the_sweep_interrupted(local_sweep, tmp_path, monkeypatch):
+    from pipeline.errors import RunInterrupted
+
+    def stopped(spec, sweep_dir, sweep_id, rrd=True):
+        raise RunInterrupted(signal.SIGTERM)
+
+    outcome, manifest, said = _ending(local_sweep, tmp_path, monkeypatch, {"write_sweep_records": stopped})
+    assert (outcome.status, outcome.exit_code, manifest["status"]) == ("interrupted", 143, "interrupted")
+    assert manifest["sessions"][-1]["status"] == "interrupted" and "--resume" in said
+
+
+def test_a_live_stream_lost_after_the_tasks_keeps_the_table_and_records_and_fails(local_sweep, tmp_path, monkeypatch):
+    """The viewer gone when the stream is closed: every row and record is written, the sweep is `failed`
+    (exit 1, not the bad-input status) naming the stream."""
+    from pipeline.errors import PipelineError
+
+    class Lost:
+        def __init__(self, *args):
+            pass
+
+        def add(self, rows):
+            pass
+
+        def close(self):
+            raise PipelineError("the Rerun stream did not drain in 5 s")
+
+    _, _, rows = local_sweep
+    outcome, manifest, said = _ending(
+        local_sweep, tmp_path, monkeypatch, {"LiveAtlas": Lost, "check_destination": lambda *a: None}, rerun="connect"
+    )
+    assert (outcome.status, outcome.exit_code, manifest["status"]) == ("failed", 1, "failed")
+    assert "live atlas" in manifest["sessions"][-1]["error"] and "did not drain" in said
+    assert rows_of(outcome.sweep_dir) == rows and (outcome.sweep_dir / "report.md").is_file()
