@@ -392,19 +392,28 @@ def build_parser() -> argparse.ArgumentParser:
 PATHS = ("spec", "urdf", "run_dir", "out", "rrd", "resume", "json", "chromium")
 
 
-def _no_empty_paths(args: argparse.Namespace) -> None:
-    """Refuse a path given as an empty string (``--out ""`` would otherwise mean the default)."""
+def _check_paths(args: argparse.Namespace) -> None:
+    """Refuse a path given as an empty string (``--out ""`` would otherwise mean the default), or one
+    the file system cannot even look up (a name or a path too long, a loop of links)."""
     for name in PATHS:
         value = getattr(args, name, None)
-        if isinstance(value, str) and not value.strip():
-            flag = name.replace("_", "-")
-            raise PipelineError(f"{flag if name in ('spec', 'urdf', 'run_dir') else '--' + flag} is empty: give a path")
+        if not isinstance(value, str):
+            continue
+        flag = name.replace("_", "-")
+        flag = flag if name in ("spec", "urdf", "run_dir") else "--" + flag
+        if not value.strip():
+            raise PipelineError(f"{flag} is empty: give a path")
+        try:
+            Path(value).exists()
+        except OSError as exc:
+            shown = value if len(value) <= 80 else f"{value[:40]}…{value[-20:]} ({len(value)} characters)"
+            raise PipelineError(f"{flag} {shown}: {exc.strerror or exc}; give a shorter path") from None
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        _no_empty_paths(args)
+        _check_paths(args)
         return args.func(args)
     except PipelineError as exc:
         print(f"error: {exc}", file=sys.stderr)

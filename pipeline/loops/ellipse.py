@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 from ..errors import SpecError
 from ..schema import ANGLE_BOUND, REQUIRED, key
 from ..serialize import Entry
+from ..words import counted
 from .family import TWO_PI, PlaneLoop
 
 MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
@@ -315,7 +316,8 @@ class ZetaCurve:
         """What was traced, in words."""
         return (
             f"traced b/a ∈ [{self.aspect[0]:g}, {self.aspect[1]:g}] and all φ at area "
-            f"{math.pi * self.product:.5g} rad²: {len(self.branches)} branches, {len(self.points)} loops"
+            f"{math.pi * self.product:.5g} rad²: {counted(len(self.branches), 'branch')}, "
+            f"{counted(len(self.points), 'loop')}"
         )
 
     @property

@@ -203,7 +203,9 @@ class ZetaSet:
         return self.family.loop(self.chart.params(x))
 
     def residual(self, x: np.ndarray) -> float:
-        return net_zeta(self.arm, self.loop(x), self.turn) - self.target
+        """ζ − target at chart point x, the line integral's nodes doubled until converged (a loop of
+        the set may sweep tens of radians at a wide ``search.aspect``)."""
+        return net_zeta(self.arm, self.loop(x), self.turn, adapt=True) - self.target
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """∇_x ζ (exact formula, :data:`GRADIENT_NODES` nodes: only the Newton direction needs it)."""
@@ -286,8 +288,13 @@ class ZetaSet:
         )
         return [(x[k], float(r[k])) for k in np.flatnonzero(np.isfinite(x[:, 0]))]
 
-    def refine(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
-        """The point of the set on the grid edge x₀–x₁ (Brent's method)."""
+    def refine(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray | None:
+        """The point of the set on the grid edge x₀–x₁ (Brent's method); None where the scan's coarse
+        quadrature saw a sign change that the full one does not (very eccentric loops at a wide
+        ``search.aspect``): no crossing to refine there."""
+        ends = self.residual(x0), self.residual(x1)
+        if not (np.isfinite(ends).all() and ends[0] * ends[1] <= 0):
+            return None
         s = brentq(lambda s: self.residual(x0 + s * (x1 - x0)), 0.0, 1.0, xtol=1e-13)
         x = x0 + s * (x1 - x0)
         return np.array([x[0], wrap(x[1])])
@@ -549,7 +556,7 @@ def trace_zeta_curve(
             if covered(0.5 * (candidate[0] + candidate[1]), cell):
                 continue
             candidate = tracer.refine(*candidate)
-        if not tracer.inside(candidate) or covered(candidate, STEP[2]):
+        if candidate is None or not tracer.inside(candidate) or covered(candidate, STEP[2]):
             continue
         start = tracer.correct(candidate)
         if start is None:

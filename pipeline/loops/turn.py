@@ -79,10 +79,13 @@ class NetTurn:
         return value, -scale * np.mean(np.einsum("tj,ktj->kt", grad_i, dtheta) / inertia**2, axis=-1)
 
 
-def net_zeta(arm: PlanarArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int = LINE_NODES) -> float:
-    """The base's turn per cycle [rad]: ζ by the line integral (``nodes`` nodes), plus with angular
-    momentum (``turn``) its dynamic part; ζ alone without."""
-    zeta = zeta_line(arm, loop, nodes)
+def net_zeta(
+    arm: PlanarArm, loop: PlaneLoop, turn: NetTurn | None, nodes: int = LINE_NODES, *, adapt: bool = False
+) -> float:
+    """The base's turn per cycle [rad]: ζ by the line integral (``nodes`` nodes, doubled until
+    converged with ``adapt``: :func:`~pipeline.loops.zeta.zeta_line`), plus with angular momentum
+    (``turn``) its dynamic part; ζ alone without."""
+    zeta = zeta_line(arm, loop, nodes, adapt=adapt)
     return zeta if turn is None else zeta + turn.dynamic(loop)
 
 

@@ -34,6 +34,16 @@ from ..plane_tables import PlaneTables
 from .family import SURFACE_NODES, LoopFamily, PlaneLoop, interior_points_of
 
 LINE_NODES = 64  #: trapezoid nodes of the line integral (machine precision on the note's loops)
+#: the line integral's sum and its every-other-node half agree this well [rad], or the nodes double
+LINE_AGREEMENT = 1e-13
+MAX_LINE_NODES = 8192  #: where the doubling stops (a loop of tens of radians, or many harmonics)
+
+
+def line_nodes(family: LoopFamily) -> int:
+    """Trapezoid nodes for ζ and its gradient on a family's loops: :data:`LINE_NODES`, or four per
+    harmonic for a family of more than 16 (``harmonics``): the gradient's integrands, g times a
+    harmonic's derivative, then stay clear of aliasing."""
+    return max(LINE_NODES, 4 * int(getattr(family, "harmonics", 0)))
 
 
 def plane_connection(arm: PlanarArm, loop: PlaneLoop, theta: np.ndarray) -> np.ndarray:
@@ -47,10 +57,29 @@ def plane_curvature(arm: PlanarArm, loop: PlaneLoop, theta: np.ndarray) -> np.nd
     return arm.curvature_matrix(theta)[..., p, q]
 
 
-def zeta_line(arm: PlanarArm, loop: PlaneLoop, nodes: int = LINE_NODES) -> float:
-    """ζ by the trapezoid rule on the line integral of g, rad."""
-    t = np.arange(nodes) / nodes
-    return line_sum(plane_connection(arm, loop, loop.points(t)), loop.plane_tangent(t))
+def zeta_line(arm: PlanarArm, loop: PlaneLoop, nodes: int = LINE_NODES, *, adapt: bool = False) -> float:
+    """ζ = ∮ g·dθ by the trapezoid rule on ``nodes`` nodes t_k = k/N, rad.
+
+    On a smooth closed loop the rule converges geometrically, at a rate set by how far the
+    integrand extends into the complex t-plane: ``LINE_NODES`` reach rounding on the note's loops,
+    not on a loop that sweeps tens of radians or carries many harmonics. A search keeps its nodes
+    fixed (its Newton steps need ζ and ∇ζ from one rule); with ``adapt`` (the traced set's
+    residual, whose gradient only gives a direction) the sum is
+    compared with its own half (every other node, the rule on N/2): where they differ by more than
+    :data:`LINE_AGREEMENT` the nodes double (up to :data:`MAX_LINE_NODES`), so the value returned is
+    the N-node sum whenever N nodes already converged."""
+    while True:
+        t = np.arange(nodes) / nodes
+        terms = np.sum(plane_connection(arm, loop, loop.points(t)) * loop.plane_tangent(t), axis=-1)
+        full = float(np.mean(terms))
+        if (
+            not adapt
+            or nodes % 2
+            or nodes >= MAX_LINE_NODES
+            or abs(full - float(np.mean(terms[::2]))) <= LINE_AGREEMENT
+        ):
+            return full
+        nodes *= 2
 
 
 def line_sum(g: np.ndarray, tangent: np.ndarray) -> float:

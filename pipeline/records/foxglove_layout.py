@@ -30,7 +30,7 @@ _FROM_ABOVE = {
 
 def _plot(paths: list[tuple[str, str]], title: str) -> dict[str, Any]:
     return {
-        "title": title,
+        "foxglovePanelTitle": title,  # the key Foxglove reads a panel's title from
         "paths": [
             {"value": value, "label": label, "enabled": True, "timestampMethod": "receiveTime"}
             for value, label in paths

@@ -116,6 +116,8 @@ def _search(search: SearchStage, margin: str) -> list[str]:
             f"| first root, {r.method}{state} | {loop_words(r.loop)}, ζ = {r.zeta:.1e} ({r.nit} iterations, "
             f"{r.nfev} ζ evaluations), clearance {r.check.clearance:.3f} rad |"
         )
+    if search.alternative_skipped is not None:
+        lines.append(f"| the other method, for comparison | not run: {search.alternative_skipped} |")
     selection = search.selection
     runnable = selection is not None and selection.runnable
     if runnable:

@@ -221,6 +221,7 @@ class SearchStage:
     zeta_surface: float | None  #: ζ of the selected loop by the surface integral, rad
     curve: ZetaCurve | None = None
     selection: Selection | None = None
+    alternative_skipped: str | None = None  #: why the comparison was not run, in words (None: it ran, or none asked)
 
     @property
     def loop(self) -> PlaneLoop:
@@ -247,6 +248,7 @@ class SearchStage:
         "zeta_surface",
         ("curve", present("curve")),
         ("alternative", present("alternative")),
+        ("alternative_skipped", present("alternative_skipped")),
         ("reference", present("reference")),
     )
 

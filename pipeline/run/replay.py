@@ -53,21 +53,22 @@ def replay(run_dir: Path, mode: str = "spawn", url: str | None = None, rrd: Path
         recorder = RerunRecorder(
             run_id, mode, rrd, url, urdf=urdf_path, joint_names=run.joint_names, tree=run.frame_tree
         )
-        done = False
         try:
-            for t0, item in run.items:
-                try:
-                    recorder.record(item, t0)
-                except Exception as exc:  # what the file holds does not make a record (crafted or damaged)
-                    raise PipelineError(
-                        f"{mcap}: {_channel_of(item)} at t = {t0:.6g} s cannot be replayed "
-                        f"({type(exc).__name__}: {exc})"
-                    ) from None
-            done = True
-        finally:
-            recorder.close()
-            if not done and rrd is not None:
+            try:
+                for t0, item in run.items:
+                    try:
+                        recorder.record(item, t0)
+                    except Exception as exc:  # what the file holds does not make a record (crafted or damaged)
+                        raise PipelineError(
+                            f"{mcap}: {_channel_of(item)} at t = {t0:.6g} s cannot be replayed "
+                            f"({type(exc).__name__}: {exc})"
+                        ) from None
+            finally:
+                recorder.close()  # a file that cannot be finished (a full disk, a file-size limit) raises here
+        except BaseException:
+            if rrd is not None:
                 rrd.unlink(missing_ok=True)  # no half replay that looks whole
+            raise
     return rrd
 
 

@@ -25,6 +25,7 @@ from ..stages.rotation_search import search_rotation, select_rotation, start_cle
 from ..stages.spatial_robustness import spatial_robustness
 from ..stages.spatial_simulation import base_pose, simulate_spatial_cycles
 from ..stages.spatial_tracking import SpatialTask, track_spatial
+from ..words import counted
 from .spec import Spec
 from .stage_runs import StageRun, plant_of
 
@@ -53,7 +54,7 @@ def stage_rotation_search(spec: Spec, arm: SpatialArm, initial: Any) -> StageRun
         f"gauss-newton: |log R*ᵀR_net| {result.iterates.zeta[0]:.4e} → {result.residual:.2e} rad in {result.nit} "
         f"steps, {result.nfev} net rotations ({result.equations} equations, {result.parameters} free parameters)"
     )
-    traced = "" if curve is None else f"; traced {len(curve.points)} loops"
+    traced = "" if curve is None else f"; traced {counted(len(curve.points), 'loop')}"
     if not selection.runnable:
         summary = f"loop search: {first}{traced} — {selection.summary}"
         return StageRun(stage, summary, NoLoopFound(selection.outcome, summary))

@@ -30,6 +30,7 @@ from ..stages.robustness import robustness
 from ..stages.search import check_loop, search_loop
 from ..stages.selection import select_loop
 from ..stages.tracking import TrackedEndEffectors, start_on_path, track
+from ..words import counted
 from .spec import Spec
 
 ROBUSTNESS_SAMPLES = 40  #: samples per cycle of the plant's motions in the robustness stage
@@ -51,8 +52,8 @@ def stage_maps(spec: Spec, arm: PlanarArm) -> StageRun:
     grid = spec.maps.grid
     return StageRun(
         maps,
-        f"F and the singularity margin on {grid}×{grid}: {len(maps.curvature_zero)} lines F = 0, "
-        f"{len(maps.singular_set)} lines det J_G = 0",
+        f"F and the singularity margin on {grid}×{grid}: {counted(len(maps.curvature_zero), 'line')} F = 0, "
+        f"{counted(len(maps.singular_set), 'line')} det J_G = 0",
     )
 
 
@@ -108,11 +109,13 @@ def stage_search(spec: Spec, arm: PlanarArm, initial_loop: PlaneLoop, searched: 
     together, :mod:`pipeline.sweep.block`); the rest of the stage is the same."""
     s, turn = spec.search, net_turn(spec, arm)
     result = search_loop(arm, initial_loop, s, turn=turn) if searched is None else searched.first
-    alternative = None
+    alternative, skipped = None, None
     if s.compare:
-        other = "steepest-descent" if s.method == "newton" else "newton"
-        alternative = search_loop(arm, initial_loop, replace(s, method=other, max_iterations=None), turn=turn)
-    stage = SearchStage(result, alternative, reference_loop(spec, arm, turn), None)
+        other = replace(s, method="steepest-descent" if s.method == "newton" else "newton", max_iterations=None)
+        skipped = comparison_too_large(other, initial_loop)
+        if skipped is None:
+            alternative = search_loop(arm, initial_loop, other, turn=turn)
+    stage = SearchStage(result, alternative, reference_loop(spec, arm, turn), None, alternative_skipped=skipped)
     try:
         stage.curve, stage.selection = _selection(spec, arm, initial_loop, result, searched=searched, turn=turn)
     except PipelineError as exc:  # the first root is a result even when what follows it fails
@@ -124,6 +127,26 @@ def stage_search(spec: Spec, arm: PlanarArm, initial_loop: PlaneLoop, searched: 
     known = None if searched is None else searched.zeta_surface
     stage.zeta_surface = zeta_surface(arm, selection.loop) if known is None else known
     return StageRun(stage, _search_line(stage, result, selection, s))
+
+
+#: ζ evaluations the comparison's steepest descent may need (its cap × the 2k + 1 of a central-difference
+#: step on k chart coordinates): about 10 s at the note's loops' 50 µs each
+MAX_COMPARISON_EVALUATIONS = 200_000
+
+
+def comparison_too_large(settings: SearchSettings, loop: PlaneLoop) -> str | None:
+    """Why the comparison search is not run, in words, where steepest descent by central differences
+    could take more than :data:`MAX_COMPARISON_EVALUATIONS` ζ evaluations; None where it runs."""
+    if settings.method != "steepest-descent":
+        return None
+    k = len(loop.params) - 1  # the constant-area chart's coordinates
+    needed = settings.iteration_cap * (2 * k + 1)
+    if needed <= MAX_COMPARISON_EVALUATIONS:
+        return None
+    return (
+        f"steepest descent by central differences on {k} chart coordinates could take {needed} ζ evaluations "
+        f"(at most {MAX_COMPARISON_EVALUATIONS}); set search.compare = false, or compare on fewer harmonics"
+    )
 
 
 def _selection(
@@ -161,7 +184,11 @@ def _search_line(stage: SearchStage, result: LoopSearchResult, selection: Select
         f"iterations, {result.nfev} ζ evaluations"
     )
     curve = stage.curve
-    traced = "" if curve is None else f"; traced {len(curve.points)} loops on {len(curve.branches)} branches"
+    traced = (
+        ""
+        if curve is None
+        else f"; traced {counted(len(curve.points), 'loop')} on {counted(len(curve.branches), 'branch')}"
+    )
     fallback = (
         f" (select = {s.select}: the {loop.family} family has no traced set to choose on)"
         if selection.mode == "first" and s.select not in ("first", "optimal")

@@ -38,6 +38,8 @@ from ..errors import SpecError
 STAGES = ("maps", "search", "simulation", "tracking", "robustness")
 NEEDS_SEARCH = ("simulation", "tracking", "robustness")
 MAX_TASKS = 1_000_000  #: a sweep larger than this cannot finish on any cluster we know of
+#: numbers one ``samples`` table may draw (count × elements of the key): about 0.5 GB as the plan's values
+MAX_SAMPLED_NUMBERS = 10_000_000
 VARY_KEYS = ("key", "values", "range", "samples", "endpoint")
 SAMPLE_KEYS = ("count", "low", "high", "seed")
 
@@ -250,6 +252,11 @@ def _sampled_values(raw: Any, kind: Any, where: str) -> list[Any]:
     low, high = bound("low"), bound("high")
     if low.shape != high.shape or not np.all(low <= high):
         raise SpecError(f"{where}.samples: low must not exceed high, element by element")
+    if count * max(low.size, 1) > MAX_SAMPLED_NUMBERS:
+        raise SpecError(
+            f"{where}.samples: {count} draws of {low.size} numbers are {count * low.size} numbers; at most "
+            f"{MAX_SAMPLED_NUMBERS} fit the plan (lower samples.count, or give fewer elements)"
+        )
     draws = np.random.default_rng(seed).uniform(low, high, (count,) + low.shape)
     if kind is int:
         draws = np.floor(draws)

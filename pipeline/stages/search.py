@@ -39,7 +39,7 @@ from scipy.optimize import root_scalar
 
 from ..loops.family import BOUNDARY_SAMPLES, AreaChart, LoopFamily, PlaneLoop, points_of
 from ..loops.turn import NetTurn, net_zeta, net_zeta_gradient
-from ..loops.zeta import LINE_NODES, encloses_curvature_zero
+from ..loops.zeta import encloses_curvature_zero, line_nodes
 from ..model.clearance import path_margins
 from ..model.planar import PlanarArm
 from ..model.singularity import SINGULAR_THRESHOLD, margin_label, margin_unit
@@ -304,7 +304,7 @@ def search_loop(
     """
     family = family or initial.make_family()
     chart = family.chart(initial.params, settings.metric)
-    z = Objective(arm, family, chart, nodes=LINE_NODES, target=settings.target_zeta, turn=turn)
+    z = Objective(arm, family, chart, nodes=line_nodes(family), target=settings.target_zeta, turn=turn)
     outcome = (_newton if settings.method == "newton" else _steepest_descent)(z, settings)
     loop = last_loop(initial, z, outcome)
     return search_result(

@@ -20,7 +20,9 @@ was lost; ``--resume`` writes the records. The manifest holds the ending in ever
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
+import fcntl
 import json
 import logging
 import math
@@ -29,7 +31,7 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -203,9 +205,14 @@ def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, log
     manifest_path = resume / MANIFEST
     if not (resume / "spec.toml").is_file() or not manifest_path.is_file():
         raise PipelineError(f"--resume {resume}: not a sweep directory (no spec.toml and manifest.json)")
-    manifest = json.loads(manifest_path.read_text())
+    manifest = _read_manifest(resume)
     if manifest.get("kind") != "sweep":
         raise PipelineError(f"--resume {resume}: a run directory, not a sweep's")
+    if not (isinstance(manifest.get("sweep_id"), str) and isinstance(manifest.get("sessions"), list)):
+        raise PipelineError(
+            f"--resume {resume}: {MANIFEST} has no sweep_id or sessions list; it is damaged (its rows are kept): "
+            "restore it, or start a new sweep"
+        )
     stored = load_spec(resume / "spec.toml")
     if spec is not None and spec.as_run() != stored.as_run():
         raise PipelineError(
@@ -214,6 +221,38 @@ def open_sweep_dir(spec: Spec | None, out: Path | None, resume: Path | None, log
         )
     _check_tasks(stored)
     return stored, resume, manifest["sweep_id"]
+
+
+def _read_manifest(folder: Path) -> dict[str, Any]:
+    """A sweep directory's manifest as a JSON object, or PipelineError naming the damage."""
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise PipelineError(
+            f"--resume {folder}: {MANIFEST} cannot be read ({exc}); it is damaged (its rows are kept): restore it, "
+            "or start a new sweep"
+        ) from None
+    if not isinstance(manifest, dict):
+        raise PipelineError(f"--resume {folder}: {MANIFEST} is not a JSON object; it is damaged: restore it")
+    return manifest
+
+
+@contextlib.contextmanager
+def _one_session(folder: Path) -> Iterator[None]:
+    """Hold the sweep directory for this session (an advisory lock on the directory itself): a second
+    session on the same sweep, a resume while it runs, is refused."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise PipelineError(
+                f"{folder}: another session is running this sweep; wait for it to end (or stop it), then "
+                f"`--resume {folder}`"
+            ) from None
+        yield
+    finally:
+        os.close(fd)  # the lock goes with the descriptor
 
 
 def run_sweep(
@@ -245,6 +284,38 @@ def run_sweep(
     if scheduler is not None:
         check_scheduler(scheduler)
     spec, sweep_dir, sweep_id = open_sweep_dir(spec, out, resume, logs)
+    assert spec.sweep is not None
+    with _one_session(sweep_dir):
+        return _session(
+            spec,
+            sweep_dir,
+            sweep_id,
+            resume=resume,
+            scheduler=scheduler,
+            workers=workers,
+            rerun=rerun,
+            rerun_url=rerun_url,
+            worker_timeout=worker_timeout,
+            progress=progress,
+            bar=bar,
+        )
+
+
+def _session(
+    spec: Spec,
+    sweep_dir: Path,
+    sweep_id: str,
+    *,
+    resume: Path | None,
+    scheduler: str | None,
+    workers: int | None,
+    rerun: str,
+    rerun_url: str | None,
+    worker_timeout: float,
+    progress: Callable[[str], None],
+    bar: Callable[[str], None] | None,
+) -> SweepOutcome:
+    """One session of a sweep whose directory this process holds."""
     assert spec.sweep is not None
     if _status(sweep_dir) == "complete":
         progress(f"the sweep in {sweep_dir} is complete ({spec.sweep.count} tasks); nothing to run")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -193,6 +194,7 @@ def _groups(spec: Spec, rows: list[dict[str, Any]]) -> dict[str, list[dict[str, 
 
 def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) -> bool:
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     # a failed task's numbers are not its result; a number that is the same in every task shows nothing
     present = [(k, label) for k, label in HEADLINES if len(set(headline_values(rows, k).tolist())) > 1]
@@ -200,7 +202,8 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
         return False
     groups = _groups(spec, rows)
     fig, axes = plt.subplots(1, len(present), figsize=(4.6 * len(present), 4.0), squeeze=False)
-    fig.subplots_adjust(left=0.08, right=0.97, bottom=0.3, top=0.88, wspace=0.3)
+    width = fig.get_figwidth()  # margins in inches: the y label and the ticks fit at any number of panels
+    fig.subplots_adjust(left=0.8 / width, right=1 - 0.2 / width, bottom=0.3, top=0.86, wspace=0.3)
     for ax, (key, label) in zip(axes[0], present):
         every = headline_values(rows, key)
         logged = key.endswith(SIGNED) and np.all(every > 0)
@@ -224,10 +227,13 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
             ax.set_xscale("log")
         ax.set_xlabel(label)
         ax.set_ylabel("tasks")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # tasks are counted, not measured
     axes[0][0].legend(loc="upper center", bbox_to_anchor=(0.5 * len(present), -0.2), fontsize=8, frameon=False)
     shown = sum(len(rs) for rs in groups.values())
     counts = ", ".join(f"{n} {k}" for k, n in outcome_counts(rows).items() if n)
-    fig.suptitle(f"{spec.name}: {shown} tasks" + (f" ({counts})" if counts else ""))
+    title = f"{spec.name}: {shown} tasks" + (f" ({counts})" if counts else "")
+    # wrapped to the figure's width (about 11 characters an inch at the title's size): never cut off
+    fig.suptitle(textwrap.fill(title, width=int(11 * fig.get_figwidth())))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
@@ -395,6 +401,8 @@ def _write_rrd(spec: Spec, sweep_id: str, rows: list[dict[str, Any]], atlases: l
         if not have:
             continue
         shown.append((key, label))
+        # a point per task that has the number: tasks are no continuum, and one without it is no zero
+        rec.log(f"tasks/{key.replace('.', '/')}", rr.SeriesPoints(names=label, marker_sizes=4.0), static=True)
         for r in have:
             rec.set_time("task", sequence=int(r["task"]))
             rec.log(f"tasks/{key.replace('.', '/')}", rr.Scalars(float(r[key])))
@@ -405,7 +413,16 @@ def _write_rrd(spec: Spec, sweep_id: str, rows: list[dict[str, Any]], atlases: l
                 radius = 0.004 * float(max(span.max(), 1e-12))
                 rec.log(f"over/{key.replace('.', '/')}", rr.Points2D(xy * [1, -1], radii=radius), static=True)
     views: list[Any] = [atlas_view(atlas) for atlas in atlases]
-    plots = [rrb.TimeSeriesView(origin=f"/tasks/{k.replace('.', '/')}", name=f"{label} by task") for k, label in shown]
+    tasks = spec.sweep.count if spec.sweep is not None else len(rows)
+    every = rrb.TimeAxis(  # every task on the x axis, those without the number too (they are tasks)
+        view_range=rr.encodings.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seq=-1), end=rrb.TimeRangeBoundary.absolute(seq=tasks)
+        )
+    )
+    plots = [
+        rrb.TimeSeriesView(origin=f"/tasks/{k.replace('.', '/')}", name=f"{label} by task", axis_x=every)
+        for k, label in shown
+    ]
     if x_key is not None and not atlases:
         over = [
             rrb.Spatial2DView(origin=f"/over/{k.replace('.', '/')}", name=f"{label} (y, down) over {x_key} (x)")

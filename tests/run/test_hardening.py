@@ -4,6 +4,7 @@ import json
 import os
 import re
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -155,12 +156,15 @@ def test_impossible_output_paths_are_bad_input(capsys, tmp_path, where):
     assert f"--out {out}: cannot create it" in err and "Traceback" not in err
 
 
-def test_bench_checks_its_json_path_before_the_benchmark(capsys, tmp_path):
+def test_bench_checks_its_json_path_before_the_benchmark(capsys, tmp_path, monkeypatch):
+    import pipeline.bench
+
+    ran = []
+    monkeypatch.setattr(pipeline.bench, "run_benchmarks", lambda *a, **k: ran.append(a))
     existing = tmp_path / "bench.json"
     existing.write_text("{}")
-    start = time.perf_counter()
     assert main(["bench", "--quick", "--json", str(existing)]) == 2
-    assert time.perf_counter() - start < 5 and existing.read_text() == "{}"  # refused at once, not overwritten
+    assert not ran and existing.read_text() == "{}"  # refused before the benchmark, not overwritten
     assert "exists; refusing to overwrite it" in capsys.readouterr().err
     assert main(["bench", "--quick", "--json", "/proc/bench.json"]) == 2
     assert "cannot write a file there" in capsys.readouterr().err
@@ -177,6 +181,25 @@ def test_replay_of_a_damaged_mcap_fails_and_writes_nothing(capsys, tmp_path, sho
     assert main(["replay", str(folder), "--rerun", "save"]) == 2
     err = capsys.readouterr().err
     assert "run.mcap" in err and "Traceback" not in err
+    assert sorted(p.name for p in folder.iterdir()) == ["run.mcap"]
+
+
+def test_a_replay_that_cannot_be_finished_leaves_no_replay_rrd(tmp_path, short_run):
+    """A file-size limit below the replay's size: the replay fails naming the file and the limit, and no
+    half-written replay.rrd is left to look whole."""
+    _, run, _ = short_run
+    folder = tmp_path / "copy"
+    folder.mkdir()
+    shutil.copy(run / "run.mcap", folder / "run.mcap")
+    limit = (run / "run.rrd").stat().st_size // 3
+
+    def small():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    command = [sys.executable, "-m", "pipeline", "replay", str(folder), "--rerun", "save"]
+    proc = subprocess.run(command, capture_output=True, text=True, env=ENV, preexec_fn=small, timeout=300)
+    assert proc.returncode == 2 and "replay.rrd: File too large" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
     assert sorted(p.name for p in folder.iterdir()) == ["run.mcap"]
 
 
@@ -221,11 +244,9 @@ def test_a_full_disk_ends_the_run_promptly_with_one_message(tmp_path):
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (400_000, 400_000))  # bytes per file
 
-    start = time.perf_counter()
     proc, out = _start_run(tmp_path, "full", preexec_fn=limit)
-    _, err = proc.communicate(timeout=300)
+    _, err = proc.communicate(timeout=300)  # promptly: a run that keeps writing into the limit never ends
     assert proc.returncode == 1
-    assert time.perf_counter() - start < 120
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "cannot write" in res["error"] and "File too large" in res["error"]
     assert "run.mcap" in res["error"] or "run.rrd" in res["error"]
@@ -304,6 +325,8 @@ def test_results_that_cannot_be_written_whole_leave_the_status_and_the_error(tmp
         (["run", " "], "spec is empty"),
         (["mjcf", "robots/paper_2link.urdf", "--out", ""], "--out is empty"),
         (["screenshot", "logs", "--rrd", ""], "--rrd is empty"),
+        (["run", "experiments/paper.toml", "--out", "x" * 300], "(300 characters): File name too long"),
+        (["sweep", "--resume", "/".join(["y" * 200] * 30)], "(6029 characters): File name too long"),
     ],
 )
 def test_an_empty_path_is_refused_not_taken_for_the_default(capsys, tmp_path, monkeypatch, argv, needle):

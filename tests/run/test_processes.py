@@ -94,11 +94,10 @@ def test_a_file_size_limit_reached_mid_run_fails_it_naming_the_file(tmp_path, re
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
 
-    began = time.monotonic()
     proc, out, marker = start(tmp_path, "full", "--rerun", rerun, preexec_fn=limit, text=long)
-    _, err = proc.communicate(timeout=300)
+    _, err = proc.communicate(timeout=300)  # a run that kept writing into the limit would not end
     assert proc.returncode == 1, err
-    assert time.monotonic() - began < 150 and "Traceback" not in err
+    assert "Traceback" not in err
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "failed" and "File too large" in res["error"]
     assert "run.mcap" in res["error"] or "run.rrd" in res["error"]

@@ -90,6 +90,13 @@ samples = {{ count = 4, low = 0, high = 1000, seed = 9 }}
             "1001000 values; at most",
         ),
         ("[sweep]\n[[sweep.vary]]\nkey = 'plant.seed'\nvalues = [1.5]", "not an integer"),
+        (  # 10^6 draws of 10^4 numbers: 80 GB before a task ran
+            "[sweep]\n[[sweep.vary]]\nkey = 'start.theta'\n"
+            "samples = {{ count = 1000000, low = [0.0, 0.0], high = [1.0, 1.0], seed = 1 }}".replace(
+                "[0.0, 0.0]", "[" + ", ".join(["0.0"] * 10000) + "]"
+            ).replace("[1.0, 1.0]", "[" + ", ".join(["1.0"] * 10000) + "]"),
+            "1000000 draws of 10000 numbers are 10000000000 numbers; at most 10000000",
+        ),
         (
             "[sweep]\n[[sweep.vary]]\nkey = 'loop.a'\nvalues = [0.3]\n[[sweep.vary]]\nkey = 'loop.a'\nvalues = [1]",
             "two tables",

@@ -359,3 +359,16 @@ def test_the_batched_refinement_finds_each_edges_root():
         return evaluations
 
     assert sum(calls[1:]) < illinois()
+
+
+def test_a_wide_aspect_box_whose_scan_misjudges_a_sign_is_traced_without_a_false_crossing(paper_arm):
+    """b/a in [500, 1000]: the scan's coarse quadrature sees sign changes that the full one does not; the
+    trace skips them (no Brent bracket is forced) and every loop it keeps is holonomic by the closed form."""
+    s = SearchSettings(trace="follow", aspect=(500.0, 1000.0))
+    curve = trace_zeta_curve(paper_arm, ELLIPSE_I, s)
+    points = [p for branch in curve.branches for p in branch]
+    assert points
+    for p in points[:: max(1, len(points) // 12)]:
+        loop = EllipseLoop(ELLIPSE_I.start, (0, 1), p.a, p.b, p.phi)
+        assert 500 * (1 - 1e-9) <= p.b / p.a <= 1000 * (1 + 1e-9)
+        assert abs(_closed_form_zeta(PAPER, loop, 4096)) <= 1e-7

@@ -87,3 +87,23 @@ def test_a_newton_line_that_runs_off_to_an_endless_axis_is_a_collapsed_loop(pape
     assert chart.valid(np.array([np.log(3.0), 0.0]))
     r = search_loop(paper_arm, start, SearchSettings(max_iterations=12))
     assert not r.success and r.message == "the loop collapsed (an axis or the area → 0)"
+
+
+def test_a_fourier_search_of_64_harmonics_converges_holonomic_by_the_closed_form(paper_arm):
+    """255 chart coordinates: the gradient's integrands carry harmonics up to 64 + the loop's own, which
+    64 nodes alias; with enough nodes Newton converges, and ζ by the closed-form connection is zero."""
+    from pipeline.run.stage_runs import comparison_too_large
+
+    from arms import PAPER, closed_form
+
+    fam, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2), 64)
+    r = search_loop(paper_arm, fam.loop(p))
+    assert r.success, r.message
+    t = np.arange(2048) / 2048
+    theta, tangent = r.loop.points(t), r.loop.plane_tangent(t)
+    assert abs(np.mean([closed_form(PAPER, th)[0] @ tan for th, tan in zip(theta, tangent)])) <= 1e-9
+    # its comparison by central differences (255 coordinates × 5000 steps) is not run, and says why
+    steepest = SearchSettings(method="steepest-descent")
+    assert "255 chart coordinates could take 2555000 ζ evaluations" in comparison_too_large(steepest, r.loop)
+    two, q = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2), 2)
+    assert comparison_too_large(steepest, two.loop(q)) is None

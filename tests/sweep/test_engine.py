@@ -456,14 +456,7 @@ def _ending(local_sweep, tmp_path, monkeypatch, fault, *, rerun="save"):
     """A copy of the local sweep's rows (no table), resumed with ``fault`` patched in: (outcome, manifest, said)."""
     import pipeline.sweep.engine as engine
 
-    _, folder, _ = local_sweep
-    copy = tmp_path / "copy"
-    shutil.copytree(folder, copy)
-    for name in (TABLE, "report.md", "sweep.mcap", "sweep.rrd", "figures"):
-        path = copy / name
-        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
-    manifest = json.loads((copy / "manifest.json").read_text())
-    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    copy = _interrupted_copy(local_sweep, tmp_path)
     for name, value in fault.items():
         monkeypatch.setattr(engine, name, value)
     said: list[str] = []
@@ -522,3 +515,50 @@ def test_a_live_stream_lost_after_the_tasks_keeps_the_table_and_records_and_fail
     assert (outcome.status, outcome.exit_code, manifest["status"]) == ("failed", 1, "failed")
     assert "live atlas" in manifest["sessions"][-1]["error"] and "did not drain" in said
     assert rows_of(outcome.sweep_dir) == rows and (outcome.sweep_dir / "report.md").is_file()
+
+
+def _interrupted_copy(local_sweep, tmp_path) -> Path:
+    """The local sweep's rows in a new directory, its manifest saying `interrupted` (no table, no records)."""
+    _, folder, _ = local_sweep
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    for name in (TABLE, "report.md", "sweep.mcap", "sweep.rrd", "figures"):
+        path = copy / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    return copy
+
+
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        ('{"kind": "sweep", "sweep_id"', "cannot be read"),
+        ("[1, 2]", "not a JSON object"),
+        ('{"kind": "sweep"}', "no sweep_id or sessions list"),
+        ('{"kind": "sweep", "sweep_id": "x", "sessions": 3}', "no sweep_id or sessions list"),
+    ],
+)
+def test_a_damaged_manifest_is_refused_naming_it_and_the_rows_stay(local_sweep, tmp_path, content, needle):
+    from pipeline.errors import PipelineError
+
+    copy = _interrupted_copy(local_sweep, tmp_path)
+    parts = sorted(p.name for p in (copy / ROWS).iterdir())
+    (copy / "manifest.json").write_text(content)
+    with pytest.raises(PipelineError, match=needle):
+        run_sweep(None, resume=copy, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert sorted(p.name for p in (copy / ROWS).iterdir()) == parts and (copy / "manifest.json").read_text() == content
+
+
+def test_a_second_session_on_a_running_sweep_is_refused(local_sweep, tmp_path):
+    """While one session holds the sweep directory, a resume of it is bad input that writes nothing."""
+    import pipeline.sweep.engine as engine
+    from pipeline.errors import PipelineError
+
+    copy = _interrupted_copy(local_sweep, tmp_path)
+    before = (copy / "manifest.json").read_text()
+    with engine._one_session(copy), pytest.raises(PipelineError, match="another session is running this sweep"):
+        run_sweep(None, resume=copy, workers=1, progress=lambda _: None, bar=lambda _: None)
+    assert (copy / "manifest.json").read_text() == before
+    outcome = run_sweep(None, resume=copy, workers=1, progress=lambda _: None, bar=lambda _: None)  # then it runs
+    assert outcome.status == "complete"
