@@ -13,10 +13,9 @@
   quantity far from 1 is recorded in 10⁻³ᵏ of its unit, the power in its name: the viewer prints
   plain decimals):
   one plot per unit, each line named;
-- ``loop_search/<method>/log10_abs_zeta``: log₁₀ |ζ| per iteration (timeline ``iteration``);
-- ``maps``: F over the joint plane as an image (θ_p to the right, θ_q up: the note's
-  orientation), F = 0, det J_G = 0 and the loops over it in pixel coordinates, and a legend with
-  the axes' ranges and the colour scale;
+- ``maps``, ``loop_search``: the loop-search tab (:mod:`pipeline.records.loop_search_tab`): F over
+  the joint plane as an image (θ_p to the right, θ_q up: the note's orientation), whole and zoomed
+  on the key loops, its legend, and each search's convergence against its own iterations;
 - ``events``: a ``TextLog`` at each notable event (a stage starts, a dynamic singularity stops a
   motion, the search's outcome, the selected loop);
 - a blueprint that lays these out.
@@ -51,7 +50,7 @@ from .base import (
     SearchRecord,
     SummaryRecord,
 )
-from .colormap import curvature_limit, curvature_rgb8
+from .loop_search_tab import LoopSearchTab
 from .sinks import FLUSH_TIMEOUT, close_stream, flush_stream, open_stream, write_failure
 from .visuals import child_offsets, urdf_visuals
 
@@ -70,26 +69,7 @@ TAB10 = (
     (188, 189, 34),
     (23, 190, 207),
 )
-#: the key loops of Fig. 2: their colour (as in fig2_curvature_map.png) and label
-KEY_LOOPS = {
-    "initial": ((255, 127, 14), "initial loop"),
-    "first_root": ((214, 39, 40), "first root"),
-    "selected": ((44, 160, 44), "selected"),
-    "note_ellipse_II": ((148, 103, 189), "the note's ellipse II"),
-}
 _LEVELS = {"Info": rr.TextLogLevel.INFO, "Warning": rr.TextLogLevel.WARN, "Error": rr.TextLogLevel.ERROR}
-
-
-class _Pixels:
-    """Joint-plane coordinates (θ_p, θ_q) [rad] to the map image's pixels (θ_q up)."""
-
-    def __init__(self, axis: np.ndarray):
-        self.start, self.step, self.count = float(axis[0]), float(axis[1] - axis[0]), len(axis)
-
-    def __call__(self, points: np.ndarray) -> np.ndarray:
-        x = (points[:, 0] - self.start) / self.step + 0.5
-        y = self.count - 0.5 - (points[:, 1] - self.start) / self.step
-        return np.stack([x, y], -1)
 
 
 Point = tuple[float, float, float]
@@ -107,21 +87,6 @@ def engineering(values: np.ndarray) -> tuple[float, str]:
         return 1.0, ""
     exponent = 3 * int(np.floor(np.log10(peak) / 3))
     return 10.0 ** (-exponent), f"10{str(exponent).translate(_SUPERSCRIPT)} "
-
-
-def inside_runs(strip: np.ndarray, size: float) -> list[np.ndarray]:
-    """The runs of a polyline (N, 2) [px] that lie inside the square image [0, size]²: a loop that leaves
-    the map is drawn up to its edge, not over the axes."""
-    inside = np.all((strip >= 0.0) & (strip <= size), axis=1)
-    runs, start = [], None
-    for k, keep in enumerate([*inside.tolist(), False]):
-        if keep and start is None:
-            start = k
-        elif not keep and start is not None:
-            if k - start > 1:
-                runs.append(strip[start:k])
-            start = None
-    return runs
 
 
 def _eye_above(points: np.ndarray) -> tuple[Point, Point, Point]:
@@ -173,8 +138,7 @@ class RerunRecorder:
         self.stages: list[str] = []
         #: per stage, the plots beyond angles, end effector and momentum that its data fill (no empty views)
         self.extra_plots: dict[str, list[tuple[str, str]]] = {}
-        self.pixels: _Pixels | None = None
-        self.joint_space = False  #: the loops are drawn in three joints (a 3-D view in place of the map's)
+        self.loop_search = LoopSearchTab(self.rec)  #: Fig. 2, its legend and the searches' convergence
         #: per stage, where its 3D view's eye is and what it looks at: above the plane, the motion in view
         self.eyes: dict[str, tuple[Point, Point, Point]] = {}
         self.spans: dict[str, tuple[float, float]] = {}  #: per stage, its motion's start and end on the timeline [s]
@@ -237,18 +201,7 @@ class RerunRecorder:
                 column_shares=[3, 2],
                 name="overview",
             ),
-            rrb.Horizontal(
-                rrb.Spatial3DView(origin="/joint_space", name="the loops in joint space [rad]")
-                if self.joint_space
-                else rrb.Spatial2DView(origin="/maps", name="Fig. 2: F on the joint plane (θ_q up)"),
-                rrb.Vertical(
-                    rrb.TextDocumentView(origin="/maps/legend", name="map legend"),
-                    rrb.TimeSeriesView(origin="/loop_search", name="log10 |ζ| per iteration"),
-                    row_shares=[1, 1],
-                ),
-                column_shares=[3, 2],
-                name="loop search",
-            ),
+            self.loop_search.view(),
         ]
         tabs += [rrb.Horizontal(arm(s), rrb.Vertical(*plots(s)), column_shares=[1, 1], name=s) for s in stages]
         return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="time", state="collapsed"), collapse_panels=True)
@@ -293,130 +246,12 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: MapRecord, t0: float) -> None:
-        maps = item.maps
-        self.pixels = pixels = _Pixels(maps.axis)
-        lim = curvature_limit(maps.curvature)
-        image = curvature_rgb8(maps.curvature)[::-1]  # row i_q = 0 (the lowest θ_q) at the bottom
-        self.rec.log("maps/curvature", rr.Image(image), static=True)
-        width = len(maps.axis) / 150  # image pixels: the same share of the map at any grid
-        self.rec.log(
-            "maps/curvature_zero",
-            rr.LineStrips2D([pixels(x) for x in maps.curvature_zero], colors=[0, 0, 0], radii=width),
-            static=True,
-        )
-        if maps.singular_set:
-            self.rec.log(
-                "maps/singular_set",
-                rr.LineStrips2D([pixels(x) for x in maps.singular_set], colors=[200, 0, 200], radii=width),
-                static=True,
-            )
-        p, q = (i + 1 for i in maps.plane)
-        lo, hi = float(maps.axis[0]), float(maps.axis[-1])
-        legend = (
-            f"**Fig. 2** on the plane of joints {p} and {q} ({len(maps.axis)} × {len(maps.axis)} samples).\n\n"
-            f"- x: θ{p} from {lo:.3f} to {hi:.3f} rad, left to right\n"
-            f"- y: θ{q} from {lo:.3f} to {hi:.3f} rad, bottom to top\n"
-            f"- colour: F from −{lim:.3g} (blue) through 0 (white) to +{lim:.3g} rad⁻¹ (red), clipped\n"
-            "- black: F = 0; magenta: det J_G = 0 (the dynamic singular set)\n"
-            "- key loops, thick and labelled: the initial loop (orange), the search's first root (red), the "
-            "selected loop (green), the note's ellipse II (purple)\n"
-            "- thin, pale grey to steel blue by clearance: every fifth traced loop of the ζ = target set"
-        )
-        if len(maps.start) > 2:
-            held = ", ".join(f"θ{k + 1} = {v:.3g}" for k, v in enumerate(maps.start) if k not in maps.plane)
-            legend += f"\n- a slice: {held} rad held"
-        self.rec.log("maps/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
-        self._axes(maps, p, q)
-
-    def _axes(self, maps: Any, p: int, q: int) -> None:
-        """Tick marks at whole radians along the image's bottom and left edges, their values, and the axes'
-        names: the 2D view draws no axes of its own."""
-        assert self.pixels is not None
-        pixels, count = self.pixels, len(maps.axis)
-        tick = count / 60
-        lo, hi = float(maps.axis[0]), float(maps.axis[-1])
-        values = np.arange(np.ceil(lo), np.floor(hi) + 1)
-        bottom = pixels(np.column_stack([values, np.full_like(values, lo)]))[:, 0]
-        left = pixels(np.column_stack([np.full_like(values, lo), values]))[:, 1]
-        marks = [[[x, count], [x, count + tick]] for x in bottom] + [[[0, y], [-tick, y]] for y in left]
-        self.rec.log("maps/axes/ticks", rr.LineStrips2D(marks, colors=[60, 60, 60], radii=0.2 * tick), static=True)
-        labels = [f"{v:g}".replace("-", "−") for v in values]
-        self.rec.log(
-            "maps/axes/values",
-            rr.Points2D(
-                np.concatenate(
-                    [
-                        np.column_stack([bottom, np.full_like(bottom, count + 2.5 * tick)]),
-                        np.column_stack([np.full_like(left, -2.5 * tick), left]),
-                    ]
-                ),
-                labels=labels + labels,
-                radii=0.01,
-                colors=[60, 60, 60],
-                show_labels=True,
-            ),
-            static=True,
-        )
-        self.rec.log(
-            "maps/axes/names",
-            rr.Points2D(
-                [[count / 2, count + 5 * tick], [-8 * tick, count / 2]],
-                labels=[f"θ{p} [rad]", f"θ{q} [rad]"],
-                radii=0.01,
-                colors=[20, 20, 20],
-                show_labels=True,
-            ),
-            static=True,
-        )
+        self.loop_search.map(item)
 
     @record.register
     def _(self, item: LoopCurves, t0: float) -> None:
-        if any(pts.shape[1] == 3 for pts in item.loops.values()):
-            self._loops_in_space(item)
-            return
-        pixels = self.pixels
-
-        def place(pts: np.ndarray) -> list[np.ndarray]:
-            if pixels is None:
-                return [pts * np.array([1.0, -1.0])]
-            return inside_runs(pixels(pts), float(pixels.count))
-
-        scale = 1.0 if pixels is None else pixels.count / 150
-        if item.traced:  # the traced set: thin, unnamed, from pale grey (no clearance) to steel blue (the most)
-            clearances = np.array([max(0.0, c) if np.isfinite(c) else 0.0 for _, c in item.traced])
-            share = clearances / clearances.max() if clearances.max() > 0 else clearances
-            pale, blue = np.array([205, 205, 210]), np.array([70, 110, 160])
-            shades = np.round(pale + np.outer(share, blue - pale)).astype(np.uint8)
-            shaded = [(run, shade) for (pts, _), shade in zip(item.traced, shades) for run in place(pts)]
-            if shaded:
-                strips, colors = [r for r, _ in shaded], np.array([c for _, c in shaded])
-                self.rec.log("maps/traced", rr.LineStrips2D(strips, radii=0.35 * scale, colors=colors), static=True)
-        for name, pts in item.loops.items():  # the key loops: thick, in the figure's colours, labelled
-            color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
-            runs = place(pts)
-            if not runs:
-                continue
-            labels = [label] + [""] * (len(runs) - 1)  # one label per loop
-            self.rec.log(
-                f"maps/loops/{name}",
-                rr.LineStrips2D(runs, radii=1.1 * scale, colors=[color], labels=labels, show_labels=True),
-                static=True,
-            )
-
-    def _loops_in_space(self, item: LoopCurves) -> None:
-        """Loops in three joints as 3-D curves (x, y, z = the joints' values [rad]): the key loops thick and
-        labelled, the traced ones thin and grey."""
-        self.joint_space = True
-        if item.traced:
-            strips = [pts for pts, _ in item.traced]
-            self.rec.log(
-                "joint_space/traced", rr.LineStrips3D(strips, radii=0.003, colors=[190, 190, 200]), static=True
-            )
-        for name, pts in item.loops.items():
-            color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
-            strip = rr.LineStrips3D([pts], radii=0.008, colors=[color], labels=[label], show_labels=True)
-            self.rec.log(f"joint_space/loops/{name}", strip, static=True)
-        self.rec.send_blueprint(self._blueprint(self.stages))
+        self.loop_search.loops(item)
+        self.rec.send_blueprint(self._blueprint(self.stages))  # the zoomed view's bounds, or joint space
 
     @record.register
     def _(self, item: EventRecord, t0: float) -> None:
@@ -435,18 +270,8 @@ class RerunRecorder:
 
     @record.register
     def _(self, item: SearchRecord, t0: float) -> None:
-        z = np.abs(np.asarray(item.iterates.zeta))
-        path = f"loop_search/{item.method}/log10_abs_zeta"
-        color = TAB10[0] if item.method in ("newton", "gauss-newton") else TAB10[1]
-        self.rec.log(path, rr.SeriesLines(names=f"log10 {item.quantity} ({item.method})", colors=color), static=True)
-        self.rec.send_columns(
-            path,
-            indexes=[
-                rr.TimeColumn("iteration", sequence=np.arange(len(z))),
-                rr.TimeColumn("time", duration=t0 + item.step * np.arange(len(z))),
-            ],
-            columns=rr.Scalars.columns(scalars=np.log10(np.maximum(z, 1e-300))),
-        )
+        self.loop_search.search(item)
+        self.rec.send_blueprint(self._blueprint(self.stages))
 
     @record.register
     def _(self, item: MotionRecord, t0: float) -> None:
@@ -604,6 +429,7 @@ class RerunRecorder:
 
     def close(self) -> None:
         try:
+            self.loop_search.finish()
             close_stream(self.rec, 0.0 if self.stuck else self.flush_timeout)  # a flush failed: no second wait
             if self.stuck:
                 raise PipelineError("the Rerun stream did not drain")

@@ -39,6 +39,18 @@ def _cells(columns, rows_right=1):
     return [(30, TOP, split - 30, BOTTOM)] + right
 
 
+def _quarters():
+    """The loop-search tab's four views: the whole map and the zoomed one on the left, the legend and the
+    convergence plots on the right (x0, y0, x1, y1)."""
+    half, middle = WIDTH // 2, (TOP + BOTTOM) // 2
+    return [
+        (30, TOP, half - 30, middle - 30),
+        (30, middle + 30, half - 30, BOTTOM),
+        (half + 30, TOP, WIDTH - 30, middle - 30),
+        (half + 30, middle + 30, WIDTH - 30, BOTTOM),
+    ]
+
+
 def _look(path, rect):
     x0, y0, x1, y1 = rect
     pixels = image.imread(path)[y0:y1, x0:x1, :3]
@@ -65,9 +77,9 @@ def test_every_tab_of_the_run_draws_every_view(short_run):
     assert image.imread(first).shape[:2] == (1000, 1600)
     # overview, loop search, then a tab per motion: simulation initial and converged, tracking C_W and circle
     assert len(tabs) == 6, [p.name for p in tabs]
-    layouts = [((3, 2), 1, "text"), ((3, 2), 2, "map")] + [((1, 1), 3, "motion")] * 4
+    layouts = [((3, 2), 1, "text"), (None, 0, "map")] + [((1, 1), 3, "motion")] * 4
     for path, (columns, rows, kind) in zip(tabs, layouts):
-        for k, rect in enumerate(_cells(columns, rows)):
+        for k, rect in enumerate(_cells(columns, rows) if columns else _quarters()):
             drawn, coloured = _look(path, rect)
             assert drawn > 0.01, f"{path.name}: view {k} is blank or has no data ({drawn:.4f} drawn)"
             if kind == "motion":  # the arm (URDF colours) and plots of coloured lines
@@ -77,6 +89,16 @@ def test_every_tab_of_the_run_draws_every_view(short_run):
     r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
     assert np.sum((r > 0.6) & (g < 0.45) & (b < 0.45)) > 2000
     assert np.sum((b > 0.55) & (r < 0.4) & (g < 0.6)) > 2000
+    # the zoomed view (bottom left) holds the selected loop, green (44, 160, 44), large: far more of it than
+    # the whole map's view above it shows
+    whole, zoomed = (_quarters()[k] for k in (0, 1))
+
+    def green(rect):
+        x0, y0, x1, y1 = rect
+        p = pixels[y0:y1, x0:x1]
+        return int(np.sum((p[..., 1] > 0.5) & (p[..., 0] < 0.3) & (p[..., 2] < 0.3)))
+
+    assert green(zoomed) > 1500 and green(zoomed) > 5 * green(whole)
 
 
 def test_the_sweep_opens_on_its_atlas(tmp_path):

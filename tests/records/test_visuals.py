@@ -62,7 +62,7 @@ def test_the_mcap_arm_has_the_urdfs_own_boxes(short_run):
 def test_a_loop_that_leaves_the_map_is_drawn_to_its_edge():
     """Fig. 2 in Rerun keeps a loop's points inside the image: each run of points inside is a strip, the
     points outside are dropped (a loop leaving the map is not drawn over the tick values)."""
-    from pipeline.records.rerun import inside_runs
+    from pipeline.records.loop_search_tab import inside_runs
 
     angle = np.pi / 2 + np.linspace(0, 2 * np.pi, 33)  # from the top, through the excursion at angle 0 (x > 100)
     ring = np.column_stack([95 + 10 * np.cos(angle), 50 + 10 * np.sin(angle)])

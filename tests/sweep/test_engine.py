@@ -456,7 +456,7 @@ def _ending(local_sweep, tmp_path, monkeypatch, fault, *, rerun="save"):
     """A copy of the local sweep's rows (no table), resumed with ``fault`` patched in: (outcome, manifest, said)."""
     import pipeline.sweep.engine as engine
 
-    copy = _interrupted_copy(local_sweep, tmp_path)
+    copy = _resumable(local_sweep, tmp_path)
     for name, value in fault.items():
         monkeypatch.setattr(engine, name, value)
     said: list[str] = []
@@ -517,16 +517,10 @@ def test_a_live_stream_lost_after_the_tasks_keeps_the_table_and_records_and_fail
     assert rows_of(outcome.sweep_dir) == rows and (outcome.sweep_dir / "report.md").is_file()
 
 
-def _interrupted_copy(local_sweep, tmp_path) -> Path:
-    """The local sweep's rows in a new directory, its manifest saying `interrupted` (no table, no records)."""
-    _, folder, _ = local_sweep
+def _resumable(local_sweep, tmp_path) -> Path:
+    """Every row of the local sweep in a new directory, its manifest saying `interrupted` (no table, no records)."""
     copy = tmp_path / "copy"
-    shutil.copytree(folder, copy)
-    for name in (TABLE, "report.md", "sweep.mcap", "sweep.rrd", "figures"):
-        path = copy / name
-        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
-    manifest = json.loads((copy / "manifest.json").read_text())
-    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    _interrupted_copy(local_sweep[1], copy, lambda parts: parts)
     return copy
 
 
@@ -542,7 +536,7 @@ def _interrupted_copy(local_sweep, tmp_path) -> Path:
 def test_a_damaged_manifest_is_refused_naming_it_and_the_rows_stay(local_sweep, tmp_path, content, needle):
     from pipeline.errors import PipelineError
 
-    copy = _interrupted_copy(local_sweep, tmp_path)
+    copy = _resumable(local_sweep, tmp_path)
     parts = sorted(p.name for p in (copy / ROWS).iterdir())
     (copy / "manifest.json").write_text(content)
     with pytest.raises(PipelineError, match=needle):
@@ -555,7 +549,7 @@ def test_a_second_session_on_a_running_sweep_is_refused(local_sweep, tmp_path):
     import pipeline.sweep.engine as engine
     from pipeline.errors import PipelineError
 
-    copy = _interrupted_copy(local_sweep, tmp_path)
+    copy = _resumable(local_sweep, tmp_path)
     before = (copy / "manifest.json").read_text()
     with engine._one_session(copy), pytest.raises(PipelineError, match="another session is running this sweep"):
         run_sweep(None, resume=copy, workers=1, progress=lambda _: None, bar=lambda _: None)
