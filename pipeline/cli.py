@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
     from .records.figure_worker import FigureWorker
     from .records.sinks import check_destination
     from .run.out_paths import check_out_free
-    from .run.signals import signals_end_the_run
+    from .run.signals import signals_deferred, signals_end_the_run
     from .run.spec import check_urdfs, load_spec
 
     spec = load_spec(args.spec)
@@ -86,8 +86,11 @@ def _run(args: argparse.Namespace) -> int:
     with signals_end_the_run():  # a signal from here on ends the run as such, and takes the workers with it
         figures = FigureWorker()  # it imports matplotlib while this process imports the stages and runs them
         try:
-            from .run.runner import run_spec
-
+            received: list[int] = []
+            with signals_deferred(received):  # a module whose import a signal cut short is an ImportError
+                from .run.runner import run_spec
+            if received:
+                raise RunInterrupted(received[0])
             out = Path(args.out) if args.out else None
             return run_spec(spec, out, rerun=args.rerun, rerun_url=args.rerun_url, figures=figures).exit_code
         finally:
@@ -424,3 +427,12 @@ def main(argv: list[str] | None = None) -> int:
     except RunInterrupted as exc:
         print(str(exc), file=sys.stderr)
         return exc.exit_code
+    except ImportError as exc:  # a signal inside a compiled module's import surfaces as the import's failure
+        cause = exc.__cause__ or exc.__context__
+        if isinstance(cause, RunInterrupted):
+            print(str(cause), file=sys.stderr)
+            return cause.exit_code
+        if isinstance(cause, KeyboardInterrupt):
+            print("interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise

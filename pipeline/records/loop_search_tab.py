@@ -44,7 +44,7 @@ COLOUR_WORDS = {
     (44, 160, 44): "green",
     (148, 103, 189): "purple",
 }
-PLOT = (200.0, 80.0)  #: the convergence plot's box, width × height, in its view's units
+PLOT = (200.0, 64.0)  #: the convergence plot's box, width × height, in its view's units
 #: line widths in the viewer's UI points (a negative radius in Rerun): the same on screen whole and zoomed
 KEY_WIDTH, LINE_WIDTH, TRACED_WIDTH = -2.5, -0.8, -0.6
 METHOD_COLOURS = {"newton": (31, 119, 180), "gauss-newton": (31, 119, 180), "steepest-descent": (255, 127, 14)}
@@ -265,7 +265,8 @@ class LoopSearchTab:
             rr.Points2D(at, labels=labels, radii=0.01, colors=[60, 60, 60], show_labels=True),
             static=True,
         )
-        names = [[width / 2, height + 11 * tick], [6 * tick, -6 * tick]]  # the y axis's name above it
+        # the x axis's name after its last tick, on the ticks' line; the y axis's name above it
+        names = [[width + 13 * tick, height + 3.5 * tick], [6 * tick, -6 * tick]]
         self.rec.log(
             f"{root}/names",
             rr.Points2D(
@@ -297,7 +298,7 @@ class LoopSearchTab:
             )
             left = rrb.Vertical(whole, zoomed, row_shares=[1, 1])
         width, height = PLOT
-        plot_bounds = rrb.VisualBounds2D(x_range=[-16.0, width + 8.0], y_range=[-20.0, height + 30.0])
+        plot_bounds = rrb.VisualBounds2D(x_range=[-16.0, width + 50.0], y_range=[-20.0, height + 16.0])
         plots = [
             rrb.Spatial2DView(
                 origin=f"/loop_search/{method}/plot",

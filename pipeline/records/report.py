@@ -123,8 +123,9 @@ def _search(search: SearchStage, margin: str) -> list[str]:
     if runnable:
         assert selection is not None
         lines.append(
-            f"| selected loop ({selection.mode}) | {loop_words(selection.loop)}, ζ = {selection.zeta:.1e}, "
-            f"clearance {selection.clearance:.3f} rad |"
+            f"| selected loop ({selection.mode}) | {loop_words(selection.loop)}, ζ = {selection.zeta:.1e}"
+            + ("" if selection.net_turn is None else f" (net turn per cycle {selection.net_turn:.1e} rad)")
+            + f", clearance {selection.clearance:.3f} rad |"
         )
     lines += _traced(search)
     if selection is not None:

@@ -180,6 +180,9 @@ class Selection(OutcomeWords):
         "det J_G"  #: the singularity margin's quantity (det J_G or σ_min(J_G)), whose zeros the clearance is from
     )
     best_ellipse_clearance: float | None = None  #: for "optimal": the safest Eq. (8) ellipse of the same area [rad]
+    #: rad, with angular momentum: the base's net turn per cycle, ζ plus its dynamic part, which the search
+    #: drives to the target (``zeta`` is then ζ alone); None without
+    net_turn: float | None = None
 
     JSON: ClassVar[tuple[Entry, ...]] = (
         ("select", "mode"),
@@ -256,9 +259,10 @@ class SearchStage:
 def _selected_loop_json(selection: Selection) -> dict[str, Any]:
     """The selected loop with its clearance; where there is no loop to run, its keys with no numbers
     (never the initial or the last-tried loop's)."""
+    turn = {} if selection.net_turn is None else {"net_turn": selection.net_turn if selection.runnable else None}
     if selection.runnable:
-        return {**loop_json(selection.loop, selection.zeta), "clearance": selection.clearance}
-    return {**empty_loop_json(selection.loop), "clearance": None}
+        return {**loop_json(selection.loop, selection.zeta), **turn, "clearance": selection.clearance}
+    return {**empty_loop_json(selection.loop), **turn, "clearance": None}
 
 
 def _selected_check_json(selection: Selection) -> dict[str, Any]:

@@ -121,6 +121,9 @@ def stage_search(spec: Spec, arm: PlanarArm, initial_loop: PlaneLoop, searched: 
     except PipelineError as exc:  # the first root is a result even when what follows it fails
         return StageRun(stage, str(exc), exc)
     selection = stage.selection
+    if turn is not None:  # the selection drove the net turn to the target: ζ is the line integral alone
+        net = selection.zeta
+        stage.selection = selection = replace(selection, zeta=zeta_line(arm, selection.loop), net_turn=net)
     if not selection.runnable:
         summary = f"loop search: {selection.summary}"
         return StageRun(stage, summary, NoLoopFound(selection.outcome, summary))

@@ -75,7 +75,7 @@ def test_no_two_labels_of_the_map_or_of_a_plot_overlap(tab):
     assert _overlaps(at, texts, units_per_px=1.2 * count / 380) == []
     for method in ("newton", "steepest-descent"):  # a plot box and its margins in a view about 180 px tall
         at, texts = _labels(entities, f"loop_search/{method}/plot")
-        assert "iteration" in texts and _overlaps(at, texts, units_per_px=(PLOT[1] + 50) / 180) == []
+        assert "iteration" in texts and _overlaps(at, texts, units_per_px=(PLOT[1] + 36) / 180) == []
 
 
 def test_the_zoomed_view_holds_every_key_loop_and_is_a_zoom(tab):

@@ -147,3 +147,26 @@ def test_ctrl_c_while_the_modules_are_imported_ends_the_process_without_a_traceb
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 130 and "Traceback" not in proc.stderr, proc.stderr
     assert "interrupted by SIGINT while starting: nothing ran" in proc.stderr
+
+
+def test_a_signal_inside_a_compiled_modules_import_is_an_interruption_not_a_traceback(capsys, monkeypatch, tmp_path):
+    """Ctrl-C while a compiled module initialises surfaces as ImportError("initialization failed") from the
+    KeyboardInterrupt: the command ends interrupted (exit 130, one line), as for any other Ctrl-C."""
+    import builtins
+
+    from pipeline.cli import main
+
+    real = builtins.__import__
+
+    def importing(name, *args, **kwargs):
+        if name.endswith("sweep.engine"):
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                raise ImportError("initialization failed") from exc
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", importing)
+    assert main(["sweep", str(write_spec(tmp_path, SHORT))]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "interrupted" and "Traceback" not in err

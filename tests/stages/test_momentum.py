@@ -150,3 +150,17 @@ def test_robot_json_reports_the_locked_inertia(capsys):
     assert doc["locked_inertia"] == pytest.approx(closed_form_locked_inertia(PAPER, (1.75, -0.15)), rel=1e-9)
     f = np.array(doc["F"])
     assert np.allclose(f, -f.T) and set(doc["J_G"]) == {"end_effector"} and doc["joints"] == ["joint1", "joint2"]
+
+
+def test_a_spinning_base_reports_zeta_and_the_net_turn_apart(tmp_path):
+    """Under angular momentum the selected loop's ``zeta`` is ζ alone, equal to the surface integral of F
+    over it (Stokes), and ``net_turn`` is what the search drove to zero: the base's turn per cycle."""
+    from pipeline.run.experiment import build, run_stages
+    from pipeline.run.spec import load_spec
+
+    res = build(load_spec(ROOT / "experiments" / "spinning_base.toml"))
+    run_stages(res, progress=lambda _: None, only=("maps", "search"))
+    doc = json.loads(json.dumps(res.results("complete", None)))["loop_search"]
+    chosen = doc["converged"]
+    assert chosen["zeta"] == pytest.approx(doc["zeta_surface"], abs=1e-15) and abs(chosen["zeta"]) > 1e-4
+    assert abs(chosen["net_turn"]) <= 1e-10
