@@ -28,6 +28,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..words import counted
 from .base import LoopCurves, MapRecord, SearchRecord
 from .colormap import curvature_limit, curvature_rgb8
 
@@ -187,7 +188,7 @@ class LoopSearchTab:
                 self.rec.log("maps/traced", rr.LineStrips2D(strips, radii=TRACED_WIDTH, colors=colors), static=True)
                 drawn.append(
                     f"- thin, pale grey to steel blue by clearance (0 to {clearances.max():.3g} rad): "
-                    f"{len(item.traced)} loops of the traced ζ = target set"
+                    f"{counted(len(item.traced), 'loop')} of the traced ζ = target set"
                 )
         extent = []
         for name, pts in item.loops.items():  # the key loops: thick, in the figure's colours, named in the legend
@@ -207,15 +208,24 @@ class LoopSearchTab:
         """Loops in three joints as 3-D curves (x, y, z = the joints' values [rad]): the key loops thick and
         labelled, the traced ones thin and grey."""
         self.joint_space = True
+        drawn = []
         if item.traced:
             strips = [pts for pts, _ in item.traced]
             self.rec.log(
                 "joint_space/traced", rr.LineStrips3D(strips, radii=0.003, colors=[190, 190, 200]), static=True
             )
+            drawn.append(f"- thin, grey: {counted(len(item.traced), 'loop')} of the traced set")
         for name, pts in item.loops.items():
             color, label = KEY_LOOPS.get(name, ((0, 0, 0), name.replace("_", " ")))
             strip = rr.LineStrips3D([pts], radii=0.008, colors=[color], labels=[label], show_labels=True)
             self.rec.log(f"joint_space/loops/{name}", strip, static=True)
+            drawn.append(f"- {COLOUR_WORDS.get(color, 'black')}, thick and labelled: {label}")
+        self._map_words = [
+            "**The loops in joint space**: x, y and z are the angles [rad] of the three joints the loop moves "
+            "(the base's attitude has no map to draw on).\n"
+        ]
+        self._drawn = drawn
+        self._legend()
 
     def _legend(self) -> None:
         """The legend, once: when the loops are drawn (or, without loops, as the recording ends): a replay
@@ -307,7 +317,7 @@ class LoopSearchTab:
             )
             for method in self.methods
         ]
-        legend = rrb.TextDocumentView(origin="/maps/legend", name="map legend")
+        legend = rrb.TextDocumentView(origin="/maps/legend", name="legend")
         below: Any = rrb.Vertical(*plots) if plots else rrb.TextDocumentView(origin="/loop_search", name="no search")
         right = rrb.Vertical(legend, below, row_shares=[1, 1])
         return rrb.Horizontal(left, right, column_shares=[1, 1], name="loop search")

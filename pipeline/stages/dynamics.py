@@ -217,7 +217,7 @@ def _warnings_kept(mujoco: Any, into: list[str]) -> Iterator[None]:
         mujoco.set_mju_user_warning(previous)
 
 
-def _check_stable(plant: MujocoArm, qpos: np.ndarray, qvel: np.ndarray, cycle: int, warnings: list[str]) -> None:
+def _check_stable(plant: MujocoArm, qpos: np.ndarray, qvel: np.ndarray, *, cycle: int, warnings: list[str]) -> None:
     """StageError where the plant diverged in ``cycle`` (0-based): a sampled position or velocity, or the state's
     acceleration, not finite or beyond MuJoCo's own bound on them (``mjMAXVAL``, 1e10), with MuJoCo's first
     warning, if it gave one."""
@@ -270,7 +270,7 @@ def drive_cycles(
             rows = slice(cycle * samples_per_cycle, (cycle + 1) * samples_per_cycle)
             qpos[rows], qvel[rows], tau[rows], error = plant.advance(*plan, every=per_sample)
             worst = max(worst, error)
-            _check_stable(plant, qpos[rows], qvel[rows], cycle, warnings)
+            _check_stable(plant, qpos[rows], qvel[rows], cycle=cycle, warnings=warnings)
     qpos[-1], qvel[-1] = plant.data.qpos, plant.data.qvel
     if count > 1:
         tau[-1] = tau[-2]

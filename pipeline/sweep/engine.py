@@ -328,7 +328,7 @@ def _session(
         with signals_end_the_run():
             pending = sweep.pending(bar)
             live = LiveAtlas(spec, sweep_id, rerun, rerun_url) if rerun == "connect" else None
-            sweep.compute(pending, workers, scheduler, live, worker_timeout)
+            sweep.compute(pending, workers, scheduler, live, worker_timeout=worker_timeout)
             sweep.records(rrd=rerun != "off")
     except (RunInterrupted, KeyboardInterrupt) as exc:
         sweep.ended("interrupted", exc.exit_code if isinstance(exc, RunInterrupted) else EXIT_INTERRUPTED)
@@ -396,6 +396,7 @@ class _Sweep:
         workers: int | None,
         scheduler: str | None,
         live: Any,
+        *,
         worker_timeout: float,
     ) -> None:
         """The pending tasks on the cluster, each batch's rows written as it finishes; a lost cluster ends

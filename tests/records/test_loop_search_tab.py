@@ -102,3 +102,13 @@ def test_each_search_is_plotted_against_its_own_iterations(tab):
         ticks = [int(t) for t in texts if t.isdigit()]
         assert ticks[0] == 0 and max(ticks) <= n - 1 < 2.5 * max(ticks)  # its own x axis: 0 to its last iteration
     assert len(results["steepest-descent"].iterates.zeta) > 5 * len(results["newton"].iterates.zeta)
+
+
+def test_loops_in_three_joints_get_a_legend_of_what_was_drawn():
+    logged = Logged()
+    tab = LoopSearchTab(logged)
+    ring = np.column_stack([np.cos(np.linspace(0, 6, 50)), np.sin(np.linspace(0, 6, 50)), np.zeros(50)])
+    tab.loops(LoopCurves({"initial": ring, "selected": 0.5 * ring}, ((0.2 * ring, 0.1),)))
+    text = logged.entities["maps/legend"].text.as_arrow_array().to_pylist()[0]
+    assert tab.joint_space and "joint space" in text and "the initial loop" in text and "the selected loop" in text
+    assert "thin, grey: 1 loop of the traced set" in text
