@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import SpecError
 from ..loops import FAMILIES
 from ..loops.joint_fourier import JointFourierFamily
-from ..model.urdf import MODELS, TASKS, ArmDescription, describe_urdf
+from ..model.urdf import MAX_LINKS, MODELS, TASKS, ArmDescription, describe_urdf
 from ..registry import LAWS
 from ..schema import (
     ANGLE_BOUND,
@@ -47,7 +47,7 @@ from ..settings import (
     SimulationSettings,
     TrackingSettings,
 )
-from .sweep_plan import SweepPlan, numeric_keys, parse_sweep
+from .sweep_plan import MAX_SAMPLED_NUMBERS, MAX_TASKS, SweepPlan, numeric_keys, parse_sweep
 
 
 @dataclass(frozen=True)
@@ -674,4 +674,13 @@ def describe_keys() -> str:
                 table = getattr(LAWS[name], "Table", None)
                 if table is not None:
                     lines += [f'  # law = "{name}":'] + ["  " + line for line in describe_table(table, "tracking")]
+    lines += [
+        "# the work a spec may ask for, checked before any work (a spec beyond a bound is refused by name):",
+        f"#   the URDF: at most {MAX_LINKS} links",
+        f"#   [simulation], [tracking]: cycles × samples_per_cycle ≤ {MAX_SAMPLES} samples",
+        f"#   MuJoCo: simulation.cycles × simulation.period / simulation.timestep ≤ {MAX_MUJOCO_STEPS} steps a loop; "
+        "the robustness stage's cycles on a MuJoCo plant the same",
+        f"#   [sweep]: at most {MAX_TASKS} tasks; a samples table at most {MAX_SAMPLED_NUMBERS} numbers "
+        "(count × elements)",
+    ]
     return "\n".join(lines)

@@ -208,6 +208,13 @@ def test_keys_lists_every_section_with_its_defaults(capsys):
         "loop.family = 'ellipse'",
     ):
         assert line in out, line
+    # the bounds on a spec's work, the numbers the checks refuse beyond
+    from pipeline.model.urdf import MAX_LINKS
+    from pipeline.run.spec import MAX_MUJOCO_STEPS, MAX_SAMPLES
+    from pipeline.run.sweep_plan import MAX_SAMPLED_NUMBERS, MAX_TASKS
+
+    for bound in (MAX_LINKS, MAX_SAMPLES, MAX_MUJOCO_STEPS, MAX_TASKS, MAX_SAMPLED_NUMBERS):
+        assert f" {bound} " in out, bound
 
 
 def test_a_start_offset_of_the_wrong_length_stops_before_any_work(tmp_path, capsys):
