@@ -421,18 +421,19 @@ def main(argv: list[str] | None = None) -> int:
     except PipelineError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except RunInterrupted as exc:
-        print(str(exc), file=sys.stderr)
-        return exc.exit_code
+    except (KeyboardInterrupt, RunInterrupted) as exc:
+        return _interrupted(exc)
     except ImportError as exc:  # a signal inside a compiled module's import surfaces as the import's failure
         cause = exc.__cause__ or exc.__context__
-        if isinstance(cause, RunInterrupted):
-            print(str(cause), file=sys.stderr)
-            return cause.exit_code
-        if isinstance(cause, KeyboardInterrupt):
-            print("interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+        if isinstance(cause, KeyboardInterrupt | RunInterrupted):
+            return _interrupted(cause)
         raise
+
+
+def _interrupted(exc: KeyboardInterrupt | RunInterrupted) -> int:
+    """Say how a signal ended the command; its exit status (128 + the signal)."""
+    if isinstance(exc, RunInterrupted):
+        print(str(exc), file=sys.stderr)
+        return exc.exit_code
+    print("interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED

@@ -67,10 +67,14 @@ def zeta_line(arm: PlanarArm, loop: PlaneLoop, nodes: int = LINE_NODES, *, adapt
     residual, whose gradient only gives a direction) the sum is
     compared with its own half (every other node, the rule on N/2): where they differ by more than
     :data:`LINE_AGREEMENT` the nodes double (up to :data:`MAX_LINE_NODES`), so the value returned is
-    the N-node sum whenever N nodes already converged."""
+    the N-node sum whenever N nodes already converged. A doubling evaluates g only at the N new
+    nodes, between the old ones."""
+
+    def terms_at(t: np.ndarray) -> np.ndarray:
+        return np.sum(plane_connection(arm, loop, loop.points(t)) * loop.plane_tangent(t), axis=-1)
+
+    terms = terms_at(np.arange(nodes) / nodes)
     while True:
-        t = np.arange(nodes) / nodes
-        terms = np.sum(plane_connection(arm, loop, loop.points(t)) * loop.plane_tangent(t), axis=-1)
         full = float(np.mean(terms))
         if (
             not adapt
@@ -79,7 +83,9 @@ def zeta_line(arm: PlanarArm, loop: PlaneLoop, nodes: int = LINE_NODES, *, adapt
             or abs(full - float(np.mean(terms[::2]))) <= LINE_AGREEMENT
         ):
             return full
-        nodes *= 2
+        both = np.empty(2 * nodes)
+        both[0::2], both[1::2] = terms, terms_at(np.arange(1, 2 * nodes, 2) / (2 * nodes))
+        terms, nodes = both, 2 * nodes
 
 
 def line_sum(g: np.ndarray, tangent: np.ndarray) -> float:

@@ -250,8 +250,14 @@ class LoopSearchTab:
         top, bottom = float(np.ceil(z.max())), float(np.floor(z.min()))
         if top == bottom:
             top, bottom = top + 1, bottom - 1
-        x = np.arange(len(z)) / last * width
-        y = (top - z) / (top - bottom) * height  # y down in a 2D view: larger values higher
+
+        def across(v: Any) -> Any:  # an iteration to the box's x
+            return v / last * width
+
+        def up(v: Any) -> Any:  # a value of log₁₀ to the box's y, down in a 2D view: larger values higher
+            return (top - v) / (top - bottom) * height
+
+        x, y = across(np.arange(len(z))), up(z)
         root = f"loop_search/{item.method}/plot"
         colour = METHOD_COLOURS.get(item.method, (44, 160, 44))
         self.rec.log(
@@ -264,11 +270,10 @@ class LoopSearchTab:
         xt = xt[xt == np.round(xt)]  # iterations are whole
         yt = nice_ticks(bottom, top)
         tick = 2.0
-        marks = [[[v / last * width, height], [v / last * width, height + tick]] for v in xt]
-        marks += [[[0, (top - v) / (top - bottom) * height], [-tick, (top - v) / (top - bottom) * height]] for v in yt]
+        marks = [[[across(v), height], [across(v), height + tick]] for v in xt]
+        marks += [[[0, up(v)], [-tick, up(v)]] for v in yt]
         self.rec.log(f"{root}/ticks", rr.LineStrips2D(marks, radii=0.25, colors=[90, 90, 90]), static=True)
-        at = [[v / last * width, height + 3.5 * tick] for v in xt]
-        at += [[-4.5 * tick, (top - v) / (top - bottom) * height] for v in yt]
+        at = [[across(v), height + 3.5 * tick] for v in xt] + [[-4.5 * tick, up(v)] for v in yt]
         labels = [f"{int(v)}" for v in xt] + [f"{v:g}".replace("-", "−") for v in yt]
         self.rec.log(
             f"{root}/values",

@@ -346,10 +346,7 @@ def _session(
 
 def _status(sweep_dir: Path) -> str | None:
     """The status a sweep directory's manifest records (None for a new one)."""
-    try:
-        return json.loads((sweep_dir / MANIFEST).read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        return None
+    return _read_manifest(sweep_dir).get("status") if (sweep_dir / MANIFEST).exists() else None
 
 
 class _Sweep:
@@ -361,7 +358,6 @@ class _Sweep:
         self.manifest: dict[str, Any] = {}
         self.session: dict[str, Any] = {}
         self.status, self.code, self.task_seconds, self.workers = "interrupted", EXIT_INTERRUPTED, 0.0, 0
-        self.error: str | None = None
         self.rows = 0
         self.writer = RowWriter(folder)
         self.bar = Progress(self.plan.count, 0, None)
@@ -446,7 +442,6 @@ class _Sweep:
     def ended(self, status: str, code: int, error: str | None = None) -> None:
         self.status, self.code = status, code
         if error is not None:
-            self.error = error
             self.session.update(error=error)
 
     def finish(self, wall: float) -> SweepOutcome:
@@ -460,8 +455,8 @@ class _Sweep:
             self.progress(f"complete: {self.folder} ({self.rows} rows, {self.bar.failed} failed this session)")
         elif self.status == "failed":
             self.progress(
-                f"failed: {self.error} — the rows are kept in {self.folder}; free the room or fix the cause, "
-                f"then `--resume {self.folder}` writes the records"
+                f"failed: {self.session.get('error')} — the rows are kept in {self.folder}; free the room or fix "
+                f"the cause, then `--resume {self.folder}` writes the records"
             )
         else:
             self.progress(

@@ -235,6 +235,16 @@ def _external_cluster(count: int, env: dict) -> tuple[str, subprocess.Popen, lis
     return address, scheduler, [subprocess.Popen(worker, **quiet) for _ in range(count)]
 
 
+def _remote_sweep(procs: list, spec_path: Path, out: Path, address: str, env: dict, *extra: str) -> subprocess.Popen:
+    """The sweep of ``spec_path`` on the scheduler at ``address``, started (and added to ``procs``, which the
+    caller stops) and under way: once its first part of rows is on disk."""
+    command = [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--scheduler", address]
+    sweep = subprocess.Popen([*command, *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    procs.append(sweep)
+    _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+    return sweep
+
+
 @pytest.mark.slow
 def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker_dies(local_sweep, tmp_path):
     spec_path, _, rows = local_sweep
@@ -246,18 +256,7 @@ def test_a_scheduler_started_separately_gives_the_local_table_even_when_a_worker
         from distributed import Client
 
         _wait_for(lambda: _scheduler_has(Client, address, 2), 60, "two workers on the scheduler")
-        sweep = subprocess.Popen(
-            [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--scheduler", address],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        procs.append(sweep)
-        _wait_for(
-            lambda: len(list((out / ROWS).glob("part-*.parquet"))) >= 1 if (out / ROWS).is_dir() else False,
-            120,
-            "a first row",
-        )
+        sweep = _remote_sweep(procs, spec_path, out, address, env)
         os.kill(workers[0].pid, signal.SIGKILL)  # mid-sweep: its batches are run again on the other worker
         output, _ = sweep.communicate(timeout=300)
         assert sweep.returncode == 0, output
@@ -280,15 +279,7 @@ def test_a_scheduler_that_dies_ends_the_sweep_interrupted_and_resume_finishes_it
         from distributed import Client
 
         _wait_for(lambda: _scheduler_has(Client, address, 1), 60, "a worker on the scheduler")
-        sweep = subprocess.Popen(
-            [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out), "--scheduler", address],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env=env,
-        )
-        procs.append(sweep)
-        _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+        sweep = _remote_sweep(procs, spec_path, out, address, env)
         os.kill(scheduler.pid, signal.SIGKILL)
         output, _ = sweep.communicate(timeout=300)
         assert sweep.returncode == 130, output
@@ -427,16 +418,7 @@ def test_a_cluster_whose_only_worker_is_gone_ends_the_sweep_interrupted_after_th
         from distributed import Client
 
         _wait_for(lambda: _scheduler_has(Client, address, 1), 60, "a worker on the scheduler")
-        command = [sys.executable, "-m", "pipeline", "sweep", str(spec_path), "--out", str(out)]
-        sweep = subprocess.Popen(
-            [*command, "--scheduler", address, "--worker-timeout", "3"],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env=env,
-        )
-        procs.append(sweep)
-        _wait_for(lambda: (out / ROWS).is_dir() and any((out / ROWS).glob("part-*.parquet")), 120, "a first row")
+        sweep = _remote_sweep(procs, spec_path, out, address, env, "--worker-timeout", "3")
         os.kill(workers[0].pid, signal.SIGKILL)
         output, _ = sweep.communicate(timeout=120)
         if sweep.returncode == 0:
