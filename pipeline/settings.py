@@ -29,6 +29,7 @@ SEARCH_METHODS = ("newton", "steepest-descent")
 SEARCH_METRICS = ("log", "radians")
 SEARCH_SELECTIONS = ("nearest", "safest", "first", "optimal")
 SEARCH_TRACES = ("follow", "scan")
+ROBUSTNESS_OPERATIONS = ("continuous", "reset")
 
 
 @dataclass(frozen=True)
@@ -196,7 +197,27 @@ class RobustnessSettings:
     )
     max_turn: float = key(0.01, gt=0, le=0.5, doc="the largest base turn a reorientation cycle may aim at [rad]")
     hold_cycles: int = key(
-        20, ge=0, le=2_000, doc="spatial arms: cycles the corrected loop runs on, unchanged and measured, after it"
+        20, ge=0, le=2_000, doc="cycles the corrected loop runs on, unchanged and measured, after it"
+    )
+    operation: str = key(
+        "continuous",
+        choices=ROBUSTNESS_OPERATIONS,
+        doc="continuous: each cycle runs on from the plant's state where the last one ended (a MuJoCo plant's "
+        "controller closes its joints on the start itself, robustness.closing_time); reset: every cycle from the "
+        "start configuration at rest, its base where the last one ended (for comparison)",
+    )
+    closing_time: float = key(
+        1.0,
+        ge=0,
+        le=100,
+        doc="continuous MuJoCo plant: seconds each cycle ends holding the start under the closing gains, where the "
+        "loop's feedback leaves the joints short of it (friction's stiction) [s]",
+    )
+    closing_kp: float = key(
+        4e4,
+        gt=0,
+        le=1e8,
+        doc="the closing hold's K_p [1/s²], its K_d the critical 2√K_p [1/s]; √K_p · simulation.timestep ≤ 1",
     )
 
 

@@ -27,6 +27,14 @@ def number(x: float) -> str:
     return repr(float(x))
 
 
+def option(timestep: float) -> str:
+    """The MJCF ``<option>`` of every generated model: zero gravity, RK4 at ``timestep`` [s], and the constraint
+    solver (a joint's frictionloss, its limits) run to convergence (``tolerance="0"``): an early stop leaves an
+    acceleration that is not M⁻¹Jᵀf, a force that is not internal, and the floating base's momentum drifts
+    (1e-7 kg·m²/s a 10 s cycle with friction at MuJoCo's default 1e-8; 1e-11 here)."""
+    return f'  <option gravity="0 0 0" timestep="{number(timestep)}" integrator="RK4" tolerance="0"/>\n'
+
+
 def mjcf_xml(arm: PlanarArm, timestep: float = 1e-3, *, joint_damping: float = 0.0, friction: float = 0.0) -> str:
     """The MJCF document of ``arm``: ``timestep`` [s] of the RK4 integrator, and each arm joint's
     viscous ``joint_damping`` [N·m·s/rad] and Coulomb ``friction`` (MuJoCo's frictionloss) [N·m]."""
@@ -91,6 +99,8 @@ class _PlanarMjcf:
             "  <!-- generated from the URDF by pipeline.model.mjcf: a planar free-floating base (slide x, slide y,\n"
             "       hinge z), zero gravity; ixx = iyy = izz on every body (planar motion sees izz only) -->\n"
             '  <compiler angle="radian" autolimits="true"/>\n'
-            f'  <option gravity="0 0 0" timestep="{number(timestep)}" integrator="RK4"/>\n'
-            "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
+            + option(timestep)
+            + "  <worldbody>\n"
+            + base
+            + "  </worldbody>\n</mujoco>\n"
         )

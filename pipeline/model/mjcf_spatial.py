@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import UrdfError
 from .arm import Arm
-from .mjcf import TINY_INERTIA, TINY_MASS, mjcf_xml, number
+from .mjcf import TINY_INERTIA, TINY_MASS, mjcf_xml, number, option
 from .planar import PlanarArm
 from .spatial import SpatialArm
 
@@ -135,6 +135,8 @@ class _SpatialMjcf:
             "  <!-- generated from the URDF by pipeline.model.mjcf_spatial: a free-floating base (free joint), zero\n"
             "       gravity, one body per joint (fixed links merged), full inertia tensors -->\n"
             '  <compiler angle="radian" autolimits="true"/>\n'
-            f'  <option gravity="0 0 0" timestep="{number(timestep)}" integrator="RK4"/>\n'
-            "  <worldbody>\n" + base + "  </worldbody>\n</mujoco>\n"
+            + option(timestep)
+            + "  <worldbody>\n"
+            + base
+            + "  </worldbody>\n</mujoco>\n"
         )

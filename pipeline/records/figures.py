@@ -375,12 +375,19 @@ def figure_robustness(res: StageResults, path: Path) -> None:
     ax.semilogy(
         c, [max(abs(x.attitude_error), floor) for x in r.cycles], "^--", ms=4, label="corrected: |attitude error|"
     )
-    if r.holonomic_cycles is not None:
-        ax.axvline(r.holonomic_cycles + 0.5, color="0.5", ls=":", lw=1, label="holonomic, then reorientation")
+    _phase_marks(ax, r.holonomic_cycles, len(r.cycles) - len(r.hold), bool(r.hold))
     ax.axhline(r.tolerance, color="k", ls=":", lw=1, label="tolerance")
     ax.set(xlabel="cycle", ylabel="[rad]", title="Repeatable motion on the plant from the measured attitude")
     ax.legend(loc="lower right", fontsize=8)
     _save(fig, path)
+
+
+def _phase_marks(ax: Any, holonomic: int | None, corrected: int, held: bool) -> None:
+    """Dividers after the cycle that became holonomic and after the correction's last (the hold's start)."""
+    if holonomic:
+        ax.axvline(holonomic + 0.5, color="0.5", ls=":", lw=1, label="holonomic, then reorientation")
+    if held and corrected:
+        ax.axvline(corrected + 0.5, color="0.5", ls="--", lw=1, label="held")
 
 
 def figure_spatial_robustness(res: StageResults, path: Path) -> None:
@@ -402,10 +409,7 @@ def figure_spatial_robustness(res: StageResults, path: Path) -> None:
         ms=4,
         label="corrected: ‖attitude error‖",
     )
-    marks = ((r.holonomic_cycles, ":", "holonomic, then reorientation"), (len(cycles) - len(r.hold), "--", "held"))
-    for cycle, style, text in marks:
-        if cycle and (text != "held" or r.hold):
-            ax.axvline(cycle + 0.5, color="0.5", ls=style, lw=1, label=text)
+    _phase_marks(ax, r.holonomic_cycles, len(cycles) - len(r.hold), bool(r.hold))
     ax.axhline(r.tolerance, color="k", ls=":", lw=1, label="tolerance")
     ax.set(xlabel="cycle", ylabel="[rad]", title="The base brought back on the plant from the measured attitude")
     ax.legend(loc="upper right", fontsize=8)

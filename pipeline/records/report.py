@@ -377,8 +377,12 @@ def _robustness(rob: RobustnessResult) -> list[str]:
         f"{o.ee_drift_per_cycle:.2e} m per cycle |",
         f"| the model's C_W tracked on the plant with the model's J_G⁺ | — | {tracked} |",
         f"| corrected from the measured attitude, after {rob.holonomic_cycles} cycles | "
-        f"{rob.theta0_drift_per_cycle:.1e} | attitude error {rob.final_attitude_error:.1e} rad after "
-        f"{len(rob.cycles)} cycles |",
+        f"{rob.theta0_drift_per_cycle:.1e} | attitude back after {rob.correction.reoriented_cycle}; attitude error "
+        f"{rob.final_attitude_error:.1e} rad after {len(rob.cycles)} cycles |",
+        f"| held {len(rob.hold)} cycles unchanged | "
+        + (f"largest {rob.hold_drift:.1e}" if rob.hold_drift is not None else "—")
+        + f" | {'success' if rob.success else 'not within the tolerance'} ({rob.tolerance:g} rad); {rob.operation}, "
+        + (f"the joints back within {max(rob.closures):.1e} rad each cycle |" if rob.closures else "no cycle |"),
     ]
 
 

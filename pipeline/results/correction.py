@@ -31,7 +31,7 @@ class MeasuredCycle:
     """One corrected cycle, as measured."""
 
     index: int  #: 1-based
-    phase: str  #: "holonomic" (aiming at Δθ0 = 0) or "reorient" (aiming at −e)
+    phase: str  #: "holonomic" (aiming at Δθ0 = 0), "reorient" (aiming at −e) or "hold" (the final loop, run on)
     parameter: float  #: x the cycle ran at (rad of amplitude, or the chart step)
     target: float  #: ζ* the cycle aimed at, rad
     theta0_change: float  #: the measured Δθ0 of the cycle, rad
@@ -54,6 +54,7 @@ class SecantCorrection:
     repeat_cycle: int | None = None  #: cycles after which |Δθ0| ≤ tolerance first
     reoriented_cycle: int | None = None  #: cycles after which |e| ≤ tolerance too
     cycles: list[MeasuredCycle] = field(default_factory=list)
+    primed: MeasuredCycle | None = None  #: a cycle measured before the correction (:meth:`prime`), index 0
     _target: float = 0.0  #: what the next cycle aims at
 
     def start(self, model_slope: float) -> None:
@@ -70,6 +71,28 @@ class SecantCorrection:
             return 0.0
         return -max(-self.max_turn, min(self.max_turn, attitude_error))
 
+    def prime(self, parameter: float, change: float, attitude_error: float) -> float:
+        """Start from a cycle measured before the correction (the open loop's last, at ``parameter``): the first
+        corrected cycle then runs where that measurement says, not where the model does, and the first secant
+        is through it. Returns the first corrected cycle's parameter."""
+        self.primed = MeasuredCycle(0, "open loop", float(parameter), 0.0, float(change), float(attitude_error))
+        self._target = self.aim(attitude_error)
+        return self._step(parameter, change)
+
+    def holding(self) -> float:
+        """The parameter of the loop to hold once :attr:`done`: the measured cycle of the smallest |Δθ0| stepped to
+        Δθ0 = 0 by the slope in use. (The last update aimed at −e, which held would turn the base by −e every
+        cycle; a step back from the last reorienting cycle would carry the slope's error over that cycle's whole
+        turn.)"""
+        best = min(self.cycles, key=lambda c: abs(c.theta0_change))
+        self._target = 0.0
+        return self._step(best.parameter, best.theta0_change)
+
+    def record(self, parameter: float, change: float, attitude_error: float, phase: str = "hold") -> None:
+        """Keep a cycle as measured that corrects nothing (a hold's: the final loop run on unchanged)."""
+        index = len(self.cycles) + 1
+        self.cycles.append(MeasuredCycle(index, phase, float(parameter), 0.0, float(change), float(attitude_error)))
+
     def update(self, parameter: float, change: float, attitude_error: float, predicted: float | None = None) -> float:
         """Record a measured cycle (its parameter, Δθ0 and e [rad]) and return the next cycle's parameter.
 
@@ -83,17 +106,22 @@ class SecantCorrection:
             self.phase, self.repeat_cycle = "reorient", k + 1
         if self.phase == "reorient" and self.reoriented_cycle is None and abs(attitude_error) <= self.tolerance:
             self.reoriented_cycle = k + 1
-        if k >= self.first_secant:
-            prev = self.cycles[-2]
+        known = ([self.primed] if self.primed is not None else []) + self.cycles
+        if len(known) - 1 >= self.first_secant:
+            prev = known[-2]
             step = parameter - prev.parameter
             if abs(step) > self.min_step * max(1.0, abs(parameter)):
                 secant = (change - prev.theta0_change) / step
                 if self._trusted(secant):
                     self.slope = secant
         self._target = self.aim(attitude_error)
+        return self._step(parameter, predicted if predicted is not None else change)
+
+    def _step(self, parameter: float, expected: float) -> float:
+        """The parameter whose cycle gives the target, by the slope in use from a cycle expected to give
+        ``expected`` at ``parameter``."""
         if not self.slope:  # no slope yet: nothing to correct with
             return parameter
-        expected = predicted if predicted is not None else change
         return parameter + (self._target - expected) / self.slope
 
     def _trusted(self, secant: float) -> bool:

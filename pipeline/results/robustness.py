@@ -23,6 +23,8 @@ class RobustnessResult:
     loops: list[PlaneLoop] = field(default_factory=list)  #: the loop of each corrected cycle
     corrected: Trajectory | None = None  #: every corrected cycle, end to end
     engine: str = "kinematic"  #: how the plant's cycles were run: "kinematic" or "mujoco"
+    closures: list[float] = field(default_factory=list)  #: max |θ − θ_start| at each cycle's end, rad
+    operation: str = "continuous"  #: "continuous" (each cycle from where the last ended) or "reset"
 
     section: ClassVar[str] = "robustness"
 
@@ -40,6 +42,16 @@ class RobustnessResult:
         return self.correction.tolerance
 
     @property
+    def hold(self) -> list[MeasuredCycle]:
+        """The final loop's cycles run on after the correction."""
+        return [c for c in self.cycles if c.phase == "hold"]
+
+    @property
+    def hold_drift(self) -> float | None:
+        """The largest |Δθ0| of the hold's cycles, rad (None: no hold)."""
+        return max(abs(c.theta0_change) for c in self.hold) if self.hold else None
+
+    @property
     def theta0_drift_per_cycle(self) -> float:
         """The last holonomic-phase cycle's |Δθ0|, rad (the corrected loop's drift on the plant)."""
         holonomic = [c for c in self.cycles if c.phase == "holonomic"]
@@ -51,7 +63,9 @@ class RobustnessResult:
 
     @property
     def success(self) -> bool:
-        return self.holonomic_cycles is not None and abs(self.final_attitude_error) <= self.tolerance
+        """The loop became holonomic on the plant, the attitude came back, and every held cycle stayed holonomic
+        (the attitude error after the hold is what those cycles' turns add up to: reported, not required)."""
+        return self.correction.done and (self.hold_drift is None or self.hold_drift <= self.tolerance)
 
     JSON: ClassVar[tuple[Entry, ...]] = (
         "engine",
@@ -74,9 +88,14 @@ class RobustnessResult:
     def _corrected_json(self) -> dict[str, Any]:
         return {
             "success": self.success,
+            "operation": self.operation,
             "cycles": self.holonomic_cycles,
+            "reoriented_cycle": self.correction.reoriented_cycle,
             "total_cycles": len(self.cycles),
+            "hold_cycles": len(self.hold),
             "theta0_drift_per_cycle": self.theta0_drift_per_cycle,
+            "hold_drift": self.hold_drift,
+            "max_joint_closure": max(self.closures) if self.closures else None,
             "final_attitude_error": self.final_attitude_error,
             "loops": [
                 {
@@ -86,7 +105,8 @@ class RobustnessResult:
                     "target": c.target,
                     "theta0_change": c.theta0_change,
                     "attitude_error": c.attitude_error,
+                    "joint_closure": closure,
                 }
-                for c, loop in zip(self.cycles, self.loops)
+                for c, loop, closure in zip(self.cycles, self.loops, self.closures)
             ],
         }

@@ -6,8 +6,8 @@ commute from one cycle to the next. The next cycle's loop is the model's loop mo
 per equation of the net rotation, :mod:`pipeline.stages.spatial_robustness`), and r(y) is a smooth function
 of y on the plant. In the equations' basis (ρ = Bᵀr) the plant's rotation is the model's and a mismatch,
 :math:`\rho_{plant}(y) = \rho_{model}(y) + c(y)`, and c changes slowly with y (it is what the parameter
-errors add). Each cycle measures :math:`c_k = \rho_k - \rho_{model}(y_k)`; the next y solves, by Newton's
-method on the model (its exact net rotation and Jacobian),
+errors add). Each cycle measures :math:`c_k = \rho_k - \rho_{model}(y_k)`; the next y solves, by damped
+Newton (Levenberg–Marquardt) steps on the model (its exact net rotation and Jacobian),
 
 .. math:: \rho_{model}(y) + c_k + C_k\,(y - y_k) = \rho^*_{k+1},
 
@@ -33,8 +33,8 @@ import numpy as np
 from ..serialize import Entry
 
 MIN_STEP = 1e-9  #: ‖Δy‖ below this gives no secant update: its Δc would be the plant's rounding, not its slope
-NEWTON_STEPS = 8  #: the most Newton steps on the model per cycle
-NEWTON_TOLERANCE = 1e-15  #: rad: ‖residual‖ at which Newton on the model stops
+SOLVE_EVALUATIONS = 8  #: the most evaluations of the model per parameter in a cycle's solve
+SOLVE_TOLERANCE = 1e-15  #: rad: ‖residual‖ below which a cycle's solve has nothing to do
 
 #: y (e,) ↦ the model's ρ(y) (e,) [rad] and its exact Jacobian ∂ρ/∂y (e, e)
 Model = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -68,6 +68,7 @@ class BroydenCorrection:
     repeat_cycle: int | None = None  #: cycles after which ‖r‖ ≤ tolerance first
     reoriented_cycle: int | None = None  #: cycles after which ‖e‖ ≤ tolerance too
     cycles: list[MeasuredRotation] = field(default_factory=list)
+    prior: MeasuredRotation | None = None  #: a cycle measured before the correction (:meth:`prime`), index 0
     _target: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
@@ -102,6 +103,24 @@ class BroydenCorrection:
         )
         return mismatch
 
+    def prime(self, parameter: np.ndarray, rotation: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """Start from a cycle measured before the correction (the open loop's last, at y = ``parameter``, its
+        rotation vector and the attitude error after it [rad]): its mismatch c replaces the first corrected
+        cycle's guess of zero, and it is the first secant's far end. Returns the first corrected cycle's y."""
+        y, rotation = np.array(parameter, float), np.asarray(rotation, float)
+        mismatch = self.basis.T @ rotation - self.model(y)[0]
+        self.prior = MeasuredRotation(0, "open loop", y, np.zeros(3), rotation, np.asarray(error, float), mismatch)
+        self._target = self.aim(np.asarray(error, float))
+        return self._solve(y, mismatch, self.basis.T @ self._target)
+
+    def holding(self) -> np.ndarray:
+        """The parameters of the loop to hold once :attr:`done`: those of the measured cycle of the smallest ‖r‖,
+        solved for ρ* = 0 from its mismatch (a step from the last reorienting cycle would carry the mismatch
+        Jacobian's error over that cycle's whole rotation)."""
+        best = min(self.cycles, key=lambda c: float(np.linalg.norm(c.rotation)))
+        self._target = np.zeros(3)
+        return self._solve(best.parameter, best.mismatch, np.zeros(self.basis.shape[1]))
+
     def update(self, parameter: np.ndarray, rotation: np.ndarray, error: np.ndarray) -> np.ndarray:
         """Record a measured cycle (its parameters y, rotation vector r and attitude error e [rad]) and return the
         next cycle's y (module doc)."""
@@ -119,8 +138,9 @@ class BroydenCorrection:
     def _secant(self) -> np.ndarray:
         """C (e, e): the least-norm matrix through the last e secants, C Δy_i = Δc_i with Δ from each of the last e
         cycles before the newest to the newest (Broyden's update from zero where fewer are known)."""
-        last, e = self.cycles[-1], self.basis.shape[1]
-        earlier = [c for c in self.cycles[-1 - e : -1] if np.linalg.norm(last.parameter - c.parameter) > MIN_STEP]
+        known = ([self.prior] if self.prior is not None else []) + self.cycles
+        last, e = known[-1], self.basis.shape[1]
+        earlier = [c for c in known[-1 - e : -1] if np.linalg.norm(last.parameter - c.parameter) > MIN_STEP]
         if not earlier:
             return self.mismatch_jacobian
         steps = np.array([last.parameter - c.parameter for c in earlier]).T  # (e, j)
@@ -128,30 +148,36 @@ class BroydenCorrection:
         return changes @ np.linalg.pinv(steps, rcond=1e-12)
 
     def _solve(self, y: np.ndarray, mismatch: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """x with ρ_model(x) + c + C(x − y) = ρ*, by Newton's method on the model from y, each step halved until
-        the miss falls (at most :data:`NEWTON_STEPS` evaluations of the model's net rotation a halving); the best
-        x found where none does."""
+        """x with ρ_model(x) + c + C(x − y) = ρ*, or the x nearest to it in the least-squares sense where the
+        loops of the chart cannot give ρ* (a reorientation aimed along an axis the family turns the base about
+        only weakly): Levenberg–Marquardt on the model from y (``scipy.optimize.least_squares``, at most
+        :data:`SOLVE_EVALUATIONS` evaluations of the model's net rotation per parameter), whose damped steps stay
+        where the linearization holds."""
+        from scipy.optimize import least_squares  # here: the results' modules load without scipy (record workers)
+
         c = self.mismatch_jacobian
+        evaluated: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
         def miss_at(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            rho, jacobian = self.model(x)
-            return rho + mismatch + c @ (x - y) - target, jacobian + c
+            key = np.asarray(x, float).tobytes()
+            if key not in evaluated:
+                rho, jacobian = self.model(x)
+                evaluated[key] = (rho + mismatch + c @ (x - y) - target, jacobian + c)
+            return evaluated[key]
 
-        x = y.copy()
-        miss, jacobian = miss_at(x)
-        for _ in range(NEWTON_STEPS):
-            if np.linalg.norm(miss) <= NEWTON_TOLERANCE:
-                break
-            step = np.linalg.lstsq(jacobian, miss, rcond=None)[0]
-            for _ in range(NEWTON_STEPS):
-                trial_miss, trial_jacobian = miss_at(x - step)
-                if np.linalg.norm(trial_miss) < np.linalg.norm(miss):
-                    x, miss, jacobian = x - step, trial_miss, trial_jacobian
-                    break
-                step = 0.5 * step
-            else:
-                break
-        return x
+        if np.linalg.norm(miss_at(y)[0]) <= SOLVE_TOLERANCE:
+            return y.copy()
+        fit = least_squares(
+            lambda x: miss_at(x)[0],
+            y,
+            jac=lambda x: miss_at(x)[1],
+            method="lm",
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+            max_nfev=SOLVE_EVALUATIONS * (len(y) + 1),
+        )
+        return np.asarray(fit.x, float)
 
     @property
     def rotation_per_cycle(self) -> list[list[float]]:

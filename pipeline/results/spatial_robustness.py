@@ -22,6 +22,8 @@ class SpatialRobustnessResult:
     loops: list[Any] = field(default_factory=list)  #: the loop of each cycle
     corrected: Trajectory | None = None  #: every corrected and held cycle, end to end
     engine: str = "kinematic"  #: how the plant's cycles were run
+    closures: list[float] = field(default_factory=list)  #: max |θ − θ_start| at each cycle's end, rad
+    operation: str = "continuous"  #: "continuous" (each cycle from where the last ended) or "reset"
 
     section: ClassVar[str] = "robustness"
 
@@ -72,12 +74,15 @@ class SpatialRobustnessResult:
         c = self.correction
         return {
             "success": self.success,
+            "operation": self.operation,
             "cycles": self.holonomic_cycles,
             "reoriented_cycle": c.reoriented_cycle,
             "total_cycles": len(c.cycles),
             "hold_cycles": len(self.hold),
             "final_rotation": self.final_rotation,
             "final_attitude_error": self.final_attitude_error,
+            "max_joint_closure": max(self.closures) if self.closures else None,
+            "joint_closure": self.closures,
             "rotation_per_cycle": c.rotation_per_cycle,
             "correction": c,
         }

@@ -162,5 +162,5 @@ def stage_spatial_robustness(spec: Spec, arm: SpatialArm, plant: Any, loop: Any)
     return StageRun(
         r,
         f"{opened}; corrected from the measured attitude: {r.correction.summary}; held {len(r.hold)} cycles, "
-        f"the largest rotation {held:.1e} rad",
+        f"the largest rotation {held:.1e} rad ({r.operation}, joints back within {max(r.closures):.1e} rad each cycle)",
     )

@@ -475,12 +475,21 @@ def _check_work(tables: dict[str, Any]) -> None:
         )
     if tables["plant"].engine == "mujoco":  # the robustness stage's cycles, every one on the plant in MuJoCo
         cycles = rob.cycles + rob.correction_cycles + rob.hold_cycles
-        steps = math.ceil(cycles * sim.period / sim.timestep)
+        continuous = rob.operation == "continuous"
+        cycle = sim.period + (rob.closing_time if continuous else 0.0)
+        steps = math.ceil(cycles * cycle / sim.timestep)
         if steps > MAX_MUJOCO_STEPS:
             raise SpecError(
-                f"(robustness.cycles + robustness.correction_cycles + robustness.hold_cycles) × simulation.period "
-                f"/ simulation.timestep = {steps} MuJoCo steps on the plant; at most {MAX_MUJOCO_STEPS} finish in "
-                "reasonable time (about 1 s of CPU per 40,000): lower the cycles or the period, or raise the timestep"
+                f"(robustness.cycles + robustness.correction_cycles + robustness.hold_cycles) × (simulation.period"
+                f"{' + robustness.closing_time' if continuous else ''}) / simulation.timestep = {steps} MuJoCo steps "
+                f"on the plant; at most {MAX_MUJOCO_STEPS} finish in reasonable time (about 1 s of CPU per 40,000): "
+                "lower the cycles or the period, or raise the timestep"
+            )
+        if continuous and rob.closing_time > 0 and math.sqrt(rob.closing_kp) * sim.timestep > 1:
+            raise SpecError(
+                f"√robustness.closing_kp × simulation.timestep = {math.sqrt(rob.closing_kp) * sim.timestep:.3g}: the "
+                "closing hold's gains are too stiff for the step (RK4 needs it at most 1); lower robustness.closing_kp "
+                "or simulation.timestep"
             )
 
 

@@ -309,10 +309,15 @@ def stage_robustness(spec: Spec, arm: PlanarArm, plant: PlanarArm | None, loop: 
         samples_per_cycle=ROBUSTNESS_SAMPLES,
         engine=spec.plant.engine,
     )
-    if r.holonomic_cycles is None:
-        failure = (
-            f"robustness: the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
+    if not r.success:
+        failure = "robustness: " + (
+            f"the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
             f"{len(r.cycles)} cycles (last {r.cycles[-1].theta0_change:.3e} rad)"
+            if r.holonomic_cycles is None
+            else f"the correction {r.correction.summary}"
+            if not r.correction.done
+            else f"the corrected loop did not hold: a held cycle turned the base by {r.hold_drift:.3e} rad "
+            f"(tolerance {r.tolerance:g})"
         )
         return StageRun(r, failure, StageError(failure))
     tracked = (
@@ -325,5 +330,8 @@ def stage_robustness(spec: Spec, arm: PlanarArm, plant: PlanarArm | None, loop: 
         f"{tracked}; "
         f"open loop on the plant: Δθ0 {r.open_loop.theta0_drift_per_cycle:.3e} rad/cycle; corrected from the "
         f"measured attitude in {r.holonomic_cycles} cycles to {r.theta0_drift_per_cycle:.1e} rad/cycle, "
-        f"attitude error {r.final_attitude_error:.1e} rad after {len(r.cycles)} cycles",
+        f"attitude back after {r.correction.reoriented_cycle}"
+        + (f", held {len(r.hold)} cycles at |Δθ0| ≤ {r.hold_drift:.1e} rad" if r.hold_drift is not None else "")
+        + f"; attitude error {r.final_attitude_error:.1e} rad after {len(r.cycles)} cycles ({r.operation}, joints "
+        f"back within {max(r.closures):.1e} rad each cycle)",
     )

@@ -39,6 +39,7 @@ from ..model.planar import PlanarArm
 from ..motion.drive import LoopDrive, spin_twist
 from ..motion.trajectory import sample_trajectory
 from ..settings import Conditions, PlantSettings, SimulationSettings
+from .plants import Closing
 from .simulation import cycles_of
 from .spatial_simulation import spatial_cycles_of
 
@@ -136,18 +137,24 @@ class MujocoArm:
         return mass[self._bb], mass[self._bj], mass[self._jb], mass[self._jj], bias[:nb], bias[self.v]
 
     def advance(
-        self, theta_d: np.ndarray, rate_d: np.ndarray, accel_d: np.ndarray, every: int = 1
+        self,
+        theta_d: np.ndarray,
+        rate_d: np.ndarray,
+        accel_d: np.ndarray,
+        every: int = 1,
+        controller: Controller | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """One step per row of the desired θ_d, θ̇_d, θ̈_d (S, n), each under the controller's τ [N·m] at its start
-        (module doc), held over the step. Returns MuJoCo's qpos, qvel and the τ at the start of every ``every``-th
-        step ((S/every, nq), (S/every, nv), (S/every, n)) and the largest |θ − θ_d| at the steps' starts [rad].
+        """One step per row of the desired θ_d, θ̇_d, θ̈_d (S, n), each under the τ [N·m] at its start of
+        ``controller`` (None: the plant's own; module doc), held over the step. Returns MuJoCo's qpos, qvel and the
+        τ at the start of every ``every``-th step ((S/every, nq), (S/every, nv), (S/every, n)) and the largest
+        |θ − θ_d| at the steps' starts [rad].
 
         Each step: M and the bias at the state (``mj_fullM``; the state's ``mj_forward`` is done), τ, MuJoCo's
         accelerations for it (``mj_forwardSkip`` past the velocity stage), the RK4 step (``mj_RungeKutta``) and the
         new state's ``mj_forward``: ``mj_step``'s work without computing M twice. The feedback is
         a = (θ̈_d + K_p θ_d + K_d θ̇_d) − (K_p θ + K_d θ̇), the first part for every step at once; the base's block
         is solved by LAPACK's ``dgesv`` (numpy's ``solve``, without its checks)."""
-        mj, m, d, c = self.mujoco, self.model, self.data, self.controller
+        mj, m, d, c = self.mujoco, self.model, self.data, controller or self.controller
         kp, kd, limit, pd = c.kp, c.kd, c.torque_limit, c.kind == "pd"
         target = kp * theta_d + kd * rate_d + (0.0 if pd else accel_d)
         gain_p, gain_d = np.full(self.n, kp), np.full(self.n, kd)  # arrays: numpy multiplies them faster than floats
@@ -203,6 +210,7 @@ class DynamicCycles:
     torques: np.ndarray  #: (T, n) N·m, applied over the step that starts at each sample
     max_joint_error: float  #: rad, max |θ − θ_d| over every step
     steps: int
+    samples_per_cycle: int  #: the loop's samples and the closing hold's (:class:`Closing`)
 
 
 @contextmanager
@@ -242,9 +250,13 @@ def drive_cycles(
     samples_per_cycle: int,
     timestep: float,
     momentum: float = 0.0,
+    closing: Closing | None = None,
+    resume: bool = False,
 ) -> DynamicCycles:
-    """Run ``cycles`` cycles of ``drive`` on ``plant`` from its start at rest, sampling each cycle
-    ``samples_per_cycle`` times (the step is ``timestep`` shortened so that samples fall on steps)."""
+    """Run ``cycles`` cycles of ``drive`` on ``plant`` from its start at rest with the base at ``base0``
+    (``resume``: from the plant's state as its last run left it, ``base0`` unused), sampling each cycle's loop
+    ``samples_per_cycle`` times (the step is ``timestep`` shortened so that samples fall on steps); with
+    ``closing``, each cycle then holds the loop's start (:class:`Closing`), sampled at the same interval."""
     period = drive.period
     per_sample = max(1, round(period / samples_per_cycle / timestep))
     dt = period / samples_per_cycle / per_sample
@@ -257,26 +269,40 @@ def drive_cycles(
         return theta, rate, (drive(t + h)[1] - drive(t - h)[1]) / (2 * h)
 
     theta0, rate0 = drive.at(0.0)
-    plant.reset(base0, theta0, rate0, momentum)
-    count = cycles * samples_per_cycle + 1
+    if not resume:
+        plant.reset(base0, theta0, rate0, momentum)
+    held = round(closing.time / (per_sample * dt)) if closing is not None else 0  # the hold's samples a cycle
+    stiff = Controller("computed-torque", closing.kp, closing.kd, plant.controller.torque_limit) if closing else None
+    hold = (np.repeat(theta0[None], held * per_sample, 0), np.zeros((held * per_sample, plant.n))) if held else None
+    per_cycle = samples_per_cycle + held
+    count = cycles * per_cycle + 1
     tau = np.zeros((count, plant.n))
     qpos, qvel = np.empty((count, plant.model.nq)), np.empty((count, plant.model.nv))  # MuJoCo's own, as sampled
     worst = 0.0
-    steps = samples_per_cycle * per_sample  # a cycle's
+    steps = samples_per_cycle * per_sample  # a cycle's loop
     warnings: list[str] = []
     with _warnings_kept(plant.mujoco, warnings), np.errstate(over="ignore", invalid="ignore"):  # checked below
         for cycle in range(cycles):  # the desired path of each cycle, every step at once, then its steps
             plan = desired(np.arange(cycle * steps, (cycle + 1) * steps) * dt)
-            rows = slice(cycle * samples_per_cycle, (cycle + 1) * samples_per_cycle)
+            first = cycle * per_cycle
+            rows = slice(first, first + samples_per_cycle)
             qpos[rows], qvel[rows], tau[rows], error = plant.advance(*plan, every=per_sample)
             worst = max(worst, error)
-            _check_stable(plant, qpos[rows], qvel[rows], cycle=cycle, warnings=warnings)
+            if hold is not None:
+                rows = slice(first + samples_per_cycle, first + per_cycle)
+                qpos[rows], qvel[rows], tau[rows], error = plant.advance(
+                    hold[0], hold[1], hold[1], every=per_sample, controller=stiff
+                )
+                worst = max(worst, error)
+            _check_stable(
+                plant, qpos[first : first + per_cycle], qvel[first : first + per_cycle], cycle=cycle, warnings=warnings
+            )
     qpos[-1], qvel[-1] = plant.data.qpos, plant.data.qvel
     if count > 1:
         tau[-1] = tau[-2]
-    t = np.arange(count) * per_sample * dt
+    t = np.arange(count) * per_sample * dt  # from this run's start
     theta, rate, base, base_rate = plant.states(qpos, qvel)
-    return DynamicCycles(t, theta, rate, base, base_rate, tau, worst, (count - 1) * per_sample)
+    return DynamicCycles(t, theta, rate, base, base_rate, tau, worst, (count - 1) * per_sample, per_cycle)
 
 
 @dataclass(frozen=True)
@@ -325,6 +351,24 @@ class MujocoEngine:
         )
 
     def __call__(self, loop: PlaneLoop, base0: ArrayLike, cycles: int, name: str) -> Any:
+        return self.run(loop, base0, cycles, name)
+
+    def operate(self, base0: ArrayLike, closing: Closing = Closing()) -> ContinuousOperation:
+        """Cycles one at a time, each from the plant's state where the last one ended (the first from the loop's
+        start at rest, the base at ``base0``), each ending with ``closing``'s hold of the start."""
+        return ContinuousOperation(self, base0, closing)
+
+    def run(
+        self,
+        loop: PlaneLoop,
+        base0: ArrayLike,
+        cycles: int,
+        name: str,
+        *,
+        closing: Closing | None = None,
+        resume: bool = False,
+    ) -> Any:
+        """``cycles`` cycles of ``loop`` (:func:`drive_cycles` with ``closing`` and ``resume``), as measured."""
         arm, controller, plant = self.arm, self.controller, self.plant
         drive = LoopDrive(loop, self.period)
         run = drive_cycles(
@@ -335,6 +379,8 @@ class MujocoEngine:
             samples_per_cycle=self.samples_per_cycle,
             timestep=self.timestep,
             momentum=self.momentum,
+            closing=closing,
+            resume=resume,
         )
         traj = sample_trajectory(
             arm,
@@ -349,18 +395,21 @@ class MujocoEngine:
             f"MuJoCo RK4, {plant.model.opt.timestep:.6g} s steps, {controller.kind} "
             f"(K_p = {controller.kp:g} /s², K_d = {controller.kd:g} /s)"
         )
+        if closing is not None:
+            integrator += f", each cycle closed by {closing.time:g} s holding the start (K_p = {closing.kp:g} /s²)"
         measured = {
             "max_joint_error": run.max_joint_error,
             "peak_torque": tuple(float(x) for x in np.max(np.abs(run.torques), axis=0)),
             "torques": run.torques,
         }
+        period = float(run.t[run.samples_per_cycle] - run.t[0]) if cycles else self.period
         if plant.spatial:
             return spatial_cycles_of(
                 name,
                 loop,
                 traj,
-                period=self.period,
-                samples_per_cycle=self.samples_per_cycle,
+                period=period,
+                samples_per_cycle=run.samples_per_cycle,
                 nfev=run.steps,
                 integrator=integrator,
                 **measured,
@@ -370,9 +419,23 @@ class MujocoEngine:
             loop,
             traj,
             cycles=cycles,
-            period=self.period,
-            samples_per_cycle=self.samples_per_cycle,
+            period=period,
+            samples_per_cycle=run.samples_per_cycle,
             evaluations=run.steps,
             integrator=integrator,
             **measured,
         )
+
+
+class ContinuousOperation:
+    """A MuJoCo plant run as a real arm is: one call a cycle, each from the state the last one left (joints,
+    rates, base), nothing put back; each cycle ends holding the loop's start (:class:`Closing`)."""
+
+    def __init__(self, engine: MujocoEngine, base0: ArrayLike, closing: Closing):
+        self.engine, self.base0, self.closing, self.started = engine, np.asarray(base0, float), closing, False
+
+    def __call__(self, loop: PlaneLoop, name: str, cycles: int = 1) -> Any:
+        """``cycles`` cycles of ``loop`` from where the plant is, as measured."""
+        sim = self.engine.run(loop, self.base0, cycles, name, closing=self.closing, resume=self.started)
+        self.started = True
+        return sim

@@ -16,6 +16,7 @@ correction's loops, on the plant's arm through another (its imperfections, ``[pl
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
@@ -39,6 +40,62 @@ class Plant(Protocol):
         """``cycles`` cycles of ``loop`` from the base pose ``base0`` ((x0, y0, θ0) planar; position and quaternion x,
         y, z, w spatial), the motion named ``name``."""
         ...
+
+
+@dataclass(frozen=True)
+class Closing:
+    r"""How each cycle of continuous operation ends: the joints held at the loop's start for ``time`` [s] under
+    computed torque with K_p = ``kp`` [1/s²] and the critical K_d = 2√K_p [1/s].
+
+    The loop's own feedback leaves the joints short of the start where friction sticks: near rest MuJoCo's
+    frictionloss acts as a stiff damper, and the loop ends at rest, so the error the loop's gains leave there
+    decays over seconds (2e-6 rad, K_p = 400 /s²). The hold's stiffer gains close it to rounding within a second
+    (4e4 /s²: 3e-15 rad after 1 s), so the next cycle starts where the loop does, as a real arm's controller
+    would have it, without anything being put back."""
+
+    time: float = 1.0
+    kp: float = 4e4
+
+    @property
+    def kd(self) -> float:
+        """The critical 2√K_p [1/s]."""
+        return 2.0 * math.sqrt(self.kp)
+
+
+class Operation(Protocol):
+    """A plant run cycle after cycle: each call cycles of a loop (the loop may change from one call to the next)."""
+
+    def __call__(self, loop: PlaneLoop, name: str, cycles: int = 1) -> CycleSimulationResult:
+        """``cycles`` cycles of ``loop`` from where the last call left the plant, as measured."""
+        ...
+
+
+class CarriedBase:
+    """Cycles each from the loop's start at rest, the base where the last one left it: continuous operation for a
+    plant whose only state beyond the joints' path is the base (the kinematic engine's joints follow the loop
+    exactly), and the ``reset`` operation for one that has more (a MuJoCo plant's joints put back each cycle)."""
+
+    def __init__(self, plant: Plant, base0: ArrayLike):
+        self.plant, self.base = plant, np.asarray(base0, float)
+
+    def __call__(self, loop: PlaneLoop, name: str, cycles: int = 1) -> CycleSimulationResult:
+        sim = self.plant(loop, self.base, cycles, name)
+        traj = sim.trajectory
+        self.base = (
+            np.concatenate([traj.base_position[-1], traj.base_attitude[-1]]) if self.base.size == 7 else traj.base[-1]
+        )
+        return sim
+
+
+def operation(plant: Plant, base0: ArrayLike, mode: str = "continuous", closing: Closing | None = None) -> Operation:
+    """``plant`` run cycle after cycle from the base pose ``base0``: ``continuous``, from the state each cycle left
+    (a plant with state of its own offers ``operate(base0, closing)``, the MuJoCo engine's
+    :class:`~pipeline.stages.dynamics.ContinuousOperation`; any other is :class:`CarriedBase`, exact where its
+    joints follow the loop); ``reset``, every cycle from the loop's start at rest (:class:`CarriedBase`)."""
+    operate = getattr(plant, "operate", None)
+    if mode == "continuous" and operate is not None:
+        return operate(base0, closing) if closing is not None else operate(base0)
+    return CarriedBase(plant, base0)
 
 
 class EngineType(Protocol):
@@ -86,4 +143,4 @@ class KinematicEngine:
         return simulate_cycles(self.arm, loop, settings, conditions=conditions, name=name)
 
 
-__all__ = ["EngineType", "KinematicEngine", "Plant"]
+__all__ = ["CarriedBase", "Closing", "EngineType", "KinematicEngine", "Operation", "Plant", "operation"]

@@ -17,8 +17,21 @@ model's |∇ζ|, then updated from each pair of measured cycles)
 drive it to the target ζ*. First ζ* = 0 until |Δθ0| ≤ ``tolerance``: a holonomic loop of the
 plant. The attitude error accumulated meanwhile is then removed by reorientation loops on the
 same line, ζ*_k = −(attitude error so far), clamped to ±``max_turn`` per cycle, until the error
-is below the tolerance. Every cycle starts and ends at the start configuration at rest, so the
-loop may change between cycles.
+is below the tolerance. The loop a secant step gives for ζ* = 0 from the measured cycle of the
+smallest |Δθ0| then runs on for ``hold_cycles`` cycles, unchanged and measured. Every loop of the
+line starts and ends at the start configuration at rest, so the loop may change between cycles.
+The open loop's cycles run first, on the same plant in the same
+operation, and the correction starts from the last one's measured Δθ0 (its first step is already
+one from a measurement at s = 0, its first secant through it); the attitude error starts at the
+open loop's turn, which the reorientation undoes too.
+
+**Continuous operation** (``robustness.operation``, :func:`~pipeline.stages.plants.operation`): the
+plant runs cycle after cycle from the state the last one left, as a real arm does; nothing is put
+back. A MuJoCo plant's controller brings its joints back to the start itself: each cycle ends by
+holding the start under stiffer gains for ``closing_time`` s
+(:class:`~pipeline.stages.plants.Closing`), so the measured cycle is the loop and that hold. With
+``operation = "reset"`` every cycle starts from the start at rest instead (the joints put back),
+for comparison.
 """
 
 from __future__ import annotations
@@ -33,17 +46,26 @@ from ..motion.trajectory import Trajectory
 from ..motion.workspace_paths import LoopImage
 from ..results.correction import SecantCorrection
 from ..results.robustness import RobustnessResult
+from ..results.simulation import CycleSimulationResult
 from ..settings import Conditions, RobustnessSettings, TrackingSettings
-from .plants import Plant
+from .plants import Closing, Operation, Plant, operation
 from .tracking import track
 
 
 def correct_cycles(
-    model: PlanarArm, loop: PlaneLoop, settings: RobustnessSettings, *, plant: Plant, base0: ArrayLike
-) -> tuple[SecantCorrection, list[PlaneLoop], Trajectory | None]:
-    """The cycle-to-cycle correction of the module doc on ``plant`` (:mod:`pipeline.stages.plants`) from the base
-    pose ``base0``: the correction (each cycle as measured, and when the loop became holonomic on the plant),
-    the loop of each cycle, and the plant's motion over all of them."""
+    model: PlanarArm,
+    loop: PlaneLoop,
+    settings: RobustnessSettings,
+    *,
+    run: Operation,
+    opened: CycleSimulationResult | None = None,
+) -> tuple[SecantCorrection, list[PlaneLoop], list[float], Trajectory | None]:
+    """The cycle-to-cycle correction of the module doc and its hold, each cycle one of ``run`` (the plant run by
+    ``settings.operation``, :func:`~pipeline.stages.plants.operation`), primed by ``opened`` (the model's loop's
+    cycles just run on it: the correction starts from its last measured turn, the attitude from their sum): the
+    correction (each cycle as measured, and when the loop became holonomic on the plant), the loop of each
+    cycle, how far each cycle left the joints from the loop's start [rad], and the plant's motion over all of
+    them."""
     family = loop.make_family()
     chart = family.chart(loop.params, "log")
     grad = zeta_gradient(model, family, loop.params).gradient @ chart.jacobian(chart.x0)
@@ -51,20 +73,37 @@ def correct_cycles(
     correction = SecantCorrection(settings.tolerance, settings.max_turn)
     correction.start(float(np.linalg.norm(grad)))  # dζ/ds along d, from the model
     s, attitude = 0.0, 0.0
-    base = np.asarray(base0, float)
-    loops, motions = [], []
-    for k in range(1, settings.correction_cycles + 1):
+    if opened is not None:
+        turns = opened.theta0_change_per_cycle
+        attitude = float(np.sum(turns))
+        s = correction.prime(0.0, float(turns[-1]), attitude)
+    loops: list[PlaneLoop] = []
+    closures: list[float] = []
+    motions: list[Trajectory] = []
+    period = 0.0
+
+    def cycle(name: str) -> float:
+        """One cycle at s on the plant: its Δθ0, the star tracker's reading."""
+        nonlocal attitude, period
         current = family.loop(chart.params(chart.x0 + s * direction))
-        sim = plant(current, base, 1, f"correction_{k}")
-        change = float(sim.theta0_change_per_cycle[0])  # the star tracker's reading, once per cycle
-        attitude += change
-        base = sim.trajectory.base[-1]
+        sim = run(current, name)
+        attitude += float(sim.theta0_change_per_cycle[0])
         loops.append(current)
+        closures.append(float(np.max(np.abs(sim.trajectory.theta[-1] - current.at(0.0)[0]))))
         motions.append(sim.trajectory)
+        period = sim.period
+        return float(sim.theta0_change_per_cycle[0])
+
+    for k in range(1, settings.correction_cycles + 1):
+        change = cycle(f"correction_{k}")
         s = correction.update(s, change, attitude)  # the secant step onto ζ_plant(s) = the next target
         if correction.done:
             break
-    return correction, loops, Trajectory.joined(motions, sim.period) if motions else None
+    if correction.done:
+        s = correction.holding()
+        for k in range(1, settings.hold_cycles + 1):
+            correction.record(s, cycle(f"hold_{k}"), attitude)
+    return correction, loops, closures, Trajectory.joined(motions, period) if motions else None
 
 
 def robustness(
@@ -83,7 +122,8 @@ def robustness(
     ``engine`` on ``plant_arm``), C_W tracked with the model's J_G⁺ (kinematically, with the plant's
     connection), then the cycle-to-cycle correction; cycles of ``conditions.period`` from its base pose."""
     base0, period = conditions.base, conditions.period
-    open_loop = plant(loop, base0, settings.cycles, "open_loop")
+    run = operation(plant, base0, settings.operation, Closing(settings.closing_time, settings.closing_kp))
+    open_loop = run(loop, "open_loop", settings.cycles)
     tracked = track(
         model,
         LoopImage(model, loop, period, conditions=Conditions(base=base0)),
@@ -93,8 +133,8 @@ def robustness(
         name="C_W_on_plant",
         plant=plant_arm,
     )
-    correction, loops, motion = correct_cycles(model, loop, settings, plant=plant, base0=base0)
-    return RobustnessResult(open_loop, tracked, correction, loops, motion, engine)
+    correction, loops, closures, motion = correct_cycles(model, loop, settings, run=run, opened=open_loop)
+    return RobustnessResult(open_loop, tracked, correction, loops, motion, engine, closures, settings.operation)
 
 
 __all__ = ["correct_cycles", "robustness"]

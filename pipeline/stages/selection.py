@@ -35,11 +35,15 @@ from ..model.planar import PlanarArm
 from ..model.singularity import margin_label
 from ..results.search import Selection
 from ..settings import SearchSettings
+from ..words import counted
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
 #: the optimizer's trust regions, tried in turn until its optimum is a simple loop
-OPTIMAL_STEP_BOUNDS = (STEP_BOUND, STEP_BOUND / 2, STEP_BOUND / 4)
+OPTIMAL_STEP_BOUNDS = (STEP_BOUND / 2, STEP_BOUND / 4)
+OPTIMAL_STARTS = 6  #: traced loops the optimal selection starts from, spread along the traced set
+OPTIMAL_ROUNDS = 4  #: climbs of one start, each from the last one's optimum
+OPTIMAL_GAIN = 1e-5  #: rad: a climb's round that gains less ends it
 
 
 def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
@@ -206,9 +210,12 @@ def select_optimal(
     settings: SearchSettings,
     turn: NetTurn | None = None,
 ) -> Selection:
-    """``"optimal"``: the family's clearest loop with ζ = target (:mod:`pipeline.stages.optimal`), started
-    from the clearer of the method's root and the safest traced loop of the same area, as a member of
-    ``initial``'s family (its ``holds``: the Fourier family holds Eq. (8)'s ellipses)."""
+    """``"optimal"``: the family's clearest simple loop with ζ = target (:mod:`pipeline.stages.optimal`), from
+    several starts: the method's root and up to :data:`OPTIMAL_STARTS` traced loops of the same area spread
+    along the traced set, as members of ``initial``'s family (its ``holds``: the Fourier family holds Eq. (8)'s
+    ellipses). The clearance has many local optima on a family's chart (each SLSQP run stops at the one
+    uphill of its start, and most of the clearest are bounded by the loop touching itself), so one start is
+    not enough."""
     family = initial.make_family()
     starts: list[PlaneLoop] = []
     if first.success and not first.check.crosses_singularity:
@@ -217,11 +224,13 @@ def select_optimal(
     if curve is not None:
         usable = [p for p in curve.points if TRACED_SETS[curve.family].usable(p)]
         best = max(usable, key=lambda p: p.clearance) if usable else None
-    if best is not None:
-        assert curve is not None
-        held = getattr(family, "holds", lambda _: None)(curve.loop_of(best))
-        if held is not None:
-            starts.append(family.loop(held))
+        spread = np.unique(np.linspace(0, len(usable) - 1, min(OPTIMAL_STARTS, len(usable))).round().astype(int))
+        points = [best] + [usable[i] for i in spread if usable[i] is not best] if best is not None else []
+        holds = getattr(family, "holds", lambda _: None)
+        for point in points:
+            held = holds(curve.loop_of(point))
+            if held is not None:
+                starts.append(family.loop(held))
     if not starts:
         outcome = "singular" if first.success or (curve is not None and curve.points) else "no_root"
         message = (
@@ -231,11 +240,12 @@ def select_optimal(
         return _first(arm, first, settings, mode="optimal", message=message, outcome=outcome)
     chosen, iterations, retries = _optimized(arm, starts, settings, family, turn=turn)
     chosen.best_ellipse_clearance = best.clearance if best is not None else None
-    gain = "" if best is None else f"; the safest Eq. (8) ellipse of this area keeps {best.clearance:.3f} rad"
+    gain = "" if best is None else f"; the safest traced Eq. (8) ellipse of this area keeps {best.clearance:.3f} rad"
     crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
     chosen.message = (
-        f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP in "
-        f"{iterations} iterations{crossing}: clearance {chosen.clearance:.3f} rad{gain}"
+        f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP from "
+        f"{counted(len(starts), 'start')} in {iterations} iterations{crossing}: clearance "
+        f"{chosen.clearance:.3f} rad{gain}"
     )
     return chosen
 
@@ -243,28 +253,39 @@ def select_optimal(
 def _optimized(
     arm: PlanarArm, starts: list[PlaneLoop], settings: SearchSettings, family: Any, *, turn: NetTurn | None
 ) -> tuple[Selection, int, int]:
-    """The optimum from the clearer of ``starts``: each trust region of :data:`OPTIMAL_STEP_BOUNDS` in turn
-    until the optimum is a simple loop, kept where it is clearer than its start and still at the target;
-    and the SLSQP iterations and the optima set aside for crossing themselves."""
+    """The clearest of the climbs from each of ``starts``, and the SLSQP iterations and the optima set aside
+    for crossing themselves over all of them. A climb runs SLSQP within each trust region of
+    :data:`OPTIMAL_STEP_BOUNDS` in turn until its optimum is a simple loop clearer than where it started and
+    still at the target, then again from there, until a round gains less than :data:`OPTIMAL_GAIN` [rad] (at
+    most :data:`OPTIMAL_ROUNDS` rounds): the clearest simple loops lie where the loop nearly touches itself,
+    which one run from afar overshoots."""
 
     def selection(loop: PlaneLoop) -> Selection:
         return evaluate(arm, loop, settings, mode="optimal", message="", turn=turn)
 
-    baseline = max((selection(loop) for loop in starts), key=lambda s: s.clearance)
-    chosen, iterations, retries = baseline, 0, 0
-    for bound in OPTIMAL_STEP_BOUNDS:  # a loop that crosses itself is not kept: try again closer to the start
-        loop, its = optimal_loop(arm, baseline.loop, settings, family=family, step_bound=bound, turn=turn)
-        iterations += its
-        candidate = selection(loop)
-        if not loop.simple:
-            retries += 1
-            continue
-        if (
-            not candidate.check.crosses_singularity
+    def kept(loop: PlaneLoop, candidate: Selection, than: Selection) -> bool:
+        return (
+            loop.simple
+            and not candidate.check.crosses_singularity
             and candidate.check.within_limits
-            and candidate.clearance >= baseline.clearance
+            and candidate.clearance >= than.clearance + OPTIMAL_GAIN
             and abs(candidate.zeta - settings.target_zeta) <= settings.tolerance
-        ):
-            chosen = candidate  # else the optimization did not improve on its start
-        break
-    return chosen, iterations, retries
+        )
+
+    iterations, retries = 0, 0
+    climbs = []
+    for start in starts:
+        top = selection(start)
+        for _ in range(OPTIMAL_ROUNDS):
+            for bound in OPTIMAL_STEP_BOUNDS:
+                loop, its = optimal_loop(arm, top.loop, settings, family=family, step_bound=bound, turn=turn)
+                iterations += its
+                candidate = selection(loop)
+                retries += not loop.simple
+                if kept(loop, candidate, top):
+                    top = candidate
+                    break
+            else:  # no trust region gained: the climb is at its top
+                break
+        climbs.append(top)
+    return max(climbs, key=lambda c: c.clearance), iterations, retries

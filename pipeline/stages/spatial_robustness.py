@@ -9,12 +9,16 @@ e directions that change its net rotation most directly on the model: on the fam
 model's loop x₀ (its size kept), :math:`x(y) = x_0 + D\,y` with :math:`D = J^+` the minimum-norm inverse
 of the model's exact Jacobian J = ∂ρ/∂x (e × m) of the net rotation's rotation vector in the equations'
 basis (:class:`~pipeline.stages.rotation_search.RotationObjective`), so the model's Jacobian in y is
-J D (the identity where J has full rank). Each cycle runs on the plant from where the last one left the
-base; its rotation vector is measured, and the secant step on the model and the measured mismatch gives
-the next y. Once the rotation
-per cycle and the attitude error are below the tolerance, the final loop runs on for
-``robustness.hold_cycles`` cycles unchanged, each one measured. Each cycle starts at the start
-configuration at rest (the plant's joints are put there), its base where the last one ended.
+J D (the identity where J has full rank). The open loop's cycles run first, on the same plant in the same
+operation; the last one's rotation vector (at y = 0) gives the first mismatch and the attitude error starts
+at the open loop's. Each cycle runs on the plant from where the last one left the base; its rotation vector
+is measured, and the secant step on the model and the measured mismatch gives the next y. Once the rotation
+per cycle and the attitude error are below the tolerance, the loop solved for no rotation from the measured
+cycle of the smallest rotation runs on for ``robustness.hold_cycles`` cycles unchanged, each one measured.
+The plant runs by
+``robustness.operation``, as the planar stage's (:mod:`pipeline.stages.robustness`): continuously, each cycle
+from the state the last one left (a MuJoCo plant's ending by holding the start, its joints closed by its own
+controller), or from the start at rest every cycle (``reset``).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from ..results.simulation import SpatialCycleResult
 from ..results.spatial_robustness import SpatialRobustnessResult
 from ..results.trajectory import Trajectory
 from ..settings import RobustnessSettings, SearchSettings
-from .plants import Plant
+from .plants import Closing, Operation, Plant, operation
 from .rotation_search import RANK_TOLERANCE, problem
 
 
@@ -60,22 +64,40 @@ def _attitude_error(start: np.ndarray, base: np.ndarray) -> np.ndarray:
 
 
 def correct_rotation_cycles(
-    chart: CorrectionChart, settings: RobustnessSettings, *, plant: Plant, base0: np.ndarray
-) -> tuple[BroydenCorrection, list[Any], Trajectory | None]:
-    """The correction of the module doc on ``plant`` from the base pose ``base0`` (7,): the correction (each cycle
-    as measured, the hold's too), the loop of each cycle, and the plant's motion over all of them."""
+    chart: CorrectionChart,
+    settings: RobustnessSettings,
+    *,
+    run: Operation,
+    base0: np.ndarray,
+    opened: SpatialCycleResult | None = None,
+) -> tuple[BroydenCorrection, list[Any], list[float], Trajectory | None]:
+    """The correction of the module doc, each cycle one of ``run`` (the plant run by ``settings.operation``,
+    :func:`~pipeline.stages.plants.operation`, from the base pose ``base0`` (7,)), primed by ``opened`` (the
+    model's loop's cycles just run on it: the correction starts from the last one's measured rotation): the
+    correction (each cycle as measured, the hold's too), the loop of each cycle, how far each cycle left the joints
+    from the loop's start [rad], and the plant's motion over all of them."""
     correction = BroydenCorrection(settings.tolerance, settings.max_turn, chart.basis, chart.model)
-    y, base = np.zeros(chart.basis.shape[1]), np.asarray(base0, float)
-    loops, motions = [], []
+    y, base0 = np.zeros(chart.basis.shape[1]), np.asarray(base0, float)
+    if opened is not None:
+        traj = opened.trajectory
+        end = np.concatenate([traj.base_position[-1], traj.base_attitude[-1]])
+        y = correction.prime(y, opened.rotation_per_cycle[-1], _attitude_error(base0, end))
+    loops: list[Any] = []
+    closures: list[float] = []
+    motions: list[Trajectory] = []
+    period = 0.0
 
     def cycle(name: str) -> tuple[np.ndarray, np.ndarray]:
-        nonlocal base
+        nonlocal period
         current = chart.loop(y)
-        sim = plant(current, base, 1, name)
+        sim = run(current, name)
         assert isinstance(sim, SpatialCycleResult)
-        base = np.concatenate([sim.trajectory.base_position[-1], sim.trajectory.base_attitude[-1]])
+        traj = sim.trajectory
+        base = np.concatenate([traj.base_position[-1], traj.base_attitude[-1]])
         loops.append(current)
-        motions.append(sim.trajectory)
+        closures.append(float(np.max(np.abs(traj.theta[-1] - current.at(0.0)[0]))))
+        motions.append(traj)
+        period = sim.period
         return np.asarray(sim.rotation_per_cycle[0], float), _attitude_error(base0, base)
 
     for k in range(1, settings.correction_cycles + 1):
@@ -84,11 +106,11 @@ def correct_rotation_cycles(
         if correction.done:
             break
     if correction.done:
+        y = correction.holding()
         for k in range(1, settings.hold_cycles + 1):
             rotation, error = cycle(f"hold_{k}")
             correction.record(y, rotation, error, "hold")
-    period = motions[0].t[-1] - motions[0].t[0] if motions else 0.0
-    return correction, loops, Trajectory.joined(motions, period) if motions else None
+    return correction, loops, closures, Trajectory.joined(motions, period) if motions else None
 
 
 def spatial_robustness(
@@ -103,11 +125,14 @@ def spatial_robustness(
 ) -> SpatialRobustnessResult:
     """The model's ``loop`` on ``plant``: open loop for ``settings.cycles``, then the correction on SO(3) and its
     hold, from the base pose ``base0`` (7,)."""
-    open_loop = plant(loop, base0, settings.cycles, "open_loop")
+    run = operation(plant, base0, settings.operation, Closing(settings.closing_time, settings.closing_kp))
+    open_loop = run(loop, "open_loop", settings.cycles)
     assert isinstance(open_loop, SpatialCycleResult)
     chart = CorrectionChart(model, loop, search)
-    correction, loops, motion = correct_rotation_cycles(chart, settings, plant=plant, base0=base0)
-    return SpatialRobustnessResult(open_loop, correction, loops, motion, engine)
+    correction, loops, closures, motion = correct_rotation_cycles(
+        chart, settings, run=run, base0=base0, opened=open_loop
+    )
+    return SpatialRobustnessResult(open_loop, correction, loops, motion, engine, closures, settings.operation)
 
 
 __all__ = ["CorrectionChart", "correct_rotation_cycles", "spatial_robustness"]

@@ -44,9 +44,10 @@ HEADLINES = (
     ("robustness.open_loop.rotation_drift_per_cycle", "open-loop ‖r‖ per cycle on the plant [rad]"),
     ("robustness.corrected.cycles", "cycles until the correction holds the base's turn within tolerance"),
     ("robustness.corrected.final_rotation", "‖r‖ of the last corrected cycle [rad]"),
+    ("robustness.corrected.hold_drift", "largest |Δθ0| of the held cycles [rad]"),
     ("robustness.corrected.final_attitude_error", "|final attitude error| [rad]"),
 )
-SIGNED = ("drift_per_cycle", "attitude_error")
+SIGNED = ("drift_per_cycle", "attitude_error", "hold_drift")
 
 
 def headline_values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
@@ -194,7 +195,7 @@ def _groups(spec: Spec, rows: list[dict[str, Any]]) -> dict[str, list[dict[str, 
 
 def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) -> bool:
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import LogFormatterSciNotation, LogLocator, MaxNLocator, NullFormatter
 
     # a failed task's numbers are not its result; a number that is the same in every task shows nothing
     present = [(k, label) for k, label in HEADLINES if len(set(headline_values(rows, k).tolist())) > 1]
@@ -214,6 +215,7 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
             ax.set_xticks(np.arange(every.min(), every.max() + 1))
             ax.set_xlabel(label)
             ax.set_ylabel("tasks")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
             continue
         if logged:
             bins: Any = np.geomspace(every.min(), every.max() * 1.0001, 25)
@@ -225,6 +227,12 @@ def _distributions_figure(spec: Spec, rows: list[dict[str, Any]], path: Path) ->
                 ax.hist(v, bins=bins, alpha=0.6, label=f"{g} ({v.size} of {len(rs)} tasks have it)")
         if logged:
             ax.set_xscale("log")
+            if np.log10(every.max() / every.min()) < 1.5:  # few decades: ticks at 1, 2 and 5 of each
+                ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+                ax.xaxis.set_major_formatter(
+                    LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(np.inf, np.inf))
+                )
+            ax.xaxis.set_minor_formatter(NullFormatter())  # the minor ticks' labels would overlap
         ax.set_xlabel(label)
         ax.set_ylabel("tasks")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # tasks are counted, not measured

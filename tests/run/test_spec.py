@@ -71,7 +71,7 @@ def test_a_fourier_spec_gives_a_fourier_loop(tmp_path):
             SHORT + '[plant]\nengine = "mujoco"\n',
             "cycles = 2\nsamples",
             "period = 100.0\ncycles = 2\nsamples",
-            "= 8000000 MuJoCo steps on the plant; at most 2000000",
+            "= 8080000 MuJoCo steps on the plant; at most 2000000",
         ),
         (SHORT, "cycles = 2\nsamples", "period = 1e-300\ncycles = 2\nsamples", "simulation.period must be >= 1e-06"),
         (SHORT, "theta = [1.75, -0.15]", "theta = [nan, -0.15]", "start.theta[0] must be a finite number"),

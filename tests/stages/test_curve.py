@@ -372,3 +372,69 @@ def test_a_wide_aspect_box_whose_scan_misjudges_a_sign_is_traced_without_a_false
         loop = EllipseLoop(ELLIPSE_I.start, (0, 1), p.a, p.b, p.phi)
         assert 500 * (1 - 1e-9) <= p.b / p.a <= 1000 * (1 + 1e-9)
         assert abs(_closed_form_zeta(PAPER, loop, 4096)) <= 1e-7
+
+
+def _winds_once(loop, grid: int = 160) -> bool:
+    """Whether every point of the plane is wound around 0 or 1 times by ``loop`` (angle sums on a grid): simple."""
+    ring = loop.plane_points(np.arange(2048) / 2048)
+    lo, hi = ring.min(axis=0) - 0.05, ring.max(axis=0) + 0.05
+    x, y = np.meshgrid(np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid))
+    d = ring[None, :, :] - np.stack([x.ravel(), y.ravel()], -1)[:, None, :]
+    turn = np.angle(np.roll(d[..., 0] + 1j * d[..., 1], -1, axis=1) / (d[..., 0] + 1j * d[..., 1]))
+    winding = np.rint(turn.sum(axis=1) / (2 * math.pi)).astype(int)
+    return set(winding.tolist()) <= {0, 1} or set(winding.tolist()) <= {0, -1}
+
+
+@pytest.mark.slow
+def test_no_other_optimizer_finds_a_simple_loop_clearer_than_the_optimal_selection(paper_arm):
+    """paper_fourier.toml's family and area (two harmonics, ellipse I's area): a derivative-free optimizer
+    (COBYLA, not the selection's SLSQP), from starts of its own (traced ellipses the selection does not start
+    from, and random points about its optimum), finds no simple loop at ζ = 0 within the limits that keeps more
+    than 1e-3 rad more than the selection's. Simple is judged here by winding numbers."""
+    from scipy.optimize import minimize
+
+    from pipeline.loops import FourierFamily
+    from pipeline.loops.zeta import zeta_line
+    from pipeline.stages.search import check_loop
+
+    family, p = FourierFamily.from_ellipse((1.75, -0.15), (0, 1), (0.4, 0.25, 0.2), 2)
+    start = family.loop(p)
+    first = search_loop(paper_arm, start)
+    curve = trace_zeta_curve(paper_arm, ELLIPSE_I, SearchSettings())
+    chosen = select_loop(paper_arm, start, first, curve, settings=SearchSettings(select="optimal"))
+    assert chosen.success and _winds_once(chosen.loop)
+
+    rng = np.random.default_rng(5)
+    around = family.chart(np.array(chosen.loop.params), "log")
+    starts = [(around, around.x0 + rng.normal(0, 0.15, around.x0.size)) for _ in range(3)]
+    for q in [q for q in curve.points if q.clearance > 0][1::3]:  # not the selection's seven
+        chart = family.chart(np.array(family.holds(curve.loop_of(q))), "log")
+        starts.append((chart, chart.x0))
+    found = []
+    for chart, x0 in starts:
+
+        def at(x, chart=chart):
+            return family.loop(chart.params(x)) if chart.valid(x) else None
+
+        def clearance(x):
+            loop = at(x)
+            return check_loop(paper_arm, loop).clearance if loop is not None else -1.0
+
+        def zeta(x):
+            loop = at(x)
+            return zeta_line(paper_arm, loop, 256) if loop is not None else 1.0
+
+        result = minimize(
+            lambda x: -clearance(x),
+            x0,
+            method="COBYLA",
+            constraints=[{"type": "ineq", "fun": lambda x: 1e-7 - abs(zeta(x))}],
+            options={"maxiter": 400, "rhobeg": 0.05},
+        )
+        loop = at(result.x)
+        if loop is not None and abs(zeta(result.x)) <= 1e-6 and _winds_once(loop):
+            check = check_loop(paper_arm, loop)
+            if check.within_limits and not check.crosses_singularity:
+                found.append(check.clearance)
+    assert len(found) >= 3  # simple holonomic loops to compare with
+    assert max(found) <= chosen.clearance + 1e-3, (found, chosen.clearance)

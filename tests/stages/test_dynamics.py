@@ -6,6 +6,7 @@ the independent closed form (tests/arms.py) and the kinematic engine, its moment
 from MuJoCo's states) against conservation.
 """
 
+import itertools
 import json
 
 import numpy as np
@@ -177,6 +178,71 @@ def test_a_mujoco_plant_with_friction_is_made_holonomic_by_the_correction(tmp_pa
     assert to_json(result)["engine"] == "mujoco"
 
 
+def _friction_plant(tmp_path, seed=1):
+    """The paper's model, ellipse I's holonomic loop on it, and the model with 5 % errors as a MuJoCo plant with
+    friction 0.2 N·m, damping 0.5 N·m·s/rad and torque limit 50 N·m (robust_mujoco.toml's), at 10 s cycles."""
+    from pipeline.model.plant import perturb_urdf
+
+    model_path = write_urdf(PAPER, tmp_path / "paper.urdf")
+    model = PlanarArm(model_path)
+    loop = search_loop(model, ELLIPSE_I).loop
+    plant_path = perturb_urdf(model_path, tmp_path / f"plant{seed}.urdf", mass=0.05, izz=0.05, com=0.05, seed=seed)
+    plant = PlanarArm(plant_path)
+    return model, loop, plant, MujocoEngine(plant, Controller(torque_limit=50.0), 1e-3, 10.0, 40, 0.5, 0.2)
+
+
+def test_a_plant_run_continuously_with_friction_keeps_its_momentum(tmp_path):
+    """Cycles run one after another, nothing put back: the momentum (by Pinocchio, from MuJoCo's states) stays
+    the zero it started at, to 2e-10 kg·m²/s over 6 cycles (RK4's own drift), and the turn per cycle repeats to
+    1e-11 rad. An unconverged friction solve (MuJoCo's default tolerance 1e-8) leaves 1e-7 a cycle, which the
+    base's turn then integrates; and each cycle's state is the last one's (θ, θ̇ where it ended: not the start
+    at rest)."""
+    from pipeline.stages.plants import Closing, operation
+
+    _, loop, _, engine = _friction_plant(tmp_path)
+    run = operation(engine, (0.0, 0.0, 0.0), "continuous", Closing(1.0, 4e4))
+    cycles = [run(loop, f"cycle_{k}") for k in range(6)]
+    for sim in cycles:
+        assert sim.trajectory.max_momentum <= 2e-10
+    turns = [float(sim.theta0_change_per_cycle[0]) for sim in cycles]
+    assert max(turns[1:]) - min(turns[1:]) <= 1e-11
+    assert 1e-7 < abs(turns[0]) < 1e-3  # the model's loop on the plant: not holonomic there
+    for before, after in itertools.pairwise(cycles):  # each cycle starts from the state the last one left
+        np.testing.assert_array_equal(after.trajectory.theta[0], before.trajectory.theta[-1])
+        np.testing.assert_array_equal(after.trajectory.theta_rate[0], before.trajectory.theta_rate[-1])
+        assert np.any(after.trajectory.theta_rate[0] != 0.0)  # not put back at rest
+
+
+def test_the_controller_closes_the_joints_and_the_correction_holds_in_continuous_operation(tmp_path):
+    """The plant is never reset: friction leaves each loop's joints short of the start (1e-4 rad); the cycle's
+    closing hold brings them back within 1e-8 rad, and the correction makes the plant's loop holonomic, below
+    1e-9 rad per cycle within 8 cycles, then 20 held cycles stay below 1e-9 rad each. Without the hold the
+    joints stay off by what friction leaves; the reset mode puts them back instead."""
+    from pipeline.settings import Conditions, RobustnessSettings
+    from pipeline.stages.plants import Closing, operation
+    from pipeline.stages.robustness import robustness
+
+    model, loop, plant, engine = _friction_plant(tmp_path)
+    settings = RobustnessSettings(cycles=1, correction_cycles=8, tolerance=1e-10, hold_cycles=20)
+    result = robustness(
+        model, plant, loop, loop.start, settings=settings, plant=engine, conditions=Conditions(period=10.0)
+    )
+    assert result.success, result.correction.summary
+    assert result.holonomic_cycles <= 8 and abs(result.theta0_drift_per_cycle) <= 1e-9
+    assert len(result.hold) == 20 and all(abs(c.theta0_change) <= 1e-9 for c in result.hold)
+    assert len(result.closures) == len(result.cycles) and max(result.closures) <= 1e-8
+    doc = to_json(result)["corrected"]
+    assert doc["operation"] == "continuous" and doc["hold_cycles"] == 20 and doc["max_joint_closure"] <= 1e-8
+
+    unclosed = operation(engine, (0.0, 0.0, 0.0), "continuous", Closing(0.0, 4e4))
+    ends = [unclosed(loop, f"open_{k}").trajectory.theta[-1] for k in range(2)]
+    assert np.max(np.abs(ends[-1] - loop.start)) > 1e-5  # friction's stick, left to the loop's own gains
+    reset = operation(engine, (0.0, 0.0, 0.0), "reset")
+    first, second = reset(loop, "a"), reset(loop, "b")
+    np.testing.assert_array_equal(second.trajectory.theta[0], loop.start)  # put back, at rest
+    assert np.all(second.trajectory.theta_rate[0] == 0.0) and np.any(first.trajectory.theta[-1] != loop.start)
+
+
 @pytest.mark.parametrize(
     ("simulation", "plant"),
     [
@@ -200,3 +266,25 @@ def test_a_plant_that_diverges_fails_naming_the_instability(tmp_path, monkeypatc
     with pytest.raises(StageError, match=r"diverged in cycle 1: \|q\w+\| reached .* MuJoCo warned: "):
         engine(EllipseLoop((1.75, -0.15), (0, 1), 0.4, 0.25, 0.2), (0.0, 0.0, 0.0), 1, "diverging")
     assert not list(tmp_path.iterdir())
+
+
+def test_the_mujoco_monte_carlo_holds_every_plant_in_continuous_operation(tmp_path):
+    """experiments/robust_mujoco_montecarlo.toml's tasks for three plants (those whose attitude takes longest to
+    come back): each loop holonomic on its plant within 8 cycles, 20 held cycles below 1e-9 rad each, and the
+    joints back within 1e-8 rad every cycle, the plant never reset."""
+    from pipeline.run.spec import load_spec
+    from pipeline.sweep.batch import run_batch
+
+    text = (ROOT / "experiments" / "robust_mujoco_montecarlo.toml").read_text()
+    text = text.replace('"../robots/', f'"{ROOT / "robots"}/').replace("range = [1, 20, 20]", "range = [2, 3, 2]")
+    path = tmp_path / "mc.toml"
+    path.write_text(text)
+    spec = load_spec(path)
+    rows = run_batch(spec.replace({}).as_run(), str(spec.path), list(spec.sweep.tasks()), spec.sweep.stages).rows
+    assert len(rows) == 2  # seeds 2 and 3
+    for row in rows:
+        assert row["status"] == "complete" and row["robustness.corrected.operation"] == "continuous"
+        assert row["robustness.corrected.success"] and row["robustness.corrected.cycles"] <= 8
+        assert row["robustness.corrected.hold_cycles"] == 20 and row["robustness.corrected.hold_drift"] <= 1e-9
+        assert row["robustness.corrected.max_joint_closure"] <= 1e-8
+        assert abs(row["robustness.open_loop.theta0_drift_per_cycle"]) > 1e-5  # each plant's own drift, removed

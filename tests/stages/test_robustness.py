@@ -7,7 +7,7 @@ from pipeline.loops import EllipseLoop
 from pipeline.model.planar import PlanarArm
 from pipeline.model.plant import perturb_urdf
 from pipeline.settings import Conditions, RobustnessSettings, SimulationSettings
-from pipeline.stages.plants import KinematicEngine
+from pipeline.stages.plants import KinematicEngine, operation
 from pipeline.stages.robustness import correct_cycles, robustness
 from pipeline.stages.search import search_loop
 
@@ -70,7 +70,9 @@ def test_the_correction_only_uses_the_measured_attitude(model_and_loop, tmp_path
         return real(arm, *args, **kw)
 
     monkeypatch.setattr(module, "zeta_gradient", watched)
-    correction, _, _ = correct_cycles(model, loop, RobustnessSettings(), plant=kinematic(plant), base0=(0.0, 0.0, 0.0))
+    base0 = (0.0, 0.0, 0.0)
+    run = operation(kinematic(plant), base0)
+    correction, _, _, _ = correct_cycles(model, loop, RobustnessSettings(), run=run)
     assert correction.repeat_cycle is not None and all(arm is model for arm in calls)
 
 

@@ -12,7 +12,7 @@ from pipeline.loops.joint_fourier import JointFourierFamily
 from pipeline.model.plant import perturb_tensor, perturb_urdf
 from pipeline.model.spatial import SpatialArm
 from pipeline.settings import Conditions, RobustnessSettings, SearchSettings, SimulationSettings
-from pipeline.stages.plants import KinematicEngine
+from pipeline.stages.plants import KinematicEngine, operation
 from pipeline.stages.rotation_search import search_rotation
 from pipeline.stages.spatial_robustness import CorrectionChart, correct_rotation_cycles
 from pipeline.stages.spatial_simulation import base_pose
@@ -78,29 +78,28 @@ def _plant(tmp_path, seed, error=0.05):
     return SpatialArm(urdf, "tool")
 
 
-def test_the_correction_brings_the_base_back_within_seven_cycles_on_20_plants(model_loop, tmp_path):
+def test_the_correction_brings_the_base_back_within_six_cycles_on_20_plants(model_loop, tmp_path):
     """5 % errors in every mass, CoM coordinate and tensor: the model's loop turns each plant's base by 5e-4 rad or
-    more a cycle (its own net rotation, by the independent ODE integrator); from the measured rotation alone the
-    correction reaches ‖r‖ ≤ 1e-9 rad within 7 cycles on each (within 6 on 18 of them), the loop it found
-    turning the plant's base by less than 1e-9 rad by the ODE integrator too."""
+    more a cycle (its own net rotation, by the independent ODE integrator); from the open loop's measured rotation
+    and each corrected cycle's alone the correction reaches ‖r‖ ≤ 1e-9 rad within 6 cycles on each, the loop it
+    found turning the plant's base by less than 1e-9 rad by the ODE integrator too."""
     arm, loop = model_loop
-    settings = RobustnessSettings(correction_cycles=7, tolerance=1e-9, hold_cycles=0)
-    within_six = 0
+    settings = RobustnessSettings(correction_cycles=6, tolerance=1e-9, hold_cycles=0)
+    base0 = base_pose((0, 0, 0))
     for seed in range(1, 21):
         plant_arm = _plant(tmp_path, seed)
         open_loop = ode_net_rotation(plant_arm.connection, loop)
         assert np.linalg.norm(open_loop) > 5e-4
-        engine = KinematicEngine(plant_arm, SimulationSettings(samples_per_cycle=40), Conditions())
-        correction, loops, _ = correct_rotation_cycles(
-            CorrectionChart(arm, loop, SEARCH), settings, plant=engine, base0=base_pose((0, 0, 0))
+        run = operation(KinematicEngine(plant_arm, SimulationSettings(samples_per_cycle=40), Conditions()), base0)
+        opened = run(loop, "open_loop", 2)
+        correction, loops, _, _ = correct_rotation_cycles(
+            CorrectionChart(arm, loop, SEARCH), settings, run=run, base0=base0, opened=opened
         )
-        first = correction.cycles[0].rotation
-        np.testing.assert_allclose(first, open_loop, atol=1e-9)  # the measurement is the plant's own
-        assert correction.repeat_cycle is not None, seed
-        within_six += correction.repeat_cycle <= 6
+        assert correction.prior is not None
+        np.testing.assert_allclose(correction.prior.rotation, open_loop, atol=1e-9)  # the measurement is the plant's
+        assert correction.repeat_cycle is not None and correction.repeat_cycle <= 6, seed
         repeat = correction.cycles[correction.repeat_cycle - 1]
         assert np.linalg.norm(ode_net_rotation(plant_arm.connection, loops[repeat.index - 1])) < 1e-9, seed
-    assert within_six >= 18
 
 
 def test_the_attitude_comes_back_and_the_hold_stays_within_the_tolerance(model_loop, tmp_path):
@@ -111,8 +110,9 @@ def test_the_attitude_comes_back_and_the_hold_stays_within_the_tolerance(model_l
     plant_arm = _plant(tmp_path, 7)
     settings = RobustnessSettings(correction_cycles=30, tolerance=1e-10, hold_cycles=5)
     engine = KinematicEngine(plant_arm, SimulationSettings(samples_per_cycle=40), Conditions())
-    correction, loops, motion = correct_rotation_cycles(
-        CorrectionChart(arm, loop, SEARCH), settings, plant=engine, base0=base_pose((0, 0, 0))
+    base0 = base_pose((0, 0, 0))
+    correction, loops, _, motion = correct_rotation_cycles(
+        CorrectionChart(arm, loop, SEARCH), settings, run=operation(engine, base0), base0=base0
     )
     assert correction.done
     hold = [c for c in correction.cycles if c.phase == "hold"]
@@ -132,5 +132,6 @@ def test_a_correction_on_a_wrong_jacobian_does_not_converge(model_loop, tmp_path
     chart.model = lambda y: (model(y)[0], -model(y)[1])  # type: ignore[method-assign]
     engine = KinematicEngine(_plant(tmp_path, 3), SimulationSettings(samples_per_cycle=40), Conditions())
     settings = RobustnessSettings(correction_cycles=6, tolerance=1e-9, hold_cycles=0)
-    correction, _, _ = correct_rotation_cycles(chart, settings, plant=engine, base0=base_pose((0, 0, 0)))
+    base0 = base_pose((0, 0, 0))
+    correction, _, _, _ = correct_rotation_cycles(chart, settings, run=operation(engine, base0), base0=base0)
     assert correction.repeat_cycle is None
