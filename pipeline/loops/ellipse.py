@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 from ..errors import SpecError
 from ..schema import ANGLE_BOUND, REQUIRED, key
 from ..serialize import Entry
-from ..words import counted
+from ..words import counted, finite
 from .family import TWO_PI, PlaneLoop
 
 MIN_AXIS = 1e-6  #: rad; a semi-axis below this is a collapsed ellipse
@@ -257,7 +257,7 @@ class CurvePoint:
     b: float  #: rad
     phi: float  #: rad, in (−π, π]
     zeta: float  #: rad
-    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it)
+    clearance: float  #: rad, from the dynamic singular set (0: it meets or crosses it; inf: its plane holds none)
     encloses_curvature_zero: bool
     within_limits: bool  #: every joint stays inside its URDF limits along the loop
     branch: int
@@ -272,7 +272,7 @@ class CurvePoint:
         "b",
         "phi",
         "zeta",
-        "clearance",
+        ("clearance", lambda p: finite(p.clearance)),
         "encloses_curvature_zero",
         "within_limits",
         "branch",

@@ -37,8 +37,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ..model.clearance import path_clearance, path_margins
+from ..model.clearance import path_margins
 from ..model.planar import PlanarArm
+from ..model.singular_set import loop_clearances
 from ..plane_tables import PlaneTables
 from ..plane_tables.spectrum import PlaneSpectrum
 from ..settings import SearchSettings
@@ -400,8 +401,8 @@ def curve_points(
     zset0 = sets[0][0]
     t = np.arange(CLEARANCE_SAMPLES) / CLEARANCE_SAMPLES
     theta = points_of(every, t)  # (M, S, n)
-    margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
-    clearance = path_margins(zset0.arm, theta, zset0.family.plane, margin, bound=bound).clearance
+    crosses = path_margins(zset0.arm, theta, zset0.family.plane, None if tables is None else tables.margin).crosses
+    clearance = loop_clearances(zset0.arm, every, crosses)
     limits = zset0.arm.paths_within_limits(theta)
     # ζ = ∫ F dA = 0 over a non-zero area: F takes both signs or vanishes; any other target is tested
     tested = [
@@ -605,7 +606,8 @@ def bisect_to_safe_edge(zset: ZetaSet, good: np.ndarray, bad: np.ndarray, settin
             break
         loop = zset.loop(mid[0])
         theta = loop.points(np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)  # as the selection measures
-        keeps = path_clearance(zset.arm, theta, loop.plane) >= settings.min_clearance * (1 + EDGE_SLACK)
+        crosses = path_margins(zset.arm, theta[None], loop.plane).crosses
+        keeps = loop_clearances(zset.arm, [loop], crosses)[0] >= settings.min_clearance * (1 + EDGE_SLACK)
         ok = zset.arm.within_limits(theta) and keeps
         good, bad = (mid[0], bad) if ok else (good, mid[0])
     return good

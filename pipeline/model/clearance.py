@@ -1,36 +1,29 @@
-r"""Clearance: how far a closed joint path stays from the dynamic singular set, in radians.
+r"""The first-order distance to the singular set, and the crossing test of sampled paths.
 
 The singular set is where the singularity margin m(θ) vanishes (det J_G for n = 2, σ_min(J_G)
-for n > 2; :mod:`pipeline.model.singularity`). Distances are measured in the plane of the two
-joints a loop moves, the other joints held. At a sample θ_k of the path the first-order distance
-to m = 0 is
+for n > 2; :mod:`pipeline.model.singularity`). A loop meets or crosses it where its samples' margins
+change sign or fall below the threshold (:func:`path_margins`, decided by the plane's margin table
+where it can be). Near a sample θ_k the first-order distance to m = 0 is
 
 .. math:: d_k = \frac{|m(\theta_k)|}{\|\nabla_{pq} m(\theta_k)\|} \quad [\mathrm{rad}],
 
-exact where the singular set is a straight line within d_k of θ_k and accurate while its
-curvature radius is large against d_k; ∇m by central differences (step :data:`FD_STEP`), all
-samples in one batched Jacobian call. The clearance of the path is the smallest d_k, and zero
-when the path meets or crosses the singular set (m changes sign or falls below the threshold).
-For n > 2, σ_min is not smooth where it touches zero, so the first-order estimate is an upper
-bound there and the sign test does not apply: only the threshold marks a crossing.
+exact where the singular set is a straight line and 0.1–0.8 % high along the note's loops, but
+unbounded where ∇m vanishes and meaningless far from the set: it is not the clearance (the distance
+itself, :mod:`pipeline.model.singular_set`), only the optimal loop's smooth stand-in for it
+(:mod:`pipeline.stages.optimal`), with ∇m by central differences (step :data:`FD_STEP`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from .planar import PlanarArm
-from .singularity import SINGULAR_THRESHOLD, crosses_singularity, crossings, singularity_margin
+from .singularity import SINGULAR_THRESHOLD, crossings, singularity_margin
 
 FD_STEP = 1e-5  #: rad, central-difference step of ∇m
-
-#: G(points (..., 2)) ≥ |∇_pq m| near each plane point
-#: (:class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`)
-GradientBound = Callable[[np.ndarray], np.ndarray]
 
 
 class MarginTable(Protocol):
@@ -50,33 +43,6 @@ def margin_and_gradient(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int
     return margins[0], _difference(margins[1:])
 
 
-def path_clearance(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int]) -> float:
-    """The clearance [rad] of a closed path sampled at θ (N, n): min_k |m_k| / |∇m_k|, or 0."""
-    return float(clearances(arm, np.asarray(theta, float)[None], plane)[1][0])
-
-
-def clearances(
-    arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int], bound: GradientBound | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """The margins (M, S) and clearances (M,) [rad] of M closed paths sampled at θ (M, S, n).
-
-    The same numbers as :func:`margin_and_gradient` and :func:`clearance_of` path by path, for less:
-    a path that meets or crosses the singular set has clearance 0 whatever ∇m is, so the gradient's
-    four shifted evaluations are made only for the paths that do not. With ``bound`` (G ≥ |∇m| near
-    each point of the paths' plane, :class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`), only
-    at the samples that can hold a path's nearest point (:func:`_pruned`)."""
-    theta = np.asarray(theta, float)
-    count, samples = theta.shape[:2]
-    margins = singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
-    out = np.zeros(count)
-    clear = np.flatnonzero(~crossings(margins))
-    if clear.size and bound is not None:
-        out[clear] = _pruned(arm, theta[clear], margins[clear], plane, bound=bound)
-    elif clear.size:
-        out[clear] = _nearest(margins[clear], _gradients(arm, theta[clear], plane))
-    return margins, out
-
-
 def _shifted_margins(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int], centre: bool = False) -> np.ndarray:
     """m at θ ± h e_p, θ ± h e_q (4, ...) for joint angles θ (..., n), with m(θ) first (5, ...) when
     ``centre``: one batched model call."""
@@ -94,58 +60,10 @@ def _difference(shifted: np.ndarray) -> np.ndarray:
     return np.stack([shifted[0] - shifted[1], shifted[2] - shifted[3]], -1) / (2 * FD_STEP)
 
 
-def _gradients(arm: PlanarArm, theta: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
-    """∂m/∂(θ_p, θ_q) (..., 2) at joint angles θ (..., n): central differences, one model call."""
-    return _difference(_shifted_margins(arm, theta, plane))
-
-
-PRUNE_FIRST = 4  #: samples of smallest |m| / G per path whose gradient is taken first
-
-
-def _pruned(
-    arm: PlanarArm, theta: np.ndarray, margins: np.ndarray, plane: tuple[int, int], *, bound: GradientBound
-) -> np.ndarray:
-    r""":func:`_nearest` of paths (C, S, n) with margins (C, S), ∇m taken only where it can matter.
-
-    Every sample has :math:`d_k = |m_k|/|\nabla m_k| \ge |m_k| / G_k` (G = ``bound``). The gradient is
-    taken first at the :data:`PRUNE_FIRST` samples of smallest |m_k| / G_k, whose smallest d_k bounds the
-    clearance from above by U; then at every other sample with |m_k| / G_k ≤ U. The samples left out
-    are farther than U whatever their gradient, so the minimum is the one over all samples."""
-    return _nearest_within(arm, theta, np.abs(margins) / bound(theta[..., list(plane)]), plane, margins=margins)
-
-
-def _nearest_within(
-    arm: PlanarArm,
-    theta: np.ndarray,
-    lower: np.ndarray,
-    plane: tuple[int, int],
-    *,
-    margins: np.ndarray | None = None,
-) -> np.ndarray:
-    """min_k |m_k| / |∇m_k| of paths (C, S, n) from lower bounds (C, S) ≤ |m_k| / |∇m_k|: ∇m (and m, unless
-    the ``margins`` (C, S) are known) taken first at the :data:`PRUNE_FIRST` samples of smallest bound,
-    then wherever the bound does not exceed the smallest distance found."""
-    count, samples = lower.shape
-    d = np.full((count, samples), np.inf)
-    first = np.argsort(lower, axis=1, kind="stable")[:, : min(PRUNE_FIRST, samples)]
-
-    def take(rows: np.ndarray, cols: np.ndarray) -> None:
-        m = _margins_at(arm, theta[rows, cols]) if margins is None else margins[rows, cols]
-        d[rows, cols] = _nearest(np.abs(m)[:, None], _gradients(arm, theta[rows, cols], plane)[:, None])
-
-    take(np.repeat(np.arange(count), first.shape[1]), first.ravel())
-    upper = d.min(axis=1)
-    more = np.nonzero((lower <= upper[:, None]) & np.isinf(d))
-    if len(more[0]):
-        take(*more)
-    return d.min(axis=1)
-
-
 @dataclass(frozen=True)
 class PathMargins:
     """What :func:`path_margins` gives for M closed paths."""
 
-    clearance: np.ndarray  #: (M,) [rad], those of :func:`clearances`
     crosses: np.ndarray  #: (M,) bool: :func:`~pipeline.model.singularity.crossings` of the paths' margins
     least: np.ndarray | None  #: (M,) min_k |m_k| (the singularity margin of each path), when asked for
 
@@ -156,32 +74,26 @@ def path_margins(
     plane: tuple[int, int],
     margin: MarginTable | None = None,
     *,
-    bound: GradientBound | None = None,
     least: bool = False,
 ) -> PathMargins:
-    r"""The clearances, crossings and (``least``) smallest |m| of M closed paths sampled at θ (M, S, n):
-    from :func:`clearances` (``bound``: G ≥ |∇m| on the paths' plane) without the plane's margin table
-    ``margin``; with it (m̃ within β of m, a signed det J_G; ``bound`` then given), the model asked
-    only where the table cannot decide:
+    r"""The crossings and (``least``) smallest |m| of M closed paths sampled at θ (M, S, n): from the model's
+    margins at every sample without the plane's margin table ``margin``; with it (m̃ within β of m, a signed
+    det J_G), the model asked only where the table cannot decide:
 
     - a path with samples where m̃ > β and where m̃ < −β, or where |m̃| + β is below the threshold,
-      surely meets or crosses the singular set: clearance 0;
+      surely meets or crosses the singular set;
     - a path with |m̃| − β at or above the threshold and one sign of m̃ ∓ β at every sample surely
-      crosses nothing: m and ∇m are taken first at the :data:`PRUNE_FIRST` samples of smallest
-      lower bound (|m̃_k| − β) / G_k ≤ d_k, then at every other sample whose lower bound is at most
-      the smallest d_k found; the others are farther;
+      crosses nothing;
     - either way the smallest |m| is the model's at the samples with |m̃_k| − β ≤ min_j |m̃_j| + β,
       among which the smallest lies;
-    - any other path gets :func:`clearances` with the gradient bound.
+    - any other path gets the model's margins at every sample.
 
-    The same numbers as :func:`clearances` and its margins."""
+    The same numbers as the model's margins at every sample."""
     theta = np.asarray(theta, float)
     if margin is None:
-        margins, out = clearances(arm, theta, plane, bound)
-        return PathMargins(out, crossings(margins), np.min(np.abs(margins), axis=1) if least else None)
-    assert bound is not None
-    plane_points = theta[..., list(plane)]
-    tabled, beta = margin(plane_points), margin.bound  # (M, S)
+        margins = _path_margins(arm, theta)
+        return PathMargins(crossings(margins), np.min(np.abs(margins), axis=1) if least else None)
+    tabled, beta = margin(theta[..., list(plane)]), margin.bound  # (M, S)
     size = np.abs(tabled)
     crossed = (np.any(tabled > beta, axis=1) & np.any(tabled < -beta, axis=1)) | (
         np.min(size, axis=1) + beta < SINGULAR_THRESHOLD
@@ -189,17 +101,14 @@ def path_margins(
     clear = (np.min(size, axis=1) - beta >= SINGULAR_THRESHOLD) & (
         np.all(tabled > beta, axis=1) | np.all(tabled < -beta, axis=1)
     )
-    out, crosses = np.zeros(len(theta)), crossed.copy()
+    crosses = crossed.copy()
     smallest = np.zeros(len(theta)) if least else None
     unsure = np.flatnonzero(~crossed & ~clear)
     if unsure.size:
-        margins, out[unsure] = clearances(arm, theta[unsure], plane, bound)
+        margins = _path_margins(arm, theta[unsure])
         crosses[unsure] = crossings(margins)
         if smallest is not None:
             smallest[unsure] = np.min(np.abs(margins), axis=1)
-    rows = np.flatnonzero(clear)
-    if rows.size:
-        out[rows] = _nearest_within(arm, theta[rows], (size[rows] - beta) / bound(plane_points[rows]), plane)
     decided = np.flatnonzero(crossed | clear)
     if smallest is not None and decided.size:
         near = size[decided] - beta <= np.min(size[decided], axis=1, keepdims=True) + beta
@@ -207,7 +116,13 @@ def path_margins(
         exact = np.full(near.shape, np.inf)
         exact[at, sample] = np.abs(_margins_at(arm, theta[decided][at, sample]))
         smallest[decided] = exact.min(axis=1)
-    return PathMargins(out, crosses, smallest)
+    return PathMargins(crosses, smallest)
+
+
+def _path_margins(arm: PlanarArm, theta: np.ndarray) -> np.ndarray:
+    """m (M, S) at every sample of M paths (M, S, n), one model call."""
+    count, samples = theta.shape[:2]
+    return singularity_margin(arm.generalized_jacobian(theta.reshape(-1, arm.n))).reshape(count, samples)
 
 
 def _margins_at(arm: PlanarArm, theta: np.ndarray) -> np.ndarray:
@@ -218,15 +133,3 @@ def _margins_at(arm: PlanarArm, theta: np.ndarray) -> np.ndarray:
     pad = (-len(theta)) % 4
     padded = np.concatenate([theta, np.repeat(theta[-1:], pad, axis=0)]) if pad else theta
     return singularity_margin(arm.generalized_jacobian(padded))[: len(theta)]
-
-
-def clearance_of(margin: np.ndarray, grad: np.ndarray) -> float:
-    """The clearance [rad] from a path's margins (N,) and their plane gradients (N, 2)."""
-    if crosses_singularity(margin, SINGULAR_THRESHOLD):
-        return 0.0
-    return float(_nearest(margin, grad))
-
-
-def _nearest(margin: np.ndarray, grad: np.ndarray) -> np.ndarray:
-    """min_k |m_k| / |∇m_k| [rad] over the last sample axis of margins (..., S) and gradients (..., S, 2)."""
-    return np.min(np.abs(margin) / np.maximum(np.linalg.norm(grad, axis=-1), 1e-300), axis=-1)

@@ -1,14 +1,14 @@
 """What a block of starts on one joint plane computes once: the plane's connection as a trigonometric
-polynomial, its curvature and singularity margin tabulated, and a bound on the margin's gradient.
+polynomial, and its curvature and singularity margin tabulated.
 
 An atlas's starts differ only in the two joints of the loop plane, so every loop of every start lies
 in one plane through the same held joints. The connection's polynomial
 (:class:`~pipeline.plane_tables.spectrum.PlaneSpectrum`) gives the scan's signs; the curvature table
 (:class:`~pipeline.plane_tables.table.PlaneTable`) the signs of F inside the loops (whether a loop
 encloses F = 0); the margin table (det J_G, for an arm whose J_G is square) which traced loops surely
-cross the singular set or surely keep clear of it and where their nearest sample can be; the
-gradient bound (:class:`~pipeline.plane_tables.gradient_bound.MarginGradientBound`) prunes the clearances'
-gradients. All are built once per worker and plane (cached), and none changes a number.
+cross the singular set or surely keep clear of it, and where their smallest margin can be. All are
+built once per worker and plane (cached), and none changes a number (the clearances are distances to the
+plane's singular set, :mod:`pipeline.model.singular_set`, itself found once per plane).
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..model.planar import PlanarArm
-from .gradient_bound import MarginGradientBound
 from .spectrum import PlaneSpectrum
 from .table import PlaneTable
 
@@ -27,7 +26,6 @@ from .table import PlaneTable
 class PlaneTables:
     spectrum: PlaneSpectrum  #: (g_p, g_q) on the torus of the plane, as a trigonometric polynomial
     curvature: PlaneTable  #: F_pq on it, bilinear
-    gradient_bound: MarginGradientBound  #: G ≥ |∇_pq m| cell by cell
     margin: PlaneTable | None  #: det J_G on it, bilinear; None where J_G is not square (σ_min is not smooth)
 
 
@@ -36,7 +34,6 @@ def _tables(arm: PlanarArm, start: tuple[float, ...], plane: tuple[int, int]) ->
     return PlaneTables(
         PlaneSpectrum(arm, start, plane),
         PlaneTable(arm, start, plane, "curvature"),
-        MarginGradientBound(arm, start, plane),
         PlaneTable(arm, start, plane, "margin") if arm.jacobian_rows == arm.n else None,
     )
 

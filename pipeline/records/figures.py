@@ -302,8 +302,9 @@ def figure_curve(res: StageResults, path: Path) -> None:
     sc = ax.scatter(
         [p.a for p in points],
         [p.phi for p in points],
-        c=[p.clearance for p in points],
+        c=[p.clearance if np.isfinite(p.clearance) else np.nan for p in points],  # none: the colour map's grey
         cmap="viridis",
+        plotnonfinite=True,
         s=14,
         vmin=0.0,
         edgecolors="none",

@@ -178,7 +178,9 @@ class LoopSearchTab:
 
         drawn = []
         if item.traced:  # the traced set: thin, unnamed, from pale grey (no clearance) to steel blue (the most)
-            clearances = np.array([max(0.0, c) if np.isfinite(c) else 0.0 for _, c in item.traced])
+            raw = np.array([c for _, c in item.traced], float)  # inf: its plane holds no singular configuration
+            top = float(np.max(raw[np.isfinite(raw)], initial=0.0)) or 1.0
+            clearances = np.where(np.isposinf(raw), top, np.where(np.isfinite(raw), np.maximum(raw, 0.0), 0.0))
             share = clearances / clearances.max() if clearances.max() > 0 else clearances
             pale, blue = np.array([205, 205, 210]), np.array([70, 110, 160])
             shades = np.round(pale + np.outer(share, blue - pale)).astype(np.uint8)

@@ -24,6 +24,7 @@ from ..results.simulation import SimulationStage, SpatialCycleResult
 from ..results.spatial_robustness import SpatialRobustnessResult
 from ..results.spatial_tracking import SpatialTrackingResult
 from ..results.tracking import TrackingResult, TrackingStage
+from ..words import distance
 
 #: how a loop parameter's name is written
 _SYMBOLS = {"phi": "φ"}
@@ -114,7 +115,7 @@ def _search(search: SearchStage, margin: str) -> list[str]:
         state = "" if r.success else " (did not converge: its last iterate)"
         lines.append(
             f"| first root, {r.method}{state} | {loop_words(r.loop)}, ζ = {r.zeta:.1e} ({r.nit} iterations, "
-            f"{r.nfev} ζ evaluations), clearance {r.check.clearance:.3f} rad |"
+            f"{r.nfev} ζ evaluations), clearance {distance(r.check.clearance, '.3f')} |"
         )
     if search.alternative_skipped is not None:
         lines.append(f"| the other method, for comparison | not run: {search.alternative_skipped} |")
@@ -125,7 +126,7 @@ def _search(search: SearchStage, margin: str) -> list[str]:
         lines.append(
             f"| selected loop ({selection.mode}) | {loop_words(selection.loop)}, ζ = {selection.zeta:.1e}"
             + ("" if selection.net_turn is None else f" (net turn per cycle {selection.net_turn:.1e} rad)")
-            + f", clearance {selection.clearance:.3f} rad |"
+            + f", clearance {distance(selection.clearance, '.3f')} |"
         )
     lines += _traced(search)
     if selection is not None:
@@ -133,8 +134,8 @@ def _search(search: SearchStage, margin: str) -> list[str]:
             best, chosen = selection.best_ellipse_clearance, selection.clearance
             lines += [
                 "",
-                f"Optimal loop: clearance {chosen:.3f} rad against {best:.3f} rad for the safest Eq. (8) "
-                f"ellipse of the same area" + (f" ({chosen / best:.2f}×)." if best > 0 else "."),
+                f"Optimal loop: clearance {distance(chosen, '.3f')} against {distance(best, '.3f')} for the safest "
+                f"Eq. (8) ellipse of the same area" + (f" ({chosen / best:.2f}×)." if 0 < best < np.inf else "."),
             ]
         lines += ["", f"Outcome: **{selection.outcome}** — {selection.summary}."]
     if runnable:
@@ -143,7 +144,7 @@ def _search(search: SearchStage, margin: str) -> list[str]:
         lines += [
             "",
             f"Selected loop (family {selection.loop.family}): encloses F = 0: {check.encloses_curvature_zero}; "
-            f"min {margin} on it {check.singularity_margin:.4f}; clearance {selection.clearance:.3f} rad; "
+            f"min {margin} on it {check.singularity_margin:.4f}; clearance {distance(selection.clearance, '.3f')}; "
             f"{_area(selection.loop)} (initial {_area(first.initial_loop)}); ζ by the surface "
             f"integral {_f(search.zeta_surface, '.2e')} rad.",
         ]
@@ -224,7 +225,7 @@ def _traced(search: SearchStage) -> list[str]:
     points = curve.points
     best = max(points, key=lambda p: p.clearance) if points else None
     where = (
-        f"; the largest clearance {best.clearance:.3f} rad at a = {best.a:.4f}, φ = {best.phi:.4f}."
+        f"; the largest clearance {distance(best.clearance, '.3f')} at a = {best.a:.4f}, φ = {best.phi:.4f}."
         if best is not None
         else "."
     )
@@ -428,7 +429,7 @@ def _against_the_note(results: StageResults) -> list[str]:
                 f"| ζ of the note's ellipse II on this arm [rad] | 0 (to 5 decimals) | {_f(reference.zeta)} |",
                 f"| ellipse II encloses F = 0 / min margin / clearance | yes / no singularity | "
                 f"{'yes' if rc.encloses_curvature_zero else 'no'} / {rc.singularity_margin:.4f} / "
-                f"{rc.clearance:.3f} rad |",
+                f"{distance(rc.clearance, '.3f')} |",
                 f"| the holonomic loop (Sec. III, Eq. 15) | {loop_words(reference.loop)} | "
                 + (loop_words(search.selection.loop) if search.selection is not None else "—")
                 + " |",
@@ -451,8 +452,8 @@ def _nearest_traced(search: SearchStage) -> list[str]:
     return [
         "",
         f"The note's ellipse II (a = {a:.5f}, φ = {phi:.5f}) lies on the traced set: the nearest traced loop "
-        f"has a = {near.a:.5f}, φ = {near.phi:.5f} (clearance {near.clearance:.3f} rad; ellipse II's own "
-        f"{reference.check.clearance:.3f} rad).",
+        f"has a = {near.a:.5f}, φ = {near.phi:.5f} (clearance {distance(near.clearance, '.3f')}; ellipse II's own "
+        f"{distance(reference.check.clearance, '.3f')}).",
     ]
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from ..loops.ellipse import ZetaCurve
 from ..loops.family import PlaneLoop
 from ..serialize import OMIT, SPREAD, Entry, present, to_json
+from ..words import NO_SINGULAR, distance, finite
 
 
 @dataclass(frozen=True)
@@ -28,7 +29,7 @@ class LoopCheck:
         "encloses_curvature_zero",
         "singularity_margin",
         "crosses_singularity",
-        "clearance",
+        ("clearance", lambda c: finite(c.clearance)),
         "within_limits",
     )
 
@@ -141,15 +142,27 @@ class OutcomeWords:
     @property
     def summary(self) -> str:
         """The outcome in words, for the stage line, the report and the events."""
-        start = f"the start itself is {self.start_clearance:.3g} rad from {self.margin_label} = 0"
+        start = f"the start itself is {distance(self.start_clearance)} from {self.margin_label} = 0"
+        if self.outcome == "safe" and not math.isfinite(self.clearance):
+            return f"safe: {_no_clearance(self)}"
         if self.outcome == "safe":
             return f"safe: clearance {self.clearance:.3g} rad ≥ the {self.min_clearance:g} rad margin"
         if self.outcome == "below_margin":
-            kept = f"the clearest loop keeps {self.clearance:.3g} rad"
+            kept = f"the clearest loop keeps {distance(self.clearance)}"
             return f"below the {self.min_clearance:g} rad margin: {kept}; {start}"
         return f"{self.outcome.replace('_', ' ')}: {self.message}" + (
             f"; {start}" if self.outcome == "singular" else ""
         )
+
+
+def _no_clearance(selection: Any) -> str:
+    """Why the selected loop's clearance has no value, in words."""
+    return f"{NO_SINGULAR} ({selection.margin_label} ≠ 0 everywhere there)"
+
+
+def _unbounded(selection: Any) -> bool:
+    """Whether the selected loop's plane holds no singular configuration (its clearance has no value)."""
+    return selection.runnable and math.isinf(selection.clearance)
 
 
 @dataclass
@@ -190,8 +203,9 @@ class Selection(OutcomeWords):
         "summary",
         "success",
         "message",
-        "start_clearance",
-        "best_ellipse_clearance",
+        ("start_clearance", lambda s: finite(s.start_clearance)),
+        ("clearance_note", lambda s: _no_clearance(s) if _unbounded(s) else OMIT),
+        ("best_ellipse_clearance", lambda s: finite(s.best_ellipse_clearance)),
     )
 
 
@@ -261,7 +275,7 @@ def _selected_loop_json(selection: Selection) -> dict[str, Any]:
     (never the initial or the last-tried loop's)."""
     turn = {} if selection.net_turn is None else {"net_turn": selection.net_turn if selection.runnable else None}
     if selection.runnable:
-        return {**loop_json(selection.loop, selection.zeta), **turn, "clearance": selection.clearance}
+        return {**loop_json(selection.loop, selection.zeta), **turn, "clearance": finite(selection.clearance)}
     return {**empty_loop_json(selection.loop), **turn, "clearance": None}
 
 

@@ -13,6 +13,12 @@ change of |∇m| is left out), ∇m by central differences (:mod:`pipeline.model
 start is a loop with ζ = ζ* that crosses no singularity (the search's root); the result is
 checked again on :data:`~pipeline.loops.family.BOUNDARY_SAMPLES` samples and kept only if it is
 still holonomic to the tolerance, inside the limits, and clearer than the start.
+
+The first-order d_k is the optimization's smooth stand-in for the distance: the loops are judged, and
+their clearance reported, by the distance itself (:mod:`pipeline.model.singular_set`), which is where
+the selection's climbs (:func:`~pipeline.stages.selection.select_optimal`) compare them. Optimizing the
+distance itself, whose gradient jumps wherever a sample's nearest singular point changes branch, stops
+short (0.082 rad against 0.094 on ``fourier_no_safe_ellipse``) or runs into loops that cross themselves.
 """
 
 from __future__ import annotations

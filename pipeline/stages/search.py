@@ -42,6 +42,7 @@ from ..loops.turn import NetTurn, net_zeta, net_zeta_gradient
 from ..loops.zeta import encloses_curvature_zero, line_nodes
 from ..model.clearance import path_margins
 from ..model.planar import PlanarArm
+from ..model.singular_set import loop_clearances
 from ..model.singularity import SINGULAR_THRESHOLD, margin_label, margin_unit
 from ..plane_tables import PlaneTables
 from ..results.search import LoopCheck, LoopSearchResult, SearchIterates
@@ -61,19 +62,20 @@ def check_loops(arm: PlanarArm, loops: Sequence[PlaneLoop], tables: PlaneTables 
     plane's ``tables`` (loops that share one, :mod:`pipeline.plane_tables`): F's table decides
     whether a loop encloses F = 0 where F is surely of both signs, or surely of one, inside it
     (:func:`~pipeline.loops.zeta.encloses_curvature_zero`); the margin's table and gradient bound
-    leave the model only the samples that decide a crossing, the clearance and the smallest |m|
-    (:func:`~pipeline.model.clearance.path_margins`); the checks are the same."""
+    leave the model only the samples that decide a crossing and the smallest |m|
+    (:func:`~pipeline.model.clearance.path_margins`); the checks are the same. The clearance is the loop's
+    distance to its plane's singular set (:func:`~pipeline.model.singular_set.loop_clearances`)."""
     theta = points_of(loops, np.arange(BOUNDARY_SAMPLES) / BOUNDARY_SAMPLES)
-    margin, bound = (None, None) if tables is None else (tables.margin, tables.gradient_bound)
-    got = path_margins(arm, theta, loops[0].plane, margin, bound=bound, least=True)
+    got = path_margins(arm, theta, loops[0].plane, None if tables is None else tables.margin, least=True)
     assert got.least is not None
+    clearance = loop_clearances(arm, loops, got.crosses)  # the distance, where the samples cross nothing
     return [
         LoopCheck(inside, float(m), bool(c), float(d), bool(limits))
         for inside, m, c, d, limits in zip(
             encloses_curvature_zero(arm, loops, tables),
             got.least,
             got.crosses,
-            got.clearance,
+            clearance,
             arm.paths_within_limits(theta),
         )
     ]

@@ -30,12 +30,12 @@ from ..loops import TRACED_SETS
 from ..loops.ellipse import ZetaCurve
 from ..loops.family import PlaneLoop
 from ..loops.turn import NetTurn, net_zeta
-from ..model.clearance import clearance_of, margin_and_gradient
 from ..model.planar import PlanarArm
-from ..model.singularity import margin_label
+from ..model.singular_set import point_clearances
+from ..model.singularity import margin_label, singularity_margin
 from ..results.search import Selection
 from ..settings import SearchSettings
-from ..words import counted
+from ..words import counted, distance
 from .optimal import STEP_BOUND, optimal_loop
 from .search import LoopCheck, LoopSearchResult, check_loop
 
@@ -55,15 +55,16 @@ def outcome_of(check: LoopCheck, settings: SearchSettings) -> str:
 
 
 def start_clearance(arm: PlanarArm, start: Sequence[float], plane: tuple[int, int]) -> float:
-    """The start's own distance [rad] from the singular set, first order (:mod:`pipeline.model.clearance`):
-    every loop through the start passes it, so none keeps more."""
+    """The start's own distance [rad] from the singular set of its plane
+    (:mod:`pipeline.model.singular_set`; inf where the plane holds none): every loop through the start
+    passes it, so none keeps more."""
     return start_clearances(arm, np.asarray(start, float)[None], plane)[0]
 
 
 def start_clearances(arm: PlanarArm, starts: np.ndarray, plane: tuple[int, int]) -> list[float]:
-    """:func:`start_clearance` of starts (N, n) from one model call."""
-    margin, grad = margin_and_gradient(arm, starts, plane)
-    return [clearance_of(margin[k : k + 1], grad[k : k + 1]) for k in range(len(starts))]
+    """:func:`start_clearance` of starts (N, n), their margins from one model call."""
+    margins = singularity_margin(arm.generalized_jacobian(starts))
+    return [float(d) for d in point_clearances(arm, starts, plane, margins)]
 
 
 def evaluate(
@@ -194,7 +195,7 @@ def choose_loop(
         top = max((p.clearance for p in points), default=0.0)
         message = (
             f"no loop of the {curve.family} family with ζ = {curve.target:g} rad is clear of dynamic singularities "
-            f"and joint limits ({curve.described}; best clearance {top:.3g} rad)"
+            f"and joint limits ({curve.described}; best clearance {distance(top)})"
         )
         return _first(arm, first, settings, mode=settings.select, message=message, outcome="singular", start=start)
     zset, x, mode, message = tracer.choose(arm, initial, curve, settings, turn=turn)
@@ -240,12 +241,13 @@ def select_optimal(
         return _first(arm, first, settings, mode="optimal", message=message, outcome=outcome)
     chosen, iterations, retries = _optimized(arm, starts, settings, family, turn=turn)
     chosen.best_ellipse_clearance = best.clearance if best is not None else None
-    gain = "" if best is None else f"; the safest traced Eq. (8) ellipse of this area keeps {best.clearance:.3f} rad"
+    kept = "" if best is None else distance(best.clearance, ".3f")
+    gain = "" if best is None else f"; the safest traced Eq. (8) ellipse of this area keeps {kept}"
     crossing = f" ({retries} optimum{'s' if retries > 1 else ''} that crossed itself set aside)" if retries else ""
     chosen.message = (
         f"the clearest simple {family.name} loop with ζ = {settings.target_zeta:g} rad found by SLSQP from "
         f"{counted(len(starts), 'start')} in {iterations} iterations{crossing}: clearance "
-        f"{chosen.clearance:.3f} rad{gain}"
+        f"{distance(chosen.clearance, '.3f')}{gain}"
     )
     return chosen
 

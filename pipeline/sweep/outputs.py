@@ -75,7 +75,8 @@ def atlas_rgb(atlas: Atlas, top: float | None = None) -> np.ndarray:
     found = (atlas.kind == SAFE) | (atlas.kind == BELOW)
     top = (top_clearance([atlas]) or 1.0) if top is None else (top or 1.0)
     if np.any(found):
-        rgb[found] = colormaps["viridis"](atlas.clearance[found] / max(top, 1e-12))[:, :3]
+        value = np.where(np.isnan(atlas.clearance) & (atlas.kind == SAFE), top, atlas.clearance)  # no singular set
+        rgb[found] = colormaps["viridis"](value[found] / max(top, 1e-12))[:, :3]
     for kind, colour in COLOURS.items():
         rgb[atlas.kind == kind] = colour
     return rgb

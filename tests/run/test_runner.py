@@ -219,7 +219,8 @@ def _start_distance(theta):
 @pytest.mark.slow
 def test_a_search_below_the_margin_completes_but_is_no_success(tmp_path, capsys):
     """A start 0.035 rad from det J_G = 0: no loop through it keeps 0.05 rad. The run completes on the
-    clearest loop, and says what it is: outcome below_margin, success false, the start's own clearance."""
+    clearest loop, and says what it is: outcome below_margin, success false, the start's own clearance (its
+    distance to the closed form's contour, to the contour's 2e-5 rad)."""
     near = SHORT.replace("theta = [1.75, -0.15]", "theta = [1.5, 0.1]").replace(
         "a = 0.4\nb = 0.25\nphi = 0.2", "a = 0.2\nb = 0.1\nphi = 0.3"
     )
@@ -229,10 +230,10 @@ def test_a_search_below_the_margin_completes_but_is_no_success(tmp_path, capsys)
     ls = json.loads((out / "results.json").read_text())["loop_search"]
     assert ls["outcome"] == "below_margin" and ls["success"] is False
     start = _start_distance((1.5, 0.1))
-    assert ls["start_clearance"] == pytest.approx(start, abs=0.002)
+    assert ls["start_clearance"] == pytest.approx(start, abs=2e-5)  # a distance (the first order: 1.2e-4 more)
     assert 0 < ls["converged"]["clearance"] <= ls["start_clearance"] < 0.05  # no loop through the start keeps more
     line = next(x for x in capsys.readouterr().out.splitlines() if "loop search:" in x)
-    assert "below the 0.05 rad margin: the clearest loop keeps" in line and "the start itself is 0.0353" in line
+    assert "below the 0.05 rad margin: the clearest loop keeps" in line and "the start itself is 0.0352" in line
     assert "**below_margin**" in (out / "report.md").read_text()
 
 

@@ -31,8 +31,10 @@ def independent_net_rotation(urdf, loop) -> np.ndarray:
 def test_the_papers_arm_in_the_3d_model_ends_on_the_planar_paths_loop():
     """Ellipse I on the paper's arm with robot.model = "spatial": R_net = (0, 0, ζ), one equation, two free
     parameters at its area, so the loops with the identity form a curve, traced and selected on as the planar
-    search does. The selected loop is the planar run's (tests/data/results/paper.json) to the bisection's
-    resolution, with its clearance."""
+    search does. The selected loop is the planar run's (tests/data/results/paper.json) to 1e-3: both stop where
+    the clearance reaches the 0.05 rad margin, the planar run's clearance being the distance to det J_G = 0 and
+    the spatial model's still the first-order |w|/‖∇w‖ (0.5 % more there), which the planar first-order
+    estimate of the spatial loop equals to 1e-5."""
     spec = load_spec(EXPERIMENTS / "paper.toml")
     res = _searched(spec.replace({"robot.model": "spatial"}))
     stage = res.search
@@ -43,8 +45,15 @@ def test_the_papers_arm_in_the_3d_model_ends_on_the_planar_paths_loop():
     selected = stage.selection.loop.describe()
     assert stage.selection.outcome == "safe" and stage.selection.mode == "nearest"
     for key in ("a", "b", "phi"):
-        assert abs(selected[key] - planar[key]) <= 1e-5, (key, selected[key], planar[key])
-    assert abs(stage.selection.clearance - planar["clearance"]) <= 1e-5
+        assert abs(selected[key] - planar[key]) <= 1e-3, (key, selected[key], planar[key])
+    assert abs(stage.selection.clearance - planar["clearance"]) <= 1e-5  # both at the margin
+    from pipeline.model.clearance import margin_and_gradient
+    from pipeline.model.planar import PlanarArm
+
+    arm = PlanarArm(ROOT / "robots" / "paper_2link.urdf")
+    margin, gradient = margin_and_gradient(arm, stage.selection.loop.points(np.arange(256) / 256), (0, 1))
+    first_order = np.min(np.abs(margin) / np.linalg.norm(gradient, axis=1))
+    assert abs(stage.selection.clearance - first_order) <= 1e-5
 
 
 def test_the_found_loop_brings_the_bus_back_by_an_independent_integration():
