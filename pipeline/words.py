@@ -8,9 +8,9 @@ NO_SINGULAR = "no singular configuration in its plane"
 
 
 def distance(x: float, spec: str = ".3g") -> str:
-    """A clearance [rad] in words: ``x`` formatted by ``spec`` with its unit, or :data:`NO_SINGULAR` where
-    there is no distance (inf)."""
-    return f"{x:{spec}} rad" if math.isfinite(x) else NO_SINGULAR
+    """A clearance [rad] in words: ``x`` formatted by ``spec`` with its unit, or "unbounded" and
+    :data:`NO_SINGULAR` where there is no distance (inf)."""
+    return f"{x:{spec}} rad" if math.isfinite(x) else f"unbounded ({NO_SINGULAR})"
 
 
 def finite(x: float | None) -> float | None:
