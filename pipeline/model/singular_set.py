@@ -16,23 +16,28 @@ rows' loss of rank, σ_min = 0), and kept where the margin found vanishes to rou
 isolated singular point. The points of Z found go into a k-d tree (``scipy.spatial.cKDTree``, periodic
 in the revolute joints).
 
-**The foot point.** The nearest point z of Z to a plane point q: from the tree's nearest points, the
-iteration
+**The foot point.** The nearest point z of Z to a plane point q: from the tree's nearest points,
+Newton's method on
+
+.. math:: m(z) = 0, \qquad (q - z) \times \nabla m(z) = 0
+
+(on the set, and q on its normal there; the Hessian of m by differences), every point on its own until
+|m(z)|/‖∇m‖ and the offset from the normal are at rounding; where Newton's step is longer than a grid
+cell or a quarter of the distance, the step onto m = 0 along the gradient and along the tangent to the
+foot of q instead,
 
 .. math:: z \leftarrow z - \frac{m(z)}{\|\nabla m\|^2}\,\nabla m, \qquad
-          z \leftarrow z + \big((q - z)\cdot \hat t\big)\,\hat t \quad (\hat t \perp \nabla m)
+          z \leftarrow z + \big((q - z)\cdot \hat t\big)\,\hat t \quad (\hat t \perp \nabla m).
 
-(onto m = 0 along the gradient, then along the tangent to the foot of q), every point at once, until
-|m(z)|/‖∇m‖ and the tangential offset are at rounding; then |q − z| is the distance [rad] and |m(z)| its
-check. An isolated singular point is its own foot.
+Then |q − z| is the distance [rad]. An isolated singular point is its own foot.
 
-**The clearance of a loop** is the smallest distance from the loop's curve to Z: the distances of its
-samples, then the nearest sample refined along the curve (Newton on d/dt |γ(t) − z|² = 0 with the
-loop's own tangent, alternating with the foot of γ(t)), so that the same loop gets the same number
-however it is sampled. It is never more than the plane's diameter (π√2 on the torus); where the plane
-holds no singular configuration there is no distance (:attr:`SingularSet.empty`, with the reason in
-words). The first-order |m|/‖∇m‖ of :mod:`pipeline.model.clearance` stays as what it is: a cheap
-estimate that bounds which samples can be nearest, and the crossing test.
+**The clearance of a loop** is the smallest distance from the loop's curve to Z: the distances of those
+samples that can be the nearest (their distance to the points of Z found, which is at most a grid cell's
+diagonal more), then each local minimum among them refined along the curve (regula falsi on the
+distance's derivative, the loop's own tangent), so that the same loop gets the same number however it
+is sampled. It is never more than the plane's diameter (π√2 on the torus); where the plane holds no
+singular configuration there is no distance (:attr:`SingularSet.empty`, with the reason in words). The
+first-order |m|/‖∇m‖ of :mod:`pipeline.model.clearance` is only the optimal loop's smooth stand-in for it.
 """
 
 from __future__ import annotations
@@ -66,7 +71,6 @@ class Nearest:
 
     distance: np.ndarray  #: (N,) rad (inf where the plane holds no singular configuration)
     foot: np.ndarray  #: (N, 2) the nearest point of Z (nan where there is none)
-    margin: np.ndarray  #: (N,) m at the foot: the check that it is singular (nan where there is none)
 
 
 class SingularSet:
@@ -85,7 +89,6 @@ class SingularSet:
             self.span = np.where(np.array(kinds) == "prismatic", limits[:, 1] - limits[:, 0], 2 * math.pi)
         self.square = arm.jacobian_rows == arm.n
         self.label = margin_label(arm.n, arm.jacobian_rows)
-        self.diameter = float(np.linalg.norm(self.span / 2 if self.periodic else self.span))
         axes = [self.low[i] + self.span[i] * np.arange(GRID) / (GRID if self.periodic else GRID - 1) for i in (0, 1)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1)  # (G, G, 2)
         margins = self.margin(grid.reshape(-1, 2)).reshape(GRID, GRID)
@@ -136,16 +139,11 @@ class SingularSet:
         """m (...) at plane points (..., 2): det J_G where square, σ_min(J_G) otherwise."""
         return singularity_margin(self.arm.generalized_jacobian(self.configurations(points)))
 
-    def margin_each(self, points: np.ndarray) -> np.ndarray:
-        """m (N,) at plane points (N, 2), each point's the same whatever else is asked with it: every point in
-        four configurations of its own (the model's kernels take four at a time, and a batch's remainder goes
-        through others that round differently in the last bit)."""
-        return self.margin(np.repeat(points, 4, axis=0))[::4]
-
     def gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """m (N,), ∇m (N, 2) and the Hessian (N, 2, 2) at plane points (N, 2), by differences (central for ∇m,
-        step :data:`FD_STEP`), one model call; each point's eight configurations its own four-aligned ones
-        (:meth:`margin_each`)."""
+        step :data:`FD_STEP`), one model call; each point's eight configurations its own four-aligned ones (the
+        model's kernels take four at a time, and a batch's remainder goes through others that round differently
+        in the last bit), so each point's numbers are the same whatever else is asked with it."""
         h = FD_STEP
         shifts = np.array([[0, 0], [h, 0], [-h, 0], [0, h], [0, -h], [h, h], [0, 0], [0, 0]])
         m = self.margin(points[:, None] + shifts[None]).reshape(len(points), 8)
@@ -278,7 +276,7 @@ class SingularSet:
         ``candidates`` nearest points of Z found."""
         q = np.asarray(q, float).reshape(-1, 2)
         if self.empty or self.tree is None:
-            return Nearest(np.full(len(q), np.inf), np.full((len(q), 2), np.nan), np.full(len(q), np.nan))
+            return Nearest(np.full(len(q), np.inf), np.full((len(q), 2), np.nan))
         k = min(candidates, len(self.points))
         _, index = self.tree.query(self._wrap(q), k=k)
         index = np.asarray(index).reshape(len(q), k)
@@ -286,18 +284,18 @@ class SingularSet:
         distance = np.linalg.norm(self._offset(q[:, None], feet), axis=-1)
         best = np.argmin(distance, axis=1)
         foot = feet[np.arange(len(q)), best]
-        return Nearest(distance[np.arange(len(q)), best], foot, self.margin_each(foot))
+        return Nearest(distance[np.arange(len(q)), best], foot)
 
     def loop_distances(self, loops: Sequence[Any]) -> Nearest:
-        """The distance [rad] from each loop's curve (M loops of this plane) to Z, its foot and the margin there
-        (module doc): the exact distances of those of its :data:`LOOP_SAMPLES` samples that can be the nearest
+        """The distance [rad] from each loop's curve (M loops of this plane) to Z and its foot (module doc): the
+        exact distances of those of its :data:`LOOP_SAMPLES` samples that can be the nearest
         (their distance to the points of Z found, less :attr:`gap`, not above the least) and their neighbours,
         then at each of the :data:`CANDIDATES` smallest local minima among them the distance along the curve,
         by regula falsi on d′(t) = (γ − z)·γ′ / |γ − z| (the derivative of the distance d(t) to Z, z the foot of
         γ(t)) between the sample's neighbours; every loop at once."""
         count = len(loops)
         if self.empty or self.tree is None or not count:
-            return Nearest(np.full(count, np.inf), np.full((count, 2), np.nan), np.full(count, np.nan))
+            return Nearest(np.full(count, np.inf), np.full((count, 2), np.nan))
         samples = LOOP_SAMPLES
         t = np.arange(samples) / samples
         points = np.stack([loop.plane_points(t) for loop in loops])  # (M, S, 2)
@@ -358,7 +356,7 @@ class SingularSet:
         distance = np.where(np.isfinite(np.take_along_axis(np.where(local, d, np.inf), order, 1)), distance, np.inf)
         best = np.argmin(distance, axis=1)
         foot = zx.reshape(count, pick, 2)[np.arange(count), best]
-        return Nearest(distance[np.arange(count), best], foot, self.margin_each(foot))
+        return Nearest(distance[np.arange(count), best], foot)
 
 
 def loop_clearances(arm: Any, loops: Sequence[Any], crosses: Sequence[bool] | np.ndarray) -> np.ndarray:

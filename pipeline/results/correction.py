@@ -54,7 +54,7 @@ class SecantCorrection:
     repeat_cycle: int | None = None  #: cycles after which |Δθ0| ≤ tolerance first
     reoriented_cycle: int | None = None  #: cycles after which |e| ≤ tolerance too
     cycles: list[MeasuredCycle] = field(default_factory=list)
-    primed: MeasuredCycle | None = None  #: a cycle measured before the correction (:meth:`prime`), index 0
+    prior: MeasuredCycle | None = None  #: a cycle measured before the correction (:meth:`prime`), index 0
     _target: float = 0.0  #: what the next cycle aims at
 
     def start(self, model_slope: float) -> None:
@@ -75,7 +75,7 @@ class SecantCorrection:
         """Start from a cycle measured before the correction (the open loop's last, at ``parameter``): the first
         corrected cycle then runs where that measurement says, not where the model does, and the first secant
         is through it. Returns the first corrected cycle's parameter."""
-        self.primed = MeasuredCycle(0, "open loop", float(parameter), 0.0, float(change), float(attitude_error))
+        self.prior = MeasuredCycle(0, "open loop", float(parameter), 0.0, float(change), float(attitude_error))
         self._target = self.aim(attitude_error)
         return self._step(parameter, change)
 
@@ -106,7 +106,7 @@ class SecantCorrection:
             self.phase, self.repeat_cycle = "reorient", k + 1
         if self.phase == "reorient" and self.reoriented_cycle is None and abs(attitude_error) <= self.tolerance:
             self.reoriented_cycle = k + 1
-        known = ([self.primed] if self.primed is not None else []) + self.cycles
+        known = ([self.prior] if self.prior is not None else []) + self.cycles
         if len(known) - 1 >= self.first_secant:
             prev = known[-2]
             step = parameter - prev.parameter

@@ -97,7 +97,7 @@ class BroydenCorrection:
     def record(self, parameter: np.ndarray, rotation: np.ndarray, error: np.ndarray, phase: str) -> np.ndarray:
         """Keep a cycle as measured (a hold's cycle, which corrects nothing, too); returns its mismatch c."""
         y, rotation = np.array(parameter, float), np.asarray(rotation, float)
-        mismatch = self.basis.T @ rotation - self.model(y)[0]
+        mismatch = self._mismatch(y, rotation)
         self.cycles.append(
             MeasuredRotation(len(self.cycles) + 1, phase, y, self._target.copy(), rotation, error, mismatch)
         )
@@ -108,7 +108,7 @@ class BroydenCorrection:
         rotation vector and the attitude error after it [rad]): its mismatch c replaces the first corrected
         cycle's guess of zero, and it is the first secant's far end. Returns the first corrected cycle's y."""
         y, rotation = np.array(parameter, float), np.asarray(rotation, float)
-        mismatch = self.basis.T @ rotation - self.model(y)[0]
+        mismatch = self._mismatch(y, rotation)
         self.prior = MeasuredRotation(0, "open loop", y, np.zeros(3), rotation, np.asarray(error, float), mismatch)
         self._target = self.aim(np.asarray(error, float))
         return self._solve(y, mismatch, self.basis.T @ self._target)
@@ -134,6 +134,10 @@ class BroydenCorrection:
         self.mismatch_jacobian = self._secant()
         self._target = self.aim(error)
         return self._solve(y, mismatch, self.basis.T @ self._target)
+
+    def _mismatch(self, y: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """c = ρ − ρ_model(y) (e,) [rad] of a cycle measured at y with the rotation vector ``rotation``."""
+        return self.basis.T @ rotation - self.model(y)[0]
 
     def _secant(self) -> np.ndarray:
         """C (e, e): the least-norm matrix through the last e secants, C Δy_i = Δc_i with Δ from each of the last e

@@ -38,6 +38,14 @@ class Trajectory:
         return np.column_stack([self.base_position[:, :2], self.base_angle])
 
     @property
+    def end_pose(self) -> np.ndarray:
+        """The base's pose at the last sample: (x0, y0, θ0) of a planar arm (3,), position and quaternion x, y, z, w
+        of a spatial one (7,)."""
+        if self.base_angle is not None:
+            return self.base[-1]
+        return np.concatenate([self.base_position[-1], self.base_attitude[-1]])
+
+    @property
     def end_effector(self) -> np.ndarray:
         """(T, 3) the first end effector's path [m]."""
         return self.end_effectors[:, 0]

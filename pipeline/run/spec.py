@@ -688,7 +688,7 @@ def describe_keys() -> str:
         f"#   the URDF: at most {MAX_LINKS} links",
         f"#   [simulation], [tracking]: cycles × samples_per_cycle ≤ {MAX_SAMPLES} samples",
         f"#   MuJoCo: simulation.cycles × simulation.period / simulation.timestep ≤ {MAX_MUJOCO_STEPS} steps a loop; "
-        "the robustness stage's cycles on a MuJoCo plant the same",
+        "the robustness stage's cycles on a MuJoCo plant the same, each with its robustness.closing_time",
         f"#   [sweep]: at most {MAX_TASKS} tasks; a samples table at most {MAX_SAMPLED_NUMBERS} numbers "
         "(count × elements)",
     ]

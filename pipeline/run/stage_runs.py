@@ -310,15 +310,17 @@ def stage_robustness(spec: Spec, arm: PlanarArm, plant: PlanarArm | None, loop: 
         engine=spec.plant.engine,
     )
     if not r.success:
-        failure = "robustness: " + (
-            f"the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
-            f"{len(r.cycles)} cycles (last {r.cycles[-1].theta0_change:.3e} rad)"
-            if r.holonomic_cycles is None
-            else f"the correction {r.correction.summary}"
-            if not r.correction.done
-            else f"the corrected loop did not hold: a held cycle turned the base by {r.hold_drift:.3e} rad "
-            f"(tolerance {r.tolerance:g})"
-        )
+        if r.holonomic_cycles is None:
+            why = (
+                f"the correction did not reach |Δθ0| ≤ {r.tolerance:g} rad per cycle in "
+                f"{len(r.cycles)} cycles (last {r.cycles[-1].theta0_change:.3e} rad)"
+            )
+        elif not r.correction.done:
+            why = f"the correction {r.correction.summary}"
+        else:
+            why = f"the corrected loop did not hold: a held cycle turned the base by {r.hold_drift:.3e} rad "
+            why += f"(tolerance {r.tolerance:g})"
+        failure = f"robustness: {why}"
         return StageRun(r, failure, StageError(failure))
     tracked = (
         f"C_W on the plant with the model's J_G⁺: {r.tracking.message}"

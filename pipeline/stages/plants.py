@@ -28,7 +28,7 @@ from ..model.arm import Arm
 from ..model.planar import PlanarArm
 from ..model.spatial import SpatialArm
 from ..results.simulation import CycleSimulationResult
-from ..settings import Conditions, PlantSettings, SimulationSettings
+from ..settings import Conditions, PlantSettings, RobustnessSettings, SimulationSettings
 from .simulation import simulate_cycles
 from .spatial_simulation import simulate_spatial_cycles
 
@@ -80,10 +80,7 @@ class CarriedBase:
 
     def __call__(self, loop: PlaneLoop, name: str, cycles: int = 1) -> CycleSimulationResult:
         sim = self.plant(loop, self.base, cycles, name)
-        traj = sim.trajectory
-        self.base = (
-            np.concatenate([traj.base_position[-1], traj.base_attitude[-1]]) if self.base.size == 7 else traj.base[-1]
-        )
+        self.base = sim.trajectory.end_pose
         return sim
 
 
@@ -96,6 +93,17 @@ def operation(plant: Plant, base0: ArrayLike, mode: str = "continuous", closing:
     if mode == "continuous" and operate is not None:
         return operate(base0, closing) if closing is not None else operate(base0)
     return CarriedBase(plant, base0)
+
+
+def robustness_operation(plant: Plant, base0: ArrayLike, settings: RobustnessSettings) -> Operation:
+    """:func:`operation` of ``plant`` from ``base0`` as ``settings`` ask: ``robustness.operation``, its cycles
+    closed by ``robustness.closing_time`` and ``robustness.closing_kp``."""
+    return operation(plant, base0, settings.operation, Closing(settings.closing_time, settings.closing_kp))
+
+
+def joint_closure(sim: Any, loop: Any) -> float:
+    """How far the cycles ``sim`` left the joints from ``loop``'s start: max |θ_end − θ_start| [rad]."""
+    return float(np.max(np.abs(sim.trajectory.theta[-1] - loop.at(0.0)[0])))
 
 
 class EngineType(Protocol):
@@ -143,4 +151,14 @@ class KinematicEngine:
         return simulate_cycles(self.arm, loop, settings, conditions=conditions, name=name)
 
 
-__all__ = ["CarriedBase", "Closing", "EngineType", "KinematicEngine", "Operation", "Plant", "operation"]
+__all__ = [
+    "CarriedBase",
+    "Closing",
+    "EngineType",
+    "KinematicEngine",
+    "Operation",
+    "Plant",
+    "joint_closure",
+    "operation",
+    "robustness_operation",
+]

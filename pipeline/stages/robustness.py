@@ -48,7 +48,7 @@ from ..results.correction import SecantCorrection
 from ..results.robustness import RobustnessResult
 from ..results.simulation import CycleSimulationResult
 from ..settings import Conditions, RobustnessSettings, TrackingSettings
-from .plants import Closing, Operation, Plant, operation
+from .plants import Operation, Plant, joint_closure, robustness_operation
 from .tracking import track
 
 
@@ -89,7 +89,7 @@ def correct_cycles(
         sim = run(current, name)
         attitude += float(sim.theta0_change_per_cycle[0])
         loops.append(current)
-        closures.append(float(np.max(np.abs(sim.trajectory.theta[-1] - current.at(0.0)[0]))))
+        closures.append(joint_closure(sim, current))
         motions.append(sim.trajectory)
         period = sim.period
         return float(sim.theta0_change_per_cycle[0])
@@ -122,7 +122,7 @@ def robustness(
     ``engine`` on ``plant_arm``), C_W tracked with the model's J_G⁺ (kinematically, with the plant's
     connection), then the cycle-to-cycle correction; cycles of ``conditions.period`` from its base pose."""
     base0, period = conditions.base, conditions.period
-    run = operation(plant, base0, settings.operation, Closing(settings.closing_time, settings.closing_kp))
+    run = robustness_operation(plant, base0, settings)
     open_loop = run(loop, "open_loop", settings.cycles)
     tracked = track(
         model,

@@ -34,7 +34,7 @@ from ..results.simulation import SpatialCycleResult
 from ..results.spatial_robustness import SpatialRobustnessResult
 from ..results.trajectory import Trajectory
 from ..settings import RobustnessSettings, SearchSettings
-from .plants import Closing, Operation, Plant, operation
+from .plants import Operation, Plant, joint_closure, robustness_operation
 from .rotation_search import RANK_TOLERANCE, problem
 
 
@@ -79,9 +79,7 @@ def correct_rotation_cycles(
     correction = BroydenCorrection(settings.tolerance, settings.max_turn, chart.basis, chart.model)
     y, base0 = np.zeros(chart.basis.shape[1]), np.asarray(base0, float)
     if opened is not None:
-        traj = opened.trajectory
-        end = np.concatenate([traj.base_position[-1], traj.base_attitude[-1]])
-        y = correction.prime(y, opened.rotation_per_cycle[-1], _attitude_error(base0, end))
+        y = correction.prime(y, opened.rotation_per_cycle[-1], _attitude_error(base0, opened.trajectory.end_pose))
     loops: list[Any] = []
     closures: list[float] = []
     motions: list[Trajectory] = []
@@ -92,13 +90,11 @@ def correct_rotation_cycles(
         current = chart.loop(y)
         sim = run(current, name)
         assert isinstance(sim, SpatialCycleResult)
-        traj = sim.trajectory
-        base = np.concatenate([traj.base_position[-1], traj.base_attitude[-1]])
         loops.append(current)
-        closures.append(float(np.max(np.abs(traj.theta[-1] - current.at(0.0)[0]))))
-        motions.append(traj)
+        closures.append(joint_closure(sim, current))
+        motions.append(sim.trajectory)
         period = sim.period
-        return np.asarray(sim.rotation_per_cycle[0], float), _attitude_error(base0, base)
+        return np.asarray(sim.rotation_per_cycle[0], float), _attitude_error(base0, sim.trajectory.end_pose)
 
     for k in range(1, settings.correction_cycles + 1):
         rotation, error = cycle(f"correction_{k}")
@@ -125,7 +121,7 @@ def spatial_robustness(
 ) -> SpatialRobustnessResult:
     """The model's ``loop`` on ``plant``: open loop for ``settings.cycles``, then the correction on SO(3) and its
     hold, from the base pose ``base0`` (7,)."""
-    run = operation(plant, base0, settings.operation, Closing(settings.closing_time, settings.closing_kp))
+    run = robustness_operation(plant, base0, settings)
     open_loop = run(loop, "open_loop", settings.cycles)
     assert isinstance(open_loop, SpatialCycleResult)
     chart = CorrectionChart(model, loop, search)
